@@ -1,0 +1,22 @@
+//! # vmc-core
+//!
+//! Rapid nonlinear constrained trajectory optimization by Virtual Motion
+//! Camouflage (VMC), after the dissertation this project is built from.
+//!
+//! The crate is layered; each module depends only on the ones listed before it:
+//!
+//! 1. [`collocation`] — Legendre–Gauss–Lobatto nodes, weights, the
+//!    differentiation matrix and barycentric interpolation (Sec. 2.2).
+//! 2. [`bspline`] — clamped uniform B-spline bases and their derivatives (Sec. 5.2).
+//! 3. [`mc`] — the motion-camouflage rule and its time derivatives (Eqs. 2.1, 3.1–3.4).
+//! 4. [`nlp`] — the nonlinear program and the SQP solver on Clarabel (Sec. 2.4).
+//! 5. [`geometry`] — obstacles as parry shapes, signed distances, dense checks.
+//! 6. [`model`] — vehicle dynamics and their flat (differential-inclusion) maps (Sec. 2.3).
+#![warn(missing_docs)]
+
+pub mod bspline;
+pub mod collocation;
+pub mod geometry;
+pub mod mc;
+pub mod model;
+pub mod nlp;

@@ -1,0 +1,9 @@
+//! Python bindings of `vmc-core`: conversion, validation and error mapping only.
+use pyo3::prelude::*;
+
+/// The compiled core of the `vmc` Python package.
+#[pymodule]
+fn _vmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
