@@ -1,1 +1,496 @@
-//! Placeholder.
+//! The motion-camouflage rule and its time derivatives (dissertation Eqs. 2.1,
+//! 3.1–3.4).
+//!
+//! VMC places the aggressor on the line from a reference point r_ref to a
+//! virtual prey r_p, at a fraction given by the path control parameter (PCP)
+//! v (Eq. 2.1):
+//!
+//! ```text
+//! r_a = r_ref + v (r_p − r_ref).
+//! ```
+//!
+//! Differentiating twice in time (Eqs. 3.1–3.2):
+//!
+//! ```text
+//! r_a'  = r_ref'  + v' (r_p − r_ref) + v (r_p' − r_ref'),
+//! r_a'' = r_ref'' + v'' (r_p − r_ref) + 2 v' (r_p' − r_ref') + v (r_p'' − r_ref''),
+//! ```
+//!
+//! which for a fixed reference point reduce to Eqs. 3.3–3.4,
+//! r_a' = v' (r_p − r_ref) + v r_p' and r_a'' = v'' (r_p − r_ref) + 2 v' r_p' + v r_p''.
+//! Through differential inclusion (Sec. 2.3) these give the vehicle's states
+//! and controls, so the functions here are generic over the scalar type: with
+//! dual numbers the derivatives with respect to the PCPs, prey parameters and
+//! reference point come out exactly.
+//!
+//! The inverse, v from r_a, r_p and r_ref, is what the boundary-condition
+//! lemmas of Sec. 3.2 need. It is taken from one component i,
+//! v = (r_a,i − r_ref,i) / (r_p,i − r_ref,i), which requires r_p,i ≠ r_ref,i
+//! (Remark 3.3); [`best_component`] picks the component where the prey is
+//! farthest from the reference point.
+//!
+//! Positions are `[T; NA]` with NA = n_a, the dimension of the "position"
+//! state (1, 2 or 3 in the dissertation).
+//!
+//! ```
+//! use vmc_core::mc::{aggressor_fixed_reference, pcp, Motion, Pcp};
+//!
+//! let r_ref = [0.0, 0.0];
+//! let prey = Motion { r: [2.0, 4.0], r_dot: [1.0, 0.0], r_ddot: [0.0, 0.0] };
+//! let v = Pcp { v: 0.5, v_dot: 0.1, v_ddot: 0.0 };
+//! let a = aggressor_fixed_reference(&r_ref, &v, &prey);
+//! assert_eq!(a.r, [1.0, 2.0]);
+//! assert_eq!(a.r_dot, [0.1 * 2.0 + 0.5 * 1.0, 0.1 * 4.0]);
+//! // Back from the aggressor's position to the PCP, on the best component.
+//! assert_eq!(pcp(&r_ref, &a.r, &prey.r)?, (1, 0.5));
+//! # Ok::<(), vmc_core::mc::McError>(())
+//! ```
+
+use num_dual::DualNum;
+use std::array::from_fn;
+
+/// Errors from inverting the motion-camouflage rule.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum McError {
+    /// The component index is not below n_a.
+    #[error("component {index} does not exist in a {na}-dimensional position")]
+    ComponentOutOfRange {
+        /// The requested component.
+        index: usize,
+        /// The dimension n_a.
+        na: usize,
+    },
+    /// The prey and the reference point coincide (to round-off) in the chosen
+    /// component, so it cannot determine the PCP (Remark 3.3).
+    #[error(
+        "component {index} of the prey ({r_p}) and the reference point ({r_ref}) coincide, \
+         so it cannot determine the PCP (Remark 3.3)"
+    )]
+    Degenerate {
+        /// The component.
+        index: usize,
+        /// The prey's coordinate.
+        r_p: f64,
+        /// The reference point's coordinate.
+        r_ref: f64,
+    },
+}
+
+/// A point's position and first two time derivatives in n_a dimensions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion<T, const NA: usize> {
+    /// Position r.
+    pub r: [T; NA],
+    /// Velocity dr/dt.
+    pub r_dot: [T; NA],
+    /// Acceleration d²r/dt².
+    pub r_ddot: [T; NA],
+}
+
+impl<T: DualNum<Primitive = f64> + Copy, const NA: usize> Motion<T, NA> {
+    /// A point at rest at `r` (a fixed reference point).
+    pub fn fixed(r: [T; NA]) -> Self {
+        let zero = [T::from(0.0); NA];
+        Self {
+            r,
+            r_dot: zero,
+            r_ddot: zero,
+        }
+    }
+}
+
+/// The path control parameter v and its first two time derivatives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pcp<T> {
+    /// v.
+    pub v: T,
+    /// dv/dt.
+    pub v_dot: T,
+    /// d²v/dt².
+    pub v_ddot: T,
+}
+
+/// The aggressor's position r_a = r_ref + v (r_p − r_ref) (Eq. 2.1).
+pub fn aggressor_position<T, const NA: usize>(r_ref: &[T; NA], v: T, r_p: &[T; NA]) -> [T; NA]
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    from_fn(|k| r_ref[k] + v * (r_p[k] - r_ref[k]))
+}
+
+/// The aggressor's position, velocity and acceleration for a moving
+/// reference point (Eqs. 2.1, 3.1, 3.2).
+pub fn aggressor<T, const NA: usize>(
+    reference: &Motion<T, NA>,
+    pcp: &Pcp<T>,
+    prey: &Motion<T, NA>,
+) -> Motion<T, NA>
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let Pcp { v, v_dot, v_ddot } = *pcp;
+    let (p, q) = (prey, reference);
+    let d: [T; NA] = from_fn(|k| p.r[k] - q.r[k]);
+    let d_dot: [T; NA] = from_fn(|k| p.r_dot[k] - q.r_dot[k]);
+    Motion {
+        r: from_fn(|k| q.r[k] + v * d[k]),
+        r_dot: from_fn(|k| q.r_dot[k] + v_dot * d[k] + v * d_dot[k]),
+        r_ddot: from_fn(|k| {
+            q.r_ddot[k]
+                + v_ddot * d[k]
+                + (v_dot + v_dot) * d_dot[k]
+                + v * (p.r_ddot[k] - q.r_ddot[k])
+        }),
+    }
+}
+
+/// The aggressor's position, velocity and acceleration for a fixed reference
+/// point (Eqs. 2.1, 3.3, 3.4): the same as [`aggressor`] with
+/// [`Motion::fixed`], in fewer operations.
+pub fn aggressor_fixed_reference<T, const NA: usize>(
+    r_ref: &[T; NA],
+    pcp: &Pcp<T>,
+    prey: &Motion<T, NA>,
+) -> Motion<T, NA>
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let Pcp { v, v_dot, v_ddot } = *pcp;
+    let p = prey;
+    let d: [T; NA] = from_fn(|k| p.r[k] - r_ref[k]);
+    Motion {
+        r: from_fn(|k| r_ref[k] + v * d[k]),
+        r_dot: from_fn(|k| v_dot * d[k] + v * p.r_dot[k]),
+        r_ddot: from_fn(|k| v_ddot * d[k] + (v_dot + v_dot) * p.r_dot[k] + v * p.r_ddot[k]),
+    }
+}
+
+/// r_p,i − r_ref,i, or the reason it cannot serve as a divisor.
+fn separation<T, const NA: usize>(
+    r_ref: &[T; NA],
+    r_p: &[T; NA],
+    index: usize,
+) -> Result<T, McError>
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    if index >= NA {
+        return Err(McError::ComponentOutOfRange { index, na: NA });
+    }
+    let (p, q) = (r_p[index].re(), r_ref[index].re());
+    // Relative test: a separation at round-off level of the coordinates
+    // themselves carries no information about v.
+    if (p - q).abs() > 16.0 * f64::EPSILON * p.abs().max(q.abs()) {
+        Ok(r_p[index] - r_ref[index])
+    } else {
+        Err(McError::Degenerate {
+            index,
+            r_p: p,
+            r_ref: q,
+        })
+    }
+}
+
+/// The component i maximizing |r_p,i − r_ref,i|, the best-conditioned choice
+/// for [`pcp_component`] and for the lemmas of Sec. 3.2.
+///
+/// # Errors
+///
+/// [`McError::Degenerate`] if the prey and the reference point coincide in
+/// every component; [`McError::ComponentOutOfRange`] if `NA == 0`.
+pub fn best_component<T, const NA: usize>(r_ref: &[T; NA], r_p: &[T; NA]) -> Result<usize, McError>
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let gap = |k: usize| (r_p[k].re() - r_ref[k].re()).abs();
+    // Ties go to the lowest index, so the choice is predictable.
+    let best = (0..NA)
+        .reduce(|best, k| if gap(k) > gap(best) { k } else { best })
+        .ok_or(McError::ComponentOutOfRange { index: 0, na: 0 })?;
+    separation(r_ref, r_p, best).map(|_| best)
+}
+
+/// The PCP v = (r_a,i − r_ref,i) / (r_p,i − r_ref,i) from component `index`
+/// (the inverse of Eq. 2.1).
+///
+/// # Errors
+///
+/// [`McError::ComponentOutOfRange`] if `index >= NA`; [`McError::Degenerate`]
+/// if r_p,i = r_ref,i (Remark 3.3).
+pub fn pcp_component<T, const NA: usize>(
+    r_ref: &[T; NA],
+    r_a: &[T; NA],
+    r_p: &[T; NA],
+    index: usize,
+) -> Result<T, McError>
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let d = separation(r_ref, r_p, index)?;
+    Ok((r_a[index] - r_ref[index]) / d)
+}
+
+/// The PCP from the best-conditioned component ([`best_component`]), with
+/// that component's index.
+///
+/// # Errors
+///
+/// As for [`best_component`].
+pub fn pcp<T, const NA: usize>(
+    r_ref: &[T; NA],
+    r_a: &[T; NA],
+    r_p: &[T; NA],
+) -> Result<(usize, T), McError>
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let index = best_component(r_ref, r_p)?;
+    Ok((index, pcp_component(r_ref, r_a, r_p, index)?))
+}
+
+/// The PCP and its first two derivatives from component `index` of the
+/// aggressor's, prey's and reference point's motions: Eqs. 2.1, 3.1 and 3.2
+/// solved in turn for v, v' and v''.
+///
+/// # Errors
+///
+/// As for [`pcp_component`].
+pub fn pcp_motion<T, const NA: usize>(
+    reference: &Motion<T, NA>,
+    aggressor: &Motion<T, NA>,
+    prey: &Motion<T, NA>,
+    index: usize,
+) -> Result<Pcp<T>, McError>
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let d = separation(&reference.r, &prey.r, index)?;
+    let k = index;
+    let d_dot = prey.r_dot[k] - reference.r_dot[k];
+    let d_ddot = prey.r_ddot[k] - reference.r_ddot[k];
+    let v = (aggressor.r[k] - reference.r[k]) / d;
+    let v_dot = (aggressor.r_dot[k] - reference.r_dot[k] - v * d_dot) / d;
+    let v_ddot =
+        (aggressor.r_ddot[k] - reference.r_ddot[k] - (v_dot + v_dot) * d_dot - v * d_ddot) / d;
+    Ok(Pcp { v, v_dot, v_ddot })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use num_dual::{Dual2_64, Dual64, HyperDual64};
+
+    /// A polynomial prey, a sinusoidal PCP and a moving reference point, written
+    /// once over the scalar so time can be a dual number.
+    fn prey<T: DualNum<Primitive = f64> + Copy>(t: T) -> [T; 3] {
+        [
+            t * t * t * 0.5 + t * 2.0 + 1.0,
+            -(t * t) + 3.0,
+            t * 4.0 - 2.0,
+        ]
+    }
+    fn prey_motion(t: f64) -> Motion<f64, 3> {
+        Motion {
+            r: prey(t),
+            r_dot: [1.5 * t * t + 2.0, -2.0 * t, 4.0],
+            r_ddot: [3.0 * t, -2.0, 0.0],
+        }
+    }
+    fn v_of<T: DualNum<Primitive = f64> + Copy>(t: T) -> T {
+        (t * 2.0).sin() * 0.3 + 0.5
+    }
+    fn pcp_at(t: f64) -> Pcp<f64> {
+        Pcp {
+            v: v_of(t),
+            v_dot: 0.6 * (2.0 * t).cos(),
+            v_ddot: -1.2 * (2.0 * t).sin(),
+        }
+    }
+    fn reference<T: DualNum<Primitive = f64> + Copy>(t: T) -> [T; 3] {
+        [t.cos(), t * t * 0.25, T::from(-1.0)]
+    }
+    fn reference_motion(t: f64) -> Motion<f64, 3> {
+        Motion {
+            r: reference(t),
+            r_dot: [-t.sin(), 0.5 * t, 0.0],
+            r_ddot: [-t.cos(), 0.5, 0.0],
+        }
+    }
+    fn r_a<T: DualNum<Primitive = f64> + Copy>(t: T) -> [T; 3] {
+        aggressor_position(&reference(t), v_of(t), &prey(t))
+    }
+
+    #[test]
+    fn closed_form_cases() {
+        // r_ref = 0, r_p = t^2, v = t: r_a = t^3.
+        let t = 1.7;
+        let a = aggressor_fixed_reference(
+            &[0.0],
+            &Pcp {
+                v: t,
+                v_dot: 1.0,
+                v_ddot: 0.0,
+            },
+            &Motion {
+                r: [t * t],
+                r_dot: [2.0 * t],
+                r_ddot: [2.0],
+            },
+        );
+        assert_relative_eq!(a.r[0], t * t * t, max_relative = 1e-15);
+        assert_relative_eq!(a.r_dot[0], 3.0 * t * t, max_relative = 1e-15);
+        assert_relative_eq!(a.r_ddot[0], 6.0 * t, max_relative = 1e-15);
+        // r_ref = (1, 0), r_p = (t, t^2), v = sin t.
+        let (s, c) = t.sin_cos();
+        let prey = Motion {
+            r: [t, t * t],
+            r_dot: [1.0, 2.0 * t],
+            r_ddot: [0.0, 2.0],
+        };
+        let pcp = Pcp {
+            v: s,
+            v_dot: c,
+            v_ddot: -s,
+        };
+        let want = Motion {
+            r: [1.0 + s * (t - 1.0), s * t * t],
+            r_dot: [c * (t - 1.0) + s, 2.0 * t * s + t * t * c],
+            r_ddot: [-s * (t - 1.0) + 2.0 * c, 2.0 * s + 4.0 * t * c - t * t * s],
+        };
+        for a in [
+            aggressor_fixed_reference(&[1.0, 0.0], &pcp, &prey),
+            aggressor(&Motion::fixed([1.0, 0.0]), &pcp, &prey),
+        ] {
+            for k in 0..2 {
+                assert_relative_eq!(a.r[k], want.r[k], epsilon = 1e-14);
+                assert_relative_eq!(a.r_dot[k], want.r_dot[k], epsilon = 1e-14);
+                assert_relative_eq!(a.r_ddot[k], want.r_ddot[k], epsilon = 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_match_automatic_differentiation_in_time() {
+        for t in [-1.3, 0.0, 0.4, 2.2] {
+            let a = aggressor(&reference_motion(t), &pcp_at(t), &prey_motion(t));
+            let first = r_a(Dual64::from(t).derivative());
+            let second = r_a(Dual2_64::from(t).derivative());
+            let hyper = r_a(HyperDual64::from(t).derivative1().derivative2());
+            for k in 0..3 {
+                assert_relative_eq!(a.r[k], first[k].re, epsilon = 1e-14);
+                assert_relative_eq!(a.r_dot[k], first[k].eps, epsilon = 1e-13);
+                assert_relative_eq!(a.r_dot[k], second[k].v1, epsilon = 1e-13);
+                assert_relative_eq!(a.r_ddot[k], second[k].v2, epsilon = 1e-12);
+                assert_relative_eq!(a.r_ddot[k], hyper[k].eps1eps2, epsilon = 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn fixed_reference_agrees_with_the_general_rule() {
+        let t = 0.9;
+        let r_ref = [0.3, -2.0, 5.0];
+        let general = aggressor(&Motion::fixed(r_ref), &pcp_at(t), &prey_motion(t));
+        let fixed = aggressor_fixed_reference(&r_ref, &pcp_at(t), &prey_motion(t));
+        for k in 0..3 {
+            assert_relative_eq!(general.r[k], fixed.r[k], epsilon = 1e-14);
+            assert_relative_eq!(general.r_dot[k], fixed.r_dot[k], epsilon = 1e-14);
+            assert_relative_eq!(general.r_ddot[k], fixed.r_ddot[k], epsilon = 1e-14);
+        }
+    }
+
+    #[test]
+    fn dual_scalars_differentiate_with_respect_to_parameters() {
+        // d r_a / d v = r_p - r_ref, and d r_a' / d v' likewise.
+        let t = 0.6;
+        let lift = |m: Motion<f64, 3>| Motion {
+            r: m.r.map(Dual64::from),
+            r_dot: m.r_dot.map(Dual64::from),
+            r_ddot: m.r_ddot.map(Dual64::from),
+        };
+        let p = pcp_at(t);
+        let pcp = Pcp {
+            v: Dual64::from(p.v).derivative(),
+            v_dot: Dual64::from(p.v_dot),
+            v_ddot: Dual64::from(p.v_ddot),
+        };
+        let a = aggressor(&lift(reference_motion(t)), &pcp, &lift(prey_motion(t)));
+        let (rp, rr) = (prey_motion(t), reference_motion(t));
+        for k in 0..3 {
+            assert_relative_eq!(a.r[k].eps, rp.r[k] - rr.r[k], epsilon = 1e-15);
+            assert_relative_eq!(a.r_dot[k].eps, rp.r_dot[k] - rr.r_dot[k], epsilon = 1e-15);
+            assert_relative_eq!(
+                a.r_ddot[k].eps,
+                rp.r_ddot[k] - rr.r_ddot[k],
+                epsilon = 1e-15
+            );
+        }
+    }
+
+    #[test]
+    fn inverse_recovers_the_pcp_and_its_derivatives() {
+        for t in [-0.7, 0.3, 1.9] {
+            let (rr, rp, p) = (reference_motion(t), prey_motion(t), pcp_at(t));
+            let a = aggressor(&rr, &p, &rp);
+            for i in 0..3 {
+                let v = pcp_component(&rr.r, &a.r, &rp.r, i).unwrap();
+                assert_relative_eq!(v, p.v, epsilon = 1e-13);
+                let q = pcp_motion(&rr, &a, &rp, i).unwrap();
+                assert_relative_eq!(q.v, p.v, epsilon = 1e-13);
+                assert_relative_eq!(q.v_dot, p.v_dot, epsilon = 1e-12);
+                assert_relative_eq!(q.v_ddot, p.v_ddot, epsilon = 1e-11);
+            }
+            let (i, v) = pcp(&rr.r, &a.r, &rp.r).unwrap();
+            assert_eq!(i, best_component(&rr.r, &rp.r).unwrap());
+            assert_relative_eq!(v, p.v, epsilon = 1e-14);
+        }
+    }
+
+    #[test]
+    fn best_component_avoids_remark_3_3() {
+        let r_ref = [1.0, 5.0, -2.0];
+        let r_p = [1.0, 4.0, 1.0];
+        assert_eq!(best_component(&r_ref, &r_p).unwrap(), 2);
+        assert_eq!(
+            pcp_component(&r_ref, &[1.0, 4.5, 0.0], &r_p, 0).unwrap_err(),
+            McError::Degenerate {
+                index: 0,
+                r_p: 1.0,
+                r_ref: 1.0
+            }
+        );
+        assert_eq!(
+            pcp_component(&r_ref, &[1.0, 4.5, 0.0], &r_p, 1).unwrap(),
+            0.5
+        );
+        assert_eq!(
+            pcp_component(&r_ref, &r_p, &r_p, 3).unwrap_err(),
+            McError::ComponentOutOfRange { index: 3, na: 3 }
+        );
+        assert_eq!(
+            pcp(&[2.0, 3.0], &[0.0, 0.0], &[2.0, 3.0]).unwrap_err(),
+            McError::Degenerate {
+                index: 0,
+                r_p: 2.0,
+                r_ref: 2.0
+            }
+        );
+        // Round-off-level separations count as coincident.
+        assert!(matches!(
+            best_component(&[1.0], &[1.0 + f64::EPSILON]),
+            Err(McError::Degenerate { index: 0, .. })
+        ));
+        let none: [f64; 0] = [];
+        assert_eq!(
+            best_component(&none, &none).unwrap_err(),
+            McError::ComponentOutOfRange { index: 0, na: 0 }
+        );
+        let rr = Motion::fixed([0.0, 0.0]);
+        assert!(matches!(
+            pcp_motion(&rr, &rr, &rr, 1),
+            Err(McError::Degenerate { index: 1, .. })
+        ));
+    }
+}
