@@ -1,9 +1,16 @@
 //! Python bindings of `vmc-core`: conversion, validation and error mapping only.
+//! The numerics are in the core; nothing here panics on user input.
+
+mod error;
+mod foundations;
+
 use pyo3::prelude::*;
 
 /// The compiled core of the `vmc` Python package.
 #[pymodule]
 fn _vmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    error::register(m)?;
+    foundations::register(m)?;
     Ok(())
 }

@@ -1,0 +1,47 @@
+"""Type stubs of the compiled extension (checked by mypy.stubtest)."""
+
+from typing import Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+__all__ = [
+    "InvalidInputError",
+    "SolverError",
+    "__version__",
+    "bspline_basis",
+    "bspline_knots",
+    "lgl",
+]
+
+class InvalidInputError(ValueError):
+    """An argument was rejected by validation (a ValueError)."""
+
+class SolverError(RuntimeError):
+    """A solve failed and the caller asked for an exception instead of a status."""
+
+def lgl(
+    n: int, *, interval: Tuple[float, float] = (-1.0, 1.0)
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Legendre–Gauss–Lobatto nodes, quadrature weights and differentiation matrix.
+
+    ``n`` is the polynomial degree N (N + 1 nodes). On ``interval = (t0, tf)``
+    the nodes are the physical times, the weights are scaled by (tf − t0)/2 and
+    D by 2/(tf − t0) (Eq. 2.4), so ``D @ f(t)`` approximates f'(t).
+    """
+
+def bspline_knots(
+    degree: int, n_control: int, *, interval: Tuple[float, float] = (0.0, 1.0)
+) -> npt.NDArray[np.float64]:
+    """The clamped uniform knot vector (Eqs. 5.2, 5.6) for ``n_control`` (= n_cp + 1) control points."""
+
+def bspline_basis(
+    degree: int,
+    n_control: int,
+    t: npt.ArrayLike,
+    *,
+    interval: Tuple[float, float] = (0.0, 1.0),
+    derivative: int = 0,
+) -> npt.NDArray[np.float64]:
+    """Basis matrix ``B[k, i]`` = the ``derivative``-th derivative of B_i at ``t[k]``."""
