@@ -37,7 +37,7 @@
 //! # Types
 //!
 //! Points are `[f64; 2]` in the public API; parry's glam vectors appear only in
-//! the private conversion functions [`to_parry`] / [`from_parry`].
+//! the private conversion functions `to_parry` / `from_parry`.
 //!
 //! # Example
 //!

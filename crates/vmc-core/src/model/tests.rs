@@ -498,3 +498,31 @@ fn unwrap_angles_removes_jumps() {
         assert_abs_diff_eq!(*v, 0.3 * k as f64, epsilon = 1e-12);
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 200,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(11),
+        ..Default::default()
+    })]
+
+    #[test]
+    fn derivatives_match_finite_differences_at_random_points(
+        v in proptest::collection::vec(-2.0..2.0f64, 6),
+        theta in -3.2..3.2f64,
+        w in -1.0..1.0f64,
+    ) {
+        proptest::prop_assume!(v[2] * v[2] + v[3] * v[3] > 1e-2);
+        let boat = Boat { speed: 1.5, current: CurrentField::Linear { a: [[0.1, -0.5], [0.2, 0.3]], b: [0.1, -0.2] } };
+        let cases: [(AnyModel, Vec<f64>, Vec<f64>); 3] = [
+            (DoubleIntegrator::new(3).unwrap().into(), v.clone(), v[..3].to_vec()),
+            (Unicycle { gear: Gear::Reverse }.into(), vec![v[0], v[1], theta], vec![v[4], w]),
+            (boat.into(), vec![v[0], v[1]], vec![theta]),
+        ];
+        for (m, x, u) in &cases {
+            let na = m.dims().n_a;
+            let z: Vec<f64> = v[..na].iter().chain(&v[2..2 + na]).chain(&v[4..4 + na.min(2)]).chain(&v[..na.saturating_sub(2)]).copied().collect();
+            assert_derivatives_match_fd(m, x, u, &z);
+        }
+    }
+}
