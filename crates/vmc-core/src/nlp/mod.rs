@@ -1,1 +1,103 @@
-//! Placeholder.
+//! Nonlinear programming: the problem interface and an SQP solver on Clarabel.
+//!
+//! Every method of the project ends in one nonlinear program (Sec. 2.4, 3.4)
+//!
+//! ```text
+//! min_x f(x)   s.t.   c_E(x) = 0,   c_I(x) <= 0,   lb <= x <= ub
+//! ```
+//!
+//! with tens to hundreds of variables, sparse collocation Jacobians and many
+//! obstacle inequalities of which most are inactive. [`NlpProblem`] is the
+//! interface; [`SqpSolver`] solves it; [`linprog`] and [`nnls`] reuse the same
+//! QP engine (Clarabel) for the LP of Sec. 4.2 and the non-negative least
+//! squares of Lemma 3.7.
+//!
+//! # Algorithm
+//!
+//! A line-search SQP method (Nocedal & Wright 2006, ch. 18, Algorithm 18.3):
+//!
+//! 1. **Scaling** at `x0` as in IPOPT: the objective and each constraint are
+//!    multiplied by `min(1, 100 / ||∇(.)(x0)||_inf)`; all tolerances refer to the
+//!    scaled problem.
+//! 2. **QP subproblem** `min ½ dᵀBd + ∇fᵀd` subject to the linearized equalities
+//!    (Clarabel zero cone), the linearized inequalities of the *working set* and
+//!    the bounds (nonnegative cone); see [`qp`](self) internals.
+//!    - *Working-set prediction*: inequality `i` is left out of the QP when
+//!      `c_i(x) + F ||d_prev||_inf ||∇c_i||_1 + 1e-6 < 0` and its multiplier is zero,
+//!      i.e. when no step of `F = 3` times the previous step length can reach it.
+//!      Safeguard: after the solve, every omitted constraint whose linearization
+//!      the step violates is added and the QP is solved again (after five
+//!      repairs all inequalities are used).
+//!    - *Elastic mode*: if Clarabel reports the QP infeasible, it is solved again
+//!      as the ℓ1-elastic QP (Fletcher's Sℓ1QP) with slacks `p, n >= 0` on the
+//!      equalities and `t >= 0` on all inequalities, penalized by the current
+//!      merit penalty `nu`, and `nu` is multiplied by ten while the elastic step
+//!      leaves more than 10 % of the linearized violation (steering towards
+//!      feasibility).
+//!    - *Inexact QPs*: Clarabel's gap and feasibility tolerances are
+//!      `clamp(0.01 * KKT error, qp_tol_tight, qp_tol_loose)`, loose far from the
+//!      solution and tight near it.
+//! 3. **Hessian**: dense damped BFGS (Powell 1978) or the exact Lagrangian
+//!    Hessian shifted by `delta I` until a sparse Cholesky succeeds (see
+//!    [`HessianMode`]).
+//! 4. **Globalization**: the ℓ1 exact-penalty merit function
+//!    `phi(x) = f(x) + nu (||c_E(x)||_1 + ||max(0, c_I(x))||_1)` with Armijo
+//!    backtracking on its directional derivative
+//!    `D = ∇fᵀd - nu (theta(x) - theta_lin(d))`, and one *second-order
+//!    correction* step (N&W eq. 18.44: the QP re-solved with constants
+//!    `c(x + d) - J d`) when the full step is rejected, which avoids the Maratos
+//!    effect. A merit function rather than a filter was chosen because it is
+//!    simple, has one parameter with a clear meaning, combines naturally with the
+//!    elastic mode (which minimizes the same ℓ1 penalty model) and is the
+//!    classical choice with a robust convergence theory for SQP.
+//!    *Penalty update* (N&W eq. 18.36 with `rho = 0.1`, plus exactness): at each
+//!    QP step `nu` must satisfy `nu >= 1.1 ||(lambda, mu)||_inf` and
+//!    `nu >= (∇fᵀd + ½ dᵀBd) / (0.9 (theta - theta_lin))`; if not, it is raised to
+//!    `max(required, 1.5 nu)`. `nu` never decreases within a solve.
+//!    Non-finite function values at a trial point count as a rejected trial
+//!    (backtracking); the iterates stay inside the bounds (trial points are
+//!    clipped).
+//! 5. **Termination** on the scaled KKT conditions at `x` with the QP
+//!    multipliers: stationarity `||∇L||_inf / s_d <= tol` (`s_d` as in IPOPT),
+//!    feasibility `<= tol_feasibility`, complementarity `<= tol_complementarity`
+//!    ([`SqpSettings`] for the defaults, all `1e-8`). `SolvedAcceptable` when
+//!    `acceptable_tol` has held for `acceptable_iter` iterations or the line
+//!    search stalls at such a point. `LocallyInfeasible` when, in elastic mode,
+//!    the step vanishes or `nu` exceeds `penalty_max` at an infeasible point; the
+//!    normalized multipliers then certify stationarity of the ℓ1 violation
+//!    ([`SqpResult::infeasibility_stationarity`]).
+//!
+//! Sign conventions: `L = f + lambdaᵀc_E + muᵀc_I - z_Lᵀ(x - lb) + z_Uᵀ(x - ub)`,
+//! `mu, z_L, z_U >= 0`; all reported multipliers refer to the unscaled problem.
+//!
+//! ## References
+//! - J. Nocedal, S. J. Wright, *Numerical Optimization*, 2nd ed., Springer 2006, ch. 18.
+//! - M. J. D. Powell, "A fast algorithm for nonlinearly constrained optimization
+//!   calculations", LNM 630, Springer 1978.
+//! - R. Fletcher, "An ℓ1 penalty method for nonlinear constraints", in
+//!   *Numerical Optimization 1984*, SIAM 1985 (Sℓ1QP, elastic mode).
+//! - A. Wächter, L. T. Biegler, "On the implementation of an interior-point
+//!   filter line-search algorithm for large-scale nonlinear programming",
+//!   Math. Program. 106 (2006) — scaling, `s_d`, inertia correction.
+//! - P. J. Goulart, Y. Chen, "Clarabel: An interior-point solver for conic
+//!   programs with quadratic objectives", arXiv:2405.12762 (2024).
+
+mod hessian;
+pub mod hock_schittkowski;
+mod lp;
+mod nnls;
+mod problem;
+mod qp;
+mod result;
+mod settings;
+mod sqp;
+
+pub use lp::{LinprogResult, LinprogStatus, linprog};
+pub use nnls::{NnlsResult, nnls};
+pub use problem::{DenseProblem, Dims, EvalError, NlpProblem, Pattern};
+pub use result::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
+pub use settings::{HessianMode, SettingsError, SqpSettings, SqpSettingsBuilder};
+pub use sqp::{SqpSolver, WarmStart};
+
+#[cfg(test)]
+mod tests;

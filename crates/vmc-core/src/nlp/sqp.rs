@@ -1,0 +1,1244 @@
+//! The SQP algorithm (line search on the ℓ1 exact-penalty merit function).
+//!
+//! See the [module documentation](super) for the algorithm and its choices.
+
+use std::io::Write;
+use std::time::Instant;
+
+use super::hessian::{Bfgs, Convexifier};
+use super::problem::{Dims, EvalError, NlpProblem, Pattern};
+use super::qp::{HessianRef, QpInputs, QpStatus, QpWorkspace};
+use super::result::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
+use super::settings::{HessianMode, SqpSettings};
+
+/// Multipliers and point of a previous solve, for [`SqpSolver::solve_warm`].
+#[derive(Debug, Clone, Copy)]
+pub struct WarmStart<'a> {
+    /// Starting point.
+    pub x: &'a [f64],
+    /// Equality multipliers (unscaled, [`SqpResult`] convention).
+    pub lambda_eq: &'a [f64],
+    /// Inequality multipliers `>= 0`.
+    pub mu_ineq: &'a [f64],
+}
+
+impl<'a> From<&'a SqpResult> for WarmStart<'a> {
+    fn from(r: &'a SqpResult) -> Self {
+        Self {
+            x: &r.x,
+            lambda_eq: &r.lambda_eq,
+            mu_ineq: &r.mu_ineq,
+        }
+    }
+}
+
+/// A reusable SQP solver that owns its workspace.
+///
+/// Solving problems of the same structure (dimensions and sparsity patterns)
+/// again reuses all buffers, the QP structure and, with
+/// [`SqpSettings::warm_start_hessian`], the BFGS matrix of the previous solve.
+pub struct SqpSolver {
+    settings: SqpSettings,
+    sink: Option<Box<dyn Write + Send>>,
+    ws: Option<Workspace>,
+}
+
+impl std::fmt::Debug for SqpSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SqpSolver")
+            .field("settings", &self.settings)
+            .finish_non_exhaustive()
+    }
+}
+
+struct Workspace {
+    dims: Dims,
+    pat_eq: Pattern,
+    pat_ineq: Pattern,
+    pat_h: Option<Pattern>,
+    mode: HessianMode,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    x: Vec<f64>,
+    xt: Vec<f64>,
+    d: Vec<f64>,
+    g: Vec<f64>,
+    gt: Vec<f64>,
+    ce: Vec<f64>,
+    ci: Vec<f64>,
+    cet: Vec<f64>,
+    cit: Vec<f64>,
+    je: Vec<f64>,
+    ji: Vec<f64>,
+    jet: Vec<f64>,
+    jit: Vec<f64>,
+    se: Vec<f64>,
+    si: Vec<f64>,
+    sf: f64,
+    lam: Vec<f64>,
+    mu: Vec<f64>,
+    zl: Vec<f64>,
+    zu: Vec<f64>,
+    jd_e: Vec<f64>,
+    jd_i: Vec<f64>,
+    soc_e: Vec<f64>,
+    soc_i: Vec<f64>,
+    d_soc: Vec<f64>,
+    gl_old: Vec<f64>,
+    gl_new: Vec<f64>,
+    svec: Vec<f64>,
+    row_norm1: Vec<f64>,
+    working: Vec<usize>,
+    all_ineq: Vec<usize>,
+    bfgs: Bfgs,
+    hvals: Vec<f64>,
+    convex: Option<Convexifier>,
+    qp: QpWorkspace,
+    f_scaled: f64,
+    iterations_done: usize,
+}
+
+/// Counters and timers of one solve.
+#[derive(Default)]
+struct Stats {
+    evals: EvalCounts,
+    t_eval: f64,
+    t_qp: f64,
+    qp_solves: usize,
+    qp_iters: usize,
+}
+
+impl Stats {
+    fn f(&mut self, p: &mut dyn NlpProblem, x: &[f64]) -> Result<f64, String> {
+        let t = Instant::now();
+        let r = p.objective(x);
+        self.t_eval += t.elapsed().as_secs_f64();
+        self.evals.objective += 1;
+        r.map_err(abort_msg)
+    }
+    fn g(&mut self, p: &mut dyn NlpProblem, x: &[f64], g: &mut [f64]) -> Result<(), String> {
+        let t = Instant::now();
+        let r = p.gradient(x, g);
+        self.t_eval += t.elapsed().as_secs_f64();
+        self.evals.gradient += 1;
+        r.map_err(abort_msg)
+    }
+    fn c(
+        &mut self,
+        p: &mut dyn NlpProblem,
+        x: &[f64],
+        ce: &mut [f64],
+        ci: &mut [f64],
+    ) -> Result<(), String> {
+        let t = Instant::now();
+        let r = p.constraints(x, ce, ci);
+        self.t_eval += t.elapsed().as_secs_f64();
+        self.evals.constraints += 1;
+        r.map_err(abort_msg)
+    }
+    fn j(
+        &mut self,
+        p: &mut dyn NlpProblem,
+        x: &[f64],
+        je: &mut [f64],
+        ji: &mut [f64],
+    ) -> Result<(), String> {
+        let t = Instant::now();
+        let r = p.jacobian_values(x, je, ji);
+        self.t_eval += t.elapsed().as_secs_f64();
+        self.evals.jacobian += 1;
+        r.map_err(abort_msg)
+    }
+}
+
+fn abort_msg(e: EvalError) -> String {
+    e.to_string()
+}
+
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |a, &b| a.max(b.abs()))
+}
+
+/// ℓ1 violation `Σ|c_E| + Σ max(0, c_I)`.
+fn violation_l1(ce: &[f64], ci: &[f64]) -> f64 {
+    ce.iter().map(|v| v.abs()).sum::<f64>() + ci.iter().map(|v| v.max(0.0)).sum::<f64>()
+}
+
+/// Max violation.
+fn violation_inf(ce: &[f64], ci: &[f64]) -> f64 {
+    ce.iter()
+        .map(|v| v.abs())
+        .chain(ci.iter().map(|v| v.max(0.0)))
+        .fold(0.0, f64::max)
+}
+
+/// `out = J v` for a triplet matrix.
+fn jac_mul(rows: &[usize], cols: &[usize], vals: &[f64], v: &[f64], out: &mut [f64]) {
+    out.fill(0.0);
+    for k in 0..vals.len() {
+        out[rows[k]] += vals[k] * v[cols[k]];
+    }
+}
+
+/// `out += Jᵀ y` for a triplet matrix.
+fn jac_tmul_add(rows: &[usize], cols: &[usize], vals: &[f64], y: &[f64], out: &mut [f64]) {
+    for k in 0..vals.len() {
+        out[cols[k]] += vals[k] * y[rows[k]];
+    }
+}
+
+fn scale_rows(rows: &[usize], vals: &mut [f64], s: &[f64]) {
+    for k in 0..vals.len() {
+        vals[k] *= s[rows[k]];
+    }
+}
+
+fn scale_vec(v: &mut [f64], s: &[f64]) {
+    for (a, b) in v.iter_mut().zip(s) {
+        *a *= b;
+    }
+}
+
+fn clip(x: &mut [f64], lb: &[f64], ub: &[f64]) {
+    for i in 0..x.len() {
+        x[i] = x[i].max(lb[i]).min(ub[i]);
+    }
+}
+
+impl Workspace {
+    fn new(
+        dims: Dims,
+        pat_eq: Pattern,
+        pat_ineq: Pattern,
+        pat_h: Option<Pattern>,
+        mode: HessianMode,
+    ) -> Self {
+        let Dims { n, m_eq, m_ineq } = dims;
+        let (ne, ni) = (pat_eq.len(), pat_ineq.len());
+        let convex = match (mode, &pat_h) {
+            (HessianMode::Exact, Some(h)) => Some(Convexifier::new(n, h.rows(), h.cols())),
+            _ => None,
+        };
+        let qp = QpWorkspace::new(
+            n,
+            m_eq,
+            m_ineq,
+            (pat_eq.rows(), pat_eq.cols()),
+            (pat_ineq.rows(), pat_ineq.cols()),
+            match (mode, &pat_h) {
+                (HessianMode::Exact, Some(h)) => Some((h.rows(), h.cols())),
+                _ => None,
+            },
+        );
+        let nh = pat_h.as_ref().map_or(0, |p| p.len());
+        Self {
+            dims,
+            mode,
+            lb: vec![0.0; n],
+            ub: vec![0.0; n],
+            x: vec![0.0; n],
+            xt: vec![0.0; n],
+            d: vec![0.0; n],
+            g: vec![0.0; n],
+            gt: vec![0.0; n],
+            ce: vec![0.0; m_eq],
+            ci: vec![0.0; m_ineq],
+            cet: vec![0.0; m_eq],
+            cit: vec![0.0; m_ineq],
+            je: vec![0.0; ne],
+            ji: vec![0.0; ni],
+            jet: vec![0.0; ne],
+            jit: vec![0.0; ni],
+            se: vec![1.0; m_eq],
+            si: vec![1.0; m_ineq],
+            sf: 1.0,
+            lam: vec![0.0; m_eq],
+            mu: vec![0.0; m_ineq],
+            zl: vec![0.0; n],
+            zu: vec![0.0; n],
+            jd_e: vec![0.0; m_eq],
+            jd_i: vec![0.0; m_ineq],
+            soc_e: vec![0.0; m_eq],
+            soc_i: vec![0.0; m_ineq],
+            d_soc: vec![0.0; n],
+            gl_old: vec![0.0; n],
+            gl_new: vec![0.0; n],
+            svec: vec![0.0; n],
+            row_norm1: vec![0.0; m_ineq],
+            working: Vec::with_capacity(m_ineq),
+            all_ineq: (0..m_ineq).collect(),
+            bfgs: Bfgs::new(if mode == HessianMode::Bfgs { n } else { 0 }),
+            hvals: vec![0.0; nh],
+            convex,
+            qp,
+            f_scaled: f64::NAN,
+            iterations_done: 0,
+            pat_eq,
+            pat_ineq,
+            pat_h,
+        }
+    }
+
+    fn matches(
+        &self,
+        dims: Dims,
+        pe: &Pattern,
+        pi: &Pattern,
+        ph: &Option<Pattern>,
+        mode: HessianMode,
+    ) -> bool {
+        self.dims == dims
+            && self.mode == mode
+            && &self.pat_eq == pe
+            && &self.pat_ineq == pi
+            && (mode == HessianMode::Bfgs || &self.pat_h == ph)
+    }
+
+    /// `gl = g + J_Eᵀ lam + J_Iᵀ mu` with the given Jacobian values.
+    fn grad_lagrangian(&self, g: &[f64], je: &[f64], ji: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(g);
+        jac_tmul_add(self.pat_eq.rows(), self.pat_eq.cols(), je, &self.lam, out);
+        jac_tmul_add(
+            self.pat_ineq.rows(),
+            self.pat_ineq.cols(),
+            ji,
+            &self.mu,
+            out,
+        );
+    }
+
+    /// Scaled KKT residuals at (x, g, c, J) with the current multipliers.
+    fn kkt(&mut self, scaling_max: f64) -> KktResiduals {
+        let Dims { n, m_eq, m_ineq } = self.dims;
+        let mut gl = std::mem::take(&mut self.gl_new);
+        self.grad_lagrangian(&self.g, &self.je, &self.ji, &mut gl);
+        for j in 0..n {
+            gl[j] += self.zu[j] - self.zl[j];
+        }
+        let ysum: f64 = self.lam.iter().map(|v| v.abs()).sum::<f64>()
+            + self.mu.iter().sum::<f64>()
+            + self.zl.iter().sum::<f64>()
+            + self.zu.iter().sum::<f64>();
+        let s_d = (ysum / ((n + m_eq + m_ineq) as f64)).max(scaling_max) / scaling_max;
+        let stationarity = inf_norm(&gl) / s_d;
+        self.gl_new = gl;
+        let feasibility = violation_inf(&self.ce, &self.ci);
+        let mut compl = 0.0f64;
+        for i in 0..m_ineq {
+            compl = compl.max((self.mu[i] * self.ci[i]).abs());
+        }
+        for j in 0..n {
+            if self.lb[j].is_finite() {
+                compl = compl.max(self.zl[j] * (self.x[j] - self.lb[j]));
+            }
+            if self.ub[j].is_finite() {
+                compl = compl.max(self.zu[j] * (self.ub[j] - self.x[j]));
+            }
+        }
+        let mut fu = 0.0f64;
+        for i in 0..m_eq {
+            fu = fu.max((self.ce[i] / self.se[i]).abs());
+        }
+        for i in 0..m_ineq {
+            fu = fu.max((self.ci[i] / self.si[i]).max(0.0));
+        }
+        KktResiduals {
+            stationarity,
+            feasibility,
+            complementarity: compl,
+            feasibility_unscaled: fu,
+        }
+    }
+}
+
+fn kkt_max(k: &KktResiduals) -> f64 {
+    k.stationarity.max(k.feasibility).max(k.complementarity)
+}
+
+impl Default for SqpSolver {
+    fn default() -> Self {
+        Self::new(SqpSettings::default())
+    }
+}
+
+impl SqpSolver {
+    /// A solver with the given settings (validated at the start of each solve:
+    /// invalid settings end as [`Status::InvalidProblem`]).
+    pub fn new(settings: SqpSettings) -> Self {
+        Self {
+            settings,
+            sink: None,
+            ws: None,
+        }
+    }
+
+    /// Current settings.
+    pub fn settings(&self) -> &SqpSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings (the workspace is kept).
+    pub fn set_settings(&mut self, settings: SqpSettings) {
+        self.settings = settings;
+    }
+
+    /// Sends the iteration log (if [`SqpSettings::verbose`]) to `sink` instead of stderr.
+    pub fn set_log_sink(&mut self, sink: Box<dyn Write + Send>) {
+        self.sink = Some(sink);
+    }
+
+    /// Forgets the BFGS matrix kept from the previous solve.
+    pub fn reset_hessian(&mut self) {
+        if let Some(ws) = self.ws.as_mut() {
+            ws.bfgs.reset(1.0);
+        }
+    }
+
+    /// Solves `problem` from `x0` (clipped into the bounds).
+    ///
+    /// Never panics on user input: malformed problems return
+    /// [`Status::InvalidProblem`] with the offending field in `message`.
+    pub fn solve(&mut self, problem: &mut dyn NlpProblem, x0: &[f64]) -> SqpResult {
+        self.run(problem, x0, None)
+    }
+
+    /// Solves from a previous solution (point and multipliers). With
+    /// [`SqpSettings::warm_start_hessian`] the BFGS matrix of the previous solve
+    /// on this solver is kept too.
+    pub fn solve_warm(&mut self, problem: &mut dyn NlpProblem, warm: WarmStart<'_>) -> SqpResult {
+        self.run(problem, warm.x, Some((warm.lambda_eq, warm.mu_ineq)))
+    }
+
+    fn log(&mut self, line: std::fmt::Arguments<'_>) {
+        if !self.settings.verbose {
+            return;
+        }
+        match self.sink.as_mut() {
+            Some(s) => {
+                let _ = writeln!(s, "{line}");
+            }
+            None => eprintln!("{line}"),
+        }
+    }
+
+    fn run(
+        &mut self,
+        problem: &mut dyn NlpProblem,
+        x0: &[f64],
+        warm: Option<(&[f64], &[f64])>,
+    ) -> SqpResult {
+        let t0 = Instant::now();
+        let invalid = |msg: String| SqpResult {
+            status: Status::InvalidProblem,
+            message: msg,
+            x: x0.to_vec(),
+            f: f64::NAN,
+            infeasibility_stationarity: f64::NAN,
+            ..SqpResult::default()
+        };
+        if let Err(e) = self.settings.validate() {
+            return invalid(e.to_string());
+        }
+        let dims = problem.dims();
+        let Dims { n, m_eq, m_ineq } = dims;
+        if n == 0 {
+            return invalid("dims.n: the problem has no variables".into());
+        }
+        if x0.len() != n {
+            return invalid(format!("x0: length {} but dims.n = {n}", x0.len()));
+        }
+        if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+            return invalid(format!("x0[{i}] is not finite ({})", x0[i]));
+        }
+        if let Some((l, m)) = warm {
+            if l.len() != m_eq {
+                return invalid(format!(
+                    "warm start lambda_eq: length {} but m_eq = {m_eq}",
+                    l.len()
+                ));
+            }
+            if m.len() != m_ineq {
+                return invalid(format!(
+                    "warm start mu_ineq: length {} but m_ineq = {m_ineq}",
+                    m.len()
+                ));
+            }
+        }
+        let (pe, pi) = problem.jacobian_pattern();
+        if let Err(e) = pe.validate(m_eq, n, false, "jacobian_pattern (equalities)") {
+            return invalid(e);
+        }
+        if let Err(e) = pi.validate(m_ineq, n, false, "jacobian_pattern (inequalities)") {
+            return invalid(e);
+        }
+        let mode = self.settings.hessian;
+        let ph = problem.hessian_pattern();
+        if mode == HessianMode::Exact {
+            match &ph {
+                None => {
+                    return invalid(
+                        "hessian_pattern: HessianMode::Exact needs a Hessian pattern and hessian_values"
+                            .into(),
+                    );
+                }
+                Some(h) => {
+                    if let Err(e) = h.validate(n, n, true, "hessian_pattern") {
+                        return invalid(e);
+                    }
+                }
+            }
+        }
+        let reuse = self
+            .ws
+            .as_ref()
+            .is_some_and(|w| w.matches(dims, &pe, &pi, &ph, mode));
+        if !reuse {
+            self.ws = Some(Workspace::new(dims, pe, pi, ph, mode));
+        }
+        let mut ws = self.ws.take().expect("workspace");
+        let r = self.iterate(problem, &mut ws, x0, warm, t0, reuse);
+        self.ws = Some(ws);
+        r
+    }
+
+    #[allow(clippy::too_many_lines)]
+    fn iterate(
+        &mut self,
+        problem: &mut dyn NlpProblem,
+        ws: &mut Workspace,
+        x0: &[f64],
+        warm: Option<(&[f64], &[f64])>,
+        t0: Instant,
+        reused_ws: bool,
+    ) -> SqpResult {
+        let st = self.settings.clone();
+        let Dims { n, m_eq, m_ineq } = ws.dims;
+        let mut stats = Stats::default();
+        ws.sf = 1.0;
+        ws.se.fill(1.0);
+        ws.si.fill(1.0);
+        ws.lam.fill(0.0);
+        ws.mu.fill(0.0);
+        ws.zl.fill(0.0);
+        ws.zu.fill(0.0);
+        ws.qp.reuse = st.qp_reuse;
+        ws.qp.equilibrate = st.qp_equilibrate;
+        ws.qp.max_iter = st.qp_max_iter;
+
+        // bounds
+        {
+            let (lb, ub) = (&mut ws.lb, &mut ws.ub);
+            lb.fill(f64::NEG_INFINITY);
+            ub.fill(f64::INFINITY);
+            problem.bounds(lb, ub);
+        }
+        for j in 0..n {
+            let (l, u) = (ws.lb[j], ws.ub[j]);
+            if l.is_nan() || u.is_nan() || l > u || l == f64::INFINITY || u == f64::NEG_INFINITY {
+                return finish_invalid(
+                    ws,
+                    x0,
+                    format!("bounds: lb[{j}] = {l}, ub[{j}] = {u} is not a valid interval"),
+                );
+            }
+        }
+        ws.qp.invalidate();
+        ws.x.copy_from_slice(x0);
+        clip(&mut ws.x, &ws.lb, &ws.ub);
+
+        let mut f = f64::NAN;
+        let mut iter = 0usize;
+        macro_rules! bail {
+            ($status:expr, $msg:expr) => {{
+                let msg: String = $msg;
+                ws.f_scaled = f;
+                ws.iterations_done = iter;
+                return self.finish(ws, &mut stats, t0, $status, msg, f64::NAN);
+            }};
+        }
+        macro_rules! tryeval {
+            ($e:expr) => {
+                if let Err(m) = $e {
+                    bail!(Status::UserAbort, m);
+                }
+            };
+        }
+
+        // initial evaluation (unscaled) and scaling
+        f = match stats.f(problem, &ws.x) {
+            Ok(v) => v,
+            Err(m) => bail!(Status::UserAbort, m),
+        };
+        tryeval!(stats.c(problem, &ws.x, &mut ws.ce, &mut ws.ci));
+        tryeval!(stats.g(problem, &ws.x, &mut ws.g));
+        tryeval!(stats.j(problem, &ws.x, &mut ws.je, &mut ws.ji));
+        if !f.is_finite() || !all_finite(&ws.ce) || !all_finite(&ws.ci) {
+            bail!(
+                Status::NumericalError,
+                "non-finite function values at x0".into()
+            );
+        }
+        if !all_finite(&ws.g) || !all_finite(&ws.je) || !all_finite(&ws.ji) {
+            bail!(
+                Status::NumericalError,
+                "non-finite derivatives at x0".into()
+            );
+        }
+        let smax = st.scaling_max_gradient;
+        let smin = st.scaling_min_factor;
+        ws.sf = (smax / inf_norm(&ws.g).max(1e-300)).clamp(smin, 1.0);
+        ws.se.fill(0.0);
+        for k in 0..ws.je.len() {
+            let r = ws.pat_eq.rows()[k];
+            ws.se[r] = ws.se[r].max(ws.je[k].abs());
+        }
+        for v in ws.se.iter_mut() {
+            *v = (smax / v.max(1e-300)).clamp(smin, 1.0);
+        }
+        ws.si.fill(0.0);
+        for k in 0..ws.ji.len() {
+            let r = ws.pat_ineq.rows()[k];
+            ws.si[r] = ws.si[r].max(ws.ji[k].abs());
+        }
+        for v in ws.si.iter_mut() {
+            *v = (smax / v.max(1e-300)).clamp(smin, 1.0);
+        }
+        f *= ws.sf;
+        for v in ws.g.iter_mut() {
+            *v *= ws.sf;
+        }
+        scale_vec(&mut ws.ce, &ws.se);
+        scale_vec(&mut ws.ci, &ws.si);
+        scale_rows(ws.pat_eq.rows(), &mut ws.je, &ws.se);
+        scale_rows(ws.pat_ineq.rows(), &mut ws.ji, &ws.si);
+
+        // multipliers (scaled)
+        ws.zl.fill(0.0);
+        ws.zu.fill(0.0);
+        match warm {
+            Some((l, m)) => {
+                for i in 0..m_eq {
+                    ws.lam[i] = l[i] * ws.sf / ws.se[i];
+                }
+                for i in 0..m_ineq {
+                    ws.mu[i] = (m[i] * ws.sf / ws.si[i]).max(0.0);
+                }
+                if !all_finite(&ws.lam) || !all_finite(&ws.mu) {
+                    ws.lam.fill(0.0);
+                    ws.mu.fill(0.0);
+                }
+            }
+            None => {
+                ws.lam.fill(0.0);
+                ws.mu.fill(0.0);
+            }
+        }
+        if mode_is_bfgs(&st) && !(reused_ws && st.warm_start_hessian && warm.is_some()) {
+            ws.bfgs.reset(1.0);
+        }
+        if let Some(c) = ws.convex.as_mut() {
+            c.last_shift = 0.0;
+        }
+
+        let mut nu = st
+            .penalty_init
+            .max(1.1 * inf_norm(&ws.lam).max(inf_norm(&ws.mu)));
+        let mut d_prev = if warm.is_some() { 0.0 } else { f64::INFINITY };
+        let mut qp_tol = st.qp_tol_loose;
+        let mut acceptable_count = 0usize;
+        let mut bfgs_fresh_retry = false;
+        let mut last_alpha;
+
+        self.log(format_args!(
+            "iter    objective    inf_pr   inf_du    ||d||     alpha     merit       nu   qp  qp_it  ws"
+        ));
+
+        loop {
+            // ---- time / iteration limits
+            let elapsed = t0.elapsed().as_secs_f64();
+            if elapsed >= st.max_time {
+                bail!(
+                    Status::MaxTime,
+                    format!("wall time {elapsed:.3e} s reached max_time")
+                );
+            }
+            if iter >= st.max_iter {
+                bail!(Status::MaxIterations, format!("{iter} iterations"));
+            }
+
+            // ---- Hessian for this QP
+            let mut shift = 0.0;
+            if st.hessian == HessianMode::Exact {
+                // the callback takes multipliers of the unscaled constraints: lambda_i s_i
+                for i in 0..m_eq {
+                    ws.jd_e[i] = ws.lam[i] * ws.se[i];
+                }
+                for i in 0..m_ineq {
+                    ws.jd_i[i] = ws.mu[i] * ws.si[i];
+                }
+                let t = Instant::now();
+                let r = problem.hessian_values(&ws.x, ws.sf, &ws.jd_e, &ws.jd_i, &mut ws.hvals);
+                stats.t_eval += t.elapsed().as_secs_f64();
+                stats.evals.hessian += 1;
+                tryeval!(r.map_err(abort_msg));
+                let conv = ws.convex.as_mut().expect("convexifier in exact mode");
+                shift = conv.shift(&ws.hvals);
+                if !shift.is_finite() {
+                    // non-finite Hessian: fall back to a scaled identity step
+                    ws.hvals.fill(0.0);
+                    shift = 1.0;
+                }
+            }
+
+            // ---- working set
+            ws.working.clear();
+            if st.working_set && m_ineq > 0 {
+                for v in ws.row_norm1.iter_mut() {
+                    *v = 0.0;
+                }
+                for k in 0..ws.ji.len() {
+                    ws.row_norm1[ws.pat_ineq.rows()[k]] += ws.ji[k].abs();
+                }
+                let reach = st.working_set_factor * d_prev;
+                for i in 0..m_ineq {
+                    let keep = ws.mu[i] > 0.0
+                        || !reach.is_finite()
+                        || ws.ci[i] + reach * ws.row_norm1[i] + 1e-6 >= 0.0;
+                    if keep {
+                        ws.working.push(i);
+                    }
+                }
+            } else {
+                ws.working.extend(0..m_ineq);
+            }
+
+            // ---- QP solve (with working-set repair, elastic fallback, Hessian reset)
+            let mut elastic: Option<f64> = None;
+            let mut qp_status;
+            let mut repairs = 0;
+            let mut resets = 0;
+            loop {
+                let remaining = st.max_time - t0.elapsed().as_secs_f64();
+                let hess = if st.hessian == HessianMode::Exact {
+                    HessianRef::Sparse {
+                        values: &ws.hvals,
+                        shift,
+                    }
+                } else {
+                    HessianRef::Dense(&ws.bfgs.b)
+                };
+                let wset: &[usize] = if elastic.is_some() {
+                    &ws.all_ineq
+                } else {
+                    &ws.working
+                };
+                let inp = QpInputs {
+                    x: &ws.x,
+                    lb: &ws.lb,
+                    ub: &ws.ub,
+                    g: &ws.g,
+                    c_eq: &ws.ce,
+                    c_ineq: &ws.ci,
+                    jac_eq: &ws.je,
+                    jac_ineq: &ws.ji,
+                    hessian: hess,
+                    working_set: wset,
+                    elastic,
+                    tol: qp_tol,
+                    time_limit: remaining,
+                };
+                let t = Instant::now();
+                qp_status = ws.qp.solve(&inp);
+                stats.t_qp += t.elapsed().as_secs_f64();
+                stats.qp_solves += 1;
+                stats.qp_iters += ws.qp.iterations as usize;
+                match qp_status {
+                    QpStatus::Solved => {
+                        if elastic.is_some() || ws.working.len() == m_ineq {
+                            break;
+                        }
+                        // safeguard: omitted constraints violated by the linearization
+                        jac_mul(
+                            ws.pat_ineq.rows(),
+                            ws.pat_ineq.cols(),
+                            &ws.ji,
+                            &ws.qp.d,
+                            &mut ws.jd_i,
+                        );
+                        let before = ws.working.len();
+                        let mut added = false;
+                        let mut j = 0;
+                        for i in 0..m_ineq {
+                            let in_ws = j < before && ws.working[j] == i;
+                            if in_ws {
+                                j += 1;
+                                continue;
+                            }
+                            if ws.ci[i] + ws.jd_i[i] > -1e-9 {
+                                ws.working.push(i);
+                                added = true;
+                            }
+                        }
+                        if !added || repairs >= 5 {
+                            if added {
+                                // give up predicting: all constraints
+                                ws.working.clear();
+                                ws.working.extend(0..m_ineq);
+                                repairs += 1;
+                                continue;
+                            }
+                            break;
+                        }
+                        ws.working.sort_unstable();
+                        repairs += 1;
+                    }
+                    QpStatus::Infeasible => {
+                        if elastic.is_some() {
+                            // elastic QP is always feasible: numerical trouble
+                            qp_status = QpStatus::Failed;
+                        } else {
+                            elastic = Some(nu);
+                            continue;
+                        }
+                    }
+                    QpStatus::Failed => {}
+                }
+                if qp_status == QpStatus::Failed {
+                    if resets == 0 && elastic.is_none() {
+                        elastic = Some(nu);
+                        resets += 1;
+                        continue;
+                    }
+                    if resets <= 1 && st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0 {
+                        ws.bfgs.reset(1.0);
+                        resets += 2;
+                        elastic = None;
+                        continue;
+                    }
+                    if resets <= 1 && st.hessian == HessianMode::Exact {
+                        shift = shift.max(1e-4) * 100.0;
+                        resets += 2;
+                        elastic = None;
+                        continue;
+                    }
+                    bail!(
+                        Status::NumericalError,
+                        "the QP subproblem could not be solved".into()
+                    );
+                }
+                break;
+            }
+
+            // ---- multipliers from the QP
+            ws.d.copy_from_slice(&ws.qp.d);
+            ws.lam.copy_from_slice(&ws.qp.lambda);
+            ws.mu.copy_from_slice(&ws.qp.mu);
+            ws.zl.copy_from_slice(&ws.qp.z_lower);
+            ws.zu.copy_from_slice(&ws.qp.z_upper);
+            let dnorm = inf_norm(&ws.d);
+
+            // ---- convergence test at x with the QP multipliers
+            let kkt = ws.kkt(smax);
+            let err = kkt_max(&kkt);
+            let converged = kkt.stationarity <= st.tol
+                && kkt.feasibility <= st.tol_feasibility
+                && kkt.complementarity <= st.tol_complementarity;
+            if converged && elastic.is_none() {
+                self.log(format_args!(
+                    "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e}         -             -          -  {:>3} {:>5}",
+                    f / ws.sf,
+                    kkt.feasibility,
+                    kkt.stationarity,
+                    qp_tag(elastic),
+                    ws.qp.iterations,
+                ));
+                bail!(Status::Solved, String::new());
+            }
+            let acceptable = err <= st.acceptable_tol && elastic.is_none();
+            if acceptable {
+                acceptable_count += 1;
+                if acceptable_count >= st.acceptable_iter {
+                    bail!(
+                        Status::SolvedAcceptable,
+                        format!("acceptable tolerance met for {acceptable_count} iterations")
+                    );
+                }
+            } else {
+                acceptable_count = 0;
+            }
+            // tighten the QP as the KKT error decreases
+            let new_tol = (0.01 * err).clamp(st.qp_tol_tight, st.qp_tol_loose);
+            // ---- linearized violation and penalty update
+            jac_mul(
+                ws.pat_eq.rows(),
+                ws.pat_eq.cols(),
+                &ws.je,
+                &ws.d,
+                &mut ws.jd_e,
+            );
+            jac_mul(
+                ws.pat_ineq.rows(),
+                ws.pat_ineq.cols(),
+                &ws.ji,
+                &ws.d,
+                &mut ws.jd_i,
+            );
+            let theta = violation_l1(&ws.ce, &ws.ci);
+            let mut theta_lin = 0.0;
+            for i in 0..m_eq {
+                theta_lin += (ws.ce[i] + ws.jd_e[i]).abs();
+            }
+            for i in 0..m_ineq {
+                theta_lin += (ws.ci[i] + ws.jd_i[i]).max(0.0);
+            }
+            let gd: f64 = ws.g.iter().zip(&ws.d).map(|(a, b)| a * b).sum();
+            let dbd = quad_form(ws, st.hessian, shift);
+            let ymax = inf_norm(&ws.lam).max(inf_norm(&ws.mu));
+            if elastic.is_some() {
+                // the linearization is inconsistent: raise the penalty (steering the
+                // iterates towards feasibility) unless the step already removes most
+                // of the violation
+                if theta_lin > 0.1 * theta {
+                    nu = (10.0 * nu).min(st.penalty_max * 10.0);
+                }
+            } else {
+                let mut need = 1.1 * ymax;
+                let dec = theta - theta_lin;
+                if dec > 1e-12 * (1.0 + theta) {
+                    need = need.max((gd + 0.5 * dbd) / (0.9 * dec));
+                }
+                if need > nu {
+                    nu = need.max(1.5 * nu);
+                }
+            }
+
+            // ---- infeasibility detection
+            let xnorm = inf_norm(&ws.x);
+            if elastic.is_some() && kkt.feasibility > st.tol_feasibility {
+                let small_step = dnorm <= 1e-9 * (1.0 + xnorm);
+                if small_step || nu > st.penalty_max {
+                    // certificate: normalized stationarity of the ℓ1 violation
+                    let mut r = std::mem::take(&mut ws.gl_old);
+                    r.fill(0.0);
+                    jac_tmul_add(ws.pat_eq.rows(), ws.pat_eq.cols(), &ws.je, &ws.lam, &mut r);
+                    jac_tmul_add(
+                        ws.pat_ineq.rows(),
+                        ws.pat_ineq.cols(),
+                        &ws.ji,
+                        &ws.mu,
+                        &mut r,
+                    );
+                    for j in 0..n {
+                        r[j] += ws.zu[j] - ws.zl[j];
+                    }
+                    let ysc = ymax.max(inf_norm(&ws.zl)).max(inf_norm(&ws.zu)).max(1e-300);
+                    let infeas_cert = inf_norm(&r) / ysc;
+                    ws.gl_old = r;
+                    ws.f_scaled = f;
+                    ws.iterations_done = iter;
+                    return self.finish(
+                        ws,
+                        &mut stats,
+                        t0,
+                        Status::LocallyInfeasible,
+                        format!(
+                            "stationary point of the constraint violation (max {:.3e})",
+                            kkt.feasibility
+                        ),
+                        infeas_cert,
+                    );
+                }
+            }
+
+            // ---- line search on phi = f + nu * theta
+            let phi = f + nu * theta;
+            let dphi = gd + nu * (theta_lin - theta);
+            let dphi = if dphi < 0.0 {
+                dphi
+            } else {
+                -0.5 * dbd.max(1e-16)
+            };
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            let mut ft = f;
+            let mut phit = phi;
+            let mut tried_soc = false;
+            let mut use_soc = false;
+            while alpha >= st.min_step {
+                let dir: &[f64] = if use_soc { &ws.d_soc } else { &ws.d };
+                for j in 0..n {
+                    ws.xt[j] = ws.x[j] + alpha * dir[j];
+                }
+                clip(&mut ws.xt, &ws.lb, &ws.ub);
+                let fv = match stats.f(problem, &ws.xt) {
+                    Ok(v) => v * ws.sf,
+                    Err(m) => bail!(Status::UserAbort, m),
+                };
+                tryeval!(stats.c(problem, &ws.xt, &mut ws.cet, &mut ws.cit));
+                scale_vec(&mut ws.cet, &ws.se);
+                scale_vec(&mut ws.cit, &ws.si);
+                let finite = fv.is_finite() && all_finite(&ws.cet) && all_finite(&ws.cit);
+                let thetat = if finite {
+                    violation_l1(&ws.cet, &ws.cit)
+                } else {
+                    f64::INFINITY
+                };
+                phit = fv + nu * thetat;
+                // A predicted decrease at the rounding level of phi cannot be
+                // verified: accept such tiny steps (as IPOPT does) unless the
+                // violation grows.
+                let tiny = alpha == 1.0
+                    && !use_soc
+                    && -dphi <= 1e3 * f64::EPSILON * phi.abs().max(1.0)
+                    && thetat <= theta.max(st.tol_feasibility);
+                if finite && (tiny || phit <= phi + st.armijo * alpha * dphi) {
+                    // derivatives at the trial point; non-finite ones count as a failed trial
+                    tryeval!(stats.g(problem, &ws.xt, &mut ws.gt));
+                    tryeval!(stats.j(problem, &ws.xt, &mut ws.jet, &mut ws.jit));
+                    if all_finite(&ws.gt) && all_finite(&ws.jet) && all_finite(&ws.jit) {
+                        ft = fv;
+                        accepted = true;
+                        break;
+                    }
+                }
+                if use_soc {
+                    // second-order correction rejected: backtrack along d
+                    use_soc = false;
+                    alpha = st.backtrack;
+                    continue;
+                }
+                if alpha == 1.0
+                    && finite
+                    && !tried_soc
+                    && st.second_order_correction
+                    && elastic.is_none()
+                    && (m_eq + m_ineq) > 0
+                {
+                    tried_soc = true;
+                    // c_soc = c(x + d) - J d  (Nocedal & Wright, eq. 18.44)
+                    for i in 0..m_eq {
+                        ws.soc_e[i] = ws.cet[i] - ws.jd_e[i];
+                    }
+                    for i in 0..m_ineq {
+                        ws.soc_i[i] = ws.cit[i] - ws.jd_i[i];
+                    }
+                    let remaining = st.max_time - t0.elapsed().as_secs_f64();
+                    let hess = if st.hessian == HessianMode::Exact {
+                        HessianRef::Sparse {
+                            values: &ws.hvals,
+                            shift,
+                        }
+                    } else {
+                        HessianRef::Dense(&ws.bfgs.b)
+                    };
+                    let inp = QpInputs {
+                        x: &ws.x,
+                        lb: &ws.lb,
+                        ub: &ws.ub,
+                        g: &ws.g,
+                        c_eq: &ws.soc_e,
+                        c_ineq: &ws.soc_i,
+                        jac_eq: &ws.je,
+                        jac_ineq: &ws.ji,
+                        hessian: hess,
+                        working_set: &ws.working,
+                        elastic: None,
+                        tol: qp_tol,
+                        time_limit: remaining,
+                    };
+                    let t = Instant::now();
+                    let s = ws.qp.solve(&inp);
+                    stats.t_qp += t.elapsed().as_secs_f64();
+                    stats.qp_solves += 1;
+                    stats.qp_iters += ws.qp.iterations as usize;
+                    if s == QpStatus::Solved {
+                        ws.d_soc.copy_from_slice(&ws.qp.d);
+                        use_soc = true;
+                        continue;
+                    }
+                }
+                alpha *= st.backtrack;
+            }
+            qp_tol = new_tol;
+
+            if !accepted {
+                if st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0 && !bfgs_fresh_retry {
+                    ws.bfgs.reset(1.0);
+                    bfgs_fresh_retry = true;
+                    continue;
+                }
+                if err <= st.acceptable_tol && kkt.feasibility <= st.acceptable_tol {
+                    bail!(
+                        Status::SolvedAcceptable,
+                        "line search stalled at an acceptable point".into()
+                    );
+                }
+                if elastic.is_some() && kkt.feasibility > st.tol_feasibility {
+                    bail!(
+                        Status::LocallyInfeasible,
+                        "no progress on the constraint violation".into()
+                    );
+                }
+                bail!(
+                    Status::LineSearchFailed,
+                    format!("no acceptable step (merit {phi:.6e})")
+                );
+            }
+            bfgs_fresh_retry = false;
+            last_alpha = if use_soc { -1.0 } else { alpha };
+
+            // ---- accept: scale the new derivatives
+            for v in ws.gt.iter_mut() {
+                *v *= ws.sf;
+            }
+            scale_rows(ws.pat_eq.rows(), &mut ws.jet, &ws.se);
+            scale_rows(ws.pat_ineq.rows(), &mut ws.jit, &ws.si);
+            for j in 0..n {
+                ws.svec[j] = ws.xt[j] - ws.x[j];
+            }
+            if st.hessian == HessianMode::Bfgs {
+                let mut go = std::mem::take(&mut ws.gl_old);
+                let mut gn = std::mem::take(&mut ws.gl_new);
+                ws.grad_lagrangian(&ws.g, &ws.je, &ws.ji, &mut go);
+                ws.grad_lagrangian(&ws.gt, &ws.jet, &ws.jit, &mut gn);
+                for j in 0..n {
+                    gn[j] -= go[j];
+                }
+                ws.bfgs.update(&ws.svec, &gn);
+                ws.gl_old = go;
+                ws.gl_new = gn;
+            }
+            let step_norm = inf_norm(&ws.svec);
+            std::mem::swap(&mut ws.x, &mut ws.xt);
+            std::mem::swap(&mut ws.g, &mut ws.gt);
+            std::mem::swap(&mut ws.ce, &mut ws.cet);
+            std::mem::swap(&mut ws.ci, &mut ws.cit);
+            std::mem::swap(&mut ws.je, &mut ws.jet);
+            std::mem::swap(&mut ws.ji, &mut ws.jit);
+            f = ft;
+            d_prev = step_norm;
+            iter += 1;
+
+            let kkt_new = ws.kkt(smax);
+            self.log(format_args!(
+                "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e} {:>9} {:+.4e} {nu:.2e}  {:>3} {:>5} {:>3}",
+                f / ws.sf,
+                kkt_new.feasibility,
+                kkt_new.stationarity,
+                if last_alpha < 0.0 { "soc".to_string() } else { format!("{last_alpha:.2e}") },
+                phit,
+                qp_tag(elastic),
+                ws.qp.iterations,
+                ws.qp.working_set_len(),
+            ));
+            if kkt_new.stationarity <= st.tol
+                && kkt_new.feasibility <= st.tol_feasibility
+                && kkt_new.complementarity <= st.tol_complementarity
+            {
+                bail!(Status::Solved, String::new());
+            }
+            if f < -1e20 && kkt_new.feasibility <= st.tol_feasibility || inf_norm(&ws.x) > 1e20 {
+                bail!(
+                    Status::Diverging,
+                    format!("objective {:.3e}, |x| {:.3e}", f / ws.sf, inf_norm(&ws.x))
+                );
+            }
+            let _ = phit;
+        }
+    }
+
+    fn finish(
+        &mut self,
+        ws: &mut Workspace,
+        stats: &mut Stats,
+        t0: Instant,
+        status: Status,
+        message: String,
+        infeas_cert: f64,
+    ) -> SqpResult {
+        let Dims { m_eq, m_ineq, .. } = ws.dims;
+        let kkt = if ws.x.iter().all(|v| v.is_finite()) {
+            ws.kkt(self.settings.scaling_max_gradient)
+        } else {
+            KktResiduals::default()
+        };
+        let sf = ws.sf;
+        let lambda_eq = (0..m_eq).map(|i| ws.lam[i] * ws.se[i] / sf).collect();
+        let mu_ineq = (0..m_ineq).map(|i| ws.mu[i] * ws.si[i] / sf).collect();
+        let c_eq = (0..m_eq).map(|i| ws.ce[i] / ws.se[i]).collect();
+        let c_ineq = (0..m_ineq).map(|i| ws.ci[i] / ws.si[i]).collect();
+        let total = t0.elapsed().as_secs_f64();
+        let f = ws.f_scaled / sf;
+        SqpResult {
+            status,
+            message,
+            x: ws.x.clone(),
+            f,
+            lambda_eq,
+            mu_ineq,
+            z_lower: ws.zl.iter().map(|v| v / sf).collect(),
+            z_upper: ws.zu.iter().map(|v| v / sf).collect(),
+            c_eq,
+            c_ineq,
+            kkt,
+            infeasibility_stationarity: infeas_cert,
+            iterations: ws.iterations_done,
+            qp_solves: stats.qp_solves,
+            qp_iterations: stats.qp_iters,
+            evals: stats.evals,
+            timings: Timings {
+                total,
+                evaluation: stats.t_eval,
+                qp: stats.t_qp,
+                other: (total - stats.t_eval - stats.t_qp).max(0.0),
+            },
+        }
+    }
+}
+
+fn finish_invalid(ws: &Workspace, x0: &[f64], msg: String) -> SqpResult {
+    let _ = ws;
+    SqpResult {
+        status: Status::InvalidProblem,
+        message: msg,
+        x: x0.to_vec(),
+        f: f64::NAN,
+        infeasibility_stationarity: f64::NAN,
+        ..SqpResult::default()
+    }
+}
+
+fn mode_is_bfgs(st: &SqpSettings) -> bool {
+    st.hessian == HessianMode::Bfgs
+}
+
+fn qp_tag(elastic: Option<f64>) -> &'static str {
+    if elastic.is_some() { "el" } else { "ok" }
+}
+
+/// `dᵀ B d` of the QP Hessian.
+fn quad_form(ws: &mut Workspace, mode: HessianMode, shift: f64) -> f64 {
+    match mode {
+        HessianMode::Bfgs => {
+            let mut bd = std::mem::take(&mut ws.gl_old);
+            ws.bfgs.mul(&ws.d, &mut bd);
+            let v = bd.iter().zip(&ws.d).map(|(a, b)| a * b).sum();
+            ws.gl_old = bd;
+            v
+        }
+        HessianMode::Exact => {
+            let h = ws.pat_h.as_ref().expect("pattern in exact mode");
+            let mut v = 0.0;
+            for k in 0..ws.hvals.len() {
+                let (i, j) = (h.rows()[k], h.cols()[k]);
+                let t = ws.hvals[k] * ws.d[i] * ws.d[j];
+                v += if i == j { t } else { 2.0 * t };
+            }
+            v + shift * ws.d.iter().map(|a| a * a).sum::<f64>()
+        }
+    }
+}
