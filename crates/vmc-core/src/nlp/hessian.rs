@@ -8,12 +8,23 @@
 //! matrix is the identity, rescaled once by `yᵀy / sᵀy` (Shanno–Phua) before the
 //! first update, clamped to `[1e-4, 1e4]`.
 //!
-//! **Exact Hessian.** The QP must be convex for Clarabel, so `∇²L + delta I` is
-//! used with the smallest `delta` in the sequence `0, delta_0, 8 delta_0, ...`
-//! (starting from a third of the last successful shift, as IPOPT's inertia
-//! correction does) for which a sparse Cholesky factorization (faer, symbolic
-//! analysis done once) succeeds with pivots above `1e-10 max|diag|`. The pattern
-//! stays sparse; the shift only touches the diagonal.
+//! **Exact Hessian.** The QP must be convex for Clarabel. A shift `delta I` of an
+//! indefinite `∇²L` would make every step a damped one (linear convergence),
+//! because `∇²L` is typically indefinite even at a strict minimizer: only its
+//! reduction to the null space of the active constraint gradients is positive
+//! definite. So the first remedy is the augmented-Lagrangian term
+//! `½ rho ||c_A + J_A d||^2` (equalities and the inequalities with positive
+//! multipliers), i.e. `P = ∇²L + rho J_AᵀJ_A`, `q = ∇f + rho J_Aᵀc_A`: it vanishes
+//! wherever those linearized constraints hold, so it leaves the QP solution (the
+//! Newton step) unchanged, and by Finsler's lemma it makes `P` positive definite
+//! for `rho` large enough when the reduced Hessian is. `rho` is tried in
+//! `rho_last, 10 rho_last, ...` (five values, starting at 1). If that fails, the
+//! classical shift `∇²L + delta I` is used with the smallest `delta` in
+//! `delta_0, 8 delta_0, ...` (starting from a third of the last successful shift,
+//! as IPOPT's inertia correction does). "Positive definite" is tested by a
+//! sparse Cholesky factorization (faer, symbolic analysis done once) of
+//! `P - 1e-10 max(1, max|diag|) I`. The pattern stays sparse: that of
+//! `∇²L ∪ diag ∪ J_EᵀJ_E ∪ J_IᵀJ_I`.
 //!
 //! ## References
 //! - M. J. D. Powell, "A fast algorithm for nonlinearly constrained optimization
@@ -127,47 +138,79 @@ impl Bfgs {
     }
 }
 
-/// Convexification of a sparse exact Hessian by a diagonal shift.
+/// Convexification of a sparse exact Hessian (see the module docs).
+///
+/// Owns the upper-triangle CSC pattern of `H ∪ diag ∪ J_Eᵀ J_E ∪ J_Iᵀ J_I`, which is
+/// the QP's `P` block in exact mode.
 pub(crate) struct Convexifier {
     n: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
-    map: Vec<usize>,  // triplet k -> slot
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+    map: Vec<usize>,  // Hessian triplet k -> slot
     diag: Vec<usize>, // var -> diagonal slot
-    vals: Vec<f64>,
+    /// (is_ineq, row, triplet a, triplet b, slot, factor) of `Σ_r J_ra J_rb`
+    pairs: Vec<(bool, usize, usize, usize, usize, f64)>,
+    pub vals: Vec<f64>,
     symbolic: Option<SymbolicLlt<usize>>,
     pub last_shift: f64,
+    pub last_rho: f64,
+}
+
+fn rows_of(rows: &[usize], m: usize) -> Vec<Vec<usize>> {
+    let mut out = vec![Vec::new(); m];
+    for (k, &r) in rows.iter().enumerate() {
+        out[r].push(k);
+    }
+    out
 }
 
 impl Convexifier {
-    /// Upper-triangle CSC of the lower-triangle triplets `(rows, cols)` plus the diagonal.
-    pub fn new(n: usize, rows: &[usize], cols: &[usize]) -> Self {
-        let mut e: Vec<(usize, usize, usize)> = rows
-            .iter()
-            .zip(cols)
-            .enumerate()
-            .map(|(k, (&r, &c))| (r, c, k)) // transpose: (col = r, row = c)
-            .collect();
-        for j in 0..n {
-            e.push((j, j, usize::MAX));
+    /// `h` lower-triangle Hessian triplets, `je`/`ji` Jacobian triplets `(rows, cols)`.
+    pub fn new(
+        n: usize,
+        h: (&[usize], &[usize]),
+        je: (&[usize], &[usize], usize),
+        ji: (&[usize], &[usize], usize),
+    ) -> Self {
+        // entries (col, row, tag) of the upper triangle; tag: 0 = Hessian k, 1 = diag, 2 = pair p
+        let mut e: Vec<(usize, usize, u8, usize)> = Vec::new();
+        for (k, (&r, &c)) in h.0.iter().zip(h.1).enumerate() {
+            e.push((r, c, 0, k)); // transposed: column r, row c (c <= r)
         }
-        e.sort_unstable_by_key(|&(c, r, _)| (c, r));
+        for j in 0..n {
+            e.push((j, j, 1, j));
+        }
+        let mut pairs = Vec::new();
+        for (is_ineq, (rows, cols, m)) in [(false, je), (true, ji)] {
+            for (r, ks) in rows_of(rows, m).iter().enumerate() {
+                for (ia, &a) in ks.iter().enumerate() {
+                    for &b in &ks[ia..] {
+                        let (ca, cb) = (cols[a], cols[b]);
+                        let (lo, hi) = (ca.min(cb), ca.max(cb));
+                        let factor = if a != b && ca == cb { 2.0 } else { 1.0 };
+                        e.push((hi, lo, 2, pairs.len()));
+                        pairs.push((is_ineq, r, a, b, 0usize, factor));
+                    }
+                }
+            }
+        }
+        e.sort_unstable_by_key(|&(c, r, _, _)| (c, r));
         let mut col_ptr = vec![0usize; n + 1];
         let mut row_idx = Vec::with_capacity(e.len());
-        let mut map = vec![0usize; rows.len()];
+        let mut map = vec![0usize; h.0.len()];
         let mut diag = vec![0usize; n];
         let mut last = None;
-        for &(c, r, k) in &e {
+        for &(c, r, tag, k) in &e {
             if last != Some((c, r)) {
                 row_idx.push(r);
                 col_ptr[c + 1] += 1;
                 last = Some((c, r));
             }
             let slot = row_idx.len() - 1;
-            if k == usize::MAX {
-                diag[c] = slot;
-            } else {
-                map[k] = slot;
+            match tag {
+                0 => map[k] = slot,
+                1 => diag[k] = slot,
+                _ => pairs[k].4 = slot,
             }
         }
         for c in 0..n {
@@ -182,20 +225,54 @@ impl Convexifier {
             row_idx,
             map,
             diag,
+            pairs,
             vals: vec![0.0; nnz],
             symbolic,
             last_shift: 0.0,
+            last_rho: 0.0,
         }
     }
 
-    fn factor_ok(&mut self, values: &[f64], shift: f64, min_pivot: f64) -> bool {
+    /// `vals = H + rho J_Aᵀ J_A + shift I` (A: equalities and the marked inequalities).
+    fn assemble(
+        &mut self,
+        h: &[f64],
+        je: &[f64],
+        ji: &[f64],
+        active: &[bool],
+        rho: f64,
+        shift: f64,
+    ) {
         self.vals.fill(0.0);
         for (k, &slot) in self.map.iter().enumerate() {
-            self.vals[slot] += values[k];
+            self.vals[slot] += h[k];
         }
         for &slot in &self.diag {
-            self.vals[slot] += shift - min_pivot;
+            self.vals[slot] += shift;
         }
+        if rho > 0.0 {
+            for &(is_ineq, r, a, b, slot, factor) in &self.pairs {
+                let v = if is_ineq {
+                    if !active[r] {
+                        continue;
+                    }
+                    ji[a] * ji[b]
+                } else {
+                    je[a] * je[b]
+                };
+                self.vals[slot] += rho * factor * v;
+            }
+        }
+    }
+
+    /// Adds `v` to the diagonal of the current matrix.
+    pub fn add_diagonal(&mut self, v: f64) {
+        for &slot in &self.diag {
+            self.vals[slot] += v;
+        }
+    }
+
+    fn factor_ok(&self) -> bool {
         let Some(sym) = self.symbolic.as_ref() else {
             return false;
         };
@@ -210,23 +287,50 @@ impl Convexifier {
         Llt::try_new_with_symbolic(sym.clone(), mat, Side::Upper).is_ok()
     }
 
-    /// Smallest tried shift `delta` with `H + delta I` positive definite.
-    pub fn shift(&mut self, values: &[f64]) -> f64 {
-        if values.iter().any(|v| !v.is_finite()) {
-            return f64::NAN;
+    /// Finds `(rho, delta)` with `H + rho J_AᵀJ_A + delta I` positive definite and
+    /// leaves that matrix in `vals`. `allow_rho = false` forces the pure shift.
+    /// Returns `None` if the Hessian has non-finite entries or no shift works.
+    pub fn convexify(
+        &mut self,
+        h: &[f64],
+        je: &[f64],
+        ji: &[f64],
+        active: &[bool],
+        allow_rho: bool,
+    ) -> Option<(f64, f64)> {
+        if h.iter().any(|v| !v.is_finite()) {
+            return None;
         }
         let mut maxdiag = 0.0f64;
         for (k, &slot) in self.map.iter().enumerate() {
             if self.diag.binary_search(&slot).is_ok() {
-                maxdiag = maxdiag.max(values[k].abs());
+                maxdiag = maxdiag.max(h[k].abs());
             }
         }
+        // success of the Cholesky of (M - min_pivot I) implies lambda_min(M) > min_pivot
         let min_pivot = 1e-10 * maxdiag.max(1.0);
-        // Factor H + delta I - min_pivot I: success implies lambda_min(H + delta I) > min_pivot,
-        // so nearly singular curvature is shifted too.
-        if self.factor_ok(values, 0.0, min_pivot) {
+        self.assemble(h, je, ji, active, 0.0, -min_pivot);
+        if self.factor_ok() {
+            self.assemble(h, je, ji, active, 0.0, 0.0);
             self.last_shift = 0.0;
-            return 0.0;
+            return Some((0.0, 0.0));
+        }
+        let has_rows = allow_rho && (!je.is_empty() || active.iter().any(|&a| a));
+        if has_rows {
+            let mut rho = if self.last_rho > 0.0 {
+                self.last_rho
+            } else {
+                1.0
+            };
+            for _ in 0..5 {
+                self.assemble(h, je, ji, active, rho, -min_pivot);
+                if self.factor_ok() {
+                    self.assemble(h, je, ji, active, rho, 0.0);
+                    self.last_rho = rho;
+                    return Some((rho, 0.0));
+                }
+                rho *= 10.0;
+            }
         }
         let mut delta = if self.last_shift > 0.0 {
             (self.last_shift / 3.0).max(1e-8)
@@ -234,12 +338,14 @@ impl Convexifier {
             1e-4 * maxdiag.max(1.0)
         };
         for _ in 0..60 {
-            if self.factor_ok(values, delta, min_pivot) {
+            self.assemble(h, je, ji, active, 0.0, delta - min_pivot);
+            if self.factor_ok() {
+                self.assemble(h, je, ji, active, 0.0, delta);
                 self.last_shift = delta;
-                return delta;
+                return Some((0.0, delta));
             }
             delta *= 8.0;
         }
-        f64::NAN
+        None
     }
 }

@@ -29,8 +29,8 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, S
 pub(crate) enum HessianRef<'a> {
     /// Dense column-major `n x n` (only the upper triangle is read).
     Dense(&'a [f64]),
-    /// Values in the problem's lower-triangle triplet order plus a diagonal shift.
-    Sparse { values: &'a [f64], shift: f64 },
+    /// Values of the fixed upper-triangle CSC pattern given at construction.
+    Csc(&'a [f64]),
 }
 
 /// One QP's numbers (scaled problem).
@@ -77,8 +77,8 @@ pub(crate) struct QpWorkspace {
     je_cols: Vec<usize>,
     ji_rows: Vec<usize>,
     ji_cols: Vec<usize>,
-    /// Exact-Hessian upper-triangle pattern: `(row, col)` per triplet after transposition.
-    h_upper: Option<(Vec<usize>, Vec<usize>)>,
+    /// Exact-Hessian upper-triangle CSC pattern `(col_ptr, row_idx)` of the d-block.
+    h_csc: Option<(Vec<usize>, Vec<usize>)>,
     // current structure
     key_ws: Vec<usize>,
     key_elastic: bool,
@@ -90,8 +90,6 @@ pub(crate) struct QpWorkspace {
     a_src: Vec<(usize, Src)>, // (nz slot, source)
     p: CscMatrix<f64>,
     p_dense_src: Vec<(usize, usize)>, // dense: nz slot k -> (i, j)
-    p_sparse_map: Vec<usize>,         // sparse: triplet k -> nz slot
-    p_diag: Vec<usize>,               // sparse: diagonal slot of each variable
     q: Vec<f64>,
     b: Vec<f64>,
     cones: Vec<SupportedConeT<f64>>,
@@ -125,9 +123,9 @@ impl QpWorkspace {
         m_ineq: usize,
         jac_eq: (&[usize], &[usize]),
         jac_ineq: (&[usize], &[usize]),
-        hessian_lower: Option<(&[usize], &[usize])>,
+        hessian_csc: Option<(&[usize], &[usize])>,
     ) -> Self {
-        let h_upper = hessian_lower.map(|(r, c)| (c.to_vec(), r.to_vec()));
+        let h_csc = hessian_csc.map(|(c, r)| (c.to_vec(), r.to_vec()));
         Self {
             n,
             m_eq,
@@ -135,7 +133,7 @@ impl QpWorkspace {
             je_cols: jac_eq.1.to_vec(),
             ji_rows: jac_ineq.0.to_vec(),
             ji_cols: jac_ineq.1.to_vec(),
-            h_upper,
+            h_csc,
             key_ws: Vec::with_capacity(m_ineq),
             key_elastic: false,
             key_valid: false,
@@ -146,8 +144,6 @@ impl QpWorkspace {
             a_src: Vec::new(),
             p: empty_csc(n, n),
             p_dense_src: Vec::new(),
-            p_sparse_map: Vec::new(),
-            p_diag: Vec::new(),
             q: Vec::new(),
             b: Vec::new(),
             cones: Vec::new(),
@@ -279,7 +275,7 @@ impl QpWorkspace {
         p.colptr.resize(self.n_var + 1, 0);
         p.rowval.clear();
         p.nzval.clear();
-        match &self.h_upper {
+        match &self.h_csc {
             None => {
                 self.p_dense_src.clear();
                 for j in 0..n {
@@ -291,37 +287,10 @@ impl QpWorkspace {
                     p.colptr[j + 1] = p.rowval.len();
                 }
             }
-            Some((hr, hc)) => {
-                let e = &mut self.entries;
-                e.clear();
-                for (k, (&r, &c)) in hr.iter().zip(hc).enumerate() {
-                    e.push((c, r, Src::Eq(k)));
-                }
-                for j in 0..n {
-                    e.push((j, j, Src::Const(0.0)));
-                }
-                e.sort_unstable_by_key(|&(c, r, _)| (c, r));
-                self.p_sparse_map.clear();
-                self.p_sparse_map.resize(hr.len(), 0);
-                self.p_diag.clear();
-                self.p_diag.resize(n, 0);
-                let mut last: Option<(usize, usize)> = None;
-                for &(c, r, src) in e.iter() {
-                    if last != Some((c, r)) {
-                        p.rowval.push(r);
-                        p.nzval.push(0.0);
-                        p.colptr[c + 1] += 1;
-                        last = Some((c, r));
-                    }
-                    let slot = p.rowval.len() - 1;
-                    match src {
-                        Src::Eq(k) => self.p_sparse_map[k] = slot,
-                        _ => self.p_diag[c] = slot,
-                    }
-                }
-                for c in 0..n {
-                    p.colptr[c + 1] += p.colptr[c];
-                }
+            Some((cp, ri)) => {
+                p.rowval.extend_from_slice(ri);
+                p.nzval.resize(ri.len(), 0.0);
+                p.colptr[..=n].copy_from_slice(cp);
             }
         }
         for c in n..self.n_var {
@@ -366,16 +335,8 @@ impl QpWorkspace {
                     self.p.nzval[slot] = bm[j * n + i];
                 }
             }
-            HessianRef::Sparse { values, shift } => {
-                for v in self.p.nzval.iter_mut() {
-                    *v = 0.0;
-                }
-                for (k, &slot) in self.p_sparse_map.iter().enumerate() {
-                    self.p.nzval[slot] += values[k];
-                }
-                for &slot in &self.p_diag {
-                    self.p.nzval[slot] += shift;
-                }
+            HessianRef::Csc(values) => {
+                self.p.nzval[..values.len()].copy_from_slice(values);
             }
         }
         self.q[..n].copy_from_slice(inp.g);

@@ -93,6 +93,8 @@ struct Workspace {
     bfgs: Bfgs,
     hvals: Vec<f64>,
     convex: Option<Convexifier>,
+    active: Vec<bool>,
+    g_aug: Vec<f64>,
     qp: QpWorkspace,
     f_scaled: f64,
     iterations_done: usize,
@@ -220,7 +222,12 @@ impl Workspace {
         let Dims { n, m_eq, m_ineq } = dims;
         let (ne, ni) = (pat_eq.len(), pat_ineq.len());
         let convex = match (mode, &pat_h) {
-            (HessianMode::Exact, Some(h)) => Some(Convexifier::new(n, h.rows(), h.cols())),
+            (HessianMode::Exact, Some(h)) => Some(Convexifier::new(
+                n,
+                (h.rows(), h.cols()),
+                (pat_eq.rows(), pat_eq.cols(), m_eq),
+                (pat_ineq.rows(), pat_ineq.cols(), m_ineq),
+            )),
             _ => None,
         };
         let qp = QpWorkspace::new(
@@ -229,10 +236,9 @@ impl Workspace {
             m_ineq,
             (pat_eq.rows(), pat_eq.cols()),
             (pat_ineq.rows(), pat_ineq.cols()),
-            match (mode, &pat_h) {
-                (HessianMode::Exact, Some(h)) => Some((h.rows(), h.cols())),
-                _ => None,
-            },
+            convex
+                .as_ref()
+                .map(|c| (c.col_ptr.as_slice(), c.row_idx.as_slice())),
         );
         let nh = pat_h.as_ref().map_or(0, |p| p.len());
         Self {
@@ -274,6 +280,8 @@ impl Workspace {
             bfgs: Bfgs::new(if mode == HessianMode::Bfgs { n } else { 0 }),
             hvals: vec![0.0; nh],
             convex,
+            active: vec![false; m_ineq],
+            g_aug: vec![0.0; n],
             qp,
             f_scaled: f64::NAN,
             iterations_done: 0,
@@ -642,7 +650,9 @@ impl SqpSolver {
         }
         if let Some(c) = ws.convex.as_mut() {
             c.last_shift = 0.0;
+            c.last_rho = 0.0;
         }
+        let mut allow_rho = true;
 
         let mut nu = st
             .penalty_init
@@ -672,6 +682,7 @@ impl SqpSolver {
 
             // ---- Hessian for this QP
             let mut shift = 0.0;
+            let mut rho_aug = 0.0;
             if st.hessian == HessianMode::Exact {
                 // the callback takes multipliers of the unscaled constraints: lambda_i s_i
                 for i in 0..m_eq {
@@ -686,12 +697,19 @@ impl SqpSolver {
                 stats.evals.hessian += 1;
                 tryeval!(r.map_err(abort_msg));
                 let conv = ws.convex.as_mut().expect("convexifier in exact mode");
-                shift = conv.shift(&ws.hvals);
-                if !shift.is_finite() {
-                    // non-finite Hessian: fall back to a scaled identity step
-                    ws.hvals.fill(0.0);
-                    shift = 1.0;
+                for i in 0..m_ineq {
+                    ws.active[i] = ws.mu[i] > 0.0;
                 }
+                let mut res = conv.convexify(&ws.hvals, &ws.je, &ws.ji, &ws.active, allow_rho);
+                if res.is_none() {
+                    // non-finite Hessian: fall back to a scaled identity
+                    ws.hvals.fill(0.0);
+                    res = conv.convexify(&ws.hvals, &ws.je, &ws.ji, &ws.active, false);
+                }
+                let (r_aug, delta) = res.unwrap_or((0.0, 1.0));
+                rho_aug = r_aug;
+                shift = delta;
+                augmented_gradient(ws, rho_aug, false);
             }
 
             // ---- working set
@@ -719,116 +737,150 @@ impl SqpSolver {
             // ---- QP solve (with working-set repair, elastic fallback, Hessian reset)
             let mut elastic: Option<f64> = None;
             let mut qp_status;
-            let mut repairs = 0;
-            let mut resets = 0;
+            let mut aug_passes = 0;
             loop {
-                let remaining = st.max_time - t0.elapsed().as_secs_f64();
-                let hess = if st.hessian == HessianMode::Exact {
-                    HessianRef::Sparse {
-                        values: &ws.hvals,
-                        shift,
-                    }
-                } else {
-                    HessianRef::Dense(&ws.bfgs.b)
-                };
-                let wset: &[usize] = if elastic.is_some() {
-                    &ws.all_ineq
-                } else {
-                    &ws.working
-                };
-                let inp = QpInputs {
-                    x: &ws.x,
-                    lb: &ws.lb,
-                    ub: &ws.ub,
-                    g: &ws.g,
-                    c_eq: &ws.ce,
-                    c_ineq: &ws.ci,
-                    jac_eq: &ws.je,
-                    jac_ineq: &ws.ji,
-                    hessian: hess,
-                    working_set: wset,
-                    elastic,
-                    tol: qp_tol,
-                    time_limit: remaining,
-                };
-                let t = Instant::now();
-                qp_status = ws.qp.solve(&inp);
-                stats.t_qp += t.elapsed().as_secs_f64();
-                stats.qp_solves += 1;
-                stats.qp_iters += ws.qp.iterations as usize;
-                match qp_status {
-                    QpStatus::Solved => {
-                        if elastic.is_some() || ws.working.len() == m_ineq {
-                            break;
+                let mut repairs = 0;
+                let mut resets = 0;
+                loop {
+                    let remaining = st.max_time - t0.elapsed().as_secs_f64();
+                    let (hess, gq) = match ws.convex.as_ref() {
+                        Some(c) => (HessianRef::Csc(&c.vals), &ws.g_aug),
+                        None => (HessianRef::Dense(&ws.bfgs.b), &ws.g),
+                    };
+                    let wset: &[usize] = if elastic.is_some() {
+                        &ws.all_ineq
+                    } else {
+                        &ws.working
+                    };
+                    let inp = QpInputs {
+                        x: &ws.x,
+                        lb: &ws.lb,
+                        ub: &ws.ub,
+                        g: gq,
+                        c_eq: &ws.ce,
+                        c_ineq: &ws.ci,
+                        jac_eq: &ws.je,
+                        jac_ineq: &ws.ji,
+                        hessian: hess,
+                        working_set: wset,
+                        elastic,
+                        tol: qp_tol,
+                        time_limit: remaining,
+                    };
+                    let t = Instant::now();
+                    qp_status = ws.qp.solve(&inp);
+                    stats.t_qp += t.elapsed().as_secs_f64();
+                    stats.qp_solves += 1;
+                    stats.qp_iters += ws.qp.iterations as usize;
+                    match qp_status {
+                        QpStatus::Solved => {
+                            if elastic.is_some() || ws.working.len() == m_ineq {
+                                break;
+                            }
+                            // safeguard: omitted constraints violated by the linearization
+                            jac_mul(
+                                ws.pat_ineq.rows(),
+                                ws.pat_ineq.cols(),
+                                &ws.ji,
+                                &ws.qp.d,
+                                &mut ws.jd_i,
+                            );
+                            let before = ws.working.len();
+                            let mut added = false;
+                            let mut j = 0;
+                            for i in 0..m_ineq {
+                                let in_ws = j < before && ws.working[j] == i;
+                                if in_ws {
+                                    j += 1;
+                                    continue;
+                                }
+                                if ws.ci[i] + ws.jd_i[i] > -1e-9 {
+                                    ws.working.push(i);
+                                    added = true;
+                                }
+                            }
+                            if !added || repairs >= 5 {
+                                if added {
+                                    // give up predicting: all constraints
+                                    ws.working.clear();
+                                    ws.working.extend(0..m_ineq);
+                                    repairs += 1;
+                                    continue;
+                                }
+                                break;
+                            }
+                            ws.working.sort_unstable();
+                            repairs += 1;
                         }
-                        // safeguard: omitted constraints violated by the linearization
-                        jac_mul(
-                            ws.pat_ineq.rows(),
-                            ws.pat_ineq.cols(),
-                            &ws.ji,
-                            &ws.qp.d,
-                            &mut ws.jd_i,
-                        );
-                        let before = ws.working.len();
-                        let mut added = false;
-                        let mut j = 0;
-                        for i in 0..m_ineq {
-                            let in_ws = j < before && ws.working[j] == i;
-                            if in_ws {
-                                j += 1;
+                        QpStatus::Infeasible => {
+                            if elastic.is_some() {
+                                // elastic QP is always feasible: numerical trouble
+                                qp_status = QpStatus::Failed;
+                            } else {
+                                elastic = Some(nu);
                                 continue;
                             }
-                            if ws.ci[i] + ws.jd_i[i] > -1e-9 {
-                                ws.working.push(i);
-                                added = true;
-                            }
                         }
-                        if !added || repairs >= 5 {
-                            if added {
-                                // give up predicting: all constraints
-                                ws.working.clear();
-                                ws.working.extend(0..m_ineq);
-                                repairs += 1;
-                                continue;
-                            }
-                            break;
-                        }
-                        ws.working.sort_unstable();
-                        repairs += 1;
+                        QpStatus::Failed => {}
                     }
-                    QpStatus::Infeasible => {
-                        if elastic.is_some() {
-                            // elastic QP is always feasible: numerical trouble
-                            qp_status = QpStatus::Failed;
-                        } else {
+                    if qp_status == QpStatus::Failed {
+                        if resets == 0 && elastic.is_none() {
                             elastic = Some(nu);
+                            resets += 1;
                             continue;
                         }
+                        if resets <= 1 && st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0 {
+                            ws.bfgs.reset(1.0);
+                            resets += 2;
+                            elastic = None;
+                            continue;
+                        }
+                        if resets <= 1 && st.hessian == HessianMode::Exact {
+                            let add = shift.max(1e-4) * 100.0;
+                            shift += add;
+                            if let Some(c) = ws.convex.as_mut() {
+                                c.add_diagonal(add);
+                            }
+                            resets += 2;
+                            elastic = None;
+                            continue;
+                        }
+                        bail!(
+                            Status::NumericalError,
+                            "the QP subproblem could not be solved".into()
+                        );
                     }
-                    QpStatus::Failed => {}
+                    break;
                 }
-                if qp_status == QpStatus::Failed {
-                    if resets == 0 && elastic.is_none() {
-                        elastic = Some(nu);
-                        resets += 1;
-                        continue;
-                    }
-                    if resets <= 1 && st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0 {
-                        ws.bfgs.reset(1.0);
-                        resets += 2;
-                        elastic = None;
-                        continue;
-                    }
-                    if resets <= 1 && st.hessian == HessianMode::Exact {
-                        shift = shift.max(1e-4) * 100.0;
-                        resets += 2;
-                        elastic = None;
-                        continue;
-                    }
-                    bail!(
-                        Status::NumericalError,
-                        "the QP subproblem could not be solved".into()
+
+                // the augmented term must vanish at the QP solution: drop inequalities
+                // that the step leaves inactive and solve again
+                if rho_aug > 0.0 && elastic.is_none() && aug_passes < 3 {
+                    jac_mul(
+                        ws.pat_ineq.rows(),
+                        ws.pat_ineq.cols(),
+                        &ws.ji,
+                        &ws.qp.d,
+                        &mut ws.jd_i,
                     );
+                    let mut changed = false;
+                    for i in 0..m_ineq {
+                        if ws.active[i] && ws.ci[i] + ws.jd_i[i] < -1e-8 {
+                            ws.active[i] = false;
+                            changed = true;
+                        }
+                    }
+                    if changed {
+                        aug_passes += 1;
+                        let conv = ws.convex.as_mut().expect("convexifier in exact mode");
+                        let (r_aug, delta) = conv
+                            .convexify(&ws.hvals, &ws.je, &ws.ji, &ws.active, allow_rho)
+                            .unwrap_or((0.0, 1.0));
+                        rho_aug = r_aug;
+                        shift = delta;
+                        augmented_gradient(ws, rho_aug, false);
+                        continue;
+                    }
                 }
                 break;
             }
@@ -898,6 +950,12 @@ impl SqpSolver {
             let gd: f64 = ws.g.iter().zip(&ws.d).map(|(a, b)| a * b).sum();
             let dbd = quad_form(ws, st.hessian, shift);
             let ymax = inf_norm(&ws.lam).max(inf_norm(&ws.mu));
+            if rho_aug > 0.0 && gd + nu.max(1.1 * ymax) * (theta_lin - theta) >= 0.0 {
+                // the augmented exact-Hessian step is no descent direction for the
+                // merit function: redo the iteration with the pure diagonal shift
+                allow_rho = false;
+                continue;
+            }
             if elastic.is_some() {
                 // the linearization is inconsistent: raise the penalty (steering the
                 // iterates towards feasibility) unless the step already removes most
@@ -1027,19 +1085,18 @@ impl SqpSolver {
                         ws.soc_i[i] = ws.cit[i] - ws.jd_i[i];
                     }
                     let remaining = st.max_time - t0.elapsed().as_secs_f64();
-                    let hess = if st.hessian == HessianMode::Exact {
-                        HessianRef::Sparse {
-                            values: &ws.hvals,
-                            shift,
-                        }
-                    } else {
-                        HessianRef::Dense(&ws.bfgs.b)
+                    if rho_aug > 0.0 {
+                        augmented_gradient(ws, rho_aug, true);
+                    }
+                    let (hess, gq) = match ws.convex.as_ref() {
+                        Some(c) => (HessianRef::Csc(&c.vals), &ws.g_aug),
+                        None => (HessianRef::Dense(&ws.bfgs.b), &ws.g),
                     };
                     let inp = QpInputs {
                         x: &ws.x,
                         lb: &ws.lb,
                         ub: &ws.ub,
-                        g: &ws.g,
+                        g: gq,
                         c_eq: &ws.soc_e,
                         c_ineq: &ws.soc_i,
                         jac_eq: &ws.je,
@@ -1089,6 +1146,7 @@ impl SqpSolver {
                 );
             }
             bfgs_fresh_retry = false;
+            allow_rho = true;
             last_alpha = if use_soc { -1.0 } else { alpha };
 
             // ---- accept: scale the new derivatives
@@ -1239,6 +1297,30 @@ fn quad_form(ws: &mut Workspace, mode: HessianMode, shift: f64) -> f64 {
                 v += if i == j { t } else { 2.0 * t };
             }
             v + shift * ws.d.iter().map(|a| a * a).sum::<f64>()
+        }
+    }
+}
+
+/// `g_aug = g + rho (J_Eᵀ c_E + J_Iᵀ (c_I on active rows))`, with the SOC
+/// constants when `soc` is set (the QP's augmented-Lagrangian term).
+fn augmented_gradient(ws: &mut Workspace, rho: f64, soc: bool) {
+    ws.g_aug.copy_from_slice(&ws.g);
+    if rho == 0.0 {
+        return;
+    }
+    let (ce, ci) = if soc {
+        (&ws.soc_e, &ws.soc_i)
+    } else {
+        (&ws.ce, &ws.ci)
+    };
+    let (pe, pi) = (&ws.pat_eq, &ws.pat_ineq);
+    for k in 0..ws.je.len() {
+        ws.g_aug[pe.cols()[k]] += rho * ws.je[k] * ce[pe.rows()[k]];
+    }
+    for k in 0..ws.ji.len() {
+        let r = pi.rows()[k];
+        if ws.active[r] {
+            ws.g_aug[pi.cols()[k]] += rho * ws.ji[k] * ci[r];
         }
     }
 }

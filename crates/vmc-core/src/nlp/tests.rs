@@ -47,12 +47,18 @@ fn hock_schittkowski_exact() {
 
 #[test]
 #[ignore]
-fn debug_hs071() {
-    let mut p = hock_schittkowski::all().remove(8);
+fn debug_hs() {
+    let idx: usize = std::env::var("HS").map_or(8, |v| v.parse().unwrap());
+    let mode = if std::env::var("EXACT").is_ok() {
+        HessianMode::Exact
+    } else {
+        HessianMode::Bfgs
+    };
+    let mut p = hock_schittkowski::all().remove(idx);
     let info = p.hs_info();
     let mut solver = SqpSolver::new(SqpSettings {
         verbose: true,
-        ..settings(HessianMode::Bfgs)
+        ..settings(mode)
     });
     let r = solver.solve(p.as_mut(), &info.x0);
     eprintln!("{r:?}");
