@@ -82,6 +82,10 @@
 //! - P. J. Goulart, Y. Chen, "Clarabel: An interior-point solver for conic
 //!   programs with quadratic objectives", arXiv:2405.12762 (2024).
 
+// Dense numerical kernels index several arrays with one loop variable, and
+// `!(a > b)` is the deliberate NaN-rejecting comparison.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 mod hessian;
 pub mod hock_schittkowski;
 mod lp;

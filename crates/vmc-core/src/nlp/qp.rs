@@ -410,20 +410,14 @@ impl QpWorkspace {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 return QpStatus::Infeasible;
             }
+            // Accept a nearly converged iterate; the SQP checks descent itself.
             SolverStatus::MaxIterations
             | SolverStatus::MaxTime
             | SolverStatus::InsufficientProgress
-            | SolverStatus::NumericalError => {
-                // Accept a nearly converged iterate; the SQP checks descent itself.
-                if sol.x.iter().all(|v| v.is_finite())
-                    && sol.r_prim.is_finite()
-                    && sol.r_prim < 1e-5
-                    && sol.r_dual < 1e-4
-                {
-                    QpStatus::Solved
-                } else {
-                    return QpStatus::Failed;
-                }
+            | SolverStatus::NumericalError
+                if sol.r_prim.is_finite() && sol.r_prim < 1e-5 && sol.r_dual < 1e-4 =>
+            {
+                QpStatus::Solved
             }
             _ => return QpStatus::Failed,
         };

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// How a solve ended. Every status comes with the best iterate in [`SqpResult`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[non_exhaustive]
 pub enum Status {
     /// Scaled KKT conditions met to `tol`, `tol_feasibility`, `tol_complementarity`.
@@ -25,6 +25,7 @@ pub enum Status {
     /// `|x|` exceeded `1e20`: the problem is probably unbounded.
     Diverging,
     /// The problem is malformed (see [`SqpResult::message`]); no iteration ran.
+    #[default]
     InvalidProblem,
     /// A callback returned [`super::EvalError::Abort`].
     UserAbort,
@@ -122,10 +123,4 @@ pub struct SqpResult {
     pub evals: EvalCounts,
     /// Wall-time breakdown.
     pub timings: Timings,
-}
-
-impl Default for Status {
-    fn default() -> Self {
-        Status::InvalidProblem
-    }
 }

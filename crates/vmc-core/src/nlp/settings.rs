@@ -41,7 +41,8 @@ pub struct SqpSettings {
     /// Maximum number of SQP iterations. Default `200`.
     pub max_iter: usize,
     /// Maximum wall time in seconds (checked between iterations and passed to
-    /// every QP). Default `f64::INFINITY`.
+    /// every QP). Default `f64::INFINITY` (serialized as `null`).
+    #[serde(with = "inf_as_null")]
     pub max_time: f64,
     /// Stationarity tolerance `||∇L||_inf / s_d` (scaled). Default `1e-8`.
     pub tol: f64,
@@ -261,5 +262,22 @@ impl SqpSettingsBuilder {
     pub fn build(self) -> Result<SqpSettings, SettingsError> {
         self.0.validate()?;
         Ok(self.0)
+    }
+}
+
+/// JSON has no infinity: `+inf` is written as `null` and read back.
+mod inf_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_some(v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
     }
 }

@@ -774,6 +774,12 @@ impl SqpSolver {
                     stats.qp_iters += ws.qp.iterations as usize;
                     match qp_status {
                         QpStatus::Solved => {
+                            if elastic.is_none() && qp_inconsistent(ws) {
+                                // an "optimal" QP whose step misses its own constraints, or
+                                // with exploding multipliers, is an infeasible QP in disguise
+                                elastic = Some(nu);
+                                continue;
+                            }
                             if elastic.is_some() || ws.working.len() == m_ineq {
                                 break;
                             }
@@ -961,7 +967,7 @@ impl SqpSolver {
                 // iterates towards feasibility) unless the step already removes most
                 // of the violation
                 if theta_lin > 0.1 * theta {
-                    nu = (10.0 * nu).min(st.penalty_max * 10.0);
+                    nu = (10.0 * nu).min(st.penalty_max);
                 }
             } else {
                 let mut need = 1.1 * ymax;
@@ -977,25 +983,27 @@ impl SqpSolver {
             // ---- infeasibility detection
             let xnorm = inf_norm(&ws.x);
             if elastic.is_some() && kkt.feasibility > st.tol_feasibility {
+                // certificate: stationarity of the l1 violation with the elastic
+                // multipliers normalized to ||y||_inf = 1 (those of violated
+                // constraints sit at the penalty, the largest value)
+                let mut r = std::mem::take(&mut ws.gl_old);
+                r.fill(0.0);
+                jac_tmul_add(ws.pat_eq.rows(), ws.pat_eq.cols(), &ws.je, &ws.lam, &mut r);
+                jac_tmul_add(
+                    ws.pat_ineq.rows(),
+                    ws.pat_ineq.cols(),
+                    &ws.ji,
+                    &ws.mu,
+                    &mut r,
+                );
+                for j in 0..n {
+                    r[j] += ws.zu[j] - ws.zl[j];
+                }
+                let ysc = ymax.max(inf_norm(&ws.zl)).max(inf_norm(&ws.zu)).max(1e-300);
+                let infeas_cert = inf_norm(&r) / ysc;
+                ws.gl_old = r;
                 let small_step = dnorm <= 1e-9 * (1.0 + xnorm);
-                if small_step || nu > st.penalty_max {
-                    // certificate: normalized stationarity of the ℓ1 violation
-                    let mut r = std::mem::take(&mut ws.gl_old);
-                    r.fill(0.0);
-                    jac_tmul_add(ws.pat_eq.rows(), ws.pat_eq.cols(), &ws.je, &ws.lam, &mut r);
-                    jac_tmul_add(
-                        ws.pat_ineq.rows(),
-                        ws.pat_ineq.cols(),
-                        &ws.ji,
-                        &ws.mu,
-                        &mut r,
-                    );
-                    for j in 0..n {
-                        r[j] += ws.zu[j] - ws.zl[j];
-                    }
-                    let ysc = ymax.max(inf_norm(&ws.zl)).max(inf_norm(&ws.zu)).max(1e-300);
-                    let infeas_cert = inf_norm(&r) / ysc;
-                    ws.gl_old = r;
+                if small_step || (nu >= st.penalty_max && infeas_cert <= st.tol) {
                     ws.f_scaled = f;
                     ws.iterations_done = iter;
                     return self.finish(
@@ -1323,4 +1331,36 @@ fn augmented_gradient(ws: &mut Workspace, rho: f64, soc: bool) {
             ws.g_aug[pi.cols()[k]] += rho * ws.ji[k] * ci[r];
         }
     }
+}
+
+/// `true` if the QP solution violates its linearized constraints (working set)
+/// or has multipliers far beyond the (scaled) gradient size.
+fn qp_inconsistent(ws: &mut Workspace) -> bool {
+    let qp = &ws.qp;
+    let scale = 1.0 + inf_norm(&ws.g);
+    let ymax = inf_norm(&qp.lambda)
+        .max(inf_norm(&qp.mu))
+        .max(inf_norm(&qp.z_lower))
+        .max(inf_norm(&qp.z_upper));
+    if !(ymax <= 1e5 * scale) {
+        return true;
+    }
+    jac_mul(
+        ws.pat_eq.rows(),
+        ws.pat_eq.cols(),
+        &ws.je,
+        &qp.d,
+        &mut ws.jd_e,
+    );
+    jac_mul(
+        ws.pat_ineq.rows(),
+        ws.pat_ineq.cols(),
+        &ws.ji,
+        &qp.d,
+        &mut ws.jd_i,
+    );
+    let tol = 1e-6 * (1.0 + inf_norm(&ws.ce).max(inf_norm(&ws.ci)));
+    let bad_eq = (0..ws.ce.len()).any(|i| (ws.ce[i] + ws.jd_e[i]).abs() > tol);
+    let bad_in = ws.working.iter().any(|&i| ws.ci[i] + ws.jd_i[i] > tol);
+    bad_eq || bad_in
 }

@@ -63,3 +63,619 @@ fn debug_hs() {
     let r = solver.solve(p.as_mut(), &info.x0);
     eprintln!("{r:?}");
 }
+
+/// Unscaled KKT residual `||∇f + J_Eᵀλ + J_Iᵀμ - z_L + z_U||_inf` from the problem itself.
+fn kkt_unscaled(p: &mut dyn NlpProblem, r: &SqpResult) -> f64 {
+    let d = p.dims();
+    let mut g = vec![0.0; d.n];
+    p.gradient(&r.x, &mut g).unwrap();
+    let (pe, pi) = p.jacobian_pattern();
+    let mut je = vec![0.0; pe.len()];
+    let mut ji = vec![0.0; pi.len()];
+    p.jacobian_values(&r.x, &mut je, &mut ji).unwrap();
+    for k in 0..pe.len() {
+        g[pe.cols()[k]] += je[k] * r.lambda_eq[pe.rows()[k]];
+    }
+    for k in 0..pi.len() {
+        g[pi.cols()[k]] += ji[k] * r.mu_ineq[pi.rows()[k]];
+    }
+    for j in 0..d.n {
+        g[j] += r.z_upper[j] - r.z_lower[j];
+    }
+    g.iter().fold(0.0, |a: f64, b| a.max(b.abs()))
+}
+
+#[test]
+fn multipliers_satisfy_kkt_with_documented_signs() {
+    for mode in [HessianMode::Bfgs, HessianMode::Exact] {
+        for mut p in hock_schittkowski::all() {
+            let info = p.hs_info();
+            let r = SqpSolver::new(settings(mode)).solve(p.as_mut(), &info.x0);
+            assert_eq!(r.status, Status::Solved, "{}", info.name);
+            assert!(r.mu_ineq.iter().all(|&m| m >= 0.0));
+            assert!(r.z_lower.iter().chain(&r.z_upper).all(|&z| z >= 0.0));
+            let res = kkt_unscaled(p.as_mut(), &r);
+            assert!(res < 1e-6, "{} {mode:?}: KKT residual {res:e}", info.name);
+        }
+    }
+    // HS071: the product constraint x1x2x3x4 >= 25 is active with mu > 0 and
+    // x1 = 1 sits at its lower bound with z_L > 0.
+    let mut p = hock_schittkowski::Hs::<hock_schittkowski::Hs071, 4>::new();
+    let r = SqpSolver::default().solve(&mut p, &[1.0, 5.0, 5.0, 1.0]);
+    assert!(
+        r.mu_ineq[0] > 0.1 && r.z_lower[0] > 0.1 && r.z_upper[0] < 1e-8,
+        "{r:?}"
+    );
+}
+
+#[test]
+fn contradictory_constraints_are_locally_infeasible() {
+    // Two disjoint discs: ||x||^2 <= 1 and ||x - (3, 0)||^2 <= 1. The l1 violation
+    // is smooth between them and minimal at (1.5, 0).
+    for mode in [HessianMode::Bfgs, HessianMode::Exact] {
+        let mut p = DenseProblem::new(2, |x: &[f64]| Ok(x[0] + x[1] * x[1]))
+            .with_ineq(2, |x: &[f64], c: &mut [f64]| {
+                c[0] = x[0] * x[0] + x[1] * x[1] - 1.0;
+                c[1] = (x[0] - 3.0).powi(2) + x[1] * x[1] - 1.0;
+                Ok(())
+            })
+            .with_hessian(|_x, of, _le, li, h: &mut [f64]| {
+                h[0] = 2.0 * (li[0] + li[1]);
+                h[1] = 0.0;
+                h[2] = 2.0 * of + 2.0 * (li[0] + li[1]);
+                Ok(())
+            });
+        let r = SqpSolver::new(settings(mode)).solve(&mut p, &[0.5, 0.5]);
+        assert_eq!(r.status, Status::LocallyInfeasible, "{mode:?}: {r:?}");
+        assert!(r.infeasibility_stationarity < 1e-6, "{mode:?}: {r:?}");
+        assert!(
+            (r.x[0] - 1.5).abs() < 1e-4 && r.x[1].abs() < 1e-4,
+            "{:?}",
+            r.x
+        );
+    }
+}
+
+#[test]
+fn unbounded_objective_ends_without_hanging() {
+    let mut p = DenseProblem::new(2, |x: &[f64]| Ok(-x[0] - x[1])).with_eq(
+        1,
+        |x: &[f64], c: &mut [f64]| {
+            c[0] = x[0] - x[1];
+            Ok(())
+        },
+    );
+    let r = SqpSolver::new(SqpSettings::builder().max_time(2.0).build().unwrap())
+        .solve(&mut p, &[0.0, 0.0]);
+    assert!(
+        matches!(
+            r.status,
+            Status::Diverging | Status::MaxIterations | Status::MaxTime
+        ),
+        "{r:?}"
+    );
+    assert!(r.timings.total < 2.5);
+}
+
+#[test]
+fn nan_outside_the_domain_leads_to_backtracking() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let nans = AtomicUsize::new(0);
+    let f = |x: &[f64]| {
+        let v = (x[0] - 1.0).powi(2) + x[1] * x[1] - 0.1 * x[0].ln();
+        if v.is_nan() {
+            nans.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok(v)
+    };
+    let mut p = DenseProblem::new(2, f).with_gradient(|x: &[f64], g: &mut [f64]| {
+        g[0] = 2.0 * (x[0] - 1.0) - 0.1 / x[0];
+        g[1] = 2.0 * x[1];
+        Ok(())
+    });
+    let r = SqpSolver::default().solve(&mut p, &[5.0, 1.0]);
+    assert_eq!(r.status, Status::Solved, "{r:?}");
+    let x1 = (2.0 + 4.8f64.sqrt()) / 4.0;
+    assert!(
+        (r.x[0] - x1).abs() < 1e-6 && r.x[1].abs() < 1e-6,
+        "{:?}",
+        r.x
+    );
+    drop(p);
+    assert!(
+        nans.load(Ordering::Relaxed) > 0,
+        "the first step should leave the domain"
+    );
+}
+
+/// A problem whose Jacobian pattern is configurable (for the validation tests).
+struct Patterned {
+    eq: Pattern,
+    lb: f64,
+}
+
+impl NlpProblem for Patterned {
+    fn dims(&self) -> Dims {
+        Dims::new(2, 1, 0)
+    }
+    fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+        lb.fill(self.lb);
+        ub.fill(1.0);
+    }
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        Ok(x[0] * x[0] + x[1] * x[1])
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        g[0] = 2.0 * x[0];
+        g[1] = 2.0 * x[1];
+        Ok(())
+    }
+    fn constraints(&mut self, x: &[f64], c: &mut [f64], _: &mut [f64]) -> Result<(), EvalError> {
+        c[0] = x[0] + x[1] - 1.0;
+        Ok(())
+    }
+    fn jacobian_pattern(&self) -> (Pattern, Pattern) {
+        (self.eq.clone(), Pattern::empty())
+    }
+    fn jacobian_values(
+        &mut self,
+        _: &[f64],
+        je: &mut [f64],
+        _: &mut [f64],
+    ) -> Result<(), EvalError> {
+        // 0.5 + 0.5 on a duplicated entry sums to the true derivative 1
+        let v = 1.0 / (je.len() as f64 / 2.0);
+        je.fill(v);
+        Ok(())
+    }
+}
+
+#[test]
+fn malformed_problems_are_invalid_not_panics() {
+    let solve = |p: &mut Patterned, x0: &[f64]| SqpSolver::default().solve(p, x0);
+    let cases = [
+        (
+            Pattern::new(vec![1, 0], vec![0, 1]),
+            "jacobian_pattern (equalities)",
+        ),
+        (
+            Pattern::new(vec![0, 0], vec![0, 2]),
+            "jacobian_pattern (equalities)",
+        ),
+        (
+            Pattern::new(vec![0, 0, 0], vec![0, 1]),
+            "jacobian_pattern (equalities)",
+        ),
+    ];
+    for (pat, field) in cases {
+        let r = solve(&mut Patterned { eq: pat, lb: -1.0 }, &[0.0, 0.0]);
+        assert_eq!(r.status, Status::InvalidProblem);
+        assert!(r.message.contains(field), "{}", r.message);
+    }
+    let ok = Pattern::new(vec![0, 0], vec![0, 1]);
+    let r = solve(
+        &mut Patterned {
+            eq: ok.clone(),
+            lb: 2.0,
+        },
+        &[0.0, 0.0],
+    );
+    assert!(
+        r.status == Status::InvalidProblem && r.message.contains("bounds"),
+        "{}",
+        r.message
+    );
+    let r = solve(
+        &mut Patterned {
+            eq: ok.clone(),
+            lb: -1.0,
+        },
+        &[0.0],
+    );
+    assert!(
+        r.status == Status::InvalidProblem && r.message.contains("x0"),
+        "{}",
+        r.message
+    );
+    let r = solve(
+        &mut Patterned {
+            eq: ok.clone(),
+            lb: -1.0,
+        },
+        &[f64::NAN, 0.0],
+    );
+    assert!(
+        r.status == Status::InvalidProblem && r.message.contains("x0"),
+        "{}",
+        r.message
+    );
+    let r = SqpSolver::new(settings(HessianMode::Exact))
+        .solve(&mut Patterned { eq: ok, lb: -1.0 }, &[0.0, 0.0]);
+    assert!(
+        r.status == Status::InvalidProblem && r.message.contains("hessian_pattern"),
+        "{}",
+        r.message
+    );
+    // duplicated triplets are summed; x0 outside the bounds is clipped
+    let dup = Pattern::new(vec![0, 0, 0, 0], vec![0, 1, 0, 1]);
+    let r = solve(&mut Patterned { eq: dup, lb: -1.0 }, &[3.0, -7.0]);
+    assert_eq!(r.status, Status::Solved, "{r:?}");
+    assert!((r.x[0] - 0.5).abs() < 1e-7 && (r.x[1] - 0.5).abs() < 1e-7);
+}
+
+#[test]
+fn settings_are_validated_and_serializable() {
+    let e = SqpSettings::builder().tol(-1.0).build().unwrap_err();
+    assert!(e.to_string().contains("`tol`"), "{e}");
+    let e = SqpSettings::builder().backtrack(1.5).build().unwrap_err();
+    assert!(e.to_string().contains("backtrack"));
+    let s = SqpSettings::builder()
+        .max_iter(7)
+        .hessian(HessianMode::Exact)
+        .build()
+        .unwrap();
+    let json = serde_json::to_string(&s).unwrap();
+    let back: SqpSettings = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, s);
+    // invalid settings handed to the solver become a status
+    let mut p = hock_schittkowski::Hs::<hock_schittkowski::Hs028, 3>::new();
+    let bad = SqpSettings {
+        armijo: 2.0,
+        ..SqpSettings::default()
+    };
+    let r = SqpSolver::new(bad).solve(&mut p, &[-4.0, 1.0, 1.0]);
+    assert!(r.status == Status::InvalidProblem && r.message.contains("armijo"));
+}
+
+#[test]
+fn warm_start_from_a_solution_converges_at_once() {
+    for mode in [HessianMode::Bfgs, HessianMode::Exact] {
+        for mut p in hock_schittkowski::all() {
+            let info = p.hs_info();
+            let mut solver = SqpSolver::new(settings(mode));
+            let r = solver.solve(p.as_mut(), &info.x0);
+            let w = solver.solve_warm(p.as_mut(), WarmStart::from(&r));
+            assert_eq!(w.status, Status::Solved, "{} {mode:?}", info.name);
+            assert!(
+                w.iterations <= 2,
+                "{} {mode:?}: {} iterations",
+                info.name,
+                w.iterations
+            );
+            assert!((w.f - info.f_star).abs() <= 1e-6 * info.f_star.abs().max(1.0));
+        }
+    }
+}
+
+#[test]
+fn user_abort_stops_at_once_with_the_best_iterate() {
+    let mut calls = 0usize;
+    let mut p = DenseProblem::new(2, move |x: &[f64]| {
+        calls += 1;
+        if calls > 5 {
+            return Err(EvalError::Abort("stop requested".into()));
+        }
+        Ok((x[0] - 1.0).powi(4) + (x[0] - x[1]).powi(2))
+    })
+    .with_gradient(|x: &[f64], g: &mut [f64]| {
+        g[0] = 4.0 * (x[0] - 1.0).powi(3) + 2.0 * (x[0] - x[1]);
+        g[1] = -2.0 * (x[0] - x[1]);
+        Ok(())
+    });
+    let r = SqpSolver::default().solve(&mut p, &[-1.0, 2.0]);
+    assert_eq!(r.status, Status::UserAbort);
+    assert!(r.message.contains("stop requested"));
+    assert!(r.x.iter().all(|v| v.is_finite()) && r.f.is_finite());
+    assert!(r.evals.objective == 6, "{:?}", r.evals);
+}
+
+#[test]
+fn qp_reuse_and_working_set_do_not_change_the_solution() {
+    for (reuse, ws) in [(false, false), (true, false), (false, true), (true, true)] {
+        for mut p in hock_schittkowski::all() {
+            let info = p.hs_info();
+            let s = SqpSettings::builder()
+                .qp_reuse(reuse)
+                .working_set(ws)
+                .build()
+                .unwrap();
+            let r = SqpSolver::new(s).solve(p.as_mut(), &info.x0);
+            assert_eq!(
+                r.status,
+                Status::Solved,
+                "{} reuse={reuse} ws={ws}",
+                info.name
+            );
+            assert!((r.f - info.f_star).abs() <= 1e-6 * info.f_star.abs().max(1.0));
+        }
+    }
+}
+
+/// Minimum-energy double integrator, `x' = v, v' = u`, `x(0) = v(0) = 0`,
+/// `x(1) = 1, v(1) = 0`, `min Σ h u_k^2`, with the nonlinear path constraint
+/// `u_k^2 <= u_max^2` (active near both ends since the unconstrained optimum is
+/// `u = 6 - 12 t`). Trapezoidal position, Euler velocity; sparse Jacobian.
+struct DoubleIntegrator {
+    n_int: usize,
+    u_max: f64,
+}
+
+impl DoubleIntegrator {
+    fn ix(&self, k: usize) -> usize {
+        k
+    }
+    fn iv(&self, k: usize) -> usize {
+        self.n_int + 1 + k
+    }
+    fn iu(&self, k: usize) -> usize {
+        2 * (self.n_int + 1) + k
+    }
+    fn h(&self) -> f64 {
+        1.0 / self.n_int as f64
+    }
+}
+
+impl NlpProblem for DoubleIntegrator {
+    fn dims(&self) -> Dims {
+        Dims::new(3 * self.n_int + 2, 2 * self.n_int + 4, self.n_int)
+    }
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        Ok((0..self.n_int)
+            .map(|k| self.h() * x[self.iu(k)].powi(2))
+            .sum())
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        g.fill(0.0);
+        for k in 0..self.n_int {
+            g[self.iu(k)] = 2.0 * self.h() * x[self.iu(k)];
+        }
+        Ok(())
+    }
+    fn constraints(&mut self, x: &[f64], ce: &mut [f64], ci: &mut [f64]) -> Result<(), EvalError> {
+        let (n, h) = (self.n_int, self.h());
+        for k in 0..n {
+            ce[2 * k] =
+                x[self.ix(k + 1)] - x[self.ix(k)] - 0.5 * h * (x[self.iv(k)] + x[self.iv(k + 1)]);
+            ce[2 * k + 1] = x[self.iv(k + 1)] - x[self.iv(k)] - h * x[self.iu(k)];
+            ci[k] = x[self.iu(k)].powi(2) - self.u_max.powi(2);
+        }
+        ce[2 * n] = x[self.ix(0)];
+        ce[2 * n + 1] = x[self.iv(0)];
+        ce[2 * n + 2] = x[self.ix(n)] - 1.0;
+        ce[2 * n + 3] = x[self.iv(n)];
+        Ok(())
+    }
+    fn jacobian_pattern(&self) -> (Pattern, Pattern) {
+        let n = self.n_int;
+        let (mut r, mut c) = (Vec::new(), Vec::new());
+        for k in 0..n {
+            for j in [self.ix(k + 1), self.ix(k), self.iv(k), self.iv(k + 1)] {
+                r.push(2 * k);
+                c.push(j);
+            }
+            for j in [self.iv(k + 1), self.iv(k), self.iu(k)] {
+                r.push(2 * k + 1);
+                c.push(j);
+            }
+        }
+        for (i, j) in [self.ix(0), self.iv(0), self.ix(n), self.iv(n)]
+            .into_iter()
+            .enumerate()
+        {
+            r.push(2 * n + i);
+            c.push(j);
+        }
+        let eq = Pattern::new(r, c);
+        let ineq = Pattern::new((0..n).collect(), (0..n).map(|k| self.iu(k)).collect());
+        (eq, ineq)
+    }
+    fn jacobian_values(
+        &mut self,
+        x: &[f64],
+        je: &mut [f64],
+        ji: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let (n, h) = (self.n_int, self.h());
+        let mut t = 0;
+        for k in 0..n {
+            for v in [1.0, -1.0, -0.5 * h, -0.5 * h, 1.0, -1.0, -h] {
+                je[t] = v;
+                t += 1;
+            }
+            ji[k] = 2.0 * x[self.iu(k)];
+        }
+        je[t..t + 4].fill(1.0);
+        Ok(())
+    }
+    fn hessian_pattern(&self) -> Option<Pattern> {
+        let u: Vec<usize> = (0..self.n_int).map(|k| self.iu(k)).collect();
+        Some(Pattern::new(u.clone(), u))
+    }
+    fn hessian_values(
+        &mut self,
+        _x: &[f64],
+        obj_factor: f64,
+        _le: &[f64],
+        li: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        for k in 0..self.n_int {
+            out[k] = 2.0 * self.h() * obj_factor + 2.0 * li[k];
+        }
+        Ok(())
+    }
+}
+
+/// The same problem with `|u| <= u_max` as bounds, solved directly as one Clarabel QP.
+fn double_integrator_reference(p: &DoubleIntegrator) -> Vec<f64> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
+    let d = p.dims();
+    let (pe, _) = p.jacobian_pattern();
+    let mut q = DoubleIntegrator { ..*p };
+    let x0 = vec![0.0; d.n];
+    let mut je = vec![0.0; pe.len()];
+    let mut ji = vec![0.0; p.n_int];
+    q.jacobian_values(&x0, &mut je, &mut ji).unwrap();
+    let mut ce = vec![0.0; d.m_eq];
+    let mut ci = vec![0.0; d.m_ineq];
+    q.constraints(&x0, &mut ce, &mut ci).unwrap();
+    let mut e: Vec<(usize, usize, f64)> = (0..pe.len())
+        .map(|k| (pe.rows()[k], pe.cols()[k], je[k]))
+        .collect();
+    let mut b: Vec<f64> = ce.iter().map(|v| -v).collect();
+    for k in 0..p.n_int {
+        e.push((d.m_eq + 2 * k, p.iu(k), 1.0));
+        e.push((d.m_eq + 2 * k + 1, p.iu(k), -1.0));
+        b.push(p.u_max);
+        b.push(p.u_max);
+    }
+    let a = super::lp::csc_from_entries(d.m_eq + 2 * p.n_int, d.n, e);
+    let pm = super::lp::csc_from_entries(
+        d.n,
+        d.n,
+        (0..p.n_int)
+            .map(|k| (p.iu(k), p.iu(k), 2.0 * p.h()))
+            .collect(),
+    );
+    let cones = [
+        SupportedConeT::ZeroConeT(d.m_eq),
+        SupportedConeT::NonnegativeConeT(2 * p.n_int),
+    ];
+    let st = DefaultSettings {
+        verbose: false,
+        ..DefaultSettings::default()
+    };
+    let _ = CscMatrix::<f64>::zeros((0, 0));
+    let mut s = DefaultSolver::new(&pm, &vec![0.0; d.n], &a, &b, &cones, st).unwrap();
+    s.solve();
+    s.solution.x.clone()
+}
+
+#[test]
+fn sparse_optimal_control_problem_in_both_modes() {
+    let mut p = DoubleIntegrator {
+        n_int: 50,
+        u_max: 5.0,
+    };
+    let d = p.dims();
+    assert_eq!((d.n, d.m_eq, d.m_ineq), (152, 104, 50));
+    let reference = double_integrator_reference(&p);
+    // start: straight line in x, zero velocity and control
+    let mut x0 = vec![0.0; d.n];
+    for k in 0..=p.n_int {
+        x0[p.ix(k)] = k as f64 * p.h();
+    }
+    for mode in [HessianMode::Exact, HessianMode::Bfgs] {
+        let mut solver = SqpSolver::new(settings(mode));
+        let r = solver.solve(&mut p, &x0);
+        assert_eq!(r.status, Status::Solved, "{mode:?}: {}", r.message);
+        let err =
+            r.x.iter()
+                .zip(&reference)
+                .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+        assert!(
+            err < 1e-5,
+            "{mode:?}: max deviation {err:e} from the reference"
+        );
+        assert!(kkt_unscaled(&mut p, &r) < 1e-6);
+        assert!(
+            r.mu_ineq[0] > 1e-3 && r.mu_ineq[p.n_int / 2] < 1e-8,
+            "{:?}",
+            r.mu_ineq
+        );
+        eprintln!(
+            "double integrator {mode:?}: {} it, {} QPs, {:.2} ms (qp {:.2} ms)",
+            r.iterations,
+            r.qp_solves,
+            r.timings.total * 1e3,
+            r.timings.qp * 1e3
+        );
+    }
+}
+
+#[test]
+fn linprog_known_solutions() {
+    use nalgebra::DMatrix;
+    let none = DMatrix::<f64>::zeros(0, 2);
+    // max 3x + 2y s.t. x + y <= 4, x + 3y <= 6, x <= 3  ->  (3, 1), value 11
+    let a = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 3.0]);
+    let r = linprog(
+        &[-3.0, -2.0],
+        &none,
+        &[],
+        &a,
+        &[4.0, 6.0],
+        &[0.0, 0.0],
+        &[3.0, f64::INFINITY],
+    );
+    assert_eq!(r.status, LinprogStatus::Optimal);
+    assert!(
+        (r.x[0] - 3.0).abs() < 1e-7
+            && (r.x[1] - 1.0).abs() < 1e-7
+            && (r.objective + 11.0).abs() < 1e-7
+    );
+    assert!(r.y_in.iter().all(|&y| y >= 0.0));
+    // equality: min x + y s.t. x - y = 1, x, y >= 0 -> (1, 0)
+    let e = DMatrix::from_row_slice(1, 2, &[1.0, -1.0]);
+    let r = linprog(
+        &[1.0, 1.0],
+        &e,
+        &[1.0],
+        &none,
+        &[],
+        &[0.0, 0.0],
+        &[f64::INFINITY; 2],
+    );
+    assert_eq!(r.status, LinprogStatus::Optimal);
+    assert!((r.x[0] - 1.0).abs() < 1e-7 && r.x[1].abs() < 1e-7);
+    // infeasible and unbounded
+    let r = linprog(
+        &[1.0, 1.0],
+        &none,
+        &[],
+        &DMatrix::from_row_slice(1, 2, &[1.0, 1.0]),
+        &[-1.0],
+        &[0.0, 0.0],
+        &[f64::INFINITY; 2],
+    );
+    assert_eq!(r.status, LinprogStatus::Infeasible);
+    let r = linprog(
+        &[-1.0, 0.0],
+        &none,
+        &[],
+        &none,
+        &[],
+        &[0.0, 0.0],
+        &[f64::INFINITY; 2],
+    );
+    assert_eq!(r.status, LinprogStatus::Unbounded);
+    let r = linprog(&[1.0, 1.0], &none, &[], &none, &[], &[0.0], &[1.0, 1.0]);
+    assert_eq!(r.status, LinprogStatus::InvalidProblem);
+}
+
+#[test]
+fn nnls_known_solutions() {
+    use nalgebra::DMatrix;
+    // Lawson & Hanson style: unconstrained LS solution has a negative entry
+    let a = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 1.0, 1.0, 0.0, 1.0]);
+    let b = [2.0, 1.0, -1.0];
+    // LS solution is (5/3, -4/3); with x >= 0: x2 = 0, x1 = argmin (x-2)^2 + (x-1)^2 = 1.5
+    let r = nnls(&a, &b);
+    assert!(r.solved, "{}", r.message);
+    assert!(
+        (r.x[0] - 1.5).abs() < 1e-7 && r.x[1].abs() < 1e-7,
+        "{:?}",
+        r.x
+    );
+    assert!((r.residual_norm - (0.25f64 + 0.25 + 1.0).sqrt()).abs() < 1e-7);
+    // consistent system with positive solution is recovered exactly
+    let a = DMatrix::from_row_slice(3, 3, &[2.0, 1.0, 0.0, 1.0, 3.0, 1.0, 0.0, 1.0, 4.0]);
+    let x = [1.0, 2.0, 0.5];
+    let b: Vec<f64> = (0..3)
+        .map(|i| (0..3).map(|j| a[(i, j)] * x[j]).sum())
+        .collect();
+    let r = nnls(&a, &b);
+    assert!(r.solved && r.residual_norm < 1e-7);
+    assert!(!nnls(&a, &[1.0]).solved);
+}
