@@ -258,74 +258,19 @@ impl BSplineBasis {
         }
         let t = self.clamp(t)?;
         let span = self.span_of(t);
-        self.ders_basis_funs(span, t, order, out);
+        // Monomorphize the common degrees so their recursion tables are small
+        // (the tables are zeroed on every call).
+        let args = (self.degree, self.knots.as_slice(), span, t, order);
+        match self.degree {
+            0 => ders_basis_funs::<1>(args, out),
+            1 => ders_basis_funs::<2>(args, out),
+            2 => ders_basis_funs::<3>(args, out),
+            3 => ders_basis_funs::<4>(args, out),
+            4 => ders_basis_funs::<5>(args, out),
+            5 => ders_basis_funs::<6>(args, out),
+            _ => ders_basis_funs::<MAXP1>(args, out),
+        }
         Ok(span - self.degree)
-    }
-
-    /// *The NURBS Book* A2.3 (A2.2 for the values). In the triangular table
-    /// `ndu`, the upper part holds the basis functions of degrees 0..=d and
-    /// the lower part the knot differences; every divisor spans the nonempty
-    /// span [tau_s, tau_{s+1}], so the 0/0 cases of Eq. 5.4 never arise.
-    fn ders_basis_funs(&self, span: usize, t: f64, order: usize, out: &mut [f64]) {
-        let p = self.degree;
-        let u = &self.knots;
-        let w = p + 1;
-        let mut ndu = [[0.0; MAXP1]; MAXP1];
-        let mut left = [0.0; MAXP1];
-        let mut right = [0.0; MAXP1];
-        ndu[0][0] = 1.0;
-        for j in 1..=p {
-            left[j] = t - u[span + 1 - j];
-            right[j] = u[span + j] - t;
-            let mut saved = 0.0;
-            for r in 0..j {
-                ndu[j][r] = right[r + 1] + left[j - r];
-                let temp = ndu[r][j - 1] / ndu[j][r];
-                ndu[r][j] = saved + right[r + 1] * temp;
-                saved = left[j - r] * temp;
-            }
-            ndu[j][j] = saved;
-        }
-        for j in 0..=p {
-            out[j] = ndu[j][p];
-        }
-        let nd = order.min(p);
-        out[w * (nd + 1)..].fill(0.0);
-        // a[s] holds the coefficients of Eq. 5.5 unrolled to order k, in two
-        // alternating rows.
-        let mut a = [[0.0; MAXP1]; 2];
-        for r in 0..=p {
-            let (mut s1, mut s2) = (0, 1);
-            a[0][0] = 1.0;
-            for k in 1..=nd {
-                let mut d = 0.0;
-                let pk = p - k;
-                if r >= k {
-                    a[s2][0] = a[s1][0] / ndu[pk + 1][r - k];
-                    d = a[s2][0] * ndu[r - k][pk];
-                }
-                let j1 = if r + 1 >= k { 1 } else { k - r };
-                let j2 = if r <= pk + 1 { k - 1 } else { p - r };
-                for j in j1..=j2 {
-                    let idx = r + j - k;
-                    a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
-                    d += a[s2][j] * ndu[idx][pk];
-                }
-                if r <= pk {
-                    a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
-                    d += a[s2][k] * ndu[r][pk];
-                }
-                out[k * w + r] = d;
-                std::mem::swap(&mut s1, &mut s2);
-            }
-        }
-        let mut factor = p as f64;
-        for k in 1..=nd {
-            out[k * w..(k + 1) * w]
-                .iter_mut()
-                .for_each(|b| *b *= factor);
-            factor *= (p - k) as f64;
-        }
     }
 
     /// All `n_control` basis functions' `order`-th derivatives at `t`
@@ -413,13 +358,88 @@ impl BSplineBasis {
             return Ok(T::from(0.0));
         }
         let w = self.degree + 1;
-        let mut buf = [0.0; MAXP1 * MAXP1];
-        let buf = &mut buf[..(order + 1) * w];
+        let len = (order + 1) * w;
+        let mut small = [0.0; 3 * MAXP1];
+        let mut large;
+        let buf = if len <= small.len() {
+            &mut small[..len]
+        } else {
+            large = [0.0; MAXP1 * MAXP1];
+            &mut large[..len]
+        };
         let first = self.nonzero_derivatives(t, order, buf)?;
         Ok(control[first..first + w]
             .iter()
             .zip(&buf[order * w..])
             .fold(T::from(0.0), |acc, (p, &b)| acc + p.clone() * b))
+    }
+}
+
+/// *The NURBS Book* A2.3 (A2.2 for the values). In the triangular table
+/// `ndu`, the upper part holds the basis functions of degrees 0..=d and
+/// the lower part the knot differences; every divisor spans the nonempty
+/// span [tau_s, tau_{s+1}], so the 0/0 cases of Eq. 5.4 never arise.
+/// `W >= d + 1` sizes the stack tables.
+fn ders_basis_funs<const W: usize>(
+    (p, u, span, t, order): (usize, &[f64], usize, f64, usize),
+    out: &mut [f64],
+) {
+    let stride = p + 1;
+    let mut ndu = [[0.0; W]; W];
+    let mut left = [0.0; W];
+    let mut right = [0.0; W];
+    ndu[0][0] = 1.0;
+    for j in 1..=p {
+        left[j] = t - u[span + 1 - j];
+        right[j] = u[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            ndu[j][r] = right[r + 1] + left[j - r];
+            let temp = ndu[r][j - 1] / ndu[j][r];
+            ndu[r][j] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        ndu[j][j] = saved;
+    }
+    for j in 0..=p {
+        out[j] = ndu[j][p];
+    }
+    let nd = order.min(p);
+    out[stride * (nd + 1)..].fill(0.0);
+    // a[s] holds the coefficients of Eq. 5.5 unrolled to order k, in two
+    // alternating rows.
+    let mut a = [[0.0; W]; 2];
+    for r in 0..=p {
+        let (mut s1, mut s2) = (0, 1);
+        a[0][0] = 1.0;
+        for k in 1..=nd {
+            let mut d = 0.0;
+            let pk = p - k;
+            if r >= k {
+                a[s2][0] = a[s1][0] / ndu[pk + 1][r - k];
+                d = a[s2][0] * ndu[r - k][pk];
+            }
+            let j1 = if r + 1 >= k { 1 } else { k - r };
+            let j2 = if r <= pk + 1 { k - 1 } else { p - r };
+            for j in j1..=j2 {
+                let idx = r + j - k;
+                a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
+                d += a[s2][j] * ndu[idx][pk];
+            }
+            if r <= pk {
+                a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
+                d += a[s2][k] * ndu[r][pk];
+            }
+            out[k * stride + r] = d;
+            std::mem::swap(&mut s1, &mut s2);
+        }
+    }
+    let mut factor = p as f64;
+    for k in 1..=nd {
+        out[k * stride..(k + 1) * stride]
+            .iter_mut()
+            .for_each(|b| *b *= factor);
+        factor *= (p - k) as f64;
     }
 }
 

@@ -123,17 +123,23 @@ pub enum CollocationError {
     },
 }
 
-/// Legendre polynomials (P_n(x), P_{n-1}(x)) by the three-term recurrence
-/// (k + 1) P_{k+1} = (2k + 1) x P_k − k P_{k−1}; `n >= 1`.
-fn legendre_pair(n: usize, x: f64) -> (f64, f64) {
-    let (mut p_prev, mut p) = (1.0, x);
-    for k in 1..n {
-        let kf = k as f64;
-        let p_next = ((2.0 * kf + 1.0) * x * p - kf * p_prev) / (kf + 1.0);
-        p_prev = p;
-        p = p_next;
-    }
-    (p, p_prev)
+/// Coefficients (alpha_k, beta_k) = ((2k + 1)/(k + 1), k/(k + 1)), k = 1..n−1,
+/// of the three-term recurrence P_{k+1} = alpha_k x P_k − beta_k P_{k−1},
+/// precomputed so the Newton loop needs no divisions.
+fn legendre_recurrence(n: usize) -> Vec<(f64, f64)> {
+    (1..n)
+        .map(|k| {
+            let kf = k as f64;
+            ((2.0 * kf + 1.0) / (kf + 1.0), kf / (kf + 1.0))
+        })
+        .collect()
+}
+
+/// (P_n(x), P_{n−1}(x)) for n = coeffs.len() + 1.
+fn legendre_pair(coeffs: &[(f64, f64)], x: f64) -> (f64, f64) {
+    coeffs.iter().fold((x, 1.0), |(p, p_prev), &(alpha, beta)| {
+        (alpha * x * p - beta * p_prev, p)
+    })
 }
 
 fn check_interval(t0: f64, tf: f64) -> Result<(), CollocationError> {
@@ -187,6 +193,7 @@ impl Lgl {
         let nf = n as f64;
         let mut nodes = vec![0.0; n + 1];
         let mut legendre = vec![0.0; n + 1];
+        let coeffs = legendre_recurrence(n);
         let sign_n = if n.is_multiple_of(2) { 1.0 } else { -1.0 };
         // Only the left half is computed; the rest follows from the parity of
         // L_N so that the symmetries hold exactly rather than to round-off.
@@ -196,9 +203,9 @@ impl Lgl {
             } else if 2 * j == n {
                 0.0
             } else {
-                newton_lgl(n, -(std::f64::consts::PI * j as f64 / nf).cos())
+                newton_lgl(&coeffs, -(std::f64::consts::PI * j as f64 / nf).cos())
             };
-            let (p, _) = legendre_pair(n, x);
+            let (p, _) = legendre_pair(&coeffs, x);
             nodes[j] = x;
             nodes[n - j] = -x;
             legendre[j] = p;
@@ -315,12 +322,12 @@ impl Lgl {
 /// Newton's method on f(x) = (1 − x²) L'_N(x) = N (L_{N−1} − x L_N), with
 /// f'(x) = −N (N + 1) L_N from Legendre's equation, so each step only needs
 /// the recurrence: x ← x − (x L_N − L_{N−1}) / ((N + 1) L_N).
-fn newton_lgl(n: usize, mut x: f64) -> f64 {
-    let np1 = n as f64 + 1.0;
+fn newton_lgl(coeffs: &[(f64, f64)], mut x: f64) -> f64 {
+    let np1 = coeffs.len() as f64 + 2.0;
     // Quadratic convergence from the Chebyshev guess takes a handful of steps;
     // the cap only guards against a stall at round-off level.
     for _ in 0..100 {
-        let (p, p_prev) = legendre_pair(n, x);
+        let (p, p_prev) = legendre_pair(coeffs, x);
         let dx = (x * p - p_prev) / (np1 * p);
         x -= dx;
         if dx.abs() <= 1e-15 {
@@ -352,16 +359,6 @@ fn newton_lgl(n: usize, mut x: f64) -> f64 {
 pub struct Barycentric {
     nodes: Vec<f64>,
     lambda: Vec<f64>,
-}
-
-/// Scalars shared by all derivative orders at one evaluation point, anchored at
-/// the nearest node `i` with h = x − x_i: B = sum_{j≠i} c_j, c_j = lambda_j/(x − x_j),
-/// and g = 1 / (lambda_i + h B) (the barycentric denominator times h, inverted).
-struct Anchor {
-    i: usize,
-    h: f64,
-    b: f64,
-    g: f64,
 }
 
 impl Barycentric {
@@ -427,21 +424,25 @@ impl Barycentric {
         &self.lambda
     }
 
-    fn anchor(&self, x: f64) -> Anchor {
+    /// The node nearest to `x` and h = x − x_i. Every evaluation is anchored
+    /// there: with c_j = lambda_j/(x − x_j) and B = sum_{j≠i} c_j, the
+    /// barycentric denominator times h, lambda_i + h B, has no cancellation.
+    fn nearest(&self, x: f64) -> (usize, f64) {
         let i = self
             .nodes
             .iter()
             .enumerate()
             .min_by(|a, b| (x - a.1).abs().total_cmp(&(x - b.1).abs()))
             .map_or(0, |(i, _)| i);
-        let h = x - self.nodes[i];
-        let b: f64 = self.others(i, x).map(|(_, c, _)| c).sum();
-        Anchor {
-            i,
-            h,
-            b,
-            g: 1.0 / (self.lambda[i] + h * b),
-        }
+        (i, x - self.nodes[i])
+    }
+
+    /// sum_{j≠i} c_j (f_j − f_i) and B in one pass.
+    fn first_pass(&self, values: &[f64], i: usize, x: f64) -> (f64, f64) {
+        let fi = values[i];
+        self.others(i, x).fold((0.0, 0.0), |(s, b), (j, c, _)| {
+            (s + c * (values[j] - fi), b + c)
+        })
     }
 
     /// (j, c_j = lambda_j/(x − x_j), 1/(x − x_j)) for every node j but the anchor.
@@ -479,13 +480,9 @@ impl Barycentric {
     /// per node, [`CollocationError::NonFinitePoint`] if `x` is not finite.
     pub fn eval(&self, values: &[f64], x: f64) -> Result<f64, CollocationError> {
         self.check(values, x)?;
-        let a = self.anchor(x);
-        let fi = values[a.i];
-        let sum: f64 = self
-            .others(a.i, x)
-            .map(|(j, c, _)| c * (values[j] - fi))
-            .sum();
-        Ok(fi + a.h * sum * a.g)
+        let (i, h) = self.nearest(x);
+        let (sum, b) = self.first_pass(values, i, x);
+        Ok(values[i] + h * sum / (self.lambda[i] + h * b))
     }
 
     /// Value, first and second derivative at `x` of the interpolant through
@@ -500,16 +497,15 @@ impl Barycentric {
         x: f64,
     ) -> Result<(f64, f64, f64), CollocationError> {
         self.check(values, x)?;
-        let Anchor { i, h, g, .. } = self.anchor(x);
-        let fi = values[i];
+        let (i, h) = self.nearest(x);
         // Successive divided differences at the anchor: q_i = p[x, x_i],
         // r_i = p[x, x, x_i], s_i = p[x, x, x, x_i]; each is the barycentric
         // interpolant (times h, so no cancellation) of the previous level's
         // divided differences at the other nodes.
-        let q_i = g * self
-            .others(i, x)
-            .map(|(j, c, _)| c * (values[j] - fi))
-            .sum::<f64>();
+        let fi = values[i];
+        let (sum, b) = self.first_pass(values, i, x);
+        let g = 1.0 / (self.lambda[i] + h * b);
+        let q_i = g * sum;
         let p = fi + h * q_i;
         let q = |j: usize, delta: f64| (p - values[j]) * delta;
         let r_i = g * self
@@ -557,36 +553,36 @@ impl Barycentric {
     /// [value | first | second derivative], filled up to `order`.
     fn cardinal_row(&self, x: f64, order: usize, rows: &mut [f64]) {
         let n = self.nodes.len();
-        let Anchor { i, h, b, g } = self.anchor(x);
-        let (a, rest) = rows.split_at_mut(n);
-        let (p1, p2) = rest.split_at_mut(n);
+        let (i, h) = self.nearest(x);
+        let (b, c2, c3) = self
+            .others(i, x)
+            .fold((0.0, 0.0, 0.0), |(b, c2, c3), (_, c, d)| {
+                (b + c, c2 + c * d, c3 + c * d * d)
+            });
+        let g = 1.0 / (self.lambda[i] + h * b);
         // a: p; Q: q_i (stored in p1 first); R: r_i (in p2 first).
-        a.fill(0.0);
-        a[i] = self.lambda[i] * g;
+        let (a, rest) = rows.split_at_mut(n);
+        let (q, p2) = rest.split_at_mut(n);
+        a[i] = 0.0;
+        q[i] = -b * g;
         for (j, c, _) in self.others(i, x) {
             a[j] = h * c * g;
+            q[j] = c * g;
         }
+        // Divide rather than multiply by g so that a_i is exactly 1 at a node.
+        a[i] = self.lambda[i] / (self.lambda[i] + h * b);
         if order == 0 {
             return;
         }
-        let (c2, c3) = self.others(i, x).fold((0.0, 0.0), |(s2, s3), (_, c, d)| {
-            (s2 + c * d, s3 + c * d * d)
-        });
-        let q = &mut *p1;
-        q.fill(0.0);
-        q[i] = -b * g;
-        for (j, c, _) in self.others(i, x) {
-            q[j] = c * g;
-        }
         // R = g (C2 a − u − B Q) with u_j = c_j delta_j off the anchor.
-        let r = &mut *p2;
         for j in 0..n {
-            r[j] = g * (c2 * a[j] - b * q[j]);
+            p2[j] = g * (c2 * a[j] - b * q[j]);
         }
         for (j, c, d) in self.others(i, x) {
-            r[j] -= g * c * d;
+            p2[j] -= g * c * d;
         }
         // p' = q_i + h r_i, written over Q.
+        let p1 = q;
         for j in 0..n {
             p1[j] += h * p2[j];
         }
@@ -642,6 +638,19 @@ mod tests {
             z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
             ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
         }
+    }
+
+    /// (P_n(x), P_{n-1}(x)) by the textbook form of the recurrence, kept
+    /// separate from the one the constructor uses.
+    fn legendre_pair(n: usize, x: f64) -> (f64, f64) {
+        let (mut p_prev, mut p) = (1.0, x);
+        for k in 1..n {
+            let kf = k as f64;
+            let p_next = ((2.0 * kf + 1.0) * x * p - kf * p_prev) / (kf + 1.0);
+            p_prev = p;
+            p = p_next;
+        }
+        (p, p_prev)
     }
 
     fn config() -> Config {
