@@ -281,27 +281,25 @@ impl Lgl {
         Ok(&self.d * (2.0 / (tf - t0)))
     }
 
-    /// The physical node times t_j = t0 + (tf − t0)(tbar_j + 1)/2, ascending,
-    /// with t_0 = t0 and t_N = tf exactly.
+    /// The physical node times t_j = (t0 + tf)/2 + (tf − t0) tbar_j / 2,
+    /// ascending, with t_0 = t0 and t_N = tf exactly (and t_j = tbar_j
+    /// exactly on [−1, 1]).
     ///
     /// # Errors
     ///
-    /// [`CollocationError::InvalidInterval`] unless both times are finite and `t0 < tf`.
+    /// [`CollocationError::InvalidInterval`] unless both times are finite,
+    /// `t0 < tf`, and the interval is long enough relative to its magnitude
+    /// for the node times to be distinct in floating point.
     pub fn times(&self, t0: f64, tf: f64) -> Result<Vec<f64>, CollocationError> {
         check_interval(t0, tf)?;
-        let half = 0.5 * (tf - t0);
-        // Measure each half from its own endpoint so both ends are reproduced exactly.
-        Ok(self
-            .nodes
-            .iter()
-            .map(|&x| {
-                if x <= 0.0 {
-                    t0 + half * (x + 1.0)
-                } else {
-                    tf - half * (1.0 - x)
-                }
-            })
-            .collect())
+        let (mid, half) = (0.5 * t0 + 0.5 * tf, 0.5 * (tf - t0));
+        let mut t: Vec<f64> = self.nodes.iter().map(|&x| mid + half * x).collect();
+        t[0] = t0;
+        t[self.n] = tf;
+        if t.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(CollocationError::InvalidInterval { t0, tf });
+        }
+        Ok(t)
     }
 
     /// The barycentric interpolant through the node times on [t0, tf], with the
@@ -745,6 +743,15 @@ mod tests {
     #[test]
     fn interval_is_checked() {
         let lgl = Lgl::new(3).unwrap();
+        // Too short for distinct node times at this magnitude.
+        assert!(matches!(
+            lgl.times(1e16, 1e16 + 4.0),
+            Err(CollocationError::InvalidInterval { .. })
+        ));
+        assert!(matches!(
+            lgl.interpolator(1e16, 1e16 + 4.0),
+            Err(CollocationError::InvalidInterval { .. })
+        ));
         for (t0, tf) in [
             (1.0, 1.0),
             (2.0, 1.0),
@@ -874,9 +881,8 @@ mod tests {
     fn interpolation_is_exact_at_nodes_and_gives_d_there() {
         let lgl = Lgl::new(12).unwrap();
         let interp = lgl.interpolator(-1.0, 1.0).unwrap();
-        // The interpolator's nodes are the mapped times, equal to the LGL nodes
-        // only to round-off.
         let x = interp.nodes();
+        assert_eq!(x, lgl.nodes());
         let f: Vec<f64> = x.iter().map(|x| (3.0 * x).sin()).collect();
         for (j, &xj) in x.iter().enumerate() {
             assert_eq!(interp.eval(&f, xj).unwrap(), f[j]);
@@ -942,6 +948,39 @@ mod tests {
             assert_relative_eq!(p, e, epsilon = 1e-13);
             assert_relative_eq!(dp, de * 0.2, epsilon = 1e-12);
             assert_relative_eq!(ddp, dde * 0.04, epsilon = 1e-10);
+        }
+    }
+
+    #[test]
+    fn errors_decay_spectrally_for_a_smooth_function() {
+        // f = 1/(1 + 4 t^2) is analytic in a Bernstein ellipse of parameter
+        // rho = (1 + sqrt 5)/2, so interpolation and differentiation errors
+        // fall like rho^-N.
+        let f = |t: f64| 1.0 / (1.0 + 4.0 * t * t);
+        let df = |t: f64| -8.0 * t / (1.0 + 4.0 * t * t).powi(2);
+        let rho = 0.5 * (1.0 + 5.0_f64.sqrt());
+        let samples: Vec<f64> = (0..=200).map(|k| -1.0 + k as f64 / 100.0).collect();
+        let mut previous = f64::INFINITY;
+        for n in [8, 16, 32, 64] {
+            let lgl = Lgl::new(n).unwrap();
+            let interp = lgl.interpolator(-1.0, 1.0).unwrap();
+            let fv: Vec<f64> = lgl.nodes().iter().map(|&t| f(t)).collect();
+            let err = samples
+                .iter()
+                .map(|&t| (interp.eval(&fv, t).unwrap() - f(t)).abs())
+                .fold(0.0, f64::max);
+            let d_err = (lgl.differentiation_matrix() * nalgebra::DVector::from_column_slice(&fv))
+                .iter()
+                .zip(lgl.nodes())
+                .map(|(d, &t)| (d - df(t)).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 10.0 * rho.powi(-(n as i32)) + 1e-15, "N = {n}: {err}");
+            assert!(
+                d_err < 10.0 * (n * n) as f64 * rho.powi(-(n as i32)) + 1e-12,
+                "N = {n}: {d_err}"
+            );
+            assert!(err < previous);
+            previous = err;
         }
     }
 
