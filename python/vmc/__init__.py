@@ -7,6 +7,11 @@ Foundations:
 
 - :func:`lgl` — Legendre–Gauss–Lobatto nodes, weights and differentiation matrix.
 - :func:`bspline_basis`, :func:`bspline_knots` — clamped uniform B-spline bases.
+
+Optimization:
+
+- :func:`minimize` — the SQP solver (QP subproblems on Clarabel) with
+  ``scipy.optimize.minimize`` conventions, returning an :class:`OptimizeResult`.
 """
 
 from ._vmc import (
@@ -17,6 +22,7 @@ from ._vmc import (
     bspline_knots,
     lgl,
 )
+from .optimize import OptimizeResult, Status, minimize
 
 __all__ = [
     "InvalidInputError",
@@ -25,4 +31,7 @@ __all__ = [
     "bspline_basis",
     "bspline_knots",
     "lgl",
+    "minimize",
+    "OptimizeResult",
+    "Status",
 ]

@@ -1,6 +1,6 @@
 """Type stubs of the compiled extension (checked by mypy.stubtest)."""
 
-from typing import Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -13,6 +13,7 @@ __all__ = [
     "bspline_basis",
     "bspline_knots",
     "lgl",
+    "_minimize",
 ]
 
 class InvalidInputError(ValueError):
@@ -45,3 +46,20 @@ def bspline_basis(
     derivative: int = 0,
 ) -> npt.NDArray[np.float64]:
     """Basis matrix ``B[k, i]`` = the ``derivative``-th derivative of B_i at ``t[k]``."""
+
+def _minimize(
+    fun: Callable[[npt.NDArray[np.float64]], Any],
+    x0: List[float],
+    *,
+    jac: Optional[Callable[[npt.NDArray[np.float64]], Any]] = None,
+    m_eq: int = 0,
+    eq_fun: Optional[Callable[[npt.NDArray[np.float64]], Any]] = None,
+    eq_jac: Optional[Callable[[npt.NDArray[np.float64]], Any]] = None,
+    m_ineq: int = 0,
+    ineq_fun: Optional[Callable[[npt.NDArray[np.float64]], Any]] = None,
+    ineq_jac: Optional[Callable[[npt.NDArray[np.float64]], Any]] = None,
+    lb: Optional[List[float]] = None,
+    ub: Optional[List[float]] = None,
+    options: Optional[Dict[str, Any]] = None,
+) -> Dict[str, Any]:
+    """Low-level SQP entry point behind :func:`vmc.minimize` (``c_ineq(x) <= 0``)."""

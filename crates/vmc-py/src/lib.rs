@@ -3,6 +3,7 @@
 
 mod error;
 mod foundations;
+mod optimize;
 
 use pyo3::prelude::*;
 
@@ -12,5 +13,6 @@ fn _vmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     error::register(m)?;
     foundations::register(m)?;
+    optimize::register(m)?;
     Ok(())
 }

@@ -1,0 +1,273 @@
+//! Binding of the SQP solver for Python callbacks (`vmc.minimize`).
+//!
+//! The Python layer (`python/vmc/optimize.py`) parses SciPy-style arguments
+//! into plain callables and arrays; this module wraps them as an
+//! [`NlpProblem`], solves with the GIL released between callbacks, and hands
+//! back a dict. An exception raised by a callback aborts the solve and is
+//! re-raised unchanged.
+
+use std::sync::{Arc, Mutex};
+
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use vmc_core::nlp::{
+    DenseProblem, EvalError, HessianMode, SqpResult, SqpSettings, SqpSolver, Status,
+};
+
+use crate::error::InvalidInputError;
+
+/// The first Python exception raised inside a callback, kept for re-raising.
+#[derive(Clone, Default)]
+struct Raised(Arc<Mutex<Option<PyErr>>>);
+
+impl Raised {
+    fn store(&self, err: PyErr) -> EvalError {
+        let message = err.to_string();
+        let mut slot = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        if slot.is_none() {
+            *slot = Some(err);
+        }
+        EvalError::Abort(message)
+    }
+
+    fn take(&self) -> Option<PyErr> {
+        self.0.lock().unwrap_or_else(|p| p.into_inner()).take()
+    }
+}
+
+/// Calls `f(x)` and copies the result (any array-like of `out.len()` numbers) into `out`.
+fn call_into(
+    f: &Py<PyAny>,
+    what: &str,
+    x: &[f64],
+    out: &mut [f64],
+    raised: &Raised,
+) -> Result<(), EvalError> {
+    Python::attach(|py| -> PyResult<()> {
+        let arg = PyArray1::from_slice(py, x);
+        let value = f.call1(py, (arg,))?;
+        let np = py.import("numpy")?;
+        let arr = np
+            .call_method1("asarray", (value, "float64"))?
+            .call_method0("ravel")?;
+        let arr = arr.cast_into::<PyArray1<f64>>()?;
+        if arr.len() != out.len() {
+            return Err(InvalidInputError::new_err(format!(
+                "{what} returned {} values, expected {}",
+                arr.len(),
+                out.len()
+            )));
+        }
+        out.copy_from_slice(arr.readonly().as_slice()?);
+        Ok(())
+    })
+    .map_err(|e| raised.store(e))
+}
+
+fn call_scalar(f: &Py<PyAny>, x: &[f64], raised: &Raised) -> Result<f64, EvalError> {
+    Python::attach(|py| -> PyResult<f64> {
+        let arg = PyArray1::from_slice(py, x);
+        let value = f.call1(py, (arg,))?;
+        let np = py.import("numpy")?;
+        let arr = np.call_method1("asarray", (value, "float64"))?;
+        let size: usize = arr.getattr("size")?.extract()?;
+        if size != 1 {
+            return Err(InvalidInputError::new_err(format!(
+                "fun must return a scalar, got {size} values"
+            )));
+        }
+        arr.call_method0("item")?.extract()
+    })
+    .map_err(|e| raised.store(e))
+}
+
+fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
+    let mut s = SqpSettings::default();
+    let Some(options) = options else {
+        return Ok(s);
+    };
+    for (key, value) in options.iter() {
+        let key: String = key.extract()?;
+        match key.as_str() {
+            "maxiter" | "max_iter" => s.max_iter = value.extract()?,
+            "max_time" => s.max_time = value.extract()?,
+            "tol" => s.tol = value.extract()?,
+            "tol_feasibility" => s.tol_feasibility = value.extract()?,
+            "tol_complementarity" => s.tol_complementarity = value.extract()?,
+            "acceptable_tol" => s.acceptable_tol = value.extract()?,
+            "acceptable_iter" => s.acceptable_iter = value.extract()?,
+            "disp" | "verbose" => s.verbose = value.extract()?,
+            "second_order_correction" => s.second_order_correction = value.extract()?,
+            "working_set" => s.working_set = value.extract()?,
+            "qp_reuse" => s.qp_reuse = value.extract()?,
+            "hessian" => {
+                let mode: String = value.extract()?;
+                s.hessian = match mode.to_ascii_lowercase().as_str() {
+                    "bfgs" => HessianMode::Bfgs,
+                    "exact" => HessianMode::Exact,
+                    other => {
+                        return Err(InvalidInputError::new_err(format!(
+                            "options['hessian'] = {other:?}: expected 'bfgs' or 'exact'"
+                        )));
+                    }
+                }
+            }
+            other => {
+                return Err(InvalidInputError::new_err(format!(
+                    "unknown option {other:?}; known: maxiter, max_time, tol, tol_feasibility, \
+                     tol_complementarity, acceptable_tol, acceptable_iter, disp, hessian, \
+                     second_order_correction, working_set, qp_reuse"
+                )));
+            }
+        }
+    }
+    s.validate()
+        .map_err(|e| InvalidInputError::new_err(format!("options: {e}")))?;
+    Ok(s)
+}
+
+fn status_name(status: Status) -> String {
+    format!("{status:?}")
+}
+
+fn result_dict<'py>(py: Python<'py>, r: &SqpResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("x", PyArray1::from_slice(py, &r.x))?;
+    d.set_item("fun", r.f)?;
+    d.set_item("status", status_name(r.status))?;
+    d.set_item("success", r.status.is_success())?;
+    d.set_item("message", &r.message)?;
+    d.set_item("nit", r.iterations)?;
+    d.set_item("nfev", r.evals.objective)?;
+    d.set_item("ngev", r.evals.gradient)?;
+    d.set_item("ncev", r.evals.constraints)?;
+    d.set_item("njev", r.evals.jacobian)?;
+    d.set_item("nhev", r.evals.hessian)?;
+    d.set_item("lambda_eq", PyArray1::from_slice(py, &r.lambda_eq))?;
+    d.set_item("mu_ineq", PyArray1::from_slice(py, &r.mu_ineq))?;
+    d.set_item("z_lower", PyArray1::from_slice(py, &r.z_lower))?;
+    d.set_item("z_upper", PyArray1::from_slice(py, &r.z_upper))?;
+    d.set_item("c_eq", PyArray1::from_slice(py, &r.c_eq))?;
+    d.set_item("c_ineq", PyArray1::from_slice(py, &r.c_ineq))?;
+    d.set_item("stationarity", r.kkt.stationarity)?;
+    d.set_item("feasibility", r.kkt.feasibility)?;
+    d.set_item("complementarity", r.kkt.complementarity)?;
+    d.set_item("max_violation", r.kkt.feasibility_unscaled)?;
+    d.set_item("qp_solves", r.qp_solves)?;
+    d.set_item("qp_iterations", r.qp_iterations)?;
+    let t = PyDict::new(py);
+    t.set_item("total", r.timings.total)?;
+    t.set_item("evaluation", r.timings.evaluation)?;
+    t.set_item("qp", r.timings.qp)?;
+    t.set_item("other", r.timings.other)?;
+    d.set_item("timings", t)?;
+    Ok(d)
+}
+
+/// Solves `min fun(x) s.t. eq_fun(x) = 0, ineq_fun(x) <= 0, lb <= x <= ub` by SQP.
+///
+/// The low-level entry point behind `vmc.minimize`; every callable takes a
+/// 1-D float array. Jacobians are dense row-major `(m, n)`; a missing
+/// derivative is replaced by central differences.
+#[pyfunction]
+#[pyo3(signature = (
+    fun, x0, *, jac = None, m_eq = 0, eq_fun = None, eq_jac = None,
+    m_ineq = 0, ineq_fun = None, ineq_jac = None, lb = None, ub = None, options = None
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn _minimize<'py>(
+    py: Python<'py>,
+    fun: Py<PyAny>,
+    x0: Vec<f64>,
+    jac: Option<Py<PyAny>>,
+    m_eq: usize,
+    eq_fun: Option<Py<PyAny>>,
+    eq_jac: Option<Py<PyAny>>,
+    m_ineq: usize,
+    ineq_fun: Option<Py<PyAny>>,
+    ineq_jac: Option<Py<PyAny>>,
+    lb: Option<Vec<f64>>,
+    ub: Option<Vec<f64>>,
+    options: Option<Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = x0.len();
+    if n == 0 {
+        return Err(InvalidInputError::new_err(
+            "x0 must have at least one element",
+        ));
+    }
+    if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+        return Err(InvalidInputError::new_err(format!(
+            "x0[{i}] = {} is not finite",
+            x0[i]
+        )));
+    }
+    if m_eq > 0 && eq_fun.is_none() {
+        return Err(InvalidInputError::new_err("m_eq > 0 needs eq_fun"));
+    }
+    if m_ineq > 0 && ineq_fun.is_none() {
+        return Err(InvalidInputError::new_err("m_ineq > 0 needs ineq_fun"));
+    }
+    let settings = settings_from(options.as_ref())?;
+    let lb = lb.unwrap_or_else(|| vec![f64::NEG_INFINITY; n]);
+    let ub = ub.unwrap_or_else(|| vec![f64::INFINITY; n]);
+    for (name, b) in [("lb", &lb), ("ub", &ub)] {
+        if b.len() != n {
+            return Err(InvalidInputError::new_err(format!(
+                "bounds: {name} has {} entries, expected {n}",
+                b.len()
+            )));
+        }
+    }
+
+    let raised = Raised::default();
+    let result = py.detach(|| {
+        let r = raised.clone();
+        let mut problem =
+            DenseProblem::new(n, move |x: &[f64]| call_scalar(&fun, x, &r)).with_bounds(lb, ub);
+        if let Some(g) = jac {
+            let r = raised.clone();
+            problem = problem
+                .with_gradient(move |x: &[f64], out: &mut [f64]| call_into(&g, "jac", x, out, &r));
+        }
+        if let Some(c) = eq_fun.filter(|_| m_eq > 0) {
+            let r = raised.clone();
+            problem = problem.with_eq(m_eq, move |x: &[f64], out: &mut [f64]| {
+                call_into(&c, "equality constraint", x, out, &r)
+            });
+            if let Some(j) = eq_jac {
+                let r = raised.clone();
+                problem = problem.with_eq_jacobian(move |x: &[f64], out: &mut [f64]| {
+                    call_into(&j, "equality constraint jac", x, out, &r)
+                });
+            }
+        }
+        if let Some(c) = ineq_fun.filter(|_| m_ineq > 0) {
+            let r = raised.clone();
+            problem = problem.with_ineq(m_ineq, move |x: &[f64], out: &mut [f64]| {
+                call_into(&c, "inequality constraint", x, out, &r)
+            });
+            if let Some(j) = ineq_jac {
+                let r = raised.clone();
+                problem = problem.with_ineq_jacobian(move |x: &[f64], out: &mut [f64]| {
+                    call_into(&j, "inequality constraint jac", x, out, &r)
+                });
+            }
+        }
+        SqpSolver::new(settings).solve(&mut problem, &x0)
+    });
+    if let Some(err) = raised.take() {
+        return Err(err);
+    }
+    if result.status == Status::InvalidProblem {
+        return Err(InvalidInputError::new_err(result.message));
+    }
+    result_dict(py, &result)
+}
+
+/// Registers the functions on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(_minimize, m)?)?;
+    Ok(())
+}
