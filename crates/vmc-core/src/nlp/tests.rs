@@ -45,23 +45,54 @@ fn hock_schittkowski_exact() {
     assert_hs(HessianMode::Exact);
 }
 
+/// A `Write` sink that keeps what the solver logs.
+#[derive(Clone, Default)]
+struct SharedLog(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+
+impl std::io::Write for SharedLog {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(buf);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
 #[test]
-#[ignore]
-fn debug_hs() {
-    let idx: usize = std::env::var("HS").map_or(8, |v| v.parse().unwrap());
-    let mode = if std::env::var("EXACT").is_ok() {
-        HessianMode::Exact
-    } else {
-        HessianMode::Bfgs
-    };
-    let mut p = hock_schittkowski::all().remove(idx);
-    let info = p.hs_info();
-    let mut solver = SqpSolver::new(SqpSettings {
-        verbose: true,
-        ..settings(mode)
-    });
-    let r = solver.solve(p.as_mut(), &info.x0);
-    eprintln!("{r:?}");
+fn iteration_log_has_one_line_per_iteration_and_is_off_by_default() {
+    for mode in [HessianMode::Bfgs, HessianMode::Exact] {
+        let mut p = hock_schittkowski::all().remove(8); // HS071
+        let info = p.hs_info();
+        let log = SharedLog::default();
+        let mut solver = SqpSolver::new(SqpSettings {
+            verbose: true,
+            ..settings(mode)
+        });
+        solver.set_log_sink(Box::new(log.clone()));
+        let r = solver.solve(p.as_mut(), &info.x0);
+        assert_eq!(r.status, Status::Solved);
+        let text = String::from_utf8(log.0.lock().unwrap().clone()).unwrap();
+        let numbered = text
+            .lines()
+            .filter(|l| {
+                l.split_whitespace()
+                    .next()
+                    .is_some_and(|w| w.parse::<usize>().is_ok())
+            })
+            .count();
+        assert!(
+            numbered >= r.iterations,
+            "{mode:?}: {numbered} lines for {} iterations:\n{text}",
+            r.iterations
+        );
+
+        let quiet = SharedLog::default();
+        let mut solver = SqpSolver::new(settings(mode));
+        solver.set_log_sink(Box::new(quiet.clone()));
+        solver.solve(p.as_mut(), &info.x0);
+        assert!(quiet.0.lock().unwrap().is_empty());
+    }
 }
 
 /// Unscaled KKT residual `||∇f + J_Eᵀλ + J_Iᵀμ - z_L + z_U||_inf` from the problem itself.
