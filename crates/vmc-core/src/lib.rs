@@ -12,6 +12,8 @@
 //! 4. [`nlp`] — the nonlinear program and the SQP solver on Clarabel (Sec. 2.4).
 //! 5. [`geometry`] — obstacles as parry shapes, signed distances, dense checks.
 //! 6. [`model`] — vehicle dynamics and their flat (differential-inclusion) maps (Sec. 2.3).
+//! 7. [`problem`] — the optimal-control problem P1: cost, boundary conditions,
+//!    bounds, obstacles, fixed or free final time (Sec. 2.4).
 #![warn(missing_docs)]
 
 pub mod bspline;
@@ -20,3 +22,4 @@ pub mod geometry;
 pub mod mc;
 pub mod model;
 pub mod nlp;
+pub mod problem;
