@@ -14,6 +14,12 @@
 //! 6. [`model`] — vehicle dynamics and their flat (differential-inclusion) maps (Sec. 2.3).
 //! 7. [`problem`] — the optimal-control problem P1: cost, boundary conditions,
 //!    bounds, obstacles, fixed or free final time (Sec. 2.4).
+//! 8. [`solution`] — what every method returns: nodal values, multipliers, solver
+//!    statistics, dimensions, dense checks and interpolation; JSON.
+//! 9. [`transcribe`] — methods turning a problem into an NLP (the LGL baseline,
+//!    Sec. 3.4), initial guesses and multi-start solves.
+//! 10. [`scenarios`] — the dissertation's problems with their numbers (Breakwell,
+//!     the minimum-time robot of Sec. 8.2).
 #![warn(missing_docs)]
 
 pub mod bspline;
@@ -23,3 +29,6 @@ pub mod mc;
 pub mod model;
 pub mod nlp;
 pub mod problem;
+pub mod scenarios;
+pub mod solution;
+pub mod transcribe;

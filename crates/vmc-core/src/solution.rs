@@ -1,0 +1,411 @@
+//! The solution of a transcribed problem, whatever the method.
+//!
+//! Data flows one way: problem → transcription → NLP → SQP → [`Solution`]. A
+//! solution holds the nodal values (times, states, controls, positions and
+//! velocities `ṙ`), the multipliers, the solver's statistics, the dimensions of the
+//! NLP that was solved (Table 3.1) and a [`TrajectoryCheck`] of the finished
+//! trajectory: the obstacle constraints and the state and control bounds hold at
+//! the nodes only, so the check samples the interpolant densely (at least
+//! [`MIN_DENSE_SAMPLES`] times) and reports what happens between them.
+//!
+//! Between the nodes the trajectory is the Lagrange polynomial through the nodal
+//! values (barycentric form, [`Solution::interpolate`]); that is the interpolant
+//! of every LGL-based method (Sec. 2.2). Method-specific data (VMC's path control
+//! parameters, prey and reference point) goes in [`MethodData`].
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::collocation::{Barycentric, CollocationError};
+pub use crate::geometry::MIN_DENSE_SAMPLES;
+use crate::geometry::{GeometryError, PassSide, PathCheck};
+use crate::model::{Bound, Model};
+use crate::nlp::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
+use crate::problem::Problem;
+
+/// Dimensions of the NLP a transcription built (Tables 3.1 / 5.1), counted from
+/// the NLP itself, not from a formula.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Dimensions {
+    /// Number of nodes (points) of the transcription.
+    pub nodes: usize,
+    /// Number of optimization parameters (NLP variables).
+    pub parameters: usize,
+    /// Number of equality constraints.
+    pub equalities: usize,
+    /// Number of inequality constraints (variable bounds not counted).
+    pub inequalities: usize,
+    /// Number of variables with at least one finite bound.
+    pub bounded_parameters: usize,
+}
+
+/// Errors from evaluating or checking a solution.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SolutionError {
+    /// The interpolant could not be built or evaluated (e.g. a non-finite time).
+    #[error("interpolation: {0}")]
+    Interpolation(#[from] CollocationError),
+    /// The dense obstacle check failed (e.g. non-finite positions).
+    #[error("dense check: {0}")]
+    Geometry(#[from] GeometryError),
+    /// Too few samples for a dense check.
+    #[error("samples: a dense check needs at least {min} samples (got {got})")]
+    TooFewSamples {
+        /// The minimum.
+        min: usize,
+        /// The number given.
+        got: usize,
+    },
+}
+
+/// Lagrange multipliers of the NLP, arranged by meaning
+/// (`L = f + λᵀ c_E + μᵀ c_I`, see [`crate::nlp`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Multipliers {
+    /// Multipliers of the dynamics constraints per node (`n_x` each; the baseline's
+    /// defects, which approximate the costates scaled by the quadrature weights).
+    /// Empty for methods without dynamics constraints.
+    pub dynamics: Vec<Vec<f64>>,
+    /// Multipliers of the obstacle constraints per node (one per obstacle).
+    pub path: Vec<Vec<f64>>,
+    /// Multipliers of the boundary conditions, in the transcription's order.
+    pub boundary: Vec<f64>,
+}
+
+/// The solver's statistics.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolveStats {
+    /// SQP iterations.
+    pub iterations: usize,
+    /// QP solves.
+    pub qp_solves: usize,
+    /// Interior-point iterations of all QPs.
+    pub qp_iterations: usize,
+    /// Evaluation counts.
+    pub evals: EvalCounts,
+    /// Wall-time breakdown of the SQP (seconds).
+    pub timings: Timings,
+    /// KKT residuals at the returned point.
+    pub kkt: KktResiduals,
+    /// Wall time of the whole solve including transcription and checks (seconds).
+    pub wall_time: f64,
+}
+
+impl SolveStats {
+    /// The statistics of an SQP result.
+    pub fn from_sqp(r: &SqpResult) -> Self {
+        Self {
+            iterations: r.iterations,
+            qp_solves: r.qp_solves,
+            qp_iterations: r.qp_iterations,
+            evals: r.evals,
+            timings: r.timings,
+            kkt: r.kkt,
+            wall_time: r.timings.total,
+        }
+    }
+}
+
+/// Whether a bound is on a state or a control.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VariableKind {
+    /// A state.
+    State,
+    /// A control.
+    Control,
+}
+
+/// The worst violation of one variable's bounds along the interpolant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BoundViolation {
+    /// State or control.
+    pub kind: VariableKind,
+    /// Index among the states or controls.
+    pub index: usize,
+    /// Its name (`x`, `theta`, `v`, ...).
+    pub name: String,
+    /// How far outside its bound (`> 0`).
+    pub amount: f64,
+    /// When.
+    pub time: f64,
+    /// The interpolated value there.
+    pub value: f64,
+}
+
+/// What a dense check of the finished trajectory found.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryCheck {
+    /// Number of uniformly spaced samples of the interpolant.
+    pub samples: usize,
+    /// Obstacles checked at the nodes only (`None` without obstacles).
+    pub nodes: Option<PathCheck>,
+    /// Obstacles checked on the dense samples, with the closest approach refined
+    /// and the side each obstacle is passed on (`None` without obstacles).
+    pub dense: Option<PathCheck>,
+    /// Per bounded variable that is violated somewhere on the samples, its worst
+    /// violation (empty when every bound holds on the interpolant).
+    pub bounds: Vec<BoundViolation>,
+}
+
+impl TrajectoryCheck {
+    /// Deepest obstacle penetration on the dense samples (0 if clear).
+    pub fn max_penetration(&self) -> f64 {
+        self.dense.as_ref().map_or(0.0, PathCheck::max_penetration)
+    }
+
+    /// Deepest obstacle penetration at the nodes (0 if clear).
+    pub fn max_node_penetration(&self) -> f64 {
+        self.nodes.as_ref().map_or(0.0, PathCheck::max_penetration)
+    }
+
+    /// Largest bound violation on the dense samples (0 if none).
+    pub fn max_bound_violation(&self) -> f64 {
+        self.bounds.iter().map(|b| b.amount).fold(0.0, f64::max)
+    }
+
+    /// The side each obstacle is passed on (from the dense check), in obstacle order.
+    pub fn sides(&self) -> Vec<PassSide> {
+        self.dense.as_ref().map_or_else(Vec::new, PathCheck::sides)
+    }
+}
+
+/// Data only some methods have.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum MethodData {
+    /// Nothing beyond the common fields (the full-space baseline).
+    #[default]
+    None,
+}
+
+/// States and controls at one time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// The time.
+    pub time: f64,
+    /// States.
+    pub state: Vec<f64>,
+    /// Controls.
+    pub control: Vec<f64>,
+}
+
+/// A solved (or not) trajectory problem; see the module docs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Solution {
+    /// The transcription, e.g. `baseline`.
+    pub method: String,
+    /// How the SQP ended; the fields hold the best iterate for every status.
+    pub status: Status,
+    /// The solver's message (empty when solved).
+    pub message: String,
+    /// The cost `J` of the problem at the returned point.
+    pub cost: f64,
+    /// Initial time.
+    pub t0: f64,
+    /// Final time.
+    pub tf: f64,
+    /// Node times, ascending, `times[0] = t0`, last `= tf`.
+    pub times: Vec<f64>,
+    /// Names of the states.
+    pub state_names: Vec<String>,
+    /// Names of the controls.
+    pub control_names: Vec<String>,
+    /// States per node.
+    pub states: Vec<Vec<f64>>,
+    /// Controls per node.
+    pub controls: Vec<Vec<f64>>,
+    /// Positions `r = x_a` per node.
+    pub positions: Vec<Vec<f64>>,
+    /// Velocities `ṙ = f_a(x, u, t)` per node (from the dynamics).
+    pub velocities: Vec<Vec<f64>>,
+    /// Multipliers.
+    pub multipliers: Multipliers,
+    /// Solver statistics and timing.
+    pub stats: SolveStats,
+    /// The NLP's dimensions.
+    pub dimensions: Dimensions,
+    /// The dense check of the trajectory.
+    pub check: TrajectoryCheck,
+    /// Method-specific data.
+    #[serde(default)]
+    pub extras: MethodData,
+}
+
+impl Solution {
+    /// Whether the SQP converged (`Solved` or `SolvedAcceptable`).
+    pub fn is_success(&self) -> bool {
+        self.status.is_success()
+    }
+
+    /// Number of nodes.
+    pub fn nodes(&self) -> usize {
+        self.times.len()
+    }
+
+    /// The barycentric interpolant through the node times.
+    ///
+    /// # Errors
+    ///
+    /// [`SolutionError::Interpolation`] for non-finite or repeated node times.
+    pub fn interpolator(&self) -> Result<Barycentric, SolutionError> {
+        Ok(Barycentric::new(&self.times)?)
+    }
+
+    /// States and controls at time `t` (the Lagrange polynomial through the nodes;
+    /// exact nodal values at the nodes, extrapolation outside `[t0, tf]`).
+    ///
+    /// # Errors
+    ///
+    /// [`SolutionError::Interpolation`] for a non-finite `t`.
+    pub fn interpolate(&self, t: f64) -> Result<Sample, SolutionError> {
+        let b = self.interpolator()?;
+        self.sample_with(&b, t)
+    }
+
+    /// [`Solution::interpolate`] at many times, building the interpolant once.
+    ///
+    /// # Errors
+    ///
+    /// As [`Solution::interpolate`].
+    pub fn sample(&self, times: &[f64]) -> Result<Vec<Sample>, SolutionError> {
+        let b = self.interpolator()?;
+        times.iter().map(|&t| self.sample_with(&b, t)).collect()
+    }
+
+    fn sample_with(&self, b: &Barycentric, t: f64) -> Result<Sample, SolutionError> {
+        let mut column = vec![0.0; self.nodes()];
+        let mut eval = |rows: &[Vec<f64>], i: usize| -> Result<f64, SolutionError> {
+            for (c, r) in column.iter_mut().zip(rows) {
+                *c = r[i];
+            }
+            Ok(b.eval(&column, t)?)
+        };
+        let n_x = self.states.first().map_or(0, Vec::len);
+        let n_u = self.controls.first().map_or(0, Vec::len);
+        let state = (0..n_x)
+            .map(|i| eval(&self.states, i))
+            .collect::<Result<_, _>>()?;
+        let control = (0..n_u)
+            .map(|i| eval(&self.controls, i))
+            .collect::<Result<_, _>>()?;
+        Ok(Sample {
+            time: t,
+            state,
+            control,
+        })
+    }
+
+    /// Checks the trajectory against `problem`'s obstacles (at the nodes and on
+    /// `samples` uniform samples of the interpolant) and its state and control
+    /// bounds (on the samples), and stores the result in [`Solution::check`].
+    ///
+    /// # Errors
+    ///
+    /// [`SolutionError::TooFewSamples`] below [`MIN_DENSE_SAMPLES`];
+    /// [`SolutionError::Geometry`] / [`SolutionError::Interpolation`] for
+    /// non-finite values (e.g. a diverged solve).
+    pub fn run_check<M: Model>(
+        &mut self,
+        problem: &Problem<M>,
+        samples: usize,
+    ) -> Result<(), SolutionError> {
+        if samples < MIN_DENSE_SAMPLES {
+            return Err(SolutionError::TooFewSamples {
+                min: MIN_DENSE_SAMPLES,
+                got: samples,
+            });
+        }
+        let (t0, tf) = (self.t0, self.tf);
+        let b = self.interpolator()?;
+        let h = (tf - t0) / (samples - 1) as f64;
+        let times: Vec<f64> = (0..samples)
+            .map(|k| {
+                if k + 1 == samples {
+                    tf
+                } else {
+                    t0 + k as f64 * h
+                }
+            })
+            .collect();
+        let mut check = TrajectoryCheck {
+            samples,
+            ..Default::default()
+        };
+        let obstacles = problem.obstacles();
+        if !obstacles.is_empty() && self.positions.first().is_some_and(|p| p.len() == 2) {
+            let pts: Vec<[f64; 2]> = self.positions.iter().map(|p| [p[0], p[1]]).collect();
+            check.nodes = Some(obstacles.check_nodes(&self.times, &pts)?);
+            let (xs, ys): (Vec<f64>, Vec<f64>) =
+                self.positions.iter().map(|p| (p[0], p[1])).unzip();
+            let dense = obstacles.check_path(t0, tf, samples, |t| {
+                [
+                    b.eval(&xs, t).unwrap_or(f64::NAN),
+                    b.eval(&ys, t).unwrap_or(f64::NAN),
+                ]
+            })?;
+            check.dense = Some(dense);
+        }
+        let bounded = |bounds: &[Bound], rows: &[Vec<f64>], kind, names: &[String]| {
+            let mut out = Vec::new();
+            for (i, bd) in bounds.iter().enumerate() {
+                if *bd == Bound::FREE {
+                    continue;
+                }
+                let column: Vec<f64> = rows.iter().map(|r| r[i]).collect();
+                let mut worst: Option<BoundViolation> = None;
+                for &t in &times {
+                    let v = b.eval(&column, t)?;
+                    let amount = (bd.lower - v).max(v - bd.upper);
+                    if amount > 0.0 && worst.as_ref().is_none_or(|w| amount > w.amount) {
+                        worst = Some(BoundViolation {
+                            kind,
+                            index: i,
+                            name: names.get(i).cloned().unwrap_or_default(),
+                            amount,
+                            time: t,
+                            value: v,
+                        });
+                    }
+                }
+                out.extend(worst);
+            }
+            Ok::<_, SolutionError>(out)
+        };
+        check.bounds = bounded(
+            problem.state_bounds(),
+            &self.states,
+            VariableKind::State,
+            &self.state_names,
+        )?;
+        check.bounds.extend(bounded(
+            problem.control_bounds(),
+            &self.controls,
+            VariableKind::Control,
+            &self.control_names,
+        )?);
+        self.check = check;
+        Ok(())
+    }
+
+    /// The solution as JSON.
+    ///
+    /// # Errors
+    ///
+    /// A `serde_json` error (not expected for finite data; non-finite numbers are
+    /// written as `null`).
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        serde_json::to_string(self)
+    }
+
+    /// A solution from its JSON.
+    ///
+    /// # Errors
+    ///
+    /// A `serde_json` error for malformed input.
+    pub fn from_json(s: &str) -> Result<Self, serde_json::Error> {
+        serde_json::from_str(s)
+    }
+}

@@ -1,0 +1,842 @@
+//! The full-space baseline: LGL collocation of states and controls (Sec. 3.4).
+//!
+//! With `N + 1` LGL nodes `τ_k` on `[−1, 1]`, times `t_k = t_0 + (t_f − t_0)(τ_k + 1)/2`
+//! and `h = (t_f − t_0)/2`, the NLP is
+//!
+//! ```text
+//! variables  X = [x_0, u_0, x_1, u_1, …, x_N, u_N, t_f]        (t_f only if free)
+//! min        Φ(x_N, t_f) + h Σ_k w_k L(x_k, u_k, t_k)
+//! s.t.       Σ_j D_kj x_j − h f(x_k, u_k, t_k) = 0     k = 0..N    (defects)
+//!            boundary conditions                                    (equalities)
+//!            g_j(r_k) ≤ 0                              every node and obstacle
+//!            state, control and t_f bounds                          (variable bounds)
+//! ```
+//!
+//! Variables are node-major so that each defect row touches one state column of
+//! every node (the constant entries of `D`) plus the dense local block of its own
+//! node and `t_f`: the Jacobian is block-sparse, and the Lagrangian Hessian is
+//! block-diagonal with one `(n + m + 1)²` block per node (coupled only through
+//! `t_f`).
+//!
+//! Boundary conditions are equality constraints (counted in Table 3.1's `l`):
+//! positions `x_a(t_0) = r_0` and `x_a(t_f) = p + w t_f`, velocities
+//! `f_a(x, u, t) = ṙ₀` (the dynamics at the end node), and headings — for a
+//! model with a `theta` state `θ(t_0) = θ₀`, otherwise `ṙ ∥ (cos θ₀, sin θ₀)` as
+//! an equality plus "pointing forward" as an inequality.
+//!
+//! # Derivatives
+//!
+//! Everything nonlinear is local to a node: the defect's `−h f(x_k, u_k, t_k)`, the
+//! running cost, the obstacle constraints and the end-point conditions are
+//! functions of `(x_k, u_k, t_f)` only. Their first derivatives come from one
+//! forward-mode [`Dual64`] pass per local direction, their second derivatives
+//! (for the exact Lagrangian Hessian) from one [`HyperDual64`] pass per pair of
+//! local directions of the node's Lagrangian part; the `D` entries are constant.
+//! All scratch space is allocated when the NLP is built.
+
+use num_dual::{Dual64, HyperDual64};
+
+use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
+use crate::collocation::Lgl;
+use crate::model::{Model, Scalar};
+use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult};
+use crate::problem::Problem;
+use crate::solution::{MethodData, Multipliers, Solution, SolveStats};
+
+/// The full-space LGL baseline transcription (Sec. 3.4, Table 3.1).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Baseline {}
+
+impl Baseline {
+    /// The baseline transcription.
+    pub fn new() -> Self {
+        Self {}
+    }
+}
+
+impl<M: Model + Clone> Transcription<M> for Baseline {
+    type Nlp = BaselineNlp<M>;
+
+    fn name(&self) -> &'static str {
+        "baseline"
+    }
+
+    fn transcribe(
+        &self,
+        problem: &Problem<M>,
+        nodes: usize,
+        guess: &Guess,
+    ) -> Result<BaselineNlp<M>, TranscribeError> {
+        BaselineNlp::new(problem, nodes, guess)
+    }
+}
+
+/// An equality boundary condition after the defects.
+#[derive(Debug, Clone, Copy)]
+enum Bc {
+    /// `X[var] − value = 0`.
+    Fix { var: usize, value: f64 },
+    /// `X[var] − value − drift · t_f = 0` (moving target).
+    Target { var: usize, value: f64, drift: f64 },
+    /// `f_comp(x_k, u_k, t_k) − value = 0` at end node `node`.
+    Velocity {
+        node: usize,
+        comp: usize,
+        value: f64,
+    },
+    /// `f_1 cos θ − f_0 sin θ = 0` at end node `node`.
+    HeadingDir { node: usize, theta: f64 },
+}
+
+impl Bc {
+    fn local_node(&self) -> Option<usize> {
+        match *self {
+            Bc::Velocity { node, .. } | Bc::HeadingDir { node, .. } => Some(node),
+            _ => None,
+        }
+    }
+
+    fn local<T: Scalar>(&self, f: &[T]) -> T {
+        match *self {
+            Bc::Velocity { comp, value, .. } => f[comp] - value,
+            Bc::HeadingDir { theta, .. } => {
+                let (s, c) = theta.sin_cos();
+                f[1] * c - f[0] * s
+            }
+            Bc::Fix { .. } | Bc::Target { .. } => T::from(0.0),
+        }
+    }
+}
+
+/// `−(f_0 cos θ + f_1 sin θ) ≤ 0` at end node `node` (the heading points forward).
+#[derive(Debug, Clone, Copy)]
+struct Forward {
+    node: usize,
+    theta: f64,
+}
+
+impl Forward {
+    fn local<T: Scalar>(&self, f: &[T]) -> T {
+        let (s, c) = self.theta.sin_cos();
+        -(f[0] * c + f[1] * s)
+    }
+}
+
+#[derive(Debug, Default)]
+struct Scratch {
+    f: Vec<f64>,
+    z_d: Vec<Dual64>,
+    f_d: Vec<Dual64>,
+    z_h: Vec<HyperDual64>,
+    f_h: Vec<HyperDual64>,
+    g_h: Vec<HyperDual64>,
+    points: Vec<[f64; 2]>,
+    g: Vec<f64>,
+    grad: Vec<[f64; 2]>,
+    /// Local Jacobian of `−h f` at one node: `n_x × d`, row-major.
+    jq: Vec<f64>,
+    /// Local gradients of the end-point conditions at one node: `rows × d`.
+    jb: Vec<f64>,
+}
+
+/// The NLP of the [`Baseline`] transcription.
+#[derive(Debug)]
+pub struct BaselineNlp<M: Model> {
+    problem: Problem<M>,
+    nodes: usize,
+    n_x: usize,
+    n_z: usize,
+    n_a: usize,
+    n_obs: usize,
+    /// Local directions per node: `n_z` (+1 for a free t_f).
+    d: usize,
+    free_tf: bool,
+    tf_fixed: f64,
+    t0: f64,
+    n_var: usize,
+    tau: Vec<f64>,
+    w: Vec<f64>,
+    /// Differentiation matrix, row-major.
+    dm: Vec<f64>,
+    bcs: Vec<Bc>,
+    forward: Vec<Forward>,
+    m_def: usize,
+    m_eq: usize,
+    m_ineq: usize,
+    jac_eq: Pattern,
+    jac_ineq: Pattern,
+    hess: Pattern,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    x0: Vec<f64>,
+    has_lagrange: bool,
+    s: Scratch,
+}
+
+impl<M: Model + Clone> BaselineNlp<M> {
+    /// Builds the NLP of `problem` on `nodes` LGL points started from `guess`.
+    ///
+    /// # Errors
+    ///
+    /// As [`Transcription::transcribe`].
+    pub fn new(problem: &Problem<M>, nodes: usize, guess: &Guess) -> Result<Self, TranscribeError> {
+        let min = problem.min_nodes();
+        if nodes < min {
+            return Err(TranscribeError::TooFewNodes {
+                nodes,
+                min,
+                reason: " for the boundary conditions",
+            });
+        }
+        let lgl = Lgl::new(nodes - 1)?;
+        let dims = problem.dims();
+        let (n_x, n_u, n_a) = (dims.n_x, dims.n_u, dims.n_a);
+        let n_z = n_x + n_u;
+        let n_obs = problem.obstacles().len();
+        let free_tf = problem.final_time().is_free();
+        let d = n_z + usize::from(free_tf);
+        let n_var = nodes * n_z + usize::from(free_tf);
+        let tf_var = n_var.wrapping_sub(1);
+        let last = nodes - 1;
+        let dm: Vec<f64> = {
+            let d = lgl.differentiation_matrix();
+            (0..nodes)
+                .flat_map(|i| (0..nodes).map(move |j| d[(i, j)]))
+                .collect()
+        };
+
+        // Boundary conditions, in a fixed documented order: initial position,
+        // velocity, heading; final position, velocity, heading.
+        let mut bcs = Vec::new();
+        let mut forward = Vec::new();
+        for (node, end) in [(0, problem.initial()), (last, problem.terminal())] {
+            if let Some(p) = &end.position {
+                for (i, &v) in p.iter().enumerate() {
+                    let var = node * n_z + i;
+                    match (&end.drift, free_tf) {
+                        (Some(w), true) => bcs.push(Bc::Target {
+                            var,
+                            value: v,
+                            drift: w[i],
+                        }),
+                        (Some(w), false) => bcs.push(Bc::Fix {
+                            var,
+                            value: v + w[i] * problem.final_time().guess(),
+                        }),
+                        (None, _) => bcs.push(Bc::Fix { var, value: v }),
+                    }
+                }
+            }
+            if let Some(v) = &end.velocity {
+                for (comp, &value) in v.iter().enumerate() {
+                    bcs.push(Bc::Velocity { node, comp, value });
+                }
+            }
+            if let Some(theta) = end.heading {
+                match problem.heading_state() {
+                    Some(h) => bcs.push(Bc::Fix {
+                        var: node * n_z + h,
+                        value: theta,
+                    }),
+                    None => {
+                        bcs.push(Bc::HeadingDir { node, theta });
+                        forward.push(Forward { node, theta });
+                    }
+                }
+            }
+        }
+        let m_def = nodes * n_x;
+        let m_eq = m_def + bcs.len();
+        let m_ineq = nodes * n_obs + forward.len();
+
+        // Global index of local direction `a` at node `k`.
+        let g = |k: usize, a: usize| if a < n_z { k * n_z + a } else { tf_var };
+        let (mut re, mut ce) = (Vec::new(), Vec::new());
+        for k in 0..nodes {
+            for i in 0..n_x {
+                let row = k * n_x + i;
+                for j in 0..nodes {
+                    re.push(row);
+                    ce.push(j * n_z + i);
+                }
+                for a in 0..d {
+                    re.push(row);
+                    ce.push(g(k, a));
+                }
+            }
+        }
+        for (r, bc) in bcs.iter().enumerate() {
+            let row = m_def + r;
+            match *bc {
+                Bc::Fix { var, .. } => {
+                    re.push(row);
+                    ce.push(var);
+                }
+                Bc::Target { var, .. } => {
+                    re.extend([row, row]);
+                    ce.extend([var, tf_var]);
+                }
+                Bc::Velocity { node, .. } | Bc::HeadingDir { node, .. } => {
+                    for a in 0..d {
+                        re.push(row);
+                        ce.push(g(node, a));
+                    }
+                }
+            }
+        }
+        let (mut ri, mut ci) = (Vec::new(), Vec::new());
+        for k in 0..nodes {
+            for j in 0..n_obs {
+                ri.extend([k * n_obs + j; 2]);
+                ci.extend([k * n_z, k * n_z + 1]);
+            }
+        }
+        for (r, fw) in forward.iter().enumerate() {
+            for a in 0..d {
+                ri.push(nodes * n_obs + r);
+                ci.push(g(fw.node, a));
+            }
+        }
+        let (mut rh, mut ch) = (Vec::new(), Vec::new());
+        for k in 0..nodes {
+            for a in 0..d {
+                for b in 0..=a {
+                    rh.push(g(k, a));
+                    ch.push(g(k, b));
+                }
+            }
+        }
+
+        let mut lb = vec![f64::NEG_INFINITY; n_var];
+        let mut ub = vec![f64::INFINITY; n_var];
+        for k in 0..nodes {
+            let bounds = problem
+                .state_bounds()
+                .iter()
+                .chain(problem.control_bounds());
+            for (a, b) in bounds.enumerate() {
+                lb[k * n_z + a] = b.lower;
+                ub[k * n_z + a] = b.upper;
+            }
+        }
+        let t0 = problem.t0();
+        let tf_guess = problem.final_time().guess();
+        if free_tf {
+            let (lo, hi) = problem.final_time().bounds();
+            lb[tf_var] = lo;
+            ub[tf_var] = hi;
+        }
+
+        // Starting point.
+        let guess_tf = match guess {
+            Guess::Solution(s) if free_tf => s.tf,
+            Guess::Trajectory(t) if free_tf => *t.times.last().unwrap_or(&tf_guess),
+            _ => tf_guess,
+        };
+        let (lo, hi) = problem.final_time().bounds();
+        let guess_tf = if free_tf {
+            guess_tf.clamp(lo.max(t0 + f64::EPSILON * t0.abs().max(1.0)), hi)
+        } else {
+            tf_guess
+        };
+        let times = lgl.times(t0, guess_tf)?;
+        let (xs, us) = guess_at(problem, guess, &times)?;
+        let mut x0 = vec![0.0; n_var];
+        for k in 0..nodes {
+            x0[k * n_z..k * n_z + n_x].copy_from_slice(&xs[k]);
+            x0[k * n_z + n_x..(k + 1) * n_z].copy_from_slice(&us[k]);
+        }
+        if free_tf {
+            x0[tf_var] = guess_tf;
+        }
+
+        let zero_d = Dual64::from(0.0);
+        let zero_h = HyperDual64::from(0.0);
+        let n_end_rows = bcs.len() + forward.len();
+        Ok(Self {
+            has_lagrange: !problem.cost().lagrange.is_empty(),
+            problem: problem.clone(),
+            nodes,
+            n_x,
+            n_z,
+            n_a,
+            n_obs,
+            d,
+            free_tf,
+            tf_fixed: tf_guess,
+            t0,
+            n_var,
+            tau: lgl.nodes().to_vec(),
+            w: lgl.weights().to_vec(),
+            dm,
+            bcs,
+            forward,
+            m_def,
+            m_eq,
+            m_ineq,
+            jac_eq: Pattern::new(re, ce),
+            jac_ineq: Pattern::new(ri, ci),
+            hess: Pattern::new(rh, ch),
+            lb,
+            ub,
+            x0,
+            s: Scratch {
+                f: vec![0.0; n_x],
+                z_d: vec![zero_d; n_z],
+                f_d: vec![zero_d; n_x],
+                z_h: vec![zero_h; n_z],
+                f_h: vec![zero_h; n_x],
+                g_h: vec![zero_h; n_obs],
+                points: vec![[0.0; 2]; if n_obs > 0 { nodes } else { 0 }],
+                g: vec![0.0; nodes * n_obs],
+                grad: vec![[0.0; 2]; nodes * n_obs],
+                jq: vec![0.0; n_x * d],
+                jb: vec![0.0; n_end_rows * d],
+            },
+        })
+    }
+}
+
+impl<M: Model> BaselineNlp<M> {
+    /// The problem this NLP transcribes.
+    pub fn problem(&self) -> &Problem<M> {
+        &self.problem
+    }
+
+    /// Number of nodes.
+    pub fn nodes(&self) -> usize {
+        self.nodes
+    }
+
+    fn tf(&self, x: &[f64]) -> f64 {
+        if self.free_tf {
+            x[self.n_var - 1]
+        } else {
+            self.tf_fixed
+        }
+    }
+
+    /// `h = (t_f − t_0)/2` and `t_k`, generic.
+    fn time<T: Scalar>(&self, k: usize, tf: T) -> (T, T) {
+        let h = (tf - self.t0) * 0.5;
+        (h, h * (self.tau[k] + 1.0) + self.t0)
+    }
+
+    /// The local objective part at node `k`: `h w_k L_k` (+ Mayer at the last node).
+    fn local_objective<T: Scalar>(&self, k: usize, z: &[T], tf: T) -> T {
+        let (h, t) = self.time(k, tf);
+        let cost = self.problem.cost();
+        let (x, u) = z.split_at(self.n_x);
+        let mut v = if self.has_lagrange {
+            h * self.w[k] * cost.lagrange_value(x, u, t)
+        } else {
+            T::from(0.0)
+        };
+        if k + 1 == self.nodes {
+            v += cost.mayer_value(x, tf, self.t0);
+        }
+        v
+    }
+
+    fn seed_dual(&self, k: usize, x: &[f64], a: usize, z: &mut [Dual64]) -> Dual64 {
+        let zk = &x[k * self.n_z..(k + 1) * self.n_z];
+        for (i, (zi, &v)) in z.iter_mut().zip(zk).enumerate() {
+            *zi = Dual64::new(v, if i == a { 1.0 } else { 0.0 });
+        }
+        Dual64::new(self.tf(x), if a == self.n_z { 1.0 } else { 0.0 })
+    }
+
+    fn seed_hyper(
+        &self,
+        k: usize,
+        x: &[f64],
+        a: usize,
+        b: usize,
+        z: &mut [HyperDual64],
+    ) -> HyperDual64 {
+        let zk = &x[k * self.n_z..(k + 1) * self.n_z];
+        let e = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
+        for (i, (zi, &v)) in z.iter_mut().zip(zk).enumerate() {
+            *zi = HyperDual64::new(v, e(i, a), e(i, b), 0.0);
+        }
+        let n = self.n_z;
+        HyperDual64::new(self.tf(x), e(n, a), e(n, b), 0.0)
+    }
+
+    /// Fills `s.points` with the node positions.
+    fn positions(&self, x: &[f64], points: &mut [[f64; 2]]) {
+        for (k, p) in points.iter_mut().enumerate() {
+            *p = [x[k * self.n_z], x[k * self.n_z + 1]];
+        }
+    }
+
+    fn end_rows(&self, node: usize) -> impl Iterator<Item = usize> + '_ {
+        let nb = self.bcs.len();
+        (0..nb)
+            .filter(move |&r| self.bcs[r].local_node() == Some(node))
+            .chain(
+                (0..self.forward.len())
+                    .filter(move |&r| self.forward[r].node == node)
+                    .map(move |r| nb + r),
+            )
+    }
+
+    fn end_value<T: Scalar>(&self, row: usize, f: &[T]) -> T {
+        let nb = self.bcs.len();
+        if row < nb {
+            self.bcs[row].local(f)
+        } else {
+            self.forward[row - nb].local(f)
+        }
+    }
+
+    /// Assembles the [`Solution`] at `x` with the SQP's `result`.
+    fn build_solution(
+        &mut self,
+        result: &SqpResult,
+        samples: usize,
+    ) -> Result<Solution, TranscribeError> {
+        let x = &result.x;
+        let tf = self.tf(x);
+        let cost = self.objective(x).unwrap_or(result.f);
+        let model = self.problem.model();
+        let t0 = self.t0;
+        let times: Vec<f64> = (0..self.nodes)
+            .map(|k| {
+                if k + 1 == self.nodes {
+                    tf
+                } else {
+                    t0 + (tf - t0) * 0.5 * (self.tau[k] + 1.0)
+                }
+            })
+            .collect();
+        let (mut states, mut controls, mut positions, mut velocities) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut f = vec![0.0; self.n_x];
+        for (k, &t) in times.iter().enumerate() {
+            let z = &x[k * self.n_z..(k + 1) * self.n_z];
+            let (xk, uk) = z.split_at(self.n_x);
+            model.dynamics(xk, uk, t, &mut f);
+            states.push(xk.to_vec());
+            controls.push(uk.to_vec());
+            positions.push(xk[..self.n_a].to_vec());
+            velocities.push(f[..self.n_a].to_vec());
+        }
+        let split = |v: &[f64], per: usize, count: usize| -> Vec<Vec<f64>> {
+            if per == 0 || v.len() < per * count {
+                return vec![Vec::new(); count];
+            }
+            v[..per * count].chunks(per).map(<[f64]>::to_vec).collect()
+        };
+        let multipliers = Multipliers {
+            dynamics: split(&result.lambda_eq, self.n_x, self.nodes),
+            path: split(&result.mu_ineq, self.n_obs, self.nodes),
+            boundary: result
+                .lambda_eq
+                .get(self.m_def..)
+                .map_or_else(Vec::new, <[f64]>::to_vec),
+        };
+        let mut sol = Solution {
+            method: "baseline".into(),
+            status: result.status,
+            message: result.message.clone(),
+            cost,
+            t0,
+            tf,
+            times,
+            state_names: model.state_names(),
+            control_names: model.control_names(),
+            states,
+            controls,
+            positions,
+            velocities,
+            multipliers,
+            stats: SolveStats::from_sqp(result),
+            dimensions: self.dimensions(),
+            check: Default::default(),
+            extras: MethodData::None,
+        };
+        if x.iter().all(|v| v.is_finite()) && tf > t0 {
+            sol.run_check(&self.problem, samples)?;
+        }
+        Ok(sol)
+    }
+}
+
+impl<M: Model> NlpProblem for BaselineNlp<M> {
+    fn dims(&self) -> Dims {
+        Dims::new(self.n_var, self.m_eq, self.m_ineq)
+    }
+
+    fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+        lb.copy_from_slice(&self.lb);
+        ub.copy_from_slice(&self.ub);
+    }
+
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        let tf = self.tf(x);
+        let mut v = 0.0;
+        for k in 0..self.nodes {
+            if self.has_lagrange || k + 1 == self.nodes {
+                v += self.local_objective(k, &x[k * self.n_z..(k + 1) * self.n_z], tf);
+            }
+        }
+        Ok(v)
+    }
+
+    fn gradient(&mut self, x: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
+        grad.fill(0.0);
+        let mut z = std::mem::take(&mut self.s.z_d);
+        for k in 0..self.nodes {
+            if !(self.has_lagrange || k + 1 == self.nodes) {
+                continue;
+            }
+            for a in 0..self.d {
+                let tf = self.seed_dual(k, x, a, &mut z);
+                let v = self.local_objective(k, &z, tf);
+                let col = if a < self.n_z {
+                    k * self.n_z + a
+                } else {
+                    self.n_var - 1
+                };
+                grad[col] += v.eps;
+            }
+        }
+        self.s.z_d = z;
+        Ok(())
+    }
+
+    fn constraints(
+        &mut self,
+        x: &[f64],
+        c_eq: &mut [f64],
+        c_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let tf = self.tf(x);
+        let (n_x, n_z, nodes) = (self.n_x, self.n_z, self.nodes);
+        let mut f = std::mem::take(&mut self.s.f);
+        for k in 0..nodes {
+            let (h, t) = self.time(k, tf);
+            let z = &x[k * n_z..(k + 1) * n_z];
+            self.problem
+                .model()
+                .dynamics(&z[..n_x], &z[n_x..], t, &mut f);
+            for i in 0..n_x {
+                let row = &self.dm[k * nodes..(k + 1) * nodes];
+                let dx: f64 = row
+                    .iter()
+                    .enumerate()
+                    .map(|(j, d)| d * x[j * n_z + i])
+                    .sum();
+                c_eq[k * n_x + i] = dx - h * f[i];
+            }
+            for r in self.end_rows(k) {
+                let v = self.end_value(r, &f);
+                if r < self.bcs.len() {
+                    c_eq[self.m_def + r] = v;
+                } else {
+                    c_ineq[nodes * self.n_obs + r - self.bcs.len()] = v;
+                }
+            }
+        }
+        for (r, bc) in self.bcs.iter().enumerate() {
+            match *bc {
+                Bc::Fix { var, value } => c_eq[self.m_def + r] = x[var] - value,
+                Bc::Target { var, value, drift } => {
+                    c_eq[self.m_def + r] = x[var] - value - drift * tf
+                }
+                _ => {}
+            }
+        }
+        self.s.f = f;
+        if self.n_obs > 0 {
+            let mut pts = std::mem::take(&mut self.s.points);
+            self.positions(x, &mut pts);
+            let m = nodes * self.n_obs;
+            self.problem.obstacles().constraints(
+                &pts,
+                self.problem.obstacle_form(),
+                &mut c_ineq[..m],
+                None,
+            );
+            self.s.points = pts;
+        }
+        Ok(())
+    }
+
+    fn jacobian_pattern(&self) -> (Pattern, Pattern) {
+        (self.jac_eq.clone(), self.jac_ineq.clone())
+    }
+
+    fn jacobian_values(
+        &mut self,
+        x: &[f64],
+        jac_eq: &mut [f64],
+        jac_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let (n_x, nodes, d) = (self.n_x, self.nodes, self.d);
+        let mut s = std::mem::take(&mut self.s);
+        let mut pos = 0;
+        // Local gradients of end rows, indexed by row (bcs then forward).
+        for k in 0..nodes {
+            for a in 0..d {
+                let tf = self.seed_dual(k, x, a, &mut s.z_d);
+                let (h, t) = self.time(k, tf);
+                self.problem
+                    .model()
+                    .dynamics(&s.z_d[..n_x], &s.z_d[n_x..], t, &mut s.f_d);
+                for i in 0..n_x {
+                    s.jq[i * d + a] = (-(h * s.f_d[i])).eps;
+                }
+                if k == 0 || k + 1 == nodes {
+                    for r in self.end_rows(k) {
+                        s.jb[r * d + a] = self.end_value(r, &s.f_d).eps;
+                    }
+                }
+            }
+            for i in 0..n_x {
+                let row = &self.dm[k * nodes..(k + 1) * nodes];
+                jac_eq[pos..pos + nodes].copy_from_slice(row);
+                pos += nodes;
+                jac_eq[pos..pos + d].copy_from_slice(&s.jq[i * d..(i + 1) * d]);
+                pos += d;
+            }
+        }
+        for (r, bc) in self.bcs.iter().enumerate() {
+            match *bc {
+                Bc::Fix { .. } => {
+                    jac_eq[pos] = 1.0;
+                    pos += 1;
+                }
+                Bc::Target { drift, .. } => {
+                    jac_eq[pos] = 1.0;
+                    jac_eq[pos + 1] = -drift;
+                    pos += 2;
+                }
+                Bc::Velocity { .. } | Bc::HeadingDir { .. } => {
+                    jac_eq[pos..pos + d].copy_from_slice(&s.jb[r * d..(r + 1) * d]);
+                    pos += d;
+                }
+            }
+        }
+        let mut pi = 0;
+        if self.n_obs > 0 {
+            self.positions(x, &mut s.points);
+            self.problem.obstacles().constraints(
+                &s.points,
+                self.problem.obstacle_form(),
+                &mut s.g,
+                Some(&mut s.grad),
+            );
+            for gr in &s.grad {
+                jac_ineq[pi] = gr[0];
+                jac_ineq[pi + 1] = gr[1];
+                pi += 2;
+            }
+        }
+        let nb = self.bcs.len();
+        for r in 0..self.forward.len() {
+            jac_ineq[pi..pi + d].copy_from_slice(&s.jb[(nb + r) * d..(nb + r + 1) * d]);
+            pi += d;
+        }
+        debug_assert_eq!(pos, jac_eq.len());
+        debug_assert_eq!(pi, jac_ineq.len());
+        self.s = s;
+        Ok(())
+    }
+
+    fn hessian_pattern(&self) -> Option<Pattern> {
+        Some(self.hess.clone())
+    }
+
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        obj_factor: f64,
+        lambda_eq: &[f64],
+        lambda_ineq: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let (n_x, nodes, d, n_obs) = (self.n_x, self.nodes, self.d, self.n_obs);
+        let mut s = std::mem::take(&mut self.s);
+        let form = self.problem.obstacle_form();
+        let nb = self.bcs.len();
+        let mut pos = 0;
+        for k in 0..nodes {
+            let obj = self.has_lagrange || k + 1 == nodes;
+            let end = k == 0 || k + 1 == nodes;
+            for a in 0..d {
+                for b in 0..=a {
+                    let tf = self.seed_hyper(k, x, a, b, &mut s.z_h);
+                    let (h, t) = self.time(k, tf);
+                    let mut phi = HyperDual64::from(0.0);
+                    if obj && obj_factor != 0.0 {
+                        phi += self.local_objective(k, &s.z_h, tf) * obj_factor;
+                    }
+                    self.problem
+                        .model()
+                        .dynamics(&s.z_h[..n_x], &s.z_h[n_x..], t, &mut s.f_h);
+                    for i in 0..n_x {
+                        phi -= h * s.f_h[i] * lambda_eq[k * n_x + i];
+                    }
+                    if n_obs > 0 && a < 2 {
+                        self.problem.obstacles().constraints_generic(
+                            [s.z_h[0], s.z_h[1]],
+                            form,
+                            &mut s.g_h,
+                        );
+                        for (j, g) in s.g_h.iter().enumerate() {
+                            phi += *g * lambda_ineq[k * n_obs + j];
+                        }
+                    }
+                    if end {
+                        for r in self.end_rows(k) {
+                            let m = if r < nb {
+                                lambda_eq[self.m_def + r]
+                            } else {
+                                lambda_ineq[nodes * n_obs + r - nb]
+                            };
+                            phi += self.end_value(r, &s.f_h) * m;
+                        }
+                    }
+                    out[pos] = phi.eps1eps2;
+                    pos += 1;
+                }
+            }
+        }
+        self.s = s;
+        Ok(())
+    }
+}
+
+impl<M: Model> TranscribedNlp for BaselineNlp<M> {
+    fn dimensions(&self) -> Dimensions {
+        Dimensions {
+            nodes: self.nodes,
+            parameters: self.n_var,
+            equalities: self.m_eq,
+            inequalities: self.m_ineq,
+            bounded_parameters: self
+                .lb
+                .iter()
+                .zip(&self.ub)
+                .filter(|(l, u)| l.is_finite() || u.is_finite())
+                .count(),
+        }
+    }
+
+    fn initial_point(&self) -> &[f64] {
+        &self.x0
+    }
+
+    fn solution(
+        &mut self,
+        result: &SqpResult,
+        samples: usize,
+    ) -> Result<Solution, TranscribeError> {
+        self.build_solution(result, samples)
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,141 @@
+//! Derivatives of the baseline NLP against central differences.
+
+use super::*;
+use crate::scenarios::{RobotCase, breakwell, robot};
+use crate::transcribe::Guess;
+
+fn dense(p: &Pattern, vals: &[f64], nrows: usize, ncols: usize) -> Vec<f64> {
+    let mut m = vec![0.0; nrows * ncols];
+    for ((&i, &j), v) in p.rows().iter().zip(p.cols()).zip(vals) {
+        m[i * ncols + j] += v;
+    }
+    m
+}
+
+fn check<N: NlpProblem>(nlp: &mut N, x: &[f64]) {
+    let Dims { n, m_eq, m_ineq } = nlp.dims();
+    let (pe, pi) = nlp.jacobian_pattern();
+    let (mut je, mut ji) = (vec![0.0; pe.len()], vec![0.0; pi.len()]);
+    nlp.jacobian_values(x, &mut je, &mut ji).unwrap();
+    let (je, ji) = (dense(&pe, &je, m_eq, n), dense(&pi, &ji, m_ineq, n));
+    let mut g = vec![0.0; n];
+    nlp.gradient(x, &mut g).unwrap();
+    let lam: Vec<f64> = (0..m_eq)
+        .map(|i| ((i * 7 % 11) as f64 - 5.0) / 3.0)
+        .collect();
+    let mu: Vec<f64> = (0..m_ineq).map(|i| (i % 5) as f64 * 0.3).collect();
+    let ph = nlp.hessian_pattern().unwrap();
+    let mut hv = vec![0.0; ph.len()];
+    nlp.hessian_values(x, 0.7, &lam, &mu, &mut hv).unwrap();
+    let hd = dense(&ph, &hv, n, n);
+    let mut xp = x.to_vec();
+    let (mut ce_p, mut ci_p, mut ce_m, mut ci_m) = (
+        vec![0.0; m_eq],
+        vec![0.0; m_ineq],
+        vec![0.0; m_eq],
+        vec![0.0; m_ineq],
+    );
+    // Lagrangian gradient for the Hessian check.
+    let lag_grad = |nlp: &mut N, x: &[f64]| -> Vec<f64> {
+        let mut g = vec![0.0; n];
+        nlp.gradient(x, &mut g).unwrap();
+        let (mut je, mut ji) = (vec![0.0; pe.len()], vec![0.0; pi.len()]);
+        nlp.jacobian_values(x, &mut je, &mut ji).unwrap();
+        let (je, ji) = (dense(&pe, &je, m_eq, n), dense(&pi, &ji, m_ineq, n));
+        (0..n)
+            .map(|j| {
+                0.7 * g[j]
+                    + (0..m_eq).map(|i| lam[i] * je[i * n + j]).sum::<f64>()
+                    + (0..m_ineq).map(|i| mu[i] * ji[i * n + j]).sum::<f64>()
+            })
+            .collect()
+    };
+    for j in 0..n {
+        let h = 1e-6 * x[j].abs().max(1.0);
+        xp[j] = x[j] + h;
+        let fp = nlp.objective(&xp).unwrap();
+        nlp.constraints(&xp, &mut ce_p, &mut ci_p).unwrap();
+        let lp = lag_grad(nlp, &xp);
+        xp[j] = x[j] - h;
+        let fm = nlp.objective(&xp).unwrap();
+        nlp.constraints(&xp, &mut ce_m, &mut ci_m).unwrap();
+        let lm = lag_grad(nlp, &xp);
+        xp[j] = x[j];
+        let tol = |a: f64| 1e-5 * (1.0 + a.abs());
+        let fd = (fp - fm) / (2.0 * h);
+        assert!(
+            (fd - g[j]).abs() < tol(fd),
+            "gradient {j}: {fd} vs {}",
+            g[j]
+        );
+        for i in 0..m_eq {
+            let fd = (ce_p[i] - ce_m[i]) / (2.0 * h);
+            assert!(
+                (fd - je[i * n + j]).abs() < tol(fd),
+                "J_E[{i},{j}]: {fd} vs {}",
+                je[i * n + j]
+            );
+        }
+        for i in 0..m_ineq {
+            let fd = (ci_p[i] - ci_m[i]) / (2.0 * h);
+            assert!(
+                (fd - ji[i * n + j]).abs() < tol(fd),
+                "J_I[{i},{j}]: {fd} vs {}",
+                ji[i * n + j]
+            );
+        }
+        for i in j..n {
+            let fd = (lp[i] - lm[i]) / (2.0 * h);
+            let ex = hd[i * n + j];
+            assert!(
+                (fd - ex).abs() < 1e-4 * (1.0 + fd.abs()),
+                "H[{i},{j}]: {fd} vs {ex}"
+            );
+        }
+    }
+}
+
+fn perturbed(x0: &[f64]) -> Vec<f64> {
+    x0.iter()
+        .enumerate()
+        .map(|(i, v)| v + 0.05 * (((i * 13) % 7) as f64 - 3.0) / 3.0)
+        .collect()
+}
+
+#[test]
+fn robot_derivatives_match_finite_differences() {
+    let p = robot(RobotCase::Three).unwrap();
+    let mut nlp = BaselineNlp::new(&p, 6, &Guess::StraightLine).unwrap();
+    let x = perturbed(nlp.initial_point());
+    check(&mut nlp, &x);
+}
+
+#[test]
+fn breakwell_derivatives_match_finite_differences() {
+    let p = breakwell(1.0 / 9.0).unwrap();
+    let mut nlp = BaselineNlp::new(&p, 7, &Guess::StraightLine).unwrap();
+    let x = perturbed(nlp.initial_point());
+    check(&mut nlp, &x);
+}
+
+#[test]
+fn dimensions_follow_table_3_1() {
+    // Robot Case 3 at 25 nodes: (n + m) N + 1 parameters, n N + l equalities
+    // (l = 2 + 1 + 2 boundary conditions), p N obstacle inequalities.
+    let p = robot(RobotCase::Three).unwrap();
+    let nlp = BaselineNlp::new(&p, 25, &Guess::StraightLine).unwrap();
+    let d = nlp.dimensions();
+    assert_eq!(
+        (d.parameters, d.equalities, d.inequalities),
+        (5 * 25 + 1, 3 * 25 + 5, 4 * 25)
+    );
+    let e = BaselineNlp::new(&breakwell(0.1).unwrap(), 3, &Guess::StraightLine).unwrap_err();
+    assert!(matches!(
+        e,
+        TranscribeError::TooFewNodes {
+            nodes: 3,
+            min: 4,
+            ..
+        }
+    ));
+}

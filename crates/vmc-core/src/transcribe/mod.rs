@@ -1,0 +1,614 @@
+//! Transcriptions: one [`Problem`], several methods, each producing an
+//! [`NlpProblem`] for the SQP and turning its result back into a [`Solution`].
+//!
+//! - [`Baseline`]: full-space LGL collocation of states and controls (Sec. 3.4).
+//!
+//! Every transcription reports its [`Dimensions`] (parameters, equality and
+//! inequality constraints, Table 3.1), counted from the NLP it built.
+//!
+//! # Node convention
+//!
+//! `nodes` is always the **number of collocation points**, `N + 1` in the
+//! dissertation's notation (`k = 0, …, N`, polynomial degree `N`). A "25-node"
+//! solve has 25 points. The dissertation's tables say "n-node" without fixing the
+//! convention; this library reads them as points, the literal meaning, and the
+//! robot tests compare against them on that reading.
+//!
+//! # Initial guesses and local minima
+//!
+//! Obstacle problems have one local minimum per side of each obstacle. A
+//! [`Guess`] is the starting trajectory (straight line by default, a waypoint path,
+//! a sampled trajectory, or a previous [`Solution`] for warm starts and mesh
+//! refinement); [`detour_guesses`] builds one waypoint path per combination of
+//! sides of the obstacles that block the straight line, and [`solve_multistart`]
+//! solves from each and keeps the best converged result.
+//!
+//! # Example
+//!
+//! ```
+//! use vmc_core::scenarios::breakwell;
+//! use vmc_core::transcribe::{Baseline, Guess, SolveOptions, solve};
+//!
+//! let problem = breakwell(1.0 / 9.0)?;
+//! let sol = solve(&Baseline::default(), &problem, 25, &Guess::StraightLine, &SolveOptions::default())?;
+//! assert!(sol.is_success());
+//! assert!((sol.cost - 4.0).abs() < 4e-3);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod baseline;
+
+pub use crate::solution::Dimensions;
+pub use baseline::{Baseline, BaselineNlp};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::collocation::{Barycentric, CollocationError};
+use crate::geometry::{PassSide, Shape};
+use crate::model::{Model, unwrap_angles};
+use crate::nlp::{HessianMode, NlpProblem, SqpResult, SqpSettings, SqpSolver, Status};
+use crate::problem::Problem;
+use crate::solution::{Solution, SolutionError};
+
+/// Errors from transcribing a problem (bad input; a solve that does not converge
+/// is a [`Status`], not an error).
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum TranscribeError {
+    /// Fewer nodes than the boundary conditions (or the method) need.
+    #[error("nodes: {nodes} nodes are too few (at least {min} needed{reason})")]
+    TooFewNodes {
+        /// The number given.
+        nodes: usize,
+        /// The minimum.
+        min: usize,
+        /// Why, e.g. ` for the boundary conditions`.
+        reason: &'static str,
+    },
+    /// The initial guess does not fit the problem.
+    #[error("guess.{field}: {reason}")]
+    Guess {
+        /// The field of the guess, e.g. `waypoints[1]`.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The collocation rule could not be built (e.g. too many nodes).
+    #[error("collocation: {0}")]
+    Collocation(#[from] CollocationError),
+    /// The solution could not be checked.
+    #[error("solution: {0}")]
+    Solution(#[from] SolutionError),
+    /// Invalid solver settings.
+    #[error("settings: {0}")]
+    Settings(#[from] crate::nlp::SettingsError),
+}
+
+/// A trajectory sampled at increasing times (interpolated linearly).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trajectory {
+    /// Strictly increasing times; the last is the final-time guess.
+    pub times: Vec<f64>,
+    /// States per time.
+    pub states: Vec<Vec<f64>>,
+    /// Controls per time.
+    pub controls: Vec<Vec<f64>>,
+}
+
+/// The starting trajectory of a solve.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Guess {
+    /// A straight line from the start to the goal at constant speed over the
+    /// final-time guess; states and controls from the flat map.
+    #[default]
+    StraightLine,
+    /// A polyline start → waypoints → goal at constant speed; states and controls
+    /// from the flat map.
+    Waypoints(Vec<Vec<f64>>),
+    /// A sampled trajectory, linearly interpolated (time scaled to the problem's
+    /// interval; its last time is the final-time guess when `t_f` is free).
+    Trajectory(Trajectory),
+    /// A previous solution (of any node count), interpolated with its own
+    /// Lagrange polynomial: warm starts and mesh refinement.
+    Solution(Box<Solution>),
+}
+
+/// A transcription method.
+pub trait Transcription<M: Model> {
+    /// The NLP it builds.
+    type Nlp: TranscribedNlp;
+
+    /// The method's name in solutions (`baseline`, `vmc`, ...).
+    fn name(&self) -> &'static str;
+
+    /// Builds the NLP of `problem` on `nodes` collocation points (see the module
+    /// docs for the convention) started from `guess`.
+    ///
+    /// # Errors
+    ///
+    /// [`TranscribeError::TooFewNodes`] below [`Problem::min_nodes`] (or the
+    /// method's own minimum), [`TranscribeError::Guess`] for a guess that does
+    /// not fit, [`TranscribeError::Collocation`] for unsupported node counts.
+    fn transcribe(
+        &self,
+        problem: &Problem<M>,
+        nodes: usize,
+        guess: &Guess,
+    ) -> Result<Self::Nlp, TranscribeError>;
+}
+
+/// An NLP built by a transcription, which knows how to read its solution.
+pub trait TranscribedNlp: NlpProblem {
+    /// Dimensions of this NLP.
+    fn dimensions(&self) -> Dimensions;
+
+    /// The starting point built from the guess.
+    fn initial_point(&self) -> &[f64];
+
+    /// The [`Solution`] at an SQP result, with its dense check on `samples`
+    /// samples.
+    ///
+    /// # Errors
+    ///
+    /// [`TranscribeError::Solution`] if the check fails (too few samples,
+    /// non-finite values).
+    fn solution(&mut self, result: &SqpResult, samples: usize)
+    -> Result<Solution, TranscribeError>;
+}
+
+/// Options of [`solve`]: the SQP settings and the dense check.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SolveOptions {
+    /// SQP settings. Default: [`SqpSettings::default`] with
+    /// [`HessianMode::Exact`] (the transcriptions provide exact Lagrangian
+    /// Hessians; see the crate's benchmarks for the comparison with BFGS).
+    pub sqp: SqpSettings,
+    /// Samples of the dense trajectory check. Default 1000.
+    pub dense_samples: usize,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        Self {
+            sqp: SqpSettings {
+                hessian: HessianMode::Exact,
+                ..SqpSettings::default()
+            },
+            dense_samples: crate::geometry::MIN_DENSE_SAMPLES,
+        }
+    }
+}
+
+/// Transcribes `problem` with `method` on `nodes` points, solves it by SQP from
+/// `guess` and returns the solution (whatever the status).
+///
+/// # Errors
+///
+/// A [`TranscribeError`] for invalid input (too few nodes, a guess that does not
+/// fit, invalid settings); never for a solve that does not converge.
+pub fn solve<M: Model, T: Transcription<M>>(
+    method: &T,
+    problem: &Problem<M>,
+    nodes: usize,
+    guess: &Guess,
+    options: &SolveOptions,
+) -> Result<Solution, TranscribeError> {
+    options.sqp.validate()?;
+    let mut solver = SqpSolver::new(options.sqp.clone());
+    solve_with(
+        &mut solver,
+        method,
+        problem,
+        nodes,
+        guess,
+        options.dense_samples,
+    )
+}
+
+/// [`solve`] with a caller-owned solver (its workspace is reused).
+///
+/// # Errors
+///
+/// As [`solve`].
+pub fn solve_with<M: Model, T: Transcription<M>>(
+    solver: &mut SqpSolver,
+    method: &T,
+    problem: &Problem<M>,
+    nodes: usize,
+    guess: &Guess,
+    dense_samples: usize,
+) -> Result<Solution, TranscribeError> {
+    let start = std::time::Instant::now();
+    let mut nlp = method.transcribe(problem, nodes, guess)?;
+    let x0 = nlp.initial_point().to_vec();
+    let result = solver.solve(&mut nlp, &x0);
+    let mut sol = nlp.solution(&result, dense_samples)?;
+    sol.stats.wall_time = start.elapsed().as_secs_f64();
+    Ok(sol)
+}
+
+/// One attempt of [`solve_multistart`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Attempt {
+    /// The guess it started from.
+    pub guess: Guess,
+    /// How it ended.
+    pub status: Status,
+    /// Its cost.
+    pub cost: f64,
+    /// Its final time.
+    pub tf: f64,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// The side of each obstacle it passed on.
+    pub sides: Vec<PassSide>,
+    /// Whether it was feasible (converged, clear of obstacles at the nodes).
+    pub feasible: bool,
+}
+
+/// Result of [`solve_multistart`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MultiStart {
+    /// The converged solution of least cost (or, if none converged, the attempt
+    /// with the smallest constraint violation).
+    pub best: Solution,
+    /// Index of `best` in `attempts`.
+    pub best_index: usize,
+    /// Every attempt, in the order tried.
+    pub attempts: Vec<Attempt>,
+}
+
+/// Solves from each guess in turn and keeps the converged solution of least cost.
+///
+/// # Errors
+///
+/// As [`solve`]; [`TranscribeError::Guess`] for an empty `guesses`.
+pub fn solve_multistart<M: Model, T: Transcription<M>>(
+    method: &T,
+    problem: &Problem<M>,
+    nodes: usize,
+    guesses: &[Guess],
+    options: &SolveOptions,
+) -> Result<MultiStart, TranscribeError> {
+    if guesses.is_empty() {
+        return Err(TranscribeError::Guess {
+            field: "guesses".into(),
+            reason: "at least one guess is needed".into(),
+        });
+    }
+    options.sqp.validate()?;
+    let mut solver = SqpSolver::new(options.sqp.clone());
+    let mut attempts = Vec::with_capacity(guesses.len());
+    let mut best: Option<(usize, Solution)> = None;
+    let rank = |s: &Solution, feasible: bool| {
+        if feasible {
+            (0, s.cost)
+        } else {
+            (1, s.stats.kkt.feasibility_unscaled)
+        }
+    };
+    for (i, g) in guesses.iter().enumerate() {
+        solver.reset_hessian();
+        let sol = solve_with(
+            &mut solver,
+            method,
+            problem,
+            nodes,
+            g,
+            options.dense_samples,
+        )?;
+        let feasible = sol.is_success() && sol.check.max_node_penetration() <= 1e-6;
+        attempts.push(Attempt {
+            guess: g.clone(),
+            status: sol.status,
+            cost: sol.cost,
+            tf: sol.tf,
+            iterations: sol.stats.iterations,
+            sides: sol.check.sides(),
+            feasible,
+        });
+        let better = match &best {
+            None => true,
+            Some((j, b)) => {
+                let (rb, rs) = (rank(b, attempts[*j].feasible), rank(&sol, feasible));
+                rs.0 < rb.0 || (rs.0 == rb.0 && rs.1 < rb.1)
+            }
+        };
+        if better {
+            best = Some((i, sol));
+        }
+    }
+    let (best_index, best) = best.expect("at least one attempt");
+    Ok(MultiStart {
+        best,
+        best_index,
+        attempts,
+    })
+}
+
+/// The keep-out radius of an obstacle around its center (shape extent + buffer
+/// + vehicle radius).
+fn keep_out_radius(shape: &Shape, margin: f64, center: [f64; 2]) -> f64 {
+    let extent = match shape {
+        Shape::Circle { radius, .. } => *radius,
+        Shape::Polygon { vertices } => vertices
+            .iter()
+            .map(|v| ((v[0] - center[0]).powi(2) + (v[1] - center[1]).powi(2)).sqrt())
+            .fold(0.0, f64::max),
+        Shape::Capsule { a, b, radius } => {
+            0.5 * ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() + radius
+        }
+    };
+    extent + margin
+}
+
+/// Geometric detour guesses around the obstacles that block the straight line.
+///
+/// The obstacles whose keep-out region the straight segment from the start to
+/// the goal (at the final-time guess) comes within 10 % of are "blocking"; for
+/// each combination of sides (left or right of each, looking from the start
+/// toward the goal) one waypoint per blocking obstacle is placed beside it,
+/// `1.2` keep-out radii from its center, in the order of the obstacles along the
+/// line. Combinations whose waypoints fall inside an obstacle are dropped; the
+/// rest are returned shortest path first, at most `max_guesses` of them. Without
+/// blocking obstacles (or without a fixed start and goal) the result is the
+/// straight line alone.
+pub fn detour_guesses<M: Model>(problem: &Problem<M>, max_guesses: usize) -> Vec<Guess> {
+    let obstacles = problem.obstacles();
+    let start = problem.initial().position.clone();
+    let goal = problem.final_position_at(problem.final_time().guess());
+    let (Some(s), Some(g)) = (start, goal) else {
+        return vec![Guess::StraightLine];
+    };
+    if obstacles.is_empty() || s.len() != 2 {
+        return vec![Guess::StraightLine];
+    }
+    let (s, g) = ([s[0], s[1]], [g[0], g[1]]);
+    let d = [g[0] - s[0], g[1] - s[1]];
+    let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    if len == 0.0 {
+        return vec![Guess::StraightLine];
+    }
+    let (dir, left) = ([d[0] / len, d[1] / len], [-d[1] / len, d[0] / len]);
+    // (position along the line, center, keep-out radius) of each blocking obstacle
+    let mut blocking: Vec<(f64, [f64; 2], f64)> = Vec::new();
+    for o in obstacles.as_slice() {
+        let c = o.center();
+        let r = keep_out_radius(&o.shape(), o.buffer() + obstacles.vehicle_radius(), c);
+        let along = ((c[0] - s[0]) * dir[0] + (c[1] - s[1]) * dir[1]).clamp(0.0, len);
+        let q = [s[0] + along * dir[0], s[1] + along * dir[1]];
+        let dist = ((c[0] - q[0]).powi(2) + (c[1] - q[1]).powi(2)).sqrt();
+        if dist < 1.1 * r {
+            blocking.push((along, c, r));
+        }
+    }
+    if blocking.is_empty() {
+        return vec![Guess::StraightLine];
+    }
+    blocking.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // 2^k combinations; beyond 10 blocking obstacles only the first 10 vary.
+    let k = blocking.len().min(10);
+    let mut paths: Vec<(f64, Vec<Vec<f64>>)> = Vec::new();
+    'combo: for mask in 0..(1usize << k) {
+        let mut pts = Vec::with_capacity(blocking.len());
+        for (i, &(_, c, r)) in blocking.iter().enumerate() {
+            let side = if i < k && mask & (1 << i) != 0 {
+                -1.0
+            } else {
+                1.0
+            };
+            let p = [
+                c[0] + side * 1.2 * r * left[0],
+                c[1] + side * 1.2 * r * left[1],
+            ];
+            if obstacles.first_containing(p).is_some() {
+                continue 'combo;
+            }
+            pts.push(vec![p[0], p[1]]);
+        }
+        let mut length = 0.0;
+        let mut prev = s;
+        for p in pts.iter().map(|p| [p[0], p[1]]).chain([g]) {
+            length += ((p[0] - prev[0]).powi(2) + (p[1] - prev[1]).powi(2)).sqrt();
+            prev = p;
+        }
+        paths.push((length, pts));
+    }
+    paths.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let guesses: Vec<Guess> = paths
+        .into_iter()
+        .take(max_guesses.max(1))
+        .map(|(_, p)| Guess::Waypoints(p))
+        .collect();
+    if guesses.is_empty() {
+        vec![Guess::StraightLine]
+    } else {
+        guesses
+    }
+}
+
+/// States and controls of `guess` at `times` (ascending, on `[t0, tf]` with `tf`
+/// the final-time guess), clamped into the bounds; for transcriptions.
+///
+/// # Errors
+///
+/// [`TranscribeError::Guess`] naming the field of a guess that does not fit.
+pub fn guess_at<M: Model>(
+    problem: &Problem<M>,
+    guess: &Guess,
+    times: &[f64],
+) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>), TranscribeError> {
+    let dims = problem.dims();
+    let (t0, tf) = (problem.t0(), *times.last().unwrap_or(&problem.t0()));
+    let bad = |field: String, reason: String| TranscribeError::Guess { field, reason };
+    let (mut states, mut controls) = match guess {
+        Guess::StraightLine | Guess::Waypoints(_) => {
+            let n_a = dims.n_a;
+            let start = problem
+                .initial()
+                .position
+                .clone()
+                .unwrap_or_else(|| vec![0.0; n_a]);
+            let goal = problem
+                .final_position_at(tf)
+                .unwrap_or_else(|| start.clone());
+            let mut pts = vec![start];
+            if let Guess::Waypoints(w) = guess {
+                for (i, p) in w.iter().enumerate() {
+                    if p.len() != n_a || p.iter().any(|v| !v.is_finite()) {
+                        return Err(bad(
+                            format!("waypoints[{i}]"),
+                            format!("must have {n_a} finite entries"),
+                        ));
+                    }
+                    pts.push(p.clone());
+                }
+            }
+            pts.push(goal);
+            polyline(problem, &pts, times)
+        }
+        Guess::Trajectory(tr) => {
+            let n = tr.times.len();
+            if n < 2 || tr.states.len() != n || tr.controls.len() != n {
+                return Err(bad(
+                    "trajectory".into(),
+                    "needs at least two times and one state and control row per time".into(),
+                ));
+            }
+            if tr.times.windows(2).any(|w| !(w[0] < w[1]))
+                || tr.times.iter().any(|t| !t.is_finite())
+            {
+                return Err(bad(
+                    "trajectory.times".into(),
+                    "must be finite and increasing".into(),
+                ));
+            }
+            for (k, (x, u)) in tr.states.iter().zip(&tr.controls).enumerate() {
+                if x.len() != dims.n_x || u.len() != dims.n_u {
+                    return Err(bad(
+                        format!("trajectory.states[{k}]"),
+                        format!("needs {} states and {} controls", dims.n_x, dims.n_u),
+                    ));
+                }
+            }
+            let (a, b) = (tr.times[0], tr.times[n - 1]);
+            let mut xs = Vec::with_capacity(times.len());
+            let mut us = Vec::with_capacity(times.len());
+            for &t in times {
+                let s = a + (t - t0) / (tf - t0) * (b - a);
+                let j = tr.times.partition_point(|&ti| ti <= s).clamp(1, n - 1);
+                let w = ((s - tr.times[j - 1]) / (tr.times[j] - tr.times[j - 1])).clamp(0.0, 1.0);
+                let lerp = |p: &[f64], q: &[f64]| -> Vec<f64> {
+                    p.iter().zip(q).map(|(p, q)| p + w * (q - p)).collect()
+                };
+                xs.push(lerp(&tr.states[j - 1], &tr.states[j]));
+                us.push(lerp(&tr.controls[j - 1], &tr.controls[j]));
+            }
+            (xs, us)
+        }
+        Guess::Solution(sol) => {
+            if sol.states.first().map(Vec::len) != Some(dims.n_x)
+                || sol.controls.first().map(Vec::len) != Some(dims.n_u)
+            {
+                return Err(bad(
+                    "solution".into(),
+                    format!("needs {} states and {} controls", dims.n_x, dims.n_u),
+                ));
+            }
+            let b = Barycentric::new(&sol.times)
+                .map_err(|e| bad("solution.times".into(), e.to_string()))?;
+            let mut xs = Vec::with_capacity(times.len());
+            let mut us = Vec::with_capacity(times.len());
+            let mut col = vec![0.0; sol.times.len()];
+            let mut at = |rows: &[Vec<f64>], i: usize, s: f64| {
+                for (c, r) in col.iter_mut().zip(rows) {
+                    *c = r[i];
+                }
+                b.eval(&col, s).unwrap_or(0.0)
+            };
+            for &t in times {
+                let s = sol.t0 + (t - t0) / (tf - t0) * (sol.tf - sol.t0);
+                xs.push((0..dims.n_x).map(|i| at(&sol.states, i, s)).collect());
+                us.push((0..dims.n_u).map(|i| at(&sol.controls, i, s)).collect());
+            }
+            (xs, us)
+        }
+    };
+    if let Some(h) = problem.heading_state() {
+        let mut theta: Vec<f64> = states.iter().map(|x| x[h]).collect();
+        if let Some(th0) = problem.initial().heading {
+            theta[0] = th0;
+        }
+        unwrap_angles(&mut theta);
+        for (x, th) in states.iter_mut().zip(theta) {
+            x[h] = th;
+        }
+    }
+    for x in &mut states {
+        for (v, b) in x.iter_mut().zip(problem.state_bounds()) {
+            *v = v.clamp(b.lower, b.upper);
+        }
+    }
+    for u in &mut controls {
+        for (v, b) in u.iter_mut().zip(problem.control_bounds()) {
+            *v = v.clamp(b.lower, b.upper);
+        }
+    }
+    Ok((states, controls))
+}
+
+/// States and controls along the polyline `pts` traversed at constant speed over
+/// `[times[0], times.last()]`, from the flat map (`ṙ` along each segment, `r̈ = 0`).
+fn polyline<M: Model>(
+    problem: &Problem<M>,
+    pts: &[Vec<f64>],
+    times: &[f64],
+) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let dims = problem.dims();
+    let n_a = dims.n_a;
+    let seg_len: Vec<f64> = pts
+        .windows(2)
+        .map(|w| {
+            w[0].iter()
+                .zip(&w[1])
+                .map(|(a, b)| (b - a).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    let total: f64 = seg_len.iter().sum();
+    let (t0, tf) = (times[0], *times.last().unwrap_or(&times[0]));
+    let speed = if tf > t0 { total / (tf - t0) } else { 0.0 };
+    let rdd = vec![0.0; n_a];
+    let mut xs = Vec::with_capacity(times.len());
+    let mut us = Vec::with_capacity(times.len());
+    for &t in times {
+        let mut s = speed * (t - t0);
+        let mut seg = 0;
+        while seg + 1 < seg_len.len() && s > seg_len[seg] {
+            s -= seg_len[seg];
+            seg += 1;
+        }
+        let (a, b, l) = (&pts[seg], &pts[seg + 1], seg_len[seg]);
+        let w = if l > 0.0 {
+            (s / l).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let r: Vec<f64> = a.iter().zip(b).map(|(a, b)| a + w * (b - a)).collect();
+        let rd: Vec<f64> = a
+            .iter()
+            .zip(b)
+            .map(|(a, b)| if l > 0.0 { (b - a) / l * speed } else { 0.0 })
+            .collect();
+        let mut x = vec![0.0; dims.n_x];
+        let mut u = vec![0.0; dims.n_u];
+        problem.model().flat_map(&r, &rd, &rdd, t, &mut x, &mut u);
+        xs.push(x);
+        us.push(u);
+    }
+    (xs, us)
+}
