@@ -8,6 +8,13 @@ Foundations:
 - :func:`lgl` — Legendre–Gauss–Lobatto nodes, weights and differentiation matrix.
 - :func:`bspline_basis`, :func:`bspline_knots` — clamped uniform B-spline bases.
 
+Trajectories:
+
+- :class:`Problem` with the models :class:`DoubleIntegrator`, :class:`Unicycle`,
+  :class:`Boat` and the obstacles :class:`Circle`, :class:`Polygon`, :class:`Capsule`;
+- :func:`solve` with a method (:class:`Baseline`) returning a :class:`Solution`;
+- :mod:`vmc.scenarios` — the dissertation's problems; :mod:`vmc.plot` — figures.
+
 Optimization:
 
 - :func:`minimize` — the SQP solver (QP subproblems on Clarabel) with
@@ -22,9 +29,37 @@ from ._vmc import (
     bspline_knots,
     lgl,
 )
+from . import scenarios
 from .optimize import OptimizeResult, Status, minimize
+from .problem import (
+    Baseline,
+    Boat,
+    Capsule,
+    Circle,
+    DoubleIntegrator,
+    Polygon,
+    Problem,
+    Shear,
+    Solution,
+    Uniform,
+    Unicycle,
+    solve,
+)
 
 __all__ = [
+    "Baseline",
+    "Boat",
+    "Capsule",
+    "Circle",
+    "DoubleIntegrator",
+    "Polygon",
+    "Problem",
+    "Shear",
+    "Solution",
+    "Uniform",
+    "Unicycle",
+    "scenarios",
+    "solve",
     "InvalidInputError",
     "SolverError",
     "__version__",

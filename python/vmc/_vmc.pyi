@@ -1,6 +1,6 @@
 """Type stubs of the compiled extension (checked by mypy.stubtest)."""
 
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple, final
 
 import numpy as np
 import numpy.typing as npt
@@ -14,6 +14,12 @@ __all__ = [
     "bspline_knots",
     "lgl",
     "_minimize",
+    "Problem",
+    "Solution",
+    "scenario_breakwell",
+    "scenario_robot",
+    "breakwell_optimum",
+    "solve",
 ]
 
 class InvalidInputError(ValueError):
@@ -63,3 +69,58 @@ def _minimize(
     options: Optional[Dict[str, Any]] = None,
 ) -> Dict[str, Any]:
     """Low-level SQP entry point behind :func:`vmc.minimize` (``c_ineq(x) <= 0``)."""
+
+@final
+class Problem:
+    """A validated optimal-control problem (built from a JSON spec by :class:`vmc.Problem`)."""
+
+    def __new__(cls, spec: str) -> "Problem": ...
+    def to_json(self) -> str: ...
+
+@final
+class Solution:
+    """A transcribed and solved trajectory (wrapped by :class:`vmc.Solution`)."""
+
+    @property
+    def method(self) -> str: ...
+    @property
+    def status(self) -> str: ...
+    @property
+    def success(self) -> bool: ...
+    @property
+    def message(self) -> str: ...
+    @property
+    def cost(self) -> float: ...
+    @property
+    def tf(self) -> float: ...
+    @property
+    def times(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def states(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def controls(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def positions(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def velocities(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def state_names(self) -> List[str]: ...
+    @property
+    def control_names(self) -> List[str]: ...
+    @property
+    def attempts_json(self) -> Optional[str]: ...
+    def sample(self, times: List[float]) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def to_json(self) -> str: ...
+
+def scenario_breakwell(l: float) -> Problem: ...
+def scenario_robot(case: int) -> Problem: ...
+def breakwell_optimum(l: float) -> float: ...
+def solve(
+    problem: Problem,
+    method: str,
+    nodes: int,
+    *,
+    guess: Optional[str] = None,
+    options: Optional[str] = None,
+    multistart: int = 0,
+) -> Solution: ...

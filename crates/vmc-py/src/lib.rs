@@ -3,6 +3,7 @@
 
 mod error;
 mod foundations;
+mod ocp;
 mod optimize;
 
 use pyo3::prelude::*;
@@ -14,5 +15,6 @@ fn _vmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     error::register(m)?;
     foundations::register(m)?;
     optimize::register(m)?;
+    ocp::register(m)?;
     Ok(())
 }

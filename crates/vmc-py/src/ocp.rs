@@ -1,0 +1,420 @@
+//! Bindings of the optimal-control layer: problems, scenarios, `solve`, solutions.
+//!
+//! Problems arrive as a JSON spec built by `python/vmc/problem.py`; the core's
+//! serde types and the problem builder validate it, so every error names the
+//! field exactly as the Rust API does. The problem keeps its concrete model
+//! type so the transcription's hot loops stay monomorphized.
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::prelude::*;
+use serde::Deserialize;
+use vmc_core::geometry::{ConstraintForm, Obstacle, ObstacleSpec, Obstacles};
+use vmc_core::model::{AnyModel, Boat, Bound as ValueBound, DoubleIntegrator, Model, Unicycle};
+use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
+use vmc_core::scenarios::{self, RobotCase};
+use vmc_core::solution::Solution;
+use vmc_core::transcribe::{
+    self, Baseline, Guess, SolveOptions, Transcription, detour_guesses, solve_multistart,
+};
+
+use crate::error::InvalidInputError;
+
+fn invalid(msg: impl std::fmt::Display) -> PyErr {
+    InvalidInputError::new_err(msg.to_string())
+}
+
+/// A problem with its concrete model type.
+#[derive(Clone)]
+pub enum AnyProblem {
+    /// Double integrator in 1–3 dimensions.
+    DoubleIntegrator(Problem<DoubleIntegrator>),
+    /// Two-wheel unicycle robot.
+    Unicycle(Problem<Unicycle>),
+    /// Boat in a current.
+    Boat(Problem<Boat>),
+}
+
+macro_rules! with_problem {
+    ($p:expr, $x:ident => $body:expr) => {
+        match $p {
+            AnyProblem::DoubleIntegrator($x) => $body,
+            AnyProblem::Unicycle($x) => $body,
+            AnyProblem::Boat($x) => $body,
+        }
+    };
+}
+
+/// The JSON spec of a problem (mirrors [`ProblemBuilder`]).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ProblemSpec {
+    model: AnyModel,
+    #[serde(default)]
+    t0: Option<f64>,
+    #[serde(default)]
+    final_time: Option<FinalTimeSpec>,
+    #[serde(default)]
+    cost: Option<Cost>,
+    #[serde(default)]
+    initial_position: Option<Vec<f64>>,
+    #[serde(default)]
+    initial_velocity: Option<Vec<f64>>,
+    #[serde(default)]
+    initial_heading: Option<f64>,
+    #[serde(default)]
+    final_position: Option<Vec<f64>>,
+    #[serde(default)]
+    final_drift: Option<Vec<f64>>,
+    #[serde(default)]
+    final_velocity: Option<Vec<f64>>,
+    #[serde(default)]
+    final_heading: Option<f64>,
+    #[serde(default)]
+    state_bounds: Option<Vec<(Option<f64>, Option<f64>)>>,
+    #[serde(default)]
+    control_bounds: Option<Vec<(Option<f64>, Option<f64>)>>,
+    #[serde(default)]
+    obstacles: Vec<serde_json::Value>,
+    #[serde(default)]
+    vehicle_radius: f64,
+    #[serde(default)]
+    obstacle_form: Option<ConstraintForm>,
+}
+
+/// The final time: `fixed`, or free from `guess` within `[lower, upper]`
+/// (JSON has no infinity: a missing bound is unbounded).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FinalTimeSpec {
+    fixed: Option<f64>,
+    guess: Option<f64>,
+    lower: Option<f64>,
+    upper: Option<f64>,
+}
+
+impl FinalTimeSpec {
+    fn to_core(&self) -> FinalTime {
+        match self.fixed {
+            Some(tf) => FinalTime::Fixed(tf),
+            None => FinalTime::Free {
+                guess: self.guess.unwrap_or(1.0),
+                lower: self.lower.unwrap_or(f64::NEG_INFINITY),
+                upper: self.upper.unwrap_or(f64::INFINITY),
+            },
+        }
+    }
+}
+
+fn bounds(field: &str, pairs: &[(Option<f64>, Option<f64>)]) -> PyResult<Vec<ValueBound>> {
+    pairs
+        .iter()
+        .enumerate()
+        .map(|(i, &(lo, hi))| {
+            let (lo, hi) = (lo.unwrap_or(f64::NEG_INFINITY), hi.unwrap_or(f64::INFINITY));
+            ValueBound::new(&format!("{field}[{i}]"), lo, hi).map_err(invalid)
+        })
+        .collect()
+}
+
+fn build<M: Model>(mut b: ProblemBuilder<M>, spec: &ProblemSpec) -> PyResult<Problem<M>> {
+    if let Some(t0) = spec.t0 {
+        b = b.t0(t0);
+    }
+    if let Some(tf) = &spec.final_time {
+        b = b.final_time(tf.to_core());
+    }
+    if let Some(cost) = &spec.cost {
+        b = b.cost(cost.clone());
+    }
+    if let Some(p) = &spec.initial_position {
+        b = b.initial_position(p.clone());
+    }
+    if let Some(v) = &spec.initial_velocity {
+        b = b.initial_velocity(v.clone());
+    }
+    if let Some(theta) = spec.initial_heading {
+        b = b.initial_heading(theta);
+    }
+    match (&spec.final_position, &spec.final_drift) {
+        (Some(p), Some(w)) => b = b.final_moving_target(p.clone(), w.clone()),
+        (Some(p), None) => b = b.final_position(p.clone()),
+        (None, Some(_)) => return Err(invalid("final_target: a drift needs a position")),
+        (None, None) => {}
+    }
+    if let Some(v) = &spec.final_velocity {
+        b = b.final_velocity(v.clone());
+    }
+    if let Some(theta) = spec.final_heading {
+        b = b.final_heading(theta);
+    }
+    if let Some(sb) = &spec.state_bounds {
+        b = b.state_bounds(bounds("state_bounds", sb)?);
+    }
+    if let Some(cb) = &spec.control_bounds {
+        b = b.control_bounds(bounds("control_bounds", cb)?);
+    }
+    let mut obstacles = Vec::with_capacity(spec.obstacles.len());
+    for (i, value) in spec.obstacles.iter().enumerate() {
+        let o: ObstacleSpec = serde_json::from_value(value.clone())
+            .map_err(|e| invalid(format!("obstacles[{i}]: {e}")))?;
+        obstacles.push(Obstacle::new(o).map_err(|e| invalid(format!("obstacles[{i}]: {e}")))?);
+    }
+    b = b.obstacles(Obstacles::new(obstacles, spec.vehicle_radius).map_err(invalid)?);
+    if let Some(form) = spec.obstacle_form {
+        b = b.obstacle_form(form);
+    }
+    b.build().map_err(invalid)
+}
+
+/// A validated optimal-control problem (P1, Sec. 2.4).
+#[pyclass(name = "Problem", module = "vmc._vmc", frozen)]
+pub struct PyProblem {
+    pub inner: AnyProblem,
+}
+
+#[pymethods]
+impl PyProblem {
+    /// Builds a problem from its JSON spec (see `vmc.Problem`).
+    #[new]
+    fn new(spec: &str) -> PyResult<Self> {
+        let spec: ProblemSpec =
+            serde_json::from_str(spec).map_err(|e| invalid(format!("problem: {e}")))?;
+        let inner = match spec.model.clone() {
+            AnyModel::DoubleIntegrator(m) => {
+                AnyProblem::DoubleIntegrator(build(Problem::builder(m), &spec)?)
+            }
+            AnyModel::Unicycle(m) => AnyProblem::Unicycle(build(Problem::builder(m), &spec)?),
+            AnyModel::Boat(m) => AnyProblem::Boat(build(Problem::builder(m), &spec)?),
+        };
+        Ok(Self { inner })
+    }
+
+    /// The validated problem as JSON (model, times, cost, conditions, bounds, obstacles).
+    fn to_json(&self) -> PyResult<String> {
+        with_problem!(&self.inner, p => serde_json::to_string(p)).map_err(invalid)
+    }
+
+    fn __repr__(&self) -> String {
+        with_problem!(&self.inner, p => {
+            let d = p.dims();
+            format!(
+                "Problem(model={}, n_x={}, n_u={}, final_time={:?}, obstacles={})",
+                model_name(&self.inner), d.n_x, d.n_u, p.final_time(), p.obstacles().len()
+            )
+        })
+    }
+}
+
+fn model_name(p: &AnyProblem) -> &'static str {
+    match p {
+        AnyProblem::DoubleIntegrator(_) => "double_integrator",
+        AnyProblem::Unicycle(_) => "unicycle",
+        AnyProblem::Boat(_) => "boat",
+    }
+}
+
+/// Breakwell's problem with state constraint x ≤ l (SCENARIOS.md).
+#[pyfunction]
+pub fn scenario_breakwell(l: f64) -> PyResult<PyProblem> {
+    Ok(PyProblem {
+        inner: AnyProblem::DoubleIntegrator(scenarios::breakwell(l).map_err(invalid)?),
+    })
+}
+
+/// The analytic optimum J*(l) of Breakwell's problem.
+#[pyfunction]
+pub fn breakwell_optimum(l: f64) -> f64 {
+    scenarios::breakwell_optimum(l)
+}
+
+/// The minimum-time robot of Sec. 8.2, Case 1, 2 or 3.
+#[pyfunction]
+pub fn scenario_robot(case: usize) -> PyResult<PyProblem> {
+    let case = RobotCase::from_number(case)
+        .ok_or_else(|| invalid(format!("case = {case}: expected 1, 2 or 3")))?;
+    Ok(PyProblem {
+        inner: AnyProblem::Unicycle(scenarios::robot(case).map_err(invalid)?),
+    })
+}
+
+/// The method spec (JSON) chosen in Python.
+#[derive(Deserialize)]
+#[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
+enum MethodSpec {
+    Baseline,
+}
+
+fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
+    method: &T,
+    problem: &Problem<M>,
+    nodes: usize,
+    guess: &Guess,
+    options: &SolveOptions,
+    multistart: usize,
+) -> Result<(Solution, Option<String>), String> {
+    if multistart > 0 {
+        let mut guesses = vec![guess.clone()];
+        guesses.extend(
+            detour_guesses(problem, multistart)
+                .into_iter()
+                .filter(|g| g != guess),
+        );
+        let ms = solve_multistart(method, problem, nodes, &guesses, options)
+            .map_err(|e| e.to_string())?;
+        let attempts = serde_json::to_string(&ms.attempts).map_err(|e| e.to_string())?;
+        Ok((ms.best, Some(attempts)))
+    } else {
+        transcribe::solve(method, problem, nodes, guess, options)
+            .map(|s| (s, None))
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Transcribes and solves a problem; the GIL is released while solving.
+#[pyfunction]
+#[pyo3(signature = (problem, method, nodes, *, guess = None, options = None, multistart = 0))]
+pub fn solve(
+    py: Python<'_>,
+    problem: &PyProblem,
+    method: &str,
+    nodes: usize,
+    guess: Option<&str>,
+    options: Option<&str>,
+    multistart: usize,
+) -> PyResult<PySolution> {
+    let method: MethodSpec =
+        serde_json::from_str(method).map_err(|e| invalid(format!("method: {e}")))?;
+    let guess: Guess = match guess {
+        Some(g) => serde_json::from_str(g).map_err(|e| invalid(format!("guess: {e}")))?,
+        None => Guess::StraightLine,
+    };
+    let options: SolveOptions = match options {
+        Some(o) => serde_json::from_str(o).map_err(|e| invalid(format!("options: {e}")))?,
+        None => SolveOptions::default(),
+    };
+    let inner = problem.inner.clone();
+    let result = py.detach(move || match method {
+        MethodSpec::Baseline => {
+            with_problem!(&inner, p => run(&Baseline::default(), p, nodes, &guess, &options, multistart))
+        }
+    });
+    let (solution, attempts) = result.map_err(invalid)?;
+    Ok(PySolution {
+        inner: solution,
+        attempts,
+    })
+}
+
+/// A solved (or not converged) trajectory: arrays at the nodes, status, statistics.
+#[pyclass(name = "Solution", module = "vmc._vmc", frozen)]
+pub struct PySolution {
+    pub inner: Solution,
+    attempts: Option<String>,
+}
+
+fn rows_to_numpy<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> Bound<'py, PyArray2<f64>> {
+    let ncols = rows.first().map_or(0, Vec::len);
+    Array2::from_shape_fn((rows.len(), ncols), |(i, j)| rows[i][j]).into_pyarray(py)
+}
+
+#[pymethods]
+impl PySolution {
+    /// The method that produced it.
+    #[getter]
+    fn method(&self) -> &str {
+        &self.inner.method
+    }
+    /// Status name (see `vmc.Status`).
+    #[getter]
+    fn status(&self) -> String {
+        format!("{:?}", self.inner.status)
+    }
+    /// Solved or solved to acceptable tolerance.
+    #[getter]
+    fn success(&self) -> bool {
+        self.inner.is_success()
+    }
+    /// Detail of the status.
+    #[getter]
+    fn message(&self) -> &str {
+        &self.inner.message
+    }
+    /// Cost J.
+    #[getter]
+    fn cost(&self) -> f64 {
+        self.inner.cost
+    }
+    /// Final time.
+    #[getter]
+    fn tf(&self) -> f64 {
+        self.inner.tf
+    }
+    /// Node times, shape (nodes,).
+    #[getter]
+    fn times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.times)
+    }
+    /// States at the nodes, shape (nodes, n_x).
+    #[getter]
+    fn states<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows_to_numpy(py, &self.inner.states)
+    }
+    /// Controls at the nodes, shape (nodes, n_u).
+    #[getter]
+    fn controls<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows_to_numpy(py, &self.inner.controls)
+    }
+    /// Positions at the nodes, shape (nodes, n_a).
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows_to_numpy(py, &self.inner.positions)
+    }
+    /// Velocities (position rates) at the nodes, shape (nodes, n_a).
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows_to_numpy(py, &self.inner.velocities)
+    }
+    /// State names.
+    #[getter]
+    fn state_names(&self) -> Vec<String> {
+        self.inner.state_names.clone()
+    }
+    /// Control names.
+    #[getter]
+    fn control_names(&self) -> Vec<String> {
+        self.inner.control_names.clone()
+    }
+    /// The multistart attempts as JSON, if several guesses were tried.
+    #[getter]
+    fn attempts_json(&self) -> Option<String> {
+        self.attempts.clone()
+    }
+    /// States and controls interpolated at `times` (the nodes' Lagrange polynomial).
+    #[allow(clippy::type_complexity)]
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        times: Vec<f64>,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+        let samples = self.inner.sample(&times).map_err(invalid)?;
+        let states: Vec<Vec<f64>> = samples.iter().map(|s| s.state.clone()).collect();
+        let controls: Vec<Vec<f64>> = samples.iter().map(|s| s.control.clone()).collect();
+        Ok((rows_to_numpy(py, &states), rows_to_numpy(py, &controls)))
+    }
+    /// The whole solution as JSON.
+    fn to_json(&self) -> PyResult<String> {
+        self.inner.to_json().map_err(invalid)
+    }
+}
+
+/// Registers the classes and functions on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyProblem>()?;
+    m.add_class::<PySolution>()?;
+    m.add_function(wrap_pyfunction!(scenario_breakwell, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_robot, m)?)?;
+    m.add_function(wrap_pyfunction!(breakwell_optimum, m)?)?;
+    m.add_function(wrap_pyfunction!(solve, m)?)?;
+    Ok(())
+}

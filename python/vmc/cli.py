@@ -1,0 +1,85 @@
+"""The ``vmc`` command line.
+
+    vmc solve robot --case 3 --method baseline --nodes 25 --plot robot.png
+    vmc solve breakwell --l 0.1111 --nodes 60 --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import List, Optional
+
+from . import _vmc, scenarios
+from .problem import Baseline, Problem, Solution, solve
+
+METHODS = {"baseline": Baseline}
+
+
+def _problem(args: argparse.Namespace) -> Problem:
+    if args.scenario == "robot":
+        return scenarios.robot(args.case)
+    if args.scenario == "breakwell":
+        return scenarios.breakwell(args.l)
+    raise SystemExit(f"unknown scenario {args.scenario!r}")
+
+
+def _summary(sol: Solution) -> str:
+    stats = sol.stats
+    check = sol.check
+    dims = sol.dimensions
+    lines = [
+        f"method      {sol.method}",
+        f"status      {sol.status.value}" + (f" ({sol.message})" if sol.message else ""),
+        f"cost        {sol.cost:.9g}",
+        f"t_f         {sol.tf:.9g}",
+        f"nodes       {len(sol.times)}",
+        f"NLP         {dims['parameters']} parameters, {dims['equalities']} equalities, "
+        f"{dims['inequalities']} inequalities",
+        f"iterations  {stats['iterations']} SQP, {stats['qp_solves']} QPs",
+        f"solve time  {stats['wall_time'] * 1e3:.2f} ms",
+    ]
+    if sol.problem.obstacles:
+        lines.append(f"penetration {sol.max_penetration:.3g} (worst of {check.get('samples', 0)} dense samples)")
+        lines.append(f"sides       {', '.join(sol.sides)}")
+    if sol.attempts:
+        ok = sum(1 for a in sol.attempts if a["feasible"])
+        lines.append(f"guesses     {len(sol.attempts)} tried, {ok} feasible")
+    return "\n".join(lines)
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog="vmc", description="Trajectory optimization by Virtual Motion Camouflage.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("solve", help="solve one of the dissertation's scenarios")
+    s.add_argument("scenario", choices=["robot", "breakwell"])
+    s.add_argument("--case", type=int, default=1, help="robot case 1, 2 or 3 (default 1)")
+    s.add_argument("--l", type=float, default=1.0 / 9.0, help="Breakwell's state bound (default 1/9)")
+    s.add_argument("--method", choices=sorted(METHODS), default="baseline")
+    s.add_argument("--nodes", type=int, default=25, help="LGL points N + 1 (default 25)")
+    s.add_argument("--multistart", type=int, default=8,
+                   help="geometric detour guesses tried besides the straight line (default 8; 0 for one solve)")
+    s.add_argument("--plot", metavar="PNG", help="write a figure of the solution")
+    s.add_argument("--json", action="store_true", help="print the solution as JSON instead of a summary")
+    args = parser.parse_args(argv)
+    try:
+        problem = _problem(args)
+        sol = solve(problem, METHODS[args.method](), args.nodes, multistart=args.multistart)
+    except _vmc.InvalidInputError as exc:
+        print(f"vmc: error: {exc}", file=sys.stderr)
+        return 2
+    print(sol.to_json() if args.json else _summary(sol))
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from .plot import plot
+
+        plot(sol).savefig(args.plot, dpi=120)
+        if not args.json:
+            print(f"plot        {args.plot}")
+    return 0 if sol.success else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,372 @@
+"""Optimal-control problems (P1, Sec. 2.4), methods and solutions.
+
+A problem is stated once — model, cost, boundary conditions, bounds, obstacles —
+and solved by any method::
+
+    import vmc
+    problem = vmc.scenarios.robot(case=3)
+    sol = vmc.solve(problem, method=vmc.Baseline(), nodes=25)
+    print(sol.status, sol.tf)
+
+The Rust core validates everything; bad input raises :class:`vmc.InvalidInputError`
+(a ``ValueError``) naming the field. A solve that does not converge is not an
+exception: check ``sol.success`` and ``sol.status``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _vmc
+from .optimize import Status
+
+Vector = Sequence[float]
+
+# ---------------------------------------------------------------- models
+
+
+@dataclass(frozen=True)
+class DoubleIntegrator:
+    """r'' = u in ``dim`` = 1, 2 or 3 dimensions; states (r, r'), controls r''."""
+
+    dim: int = 1
+
+    def spec(self) -> Dict[str, Any]:
+        return {"model": "double_integrator", "dim": self.dim}
+
+
+@dataclass(frozen=True)
+class Unicycle:
+    """Two-wheel robot (Eq. 7.35): x' = v cos(theta), y' = v sin(theta), theta' = omega."""
+
+    gear: str = "forward"
+
+    def spec(self) -> Dict[str, Any]:
+        return {"model": "unicycle", "gear": self.gear}
+
+
+@dataclass(frozen=True)
+class Shear:
+    """River current u_c = -speed * y / depth, v_c = 0 (Sec. 8.1)."""
+
+    speed: float = 1.0
+    depth: float = 1.0
+
+    def spec(self) -> Dict[str, Any]:
+        return {"kind": "shear", "speed": self.speed, "depth": self.depth}
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """A uniform current."""
+
+    velocity: Tuple[float, float] = (0.0, 0.0)
+
+    def spec(self) -> Dict[str, Any]:
+        return {"kind": "uniform", "velocity": list(self.velocity)}
+
+
+@dataclass(frozen=True)
+class Boat:
+    """Boat at constant speed in a current (Eq. 7.33); the heading theta is the control."""
+
+    speed: float = 1.0
+    current: Union[Shear, Uniform] = field(default_factory=Shear)
+
+    def spec(self) -> Dict[str, Any]:
+        return {"model": "boat", "speed": self.speed, "current": self.current.spec()}
+
+
+Model = Union[DoubleIntegrator, Unicycle, Boat]
+
+# ------------------------------------------------------------- obstacles
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A disc obstacle with a keep-out ``buffer``."""
+
+    center: Tuple[float, float]
+    radius: float
+    buffer: float = 0.0
+
+    def spec(self) -> Dict[str, Any]:
+        return {"shape": "circle", "center": list(self.center), "radius": self.radius, "buffer": self.buffer}
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """A convex polygon obstacle (vertices in order, either orientation)."""
+
+    vertices: Sequence[Tuple[float, float]]
+    buffer: float = 0.0
+
+    def spec(self) -> Dict[str, Any]:
+        return {"shape": "polygon", "vertices": [list(v) for v in self.vertices], "buffer": self.buffer}
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """Points within ``radius`` of the segment from ``a`` to ``b``."""
+
+    a: Tuple[float, float]
+    b: Tuple[float, float]
+    radius: float
+    buffer: float = 0.0
+
+    def spec(self) -> Dict[str, Any]:
+        return {"shape": "capsule", "a": list(self.a), "b": list(self.b), "radius": self.radius,
+                "buffer": self.buffer}
+
+
+Obstacle = Union[Circle, Polygon, Capsule]
+
+# ---------------------------------------------------------------- problem
+
+CostLike = Union[str, Dict[str, Any]]
+
+
+def _cost_spec(cost: CostLike, weights: Optional[Vector]) -> Dict[str, Any]:
+    if isinstance(cost, dict):
+        return cost
+    if cost == "minimum_time":
+        return {"mayer": [{"term": "final_time"}], "lagrange": []}
+    if cost == "control_effort":
+        if weights is None:
+            raise _vmc.InvalidInputError("cost='control_effort' needs cost_weights (one per control)")
+        return {"mayer": [], "lagrange": [{"term": "control_effort", "weights": list(map(float, weights))}]}
+    raise _vmc.InvalidInputError(f"cost = {cost!r}: expected 'minimum_time', 'control_effort' or a dict")
+
+
+class Problem:
+    """An optimal-control problem: ``min J`` subject to the model, conditions, bounds, obstacles.
+
+    Parameters
+    ----------
+    model : DoubleIntegrator | Unicycle | Boat
+    tf : float, optional
+        A fixed final time. Without it the final time is free, from ``tf_guess``
+        within ``tf_bounds``.
+    cost : ``'minimum_time'`` (default), ``'control_effort'`` (½ Σ w u², with
+        ``cost_weights``), or the core's dict form ``{'mayer': [...], 'lagrange': [...]}``.
+    initial_position, initial_velocity, initial_heading, final_position,
+    final_velocity, final_heading : boundary conditions (headings in radians).
+    final_drift : the target moves: ``r(t_f) = final_position + final_drift * t_f``.
+    state_bounds, control_bounds : one ``(lo, hi)`` per state / control
+        (``None`` or ``±inf`` for free).
+    obstacles : Circle, Polygon, Capsule; ``vehicle_radius`` adds to every buffer.
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        *,
+        t0: float = 0.0,
+        tf: Optional[float] = None,
+        tf_guess: float = 1.0,
+        tf_bounds: Tuple[Optional[float], Optional[float]] = (None, None),
+        cost: CostLike = "minimum_time",
+        cost_weights: Optional[Vector] = None,
+        initial_position: Optional[Vector] = None,
+        initial_velocity: Optional[Vector] = None,
+        initial_heading: Optional[float] = None,
+        final_position: Optional[Vector] = None,
+        final_drift: Optional[Vector] = None,
+        final_velocity: Optional[Vector] = None,
+        final_heading: Optional[float] = None,
+        state_bounds: Optional[Sequence[Tuple[Optional[float], Optional[float]]]] = None,
+        control_bounds: Optional[Sequence[Tuple[Optional[float], Optional[float]]]] = None,
+        obstacles: Sequence[Obstacle] = (),
+        vehicle_radius: float = 0.0,
+    ) -> None:
+        def vec(v: Optional[Vector]) -> Optional[List[float]]:
+            return None if v is None else [float(a) for a in np.atleast_1d(np.asarray(v, dtype=float))]
+
+        def finite_or_none(v: Optional[float]) -> Optional[float]:
+            return None if v is None or math.isinf(float(v)) else float(v)
+
+        def pairs(b):
+            if b is None:
+                return None
+            return [[finite_or_none(lo), finite_or_none(hi)] for lo, hi in b]
+
+        if tf is not None:
+            final_time: Dict[str, Any] = {"fixed": float(tf)}
+        else:
+            lo, hi = tf_bounds
+            final_time = {"guess": float(tf_guess), "lower": finite_or_none(lo), "upper": finite_or_none(hi)}
+        spec = {
+            "model": model.spec(),
+            "t0": float(t0),
+            "final_time": final_time,
+            "cost": _cost_spec(cost, cost_weights),
+            "initial_position": vec(initial_position),
+            "initial_velocity": vec(initial_velocity),
+            "initial_heading": None if initial_heading is None else float(initial_heading),
+            "final_position": vec(final_position),
+            "final_drift": vec(final_drift),
+            "final_velocity": vec(final_velocity),
+            "final_heading": None if final_heading is None else float(final_heading),
+            "state_bounds": pairs(state_bounds),
+            "control_bounds": pairs(control_bounds),
+            "obstacles": [o.spec() for o in obstacles],
+            "vehicle_radius": float(vehicle_radius),
+        }
+        self._inner = _vmc.Problem(_dumps(spec))
+
+    @classmethod
+    def _wrap(cls, inner: Any) -> "Problem":
+        p = cls.__new__(cls)
+        p._inner = inner
+        return p
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The validated problem as the core sees it (JSON-compatible dict)."""
+        return json.loads(self._inner.to_json())
+
+    @property
+    def obstacles(self) -> List[Dict[str, Any]]:
+        """Obstacle descriptions (``shape``, geometry, ``buffer``)."""
+        return list(self.to_dict()["obstacles"]["obstacles"])
+
+    @property
+    def vehicle_radius(self) -> float:
+        return float(self.to_dict()["obstacles"].get("vehicle_radius", 0.0))
+
+    def __repr__(self) -> str:
+        return repr(self._inner)
+
+
+def _dumps(obj: Any) -> str:
+    """Strict JSON for the core (no NaN/Infinity literals; unset dict entries dropped)."""
+
+    def fix(v: Any) -> Any:
+        if isinstance(v, dict):
+            return {k: fix(x) for k, x in v.items() if x is not None}
+        if isinstance(v, (list, tuple)):
+            return [fix(x) for x in v]
+        return v
+
+    try:
+        return json.dumps(fix(obj), allow_nan=False)
+    except ValueError as exc:
+        raise _vmc.InvalidInputError(f"problem: every number must be finite ({exc})") from exc
+
+
+# ---------------------------------------------------------------- methods
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """Full-space LGL collocation of states and controls (Sec. 3.4, Table 3.1)."""
+
+    def spec(self) -> Dict[str, Any]:
+        return {"method": "baseline"}
+
+
+Method = Baseline
+
+# --------------------------------------------------------------- solution
+
+
+class Solution:
+    """A trajectory from :func:`solve`: status, cost, arrays at the nodes, checks, statistics.
+
+    Arrays (numpy): ``times`` (nodes,), ``states`` (nodes, n_x), ``controls``
+    (nodes, n_u), ``positions`` and ``velocities`` (nodes, n_a). ``sample(t)``
+    interpolates states and controls at any times. ``check`` holds the dense
+    (≥ 1000 samples) collision and bound check, ``stats`` the SQP statistics
+    and timing, ``dimensions`` the NLP's size (Table 3.1).
+    """
+
+    def __init__(self, inner: Any, problem: Problem) -> None:
+        self._inner = inner
+        self.problem = problem
+        self._data: Optional[Dict[str, Any]] = None
+
+    def _json(self) -> Dict[str, Any]:
+        if self._data is None:
+            self._data = json.loads(self._inner.to_json())
+        return self._data
+
+    method = property(lambda self: self._inner.method)
+    status = property(lambda self: Status(self._inner.status))
+    success = property(lambda self: self._inner.success)
+    message = property(lambda self: self._inner.message)
+    cost = property(lambda self: self._inner.cost)
+    tf = property(lambda self: self._inner.tf)
+    times = property(lambda self: self._inner.times)
+    states = property(lambda self: self._inner.states)
+    controls = property(lambda self: self._inner.controls)
+    positions = property(lambda self: self._inner.positions)
+    velocities = property(lambda self: self._inner.velocities)
+    state_names = property(lambda self: self._inner.state_names)
+    control_names = property(lambda self: self._inner.control_names)
+    stats = property(lambda self: self._json()["stats"])
+    check = property(lambda self: self._json()["check"])
+    dimensions = property(lambda self: self._json()["dimensions"])
+    multipliers = property(lambda self: self._json()["multipliers"])
+    extras = property(lambda self: self._json().get("extras"))
+
+    @property
+    def attempts(self) -> Optional[List[Dict[str, Any]]]:
+        """Every guess tried by a multistart solve, with its status, cost and pass sides."""
+        raw = self._inner.attempts_json
+        return None if raw is None else json.loads(raw)
+
+    @property
+    def max_penetration(self) -> float:
+        """Deepest obstacle penetration of the dense check (0 if clear)."""
+        dense = self.check.get("dense") or {}
+        worst = dense.get("worst")
+        return float(worst["depth"]) if worst else 0.0
+
+    @property
+    def sides(self) -> List[str]:
+        """Which side (``left``/``right`` looking from start to goal) each obstacle was passed on."""
+        dense = self.check.get("dense") or {}
+        return [o.get("side", "undecided") for o in dense.get("obstacles", [])]
+
+    def sample(self, t: Union[float, Sequence[float]]) -> Tuple[np.ndarray, np.ndarray]:
+        """States and controls at times ``t`` (Lagrange interpolation through the nodes)."""
+        return self._inner.sample([float(x) for x in np.atleast_1d(np.asarray(t, dtype=float))])
+
+    def to_json(self) -> str:
+        return self._inner.to_json()
+
+    def __repr__(self) -> str:
+        return (f"Solution(method={self.method!r}, status={self.status.value}, cost={self.cost:.6g}, "
+                f"tf={self.tf:.6g}, nodes={len(self.times)}, iterations={self.stats['iterations']})")
+
+
+def solve(
+    problem: Problem,
+    method: Method = Baseline(),
+    nodes: int = 25,
+    *,
+    guess: Optional[Dict[str, Any]] = None,
+    multistart: int = 0,
+    options: Optional[Dict[str, Any]] = None,
+) -> Solution:
+    """Transcribe ``problem`` with ``method`` on ``nodes`` LGL points and solve it by SQP.
+
+    ``nodes`` counts collocation points (N + 1). ``multistart = k`` also tries
+    up to ``k`` geometric detours around the obstacles that block the straight
+    line and keeps the best feasible result (``Solution.attempts`` lists them).
+    ``options`` is the core's ``SolveOptions`` dict, e.g.
+    ``{'sqp': {'max_iter': 100, 'hessian': 'Bfgs'}, 'dense_samples': 2000}``.
+    The GIL is released while solving.
+    """
+    if not isinstance(problem, Problem):
+        raise _vmc.InvalidInputError("problem must be a vmc.Problem")
+    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or nodes < 1:
+        raise _vmc.InvalidInputError(f"nodes = {nodes!r}: expected a positive integer")
+    inner = _vmc.solve(problem._inner, _dumps(method.spec()), int(nodes),
+                       guess=None if guess is None else _dumps(guess),
+                       options=None if options is None else _dumps(options), multistart=int(multistart))
+    return Solution(inner, problem)

@@ -1,0 +1,127 @@
+"""Problems, vmc.solve, solutions, plots and the command line from Python."""
+
+import json
+import math
+import threading
+
+import numpy as np
+import pytest
+
+import vmc
+import vmc.cli
+import vmc.plot
+
+
+def test_breakwell_baseline_reaches_the_analytic_optimum():
+    sol = vmc.solve(vmc.scenarios.breakwell(1 / 9), vmc.Baseline(), nodes=25)
+    assert sol.status == vmc.Status.SOLVED and sol.success
+    assert sol.cost == pytest.approx(vmc.scenarios.breakwell_optimum(1 / 9), rel=1e-3)
+    assert vmc.scenarios.breakwell_optimum(1 / 9) == pytest.approx(4.0)
+    assert sol.times.shape == (25,) and sol.states.shape == (25, 2) and sol.controls.shape == (25, 1)
+    assert sol.state_names[0] == "x" and sol.tf == pytest.approx(1.0)
+    assert sol.dimensions["parameters"] > 0
+
+
+def test_rest_to_rest_double_integrator_from_the_python_api():
+    """min ½∫u² with x'' = u from rest at 0 to rest at 1 in unit time: u = 6 − 12t, J = 6."""
+    problem = vmc.Problem(vmc.DoubleIntegrator(1), tf=1.0, cost="control_effort", cost_weights=[1.0],
+                          initial_position=[0.0], initial_velocity=[0.0],
+                          final_position=[1.0], final_velocity=[0.0])
+    sol = vmc.solve(problem, vmc.Baseline(), nodes=12)
+    assert sol.success
+    assert sol.cost == pytest.approx(6.0, rel=1e-8)
+    np.testing.assert_allclose(sol.controls[:, 0], 6.0 - 12.0 * sol.times, atol=1e-6)
+
+
+def test_sample_reproduces_the_nodes_and_json_round_trips():
+    sol = vmc.solve(vmc.scenarios.breakwell(1 / 3), vmc.Baseline(), nodes=15)
+    states, controls = sol.sample(sol.times)
+    np.testing.assert_allclose(states, sol.states, atol=1e-12)
+    np.testing.assert_allclose(controls, sol.controls, atol=1e-12)
+    data = json.loads(sol.to_json())
+    assert data["cost"] == pytest.approx(sol.cost) and data["status"] == "Solved"
+    assert "Solution(method='baseline'" in repr(sol)
+
+
+def test_dense_check_sees_the_state_bound_between_nodes():
+    sol = vmc.solve(vmc.scenarios.breakwell(1 / 9), vmc.Baseline(), nodes=25)
+    t = np.linspace(0.0, 1.0, 2001)
+    states, _ = sol.sample(t)
+    worst = states[:, 0].max() - 1 / 9
+    bounds = sol.check["bounds"]
+    reported = max((b["amount"] for b in bounds), default=0.0)
+    assert reported == pytest.approx(max(worst, 0.0), rel=0.05, abs=1e-9)
+
+
+def test_robot_scenario_problem_description():
+    problem = vmc.scenarios.robot(3)
+    assert len(problem.obstacles) == 4
+    assert {o["shape"] for o in problem.obstacles} == {"circle"}
+    assert "unicycle" in repr(problem)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(initial_position=[math.nan, 0.0], final_position=[1.0, 1.0]), "finite"),
+        (dict(initial_position=[0.0, 0.0, 0.0], final_position=[1.0, 1.0]), "initial.position"),
+        (dict(initial_position=[0.0, 0.0], final_position=[1.0, 1.0],
+              obstacles=[vmc.Circle((5.0, 5.0), -1.0)]), r"obstacles\[0\]"),
+        (dict(initial_position=[5.0, 5.0], final_position=[9.0, 9.0],
+              obstacles=[vmc.Circle((5.0, 5.0), 1.0)]), "inside obstacles"),
+        (dict(initial_position=[0.0, 0.0], final_position=[1.0, 1.0], control_bounds=[(1.0, 0.0), (0, 1)]),
+         "control_bounds"),
+    ],
+)
+def test_bad_problems_name_the_field(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        vmc.Problem(vmc.Unicycle(), tf_guess=10.0, **kwargs)
+
+
+def test_bad_nodes_and_cases_are_value_errors():
+    with pytest.raises(ValueError, match="nodes"):
+        vmc.solve(vmc.scenarios.breakwell(), vmc.Baseline(), nodes=0)
+    with pytest.raises(ValueError, match="nodes"):
+        vmc.solve(vmc.scenarios.breakwell(), vmc.Baseline(), nodes=2)
+    with pytest.raises(ValueError, match="case"):
+        vmc.scenarios.robot(4)
+
+
+def test_solves_run_in_threads():
+    results = []
+
+    def work():
+        results.append(vmc.solve(vmc.scenarios.breakwell(1 / 3), vmc.Baseline(), nodes=15).cost)
+
+    threads = [threading.Thread(target=work) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(results) == 3 and all(c == pytest.approx(2.0, rel=1e-6) for c in results)
+
+
+def test_plot_returns_a_figure_with_the_trajectory_and_histories():
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    problem = vmc.Problem(vmc.Unicycle(), tf_guess=150.0, initial_position=[1.0, 1.0], final_position=[9.0, 9.0],
+                          control_bounds=[(-0.1, 0.1), (-2.35, 2.35)],
+                          obstacles=[vmc.Polygon([(4.0, 4.0), (6.0, 4.0), (6.0, 6.0), (4.0, 6.0)], buffer=0.2)])
+    sol = vmc.solve(problem, vmc.Baseline(), nodes=12, multistart=4)
+    fig = vmc.plot.plot(sol)
+    assert len(fig.axes) == 1 + 5  # the path, then 3 states and 2 controls
+    fig = vmc.plot.time_histories(vmc.solve(vmc.scenarios.breakwell(), vmc.Baseline(), nodes=10))
+    assert len(fig.axes) == 3
+
+
+def test_command_line_summary_json_and_plot(tmp_path, capsys):
+    png = tmp_path / "bw.png"
+    assert vmc.cli.main(["solve", "breakwell", "--nodes", "20", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "status      Solved" in out and "cost" in out
+    assert png.stat().st_size > 10_000
+    assert vmc.cli.main(["solve", "breakwell", "--nodes", "20", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["status"] == "Solved"
+    assert vmc.cli.main(["solve", "breakwell", "--nodes", "1"]) == 2
