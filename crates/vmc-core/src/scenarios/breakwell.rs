@@ -37,7 +37,7 @@ pub fn breakwell(l: f64) -> Result<Problem<DoubleIntegrator>, ProblemError> {
 
 /// The analytic optimal cost `J*(l)` for `l > 0` (NaN otherwise).
 pub fn breakwell_optimum(l: f64) -> f64 {
-    if !(l > 0.0) {
+    if l.is_nan() || l <= 0.0 {
         f64::NAN
     } else if l >= 0.25 {
         2.0
@@ -51,7 +51,7 @@ pub fn breakwell_optimum(l: f64) -> f64 {
 /// The analytic optimal `(x(t), ẋ(t), u(t))` for `l > 0` and `t ∈ [0, 1]`
 /// (`None` otherwise).
 pub fn breakwell_state(l: f64, t: f64) -> Option<(f64, f64, f64)> {
-    if !(l > 0.0) || !(0.0..=1.0).contains(&t) {
+    if l.is_nan() || l <= 0.0 || !(0.0..=1.0).contains(&t) {
         return None;
     }
     // The optimum is symmetric: x(1 − t) = x(t), ẋ(1 − t) = −ẋ(t).

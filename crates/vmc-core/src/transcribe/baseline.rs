@@ -124,6 +124,8 @@ impl Forward {
 
 #[derive(Debug, Default)]
 struct Scratch {
+    /// Unscaled variables.
+    x: Vec<f64>,
     f: Vec<f64>,
     z_d: Vec<Dual64>,
     f_d: Vec<Dual64>,
@@ -168,6 +170,8 @@ pub struct BaselineNlp<M: Model> {
     hess: Pattern,
     lb: Vec<f64>,
     ub: Vec<f64>,
+    /// Variable scales, `X = scale ∘ Y`.
+    scale: Vec<f64>,
     x0: Vec<f64>,
     has_lagrange: bool,
     s: Scratch,
@@ -350,6 +354,30 @@ impl<M: Model + Clone> BaselineNlp<M> {
             x0[tf_var] = guess_tf;
         }
 
+        // Scale of each local variable: its bound's magnitude if both ends are
+        // finite, else the guess's largest magnitude (at least 1); t_f by its guess.
+        let mut scale = vec![1.0; n_var];
+        let bounds: Vec<_> = problem
+            .state_bounds()
+            .iter()
+            .chain(problem.control_bounds())
+            .collect();
+        for (a, b) in bounds.iter().enumerate() {
+            let sa = if b.lower.is_finite() && b.upper.is_finite() && b.upper > b.lower {
+                b.lower.abs().max(b.upper.abs())
+            } else {
+                (0..nodes)
+                    .map(|k| x0[k * n_z + a].abs())
+                    .fold(1.0, f64::max)
+            };
+            for k in 0..nodes {
+                scale[k * n_z + a] = sa;
+            }
+        }
+        if free_tf {
+            scale[tf_var] = (guess_tf - t0).abs().max(1.0);
+        }
+        let x0: Vec<f64> = x0.iter().zip(&scale).map(|(x, s)| x / s).collect();
         let zero_d = Dual64::from(0.0);
         let zero_h = HyperDual64::from(0.0);
         let n_end_rows = bcs.len() + forward.len();
@@ -379,8 +407,10 @@ impl<M: Model + Clone> BaselineNlp<M> {
             hess: Pattern::new(rh, ch),
             lb,
             ub,
+            scale,
             x0,
             s: Scratch {
+                x: vec![0.0; n_var],
                 f: vec![0.0; n_x],
                 z_d: vec![zero_d; n_z],
                 f_d: vec![zero_d; n_x],
@@ -496,9 +526,15 @@ impl<M: Model> BaselineNlp<M> {
         result: &SqpResult,
         samples: usize,
     ) -> Result<Solution, TranscribeError> {
-        let x = &result.x;
+        let x: Vec<f64> = result
+            .x
+            .iter()
+            .zip(&self.scale)
+            .map(|(y, s)| y * s)
+            .collect();
+        let x = &x[..];
         let tf = self.tf(x);
-        let cost = self.objective(x).unwrap_or(result.f);
+        let cost = self.objective_p(x).unwrap_or(result.f);
         let model = self.problem.model();
         let t0 = self.t0;
         let times: Vec<f64> = (0..self.nodes)
@@ -563,17 +599,17 @@ impl<M: Model> BaselineNlp<M> {
     }
 }
 
-impl<M: Model> NlpProblem for BaselineNlp<M> {
-    fn dims(&self) -> Dims {
-        Dims::new(self.n_var, self.m_eq, self.m_ineq)
+impl<M: Model> BaselineNlp<M> {
+    /// Unscaled `X = scale ∘ Y`, in the reused scratch buffer.
+    fn unscale(&mut self, y: &[f64]) -> Vec<f64> {
+        let mut x = std::mem::take(&mut self.s.x);
+        for ((x, y), s) in x.iter_mut().zip(y).zip(&self.scale) {
+            *x = y * s;
+        }
+        x
     }
 
-    fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
-        lb.copy_from_slice(&self.lb);
-        ub.copy_from_slice(&self.ub);
-    }
-
-    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+    fn objective_p(&mut self, x: &[f64]) -> Result<f64, EvalError> {
         let tf = self.tf(x);
         let mut v = 0.0;
         for k in 0..self.nodes {
@@ -584,7 +620,7 @@ impl<M: Model> NlpProblem for BaselineNlp<M> {
         Ok(v)
     }
 
-    fn gradient(&mut self, x: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
+    fn gradient_p(&mut self, x: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
         grad.fill(0.0);
         let mut z = std::mem::take(&mut self.s.z_d);
         for k in 0..self.nodes {
@@ -606,7 +642,7 @@ impl<M: Model> NlpProblem for BaselineNlp<M> {
         Ok(())
     }
 
-    fn constraints(
+    fn constraints_p(
         &mut self,
         x: &[f64],
         c_eq: &mut [f64],
@@ -664,11 +700,7 @@ impl<M: Model> NlpProblem for BaselineNlp<M> {
         Ok(())
     }
 
-    fn jacobian_pattern(&self) -> (Pattern, Pattern) {
-        (self.jac_eq.clone(), self.jac_ineq.clone())
-    }
-
-    fn jacobian_values(
+    fn jacobian_values_p(
         &mut self,
         x: &[f64],
         jac_eq: &mut [f64],
@@ -745,11 +777,7 @@ impl<M: Model> NlpProblem for BaselineNlp<M> {
         Ok(())
     }
 
-    fn hessian_pattern(&self) -> Option<Pattern> {
-        Some(self.hess.clone())
-    }
-
-    fn hessian_values(
+    fn hessian_values_p(
         &mut self,
         x: &[f64],
         obj_factor: f64,
@@ -806,6 +834,96 @@ impl<M: Model> NlpProblem for BaselineNlp<M> {
         }
         self.s = s;
         Ok(())
+    }
+}
+
+/// Variables are scaled internally (`X = scale ∘ Y`, the NLP sees `Y`) so that
+/// every variable is of order one: states and controls by their bounds or the
+/// guess's magnitude, `t_f` by its guess. This keeps the SQP's BFGS start (a
+/// scaled identity) and its QPs well conditioned when, as for the robot, `t_f ≈
+/// 120` while `v ≤ 0.1`.
+impl<M: Model> NlpProblem for BaselineNlp<M> {
+    fn dims(&self) -> Dims {
+        Dims::new(self.n_var, self.m_eq, self.m_ineq)
+    }
+
+    fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+        for j in 0..self.n_var {
+            lb[j] = self.lb[j] / self.scale[j];
+            ub[j] = self.ub[j] / self.scale[j];
+        }
+    }
+
+    fn objective(&mut self, y: &[f64]) -> Result<f64, EvalError> {
+        let x = self.unscale(y);
+        let r = self.objective_p(&x);
+        self.s.x = x;
+        r
+    }
+
+    fn gradient(&mut self, y: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        let x = self.unscale(y);
+        let r = self.gradient_p(&x, g);
+        self.s.x = x;
+        for (g, s) in g.iter_mut().zip(&self.scale) {
+            *g *= s;
+        }
+        r
+    }
+
+    fn constraints(
+        &mut self,
+        y: &[f64],
+        c_eq: &mut [f64],
+        c_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let x = self.unscale(y);
+        let r = self.constraints_p(&x, c_eq, c_ineq);
+        self.s.x = x;
+        r
+    }
+
+    fn jacobian_pattern(&self) -> (Pattern, Pattern) {
+        (self.jac_eq.clone(), self.jac_ineq.clone())
+    }
+
+    fn jacobian_values(
+        &mut self,
+        y: &[f64],
+        jac_eq: &mut [f64],
+        jac_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let x = self.unscale(y);
+        let r = self.jacobian_values_p(&x, jac_eq, jac_ineq);
+        self.s.x = x;
+        for (v, &c) in jac_eq.iter_mut().zip(self.jac_eq.cols()) {
+            *v *= self.scale[c];
+        }
+        for (v, &c) in jac_ineq.iter_mut().zip(self.jac_ineq.cols()) {
+            *v *= self.scale[c];
+        }
+        r
+    }
+
+    fn hessian_pattern(&self) -> Option<Pattern> {
+        Some(self.hess.clone())
+    }
+
+    fn hessian_values(
+        &mut self,
+        y: &[f64],
+        obj_factor: f64,
+        lambda_eq: &[f64],
+        lambda_ineq: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let x = self.unscale(y);
+        let r = self.hessian_values_p(&x, obj_factor, lambda_eq, lambda_ineq, out);
+        self.s.x = x;
+        for ((v, &i), &j) in out.iter_mut().zip(self.hess.rows()).zip(self.hess.cols()) {
+            *v *= self.scale[i] * self.scale[j];
+        }
+        r
     }
 }
 

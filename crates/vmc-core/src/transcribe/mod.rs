@@ -47,7 +47,7 @@ use thiserror::Error;
 use crate::collocation::{Barycentric, CollocationError};
 use crate::geometry::{PassSide, Shape};
 use crate::model::{Model, unwrap_angles};
-use crate::nlp::{HessianMode, NlpProblem, SqpResult, SqpSettings, SqpSolver, Status};
+use crate::nlp::{NlpProblem, SqpResult, SqpSettings, SqpSolver, Status};
 use crate::problem::Problem;
 use crate::solution::{Solution, SolutionError};
 
@@ -162,9 +162,11 @@ pub trait TranscribedNlp: NlpProblem {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SolveOptions {
-    /// SQP settings. Default: [`SqpSettings::default`] with
-    /// [`HessianMode::Exact`] (the transcriptions provide exact Lagrangian
-    /// Hessians; see the crate's benchmarks for the comparison with BFGS).
+    /// SQP settings. Default: [`SqpSettings::default`] (damped BFGS). The
+    /// transcriptions also provide exact Lagrangian Hessians
+    /// ([`crate::nlp::HessianMode::Exact`]), but on the robot problems the exact mode
+    /// converges much more slowly (it hits `max_iter` where BFGS solves in 15–60
+    /// iterations), so BFGS is the default.
     pub sqp: SqpSettings,
     /// Samples of the dense trajectory check. Default 1000.
     pub dense_samples: usize,
@@ -173,10 +175,7 @@ pub struct SolveOptions {
 impl Default for SolveOptions {
     fn default() -> Self {
         Self {
-            sqp: SqpSettings {
-                hessian: HessianMode::Exact,
-                ..SqpSettings::default()
-            },
+            sqp: SqpSettings::default(),
             dense_samples: crate::geometry::MIN_DENSE_SAMPLES,
         }
     }
@@ -263,6 +262,11 @@ pub struct MultiStart {
 
 /// Solves from each guess in turn and keeps the converged solution of least cost.
 ///
+/// An attempt that ends without converging but clear of the obstacles at the
+/// nodes is restarted once from its last iterate (interpolated as a
+/// [`Guess::Solution`], with a fresh Hessian approximation): near a minimum the
+/// SQP's line search can stall on a stale BFGS matrix.
+///
 /// # Errors
 ///
 /// As [`solve`]; [`TranscribeError::Guess`] for an empty `guesses`.
@@ -280,7 +284,6 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
         });
     }
     options.sqp.validate()?;
-    let mut solver = SqpSolver::new(options.sqp.clone());
     let mut attempts = Vec::with_capacity(guesses.len());
     let mut best: Option<(usize, Solution)> = None;
     let rank = |s: &Solution, feasible: bool| {
@@ -291,15 +294,21 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
         }
     };
     for (i, g) in guesses.iter().enumerate() {
-        solver.reset_hessian();
-        let sol = solve_with(
-            &mut solver,
-            method,
-            problem,
-            nodes,
-            g,
-            options.dense_samples,
-        )?;
+        // A fresh solver per attempt: nothing of another local minimum's solve
+        // (BFGS matrix, QP working set) carries over.
+        let fresh = || SqpSolver::new(options.sqp.clone());
+        let samples = options.dense_samples;
+        let mut sol = solve_with(&mut fresh(), method, problem, nodes, g, samples)?;
+        if !sol.is_success() && sol.check.max_node_penetration() <= 1e-6 && sol.tf.is_finite() {
+            let restart = Guess::Solution(Box::new(sol.clone()));
+            let again = solve_with(&mut fresh(), method, problem, nodes, &restart, samples)?;
+            if again.is_success() {
+                let (it, wall) = (sol.stats.iterations, sol.stats.wall_time);
+                sol = again;
+                sol.stats.iterations += it;
+                sol.stats.wall_time += wall;
+            }
+        }
         let feasible = sol.is_success() && sol.check.max_node_penetration() <= 1e-6;
         attempts.push(Attempt {
             guess: g.clone(),
@@ -430,6 +439,9 @@ pub fn detour_guesses<M: Model>(problem: &Problem<M>, max_guesses: usize) -> Vec
     }
 }
 
+/// Per-node rows of values (states or controls).
+pub type Rows = Vec<Vec<f64>>;
+
 /// States and controls of `guess` at `times` (ascending, on `[t0, tf]` with `tf`
 /// the final-time guess), clamped into the bounds; for transcriptions.
 ///
@@ -440,7 +452,7 @@ pub fn guess_at<M: Model>(
     problem: &Problem<M>,
     guess: &Guess,
     times: &[f64],
-) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>), TranscribeError> {
+) -> Result<(Rows, Rows), TranscribeError> {
     let dims = problem.dims();
     let (t0, tf) = (problem.t0(), *times.last().unwrap_or(&problem.t0()));
     let bad = |field: String, reason: String| TranscribeError::Guess { field, reason };
@@ -478,8 +490,7 @@ pub fn guess_at<M: Model>(
                     "needs at least two times and one state and control row per time".into(),
                 ));
             }
-            if tr.times.windows(2).any(|w| !(w[0] < w[1]))
-                || tr.times.iter().any(|t| !t.is_finite())
+            if tr.times.windows(2).any(|w| w[0] >= w[1]) || tr.times.iter().any(|t| !t.is_finite())
             {
                 return Err(bad(
                     "trajectory.times".into(),

@@ -1,0 +1,81 @@
+//! Minimum-time robot, Cases 1–3 (Sec. 8.2), with the LGL baseline and the
+//! library's multi-start over geometric detour guesses.
+
+use vmc::geometry::PassSide;
+use vmc::scenarios::{RobotCase, robot};
+use vmc::solution::Solution;
+use vmc::transcribe::{Baseline, SolveOptions, detour_guesses, solve_multistart};
+
+fn best(case: RobotCase, nodes: usize) -> (Solution, usize) {
+    let p = robot(case).unwrap();
+    let guesses = detour_guesses(&p, 4);
+    let ms = solve_multistart(
+        &Baseline::new(),
+        &p,
+        nodes,
+        &guesses,
+        &SolveOptions::default(),
+    )
+    .unwrap();
+    for a in &ms.attempts {
+        eprintln!(
+            "  case {} {nodes}: {:?} tf {:.4} it {} sides {:?}",
+            case.number(),
+            a.status,
+            a.tf,
+            a.iterations,
+            a.sides
+        );
+    }
+    (ms.best, guesses.len())
+}
+
+fn check_case(case: RobotCase, sides: &[PassSide]) {
+    for (nodes, reported) in case.baseline_indices() {
+        let (sol, tried) = best(case, nodes);
+        assert!(
+            sol.is_success(),
+            "case {} {nodes}: {:?}",
+            case.number(),
+            sol.status
+        );
+        let diff = (sol.tf - reported) / reported;
+        eprintln!(
+            "case {} {nodes} nodes: tf {:.4} (dissertation {reported}, {:+.3} %), {} it, {:.1} ms best solve, {} guesses, node pen. {:.1e}, dense pen. {:.3e}, sides {:?}",
+            case.number(),
+            sol.tf,
+            100.0 * diff,
+            sol.stats.iterations,
+            1e3 * sol.stats.wall_time,
+            tried,
+            sol.check.max_node_penetration(),
+            sol.check.max_penetration(),
+            sol.check.sides()
+        );
+        assert!(sol.check.max_node_penetration() < 1e-6);
+        assert!(
+            diff.abs() < 0.01,
+            "case {} {nodes}: tf {}",
+            case.number(),
+            sol.tf
+        );
+        if !sides.is_empty() {
+            assert_eq!(sol.check.sides(), sides, "case {} {nodes}", case.number());
+        }
+    }
+}
+
+#[test]
+fn case_1() {
+    check_case(RobotCase::One, &[]);
+}
+
+#[test]
+fn case_2_passes_south_east() {
+    check_case(RobotCase::Two, &[PassSide::Right; 3]);
+}
+
+#[test]
+fn case_3_passes_north_west() {
+    check_case(RobotCase::Three, &[PassSide::Left; 4]);
+}
