@@ -41,12 +41,15 @@ fn check_case(case: RobotCase, sides: &[PassSide]) {
         );
         let diff = (sol.tf - reported) / reported;
         eprintln!(
-            "case {} {nodes} nodes: tf {:.4} (dissertation {reported}, {:+.3} %), {} it, {:.1} ms best solve, {} guesses, node pen. {:.1e}, dense pen. {:.3e}, sides {:?}",
+            "case {} {nodes} nodes: tf {:.4} (dissertation {reported}, {:+.3} %), {} it, {:.1} ms best solve (eval {:.1}, QP {:.1}, other {:.1} ms), {} guesses, node pen. {:.1e}, dense pen. {:.3e}, sides {:?}",
             case.number(),
             sol.tf,
             100.0 * diff,
             sol.stats.iterations,
             1e3 * sol.stats.wall_time,
+            1e3 * sol.stats.timings.evaluation,
+            1e3 * sol.stats.timings.qp,
+            1e3 * sol.stats.timings.other,
             tried,
             sol.check.max_node_penetration(),
             sol.check.max_penetration(),
