@@ -57,8 +57,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     s.add_argument("--l", type=float, default=1.0 / 9.0, help="Breakwell's state bound (default 1/9)")
     s.add_argument("--method", choices=sorted(METHODS), default="baseline")
     s.add_argument("--nodes", type=int, default=25, help="LGL points N + 1 (default 25)")
-    s.add_argument("--multistart", type=int, default=8,
-                   help="geometric detour guesses tried besides the straight line (default 8; 0 for one solve)")
+    s.add_argument("--multistart", type=int, default=4,
+                   help="geometric detour guesses tried besides the straight line (default 4; 0 for one solve)")
     s.add_argument("--plot", metavar="PNG", help="write a figure of the solution")
     s.add_argument("--json", action="store_true", help="print the solution as JSON instead of a summary")
     args = parser.parse_args(argv)
