@@ -29,7 +29,7 @@ from ._vmc import (
     bspline_knots,
     lgl,
 )
-from . import scenarios
+from . import plot, scenarios
 from .optimize import OptimizeResult, Status, minimize
 from .problem import (
     Baseline,
@@ -58,6 +58,7 @@ __all__ = [
     "Solution",
     "Uniform",
     "Unicycle",
+    "plot",
     "scenarios",
     "solve",
     "InvalidInputError",
