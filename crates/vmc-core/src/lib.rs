@@ -23,3 +23,4 @@ pub mod mc;
 pub mod model;
 pub mod nlp;
 pub mod problem;
+pub mod transcribe;

@@ -1,0 +1,1 @@
+//! Polynomial VMC (Ch. 3).
