@@ -1,1 +1,1569 @@
-//! Polynomial VMC (Ch. 3).
+//! Polynomial Virtual Motion Camouflage (Ch. 3: Secs. 3.1–3.3, Algorithm 3.4, P4).
+//!
+//! The aggressor's position at the `N + 1` LGL nodes is
+//!
+//! ```text
+//! r_a,k = r_ref + v_k (r_p,k − r_ref)                              (2.1)
+//! ṙ_a,k = (D' v)_k d_k + v_k (D' r_p)_k                            (3.3)
+//! r̈_a,k = (D'² v)_k d_k + 2 (D' v)_k (D' r_p)_k + v_k (D'² r_p)_k  (3.4)
+//! ```
+//!
+//! with `d_k = r_p,k − r_ref`, `D' = 2/(t_f − t_0) D`, a polynomial prey `r_p`
+//! sampled at the nodes (the straight line from the start to the goal by default),
+//! and the path control parameters (PCPs) `v_k`. States and controls come from the
+//! model's flat map, so the dynamics hold by construction. The NLP (P4) has as
+//! variables the free PCPs (`S_v`, Definition 1), `t_f` if free and the reference
+//! point if optimized; Algorithms 3.1–3.3 ([`super::vmc_lemmas`]) compute the rest.
+//!
+//! Conditions the lemmas do not cover become explicit constraints at the end
+//! nodes: a heading with free speed (`ẏ cos θ − ẋ sin θ = 0`, `ẋ cos θ + ẏ sin θ ≥ 0`),
+//! the model's flat equalities (the boat) at every node. A target moving with
+//! `t_f` moves the prey's end point: `r_p,N = p + w t_f`, so BC1 still holds.
+//!
+//! # Derivatives
+//!
+//! Every node value depends on the NLP variables `z` through a few global linear
+//! maps (rows of `D`, `D²`, the lemma maps) and then through local functions of
+//! `(r_a,k, ṙ_a,k, r̈_a,k, t_f)` (the flat map, cost integrand, bounds, obstacles).
+//! The Jacobian is assembled by the chain rule: the lemma outputs are differentiated
+//! with one [`Dual64`] per variable (they are `O(N)` sums), the linear maps are
+//! applied to their Jacobians, and the local functions are differentiated with one
+//! `Dual64` per local input (`3 n_a + 1` of them). All scratch is allocated when the
+//! NLP is built; the callbacks do not allocate.
+//!
+//! # Nodes
+//!
+//! `nodes` is the number of LGL points `N + 1`.
+
+use nalgebra::DMatrix;
+use num_dual::Dual64;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::vmc_lemmas::{LemmaError, LemmaPlan};
+use crate::collocation::{CollocationError, Lgl};
+use crate::geometry::{GeometryError, PassSide, PathCheck};
+use crate::model::{Gear, Model, Scalar};
+use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult, SqpSettings, SqpSolver, Status};
+use crate::problem::{FinalTime, Problem};
+
+/// Errors from transcribing a problem by polynomial VMC.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum VmcError {
+    /// The problem or the method's options cannot be used as given.
+    #[error("{field}: {reason}")]
+    Invalid {
+        /// The field, e.g. `initial.position` or `prey.coefficients[1]`.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Too few nodes.
+    #[error("nodes: polynomial VMC needs at least {min} nodes for this problem (got {nodes})")]
+    TooFewNodes {
+        /// Nodes given (`N + 1`).
+        nodes: usize,
+        /// Nodes needed.
+        min: usize,
+    },
+    /// The boundary-condition lemmas cannot be applied (Remark 3.3, Lemma 3.5).
+    #[error(transparent)]
+    Lemma(#[from] LemmaError),
+    /// The LGL rule could not be built.
+    #[error("collocation: {0}")]
+    Collocation(#[from] CollocationError),
+    /// The dense check failed.
+    #[error("dense check: {0}")]
+    Geometry(#[from] GeometryError),
+}
+
+fn invalid(field: impl Into<String>, reason: impl Into<String>) -> VmcError {
+    VmcError::Invalid {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+/// The virtual prey `r_p(τ)`, a polynomial in normalized time `τ = (t − t_0)/(t_f − t_0)`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "prey", rename_all = "snake_case")]
+pub enum Prey {
+    /// The straight line from the start to the goal, uniform in `τ` (the dissertation's choice).
+    #[default]
+    StraightLine,
+    /// User coefficients in ascending powers of `τ`, one list per position component.
+    /// The polynomial is shifted by an affine function of `τ` so that it starts at
+    /// the start and ends at the goal (Remark 3.1).
+    Polynomial {
+        /// `coefficients[c][p]` multiplies `τ^p` in component `c`.
+        coefficients: Vec<Vec<f64>>,
+    },
+}
+
+/// The reference point `r_ref`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "reference", rename_all = "snake_case")]
+pub enum ReferencePoint {
+    /// Fixed, placed automatically: from the midpoint of start and goal, ten path
+    /// lengths (at least 10) along `(1, −1, 1)/√n_a`.
+    #[default]
+    Auto,
+    /// Fixed at the given point.
+    Fixed(Vec<f64>),
+    /// Optimized, starting from the given point (adds `n_a` NLP variables).
+    Optimized(Vec<f64>),
+}
+
+/// An initial guess of the PCPs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "guess", rename_all = "snake_case")]
+pub enum PcpGuess {
+    /// `v = 1` at every node: the aggressor on the prey (the dissertation's guess).
+    Unit,
+    /// `v_k = 1 + a sin(π τ_k) / ‖r_p,k − r_ref‖`: the path bowed by about `a`
+    /// (length units) at its middle, away from the reference point for `a > 0`.
+    Bow(f64),
+    /// All `N + 1` PCPs (the computed ones are overwritten).
+    Values(Vec<f64>),
+}
+
+/// Polynomial VMC (Algorithm 3.4) with its options.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Vmc {
+    /// The prey. Default: the straight line.
+    pub prey: Prey,
+    /// The reference point. Default: [`ReferencePoint::Auto`].
+    pub reference: ReferencePoint,
+    /// Initial guesses tried in order; the successful solve with the lowest cost is
+    /// returned. Default (empty): `v = 1`, and with obstacles also the path bowed
+    /// to either side by the largest obstacle's size ([`Vmc::default_guesses`]).
+    pub guesses: Vec<PcpGuess>,
+    /// SQP settings. Default: [`SqpSettings::default`] (BFGS).
+    pub settings: SqpSettings,
+}
+
+/// Dimensions of the VMC NLP (Table 3.1), counted from the NLP built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct VmcDimensions {
+    /// Nodes `N + 1`.
+    pub nodes: usize,
+    /// NLP variables: free PCPs, `t_f` if free, the reference point if optimized.
+    pub parameters: usize,
+    /// Free PCPs (`S_v`).
+    pub free_pcps: usize,
+    /// Equality constraints.
+    pub equalities: usize,
+    /// Inequality constraints.
+    pub inequalities: usize,
+    /// PCPs computed by Algorithms 3.1–3.3 (including `v_0`, `v_N`).
+    pub computed_pcps: usize,
+    /// Prey node values computed by Lemmas 3.4 / 3.6.
+    pub computed_prey_values: usize,
+    /// The component `i` of Lemmas 3.3 / 3.5 (`None` for BC1).
+    pub component: Option<usize>,
+}
+
+/// Unicycle-specific smooth constraint forms (see [`crate::model::Unicycle`]).
+#[derive(Debug, Clone, Copy)]
+struct UnicycleForms {
+    gear: Gear,
+    speed: (f64, f64),
+    omega: (f64, f64),
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Tf {
+    Fixed(f64),
+    Free { index: usize, scale: f64 },
+}
+
+/// The VMC NLP (P4) of one problem at one number of nodes.
+pub struct VmcNlp<'p, M: Model> {
+    problem: &'p Problem<M>,
+    n: usize,
+    na: usize,
+    nq: usize,
+    nz: usize,
+    d: DMatrix<f64>,
+    d2: DMatrix<f64>,
+    tau: Vec<f64>,
+    weights: Vec<f64>,
+    prey_base: Vec<f64>,
+    drift: Option<Vec<f64>>,
+    plan: LemmaPlan,
+    free: Vec<usize>,
+    pcp_scale: f64,
+    tf: Tf,
+    reference: Result<Vec<f64>, usize>,
+    ref_guess: Vec<f64>,
+    vel0: Option<Vec<f64>>,
+    veln: Option<Vec<f64>>,
+    heading0: Option<f64>,
+    headingn: Option<f64>,
+    unicycle: Option<UnicycleForms>,
+    final_fixed: bool,
+    eq_off: Vec<usize>,
+    ineq_off: Vec<usize>,
+    m_eq: usize,
+    m_ineq: usize,
+    /// Structural nonzeros of the Jacobians (row-major dense indices).
+    pat_eq: Vec<usize>,
+    pat_ineq: Vec<usize>,
+    w: Work,
+}
+
+/// Preallocated scratch of the callbacks.
+struct Work {
+    v: Vec<f64>,
+    prey: Vec<f64>,
+    vd: Vec<Dual64>,
+    preyd: Vec<Dual64>,
+    zd: Vec<Dual64>,
+    refd: Vec<Dual64>,
+    vel0d: Vec<Dual64>,
+    velnd: Vec<Dual64>,
+    dv: Vec<f64>,
+    d2v: Vec<f64>,
+    dp: Vec<f64>,
+    d2p: Vec<f64>,
+    /// `∂v/∂z` (row-major `(N+1) × nz`), `∂prey/∂z`, and their images under `D`, `D²`.
+    vz: Vec<f64>,
+    pz: Vec<f64>,
+    dvz: Vec<f64>,
+    d2vz: Vec<f64>,
+    dpz: Vec<f64>,
+    d2pz: Vec<f64>,
+    sz: Vec<f64>,
+    refz: Vec<f64>,
+    q: Vec<f64>,
+    qz: Vec<f64>,
+    qd: Vec<Dual64>,
+    eq_d: Vec<Dual64>,
+    ineq_d: Vec<Dual64>,
+    eq_f: Vec<f64>,
+    ineq_f: Vec<f64>,
+    local_eq: Vec<f64>,
+    local_ineq: Vec<f64>,
+    local_cost: Vec<f64>,
+    // caches
+    val_x: Vec<f64>,
+    val_ok: bool,
+    cost: f64,
+    c_eq: Vec<f64>,
+    c_ineq: Vec<f64>,
+    der_x: Vec<f64>,
+    der_ok: bool,
+    grad: Vec<f64>,
+    jac_eq: Vec<f64>,
+    jac_ineq: Vec<f64>,
+}
+
+fn unicycle_forms<M: Model>(p: &Problem<M>) -> Option<UnicycleForms> {
+    let m = p.model();
+    if m.state_names() != ["x", "y", "theta"] || m.control_names() != ["v", "omega"] {
+        return None;
+    }
+    // Probe the gear: moving along +x, the forward gear reports v > 0.
+    let (mut x, mut u) = ([0.0; 3], [0.0; 2]);
+    m.flat_map(&[0.0, 0.0], &[1.0, 0.0], &[0.0, 0.0], 0.0, &mut x, &mut u);
+    let gear = if u[0] >= 0.0 {
+        Gear::Forward
+    } else {
+        Gear::Reverse
+    };
+    let b = p.control_bounds();
+    Some(UnicycleForms {
+        gear,
+        speed: (b[0].lower, b[0].upper),
+        omega: (b[1].lower, b[1].upper),
+    })
+}
+
+impl Vmc {
+    /// The guesses tried when [`Vmc::guesses`] is empty: `v = 1`, and with
+    /// obstacles the path bowed to either side by 1.25 times the largest obstacle
+    /// half-extent (vehicle radius included).
+    pub fn default_guesses<M: Model>(problem: &Problem<M>) -> Vec<PcpGuess> {
+        let obs = problem.obstacles();
+        let mut g = vec![PcpGuess::Unit];
+        if !obs.is_empty() {
+            let a = obs
+                .as_slice()
+                .iter()
+                .map(|o| {
+                    let (lo, hi) = o.aabb(obs.vehicle_radius());
+                    0.5 * (hi[0] - lo[0]).max(hi[1] - lo[1])
+                })
+                .fold(0.0f64, f64::max)
+                * 1.25;
+            g.push(PcpGuess::Bow(a));
+            g.push(PcpGuess::Bow(-a));
+        }
+        g
+    }
+
+    /// Builds the NLP (P4) for `problem` at `nodes` LGL points.
+    ///
+    /// # Errors
+    ///
+    /// [`VmcError::Invalid`] naming the field when the problem lacks a start or
+    /// goal position, has a heading condition without planar positions, or the
+    /// prey or reference point have the wrong size or non-finite numbers;
+    /// [`VmcError::TooFewNodes`]; [`VmcError::Lemma`] when no component satisfies
+    /// Remark 3.3.
+    pub fn transcribe<'p, M: Model>(
+        &self,
+        problem: &'p Problem<M>,
+        nodes: usize,
+    ) -> Result<VmcNlp<'p, M>, VmcError> {
+        VmcNlp::new(self, problem, nodes)
+    }
+
+    /// Transcribes and solves from each guess in turn (Algorithm 3.4), returning
+    /// the successful solve with the lowest cost (or, if none succeeded, the last).
+    ///
+    /// # Errors
+    ///
+    /// As [`Vmc::transcribe`]; non-convergence is a [`VmcSolution::status`].
+    pub fn solve<M: Model>(
+        &self,
+        problem: &Problem<M>,
+        nodes: usize,
+    ) -> Result<VmcSolution, VmcError> {
+        let mut nlp = self.transcribe(problem, nodes)?;
+        let guesses = if self.guesses.is_empty() {
+            Self::default_guesses(problem)
+        } else {
+            self.guesses.clone()
+        };
+        let mut solver = SqpSolver::new(self.settings.clone());
+        let mut best: Option<(SqpResult, usize, f64)> = None;
+        let mut total = 0.0;
+        for (gi, g) in guesses.iter().enumerate() {
+            let x0 = nlp.initial_guess(g)?;
+            solver.reset_hessian();
+            let r = solver.solve(&mut nlp, &x0);
+            total += r.timings.total;
+            let ok = r.status.is_success() && nlp.nodes_clear(&r.x);
+            let better = match &best {
+                None => true,
+                Some((b, _, _)) => {
+                    let b_ok = b.status.is_success() && nlp.nodes_clear(&b.x);
+                    (ok && !b_ok) || (ok == b_ok && r.f < b.f)
+                }
+            };
+            if better {
+                best = Some((r, gi, 0.0));
+            }
+        }
+        let (r, gi, _) = best.expect("at least one guess");
+        nlp.solution(r, gi, total)
+    }
+}
+
+impl<'p, M: Model> VmcNlp<'p, M> {
+    fn new(vmc: &Vmc, problem: &'p Problem<M>, nodes: usize) -> Result<Self, VmcError> {
+        let dims = problem.dims();
+        let na = dims.n_a;
+        let start =
+            problem.initial().position.clone().ok_or_else(|| {
+                invalid("initial.position", "polynomial VMC needs a start position")
+            })?;
+        let goal = problem
+            .terminal()
+            .position
+            .clone()
+            .ok_or_else(|| invalid("final.position", "polynomial VMC needs a goal position"))?;
+        let drift = problem.terminal().drift.clone();
+        let min = problem.min_nodes().max(2);
+        if nodes < min {
+            return Err(VmcError::TooFewNodes { nodes, min });
+        }
+        let n = nodes - 1;
+        let np = nodes;
+        let lgl = Lgl::new(n)?;
+        let d = lgl.differentiation_matrix().clone();
+        let d2 = &d * &d;
+        let tau: Vec<f64> = lgl.nodes().iter().map(|x| 0.5 * (x + 1.0)).collect();
+        let weights = lgl.weights().to_vec();
+        let t0 = problem.t0();
+        let tf_guess = problem.final_time().guess();
+        // The prey through the start and the (guessed) goal, Remark 3.1. A moving
+        // target adds τ w t_f at evaluation time.
+        let mut prey_base = vec![0.0; na * np];
+        for c in 0..na {
+            for k in 0..np {
+                let t = tau[k];
+                prey_base[c * np + k] = start[c] + t * (goal[c] - start[c]);
+            }
+        }
+        if let Prey::Polynomial { coefficients } = &vmc.prey {
+            if coefficients.len() != na {
+                return Err(invalid(
+                    "prey.coefficients",
+                    format!("needs {na} components (got {})", coefficients.len()),
+                ));
+            }
+            for (c, q) in coefficients.iter().enumerate() {
+                if q.is_empty() {
+                    return Err(invalid(format!("prey.coefficients[{c}]"), "is empty"));
+                }
+                if let Some(p) = q.iter().position(|x| !x.is_finite()) {
+                    return Err(invalid(
+                        format!("prey.coefficients[{c}][{p}]"),
+                        "must be finite",
+                    ));
+                }
+                let eval = |t: f64| q.iter().rev().fold(0.0, |acc, &a| acc * t + a);
+                let (a0, a1) = (eval(0.0), eval(1.0));
+                for k in 0..np {
+                    let t = tau[k];
+                    prey_base[c * np + k] =
+                        eval(t) + (start[c] - a0) * (1.0 - t) + (goal[c] - a1) * t;
+                }
+            }
+        }
+        let goal_guess: Vec<f64> = match &drift {
+            Some(w) => goal.iter().zip(w).map(|(p, w)| p + w * tf_guess).collect(),
+            None => goal.clone(),
+        };
+        let check_point = |field: &str, r: &[f64]| -> Result<(), VmcError> {
+            if r.len() != na {
+                return Err(invalid(
+                    field,
+                    format!("needs {na} entries (got {})", r.len()),
+                ));
+            }
+            if let Some(i) = r.iter().position(|x| !x.is_finite()) {
+                return Err(invalid(format!("{field}[{i}]"), "must be finite"));
+            }
+            Ok(())
+        };
+        let ref_guess: Vec<f64> = match &vmc.reference {
+            ReferencePoint::Auto => {
+                let len = start
+                    .iter()
+                    .zip(&goal_guess)
+                    .map(|(a, b)| (b - a) * (b - a))
+                    .sum::<f64>()
+                    .sqrt();
+                let dist = 10.0 * len.max(1.0);
+                (0..na)
+                    .map(|c| {
+                        let sign = if c % 2 == 0 { 1.0 } else { -1.0 };
+                        0.5 * (start[c] + goal_guess[c]) + sign * dist / (na as f64).sqrt()
+                    })
+                    .collect()
+            }
+            ReferencePoint::Fixed(r) => {
+                check_point("reference", r)?;
+                r.clone()
+            }
+            ReferencePoint::Optimized(r) => {
+                check_point("reference", r)?;
+                r.clone()
+            }
+        };
+        let vel0 = problem.initial().velocity.clone();
+        let veln = problem.terminal().velocity.clone();
+        let heading0 = problem.initial().heading;
+        let headingn = problem.terminal().heading;
+        if (heading0.is_some() || headingn.is_some()) && na != 2 {
+            return Err(invalid("initial.heading", "a heading needs n_a = 2"));
+        }
+        let d0: Vec<f64> = (0..na).map(|c| start[c] - ref_guess[c]).collect();
+        let dn: Vec<f64> = (0..na).map(|c| goal_guess[c] - ref_guess[c]).collect();
+        let plan = LemmaPlan::new(n, vel0.is_some(), veln.is_some(), &d0, &dn)?;
+        let free: Vec<usize> = (0..np).filter(|&k| !plan.is_computed(k)).collect();
+        let pcp_scale = (0..np)
+            .map(|k| {
+                (0..na)
+                    .map(|c| {
+                        (prey_base[c * np + k]
+                            + tau[k] * drift.as_ref().map_or(0.0, |w| w[c] * tf_guess)
+                            - ref_guess[c])
+                            .powi(2)
+                    })
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .sum::<f64>()
+            / np as f64;
+        let pcp_scale = if pcp_scale > 0.0 { pcp_scale } else { 1.0 };
+        let mut nz = free.len();
+        let tf = match problem.final_time() {
+            FinalTime::Fixed(tf) => Tf::Fixed(tf),
+            FinalTime::Free { guess, .. } => {
+                nz += 1;
+                Tf::Free {
+                    index: nz - 1,
+                    scale: (guess - t0).abs().max(1e-8),
+                }
+            }
+        };
+        let reference = match &vmc.reference {
+            ReferencePoint::Optimized(_) => {
+                nz += na;
+                Err(nz - na)
+            }
+            _ => Ok(ref_guess.clone()),
+        };
+
+        let unicycle = unicycle_forms(problem);
+        let nq = 3 * na + 1;
+        let mut nlp = Self {
+            problem,
+            n,
+            na,
+            nq,
+            nz,
+            d,
+            d2,
+            tau,
+            weights,
+            prey_base,
+            final_fixed: drift.is_none(),
+            drift,
+            plan,
+            free,
+            pcp_scale,
+            tf,
+            reference,
+            ref_guess,
+            vel0,
+            veln,
+            heading0,
+            headingn,
+            unicycle,
+            eq_off: vec![0; np + 1],
+            ineq_off: vec![0; np + 1],
+            m_eq: 0,
+            m_ineq: 0,
+            pat_eq: Vec::new(),
+            pat_ineq: Vec::new(),
+            w: Work {
+                v: vec![0.0; np],
+                prey: vec![0.0; na * np],
+                vd: vec![Dual64::from(0.0); np],
+                preyd: vec![Dual64::from(0.0); na * np],
+                zd: vec![Dual64::from(0.0); nz],
+                refd: vec![Dual64::from(0.0); na],
+                vel0d: vec![Dual64::from(0.0); na],
+                velnd: vec![Dual64::from(0.0); na],
+                dv: vec![0.0; np],
+                d2v: vec![0.0; np],
+                dp: vec![0.0; na * np],
+                d2p: vec![0.0; na * np],
+                vz: vec![0.0; np * nz],
+                pz: vec![0.0; na * np * nz],
+                dvz: vec![0.0; np * nz],
+                d2vz: vec![0.0; np * nz],
+                dpz: vec![0.0; na * np * nz],
+                d2pz: vec![0.0; na * np * nz],
+                sz: vec![0.0; nz],
+                refz: vec![0.0; na * nz],
+                q: vec![0.0; np * nq],
+                qz: vec![0.0; np * nq * nz],
+                qd: vec![Dual64::from(0.0); nq],
+                eq_d: Vec::new(),
+                ineq_d: Vec::new(),
+                eq_f: Vec::new(),
+                ineq_f: Vec::new(),
+                local_eq: Vec::new(),
+                local_ineq: Vec::new(),
+                local_cost: vec![0.0; nq],
+                val_x: vec![f64::NAN; nz],
+                val_ok: false,
+                cost: 0.0,
+                c_eq: Vec::new(),
+                c_ineq: Vec::new(),
+                der_x: vec![f64::NAN; nz],
+                der_ok: false,
+                grad: vec![0.0; nz],
+                jac_eq: Vec::new(),
+                jac_ineq: Vec::new(),
+            },
+        };
+        // Count the rows of every node with a generous scratch, then size the buffers.
+        let obs = problem.obstacles().len();
+        let cap = obs + 2 * (dims.n_x + dims.n_u) + dims.n_flat_eq + 8;
+        nlp.w.eq_f = vec![0.0; cap];
+        nlp.w.ineq_f = vec![0.0; cap];
+        let q0 = vec![0.5; nq];
+        let mut max_eq = 0;
+        let mut max_ineq = 0;
+        for k in 0..np {
+            let (mut ef, mut inf) = (
+                std::mem::take(&mut nlp.w.eq_f),
+                std::mem::take(&mut nlp.w.ineq_f),
+            );
+            let mut cost = 0.0;
+            let (me, mi) = nlp.local(k, &q0, &mut cost, &mut ef, &mut inf);
+            nlp.w.eq_f = ef;
+            nlp.w.ineq_f = inf;
+            nlp.eq_off[k + 1] = nlp.eq_off[k] + me;
+            nlp.ineq_off[k + 1] = nlp.ineq_off[k] + mi;
+            max_eq = max_eq.max(me);
+            max_ineq = max_ineq.max(mi);
+        }
+        nlp.m_eq = nlp.eq_off[np];
+        nlp.m_ineq = nlp.ineq_off[np];
+        let w = &mut nlp.w;
+        w.eq_d = vec![Dual64::from(0.0); cap];
+        w.ineq_d = vec![Dual64::from(0.0); cap];
+        w.local_eq = vec![0.0; max_eq * nq];
+        w.local_ineq = vec![0.0; max_ineq * nq];
+        w.c_eq = vec![0.0; nlp.m_eq];
+        w.c_ineq = vec![0.0; nlp.m_ineq];
+        w.jac_eq = vec![0.0; nlp.m_eq * nz];
+        w.jac_ineq = vec![0.0; nlp.m_ineq * nz];
+        nlp.probe_pattern();
+        Ok(nlp)
+    }
+
+    /// The Jacobians' structural nonzeros: the union of the nonzeros at three
+    /// perturbed points (an entry that vanishes at all of them is structurally
+    /// zero for these smooth maps). Obstacle rows, for instance, depend only on
+    /// their node's PCP (and `t_f` / the reference point where they move it).
+    fn probe_pattern(&mut self) {
+        let nz = self.nz;
+        let mut used_eq = vec![false; self.m_eq * nz];
+        let mut used_ineq = vec![false; self.m_ineq * nz];
+        let base = self
+            .initial_guess(&PcpGuess::Unit)
+            .unwrap_or_else(|_| vec![0.0; nz]);
+        for trial in 0..3 {
+            let x: Vec<f64> = base
+                .iter()
+                .enumerate()
+                .map(|(i, &b)| {
+                    b + 1e-2 * (1.0 + b.abs()) * ((i * 7 + trial * 13) as f64 * 0.61).sin()
+                })
+                .collect();
+            self.w.der_ok = false;
+            if self.ensure_derivatives(&x).is_err() {
+                continue;
+            }
+            for (u, &j) in used_eq.iter_mut().zip(&self.w.jac_eq) {
+                *u |= j != 0.0 || j.is_nan();
+            }
+            for (u, &j) in used_ineq.iter_mut().zip(&self.w.jac_ineq) {
+                *u |= j != 0.0 || j.is_nan();
+            }
+        }
+        self.w.der_ok = false;
+        self.pat_eq = (0..used_eq.len()).filter(|&i| used_eq[i]).collect();
+        self.pat_ineq = (0..used_ineq.len()).filter(|&i| used_ineq[i]).collect();
+    }
+
+    /// Dimensions of this NLP (Table 3.1).
+    pub fn dimensions(&self) -> VmcDimensions {
+        VmcDimensions {
+            nodes: self.n + 1,
+            parameters: self.nz,
+            free_pcps: self.free.len(),
+            equalities: self.m_eq,
+            inequalities: self.m_ineq,
+            computed_pcps: 2 + self.plan.computed_pcps().len(),
+            computed_prey_values: self.plan.computed_prey_values(),
+            component: (!self.plan.computed_pcps().is_empty()).then(|| self.plan.component()),
+        }
+    }
+
+    /// The NLP variables for a guess of the PCPs (and the problem's `t_f` guess,
+    /// the reference point's starting value).
+    ///
+    /// # Errors
+    ///
+    /// [`VmcError::Invalid`] (field `guesses`) for a [`PcpGuess::Values`] of the
+    /// wrong length or with non-finite numbers.
+    pub fn initial_guess(&self, guess: &PcpGuess) -> Result<Vec<f64>, VmcError> {
+        let np = self.n + 1;
+        let mut x = vec![0.0; self.nz];
+        let r0 = self.ref_guess.clone();
+        let tf = self.problem.final_time().guess();
+        let v: Vec<f64> = match guess {
+            PcpGuess::Unit => vec![1.0; np],
+            PcpGuess::Bow(a) => (0..np)
+                .map(|k| {
+                    let dist: f64 = (0..self.na)
+                        .map(|c| (self.prey_at(c, k, tf) - r0[c]).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                        .max(1e-12);
+                    1.0 + a * (std::f64::consts::PI * self.tau[k]).sin() / dist
+                })
+                .collect(),
+            PcpGuess::Values(v) => {
+                if v.len() != np || v.iter().any(|x| !x.is_finite()) {
+                    return Err(invalid(
+                        "guesses",
+                        format!("PCP values need {np} finite entries"),
+                    ));
+                }
+                v.clone()
+            }
+        };
+        for (m, &k) in self.free.iter().enumerate() {
+            x[m] = (v[k] - 1.0) * self.pcp_scale;
+        }
+        if let Tf::Free { index, scale } = self.tf {
+            x[index] = (tf - self.problem.t0()) / scale;
+        }
+        if let Err(i) = self.reference {
+            x[i..i + self.na].copy_from_slice(&r0);
+        }
+        Ok(x)
+    }
+
+    fn prey_at(&self, c: usize, k: usize, tf: f64) -> f64 {
+        let np = self.n + 1;
+        self.prey_base[c * np + k] + self.drift.as_ref().map_or(0.0, |w| self.tau[k] * w[c] * tf)
+    }
+
+    fn tf_of<T: Scalar>(&self, z: &[T]) -> T {
+        match self.tf {
+            Tf::Fixed(tf) => T::from(tf),
+            Tf::Free { index, scale } => z[index] * scale + self.problem.t0(),
+        }
+    }
+
+    /// Algorithm 3.4, Step 2: the full PCP and prey node vectors from `z`.
+    fn prep<T: Scalar>(
+        &self,
+        z: &[T],
+        v: &mut [T],
+        prey: &mut [T],
+        r_ref: &mut [T],
+        vel0: &mut [T],
+        veln: &mut [T],
+    ) -> Result<(T, T), LemmaError> {
+        let np = self.n + 1;
+        let tf = self.tf_of(z);
+        let s = (tf - self.problem.t0()).recip() * 2.0;
+        match &self.reference {
+            Ok(r) => r_ref.iter_mut().zip(r).for_each(|(a, &b)| *a = T::from(b)),
+            Err(i) => r_ref.copy_from_slice(&z[*i..*i + self.na]),
+        }
+        for (m, &k) in self.free.iter().enumerate() {
+            v[k] = z[m] * (1.0 / self.pcp_scale) + 1.0;
+        }
+        for c in 0..self.na {
+            for k in 0..np {
+                let mut p = T::from(self.prey_base[c * np + k]);
+                if let Some(w) = &self.drift {
+                    p += tf * (self.tau[k] * w[c]);
+                }
+                prey[c * np + k] = p;
+            }
+        }
+        if let Some(a) = &self.vel0 {
+            vel0.iter_mut().zip(a).for_each(|(x, &y)| *x = T::from(y));
+        }
+        if let Some(a) = &self.veln {
+            veln.iter_mut().zip(a).for_each(|(x, &y)| *x = T::from(y));
+        }
+        self.plan.apply(
+            &self.d,
+            s,
+            v,
+            prey,
+            r_ref,
+            self.vel0.as_ref().map(|_| &*vel0),
+            self.veln.as_ref().map(|_| &*veln),
+        )?;
+        Ok((tf, s))
+    }
+
+    /// The local functions of node `k` at `q = (r, ṙ, r̈, t_f)`: cost contribution,
+    /// equalities and inequalities (returns their counts).
+    fn local<T: Scalar>(
+        &self,
+        k: usize,
+        q: &[T],
+        cost: &mut T,
+        eq: &mut [T],
+        ineq: &mut [T],
+    ) -> (usize, usize) {
+        let p = self.problem;
+        let dims = p.dims();
+        let na = self.na;
+        let (r, rd, rdd, tf) = (&q[..na], &q[na..2 * na], &q[2 * na..3 * na], q[3 * na]);
+        let t0 = p.t0();
+        let t = (tf - t0) * self.tau[k] + t0;
+        let mut x = [T::from(0.0); 12];
+        let mut u = [T::from(0.0); 12];
+        let (x, u) = (&mut x[..dims.n_x], &mut u[..dims.n_u]);
+        p.model().flat_map(r, rd, rdd, t, x, u);
+        let n = self.n;
+        *cost = T::from(0.0);
+        if !p.cost().lagrange.is_empty() {
+            *cost = p.cost().lagrange_value(x, u, t) * (tf - t0) * (0.5 * self.weights[k]);
+        }
+        if k == n {
+            *cost += p.cost().mayer_value(x, tf, t0);
+        }
+        let (mut me, mut mi) = (0, 0);
+        let heading = if k == 0 {
+            self.heading0
+        } else if k == n {
+            self.headingn
+        } else {
+            None
+        };
+        if let Some(theta) = heading {
+            let (s, c) = theta.sin_cos();
+            let along = rd[0] * c + rd[1] * s;
+            eq[me] = rd[1] * c - rd[0] * s;
+            me += 1;
+            let reverse = matches!(
+                self.unicycle,
+                Some(UnicycleForms {
+                    gear: Gear::Reverse,
+                    ..
+                })
+            );
+            ineq[mi] = if reverse { along } else { -along };
+            mi += 1;
+        }
+        if dims.n_flat_eq > 0 {
+            p.model()
+                .flat_equalities(r, rd, rdd, t, &mut eq[me..me + dims.n_flat_eq]);
+            me += dims.n_flat_eq;
+        }
+        let fixed = k == 0 || (k == n && self.final_fixed);
+        let obs = p.obstacles();
+        if !obs.is_empty() && !fixed {
+            obs.constraints_generic(
+                [r[0], r[1]],
+                p.obstacle_form(),
+                &mut ineq[mi..mi + obs.len()],
+            );
+            mi += obs.len();
+        }
+        for (i, b) in p.state_bounds().iter().enumerate() {
+            if fixed && i < na {
+                continue;
+            }
+            if b.lower.is_finite() {
+                ineq[mi] = -x[i] + b.lower;
+                mi += 1;
+            }
+            if b.upper.is_finite() {
+                ineq[mi] = x[i] - b.upper;
+                mi += 1;
+            }
+        }
+        match self.unicycle {
+            Some(f) => {
+                let s2 = rd[0] * rd[0] + rd[1] * rd[1];
+                let (lo, hi) = match f.gear {
+                    Gear::Forward => (f.speed.0, f.speed.1),
+                    Gear::Reverse => (-f.speed.1, -f.speed.0),
+                };
+                // |ṙ| ≤ hi and |ṙ| ≥ lo (when positive) in the smooth squared form.
+                if hi.is_finite() {
+                    ineq[mi] = s2 - hi.max(0.0).powi(2);
+                    mi += 1;
+                }
+                if lo > 0.0 {
+                    ineq[mi] = -s2 + lo * lo;
+                    mi += 1;
+                }
+                let num = rdd[1] * rd[0] - rdd[0] * rd[1];
+                if f.omega.1.is_finite() {
+                    ineq[mi] = num - s2 * f.omega.1;
+                    mi += 1;
+                }
+                if f.omega.0.is_finite() {
+                    ineq[mi] = s2 * f.omega.0 - num;
+                    mi += 1;
+                }
+            }
+            None => {
+                for (i, b) in p.control_bounds().iter().enumerate() {
+                    if b.lower.is_finite() {
+                        ineq[mi] = -u[i] + b.lower;
+                        mi += 1;
+                    }
+                    if b.upper.is_finite() {
+                        ineq[mi] = u[i] - b.upper;
+                        mi += 1;
+                    }
+                }
+            }
+        }
+        (me, mi)
+    }
+
+    /// Values at `z`: PCPs, prey, their derivatives and the local inputs `q`.
+    fn eval_nodes(&mut self, z: &[f64]) -> Result<(f64, f64), LemmaError> {
+        let np = self.n + 1;
+        let na = self.na;
+        let mut w = std::mem::replace(&mut self.w, Work::empty());
+        let mut r_ref = [0.0; 3];
+        let mut vel = [[0.0; 3]; 2];
+        let [v0, vn] = &mut vel;
+        let res = self.prep(
+            z,
+            &mut w.v,
+            &mut w.prey,
+            &mut r_ref[..na],
+            &mut v0[..na],
+            &mut vn[..na],
+        );
+        let (tf, s) = match res {
+            Ok(x) => x,
+            Err(e) => {
+                self.w = w;
+                return Err(e);
+            }
+        };
+        matvec(&self.d, &w.v, &mut w.dv);
+        matvec(&self.d2, &w.v, &mut w.d2v);
+        for c in 0..na {
+            matvec(
+                &self.d,
+                &w.prey[c * np..(c + 1) * np],
+                &mut w.dp[c * np..(c + 1) * np],
+            );
+            matvec(
+                &self.d2,
+                &w.prey[c * np..(c + 1) * np],
+                &mut w.d2p[c * np..(c + 1) * np],
+            );
+        }
+        let nq = self.nq;
+        for k in 0..np {
+            let q = &mut w.q[k * nq..(k + 1) * nq];
+            for c in 0..na {
+                let i = c * np + k;
+                let dk = w.prey[i] - r_ref[c];
+                q[c] = r_ref[c] + w.v[k] * dk;
+                q[na + c] = s * (w.dv[k] * dk + w.v[k] * w.dp[i]);
+                q[2 * na + c] =
+                    s * s * (w.d2v[k] * dk + 2.0 * w.dv[k] * w.dp[i] + w.v[k] * w.d2p[i]);
+            }
+            q[3 * na] = tf;
+        }
+        self.w = w;
+        Ok((tf, s))
+    }
+
+    fn ensure_values(&mut self, z: &[f64]) -> Result<(), EvalError> {
+        if self.w.val_ok && self.w.val_x == z {
+            return Ok(());
+        }
+        self.w.val_x.copy_from_slice(z);
+        self.w.val_ok = true;
+        if self.eval_nodes(z).is_err() {
+            self.w.cost = f64::NAN;
+            self.w.c_eq.fill(f64::NAN);
+            self.w.c_ineq.fill(f64::NAN);
+            return Ok(());
+        }
+        let np = self.n + 1;
+        let nq = self.nq;
+        let mut w = std::mem::replace(&mut self.w, Work::empty());
+        let mut total = 0.0;
+        for k in 0..np {
+            let mut cost = 0.0;
+            let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
+            let (me, mi) = self.local(
+                k,
+                &w.q[k * nq..(k + 1) * nq],
+                &mut cost,
+                &mut w.eq_f,
+                &mut w.ineq_f,
+            );
+            w.c_eq[e0..e0 + me].copy_from_slice(&w.eq_f[..me]);
+            w.c_ineq[i0..i0 + mi].copy_from_slice(&w.ineq_f[..mi]);
+            total += cost;
+        }
+        w.cost = total;
+        self.w = w;
+        Ok(())
+    }
+
+    fn ensure_derivatives(&mut self, z: &[f64]) -> Result<(), EvalError> {
+        if self.w.der_ok && self.w.der_x == z {
+            return Ok(());
+        }
+        self.w.der_x.copy_from_slice(z);
+        self.w.der_ok = true;
+        let Ok((_tf, s)) = self.eval_nodes(z) else {
+            self.w.grad.fill(f64::NAN);
+            self.w.jac_eq.fill(f64::NAN);
+            self.w.jac_ineq.fill(f64::NAN);
+            return Ok(());
+        };
+        let np = self.n + 1;
+        let (na, nz, nq) = (self.na, self.nz, self.nq);
+        let mut w = std::mem::replace(&mut self.w, Work::empty());
+        // Lemma outputs and all node vectors along each variable (one dual each).
+        for (i, x) in w.zd.iter_mut().enumerate() {
+            *x = Dual64::from(z[i]);
+        }
+        let mut vel0 = std::mem::take(&mut w.vel0d);
+        let mut veln = std::mem::take(&mut w.velnd);
+        for m in 0..nz {
+            w.zd[m].eps = 1.0;
+            let (_, sd) = self
+                .prep(
+                    &w.zd,
+                    &mut w.vd,
+                    &mut w.preyd,
+                    &mut w.refd,
+                    &mut vel0,
+                    &mut veln,
+                )
+                .expect("lemma succeeded at the same point in f64");
+            w.zd[m].eps = 0.0;
+            for k in 0..np {
+                w.vz[k * nz + m] = w.vd[k].eps;
+            }
+            for i in 0..na * np {
+                w.pz[i * nz + m] = w.preyd[i].eps;
+            }
+            w.sz[m] = sd.eps;
+            for c in 0..na {
+                w.refz[c * nz + m] = w.refd[c].eps;
+            }
+        }
+        w.vel0d = vel0;
+        w.velnd = veln;
+        apply_rows(&self.d, &w.vz, nz, &mut w.dvz);
+        apply_rows(&self.d2, &w.vz, nz, &mut w.d2vz);
+        for c in 0..na {
+            let r = c * np * nz..(c + 1) * np * nz;
+            apply_rows(&self.d, &w.pz[r.clone()], nz, &mut w.dpz[r.clone()]);
+            apply_rows(&self.d2, &w.pz[r.clone()], nz, &mut w.d2pz[r]);
+        }
+        // ∂q/∂z per node (product rule on Eqs. 2.1, 3.3, 3.4).
+        let mut r_ref = [0.0; 3];
+        for (c, r) in r_ref.iter_mut().take(na).enumerate() {
+            *r = match &self.reference {
+                Ok(r0) => r0[c],
+                Err(i) => z[*i + c],
+            };
+        }
+        for k in 0..np {
+            let vk = w.v[k];
+            let (dvk, d2vk) = (w.dv[k], w.d2v[k]);
+            let vzk = &w.vz[k * nz..(k + 1) * nz];
+            let dvzk = &w.dvz[k * nz..(k + 1) * nz];
+            let d2vzk = &w.d2vz[k * nz..(k + 1) * nz];
+            for c in 0..na {
+                let i = c * np + k;
+                let dk = w.prey[i] - r_ref[c];
+                let (dp, d2p) = (w.dp[i], w.d2p[i]);
+                let a = dvk * dk + vk * dp;
+                let b = d2vk * dk + 2.0 * dvk * dp + vk * d2p;
+                let pzi = &w.pz[i * nz..(i + 1) * nz];
+                let dpzi = &w.dpz[i * nz..(i + 1) * nz];
+                let d2pzi = &w.d2pz[i * nz..(i + 1) * nz];
+                let refzc = &w.refz[c * nz..(c + 1) * nz];
+                let base = k * nq * nz;
+                for m in 0..nz {
+                    let ddz = pzi[m] - refzc[m];
+                    w.qz[base + c * nz + m] = refzc[m] + dk * vzk[m] + vk * ddz;
+                    w.qz[base + (na + c) * nz + m] =
+                        w.sz[m] * a + s * (dk * dvzk[m] + dvk * ddz + dp * vzk[m] + vk * dpzi[m]);
+                    w.qz[base + (2 * na + c) * nz + m] = 2.0 * s * w.sz[m] * b
+                        + s * s
+                            * (dk * d2vzk[m]
+                                + d2vk * ddz
+                                + 2.0 * dp * dvzk[m]
+                                + 2.0 * dvk * dpzi[m]
+                                + d2p * vzk[m]
+                                + vk * d2pzi[m]);
+                }
+            }
+            let base = k * nq * nz + 3 * na * nz;
+            for m in 0..nz {
+                w.qz[base + m] = 0.0;
+            }
+            if let Tf::Free { index, scale } = self.tf {
+                w.qz[base + index] = scale;
+            }
+        }
+        // Local derivatives, one dual per local input, chained through ∂q/∂z.
+        w.grad.fill(0.0);
+        w.jac_eq.fill(0.0);
+        w.jac_ineq.fill(0.0);
+        for k in 0..np {
+            let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
+            let (me, mi) = (self.eq_off[k + 1] - e0, self.ineq_off[k + 1] - i0);
+            for l in 0..nq {
+                for j in 0..nq {
+                    w.qd[j] = Dual64::from(w.q[k * nq + j]);
+                }
+                w.qd[l].eps = 1.0;
+                let mut cost = Dual64::from(0.0);
+                self.local(k, &w.qd, &mut cost, &mut w.eq_d, &mut w.ineq_d);
+                w.local_cost[l] = cost.eps;
+                for r in 0..me {
+                    w.local_eq[r * nq + l] = w.eq_d[r].eps;
+                }
+                for r in 0..mi {
+                    w.local_ineq[r * nq + l] = w.ineq_d[r].eps;
+                }
+            }
+            let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
+            chain(&w.local_cost, qzk, nz, &mut w.grad);
+            for r in 0..me {
+                let row = &mut w.jac_eq[(e0 + r) * nz..(e0 + r + 1) * nz];
+                chain(&w.local_eq[r * nq..(r + 1) * nq], qzk, nz, row);
+            }
+            for r in 0..mi {
+                let row = &mut w.jac_ineq[(i0 + r) * nz..(i0 + r + 1) * nz];
+                chain(&w.local_ineq[r * nq..(r + 1) * nq], qzk, nz, row);
+            }
+        }
+        self.w = w;
+        Ok(())
+    }
+
+    /// Whether every obstacle constraint holds at the nodes (to 1e-6) at `z`.
+    fn nodes_clear(&mut self, z: &[f64]) -> bool {
+        if self.problem.obstacles().is_empty() {
+            return true;
+        }
+        if self.eval_nodes(z).is_err() {
+            return false;
+        }
+        let np = self.n + 1;
+        let obs = self.problem.obstacles();
+        (0..np).all(|k| {
+            let q = &self.w.q[k * self.nq..];
+            (0..obs.len()).all(|j| obs.clearance(j, [q[0], q[1]]) > -1e-6)
+        })
+    }
+
+    /// The VMC solution at the NLP point `r.x`.
+    fn solution(
+        &mut self,
+        r: SqpResult,
+        guess: usize,
+        total_time: f64,
+    ) -> Result<VmcSolution, VmcError> {
+        self.eval_nodes(&r.x)?;
+        let np = self.n + 1;
+        let (na, nq) = (self.na, self.nq);
+        let p = self.problem;
+        let dims = p.dims();
+        let tf = self.tf_of(&r.x);
+        let t0 = p.t0();
+        let times = Lgl::new(self.n)?.times(t0, tf)?;
+        let mut states = Vec::with_capacity(np);
+        let mut controls = Vec::with_capacity(np);
+        let mut positions = Vec::with_capacity(np);
+        let mut velocities = Vec::with_capacity(np);
+        for k in 0..np {
+            let q = &self.w.q[k * nq..(k + 1) * nq];
+            let mut x = vec![0.0; dims.n_x];
+            let mut u = vec![0.0; dims.n_u];
+            p.model().flat_map(
+                &q[..na],
+                &q[na..2 * na],
+                &q[2 * na..3 * na],
+                times[k],
+                &mut x,
+                &mut u,
+            );
+            states.push(x);
+            controls.push(u);
+            positions.push(q[..na].to_vec());
+            velocities.push(q[na..2 * na].to_vec());
+        }
+        let reference = match &self.reference {
+            Ok(r0) => r0.clone(),
+            Err(i) => r.x[*i..*i + na].to_vec(),
+        };
+        let prey: Vec<Vec<f64>> = (0..np)
+            .map(|k| (0..na).map(|c| self.w.prey[c * np + k]).collect())
+            .collect();
+        let (node_check, dense_check) = if p.obstacles().is_empty() || na != 2 {
+            (None, None)
+        } else {
+            let pts: Vec<[f64; 2]> = positions.iter().map(|q| [q[0], q[1]]).collect();
+            let nodes = p.obstacles().check_nodes(&times, &pts)?;
+            let bary = crate::collocation::Barycentric::new(&times)?;
+            let xs: Vec<f64> = pts.iter().map(|q| q[0]).collect();
+            let ys: Vec<f64> = pts.iter().map(|q| q[1]).collect();
+            let dense = p.obstacles().check_path(t0, tf, 2000, |t| {
+                [
+                    bary.eval(&xs, t).unwrap_or(f64::NAN),
+                    bary.eval(&ys, t).unwrap_or(f64::NAN),
+                ]
+            })?;
+            (Some(nodes), Some(dense))
+        };
+        let sides = dense_check.as_ref().map_or_else(Vec::new, PathCheck::sides);
+        Ok(VmcSolution {
+            status: r.status,
+            message: r.message.clone(),
+            cost: r.f,
+            t0,
+            tf,
+            times,
+            positions,
+            velocities,
+            states,
+            controls,
+            pcps: self.w.v.clone(),
+            prey,
+            reference,
+            dimensions: self.dimensions(),
+            guess,
+            iterations: r.iterations,
+            solve_time: total_time,
+            node_check,
+            dense_check,
+            sides,
+            sqp: r,
+        })
+    }
+}
+
+impl Work {
+    fn empty() -> Self {
+        Work {
+            v: Vec::new(),
+            prey: Vec::new(),
+            vd: Vec::new(),
+            preyd: Vec::new(),
+            zd: Vec::new(),
+            refd: Vec::new(),
+            vel0d: Vec::new(),
+            velnd: Vec::new(),
+            dv: Vec::new(),
+            d2v: Vec::new(),
+            dp: Vec::new(),
+            d2p: Vec::new(),
+            vz: Vec::new(),
+            pz: Vec::new(),
+            dvz: Vec::new(),
+            d2vz: Vec::new(),
+            dpz: Vec::new(),
+            d2pz: Vec::new(),
+            sz: Vec::new(),
+            refz: Vec::new(),
+            q: Vec::new(),
+            qz: Vec::new(),
+            qd: Vec::new(),
+            eq_d: Vec::new(),
+            ineq_d: Vec::new(),
+            eq_f: Vec::new(),
+            ineq_f: Vec::new(),
+            local_eq: Vec::new(),
+            local_ineq: Vec::new(),
+            local_cost: Vec::new(),
+            val_x: Vec::new(),
+            val_ok: false,
+            cost: 0.0,
+            c_eq: Vec::new(),
+            c_ineq: Vec::new(),
+            der_x: Vec::new(),
+            der_ok: false,
+            grad: Vec::new(),
+            jac_eq: Vec::new(),
+            jac_ineq: Vec::new(),
+        }
+    }
+}
+
+/// `out = a x` for a square `a`.
+fn matvec(a: &DMatrix<f64>, x: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    out.fill(0.0);
+    for (j, &xj) in x.iter().enumerate() {
+        if xj != 0.0 {
+            let col = a.column(j);
+            for i in 0..n {
+                out[i] += col[i] * xj;
+            }
+        }
+    }
+}
+
+/// `out = a X` for row-major `X` (`rows × nz`), skipping zero entries of `X`
+/// (most rows of `∂v/∂z` and `∂r_p/∂z` have one entry or none).
+fn apply_rows(a: &DMatrix<f64>, x: &[f64], nz: usize, out: &mut [f64]) {
+    let n = a.nrows();
+    out.fill(0.0);
+    for l in 0..n {
+        let col = a.column(l);
+        for m in 0..nz {
+            let xm = x[l * nz + m];
+            if xm != 0.0 {
+                for i in 0..n {
+                    out[i * nz + m] += col[i] * xm;
+                }
+            }
+        }
+    }
+}
+
+/// `row += Σ_l g[l] qz[l, :]`.
+fn chain(g: &[f64], qz: &[f64], nz: usize, row: &mut [f64]) {
+    for (l, &gl) in g.iter().enumerate() {
+        if gl != 0.0 {
+            let src = &qz[l * nz..(l + 1) * nz];
+            for (r, &s) in row.iter_mut().zip(src) {
+                *r += gl * s;
+            }
+        }
+    }
+}
+
+impl<M: Model> NlpProblem for VmcNlp<'_, M> {
+    fn dims(&self) -> Dims {
+        Dims::new(self.nz, self.m_eq, self.m_ineq)
+    }
+
+    fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+        lb.fill(f64::NEG_INFINITY);
+        ub.fill(f64::INFINITY);
+        if let (
+            Tf::Free { index, scale },
+            FinalTime::Free {
+                guess,
+                lower,
+                upper,
+            },
+        ) = (self.tf, self.problem.final_time())
+        {
+            let t0 = self.problem.t0();
+            // keep t_f − t_0 strictly positive: D' divides by it
+            let floor = 1e-6 * (guess - t0);
+            lb[index] = (lower - t0).max(floor) / scale;
+            ub[index] = (upper - t0) / scale;
+        }
+    }
+
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        self.ensure_values(x)?;
+        Ok(self.w.cost)
+    }
+
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        self.ensure_derivatives(x)?;
+        g.copy_from_slice(&self.w.grad);
+        Ok(())
+    }
+
+    fn constraints(
+        &mut self,
+        x: &[f64],
+        c_eq: &mut [f64],
+        c_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.ensure_values(x)?;
+        c_eq.copy_from_slice(&self.w.c_eq);
+        c_ineq.copy_from_slice(&self.w.c_ineq);
+        Ok(())
+    }
+
+    fn jacobian_pattern(&self) -> (Pattern, Pattern) {
+        let nz = self.nz;
+        let pat = |idx: &[usize]| {
+            Pattern::new(
+                idx.iter().map(|i| i / nz).collect(),
+                idx.iter().map(|i| i % nz).collect(),
+            )
+        };
+        (pat(&self.pat_eq), pat(&self.pat_ineq))
+    }
+
+    fn jacobian_values(
+        &mut self,
+        x: &[f64],
+        jac_eq: &mut [f64],
+        jac_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.ensure_derivatives(x)?;
+        for (o, &i) in jac_eq.iter_mut().zip(&self.pat_eq) {
+            *o = self.w.jac_eq[i];
+        }
+        for (o, &i) in jac_ineq.iter_mut().zip(&self.pat_ineq) {
+            *o = self.w.jac_ineq[i];
+        }
+        Ok(())
+    }
+}
+
+/// A polynomial-VMC solution (nodal values, PCPs, prey, reference point, checks).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VmcSolution {
+    /// How the SQP ended (of the chosen guess).
+    pub status: Status,
+    /// The solver's message.
+    pub message: String,
+    /// The cost `J` (Eq. 3.29).
+    pub cost: f64,
+    /// Initial time.
+    pub t0: f64,
+    /// Final time.
+    pub tf: f64,
+    /// Node times.
+    pub times: Vec<f64>,
+    /// Positions `r_a` per node.
+    pub positions: Vec<Vec<f64>>,
+    /// Velocities `ṙ_a` per node (Eq. 3.3).
+    pub velocities: Vec<Vec<f64>>,
+    /// States per node (flat map).
+    pub states: Vec<Vec<f64>>,
+    /// Controls per node (flat map).
+    pub controls: Vec<Vec<f64>>,
+    /// The PCPs `v_k` at the nodes.
+    pub pcps: Vec<f64>,
+    /// The prey `r_p,k` at the nodes (after Lemmas 3.4 / 3.6).
+    pub prey: Vec<Vec<f64>>,
+    /// The reference point.
+    pub reference: Vec<f64>,
+    /// NLP dimensions.
+    pub dimensions: VmcDimensions,
+    /// Index of the guess the solution came from.
+    pub guess: usize,
+    /// SQP iterations of the chosen solve.
+    pub iterations: usize,
+    /// Total SQP time over all guesses (seconds).
+    pub solve_time: f64,
+    /// Obstacles at the nodes.
+    pub node_check: Option<PathCheck>,
+    /// Obstacles on the dense interpolant (2000 samples).
+    pub dense_check: Option<PathCheck>,
+    /// The side each obstacle is passed on.
+    pub sides: Vec<PassSide>,
+    /// The raw SQP result of the chosen solve.
+    pub sqp: SqpResult,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Obstacle, Obstacles};
+    use crate::model::{Bound, DoubleIntegrator, Unicycle};
+    use crate::problem::Cost;
+
+    fn check_derivatives<M: Model>(nlp: &mut VmcNlp<'_, M>, x: &[f64], label: &str) {
+        let d = nlp.dims();
+        let mut g = vec![0.0; d.n];
+        let mut je = vec![0.0; d.m_eq * d.n];
+        let mut ji = vec![0.0; d.m_ineq * d.n];
+        nlp.gradient(x, &mut g).unwrap();
+        let (pe, pi) = nlp.jacobian_pattern();
+        let (mut ve, mut vi) = (vec![0.0; pe.len()], vec![0.0; pi.len()]);
+        nlp.jacobian_values(x, &mut ve, &mut vi).unwrap();
+        for (k, v) in ve.iter().enumerate() {
+            je[pe.rows()[k] * d.n + pe.cols()[k]] = *v;
+        }
+        for (k, v) in vi.iter().enumerate() {
+            ji[pi.rows()[k] * d.n + pi.cols()[k]] = *v;
+        }
+        let mut xp = x.to_vec();
+        let (mut ep, mut em) = (vec![0.0; d.m_eq], vec![0.0; d.m_eq]);
+        let (mut ip, mut im) = (vec![0.0; d.m_ineq], vec![0.0; d.m_ineq]);
+        for j in 0..d.n {
+            let h = 1e-6 * x[j].abs().max(1.0);
+            xp[j] = x[j] + h;
+            let fp = nlp.objective(&xp).unwrap();
+            nlp.constraints(&xp, &mut ep, &mut ip).unwrap();
+            xp[j] = x[j] - h;
+            let fm = nlp.objective(&xp).unwrap();
+            nlp.constraints(&xp, &mut em, &mut im).unwrap();
+            xp[j] = x[j];
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-5 * (1.0 + a.abs().max(b.abs()));
+            let fd = (fp - fm) / (2.0 * h);
+            assert!(close(g[j], fd), "{label}: grad[{j}] {} vs {fd}", g[j]);
+            for r in 0..d.m_eq {
+                let fd = (ep[r] - em[r]) / (2.0 * h);
+                assert!(
+                    close(je[r * d.n + j], fd),
+                    "{label}: jac_eq[{r},{j}] {} vs {fd}",
+                    je[r * d.n + j]
+                );
+            }
+            for r in 0..d.m_ineq {
+                let fd = (ip[r] - im[r]) / (2.0 * h);
+                assert!(
+                    close(ji[r * d.n + j], fd),
+                    "{label}: jac_ineq[{r},{j}] {} vs {fd}",
+                    ji[r * d.n + j]
+                );
+            }
+        }
+    }
+
+    fn wiggle(x: &mut [f64]) {
+        for (i, v) in x.iter_mut().enumerate() {
+            *v += 0.05 * ((i as f64 * 1.7).sin());
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        // Breakwell-like, 1-D, BC3
+        let p = Problem::builder(DoubleIntegrator::new(1).unwrap())
+            .final_time(FinalTime::free(1.5))
+            .cost(Cost::control_effort(vec![1.0]))
+            .initial_position(vec![0.0])
+            .initial_velocity(vec![1.0])
+            .final_position(vec![0.1])
+            .final_velocity(vec![-1.0])
+            .state_bound(
+                0,
+                Bound {
+                    lower: f64::NEG_INFINITY,
+                    upper: 0.2,
+                },
+            )
+            .build()
+            .unwrap();
+        let mut nlp = Vmc::default().transcribe(&p, 9).unwrap();
+        let mut x = nlp.initial_guess(&PcpGuess::Unit).unwrap();
+        wiggle(&mut x);
+        check_derivatives(&mut nlp, &x, "1-D");
+        // robot: heading, obstacles, free t_f, optimized reference point
+        let obstacles =
+            Obstacles::new(vec![Obstacle::circle([5.0, 5.0], 2.0, 0.0).unwrap()], 0.0).unwrap();
+        let p = Problem::builder(Unicycle::default())
+            .final_time(FinalTime::free(120.0))
+            .initial_position(vec![1.0, 1.0])
+            .initial_heading(0.7)
+            .final_position(vec![9.0, 9.0])
+            .control_bounds(Unicycle::control_bounds(0.1, 2.0).unwrap().to_vec())
+            .obstacles(obstacles)
+            .build()
+            .unwrap();
+        let vmc = Vmc {
+            reference: ReferencePoint::Optimized(vec![130.0, -120.0]),
+            ..Vmc::default()
+        };
+        let mut nlp = vmc.transcribe(&p, 8).unwrap();
+        let mut x = nlp.initial_guess(&PcpGuess::Bow(2.0)).unwrap();
+        wiggle(&mut x);
+        check_derivatives(&mut nlp, &x, "robot");
+        // 2-D double integrator, BC3 with a moving target and optimized reference
+        let p = Problem::builder(DoubleIntegrator::new(2).unwrap())
+            .final_time(FinalTime::free(3.0))
+            .cost(Cost::control_effort(vec![1.0, 2.0]))
+            .initial_position(vec![0.0, 0.0])
+            .initial_velocity(vec![1.0, 0.5])
+            .final_moving_target(vec![2.0, 1.0], vec![0.1, 0.2])
+            .final_velocity(vec![0.0, -1.0])
+            .build()
+            .unwrap();
+        let vmc = Vmc {
+            reference: ReferencePoint::Optimized(vec![5.0, -4.0]),
+            ..Vmc::default()
+        };
+        let mut nlp = vmc.transcribe(&p, 7).unwrap();
+        let mut x = nlp.initial_guess(&PcpGuess::Unit).unwrap();
+        wiggle(&mut x);
+        check_derivatives(&mut nlp, &x, "2-D BC3 moving");
+    }
+}
