@@ -36,7 +36,7 @@
 //! `nodes` is the number of LGL points `N + 1`.
 
 use nalgebra::DMatrix;
-use num_dual::Dual64;
+use num_dual::{Dual64, HyperDual64};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -216,6 +216,12 @@ pub struct VmcNlp<'p, M: Model> {
 
 /// Preallocated scratch of the callbacks.
 struct Work {
+    hq: Vec<HyperDual64>,
+    h_eq: Vec<HyperDual64>,
+    h_ineq: Vec<HyperDual64>,
+    hloc: Vec<f64>,
+    htmp: Vec<f64>,
+    hess: Vec<f64>,
     v: Vec<f64>,
     prey: Vec<f64>,
     vd: Vec<Dual64>,
@@ -544,6 +550,12 @@ impl<'p, M: Model> VmcNlp<'p, M> {
             pat_eq: Vec::new(),
             pat_ineq: Vec::new(),
             w: Work {
+                hq: vec![HyperDual64::from(0.0); nq],
+                h_eq: Vec::new(),
+                h_ineq: Vec::new(),
+                hloc: vec![0.0; nq * nq],
+                htmp: vec![0.0; nq * nz],
+                hess: vec![0.0; nz * nz],
                 v: vec![0.0; np],
                 prey: vec![0.0; na * np],
                 vd: vec![Dual64::from(0.0); np],
@@ -612,6 +624,8 @@ impl<'p, M: Model> VmcNlp<'p, M> {
         nlp.m_ineq = nlp.ineq_off[np];
         let w = &mut nlp.w;
         w.eq_d = vec![Dual64::from(0.0); cap];
+        w.h_eq = vec![HyperDual64::from(0.0); cap];
+        w.h_ineq = vec![HyperDual64::from(0.0); cap];
         w.ineq_d = vec![Dual64::from(0.0); cap];
         w.local_eq = vec![0.0; max_eq * nq];
         w.local_ineq = vec![0.0; max_ineq * nq];
@@ -1231,6 +1245,12 @@ impl<'p, M: Model> VmcNlp<'p, M> {
 impl Work {
     fn empty() -> Self {
         Work {
+            hq: Vec::new(),
+            h_eq: Vec::new(),
+            h_ineq: Vec::new(),
+            hloc: Vec::new(),
+            htmp: Vec::new(),
+            hess: Vec::new(),
             v: Vec::new(),
             prey: Vec::new(),
             vd: Vec::new(),
@@ -1364,6 +1384,86 @@ impl<M: Model> NlpProblem for VmcNlp<'_, M> {
         self.ensure_values(x)?;
         c_eq.copy_from_slice(&self.w.c_eq);
         c_ineq.copy_from_slice(&self.w.c_ineq);
+        Ok(())
+    }
+
+    fn hessian_pattern(&self) -> Option<Pattern> {
+        Some(Pattern::dense_lower(self.nz))
+    }
+
+    /// `Σ_k (∂q_k/∂z)ᵀ ∇²_q ℓ_k (∂q_k/∂z)` with `ℓ_k` the node's share of the
+    /// Lagrangian: exact when `q(z)` is affine (fixed `t_f` and reference point,
+    /// one position component, e.g. Breakwell), a Gauss–Newton-type
+    /// approximation otherwise (the curvature of `q(z)` itself is left out).
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        obj_factor: f64,
+        lambda_eq: &[f64],
+        lambda_ineq: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.ensure_derivatives(x)?;
+        let np = self.n + 1;
+        let (nq, nz) = (self.nq, self.nz);
+        let mut w = std::mem::replace(&mut self.w, Work::empty());
+        w.hess.fill(0.0);
+        for k in 0..np {
+            let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
+            for a in 0..nq {
+                for b in 0..=a {
+                    for j in 0..nq {
+                        w.hq[j] = HyperDual64::from(w.q[k * nq + j]);
+                    }
+                    w.hq[a].eps1 = 1.0;
+                    w.hq[b].eps2 = 1.0;
+                    let mut cost = HyperDual64::from(0.0);
+                    let (me, mi) = self.local(k, &w.hq, &mut cost, &mut w.h_eq, &mut w.h_ineq);
+                    let mut h = obj_factor * cost.eps1eps2;
+                    for r in 0..me {
+                        h += lambda_eq[e0 + r] * w.h_eq[r].eps1eps2;
+                    }
+                    for r in 0..mi {
+                        h += lambda_ineq[i0 + r] * w.h_ineq[r].eps1eps2;
+                    }
+                    w.hloc[a * nq + b] = h;
+                    w.hloc[b * nq + a] = h;
+                }
+            }
+            let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
+            w.htmp.fill(0.0);
+            for a in 0..nq {
+                for b in 0..nq {
+                    let h = w.hloc[a * nq + b];
+                    if h != 0.0 {
+                        let src = &qzk[b * nz..(b + 1) * nz];
+                        let dst = &mut w.htmp[a * nz..(a + 1) * nz];
+                        for (d, s) in dst.iter_mut().zip(src) {
+                            *d += h * s;
+                        }
+                    }
+                }
+            }
+            for a in 0..nq {
+                let qa = &qzk[a * nz..(a + 1) * nz];
+                let ta = &w.htmp[a * nz..(a + 1) * nz];
+                for i in 0..nz {
+                    if qa[i] != 0.0 {
+                        for j in 0..=i {
+                            w.hess[i * nz + j] += qa[i] * ta[j];
+                        }
+                    }
+                }
+            }
+        }
+        let mut idx = 0;
+        for i in 0..nz {
+            for j in 0..=i {
+                out[idx] = w.hess[i * nz + j];
+                idx += 1;
+            }
+        }
+        self.w = w;
         Ok(())
     }
 
