@@ -1,40 +1,31 @@
 //! Breakwell by polynomial VMC: one position state, so the VMC subspace is the
-//! full space (Sec. 3.4) and VMC reaches the analytic optimum.
+//! full space (Sec. 3.4) and VMC must reach the analytic optimum and agree with
+//! the LGL baseline at the same nodes up to round-off and SQP tolerance.
+//!
+//! With a fixed `t_f` and reference point the nodal `(r, ṙ, r̈)` are affine in
+//! the free PCPs, so VMC's Lagrangian Hessian is exact and the solves use
+//! [`HessianMode::Exact`].
 
-use vmc::model::{Bound, DoubleIntegrator};
-use vmc::problem::{Cost, FinalTime, Problem};
-use vmc::transcribe::vmc::{ReferencePoint, Vmc};
+use vmc::nlp::HessianMode;
+use vmc::scenarios::{breakwell, breakwell_optimum};
+use vmc::solution::{MethodData, Solution, VariableKind};
+use vmc::transcribe::vmc_lemmas::LemmaError;
+use vmc::transcribe::{
+    Baseline, Guess, Prey, ReferencePoint, SolveOptions, TranscribeError, TranscribedNlp,
+    Transcription, Vmc, solve,
+};
 
-fn breakwell(l: f64) -> Problem<DoubleIntegrator> {
-    Problem::builder(DoubleIntegrator::new(1).unwrap())
-        .final_time(FinalTime::Fixed(1.0))
-        .cost(Cost::control_effort(vec![1.0]))
-        .initial_position(vec![0.0])
-        .initial_velocity(vec![1.0])
-        .final_position(vec![0.0])
-        .final_velocity(vec![-1.0])
-        .state_bound(
-            0,
-            Bound {
-                lower: f64::NEG_INFINITY,
-                upper: l,
-            },
-        )
-        .build()
-        .unwrap()
+fn exact() -> SolveOptions {
+    let mut o = SolveOptions::default();
+    o.sqp.hessian = HessianMode::Exact;
+    o
 }
 
-fn solve(l: f64, nodes: usize) -> vmc::transcribe::vmc::VmcSolution {
-    let s = Vmc::default().solve(&breakwell(l), nodes).unwrap();
-    // The SQP reaches the optimum but can stall at round-off on the merit
-    // function (LineSearchFailed) or run out of BFGS iterations before its 1e-8
-    // tolerance; the cost is asserted below (open SQP issue).
+fn solve_vmc(l: f64, nodes: usize) -> Solution {
+    let p = breakwell(l).unwrap();
+    let s = solve(&Vmc::default(), &p, nodes, &Guess::StraightLine, &exact()).unwrap();
     assert!(
-        s.status.is_success()
-            || matches!(
-                s.status,
-                vmc::nlp::Status::LineSearchFailed | vmc::nlp::Status::MaxIterations
-            ),
+        s.is_success(),
         "l = {l}, {nodes} nodes: {:?} {}",
         s.status,
         s.message
@@ -42,56 +33,163 @@ fn solve(l: f64, nodes: usize) -> vmc::transcribe::vmc::VmcSolution {
     s
 }
 
+fn solve_baseline(l: f64, nodes: usize) -> Solution {
+    let p = breakwell(l).unwrap();
+    let opts = SolveOptions::default();
+    let s = solve(&Baseline::new(), &p, nodes, &Guess::StraightLine, &opts).unwrap();
+    assert!(
+        s.is_success(),
+        "baseline l = {l}, {nodes} nodes: {:?}",
+        s.status
+    );
+    s
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// The three regimes at 25 nodes (1e-3), and the boundary arc at 30 and 60
+/// nodes (1e-3, 1e-4).
 #[test]
-fn breakwell_reaches_the_analytic_optimum() {
-    for (l, j) in [
-        (1.0 / 9.0, 4.0),
-        (0.2, 2.0 + 6.0 * (1.0f64 - 0.8).powi(2)),
-        (1.0 / 3.0, 2.0),
+fn reaches_the_analytic_optimum() {
+    for (l, nodes, tol) in [
+        (1.0 / 9.0, 25, 1e-3),
+        (1.0 / 9.0, 30, 1e-3),
+        (1.0 / 9.0, 60, 1e-4),
+        (0.2, 25, 1e-3),
+        (1.0 / 3.0, 25, 1e-3),
     ] {
-        for nodes in [25] {
-            let s = solve(l, nodes);
-            let err = (s.cost - j).abs() / j;
-            eprintln!(
-                "l = {l:.4} nodes {nodes}: J = {:.8} rel err {err:.2e} iters {}",
-                s.cost, s.iterations
-            );
-            let tol = if nodes >= 60 { 1e-4 } else { 1e-3 };
-            assert!(err < tol, "l = {l}, {nodes} nodes: J = {} vs {j}", s.cost);
-            // the bound holds at the nodes
-            assert!(s.states.iter().all(|x| x[0] <= l + 1e-7));
-        }
+        let s = solve_vmc(l, nodes);
+        let j = breakwell_optimum(l);
+        let e = rel(s.cost, j);
+        eprintln!(
+            "l = {l:.4}, {nodes} nodes: J = {:.8}, rel. error {e:.2e}, {} iterations",
+            s.cost, s.stats.iterations
+        );
+        assert!(e < tol, "l = {l}, {nodes} nodes: J = {} vs {j}", s.cost);
+        assert!(
+            s.states.iter().all(|x| x[0] <= l + 1e-7),
+            "x <= l at the nodes"
+        );
     }
 }
 
+/// Cross-method agreement: VMC and the baseline on the same nodes.
 #[test]
-fn breakwell_dimensions_and_reference() {
-    let p = breakwell(1.0 / 9.0);
-    let nlp = Vmc::default().transcribe(&p, 25).unwrap();
+fn agrees_with_the_baseline() {
+    for (l, nodes) in [(1.0 / 9.0, 25), (1.0 / 9.0, 60), (0.2, 25), (1.0 / 3.0, 25)] {
+        let (v, b) = (solve_vmc(l, nodes), solve_baseline(l, nodes));
+        let e = rel(v.cost, b.cost);
+        eprintln!(
+            "l = {l:.4}, {nodes} nodes: VMC {:.8}, baseline {:.8}, rel. difference {e:.2e}",
+            v.cost, b.cost
+        );
+        assert!(e < 1e-3, "l = {l}, {nodes} nodes: {} vs {}", v.cost, b.cost);
+    }
+}
+
+/// The bound holds at the nodes only: the dense check reports the overshoot of
+/// the interpolant between them on the boundary arc.
+#[test]
+fn dense_check_reports_the_state_bound_between_nodes() {
+    let l = 1.0 / 9.0;
+    let s = solve_vmc(l, 25);
+    let v = s
+        .check
+        .bounds
+        .iter()
+        .find(|b| b.kind == VariableKind::State && b.index == 0)
+        .expect("x exceeds l between the nodes");
+    eprintln!("25 nodes: x - l = {:.3e} at t = {:.4}", v.amount, v.time);
+    assert!(v.amount > 0.0 && v.amount < 1e-2, "{}", v.amount);
+    assert!(v.value > l);
+}
+
+/// The solution carries the VMC data; Table 3.1's counts come from the NLP.
+#[test]
+fn dimensions_and_vmc_data() {
+    let p = breakwell(1.0 / 9.0).unwrap();
+    let nlp = Vmc::default()
+        .transcribe(&p, 25, &Guess::StraightLine)
+        .unwrap();
     let d = nlp.dimensions();
     // BC3: v_0, v_1, v_23, v_24 computed; no equalities; x <= l at the 23 interior nodes
-    assert_eq!(
-        (d.parameters, d.free_pcps, d.equalities, d.inequalities),
-        (21, 21, 0, 23)
-    );
-    assert_eq!(d.component, Some(0));
-    // the reference point on the prey (which is x = 0 throughout) is Remark 3.3's degenerate case
-    let e = Vmc {
-        reference: ReferencePoint::Fixed(vec![0.0]),
-        ..Vmc::default()
+    assert_eq!((d.parameters, d.equalities, d.inequalities), (21, 0, 23));
+    let s = solve_vmc(1.0 / 9.0, 25);
+    let MethodData::Vmc {
+        pcps,
+        prey,
+        reference,
+        free_pcps,
+        computed_pcps,
+        component,
+        ..
+    } = &s.extras
+    else {
+        panic!("no VMC data: {:?}", s.extras);
+    };
+    assert_eq!((pcps.len(), prey.len()), (25, 25));
+    assert_eq!((*free_pcps, *computed_pcps, *component), (21, 4, Some(0)));
+    // Eq. 2.1 reproduces the positions.
+    for k in 0..25 {
+        let r = reference[0] + pcps[k] * (prey[k][0] - reference[0]);
+        assert!((r - s.positions[k][0]).abs() < 1e-12, "node {k}");
     }
-    .transcribe(&p, 25)
-    .err()
-    .unwrap();
-    assert!(e.to_string().contains("Remark 3.3"), "{e}");
+    assert_eq!(s.method, "vmc");
 }
 
-/// 60 nodes: BFGS and the local exact Hessian both stall far from the optimum
-/// (J ≈ 14 after 200 iterations); the objective's gradient scaling at x0 is the
-/// suspect (D² at 60 nodes has entries ~1e7). Open.
+/// A previous solution as the guess reproduces its PCPs: the starting point has
+/// the solution's cost.
 #[test]
-#[ignore = "SQP stalls at 60 nodes (see the doc comment)"]
-fn breakwell_60_nodes() {
-    let s = solve(1.0 / 9.0, 60);
-    assert!((s.cost - 4.0).abs() / 4.0 < 1e-4, "J = {}", s.cost);
+fn warm_start_from_a_solution() {
+    let p = breakwell(1.0 / 9.0).unwrap();
+    let s = solve_vmc(1.0 / 9.0, 25);
+    let mut nlp = Vmc::default()
+        .transcribe(&p, 25, &Guess::Solution(Box::new(s.clone())))
+        .unwrap();
+    let x0 = nlp.initial_point().to_vec();
+    let j0 = vmc::nlp::NlpProblem::objective(&mut nlp, &x0).unwrap();
+    assert!(rel(j0, s.cost) < 1e-10, "{j0} vs {}", s.cost);
+}
+
+#[test]
+fn invalid_input_names_the_field() {
+    let p = breakwell(1.0 / 9.0).unwrap();
+    // The reference point on the prey (x = 0 throughout): Remark 3.3's degenerate case.
+    let vmc = Vmc {
+        reference: ReferencePoint::Fixed(vec![0.0]),
+        ..Vmc::default()
+    };
+    let e = vmc.transcribe(&p, 25, &Guess::StraightLine).err().unwrap();
+    assert!(
+        matches!(e, TranscribeError::Lemma(LemmaError::Degenerate { .. })),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("Remark 3.3"), "{e}");
+    let vmc = Vmc {
+        prey: Prey::Polynomial {
+            coefficients: vec![vec![0.0], vec![1.0]],
+        },
+        ..Vmc::default()
+    };
+    let e = vmc.transcribe(&p, 25, &Guess::StraightLine).err().unwrap();
+    assert!(
+        matches!(&e, TranscribeError::Unsupported { field, .. } if field == "prey.coefficients"),
+        "{e:?}"
+    );
+    let guess = Guess::Waypoints(vec![vec![0.1, 0.2]]);
+    let e = Vmc::default().transcribe(&p, 25, &guess).err().unwrap();
+    assert!(
+        matches!(&e, TranscribeError::Guess { field, .. } if field == "waypoints[0]"),
+        "{e:?}"
+    );
+    let e = Vmc::default()
+        .transcribe(&p, 3, &Guess::StraightLine)
+        .err()
+        .unwrap();
+    assert!(
+        matches!(e, TranscribeError::TooFewNodes { nodes: 3, .. }),
+        "{e:?}"
+    );
 }

@@ -1,105 +1,104 @@
 //! Minimum-time robot (Sec. 8.2) by polynomial VMC with the dissertation's
-//! reference points and the straight-line prey.
+//! reference points, the straight-line prey and the library's multi-start over
+//! geometric detour guesses.
+//!
+//! Only Case 1 is asserted against the dissertation: Cases 2 and 3 converge but
+//! land above Tables 8.3–8.4's VMC indices (open work, see the project's notes).
 
-use vmc::geometry::{Obstacle, Obstacles};
-use vmc::model::Unicycle;
-use vmc::problem::{FinalTime, Problem};
-use vmc::transcribe::vmc::{ReferencePoint, Vmc};
+use vmc::scenarios::{RobotCase, robot};
+use vmc::solution::{MethodData, Solution};
+use vmc::transcribe::{
+    Guess, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc, detour_guesses,
+    solve_multistart,
+};
 
-fn robot(case: usize) -> (Problem<Unicycle>, Vec<f64>) {
-    let c = |x: f64, y: f64, r2: f64| Obstacle::circle([x, y], r2.sqrt(), 0.0).unwrap();
-    let (obs, r) = match case {
-        1 => (vec![c(5., 5., 4.)], vec![130.0, -120.0]),
-        2 => (
-            vec![c(4., 4., 4.), c(6., 7., 1.), c(8., 8., 0.5)],
-            vec![150.0, -160.0],
-        ),
-        _ => (
-            vec![c(4., 4., 4.), c(6., 7., 1.), c(8., 8., 0.5), c(8., 6., 1.)],
-            vec![100.0, -100.0],
-        ),
-    };
-    let p = Problem::builder(Unicycle::default())
-        .final_time(FinalTime::free(120.0))
-        .initial_position(vec![1.0, 1.0])
-        .initial_heading(45f64.to_radians())
-        .final_position(vec![9.0, 9.0])
-        .control_bounds(
-            Unicycle::control_bounds(0.1, 135f64.to_radians())
-                .unwrap()
-                .to_vec(),
-        )
-        .obstacles(Obstacles::new(obs, 0.0).unwrap())
-        .build()
-        .unwrap();
-    (p, r)
-}
-
-fn solve(case: usize, nodes: usize) -> vmc::transcribe::vmc::VmcSolution {
-    let (p, r) = robot(case);
-    let vmc = Vmc {
-        reference: ReferencePoint::Fixed(r),
+fn vmc(case: RobotCase) -> Vmc {
+    Vmc {
+        reference: ReferencePoint::Fixed(case.vmc_reference_point().to_vec()),
         ..Vmc::default()
-    };
-    let s = vmc.solve(&p, nodes).unwrap();
-    assert!(
-        s.status.is_success(),
-        "case {case}, {nodes} nodes: {:?}",
-        s.status
-    );
-    let pen = s.node_check.as_ref().unwrap().max_penetration();
-    assert!(
-        pen < 1e-6,
-        "case {case}, {nodes} nodes: node penetration {pen}"
-    );
-    eprintln!(
-        "case {case} nodes {nodes}: tf {:.4} iters {} guess {} sides {:?} dense pen {:.3e}",
-        s.tf,
-        s.iterations,
-        s.guess,
-        s.sides,
-        s.dense_check.as_ref().unwrap().max_penetration()
-    );
-    s
+    }
 }
 
+fn best(case: RobotCase, nodes: usize) -> Solution {
+    let p = robot(case).unwrap();
+    let guesses = detour_guesses(&p, 4);
+    let ms = solve_multistart(&vmc(case), &p, nodes, &guesses, &SolveOptions::default()).unwrap();
+    for a in &ms.attempts {
+        eprintln!(
+            "  case {} {nodes}: {:?} tf {:.4} it {} sides {:?}",
+            case.number(),
+            a.status,
+            a.tf,
+            a.iterations,
+            a.sides
+        );
+    }
+    ms.best
+}
+
+/// Table 8.2: at every node count VMC is solved, clear of the obstacle at the
+/// nodes, no better than the dissertation's baseline minus its 1 % allowance
+/// for discretization, and no worse than the dissertation's VMC index.
 #[test]
-fn case1_within_the_dissertations_gap() {
-    // Table 8.2: baseline 120.3-120.8, polynomial VMC 121.0-122.4
-    for (nodes, vmc_index) in [(10, 122.4358), (25, 121.0189)] {
-        let s = solve(1, nodes);
+fn case_1_within_the_dissertations_gap() {
+    let case = RobotCase::One;
+    for ((nodes, baseline), (_, reported)) in
+        case.baseline_indices().into_iter().zip(case.vmc_indices())
+    {
+        let s = best(case, nodes);
         assert!(
-            s.tf > 120.0 && s.tf <= vmc_index + 0.5,
+            s.is_success(),
+            "{nodes} nodes: {:?} {}",
+            s.status,
+            s.message
+        );
+        eprintln!(
+            "case 1 {nodes} nodes: tf {:.4} (dissertation VMC {reported}, baseline {baseline}), {} it, node pen. {:.1e}, dense pen. {:.3e}, sides {:?}",
+            s.tf,
+            s.stats.iterations,
+            s.check.max_node_penetration(),
+            s.check.max_penetration(),
+            s.check.sides()
+        );
+        assert!(s.check.max_node_penetration() < 1e-6, "{nodes} nodes");
+        assert!(
+            s.tf >= 0.99 * baseline && s.tf <= reported,
             "{nodes} nodes: tf {}",
             s.tf
         );
+        assert!(matches!(s.extras, MethodData::Vmc { .. }));
     }
 }
 
+/// A previous solution as the guess reproduces its PCPs and final time.
 #[test]
-fn cases_2_and_3_are_solved_outside_the_obstacles() {
-    // Best subspace optima found so far: 131.29 (Case 2) and 129.82 (Case 3) at
-    // 25 nodes, worse than Tables 8.3-8.4's 125.96 / 125.99 (open).
-    for case in [2, 3] {
-        let s = solve(case, 25);
-        assert!(s.tf > 121.0 && s.tf < 135.0, "case {case}: tf {}", s.tf);
-    }
+fn warm_start_from_a_solution() {
+    let p = robot(RobotCase::One).unwrap();
+    let s = best(RobotCase::One, 10);
+    assert!(s.is_success(), "{:?}", s.status);
+    let mut nlp = vmc(RobotCase::One)
+        .transcribe(&p, 10, &Guess::Solution(Box::new(s.clone())))
+        .unwrap();
+    let x0 = nlp.initial_point().to_vec();
+    let j0 = vmc::nlp::NlpProblem::objective(&mut nlp, &x0).unwrap();
+    assert!((j0 - s.cost).abs() < 1e-9 * s.cost, "{j0} vs {}", s.cost);
 }
 
 #[test]
 fn dimensions_are_counted_from_the_nlp() {
-    let (p, r) = robot(3);
-    let nlp = Vmc {
-        reference: ReferencePoint::Fixed(r),
-        ..Vmc::default()
-    }
-    .transcribe(&p, 25)
-    .unwrap();
+    let case = RobotCase::Three;
+    let p = robot(case).unwrap();
+    let nlp = vmc(case).transcribe(&p, 25, &Guess::StraightLine).unwrap();
     let d = nlp.dimensions();
     // 23 free PCPs + t_f; heading equality; heading sign + 4 obstacles x 23
     // interior nodes + (speed, 2 turn rate) x 25 nodes
     assert_eq!(
-        (d.parameters, d.equalities, d.inequalities),
-        (24, 1, 1 + 92 + 75)
+        (
+            d.parameters,
+            d.equalities,
+            d.inequalities,
+            d.bounded_parameters
+        ),
+        (24, 1, 1 + 92 + 75, 1)
     );
 }

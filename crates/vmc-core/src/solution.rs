@@ -179,6 +179,24 @@ pub enum MethodData {
     /// Nothing beyond the common fields (the full-space baseline).
     #[default]
     None,
+    /// Polynomial VMC (Ch. 3): the motion-camouflage rule
+    /// `r_a,k = r_ref + v_k (r_p,k − r_ref)` at the nodes (Eq. 2.1).
+    Vmc {
+        /// The path control parameters `v_k` per node, computed ones included.
+        pcps: Vec<f64>,
+        /// The prey `r_p,k` per node (after Lemmas 3.4 / 3.6).
+        prey: Vec<Vec<f64>>,
+        /// The reference point `r_ref` (optimized or fixed).
+        reference: Vec<f64>,
+        /// The free PCPs (`S_v`, Definition 1), NLP variables.
+        free_pcps: usize,
+        /// PCPs computed by Algorithms 3.1–3.3 (`v_0` and `v_N` included).
+        computed_pcps: usize,
+        /// Prey node values computed by Lemmas 3.4 / 3.6.
+        computed_prey_values: usize,
+        /// The component `i` of Lemmas 3.3 / 3.5 (`None` for BC1).
+        component: Option<usize>,
+    },
 }
 
 /// States and controls at one time.

@@ -2,6 +2,9 @@
 //! [`NlpProblem`] for the SQP and turning its result back into a [`Solution`].
 //!
 //! - [`Baseline`]: full-space LGL collocation of states and controls (Sec. 3.4).
+//! - [`Vmc`]: polynomial Virtual Motion Camouflage, the path control parameters
+//!   at the LGL nodes with the boundary conditions computed by Lemmas 3.1–3.6
+//!   (Ch. 3, Algorithm 3.4).
 //!
 //! Every transcription reports its [`Dimensions`] (parameters, equality and
 //! inequality constraints, Table 3.1), counted from the NLP it built.
@@ -37,11 +40,12 @@
 //! ```
 
 mod baseline;
-pub mod vmc;
+mod vmc;
 pub mod vmc_lemmas;
 
 pub use crate::solution::Dimensions;
 pub use baseline::{Baseline, BaselineNlp};
+pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -85,6 +89,19 @@ pub enum TranscribeError {
     /// Invalid solver settings.
     #[error("settings: {0}")]
     Settings(#[from] crate::nlp::SettingsError),
+    /// The problem or the method's settings do not fit the method, e.g. polynomial
+    /// VMC without a start position or with a prey of the wrong dimension.
+    #[error("{field}: {reason}")]
+    Unsupported {
+        /// The field, e.g. `initial.position` or `prey.coefficients[1]`.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The boundary-condition lemmas of polynomial VMC cannot be applied
+    /// (Remark 3.3, Lemma 3.5).
+    #[error(transparent)]
+    Lemma(#[from] vmc_lemmas::LemmaError),
 }
 
 /// A trajectory sampled at increasing times (interpolated linearly).

@@ -34,52 +34,44 @@
 //! # Nodes
 //!
 //! `nodes` is the number of LGL points `N + 1`.
+//!
+//! # Initial guesses
+//!
+//! The shared [`Guess`] becomes initial PCPs: [`Guess::StraightLine`] is `v = 1`,
+//! the aggressor on the prey (the dissertation's guess; with the default prey it
+//! is the straight line). Every other guess is sampled at the node times and each
+//! node's position `r_k` is projected onto the ray from the reference point through
+//! the prey, `v_k = (r_k − r_ref)·d_k / |d_k|²`: the closest path the VMC subspace
+//! holds. A [`Guess::Solution`] or [`Guess::Trajectory`] also gives the final-time
+//! guess when `t_f` is free. The computed PCPs are then overwritten by the lemmas.
+//!
+//! # Example
+//!
+//! ```
+//! use vmc_core::scenarios::breakwell;
+//! use vmc_core::transcribe::{Guess, SolveOptions, Vmc, solve};
+//!
+//! let problem = breakwell(1.0 / 9.0)?;
+//! let sol = solve(&Vmc::default(), &problem, 25, &Guess::StraightLine, &SolveOptions::default())?;
+//! assert!(sol.is_success());
+//! assert!((sol.cost - 4.0).abs() < 4e-3);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use nalgebra::DMatrix;
 use num_dual::{Dual64, HyperDual64};
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
 
 use super::vmc_lemmas::{LemmaError, LemmaPlan};
-use crate::collocation::{CollocationError, Lgl};
-use crate::geometry::{GeometryError, PassSide, PathCheck};
+use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
+use crate::collocation::Lgl;
 use crate::model::{Gear, Model, Scalar};
-use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult, SqpSettings, SqpSolver, Status};
+use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult};
 use crate::problem::{FinalTime, Problem};
+use crate::solution::{MethodData, Multipliers, Solution, SolveStats};
 
-/// Errors from transcribing a problem by polynomial VMC.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
-pub enum VmcError {
-    /// The problem or the method's options cannot be used as given.
-    #[error("{field}: {reason}")]
-    Invalid {
-        /// The field, e.g. `initial.position` or `prey.coefficients[1]`.
-        field: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// Too few nodes.
-    #[error("nodes: polynomial VMC needs at least {min} nodes for this problem (got {nodes})")]
-    TooFewNodes {
-        /// Nodes given (`N + 1`).
-        nodes: usize,
-        /// Nodes needed.
-        min: usize,
-    },
-    /// The boundary-condition lemmas cannot be applied (Remark 3.3, Lemma 3.5).
-    #[error(transparent)]
-    Lemma(#[from] LemmaError),
-    /// The LGL rule could not be built.
-    #[error("collocation: {0}")]
-    Collocation(#[from] CollocationError),
-    /// The dense check failed.
-    #[error("dense check: {0}")]
-    Geometry(#[from] GeometryError),
-}
-
-fn invalid(field: impl Into<String>, reason: impl Into<String>) -> VmcError {
-    VmcError::Invalid {
+fn invalid(field: impl Into<String>, reason: impl Into<String>) -> TranscribeError {
+    TranscribeError::Unsupported {
         field: field.into(),
         reason: reason.into(),
     }
@@ -115,20 +107,8 @@ pub enum ReferencePoint {
     Optimized(Vec<f64>),
 }
 
-/// An initial guess of the PCPs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "guess", rename_all = "snake_case")]
-pub enum PcpGuess {
-    /// `v = 1` at every node: the aggressor on the prey (the dissertation's guess).
-    Unit,
-    /// `v_k = 1 + a sin(π τ_k) / ‖r_p,k − r_ref‖`: the path bowed by about `a`
-    /// (length units) at its middle, away from the reference point for `a > 0`.
-    Bow(f64),
-    /// All `N + 1` PCPs (the computed ones are overwritten).
-    Values(Vec<f64>),
-}
-
-/// Polynomial VMC (Algorithm 3.4) with its options.
+/// Polynomial VMC (Algorithm 3.4): the transcription settings. The SQP's
+/// settings are in [`super::SolveOptions`].
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Vmc {
@@ -136,33 +116,34 @@ pub struct Vmc {
     pub prey: Prey,
     /// The reference point. Default: [`ReferencePoint::Auto`].
     pub reference: ReferencePoint,
-    /// Initial guesses tried in order; the successful solve with the lowest cost is
-    /// returned. Default (empty): `v = 1`, and with obstacles also the path bowed
-    /// to either side by the largest obstacle's size ([`Vmc::default_guesses`]).
-    pub guesses: Vec<PcpGuess>,
-    /// SQP settings. Default: [`SqpSettings::default`] (BFGS).
-    pub settings: SqpSettings,
 }
 
-/// Dimensions of the VMC NLP (Table 3.1), counted from the NLP built.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct VmcDimensions {
-    /// Nodes `N + 1`.
-    pub nodes: usize,
-    /// NLP variables: free PCPs, `t_f` if free, the reference point if optimized.
-    pub parameters: usize,
-    /// Free PCPs (`S_v`).
-    pub free_pcps: usize,
-    /// Equality constraints.
-    pub equalities: usize,
-    /// Inequality constraints.
-    pub inequalities: usize,
-    /// PCPs computed by Algorithms 3.1–3.3 (including `v_0`, `v_N`).
-    pub computed_pcps: usize,
-    /// Prey node values computed by Lemmas 3.4 / 3.6.
-    pub computed_prey_values: usize,
-    /// The component `i` of Lemmas 3.3 / 3.5 (`None` for BC1).
-    pub component: Option<usize>,
+impl<M: Model + Clone> Transcription<M> for Vmc {
+    type Nlp = VmcNlp<M>;
+
+    fn name(&self) -> &'static str {
+        "vmc"
+    }
+
+    /// Builds P4 for `problem` at `nodes` LGL points started from `guess` (see
+    /// the module docs for how guesses map to PCPs).
+    ///
+    /// # Errors
+    ///
+    /// [`TranscribeError::Unsupported`] naming the field when the problem lacks a
+    /// start or goal position, has a heading condition without planar positions,
+    /// or the prey or reference point have the wrong size or non-finite numbers;
+    /// [`TranscribeError::TooFewNodes`]; [`TranscribeError::Lemma`] when no
+    /// component satisfies Remark 3.3; [`TranscribeError::Guess`] for a guess
+    /// that does not fit the problem.
+    fn transcribe(
+        &self,
+        problem: &Problem<M>,
+        nodes: usize,
+        guess: &Guess,
+    ) -> Result<VmcNlp<M>, TranscribeError> {
+        VmcNlp::new(self, problem, nodes, guess)
+    }
 }
 
 /// Unicycle-specific smooth constraint forms (see [`crate::model::Unicycle`]).
@@ -180,8 +161,8 @@ enum Tf {
 }
 
 /// The VMC NLP (P4) of one problem at one number of nodes.
-pub struct VmcNlp<'p, M: Model> {
-    problem: &'p Problem<M>,
+pub struct VmcNlp<M: Model> {
+    problem: Problem<M>,
     n: usize,
     na: usize,
     nq: usize,
@@ -211,6 +192,7 @@ pub struct VmcNlp<'p, M: Model> {
     /// Structural nonzeros of the Jacobians (row-major dense indices).
     pat_eq: Vec<usize>,
     pat_ineq: Vec<usize>,
+    x0: Vec<f64>,
     w: Work,
 }
 
@@ -287,90 +269,18 @@ fn unicycle_forms<M: Model>(p: &Problem<M>) -> Option<UnicycleForms> {
     })
 }
 
-impl Vmc {
-    /// The guesses tried when [`Vmc::guesses`] is empty: `v = 1`, and with
-    /// obstacles the path bowed to either side by 1.25 times the largest obstacle
-    /// half-extent (vehicle radius included).
-    pub fn default_guesses<M: Model>(problem: &Problem<M>) -> Vec<PcpGuess> {
-        let obs = problem.obstacles();
-        let mut g = vec![PcpGuess::Unit];
-        if !obs.is_empty() {
-            let a = obs
-                .as_slice()
-                .iter()
-                .map(|o| {
-                    let (lo, hi) = o.aabb(obs.vehicle_radius());
-                    0.5 * (hi[0] - lo[0]).max(hi[1] - lo[1])
-                })
-                .fold(0.0f64, f64::max)
-                * 1.25;
-            g.push(PcpGuess::Bow(a));
-            g.push(PcpGuess::Bow(-a));
-        }
-        g
-    }
-
-    /// Builds the NLP (P4) for `problem` at `nodes` LGL points.
+impl<M: Model + Clone> VmcNlp<M> {
+    /// Builds the NLP; see [`Vmc`]'s [`Transcription::transcribe`].
     ///
     /// # Errors
     ///
-    /// [`VmcError::Invalid`] naming the field when the problem lacks a start or
-    /// goal position, has a heading condition without planar positions, or the
-    /// prey or reference point have the wrong size or non-finite numbers;
-    /// [`VmcError::TooFewNodes`]; [`VmcError::Lemma`] when no component satisfies
-    /// Remark 3.3.
-    pub fn transcribe<'p, M: Model>(
-        &self,
-        problem: &'p Problem<M>,
-        nodes: usize,
-    ) -> Result<VmcNlp<'p, M>, VmcError> {
-        VmcNlp::new(self, problem, nodes)
-    }
-
-    /// Transcribes and solves from each guess in turn (Algorithm 3.4), returning
-    /// the successful solve with the lowest cost (or, if none succeeded, the last).
-    ///
-    /// # Errors
-    ///
-    /// As [`Vmc::transcribe`]; non-convergence is a [`VmcSolution::status`].
-    pub fn solve<M: Model>(
-        &self,
+    /// As [`Transcription::transcribe`].
+    pub fn new(
+        vmc: &Vmc,
         problem: &Problem<M>,
         nodes: usize,
-    ) -> Result<VmcSolution, VmcError> {
-        let mut nlp = self.transcribe(problem, nodes)?;
-        let guesses = if self.guesses.is_empty() {
-            Self::default_guesses(problem)
-        } else {
-            self.guesses.clone()
-        };
-        let mut solver = SqpSolver::new(self.settings.clone());
-        let mut best: Option<(SqpResult, usize, f64)> = None;
-        let mut total = 0.0;
-        for (gi, g) in guesses.iter().enumerate() {
-            let x0 = nlp.initial_guess(g)?;
-            solver.reset_hessian();
-            let r = solver.solve(&mut nlp, &x0);
-            total += r.timings.total;
-            let ok = r.status.is_success() && nlp.nodes_clear(&r.x);
-            let better = match &best {
-                None => true,
-                Some((b, _, _)) => {
-                    let b_ok = b.status.is_success() && nlp.nodes_clear(&b.x);
-                    (ok && !b_ok) || (ok == b_ok && r.f < b.f)
-                }
-            };
-            if better {
-                best = Some((r, gi, 0.0));
-            }
-        }
-        let (r, gi, _) = best.expect("at least one guess");
-        nlp.solution(r, gi, total)
-    }
-}
-
-impl<'p, M: Model> VmcNlp<'p, M> {
-    fn new(vmc: &Vmc, problem: &'p Problem<M>, nodes: usize) -> Result<Self, VmcError> {
+        guess: &Guess,
+    ) -> Result<Self, TranscribeError> {
         let dims = problem.dims();
         let na = dims.n_a;
         let start =
@@ -385,7 +295,11 @@ impl<'p, M: Model> VmcNlp<'p, M> {
         let drift = problem.terminal().drift.clone();
         let min = problem.min_nodes().max(2);
         if nodes < min {
-            return Err(VmcError::TooFewNodes { nodes, min });
+            return Err(TranscribeError::TooFewNodes {
+                nodes,
+                min,
+                reason: " for the boundary conditions",
+            });
         }
         let n = nodes - 1;
         let np = nodes;
@@ -435,7 +349,7 @@ impl<'p, M: Model> VmcNlp<'p, M> {
             Some(w) => goal.iter().zip(w).map(|(p, w)| p + w * tf_guess).collect(),
             None => goal.clone(),
         };
-        let check_point = |field: &str, r: &[f64]| -> Result<(), VmcError> {
+        let check_point = |field: &str, r: &[f64]| -> Result<(), TranscribeError> {
             if r.len() != na {
                 return Err(invalid(
                     field,
@@ -520,7 +434,7 @@ impl<'p, M: Model> VmcNlp<'p, M> {
         let unicycle = unicycle_forms(problem);
         let nq = 3 * na + 1;
         let mut nlp = Self {
-            problem,
+            problem: problem.clone(),
             n,
             na,
             nq,
@@ -549,6 +463,7 @@ impl<'p, M: Model> VmcNlp<'p, M> {
             m_ineq: 0,
             pat_eq: Vec::new(),
             pat_ineq: Vec::new(),
+            x0: Vec::new(),
             w: Work {
                 hq: vec![HyperDual64::from(0.0); nq],
                 h_eq: Vec::new(),
@@ -634,7 +549,77 @@ impl<'p, M: Model> VmcNlp<'p, M> {
         w.jac_eq = vec![0.0; nlp.m_eq * nz];
         w.jac_ineq = vec![0.0; nlp.m_ineq * nz];
         nlp.probe_pattern();
+        nlp.x0 = nlp.point_from_guess(guess)?;
         Ok(nlp)
+    }
+}
+
+impl<M: Model> VmcNlp<M> {
+    /// The problem this NLP was built from.
+    pub fn problem(&self) -> &Problem<M> {
+        &self.problem
+    }
+
+    /// The NLP variables for the PCPs `v` (all `N + 1`; the computed ones are
+    /// ignored), the final time `tf` and the reference point's starting value.
+    fn point(&self, v: &[f64], tf: f64) -> Vec<f64> {
+        let mut x = vec![0.0; self.nz];
+        for (m, &k) in self.free.iter().enumerate() {
+            x[m] = (v[k] - 1.0) * self.pcp_scale;
+        }
+        if let Tf::Free { index, scale } = self.tf {
+            x[index] = (tf - self.problem.t0()) / scale;
+        }
+        if let Err(i) = self.reference {
+            x[i..i + self.na].copy_from_slice(&self.ref_guess);
+        }
+        x
+    }
+
+    /// The starting point of `guess` (module docs, "Initial guesses").
+    fn point_from_guess(&self, guess: &Guess) -> Result<Vec<f64>, TranscribeError> {
+        let np = self.n + 1;
+        let p = &self.problem;
+        let t0 = p.t0();
+        let tf_guess = p.final_time().guess();
+        let tf = match (guess, self.tf) {
+            (Guess::Solution(s), Tf::Free { .. }) => s.tf,
+            (Guess::Trajectory(t), Tf::Free { .. }) => *t.times.last().unwrap_or(&tf_guess),
+            _ => tf_guess,
+        };
+        let tf = match self.tf {
+            Tf::Free { .. } => {
+                let (lo, hi) = p.final_time().bounds();
+                tf.clamp(lo.max(t0 + 1e-6 * (tf_guess - t0).abs()), hi)
+            }
+            Tf::Fixed(tf) => tf,
+        };
+        if !tf.is_finite() {
+            return Err(TranscribeError::Guess {
+                field: "solution.tf".into(),
+                reason: "must be finite".into(),
+            });
+        }
+        let v = match guess {
+            Guess::StraightLine => vec![1.0; np],
+            _ => {
+                let times: Vec<f64> = self.tau.iter().map(|t| t0 + (tf - t0) * t).collect();
+                let (states, _) = guess_at(p, guess, &times)?;
+                let r0 = &self.ref_guess;
+                (0..np)
+                    .map(|k| {
+                        let (mut num, mut den) = (0.0, 0.0);
+                        for c in 0..self.na {
+                            let d = self.prey_at(c, k, tf) - r0[c];
+                            num += (states[k][c] - r0[c]) * d;
+                            den += d * d;
+                        }
+                        if den > 0.0 { num / den } else { 1.0 }
+                    })
+                    .collect()
+            }
+        };
+        Ok(self.point(&v, tf))
     }
 
     /// The Jacobians' structural nonzeros: the union of the nonzeros at three
@@ -645,9 +630,7 @@ impl<'p, M: Model> VmcNlp<'p, M> {
         let nz = self.nz;
         let mut used_eq = vec![false; self.m_eq * nz];
         let mut used_ineq = vec![false; self.m_ineq * nz];
-        let base = self
-            .initial_guess(&PcpGuess::Unit)
-            .unwrap_or_else(|_| vec![0.0; nz]);
+        let base = self.point(&vec![1.0; self.n + 1], self.problem.final_time().guess());
         for trial in 0..3 {
             let x: Vec<f64> = base
                 .iter()
@@ -672,64 +655,21 @@ impl<'p, M: Model> VmcNlp<'p, M> {
         self.pat_ineq = (0..used_ineq.len()).filter(|&i| used_ineq[i]).collect();
     }
 
-    /// Dimensions of this NLP (Table 3.1).
-    pub fn dimensions(&self) -> VmcDimensions {
-        VmcDimensions {
-            nodes: self.n + 1,
-            parameters: self.nz,
+    /// The VMC data of Table 3.1 beyond the shared dimensions, with the PCPs,
+    /// prey and reference point of the last evaluation.
+    fn method_data(&self, reference: Vec<f64>) -> MethodData {
+        let np = self.n + 1;
+        MethodData::Vmc {
+            pcps: self.w.v.clone(),
+            prey: (0..np)
+                .map(|k| (0..self.na).map(|c| self.w.prey[c * np + k]).collect())
+                .collect(),
+            reference,
             free_pcps: self.free.len(),
-            equalities: self.m_eq,
-            inequalities: self.m_ineq,
             computed_pcps: 2 + self.plan.computed_pcps().len(),
             computed_prey_values: self.plan.computed_prey_values(),
             component: (!self.plan.computed_pcps().is_empty()).then(|| self.plan.component()),
         }
-    }
-
-    /// The NLP variables for a guess of the PCPs (and the problem's `t_f` guess,
-    /// the reference point's starting value).
-    ///
-    /// # Errors
-    ///
-    /// [`VmcError::Invalid`] (field `guesses`) for a [`PcpGuess::Values`] of the
-    /// wrong length or with non-finite numbers.
-    pub fn initial_guess(&self, guess: &PcpGuess) -> Result<Vec<f64>, VmcError> {
-        let np = self.n + 1;
-        let mut x = vec![0.0; self.nz];
-        let r0 = self.ref_guess.clone();
-        let tf = self.problem.final_time().guess();
-        let v: Vec<f64> = match guess {
-            PcpGuess::Unit => vec![1.0; np],
-            PcpGuess::Bow(a) => (0..np)
-                .map(|k| {
-                    let dist: f64 = (0..self.na)
-                        .map(|c| (self.prey_at(c, k, tf) - r0[c]).powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                        .max(1e-12);
-                    1.0 + a * (std::f64::consts::PI * self.tau[k]).sin() / dist
-                })
-                .collect(),
-            PcpGuess::Values(v) => {
-                if v.len() != np || v.iter().any(|x| !x.is_finite()) {
-                    return Err(invalid(
-                        "guesses",
-                        format!("PCP values need {np} finite entries"),
-                    ));
-                }
-                v.clone()
-            }
-        };
-        for (m, &k) in self.free.iter().enumerate() {
-            x[m] = (v[k] - 1.0) * self.pcp_scale;
-        }
-        if let Tf::Free { index, scale } = self.tf {
-            x[index] = (tf - self.problem.t0()) / scale;
-        }
-        if let Err(i) = self.reference {
-            x[i..i + self.na].copy_from_slice(&r0);
-        }
-        Ok(x)
     }
 
     fn prey_at(&self, c: usize, k: usize, tf: f64) -> f64 {
@@ -785,8 +725,10 @@ impl<'p, M: Model> VmcNlp<'p, M> {
             v,
             prey,
             r_ref,
-            self.vel0.as_ref().map(|_| &*vel0),
-            self.veln.as_ref().map(|_| &*veln),
+            [
+                self.vel0.as_ref().map(|_| &*vel0),
+                self.veln.as_ref().map(|_| &*veln),
+            ],
         )?;
         Ok((tf, s))
     }
@@ -801,7 +743,7 @@ impl<'p, M: Model> VmcNlp<'p, M> {
         eq: &mut [T],
         ineq: &mut [T],
     ) -> (usize, usize) {
-        let p = self.problem;
+        let p = &self.problem;
         let dims = p.dims();
         let na = self.na;
         let (r, rd, rdd, tf) = (&q[..na], &q[na..2 * na], &q[2 * na..3 * na], q[3 * na]);
@@ -1069,9 +1011,9 @@ impl<'p, M: Model> VmcNlp<'p, M> {
             let vzk = &w.vz[k * nz..(k + 1) * nz];
             let dvzk = &w.dvz[k * nz..(k + 1) * nz];
             let d2vzk = &w.d2vz[k * nz..(k + 1) * nz];
-            for c in 0..na {
+            for (c, &rc) in r_ref.iter().enumerate().take(na) {
                 let i = c * np + k;
-                let dk = w.prey[i] - r_ref[c];
+                let dk = w.prey[i] - rc;
                 let (dp, d2p) = (w.dp[i], w.d2p[i]);
                 let a = dvk * dk + vk * dp;
                 let b = d2vk * dk + 2.0 * dvk * dp + vk * d2p;
@@ -1140,105 +1082,117 @@ impl<'p, M: Model> VmcNlp<'p, M> {
         Ok(())
     }
 
-    /// Whether every obstacle constraint holds at the nodes (to 1e-6) at `z`.
-    fn nodes_clear(&mut self, z: &[f64]) -> bool {
-        if self.problem.obstacles().is_empty() {
-            return true;
-        }
-        if self.eval_nodes(z).is_err() {
-            return false;
-        }
-        let np = self.n + 1;
-        let obs = self.problem.obstacles();
-        (0..np).all(|k| {
-            let q = &self.w.q[k * self.nq..];
-            (0..obs.len()).all(|j| obs.clearance(j, [q[0], q[1]]) > -1e-6)
-        })
-    }
-
-    /// The VMC solution at the NLP point `r.x`.
-    fn solution(
+    /// The [`Solution`] at the SQP's point `result.x`, with the dense check on
+    /// `samples` samples.
+    fn build_solution(
         &mut self,
-        r: SqpResult,
-        guess: usize,
-        total_time: f64,
-    ) -> Result<VmcSolution, VmcError> {
-        self.eval_nodes(&r.x)?;
+        result: &SqpResult,
+        samples: usize,
+    ) -> Result<Solution, TranscribeError> {
+        let x = &result.x;
+        let cost = self.objective(x).unwrap_or(result.f);
+        self.eval_nodes(x)?;
         let np = self.n + 1;
         let (na, nq) = (self.na, self.nq);
-        let p = self.problem;
-        let dims = p.dims();
-        let tf = self.tf_of(&r.x);
-        let t0 = p.t0();
-        let times = Lgl::new(self.n)?.times(t0, tf)?;
+        let dims = self.problem.dims();
+        let tf = self.tf_of(x);
+        let t0 = self.problem.t0();
+        let mut times = Lgl::new(self.n)?.times(t0, tf)?;
+        if let Some(last) = times.last_mut() {
+            *last = tf;
+        }
         let mut states = Vec::with_capacity(np);
         let mut controls = Vec::with_capacity(np);
         let mut positions = Vec::with_capacity(np);
         let mut velocities = Vec::with_capacity(np);
-        for k in 0..np {
+        for (k, &t) in times.iter().enumerate() {
             let q = &self.w.q[k * nq..(k + 1) * nq];
-            let mut x = vec![0.0; dims.n_x];
-            let mut u = vec![0.0; dims.n_u];
-            p.model().flat_map(
+            let mut xk = vec![0.0; dims.n_x];
+            let mut uk = vec![0.0; dims.n_u];
+            self.problem.model().flat_map(
                 &q[..na],
                 &q[na..2 * na],
                 &q[2 * na..3 * na],
-                times[k],
-                &mut x,
-                &mut u,
+                t,
+                &mut xk,
+                &mut uk,
             );
-            states.push(x);
-            controls.push(u);
+            states.push(xk);
+            controls.push(uk);
             positions.push(q[..na].to_vec());
             velocities.push(q[na..2 * na].to_vec());
         }
         let reference = match &self.reference {
             Ok(r0) => r0.clone(),
-            Err(i) => r.x[*i..*i + na].to_vec(),
+            Err(i) => x[*i..*i + na].to_vec(),
         };
-        let prey: Vec<Vec<f64>> = (0..np)
-            .map(|k| (0..na).map(|c| self.w.prey[c * np + k]).collect())
-            .collect();
-        let (node_check, dense_check) = if p.obstacles().is_empty() || na != 2 {
-            (None, None)
-        } else {
-            let pts: Vec<[f64; 2]> = positions.iter().map(|q| [q[0], q[1]]).collect();
-            let nodes = p.obstacles().check_nodes(&times, &pts)?;
-            let bary = crate::collocation::Barycentric::new(&times)?;
-            let xs: Vec<f64> = pts.iter().map(|q| q[0]).collect();
-            let ys: Vec<f64> = pts.iter().map(|q| q[1]).collect();
-            let dense = p.obstacles().check_path(t0, tf, 2000, |t| {
-                [
-                    bary.eval(&xs, t).unwrap_or(f64::NAN),
-                    bary.eval(&ys, t).unwrap_or(f64::NAN),
-                ]
-            })?;
-            (Some(nodes), Some(dense))
-        };
-        let sides = dense_check.as_ref().map_or_else(Vec::new, PathCheck::sides);
-        Ok(VmcSolution {
-            status: r.status,
-            message: r.message.clone(),
-            cost: r.f,
+        let multipliers = self.multipliers(result);
+        let model = self.problem.model();
+        let mut sol = Solution {
+            method: "vmc".into(),
+            status: result.status,
+            message: result.message.clone(),
+            cost,
             t0,
             tf,
             times,
-            positions,
-            velocities,
+            state_names: model.state_names(),
+            control_names: model.control_names(),
             states,
             controls,
-            pcps: self.w.v.clone(),
-            prey,
-            reference,
+            positions,
+            velocities,
+            multipliers,
+            stats: SolveStats::from_sqp(result),
             dimensions: self.dimensions(),
-            guess,
-            iterations: r.iterations,
-            solve_time: total_time,
-            node_check,
-            dense_check,
-            sides,
-            sqp: r,
-        })
+            check: Default::default(),
+            extras: self.method_data(reference),
+        };
+        if x.iter().all(|v| v.is_finite()) && tf > t0 {
+            sol.run_check(&self.problem, samples)?;
+        }
+        Ok(sol)
+    }
+
+    /// The multipliers by meaning: the obstacle rows per node (zero at end nodes
+    /// fixed by the boundary conditions, where the rows are not imposed) and the
+    /// heading equalities at the end nodes. VMC has no dynamics constraints.
+    fn multipliers(&self, result: &SqpResult) -> Multipliers {
+        let np = self.n + 1;
+        let n_obs = self.problem.obstacles().len();
+        let heading = |k: usize| {
+            if k == 0 {
+                self.heading0.is_some()
+            } else if k == self.n {
+                self.headingn.is_some()
+            } else {
+                false
+            }
+        };
+        let path = if n_obs == 0 {
+            Vec::new()
+        } else {
+            (0..np)
+                .map(|k| {
+                    let fixed = k == 0 || (k == self.n && self.final_fixed);
+                    let at = self.ineq_off[k] + usize::from(heading(k));
+                    match result.mu_ineq.get(at..at + n_obs) {
+                        Some(mu) if !fixed => mu.to_vec(),
+                        _ => vec![0.0; n_obs],
+                    }
+                })
+                .collect()
+        };
+        let boundary = [0, self.n]
+            .into_iter()
+            .filter(|&k| heading(k))
+            .filter_map(|k| result.lambda_eq.get(self.eq_off[k]).copied())
+            .collect();
+        Multipliers {
+            dynamics: Vec::new(),
+            path,
+            boundary,
+        }
     }
 }
 
@@ -1339,7 +1293,7 @@ fn chain(g: &[f64], qz: &[f64], nz: usize, row: &mut [f64]) {
     }
 }
 
-impl<M: Model> NlpProblem for VmcNlp<'_, M> {
+impl<M: Model> NlpProblem for VmcNlp<M> {
     fn dims(&self) -> Dims {
         Dims::new(self.nz, self.m_eq, self.m_ineq)
     }
@@ -1447,10 +1401,11 @@ impl<M: Model> NlpProblem for VmcNlp<'_, M> {
             for a in 0..nq {
                 let qa = &qzk[a * nz..(a + 1) * nz];
                 let ta = &w.htmp[a * nz..(a + 1) * nz];
-                for i in 0..nz {
-                    if qa[i] != 0.0 {
-                        for j in 0..=i {
-                            w.hess[i * nz + j] += qa[i] * ta[j];
+                for (i, &qai) in qa.iter().enumerate() {
+                    if qai != 0.0 {
+                        let row = &mut w.hess[i * nz..=i * nz + i];
+                        for (h, &t) in row.iter_mut().zip(ta) {
+                            *h += qai * t;
                         }
                     }
                 }
@@ -1495,51 +1450,28 @@ impl<M: Model> NlpProblem for VmcNlp<'_, M> {
     }
 }
 
-/// A polynomial-VMC solution (nodal values, PCPs, prey, reference point, checks).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct VmcSolution {
-    /// How the SQP ended (of the chosen guess).
-    pub status: Status,
-    /// The solver's message.
-    pub message: String,
-    /// The cost `J` (Eq. 3.29).
-    pub cost: f64,
-    /// Initial time.
-    pub t0: f64,
-    /// Final time.
-    pub tf: f64,
-    /// Node times.
-    pub times: Vec<f64>,
-    /// Positions `r_a` per node.
-    pub positions: Vec<Vec<f64>>,
-    /// Velocities `ṙ_a` per node (Eq. 3.3).
-    pub velocities: Vec<Vec<f64>>,
-    /// States per node (flat map).
-    pub states: Vec<Vec<f64>>,
-    /// Controls per node (flat map).
-    pub controls: Vec<Vec<f64>>,
-    /// The PCPs `v_k` at the nodes.
-    pub pcps: Vec<f64>,
-    /// The prey `r_p,k` at the nodes (after Lemmas 3.4 / 3.6).
-    pub prey: Vec<Vec<f64>>,
-    /// The reference point.
-    pub reference: Vec<f64>,
-    /// NLP dimensions.
-    pub dimensions: VmcDimensions,
-    /// Index of the guess the solution came from.
-    pub guess: usize,
-    /// SQP iterations of the chosen solve.
-    pub iterations: usize,
-    /// Total SQP time over all guesses (seconds).
-    pub solve_time: f64,
-    /// Obstacles at the nodes.
-    pub node_check: Option<PathCheck>,
-    /// Obstacles on the dense interpolant (2000 samples).
-    pub dense_check: Option<PathCheck>,
-    /// The side each obstacle is passed on.
-    pub sides: Vec<PassSide>,
-    /// The raw SQP result of the chosen solve.
-    pub sqp: SqpResult,
+impl<M: Model> TranscribedNlp for VmcNlp<M> {
+    fn dimensions(&self) -> Dimensions {
+        Dimensions {
+            nodes: self.n + 1,
+            parameters: self.nz,
+            equalities: self.m_eq,
+            inequalities: self.m_ineq,
+            bounded_parameters: usize::from(matches!(self.tf, Tf::Free { .. })),
+        }
+    }
+
+    fn initial_point(&self) -> &[f64] {
+        &self.x0
+    }
+
+    fn solution(
+        &mut self,
+        result: &SqpResult,
+        samples: usize,
+    ) -> Result<Solution, TranscribeError> {
+        self.build_solution(result, samples)
+    }
 }
 
 #[cfg(test)]
@@ -1549,7 +1481,7 @@ mod tests {
     use crate::model::{Bound, DoubleIntegrator, Unicycle};
     use crate::problem::Cost;
 
-    fn check_derivatives<M: Model>(nlp: &mut VmcNlp<'_, M>, x: &[f64], label: &str) {
+    fn check_derivatives<M: Model>(nlp: &mut VmcNlp<M>, x: &[f64], label: &str) {
         let d = nlp.dims();
         let mut g = vec![0.0; d.n];
         let mut je = vec![0.0; d.m_eq * d.n];
@@ -1623,8 +1555,10 @@ mod tests {
             )
             .build()
             .unwrap();
-        let mut nlp = Vmc::default().transcribe(&p, 9).unwrap();
-        let mut x = nlp.initial_guess(&PcpGuess::Unit).unwrap();
+        let mut nlp = Vmc::default()
+            .transcribe(&p, 9, &Guess::StraightLine)
+            .unwrap();
+        let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x);
         check_derivatives(&mut nlp, &x, "1-D");
         // robot: heading, obstacles, free t_f, optimized reference point
@@ -1643,8 +1577,10 @@ mod tests {
             reference: ReferencePoint::Optimized(vec![130.0, -120.0]),
             ..Vmc::default()
         };
-        let mut nlp = vmc.transcribe(&p, 8).unwrap();
-        let mut x = nlp.initial_guess(&PcpGuess::Bow(2.0)).unwrap();
+        let mut nlp = vmc
+            .transcribe(&p, 8, &Guess::Waypoints(vec![vec![2.5, 7.5]]))
+            .unwrap();
+        let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x);
         check_derivatives(&mut nlp, &x, "robot");
         // 2-D double integrator, BC3 with a moving target and optimized reference
@@ -1661,8 +1597,8 @@ mod tests {
             reference: ReferencePoint::Optimized(vec![5.0, -4.0]),
             ..Vmc::default()
         };
-        let mut nlp = vmc.transcribe(&p, 7).unwrap();
-        let mut x = nlp.initial_guess(&PcpGuess::Unit).unwrap();
+        let mut nlp = vmc.transcribe(&p, 7, &Guess::StraightLine).unwrap();
+        let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x);
         check_derivatives(&mut nlp, &x, "2-D BC3 moving");
     }

@@ -146,7 +146,7 @@ impl LemmaPlan {
                 .chain(dn)
                 .fold(0.0f64, |m, x| m.max(x.abs()))
                 .max(f64::MIN_POSITIVE);
-            if !(g > 1e-12 * scale) {
+            if g.partial_cmp(&(1e-12 * scale)) != Some(std::cmp::Ordering::Greater) {
                 return Err(LemmaError::Degenerate { component, end });
             }
         }
@@ -186,8 +186,8 @@ impl LemmaPlan {
     ///   are overwritten.
     /// - `prey`: node values, component-major (`prey[c (N + 1) + k]`), already
     ///   through the end points; entries `(j ≠ i, computed node)` are overwritten.
-    /// - `r_ref`: the reference point; `vel0`, `veln`: the prescribed velocities
-    ///   (as planned).
+    /// - `r_ref`: the reference point; `velocities`: the prescribed initial and
+    ///   final velocities (as planned).
     ///
     /// # Errors
     ///
@@ -205,8 +205,7 @@ impl LemmaPlan {
         v: &mut [T],
         prey: &mut [T],
         r_ref: &[T],
-        vel0: Option<&[T]>,
-        veln: Option<&[T]>,
+        velocities: [Option<&[T]>; 2],
     ) -> Result<(), LemmaError> {
         let (n, np) = (self.n, self.n + 1);
         assert_eq!(v.len(), np, "v must have N + 1 entries");
@@ -222,7 +221,7 @@ impl LemmaPlan {
             return Ok(());
         }
         let vel = |e: usize| -> &[T] {
-            let v = if e == 0 { vel0 } else { veln };
+            let v = if e == 0 { velocities[0] } else { velocities[1] };
             v.expect("a planned end velocity must be given")
         };
         let i = self.component;
@@ -279,7 +278,7 @@ fn solve<T: Scalar>(a: &[[T; 2]; 2], b: &[T; 2], m: usize) -> Option<[T; 2]> {
     if m == 1 {
         let p = a[0][0];
         let scale = p.re().abs();
-        if !(scale > 0.0) || !scale.is_finite() {
+        if scale == 0.0 || !scale.is_finite() {
             return None;
         }
         return Some([b[0] / p, T::from(0.0)]);
@@ -287,7 +286,7 @@ fn solve<T: Scalar>(a: &[[T; 2]; 2], b: &[T; 2], m: usize) -> Option<[T; 2]> {
     let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
     let scale =
         (a[0][0].re().abs() + a[0][1].re().abs()) * (a[1][0].re().abs() + a[1][1].re().abs());
-    if !(det.re().abs() > 1e-13 * scale) || !det.re().is_finite() {
+    if !det.re().is_finite() || !scale.is_finite() || det.re().abs() <= 1e-13 * scale {
         return None;
     }
     Some([
@@ -366,8 +365,7 @@ mod tests {
             &mut v,
             &mut prey,
             &r_ref,
-            initial.then_some(&vel0[..]),
-            fin.then_some(&veln[..]),
+            [initial.then_some(&vel0[..]), fin.then_some(&veln[..])],
         )
         .unwrap();
         assert_eq!((v[0], v[n]), (1.0, 1.0));
@@ -430,7 +428,7 @@ mod tests {
         let d = Lgl::new(4).unwrap().differentiation_matrix().clone();
         let mut v = vec![0.5; 5];
         let mut prey = vec![0.0; 10];
-        plan.apply(&d, 1.0, &mut v, &mut prey, &[0.0, 0.0], None, None)
+        plan.apply(&d, 1.0, &mut v, &mut prey, &[0.0, 0.0], [None, None])
             .unwrap();
         assert_eq!(v, vec![1.0, 0.5, 0.5, 0.5, 1.0]);
         assert!(plan.computed_pcps().is_empty());
@@ -473,8 +471,7 @@ mod tests {
             &mut v,
             &mut prey,
             &[0.0, 0.0],
-            Some(&[0.3, 0.4]),
-            None,
+            [Some(&[0.3, 0.4]), None],
         )
         .unwrap();
         let got = velocity(lgl.differentiation_matrix(), 1.0, &v, &prey, &[0.0, 0.0], 0);
@@ -527,8 +524,7 @@ mod tests {
                 &mut v,
                 &mut prey,
                 &[z, z],
-                Some(&v0),
-                Some(&vn),
+                [Some(&v0), Some(&vn)],
             )
             .unwrap();
             (v[1], prey[n + 2])
