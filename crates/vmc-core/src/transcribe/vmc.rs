@@ -47,12 +47,19 @@
 //!
 //! # Example
 //!
+//! With a fixed `t_f` and reference point `(r, ṙ, r̈)` are affine in the free
+//! PCPs and the Lagrangian Hessian below is exact, so Breakwell is solved with
+//! [`HessianMode::Exact`](crate::nlp::HessianMode::Exact):
+//!
 //! ```
+//! use vmc_core::nlp::HessianMode;
 //! use vmc_core::scenarios::breakwell;
 //! use vmc_core::transcribe::{Guess, SolveOptions, Vmc, solve};
 //!
 //! let problem = breakwell(1.0 / 9.0)?;
-//! let sol = solve(&Vmc::default(), &problem, 25, &Guess::StraightLine, &SolveOptions::default())?;
+//! let mut options = SolveOptions::default();
+//! options.sqp.hessian = HessianMode::Exact;
+//! let sol = solve(&Vmc::default(), &problem, 25, &Guess::StraightLine, &options)?;
 //! assert!(sol.is_success());
 //! assert!((sol.cost - 4.0).abs() < 4e-3);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
