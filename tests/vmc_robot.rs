@@ -1,0 +1,104 @@
+//! Minimum-time robot (Sec. 8.2) by polynomial VMC with the dissertation's
+//! reference points, the straight-line prey and the library's multi-start over
+//! geometric detour guesses.
+//!
+//! Only Case 1 is asserted against the dissertation: Cases 2 and 3 converge but
+//! land above Tables 8.3–8.4's VMC indices (open work, see the project's notes).
+
+use vmc::scenarios::{RobotCase, robot};
+use vmc::solution::{MethodData, Solution};
+use vmc::transcribe::{
+    Guess, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc, detour_guesses,
+    solve_multistart,
+};
+
+fn vmc(case: RobotCase) -> Vmc {
+    Vmc {
+        reference: ReferencePoint::Fixed(case.vmc_reference_point().to_vec()),
+        ..Vmc::default()
+    }
+}
+
+fn best(case: RobotCase, nodes: usize) -> Solution {
+    let p = robot(case).unwrap();
+    let guesses = detour_guesses(&p, 4);
+    let ms = solve_multistart(&vmc(case), &p, nodes, &guesses, &SolveOptions::default()).unwrap();
+    for a in &ms.attempts {
+        eprintln!(
+            "  case {} {nodes}: {:?} tf {:.4} it {} sides {:?}",
+            case.number(),
+            a.status,
+            a.tf,
+            a.iterations,
+            a.sides
+        );
+    }
+    ms.best
+}
+
+/// Table 8.2: at every node count VMC is solved, clear of the obstacle at the
+/// nodes, no better than the dissertation's baseline minus its 1 % allowance
+/// for discretization, and no worse than the dissertation's VMC index.
+#[test]
+fn case_1_within_the_dissertations_gap() {
+    let case = RobotCase::One;
+    for ((nodes, baseline), (_, reported)) in
+        case.baseline_indices().into_iter().zip(case.vmc_indices())
+    {
+        let s = best(case, nodes);
+        assert!(
+            s.is_success(),
+            "{nodes} nodes: {:?} {}",
+            s.status,
+            s.message
+        );
+        eprintln!(
+            "case 1 {nodes} nodes: tf {:.4} (dissertation VMC {reported}, baseline {baseline}), {} it, node pen. {:.1e}, dense pen. {:.3e}, sides {:?}",
+            s.tf,
+            s.stats.iterations,
+            s.check.max_node_penetration(),
+            s.check.max_penetration(),
+            s.check.sides()
+        );
+        assert!(s.check.max_node_penetration() < 1e-6, "{nodes} nodes");
+        assert!(
+            s.tf >= 0.99 * baseline && s.tf <= reported,
+            "{nodes} nodes: tf {}",
+            s.tf
+        );
+        assert!(matches!(s.extras, MethodData::Vmc { .. }));
+    }
+}
+
+/// A previous solution as the guess reproduces its PCPs and final time.
+#[test]
+fn warm_start_from_a_solution() {
+    let p = robot(RobotCase::One).unwrap();
+    let s = best(RobotCase::One, 10);
+    assert!(s.is_success(), "{:?}", s.status);
+    let mut nlp = vmc(RobotCase::One)
+        .transcribe(&p, 10, &Guess::Solution(Box::new(s.clone())))
+        .unwrap();
+    let x0 = nlp.initial_point().to_vec();
+    let j0 = vmc::nlp::NlpProblem::objective(&mut nlp, &x0).unwrap();
+    assert!((j0 - s.cost).abs() < 1e-9 * s.cost, "{j0} vs {}", s.cost);
+}
+
+#[test]
+fn dimensions_are_counted_from_the_nlp() {
+    let case = RobotCase::Three;
+    let p = robot(case).unwrap();
+    let nlp = vmc(case).transcribe(&p, 25, &Guess::StraightLine).unwrap();
+    let d = nlp.dimensions();
+    // 23 free PCPs + t_f; heading equality; heading sign + 4 obstacles x 23
+    // interior nodes + (speed, 2 turn rate) x 25 nodes
+    assert_eq!(
+        (
+            d.parameters,
+            d.equalities,
+            d.inequalities,
+            d.bounded_parameters
+        ),
+        (24, 1, 1 + 92 + 75, 1)
+    );
+}
