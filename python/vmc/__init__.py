@@ -12,7 +12,7 @@ Trajectories:
 
 - :class:`Problem` with the models :class:`DoubleIntegrator`, :class:`Unicycle`,
   :class:`Boat` and the obstacles :class:`Circle`, :class:`Polygon`, :class:`Capsule`;
-- :func:`solve` with a method (:class:`Baseline`) returning a :class:`Solution`;
+- :func:`solve` with a method (:class:`Baseline`, :class:`Vmc`) returning a :class:`Solution`;
 - :mod:`vmc.scenarios` — the dissertation's problems; :mod:`vmc.plot` — figures.
 
 Optimization:
@@ -43,6 +43,7 @@ from .problem import (
     Solution,
     Uniform,
     Unicycle,
+    Vmc,
     solve,
 )
 
@@ -58,6 +59,7 @@ __all__ = [
     "Solution",
     "Uniform",
     "Unicycle",
+    "Vmc",
     "plot",
     "scenarios",
     "solve",

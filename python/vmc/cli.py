@@ -11,9 +11,16 @@ import sys
 from typing import List, Optional
 
 from . import _vmc, scenarios
-from .problem import Baseline, Problem, Solution, solve
+from .problem import Baseline, Problem, Solution, Vmc, solve
 
-METHODS = {"baseline": Baseline}
+
+def _method(args: argparse.Namespace):
+    if args.method == "baseline":
+        return Baseline()
+    reference = args.reference
+    if reference is None and args.scenario == "robot":
+        reference = {1: (130.0, -120.0), 2: (150.0, -160.0), 3: (100.0, -100.0)}[args.case]  # Sec. 8.2
+    return Vmc(reference=reference, optimize_reference=args.optimize_reference)
 
 
 def _problem(args: argparse.Namespace) -> Problem:
@@ -55,7 +62,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     s.add_argument("scenario", choices=["robot", "breakwell"])
     s.add_argument("--case", type=int, default=1, help="robot case 1, 2 or 3 (default 1)")
     s.add_argument("--l", type=float, default=1.0 / 9.0, help="Breakwell's state bound (default 1/9)")
-    s.add_argument("--method", choices=sorted(METHODS), default="baseline")
+    s.add_argument("--method", choices=["baseline", "vmc"], default="baseline")
+    s.add_argument("--reference", type=float, nargs=2, metavar=("X", "Y"),
+                   help="VMC reference point (default: the dissertation's for the robot cases)")
+    s.add_argument("--optimize-reference", action="store_true", help="VMC: optimize the reference point")
     s.add_argument("--nodes", type=int, default=25, help="LGL points N + 1 (default 25)")
     s.add_argument("--multistart", type=int, default=4,
                    help="geometric detour guesses tried besides the straight line (default 4; 0 for one solve)")
@@ -64,7 +74,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parser.parse_args(argv)
     try:
         problem = _problem(args)
-        sol = solve(problem, METHODS[args.method](), args.nodes, multistart=args.multistart)
+        sol = solve(problem, _method(args), args.nodes, multistart=args.multistart)
     except _vmc.InvalidInputError as exc:
         print(f"vmc: error: {exc}", file=sys.stderr)
         return 2

@@ -85,15 +85,24 @@ def trajectory(solution: Solution, ax: Any = None, *, samples: int = 400, title:
     states, _ = solution.sample(t)
     ax.plot(states[:, 0], states[:, 1], "-", color="C0", lw=1.5, label=f"{solution.method} (interpolant)")
     ax.plot(pos[:, 0], pos[:, 1], "o", color="C0", ms=3.5, label="nodes")
-    extras = solution.extras or {}
-    data = next(iter(extras.values()), {}) if isinstance(extras, dict) else {}
+    extras = solution.extras
+    data = extras if isinstance(extras, dict) else {}
     prey = data.get("prey") if isinstance(data, dict) else None
     if prey:
         prey = np.asarray(prey)
         ax.plot(prey[:, 0], prey[:, 1], ":", color="C1", label="prey")
-    ref = data.get("reference_point") if isinstance(data, dict) else None
+    ref = data.get("reference") if isinstance(data, dict) else None
     if ref is not None:
-        ax.plot([ref[0]], [ref[1]], "x", color="C3", ms=8, label="reference point")
+        # A far reference point would squash the figure: draw the line of sight instead.
+        view = np.array(ax.get_xlim() + ax.get_ylim())
+        ref = np.asarray(ref, dtype=float)
+        inside = view[0] <= ref[0] <= view[1] and view[2] <= ref[1] <= view[3]
+        if inside:
+            ax.plot([ref[0]], [ref[1]], "x", color="C3", ms=8, label="reference point")
+        else:
+            d = (ref - pos[0]) / np.linalg.norm(ref - pos[0])
+            ax.annotate(f"reference point ({ref[0]:.4g}, {ref[1]:.4g})", xy=pos[0] + 0.5 * d, xytext=pos[0] + 1.5 * d,
+                        arrowprops=dict(arrowstyle="<-", color="C3"), color="C3", fontsize="small")
     controls = data.get("control_points") if isinstance(data, dict) else None
     if controls:
         cp = np.asarray(controls)

@@ -269,7 +269,36 @@ class Baseline:
         return {"method": "baseline"}
 
 
-Method = Baseline
+@dataclass(frozen=True)
+class Vmc:
+    """Polynomial Virtual Motion Camouflage (Ch. 3): PCPs at the nodes, a polynomial prey.
+
+    ``reference``: the reference point; ``None`` places it automatically far from
+    the path. ``optimize_reference``: optimize it too, starting from
+    ``reference``. ``prey_coefficients``: one list per position component of
+    coefficients in ascending powers of the normalized time (shifted so the prey
+    runs from start to goal); ``None`` is the straight line.
+    """
+
+    reference: Optional[Sequence[float]] = None
+    optimize_reference: bool = False
+    prey_coefficients: Optional[Sequence[Sequence[float]]] = None
+
+    def spec(self) -> Dict[str, Any]:
+        if self.reference is None:
+            if self.optimize_reference:
+                raise _vmc.InvalidInputError("Vmc: optimize_reference needs a starting reference point")
+            reference: Any = "auto"
+        else:
+            key = "optimized" if self.optimize_reference else "fixed"
+            reference = {key: [float(v) for v in self.reference]}
+        prey: Dict[str, Any] = {"prey": "straight_line"}
+        if self.prey_coefficients is not None:
+            prey = {"prey": "polynomial", "coefficients": [[float(c) for c in row] for row in self.prey_coefficients]}
+        return {"method": "vmc", "prey": prey, "reference": reference}
+
+
+Method = Union[Baseline, Vmc]
 
 # --------------------------------------------------------------- solution
 
@@ -312,6 +341,28 @@ class Solution:
     dimensions = property(lambda self: self._json()["dimensions"])
     multipliers = property(lambda self: self._json()["multipliers"])
     extras = property(lambda self: self._json().get("extras"))
+
+    def _method_data(self, kind: str) -> Optional[Dict[str, Any]]:
+        extras = self.extras
+        return extras if isinstance(extras, dict) and extras.get("kind") == kind else None
+
+    @property
+    def pcps(self) -> Optional[np.ndarray]:
+        """VMC: the path control parameters at the nodes (``None`` for other methods)."""
+        data = self._method_data("vmc")
+        return None if data is None else np.asarray(data["pcps"])
+
+    @property
+    def prey(self) -> Optional[np.ndarray]:
+        """VMC: the prey at the nodes, shape (nodes, n_a)."""
+        data = self._method_data("vmc")
+        return None if data is None else np.asarray(data["prey"])
+
+    @property
+    def reference_point(self) -> Optional[np.ndarray]:
+        """VMC: the reference point (fixed or optimized)."""
+        data = self._method_data("vmc")
+        return None if data is None else np.asarray(data["reference"])
 
     @property
     def attempts(self) -> Optional[List[Dict[str, Any]]]:

@@ -125,3 +125,32 @@ def test_command_line_summary_json_and_plot(tmp_path, capsys):
     assert vmc.cli.main(["solve", "breakwell", "--nodes", "20", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["status"] == "Solved"
     assert vmc.cli.main(["solve", "breakwell", "--nodes", "1"]) == 2
+
+
+def test_vmc_agrees_with_the_baseline_on_breakwell():
+    """One position state: the VMC subspace is the full space (Sec. 3.4)."""
+    problem = vmc.scenarios.breakwell(1 / 9)
+    exact = {"sqp": {"hessian": "Exact"}}
+    ours = vmc.solve(problem, vmc.Vmc(), nodes=25, options=exact)
+    base = vmc.solve(problem, vmc.Baseline(), nodes=25)
+    assert ours.success and base.success
+    assert ours.cost == pytest.approx(base.cost, rel=1e-3)
+    assert ours.cost == pytest.approx(4.0, rel=1e-3)
+    assert ours.pcps.shape == (25,) and ours.prey.shape == (25, 1)
+    assert base.pcps is None
+
+
+def test_vmc_robot_case_1_with_the_dissertation_reference_point():
+    sol = vmc.solve(vmc.scenarios.robot(1), vmc.Vmc(reference=(130.0, -120.0)), nodes=25, multistart=4)
+    assert sol.success
+    # no better than our baseline's 120.29 minus discretization, within Table 8.2's VMC index 121.02
+    assert 0.99 * 120.3258 <= sol.tf <= 121.0189
+    np.testing.assert_allclose(sol.reference_point, [130.0, -120.0])
+    # Eq. 2.1 holds at the nodes
+    ref = sol.reference_point
+    np.testing.assert_allclose(sol.positions, ref + sol.pcps[:, None] * (sol.prey - ref), atol=1e-9)
+
+
+def test_vmc_rejects_an_optimized_reference_without_a_start():
+    with pytest.raises(ValueError, match="reference"):
+        vmc.solve(vmc.scenarios.robot(1), vmc.Vmc(optimize_reference=True), nodes=10)

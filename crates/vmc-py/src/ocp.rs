@@ -15,7 +15,7 @@ use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
 use vmc_core::scenarios::{self, RobotCase};
 use vmc_core::solution::Solution;
 use vmc_core::transcribe::{
-    self, Baseline, Guess, SolveOptions, Transcription, detour_guesses, solve_multistart,
+    self, Baseline, Guess, SolveOptions, Transcription, Vmc, detour_guesses, solve_multistart,
 };
 
 use crate::error::InvalidInputError;
@@ -243,6 +243,7 @@ pub fn scenario_robot(case: usize) -> PyResult<PyProblem> {
 #[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
 enum MethodSpec {
     Baseline,
+    Vmc(Vmc),
 }
 
 fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
@@ -297,6 +298,9 @@ pub fn solve(
     let result = py.detach(move || match method {
         MethodSpec::Baseline => {
             with_problem!(&inner, p => run(&Baseline::default(), p, nodes, &guess, &options, multistart))
+        }
+        MethodSpec::Vmc(vmc) => {
+            with_problem!(&inner, p => run(&vmc, p, nodes, &guess, &options, multistart))
         }
     });
     let (solution, attempts) = result.map_err(invalid)?;

@@ -102,7 +102,9 @@ pub enum Prey {
 
 /// The reference point `r_ref`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "reference", rename_all = "snake_case")]
+// Externally tagged (`"auto"`, `{"fixed": [x, y]}`): serde's internal tagging
+// cannot carry a sequence payload.
+#[serde(rename_all = "snake_case")]
 pub enum ReferencePoint {
     /// Fixed, placed automatically: from the midpoint of start and goal, ten path
     /// lengths (at least 10) along `(1, −1, 1)/√n_a`.
