@@ -13,11 +13,20 @@
 //! because `∇²L` is typically indefinite even at a strict minimizer: only its
 //! reduction to the null space of the active constraint gradients is positive
 //! definite. So the first remedy is the augmented-Lagrangian term
-//! `½ rho ||c_A + J_A d||^2` (equalities and the inequalities with positive
-//! multipliers), i.e. `P = ∇²L + rho J_AᵀJ_A`, `q = ∇f + rho J_Aᵀc_A`: it vanishes
+//! `½ rho ||c_A + J_A d||^2` over the constraints the last QP found active: the
+//! equalities, the inequalities and the *bounds* whose multipliers exceed
+//! `1e-6 max(1, ||(mu, z)||_inf)` (interior-point multipliers of inactive
+//! constraints are small but not zero), i.e. `P = ∇²L + rho J_AᵀJ_A`, `q = ∇f + rho J_Aᵀc_A`: it vanishes
 //! wherever those linearized constraints hold, so it leaves the QP solution (the
 //! Newton step) unchanged, and by Finsler's lemma it makes `P` positive definite
-//! for `rho` large enough when the reduced Hessian is. `rho` is tried in
+//! for `rho` large enough when the reduced Hessian is. The bounds matter: on
+//! the minimum-time robot (controls at their bounds on bang-bang arcs) the
+//! Hessian reduced to the null space of the equalities and active inequalities
+//! alone has eigenvalues near `-4`, while with the active bounds added it is
+//! positive definite; without them no `rho` worked and the fallback shift
+//! `delta ~ 1e3` made every step a tiny gradient step (no convergence in 200
+//! iterations). The constraints the step leaves inactive are dropped from the
+//! term and the QP is solved again (at most three times). `rho` is tried in
 //! `rho_last, 10 rho_last, ...` (five values, starting at 1). If that fails, the
 //! classical shift `∇²L + delta I` is used with the smallest `delta` in
 //! `delta_0, 8 delta_0, ...` (starting from a third of the last successful shift,
@@ -233,13 +242,16 @@ impl Convexifier {
         }
     }
 
-    /// `vals = H + rho J_Aᵀ J_A + shift I` (A: equalities and the marked inequalities).
+    /// `vals = H + rho J_Aᵀ J_A + shift I` (A: equalities, the marked inequalities
+    /// and the marked bounds, whose gradients are unit vectors).
+    #[allow(clippy::too_many_arguments)]
     fn assemble(
         &mut self,
         h: &[f64],
         je: &[f64],
         ji: &[f64],
         active: &[bool],
+        bounds: &[i8],
         rho: f64,
         shift: f64,
     ) {
@@ -261,6 +273,11 @@ impl Convexifier {
                     je[a] * je[b]
                 };
                 self.vals[slot] += rho * factor * v;
+            }
+            for (j, &side) in bounds.iter().enumerate() {
+                if side != 0 {
+                    self.vals[self.diag[j]] += rho;
+                }
             }
         }
     }
@@ -288,7 +305,9 @@ impl Convexifier {
     }
 
     /// Finds `(rho, delta)` with `H + rho J_AᵀJ_A + delta I` positive definite and
-    /// leaves that matrix in `vals`. `allow_rho = false` forces the pure shift.
+    /// leaves that matrix in `vals`. The active set `A` is the equalities, the
+    /// inequalities marked in `active` and the bounds `j` with `bounds[j] != 0`
+    /// (`-1` lower, `+1` upper). `allow_rho = false` forces the pure shift.
     /// Returns `None` if the Hessian has non-finite entries or no shift works.
     pub fn convexify(
         &mut self,
@@ -296,6 +315,7 @@ impl Convexifier {
         je: &[f64],
         ji: &[f64],
         active: &[bool],
+        bounds: &[i8],
         allow_rho: bool,
     ) -> Option<(f64, f64)> {
         if h.iter().any(|v| !v.is_finite()) {
@@ -309,13 +329,14 @@ impl Convexifier {
         }
         // success of the Cholesky of (M - min_pivot I) implies lambda_min(M) > min_pivot
         let min_pivot = 1e-10 * maxdiag.max(1.0);
-        self.assemble(h, je, ji, active, 0.0, -min_pivot);
+        self.assemble(h, je, ji, active, bounds, 0.0, -min_pivot);
         if self.factor_ok() {
-            self.assemble(h, je, ji, active, 0.0, 0.0);
+            self.assemble(h, je, ji, active, bounds, 0.0, 0.0);
             self.last_shift = 0.0;
             return Some((0.0, 0.0));
         }
-        let has_rows = allow_rho && (!je.is_empty() || active.iter().any(|&a| a));
+        let has_rows = allow_rho
+            && (!je.is_empty() || active.iter().any(|&a| a) || bounds.iter().any(|&b| b != 0));
         if has_rows {
             let mut rho = if self.last_rho > 0.0 {
                 self.last_rho
@@ -323,9 +344,9 @@ impl Convexifier {
                 1.0
             };
             for _ in 0..5 {
-                self.assemble(h, je, ji, active, rho, -min_pivot);
+                self.assemble(h, je, ji, active, bounds, rho, -min_pivot);
                 if self.factor_ok() {
-                    self.assemble(h, je, ji, active, rho, 0.0);
+                    self.assemble(h, je, ji, active, bounds, rho, 0.0);
                     self.last_rho = rho;
                     return Some((rho, 0.0));
                 }
@@ -338,9 +359,9 @@ impl Convexifier {
             1e-4 * maxdiag.max(1.0)
         };
         for _ in 0..60 {
-            self.assemble(h, je, ji, active, 0.0, delta - min_pivot);
+            self.assemble(h, je, ji, active, bounds, 0.0, delta - min_pivot);
             if self.factor_ok() {
-                self.assemble(h, je, ji, active, 0.0, delta);
+                self.assemble(h, je, ji, active, bounds, 0.0, delta);
                 self.last_shift = delta;
                 return Some((0.0, delta));
             }

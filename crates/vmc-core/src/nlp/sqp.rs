@@ -94,6 +94,8 @@ struct Workspace {
     hvals: Vec<f64>,
     convex: Option<Convexifier>,
     active: Vec<bool>,
+    /// Bounds in the augmented-Lagrangian term: `-1` lower, `+1` upper, `0` none.
+    bound_side: Vec<i8>,
     g_aug: Vec<f64>,
     qp: QpWorkspace,
     f_scaled: f64,
@@ -281,6 +283,7 @@ impl Workspace {
             hvals: vec![0.0; nh],
             convex,
             active: vec![false; m_ineq],
+            bound_side: vec![0; n],
             g_aug: vec![0.0; n],
             qp,
             f_scaled: f64::NAN,
@@ -664,7 +667,7 @@ impl SqpSolver {
         let mut last_alpha;
 
         self.log(format_args!(
-            "iter    objective    inf_pr   inf_du    ||d||     alpha     merit       nu   qp  qp_it  ws"
+            "iter    objective    inf_pr   inf_du    ||d||     alpha     merit       nu   qp  qp_it  ws   rho_aug    delta  n_act"
         ));
 
         loop {
@@ -696,15 +699,46 @@ impl SqpSolver {
                 stats.t_eval += t.elapsed().as_secs_f64();
                 stats.evals.hessian += 1;
                 tryeval!(r.map_err(abort_msg));
-                let conv = ws.convex.as_mut().expect("convexifier in exact mode");
+                // The augmented term covers the constraints the last QP found
+                // active. Interior-point multipliers of inactive constraints are
+                // small but never zero, hence the relative threshold. Active
+                // bounds belong to it as much as inequalities: with controls at
+                // their bounds (bang-bang arcs) the Hessian reduced to the null
+                // space of the other active gradients alone is indefinite, and no
+                // `rho` would convexify it.
+                let thr = active_threshold(ws);
                 for i in 0..m_ineq {
-                    ws.active[i] = ws.mu[i] > 0.0;
+                    ws.active[i] = ws.mu[i] > thr;
                 }
-                let mut res = conv.convexify(&ws.hvals, &ws.je, &ws.ji, &ws.active, allow_rho);
+                for j in 0..n {
+                    ws.bound_side[j] = if ws.zl[j] > thr {
+                        -1
+                    } else if ws.zu[j] > thr {
+                        1
+                    } else {
+                        0
+                    };
+                }
+                let conv = ws.convex.as_mut().expect("convexifier in exact mode");
+                let mut res = conv.convexify(
+                    &ws.hvals,
+                    &ws.je,
+                    &ws.ji,
+                    &ws.active,
+                    &ws.bound_side,
+                    allow_rho,
+                );
                 if res.is_none() {
                     // non-finite Hessian: fall back to a scaled identity
                     ws.hvals.fill(0.0);
-                    res = conv.convexify(&ws.hvals, &ws.je, &ws.ji, &ws.active, false);
+                    res = conv.convexify(
+                        &ws.hvals,
+                        &ws.je,
+                        &ws.ji,
+                        &ws.active,
+                        &ws.bound_side,
+                        false,
+                    );
                 }
                 let (r_aug, delta) = res.unwrap_or((0.0, 1.0));
                 rho_aug = r_aug;
@@ -869,10 +903,25 @@ impl SqpSolver {
                         &ws.qp.d,
                         &mut ws.jd_i,
                     );
+                    // an interior-point solution keeps active constraints within
+                    // about its tolerance of the boundary
+                    let slack = (100.0 * qp_tol).max(1e-8);
                     let mut changed = false;
                     for i in 0..m_ineq {
-                        if ws.active[i] && ws.ci[i] + ws.jd_i[i] < -1e-8 {
+                        if ws.active[i] && ws.ci[i] + ws.jd_i[i] < -slack {
                             ws.active[i] = false;
+                            changed = true;
+                        }
+                    }
+                    for j in 0..n {
+                        let xd = ws.x[j] + ws.qp.d[j];
+                        let off = match ws.bound_side[j] {
+                            -1 => xd - ws.lb[j] > slack,
+                            1 => ws.ub[j] - xd > slack,
+                            _ => false,
+                        };
+                        if off {
+                            ws.bound_side[j] = 0;
                             changed = true;
                         }
                     }
@@ -880,7 +929,14 @@ impl SqpSolver {
                         aug_passes += 1;
                         let conv = ws.convex.as_mut().expect("convexifier in exact mode");
                         let (r_aug, delta) = conv
-                            .convexify(&ws.hvals, &ws.je, &ws.ji, &ws.active, allow_rho)
+                            .convexify(
+                                &ws.hvals,
+                                &ws.je,
+                                &ws.ji,
+                                &ws.active,
+                                &ws.bound_side,
+                                allow_rho,
+                            )
                             .unwrap_or((0.0, 1.0));
                         rho_aug = r_aug;
                         shift = delta;
@@ -1191,7 +1247,7 @@ impl SqpSolver {
 
             let kkt_new = ws.kkt(smax);
             self.log(format_args!(
-                "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e} {:>9} {:+.4e} {nu:.2e}  {:>3} {:>5} {:>3}",
+                "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e} {:>9} {:+.4e} {nu:.2e}  {:>3} {:>5} {:>3}  {rho_aug:.2e} {shift:.2e} {:>4}",
                 f / ws.sf,
                 kkt_new.feasibility,
                 kkt_new.stationarity,
@@ -1200,6 +1256,7 @@ impl SqpSolver {
                 qp_tag(elastic),
                 ws.qp.iterations,
                 ws.qp.working_set_len(),
+                ws.active.iter().filter(|&&a| a).count(),
             ));
             if kkt_new.stationarity <= st.tol
                 && kkt_new.feasibility <= st.tol_feasibility
@@ -1309,8 +1366,10 @@ fn quad_form(ws: &mut Workspace, mode: HessianMode, shift: f64) -> f64 {
     }
 }
 
-/// `g_aug = g + rho (J_Eᵀ c_E + J_Iᵀ (c_I on active rows))`, with the SOC
-/// constants when `soc` is set (the QP's augmented-Lagrangian term).
+/// `g_aug = g + rho (J_Eᵀ c_E + J_Iᵀ (c_I on active rows) + active bound terms)`,
+/// with the SOC constants when `soc` is set (the QP's augmented-Lagrangian term).
+/// An active lower bound is the constraint `lb_j - x_j - d_j <= 0`, an upper one
+/// `x_j + d_j - ub_j <= 0`.
 fn augmented_gradient(ws: &mut Workspace, rho: f64, soc: bool) {
     ws.g_aug.copy_from_slice(&ws.g);
     if rho == 0.0 {
@@ -1331,6 +1390,20 @@ fn augmented_gradient(ws: &mut Workspace, rho: f64, soc: bool) {
             ws.g_aug[pi.cols()[k]] += rho * ws.ji[k] * ci[r];
         }
     }
+    for j in 0..ws.g_aug.len() {
+        match ws.bound_side[j] {
+            -1 => ws.g_aug[j] += rho * (ws.x[j] - ws.lb[j]),
+            1 => ws.g_aug[j] += rho * (ws.x[j] - ws.ub[j]),
+            _ => {}
+        }
+    }
+}
+
+/// Multipliers above this count as active in the augmented term: interior-point
+/// multipliers of inactive constraints are of the order of the QP tolerance.
+fn active_threshold(ws: &Workspace) -> f64 {
+    let ymax = inf_norm(&ws.mu).max(inf_norm(&ws.zl)).max(inf_norm(&ws.zu));
+    1e-6 * ymax.max(1.0)
 }
 
 /// `true` if the QP solution violates its linearized constraints (working set)

@@ -1,0 +1,110 @@
+//! Trajectory NLP timings: the LGL baseline of robot Case 3 (Sec. 8.2) and of
+//! Breakwell (`l = 1/9`) at 25 nodes, solved by the SQP with each Hessian mode.
+//!
+//! For every run it prints the status, SQP iterations, QP solves, Clarabel
+//! iterations and the time breakdown (best of `REPEATS` solves from the same
+//! point, so that the numbers are those of a warm cache, not of a first call).
+//! The robot starts from the first geometric detour guess, as the tests do.
+//!
+//! Run: `cargo bench --bench trajectory` (optionally `-- robot` or `-- breakwell`
+//! to run one problem, `-- verbose` for the SQP iteration log, `-- once` for a
+//! single solve, `-- bfgs` or `-- exact` for one Hessian mode).
+
+use vmc::nlp::{HessianMode, SqpResult, SqpSettings, SqpSolver};
+use vmc::scenarios::{RobotCase, breakwell, robot};
+use vmc::transcribe::{Baseline, Guess, TranscribedNlp, Transcription, detour_guesses};
+
+const NODES: usize = 25;
+const REPEATS: usize = 5;
+
+fn run<N: TranscribedNlp>(
+    name: &str,
+    nlp: &mut N,
+    mode: HessianMode,
+    verbose: bool,
+    repeats: usize,
+) {
+    let x0 = nlp.initial_point().to_vec();
+    let d = nlp.dims();
+    let settings = SqpSettings {
+        hessian: mode,
+        verbose,
+        ..SqpSettings::default()
+    };
+    let mut best: Option<SqpResult> = None;
+    for rep in 0..repeats {
+        // A fresh solver each time: nothing carries over between repeats.
+        let mut solver = SqpSolver::new(SqpSettings {
+            verbose: verbose && rep == 0,
+            ..settings.clone()
+        });
+        let r = solver.solve(nlp, &x0);
+        if best
+            .as_ref()
+            .is_none_or(|b| r.timings.total < b.timings.total)
+        {
+            best = Some(r);
+        }
+    }
+    let r = best.expect("at least one repeat");
+    let t = &r.timings;
+    println!(
+        "{name:<10} {mode:<5?} n={} m_eq={} m_in={} | {:?} it={} qp={} qp_it={} f={:.8} | \
+         total {:.2} ms (eval {:.2}, qp {:.2}, other {:.2}) {:.2} ms/qp",
+        d.n,
+        d.m_eq,
+        d.m_ineq,
+        r.status,
+        r.iterations,
+        r.qp_solves,
+        r.qp_iterations,
+        r.f,
+        1e3 * t.total,
+        1e3 * t.evaluation,
+        1e3 * t.qp,
+        1e3 * t.other,
+        1e3 * t.qp / r.qp_solves.max(1) as f64,
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let verbose = args.iter().any(|a| a == "verbose");
+    let once = args.iter().any(|a| a == "once");
+    let repeats = if once { 1 } else { REPEATS };
+    let want = |p: &str| {
+        let named: Vec<&String> = args
+            .iter()
+            .filter(|a| {
+                !a.starts_with('-') && !["verbose", "once", "bfgs", "exact"].contains(&a.as_str())
+            })
+            .collect();
+        named.is_empty() || named.iter().any(|a| p.contains(a.as_str()))
+    };
+    let mut modes = vec![];
+    if !args.iter().any(|a| a == "exact") {
+        modes.push(HessianMode::Bfgs);
+    }
+    if !args.iter().any(|a| a == "bfgs") {
+        modes.push(HessianMode::Exact);
+    }
+    if want("robot3") {
+        let p = robot(RobotCase::Three).expect("robot case 3");
+        let guess = detour_guesses(&p, 4).remove(0);
+        for &mode in &modes {
+            let mut nlp = Baseline::new()
+                .transcribe(&p, NODES, &guess)
+                .expect("transcription");
+            run("robot3", &mut nlp, mode, verbose, repeats);
+        }
+    }
+    if want("breakwell") {
+        let p = breakwell(1.0 / 9.0).expect("breakwell");
+        for &mode in &modes {
+            let mut nlp = Baseline::new()
+                .transcribe(&p, NODES, &Guess::StraightLine)
+                .expect("transcription");
+            run("breakwell", &mut nlp, mode, verbose, repeats);
+        }
+    }
+}
