@@ -53,7 +53,7 @@ use thiserror::Error;
 use crate::collocation::{Barycentric, CollocationError};
 use crate::geometry::{PassSide, Shape};
 use crate::model::{Model, unwrap_angles};
-use crate::nlp::{NlpProblem, SqpResult, SqpSettings, SqpSolver, Status};
+use crate::nlp::{HessianMode, NlpProblem, SqpResult, SqpSettings, SqpSolver, Status};
 use crate::problem::Problem;
 use crate::solution::{Solution, SolutionError};
 
@@ -282,9 +282,10 @@ pub struct MultiStart {
 /// Solves from each guess in turn and keeps the converged solution of least cost.
 ///
 /// An attempt that ends without converging but clear of the obstacles at the
-/// nodes is restarted once from its last iterate (interpolated as a
-/// [`Guess::Solution`], with a fresh Hessian approximation): near a minimum the
-/// SQP's line search can stall on a stale BFGS matrix.
+/// nodes is restarted from its last iterate (as a [`Guess::Solution`], with a
+/// fresh solver), first with the other [`HessianMode`], then with the same one:
+/// near a minimum the SQP's line search can stall on a stale BFGS matrix, where
+/// exact-Hessian Newton steps finish the solve.
 ///
 /// # Errors
 ///
@@ -315,17 +316,36 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
     for (i, g) in guesses.iter().enumerate() {
         // A fresh solver per attempt: nothing of another local minimum's solve
         // (BFGS matrix, QP working set) carries over.
-        let fresh = || SqpSolver::new(options.sqp.clone());
         let samples = options.dense_samples;
-        let mut sol = solve_with(&mut fresh(), method, problem, nodes, g, samples)?;
+        let mut sol = solve_with(
+            &mut SqpSolver::new(options.sqp.clone()),
+            method,
+            problem,
+            nodes,
+            g,
+            samples,
+        )?;
         if !sol.is_success() && sol.check.max_node_penetration() <= 1e-6 && sol.tf.is_finite() {
+            // Restart a stalled attempt from its own iterate, first with the other
+            // Hessian mode (a BFGS run that stalls next to a minimum finishes in a
+            // few exact-Hessian Newton steps, and an exact run that crawls far from
+            // one does better with BFGS), then with the same mode.
             let restart = Guess::Solution(Box::new(sol.clone()));
-            let again = solve_with(&mut fresh(), method, problem, nodes, &restart, samples)?;
-            if again.is_success() {
-                let (it, wall) = (sol.stats.iterations, sol.stats.wall_time);
-                sol = again;
-                sol.stats.iterations += it;
-                sol.stats.wall_time += wall;
+            let mut other = options.sqp.clone();
+            other.hessian = match other.hessian {
+                HessianMode::Bfgs => HessianMode::Exact,
+                HessianMode::Exact => HessianMode::Bfgs,
+            };
+            for settings in [other, options.sqp.clone()] {
+                let mut solver = SqpSolver::new(settings);
+                let again = solve_with(&mut solver, method, problem, nodes, &restart, samples)?;
+                if again.is_success() {
+                    let (it, wall) = (sol.stats.iterations, sol.stats.wall_time);
+                    sol = again;
+                    sol.stats.iterations += it;
+                    sol.stats.wall_time += wall;
+                    break;
+                }
             }
         }
         let feasible = sol.is_success() && sol.check.max_node_penetration() <= 1e-6;
