@@ -102,7 +102,6 @@ def test_solves_run_in_threads():
 
 
 def test_plot_returns_a_figure_with_the_trajectory_and_histories():
-    pytest.importorskip("matplotlib")
     import matplotlib
 
     matplotlib.use("Agg")
