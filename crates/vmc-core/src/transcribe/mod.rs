@@ -340,10 +340,13 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
                 let mut solver = SqpSolver::new(settings);
                 let again = solve_with(&mut solver, method, problem, nodes, &restart, samples)?;
                 if again.is_success() {
-                    let (it, wall) = (sol.stats.iterations, sol.stats.wall_time);
+                    // The statistics cover both runs.
+                    let before = sol.stats.clone();
                     sol = again;
-                    sol.stats.iterations += it;
-                    sol.stats.wall_time += wall;
+                    sol.stats.iterations += before.iterations;
+                    sol.stats.qp_solves += before.qp_solves;
+                    sol.stats.qp_iterations += before.qp_iterations;
+                    sol.stats.wall_time += before.wall_time;
                     break;
                 }
             }
