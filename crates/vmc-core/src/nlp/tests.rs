@@ -646,7 +646,33 @@ fn linprog_known_solutions() {
             && (r.x[1] - 1.0).abs() < 1e-7
             && (r.objective + 11.0).abs() < 1e-7
     );
+    // (3, 1) is a degenerate vertex (x + y <= 4, x + 3y <= 6 and x <= 3 all
+    // active), so its duals are not unique: any y >= 0 with y1 + 3 y2 = 2 and
+    // y1 + y2 <= 3 (the rest taken by the bound) is optimal.
     assert!(r.y_in.iter().all(|&y| y >= 0.0));
+    assert!(
+        (r.y_in[0] + 3.0 * r.y_in[1] - 2.0).abs() < 1e-6 && r.y_in[0] + r.y_in[1] <= 3.0 + 1e-6
+    );
+    // Without x <= 3 the optimum (4, 0) is non-degenerate and the dual is unique:
+    // (3, 2) = y1 (1, 1) + y2 (1, 3) - z_y (0, 1) with y2 = 0 gives y = (3, 0).
+    let r = linprog(
+        &[-3.0, -2.0],
+        &none,
+        &[],
+        &a,
+        &[4.0, 6.0],
+        &[0.0, 0.0],
+        &[f64::INFINITY; 2],
+    );
+    assert_eq!(r.status, LinprogStatus::Optimal);
+    assert!(
+        (r.x[0] - 4.0).abs() < 1e-7 && r.x[1].abs() < 1e-7 && (r.objective + 12.0).abs() < 1e-7
+    );
+    assert!(
+        (r.y_in[0] - 3.0).abs() < 1e-6 && r.y_in[1].abs() < 1e-6,
+        "{:?}",
+        r.y_in
+    );
     // equality: min x + y s.t. x - y = 1, x, y >= 0 -> (1, 0)
     let e = DMatrix::from_row_slice(1, 2, &[1.0, -1.0]);
     let r = linprog(
