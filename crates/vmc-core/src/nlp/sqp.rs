@@ -113,19 +113,23 @@ struct Stats {
 }
 
 impl Stats {
-    fn f(&mut self, p: &mut dyn NlpProblem, x: &[f64]) -> Result<f64, String> {
+    /// Runs one user callback, adding its time to `t_eval` and one to its counter.
+    fn timed<R>(
+        &mut self,
+        counter: fn(&mut EvalCounts) -> &mut usize,
+        call: impl FnOnce() -> Result<R, EvalError>,
+    ) -> Result<R, String> {
         let t = Instant::now();
-        let r = p.objective(x);
+        let r = call();
         self.t_eval += t.elapsed().as_secs_f64();
-        self.evals.objective += 1;
+        *counter(&mut self.evals) += 1;
         r.map_err(abort_msg)
     }
+    fn f(&mut self, p: &mut dyn NlpProblem, x: &[f64]) -> Result<f64, String> {
+        self.timed(|e| &mut e.objective, || p.objective(x))
+    }
     fn g(&mut self, p: &mut dyn NlpProblem, x: &[f64], g: &mut [f64]) -> Result<(), String> {
-        let t = Instant::now();
-        let r = p.gradient(x, g);
-        self.t_eval += t.elapsed().as_secs_f64();
-        self.evals.gradient += 1;
-        r.map_err(abort_msg)
+        self.timed(|e| &mut e.gradient, || p.gradient(x, g))
     }
     fn c(
         &mut self,
@@ -134,11 +138,7 @@ impl Stats {
         ce: &mut [f64],
         ci: &mut [f64],
     ) -> Result<(), String> {
-        let t = Instant::now();
-        let r = p.constraints(x, ce, ci);
-        self.t_eval += t.elapsed().as_secs_f64();
-        self.evals.constraints += 1;
-        r.map_err(abort_msg)
+        self.timed(|e| &mut e.constraints, || p.constraints(x, ce, ci))
     }
     fn j(
         &mut self,
@@ -147,11 +147,7 @@ impl Stats {
         je: &mut [f64],
         ji: &mut [f64],
     ) -> Result<(), String> {
-        let t = Instant::now();
-        let r = p.jacobian_values(x, je, ji);
-        self.t_eval += t.elapsed().as_secs_f64();
-        self.evals.jacobian += 1;
-        r.map_err(abort_msg)
+        self.timed(|e| &mut e.jacobian, || p.jacobian_values(x, je, ji))
     }
 }
 
