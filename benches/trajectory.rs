@@ -12,7 +12,9 @@
 
 use vmc::nlp::{HessianMode, SqpResult, SqpSettings, SqpSolver};
 use vmc::scenarios::{RobotCase, breakwell, robot};
-use vmc::transcribe::{Baseline, Guess, TranscribedNlp, Transcription, detour_guesses};
+use vmc::transcribe::{
+    Baseline, Guess, ReferencePoint, TranscribedNlp, Transcription, Vmc, detour_guesses,
+};
 
 const NODES: usize = 25;
 const REPEATS: usize = 5;
@@ -96,6 +98,18 @@ fn main() {
                 .transcribe(&p, NODES, &guess)
                 .expect("transcription");
             run("robot3", &mut nlp, mode, verbose, repeats);
+        }
+    }
+    if want("vmc3") {
+        let p = robot(RobotCase::Three).expect("robot case 3");
+        let guess = detour_guesses(&p, 4).remove(0);
+        let vmc = Vmc {
+            reference: ReferencePoint::Fixed(RobotCase::Three.vmc_reference_point().to_vec()),
+            ..Vmc::default()
+        };
+        for &mode in &modes {
+            let mut nlp = vmc.transcribe(&p, NODES, &guess).expect("transcription");
+            run("vmc3", &mut nlp, mode, verbose, repeats);
         }
     }
     if want("breakwell") {

@@ -410,12 +410,18 @@ impl QpWorkspace {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 return QpStatus::Infeasible;
             }
-            // Accept a nearly converged iterate; the SQP checks descent itself.
+            // Accept a nearly converged iterate (the SQP checks descent itself),
+            // but only with a small duality gap: an iterate that stalled far
+            // from the optimum can have small residuals and a poor objective.
             SolverStatus::MaxIterations
             | SolverStatus::MaxTime
             | SolverStatus::InsufficientProgress
             | SolverStatus::NumericalError
-                if sol.r_prim.is_finite() && sol.r_prim < 1e-5 && sol.r_dual < 1e-4 =>
+                if sol.r_prim.is_finite()
+                    && sol.r_prim < 1e-5
+                    && sol.r_dual < 1e-4
+                    && (sol.obj_val - sol.obj_val_dual).abs()
+                        <= 1e-6 * (1.0 + sol.obj_val.abs().min(sol.obj_val_dual.abs())) =>
             {
                 QpStatus::Solved
             }

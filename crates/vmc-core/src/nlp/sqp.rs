@@ -752,8 +752,9 @@ impl SqpSolver {
                     ws.row_norm1[ws.pat_ineq.rows()[k]] += ws.ji[k].abs();
                 }
                 let reach = st.working_set_factor * d_prev;
+                let thr = active_threshold(ws);
                 for i in 0..m_ineq {
-                    let keep = ws.mu[i] > 0.0
+                    let keep = ws.mu[i] > thr
                         || !reach.is_finite()
                         || ws.ci[i] + reach * ws.row_norm1[i] + 1e-6 >= 0.0;
                     if keep {
@@ -901,10 +902,14 @@ impl SqpSolver {
                     );
                     // an interior-point solution keeps active constraints within
                     // about its tolerance of the boundary
+                    // about its tolerance of the boundary; a member whose multiplier
+                    // in the un-augmented QP (see `unaugment_multipliers`) is
+                    // negative wants to leave the active set
                     let slack = (100.0 * qp_tol).max(1e-8);
                     let mut changed = false;
                     for i in 0..m_ineq {
-                        if ws.active[i] && ws.ci[i] + ws.jd_i[i] < -slack {
+                        let r = ws.ci[i] + ws.jd_i[i];
+                        if ws.active[i] && (r < -slack || ws.qp.mu[i] + rho_aug * r < 0.0) {
                             ws.active[i] = false;
                             changed = true;
                         }
@@ -912,8 +917,14 @@ impl SqpSolver {
                     for j in 0..n {
                         let xd = ws.x[j] + ws.qp.d[j];
                         let off = match ws.bound_side[j] {
-                            -1 => xd - ws.lb[j] > slack,
-                            1 => ws.ub[j] - xd > slack,
+                            -1 => {
+                                xd - ws.lb[j] > slack
+                                    || ws.qp.z_lower[j] - rho_aug * (xd - ws.lb[j]) < 0.0
+                            }
+                            1 => {
+                                ws.ub[j] - xd > slack
+                                    || ws.qp.z_upper[j] + rho_aug * (xd - ws.ub[j]) < 0.0
+                            }
                             _ => false,
                         };
                         if off {
@@ -949,6 +960,9 @@ impl SqpSolver {
             ws.mu.copy_from_slice(&ws.qp.mu);
             ws.zl.copy_from_slice(&ws.qp.z_lower);
             ws.zu.copy_from_slice(&ws.qp.z_upper);
+            if rho_aug > 0.0 && elastic.is_none() {
+                unaugment_multipliers(ws, rho_aug);
+            }
             let dnorm = inf_norm(&ws.d);
 
             // ---- convergence test at x with the QP multipliers
@@ -1006,6 +1020,7 @@ impl SqpSolver {
                 theta_lin += (ws.ci[i] + ws.jd_i[i]).max(0.0);
             }
             let gd: f64 = ws.g.iter().zip(&ws.d).map(|(a, b)| a * b).sum();
+            let theta_floor = violation_noise(ws);
             let dbd = quad_form(ws, st.hessian, shift);
             let ymax = inf_norm(&ws.lam).max(inf_norm(&ws.mu));
             if rho_aug > 0.0 && gd + nu.max(1.1 * ymax) * (theta_lin - theta) >= 0.0 {
@@ -1075,6 +1090,13 @@ impl SqpSolver {
             // ---- line search on phi = f + nu * theta
             let phi = f + nu * theta;
             let dphi = gd + nu * (theta_lin - theta);
+            if dphi >= 0.0 && qp_tol > st.qp_tol_tight && elastic.is_none() {
+                // An exact QP step is a descent direction of the merit function;
+                // an inexact one need not be (the interior-point iterate stays
+                // about its tolerance off the active bounds): solve it exactly.
+                qp_tol = (1e-2 * qp_tol).max(st.qp_tol_tight);
+                continue;
+            }
             let dphi = if dphi < 0.0 {
                 dphi
             } else {
@@ -1113,7 +1135,20 @@ impl SqpSolver {
                     && !use_soc
                     && -dphi <= 1e3 * f64::EPSILON * phi.abs().max(1.0)
                     && thetat <= theta.max(st.tol_feasibility);
-                if finite && (tiny || phit <= phi + st.armijo * alpha * dphi) {
+                // The Armijo comparison allows for the rounding error of phi
+                // (IPOPT's `Compare_le`): near the solution the predicted
+                // decrease of a full step is a few ulps of phi.
+                let rounding = 10.0 * f64::EPSILON * phi.abs();
+                // Both points feasible to the rounding error of the constraint
+                // values: the violation term is noise (amplified by nu), so the
+                // objective alone decides.
+                let noise_only = theta <= theta_floor && thetat <= theta_floor && gd < 0.0;
+                let armijo_ok = if noise_only {
+                    fv <= f + st.armijo * alpha * gd + 10.0 * f64::EPSILON * f.abs()
+                } else {
+                    phit <= phi + st.armijo * alpha * dphi + rounding
+                };
+                if finite && (tiny || armijo_ok) {
                     // derivatives at the trial point; non-finite ones count as a failed trial
                     tryeval!(stats.g(problem, &ws.xt, &mut ws.gt));
                     tryeval!(stats.j(problem, &ws.xt, &mut ws.jet, &mut ws.jit));
@@ -1390,6 +1425,64 @@ fn augmented_gradient(ws: &mut Workspace, rho: f64, soc: bool) {
         match ws.bound_side[j] {
             -1 => ws.g_aug[j] += rho * (ws.x[j] - ws.lb[j]),
             1 => ws.g_aug[j] += rho * (ws.x[j] - ws.ub[j]),
+            _ => {}
+        }
+    }
+}
+
+/// The ℓ1 violation that rounding alone can produce at `x`: the constraint
+/// values are sums of terms of size about `|J_ik x_k|` (for the linear part),
+/// each carrying a relative error of a few ulps.
+fn violation_noise(ws: &Workspace) -> f64 {
+    let mut s = 0.0;
+    for (k, &v) in ws.je.iter().enumerate() {
+        s += (v * ws.x[ws.pat_eq.cols()[k]]).abs();
+    }
+    for (k, &v) in ws.ji.iter().enumerate() {
+        s += (v * ws.x[ws.pat_ineq.cols()[k]]).abs();
+    }
+    s += ws.ce.iter().map(|v| v.abs()).sum::<f64>();
+    s += ws.ci.iter().map(|v| v.abs()).sum::<f64>();
+    10.0 * f64::EPSILON * s
+}
+
+/// Turns the QP's multipliers into those of the QP without the augmented term.
+///
+/// With `½ rho ||c_A + J_A d||²` in the objective, stationarity of the QP reads
+/// `H d + g + J_Aᵀ (z_A + rho (c_A + J_A d)) + ... = 0`, so the Lagrange
+/// multipliers of the original problem are `z + rho (c + J d)` on the augmented
+/// rows (and `z_L - rho (x + d - lb)`, `z_U + rho (x + d - ub)` on bounds).
+/// They equal `z` where the augmented constraints are active at the step; where
+/// one is not, the raw `z` would leave a stationarity error of `rho |c + J d|`
+/// that no step removes.
+fn unaugment_multipliers(ws: &mut Workspace, rho: f64) {
+    jac_mul(
+        ws.pat_eq.rows(),
+        ws.pat_eq.cols(),
+        &ws.je,
+        &ws.d,
+        &mut ws.jd_e,
+    );
+    jac_mul(
+        ws.pat_ineq.rows(),
+        ws.pat_ineq.cols(),
+        &ws.ji,
+        &ws.d,
+        &mut ws.jd_i,
+    );
+    for i in 0..ws.lam.len() {
+        ws.lam[i] += rho * (ws.ce[i] + ws.jd_e[i]);
+    }
+    for i in 0..ws.mu.len() {
+        if ws.active[i] {
+            ws.mu[i] = (ws.mu[i] + rho * (ws.ci[i] + ws.jd_i[i])).max(0.0);
+        }
+    }
+    for j in 0..ws.x.len() {
+        let xd = ws.x[j] + ws.d[j];
+        match ws.bound_side[j] {
+            -1 => ws.zl[j] = (ws.zl[j] - rho * (xd - ws.lb[j])).max(0.0),
+            1 => ws.zu[j] = (ws.zu[j] + rho * (xd - ws.ub[j])).max(0.0),
             _ => {}
         }
     }
