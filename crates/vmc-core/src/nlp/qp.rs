@@ -25,6 +25,9 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
+/// Clarabel tolerances at or below which the KKT solves are refined.
+const REFINE_AT_OR_BELOW: f64 = 1e-8;
+
 /// The Hessian block handed to the QP.
 pub(crate) enum HessianRef<'a> {
     /// Dense column-major `n x n` (only the upper triangle is read).
@@ -184,6 +187,11 @@ impl QpWorkspace {
             tol_infeas_abs: tol.min(1e-8),
             tol_infeas_rel: tol.min(1e-8),
             tol_ktratio: (tol * 100.0).min(1e-6),
+            // Iterative refinement of the KKT solves buys accuracy below the
+            // static regularization's level (1e-8); loose QPs far from the
+            // solution do not need it, and it costs about a fifth of the
+            // solve (instruction counts on the robot problems).
+            iterative_refinement_enable: tol <= REFINE_AT_OR_BELOW,
             ..DefaultSettings::default()
         }
     }
