@@ -166,8 +166,11 @@ pub(crate) struct Convexifier {
     pub row_idx: Vec<usize>,
     map: Vec<usize>,  // Hessian triplet k -> slot
     diag: Vec<usize>, // var -> diagonal slot
-    /// (is_ineq, row, triplet a, triplet b, slot, factor) of `Σ_r J_ra J_rb`
-    pairs: Vec<(bool, usize, usize, usize, usize, f64)>,
+    /// (triplet a, triplet b, slot, factor) of `Σ_r J_ra J_rb`: the equality
+    /// rows' pairs first, then each inequality row's in row order
+    pairs: Vec<(usize, usize, usize, f64)>,
+    /// `pairs[ineq_start[r]..ineq_start[r + 1]]` belong to inequality row `r`
+    ineq_start: Vec<usize>,
     pub vals: Vec<f64>,
     symbolic: Option<SymbolicLlt<usize>>,
     pub last_shift: f64,
@@ -202,19 +205,25 @@ impl Convexifier {
             e.push((j, j, 1, j));
         }
         let mut pairs = Vec::new();
+        let mut ineq_start = Vec::with_capacity(ji.2 + 1);
         for (is_ineq, (rows, cols, m)) in [(false, je), (true, ji)] {
-            for (r, ks) in rows_of(rows, m).iter().enumerate() {
+            // rows_of lists each row's triplets, so pairs come out in row order
+            for ks in &rows_of(rows, m) {
+                if is_ineq {
+                    ineq_start.push(pairs.len());
+                }
                 for (ia, &a) in ks.iter().enumerate() {
                     for &b in &ks[ia..] {
                         let (ca, cb) = (cols[a], cols[b]);
                         let (lo, hi) = (ca.min(cb), ca.max(cb));
                         let factor = if a != b && ca == cb { 2.0 } else { 1.0 };
                         e.push((hi, lo, 2, pairs.len()));
-                        pairs.push((is_ineq, r, a, b, 0usize, factor));
+                        pairs.push((a, b, 0usize, factor));
                     }
                 }
             }
         }
+        ineq_start.push(pairs.len());
         e.sort_unstable_by_key(|&(c, r, _, _)| (c, r));
         let mut col_ptr = vec![0usize; n + 1];
         let mut row_idx = Vec::with_capacity(e.len());
@@ -231,7 +240,7 @@ impl Convexifier {
             match tag {
                 0 => map[k] = slot,
                 1 => diag[k] = slot,
-                _ => pairs[k].4 = slot,
+                _ => pairs[k].2 = slot,
             }
         }
         for c in 0..n {
@@ -247,6 +256,7 @@ impl Convexifier {
             map,
             diag,
             pairs,
+            ineq_start,
             vals: vec![0.0; nnz],
             symbolic,
             last_shift: 0.0,
@@ -276,16 +286,14 @@ impl Convexifier {
             self.vals[slot] += shift;
         }
         if rho > 0.0 {
-            for &(is_ineq, r, a, b, slot, factor) in &self.pairs {
-                let v = if is_ineq {
-                    if !active[r] {
-                        continue;
-                    }
-                    ji[a] * ji[b]
-                } else {
-                    je[a] * je[b]
-                };
-                self.vals[slot] += rho * factor * v;
+            for &(a, b, slot, factor) in &self.pairs[..self.ineq_start[0]] {
+                self.vals[slot] += rho * factor * je[a] * je[b];
+            }
+            for (r, _) in active.iter().enumerate().filter(|(_, a)| **a) {
+                let range = self.ineq_start[r]..self.ineq_start[r + 1];
+                for &(a, b, slot, factor) in &self.pairs[range] {
+                    self.vals[slot] += rho * factor * ji[a] * ji[b];
+                }
             }
             for (j, &side) in bounds.iter().enumerate() {
                 if side != 0 {
