@@ -51,7 +51,10 @@
 //!    `D = ∇fᵀd - nu (theta(x) - theta_lin(d))`, and one *second-order
 //!    correction* step (N&W eq. 18.44: the QP re-solved with constants
 //!    `c(x + d) - J d`) when the full step is rejected, which avoids the Maratos
-//!    effect. A merit function rather than a filter was chosen because it is
+//!    effect. The correction is skipped after a short step (`alpha < 1/2`): far
+//!    from the solution it almost never rescues the full step and costs a QP
+//!    (on robot Case 3's baseline with the exact Hessian it had been tried in
+//!    each of 60 consecutive damped iterations and accepted in none). A merit function rather than a filter was chosen because it is
 //!    simple, has one parameter with a clear meaning, combines naturally with the
 //!    elastic mode (which minimizes the same ℓ1 penalty model) and is the
 //!    classical choice with a robust convergence theory for SQP.

@@ -661,6 +661,7 @@ impl SqpSolver {
         let mut acceptable_count = 0usize;
         let mut bfgs_fresh_retry = false;
         let mut last_alpha;
+        let mut prev_alpha = 1.0f64;
 
         self.log(format_args!(
             "iter    objective    inf_pr   inf_du    ||d||     alpha     merit       nu   qp  qp_it  ws   rho_aug    delta  n_act"
@@ -1108,6 +1109,9 @@ impl SqpSolver {
             let mut phit = phi;
             let mut tried_soc = false;
             let mut use_soc = false;
+            // The correction targets the Maratos effect of the local phase; after a
+            // short step the full step is far outside the region where it helps.
+            let soc_useful = prev_alpha >= 0.5 || prev_alpha < 0.0;
             while alpha >= st.min_step {
                 let dir: &[f64] = if use_soc { &ws.d_soc } else { &ws.d };
                 for j in 0..n {
@@ -1167,6 +1171,7 @@ impl SqpSolver {
                 if alpha == 1.0
                     && finite
                     && !tried_soc
+                    && soc_useful
                     && st.second_order_correction
                     && elastic.is_none()
                     && (m_eq + m_ineq) > 0
@@ -1243,6 +1248,7 @@ impl SqpSolver {
             bfgs_fresh_retry = false;
             allow_rho = true;
             last_alpha = if use_soc { -1.0 } else { alpha };
+            prev_alpha = last_alpha;
 
             // ---- accept: scale the new derivatives
             for v in ws.gt.iter_mut() {
