@@ -157,7 +157,8 @@ def minimize(
     ``None`` for central differences. ``options`` keys: ``maxiter``,
     ``max_time`` (seconds), ``tol``, ``tol_feasibility``,
     ``tol_complementarity``, ``acceptable_tol``, ``acceptable_iter``,
-    ``disp`` (print the iteration log), ``hessian`` (``'bfgs'``),
+    ``disp`` (print the iteration log), ``hessian`` (``'auto'``, the default,
+    or ``'bfgs'``: callbacks give no Hessian, so both mean damped BFGS),
     ``second_order_correction``, ``working_set``, ``qp_reuse``.
 
     A solve that does not converge is not an exception: check ``result.success``

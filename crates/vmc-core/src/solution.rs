@@ -20,7 +20,7 @@ use crate::collocation::{Barycentric, CollocationError};
 pub use crate::geometry::MIN_DENSE_SAMPLES;
 use crate::geometry::{GeometryError, PassSide, PathCheck};
 use crate::model::{Bound, Model};
-use crate::nlp::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
+use crate::nlp::{EvalCounts, HessianMode, KktResiduals, SqpResult, Status, Timings};
 use crate::problem::Problem;
 
 /// Dimensions of the NLP a transcription built (Tables 3.1 / 5.1), counted from
@@ -90,6 +90,9 @@ pub struct SolveStats {
     pub kkt: KktResiduals,
     /// Wall time of the whole solve including transcription and checks (seconds).
     pub wall_time: f64,
+    /// The Hessian mode the SQP used.
+    #[serde(default)]
+    pub hessian: HessianMode,
 }
 
 impl SolveStats {
@@ -103,6 +106,7 @@ impl SolveStats {
             timings: r.timings,
             kkt: r.kkt,
             wall_time: r.timings.total,
+            hessian: r.hessian,
         }
     }
 }

@@ -104,11 +104,12 @@ fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
             "hessian" => {
                 let mode: String = value.extract()?;
                 s.hessian = match mode.to_ascii_lowercase().as_str() {
+                    "auto" => HessianMode::Auto,
                     "bfgs" => HessianMode::Bfgs,
                     "exact" => HessianMode::Exact,
                     other => {
                         return Err(InvalidInputError::new_err(format!(
-                            "options['hessian'] = {other:?}: expected 'bfgs' or 'exact'"
+                            "options['hessian'] = {other:?}: expected 'auto', 'bfgs' or 'exact'"
                         )));
                     }
                 }

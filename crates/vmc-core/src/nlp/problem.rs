@@ -223,6 +223,13 @@ pub trait NlpProblem {
         None
     }
 
+    /// Whether [`HessianMode::Auto`](super::HessianMode::Auto) should use the
+    /// exact Hessian: problems whose Newton steps are cheap and reliable say
+    /// so. Default `false` (damped BFGS).
+    fn prefers_exact_hessian(&self) -> bool {
+        false
+    }
+
     /// Values of the lower triangle of
     /// `obj_factor * ∇²f + Σ lambda_eq_i ∇²c_E,i + Σ lambda_ineq_i ∇²c_I,i`
     /// in the order of [`NlpProblem::hessian_pattern`].

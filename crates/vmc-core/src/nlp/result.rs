@@ -1,5 +1,6 @@
 //! Statuses and results of a solve.
 
+use super::settings::HessianMode;
 use serde::{Deserialize, Serialize};
 
 /// How a solve ended. Every status comes with the best iterate in [`SqpResult`].
@@ -123,4 +124,8 @@ pub struct SqpResult {
     pub evals: EvalCounts,
     /// Wall-time breakdown.
     pub timings: Timings,
+    /// The Hessian mode used ([`HessianMode::Auto`] resolved; `Auto` only for
+    /// a problem rejected before solving).
+    #[serde(default)]
+    pub hessian: HessianMode,
 }

@@ -5,9 +5,12 @@ use serde::{Deserialize, Serialize};
 /// How the QP Hessian `B ≈ ∇²L` is obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 pub enum HessianMode {
+    /// [`HessianMode::Exact`] if the problem provides a Hessian and prefers it
+    /// ([`super::NlpProblem::prefers_exact_hessian`]), else [`HessianMode::Bfgs`].
+    #[default]
+    Auto,
     /// Dense damped BFGS (Powell 1978), started from a scaled identity; always
     /// positive definite. Good for `n` up to a few hundred.
-    #[default]
     Bfgs,
     /// The problem's exact Lagrangian Hessian ([`super::NlpProblem::hessian_values`]),
     /// kept in its sparsity pattern and made positive definite by an
@@ -61,7 +64,7 @@ pub struct SqpSettings {
     /// Consecutive iterations meeting `acceptable_tol` without meeting `tol`
     /// after which the solver stops with `SolvedAcceptable`. Default `15`.
     pub acceptable_iter: usize,
-    /// Hessian approximation. Default [`HessianMode::Bfgs`].
+    /// Hessian approximation. Default [`HessianMode::Auto`].
     pub hessian: HessianMode,
     /// Largest allowed entry of a scaled gradient at `x0` (IPOPT's
     /// `nlp_scaling_max_gradient`). Default `100.0`.
@@ -119,7 +122,7 @@ impl Default for SqpSettings {
             tol_complementarity: 1e-8,
             acceptable_tol: 1e-5,
             acceptable_iter: 15,
-            hessian: HessianMode::Bfgs,
+            hessian: HessianMode::Auto,
             scaling_max_gradient: 100.0,
             scaling_min_factor: 1e-8,
             armijo: 1e-4,

@@ -482,8 +482,14 @@ impl SqpSolver {
         if let Err(e) = pi.validate(m_ineq, n, false, "jacobian_pattern (inequalities)") {
             return invalid(e);
         }
-        let mode = self.settings.hessian;
         let ph = problem.hessian_pattern();
+        let mode = match self.settings.hessian {
+            HessianMode::Auto if ph.is_some() && problem.prefers_exact_hessian() => {
+                HessianMode::Exact
+            }
+            HessianMode::Auto => HessianMode::Bfgs,
+            m => m,
+        };
         if mode == HessianMode::Exact {
             match &ph {
                 None => {
@@ -507,7 +513,7 @@ impl SqpSolver {
             self.ws = Some(Workspace::new(dims, pe, pi, ph, mode));
         }
         let mut ws = self.ws.take().expect("workspace");
-        let r = self.iterate(problem, &mut ws, x0, warm, t0, reuse);
+        let r = self.iterate(problem, &mut ws, x0, warm, t0, reuse, mode);
         self.ws = Some(ws);
         r
     }
@@ -521,8 +527,11 @@ impl SqpSolver {
         warm: Option<(&[f64], &[f64])>,
         t0: Instant,
         reused_ws: bool,
+        mode: HessianMode,
     ) -> SqpResult {
-        let st = self.settings.clone();
+        // the settings with the Hessian mode resolved (never `Auto` below)
+        let mut st = self.settings.clone();
+        st.hessian = mode;
         let Dims { n, m_eq, m_ineq } = ws.dims;
         let mut stats = Stats::default();
         ws.sf = 1.0;
@@ -1356,6 +1365,7 @@ impl SqpSolver {
                 qp: stats.t_qp,
                 other: (total - stats.t_eval - stats.t_qp).max(0.0),
             },
+            hessian: ws.mode,
         }
     }
 }
@@ -1383,7 +1393,8 @@ fn qp_tag(elastic: Option<f64>) -> &'static str {
 /// `dᵀ B d` of the QP Hessian.
 fn quad_form(ws: &mut Workspace, mode: HessianMode, shift: f64) -> f64 {
     match mode {
-        HessianMode::Bfgs => {
+        // `Auto` is resolved before the iterations start
+        HessianMode::Bfgs | HessianMode::Auto => {
             let mut bd = std::mem::take(&mut ws.gl_old);
             ws.bfgs.mul(&ws.d, &mut bd);
             let v = bd.iter().zip(&ws.d).map(|(a, b)| a * b).sum();

@@ -736,3 +736,77 @@ fn nnls_known_solutions() {
     assert!(r.solved && r.residual_norm < 1e-7);
     assert!(!nnls(&a, &[1.0]).solved);
 }
+
+/// Rosenbrock's function with its exact Hessian and a declared preference.
+struct Rosenbrock {
+    prefers_exact: bool,
+    with_hessian: bool,
+}
+
+impl NlpProblem for Rosenbrock {
+    fn dims(&self) -> Dims {
+        Dims {
+            n: 2,
+            m_eq: 0,
+            m_ineq: 0,
+        }
+    }
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        Ok(100.0 * (x[1] - x[0] * x[0]).powi(2) + (1.0 - x[0]).powi(2))
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        g[0] = -400.0 * x[0] * (x[1] - x[0] * x[0]) - 2.0 * (1.0 - x[0]);
+        g[1] = 200.0 * (x[1] - x[0] * x[0]);
+        Ok(())
+    }
+    fn constraints(&mut self, _: &[f64], _: &mut [f64], _: &mut [f64]) -> Result<(), EvalError> {
+        Ok(())
+    }
+    fn jacobian_values(
+        &mut self,
+        _: &[f64],
+        _: &mut [f64],
+        _: &mut [f64],
+    ) -> Result<(), EvalError> {
+        Ok(())
+    }
+    fn hessian_pattern(&self) -> Option<Pattern> {
+        self.with_hessian.then(|| Pattern::dense_lower(2))
+    }
+    fn prefers_exact_hessian(&self) -> bool {
+        self.prefers_exact
+    }
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        obj_factor: f64,
+        _: &[f64],
+        _: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        // lower triangle, row-major: (0,0), (1,0), (1,1)
+        out[0] = obj_factor * (1200.0 * x[0] * x[0] - 400.0 * x[1] + 2.0);
+        out[1] = obj_factor * (-400.0 * x[0]);
+        out[2] = obj_factor * 200.0;
+        Ok(())
+    }
+}
+
+#[test]
+fn auto_hessian_follows_the_problems_preference() {
+    for (prefers_exact, with_hessian, want) in [
+        (true, true, HessianMode::Exact),
+        (false, true, HessianMode::Bfgs),
+        (true, false, HessianMode::Bfgs),
+    ] {
+        let mut p = Rosenbrock {
+            prefers_exact,
+            with_hessian,
+        };
+        let r = SqpSolver::new(SqpSettings::default()).solve(&mut p, &[-1.2, 1.0]);
+        assert_eq!(r.status, Status::Solved, "{prefers_exact} {with_hessian}");
+        assert_eq!(r.hessian, want, "{prefers_exact} {with_hessian}");
+        // the minimizer of Rosenbrock's function is (1, 1)
+        assert!((r.x[0] - 1.0).abs() < 1e-6 && (r.x[1] - 1.0).abs() < 1e-6);
+    }
+}

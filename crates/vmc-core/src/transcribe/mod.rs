@@ -181,11 +181,12 @@ pub trait TranscribedNlp: NlpProblem {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SolveOptions {
-    /// SQP settings. Default: [`SqpSettings::default`] (damped BFGS). The
-    /// transcriptions also provide exact Lagrangian Hessians
-    /// ([`crate::nlp::HessianMode::Exact`]), but on the robot problems the exact mode
-    /// converges much more slowly (it hits `max_iter` where BFGS solves in 15–60
-    /// iterations), so BFGS is the default.
+    /// SQP settings. Default: [`SqpSettings::default`], whose
+    /// [`crate::nlp::HessianMode::Auto`] lets each transcription choose: the
+    /// baseline uses damped BFGS (its exact-Hessian steps are heavily damped
+    /// far from the solution on the robot problems: 73 iterations against
+    /// BFGS's 43 on Case 3 at 25 nodes), VMC the exact Hessian (11 iterations
+    /// against 38). [`crate::solution::SolveStats::hessian`] reports the choice.
     pub sqp: SqpSettings,
     /// Samples of the dense trajectory check. Default 1000.
     pub dense_samples: usize,
@@ -332,11 +333,12 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
             // one does better with BFGS), then with the same mode.
             let restart = Guess::Solution(Box::new(sol.clone()));
             let mut other = options.sqp.clone();
-            other.hessian = match other.hessian {
-                HessianMode::Bfgs => HessianMode::Exact,
-                HessianMode::Exact => HessianMode::Bfgs,
+            let mut same = options.sqp.clone();
+            (other.hessian, same.hessian) = match sol.stats.hessian {
+                HessianMode::Exact => (HessianMode::Bfgs, HessianMode::Exact),
+                _ => (HessianMode::Exact, HessianMode::Bfgs),
             };
-            for settings in [other, options.sqp.clone()] {
+            for settings in [other, same] {
                 let mut solver = SqpSolver::new(settings);
                 let again = solve_with(&mut solver, method, problem, nodes, &restart, samples)?;
                 if again.is_success() {

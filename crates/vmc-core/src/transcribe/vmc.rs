@@ -48,8 +48,9 @@
 //! # Example
 //!
 //! With a fixed `t_f` and reference point `(r, ṙ, r̈)` are affine in the free
-//! PCPs and the Lagrangian Hessian below is exact, so Breakwell is solved with
-//! [`HessianMode::Exact`](crate::nlp::HessianMode::Exact):
+//! PCPs and the Lagrangian Hessian below is exact. VMC's NLP prefers the exact
+//! Hessian, so the default [`HessianMode::Auto`](crate::nlp::HessianMode::Auto)
+//! uses it:
 //!
 //! ```
 //! use vmc_core::nlp::HessianMode;
@@ -57,11 +58,11 @@
 //! use vmc_core::transcribe::{Guess, SolveOptions, Vmc, solve};
 //!
 //! let problem = breakwell(1.0 / 9.0)?;
-//! let mut options = SolveOptions::default();
-//! options.sqp.hessian = HessianMode::Exact;
+//! let options = SolveOptions::default();
 //! let sol = solve(&Vmc::default(), &problem, 25, &Guess::StraightLine, &options)?;
 //! assert!(sol.is_success());
 //! assert!((sol.cost - 4.0).abs() < 4e-3);
+//! assert_eq!(sol.stats.hessian, HessianMode::Exact);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -1352,6 +1353,12 @@ impl<M: Model> NlpProblem for VmcNlp<M> {
 
     fn hessian_pattern(&self) -> Option<Pattern> {
         Some(Pattern::dense_lower(self.nz))
+    }
+
+    /// A small dense NLP whose Newton steps converge in far fewer iterations
+    /// than BFGS (robot Case 3 at 25 nodes: 11 against 38).
+    fn prefers_exact_hessian(&self) -> bool {
+        true
     }
 
     /// `Σ_k (∂q_k/∂z)ᵀ ∇²_q ℓ_k (∂q_k/∂z)` with `ℓ_k` the node's share of the
