@@ -513,7 +513,7 @@ impl SqpSolver {
             self.ws = Some(Workspace::new(dims, pe, pi, ph, mode));
         }
         let mut ws = self.ws.take().expect("workspace");
-        let r = self.iterate(problem, &mut ws, x0, warm, t0, reuse, mode);
+        let r = self.iterate(problem, &mut ws, x0, warm, t0, reuse);
         self.ws = Some(ws);
         r
     }
@@ -527,11 +527,10 @@ impl SqpSolver {
         warm: Option<(&[f64], &[f64])>,
         t0: Instant,
         reused_ws: bool,
-        mode: HessianMode,
     ) -> SqpResult {
-        // the settings with the Hessian mode resolved (never `Auto` below)
+        // the settings with the workspace's resolved Hessian mode (never `Auto`)
         let mut st = self.settings.clone();
-        st.hessian = mode;
+        st.hessian = ws.mode;
         let Dims { n, m_eq, m_ineq } = ws.dims;
         let mut stats = Stats::default();
         ws.sf = 1.0;
@@ -1120,7 +1119,7 @@ impl SqpSolver {
             let mut use_soc = false;
             // The correction targets the Maratos effect of the local phase; after a
             // short step the full step is far outside the region where it helps.
-            let soc_useful = prev_alpha >= 0.5 || prev_alpha < 0.0;
+            let soc_useful = !(0.0..0.5).contains(&prev_alpha);
             while alpha >= st.min_step {
                 let dir: &[f64] = if use_soc { &ws.d_soc } else { &ws.d };
                 for j in 0..n {
