@@ -49,7 +49,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::geometry::{ConstraintForm, Obstacles};
+use crate::geometry::{ConstraintForm, MovingDisc, Obstacles};
 use crate::model::{AnyModel, Bound, Model, ModelDims, ModelError, Scalar};
 
 /// Errors from building a [`Problem`]; each names the field, e.g.
@@ -422,6 +422,8 @@ pub struct Problem<M: Model = AnyModel> {
     control_bounds: Vec<Bound>,
     obstacles: Obstacles,
     obstacle_form: ConstraintForm,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    moving_obstacles: Vec<MovingDisc>,
     #[serde(skip)]
     heading_state: Option<usize>,
 }
@@ -443,6 +445,7 @@ impl<M: Model> Problem<M> {
                 control_bounds: vec![Bound::FREE; dims.n_u],
                 obstacles: Obstacles::default(),
                 obstacle_form: ConstraintForm::default(),
+                moving_obstacles: Vec::new(),
                 heading_state: None,
             },
             state_bound_error: None,
@@ -506,6 +509,13 @@ impl<M: Model> Problem<M> {
         self.obstacle_form
     }
 
+    /// The time-varying keep-out discs (e.g. another robot's planned
+    /// trajectory), each constrained at every node time; the vehicle radius of
+    /// [`Problem::obstacles`] is added to their radii.
+    pub fn moving_obstacles(&self) -> &[MovingDisc] {
+        &self.moving_obstacles
+    }
+
     /// Index of the model's heading state (the state named `theta`), if it has one.
     pub fn heading_state(&self) -> Option<usize> {
         self.heading_state
@@ -538,6 +548,40 @@ impl<M: Model> Problem<M> {
         };
         count(&self.initial) + count(&self.terminal)
     }
+}
+
+/// The moving discs need a planar path, a start outside each disc at `t0` and
+/// a fixed goal outside the point each disc finally holds.
+fn validate_moving<M: Model>(p: &Problem<M>, n_a: usize) -> Result<(), ProblemError> {
+    if p.moving_obstacles.is_empty() {
+        return Ok(());
+    }
+    if n_a != 2 {
+        return Err(invalid(
+            "moving_obstacles",
+            format!("moving obstacles need a planar position (n_a = 2, got {n_a})"),
+        ));
+    }
+    let rho = p.obstacles.vehicle_radius();
+    for (j, d) in p.moving_obstacles.iter().enumerate() {
+        if let Some(s) = &p.initial.position
+            && d.clearance([s[0], s[1]], p.t0, rho) < 0.0
+        {
+            return Err(invalid(
+                format!("moving_obstacles[{j}]"),
+                "covers initial.position at t0",
+            ));
+        }
+        if let (Some(g), None) = (&p.terminal.position, &p.terminal.drift)
+            && d.clearance([g[0], g[1]], f64::INFINITY, rho) < 0.0
+        {
+            return Err(invalid(
+                format!("moving_obstacles[{j}]"),
+                "finally holds a point that covers final.position",
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Builder of [`Problem`]; [`ProblemBuilder::build`] validates everything.
@@ -649,6 +693,13 @@ impl<M: Model> ProblemBuilder<M> {
         self
     }
 
+    /// Time-varying keep-out discs (positions must be planar), in the same
+    /// [`ConstraintForm`] as the static obstacles.
+    pub fn moving_obstacles(mut self, discs: Vec<MovingDisc>) -> Self {
+        self.problem.moving_obstacles = discs;
+        self
+    }
+
     /// Validates and returns the problem.
     ///
     /// # Errors
@@ -656,8 +707,9 @@ impl<M: Model> ProblemBuilder<M> {
     /// A [`ProblemError`] naming the first invalid field: non-finite numbers,
     /// wrong vector lengths, empty bounds, a final time not after `t0`, a heading
     /// on a non-planar path, obstacles for a non-planar path, a start or fixed
-    /// goal inside an obstacle (`obstacles[j]`) or outside the state bounds, or
-    /// invalid model parameters.
+    /// goal inside an obstacle (`obstacles[j]`) or outside the state bounds, a
+    /// moving disc that covers the start at `t0` or finally covers a fixed goal
+    /// (`moving_obstacles[j]`), or invalid model parameters.
     pub fn build(self) -> Result<Problem<M>, ProblemError> {
         if let Some(e) = self.state_bound_error {
             return Err(e);
@@ -777,6 +829,7 @@ impl<M: Model> ProblemBuilder<M> {
                 }
             }
         }
+        validate_moving(&p, dims.n_a)?;
         p.heading_state = if dims.n_a == 2 {
             p.model.state_names().iter().position(|s| s == "theta")
         } else {

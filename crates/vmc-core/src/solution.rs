@@ -18,7 +18,9 @@ use thiserror::Error;
 
 use crate::collocation::{Barycentric, CollocationError};
 pub use crate::geometry::MIN_DENSE_SAMPLES;
-use crate::geometry::{GeometryError, PassSide, PathCheck};
+use crate::geometry::{
+    GeometryError, MovingClearance, PassSide, PathCheck, check_moving_nodes, check_moving_path,
+};
 use crate::model::{Bound, Model};
 use crate::nlp::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
 use crate::problem::Problem;
@@ -147,17 +149,31 @@ pub struct TrajectoryCheck {
     /// Per bounded variable that is violated somewhere on the samples, its worst
     /// violation (empty when every bound holds on the interpolant).
     pub bounds: Vec<BoundViolation>,
+    /// Closest approach to each moving disc at the nodes (empty without them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moving_nodes: Vec<MovingClearance>,
+    /// Closest approach to each moving disc on the dense samples, refined.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moving_dense: Vec<MovingClearance>,
 }
 
 impl TrajectoryCheck {
-    /// Deepest obstacle penetration on the dense samples (0 if clear).
+    /// Deepest penetration of a static obstacle or a moving disc on the dense
+    /// samples (0 if clear).
     pub fn max_penetration(&self) -> f64 {
-        self.dense.as_ref().map_or(0.0, PathCheck::max_penetration)
+        self.dense
+            .as_ref()
+            .map_or(0.0, PathCheck::max_penetration)
+            .max(moving_penetration(&self.moving_dense))
     }
 
-    /// Deepest obstacle penetration at the nodes (0 if clear).
+    /// Deepest penetration of a static obstacle or a moving disc at the nodes
+    /// (0 if clear).
     pub fn max_node_penetration(&self) -> f64 {
-        self.nodes.as_ref().map_or(0.0, PathCheck::max_penetration)
+        self.nodes
+            .as_ref()
+            .map_or(0.0, PathCheck::max_penetration)
+            .max(moving_penetration(&self.moving_nodes))
     }
 
     /// Largest bound violation on the dense samples (0 if none).
@@ -169,6 +185,10 @@ impl TrajectoryCheck {
     pub fn sides(&self) -> Vec<PassSide> {
         self.dense.as_ref().map_or_else(Vec::new, PathCheck::sides)
     }
+}
+
+fn moving_penetration(c: &[MovingClearance]) -> f64 {
+    c.iter().map(|m| -m.clearance).fold(0.0, f64::max)
 }
 
 /// Data only some methods have.
@@ -365,6 +385,20 @@ impl Solution {
                 ]
             })?;
             check.dense = Some(dense);
+        }
+        let moving = problem.moving_obstacles();
+        if !moving.is_empty() && self.positions.first().is_some_and(|p| p.len() == 2) {
+            let rho = obstacles.vehicle_radius();
+            let pts: Vec<[f64; 2]> = self.positions.iter().map(|p| [p[0], p[1]]).collect();
+            check.moving_nodes = check_moving_nodes(moving, rho, &self.times, &pts)?;
+            let (xs, ys): (Vec<f64>, Vec<f64>) =
+                self.positions.iter().map(|p| (p[0], p[1])).unzip();
+            check.moving_dense = check_moving_path(moving, rho, t0, tf, samples, |t| {
+                [
+                    b.eval(&xs, t).unwrap_or(f64::NAN),
+                    b.eval(&ys, t).unwrap_or(f64::NAN),
+                ]
+            })?;
         }
         let bounded = |bounds: &[Bound], rows: &[Vec<f64>], kind, names: &[String]| {
             let mut out = Vec::new();

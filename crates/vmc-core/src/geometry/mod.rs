@@ -20,6 +20,9 @@
 //!
 //! See [`ConstraintForm`] for which form is used and why.
 //!
+//! A [`MovingDisc`] is a time-varying keep-out disc (another vehicle's planned
+//! trajectory); its constraint depends on the node time, hence on a free `t_f`.
+//!
 //! # Smoothness
 //!
 //! - Circles: `sd` is smooth except at the center; the squared form is a quadratic,
@@ -59,9 +62,14 @@
 //! ```
 
 mod check;
+mod moving;
 mod shape;
 
 pub use check::{MIN_DENSE_SAMPLES, ObstacleClearance, PassSide, PathCheck, Penetration};
+pub use moving::{
+    MovingClearance, MovingDisc, MovingDiscSpec, check_moving_nodes, check_moving_path,
+    moving_disc_constraints,
+};
 pub use shape::{
     ConstraintForm, Obstacle, ObstacleSpec, Obstacles, Shape, SignedDistance, circle_constraint,
 };

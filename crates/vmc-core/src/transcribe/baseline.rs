@@ -9,6 +9,7 @@
 //! s.t.       Σ_j D_kj x_j − h f(x_k, u_k, t_k) = 0     k = 0..N    (defects)
 //!            boundary conditions                                    (equalities)
 //!            g_j(r_k) ≤ 0                              every node and obstacle
+//!            g_j(r_k, t_k) ≤ 0                         every node and moving disc
 //!            state, control and t_f bounds                          (variable bounds)
 //! ```
 //!
@@ -38,6 +39,7 @@ use num_dual::{Dual64, HyperDual64};
 
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::Lgl;
+use crate::geometry::moving_disc_constraints;
 use crate::model::{Model, Scalar};
 use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult};
 use crate::problem::Problem;
@@ -139,6 +141,10 @@ struct Scratch {
     jq: Vec<f64>,
     /// Local gradients of the end-point conditions at one node: `rows × d`.
     jb: Vec<f64>,
+    /// Moving-disc constraints of one node (f64, dual, hyper-dual).
+    mv: Vec<f64>,
+    mv_d: Vec<Dual64>,
+    mv_h: Vec<HyperDual64>,
 }
 
 /// The NLP of the [`Baseline`] transcription.
@@ -150,6 +156,8 @@ pub struct BaselineNlp<M: Model> {
     n_z: usize,
     n_a: usize,
     n_obs: usize,
+    /// Moving discs (rows after the heading rows: `k * n_mov + j`).
+    n_mov: usize,
     /// Local directions per node: `n_z` (+1 for a free t_f).
     d: usize,
     free_tf: bool,
@@ -197,6 +205,7 @@ impl<M: Model + Clone> BaselineNlp<M> {
         let (n_x, n_u, n_a) = (dims.n_x, dims.n_u, dims.n_a);
         let n_z = n_x + n_u;
         let n_obs = problem.obstacles().len();
+        let n_mov = problem.moving_obstacles().len();
         let free_tf = problem.final_time().is_free();
         let d = n_z + usize::from(free_tf);
         let n_var = nodes * n_z + usize::from(free_tf);
@@ -251,7 +260,7 @@ impl<M: Model + Clone> BaselineNlp<M> {
         }
         let m_def = nodes * n_x;
         let m_eq = m_def + bcs.len();
-        let m_ineq = nodes * n_obs + forward.len();
+        let m_ineq = nodes * n_obs + forward.len() + nodes * n_mov;
 
         // Global index of local direction `a` at node `k`.
         let g = |k: usize, a: usize| if a < n_z { k * n_z + a } else { tf_var };
@@ -299,6 +308,18 @@ impl<M: Model + Clone> BaselineNlp<M> {
             for a in 0..d {
                 ri.push(nodes * n_obs + r);
                 ci.push(g(fw.node, a));
+            }
+        }
+        // A moving disc's row at node k depends on r_k and, through t_k, on t_f.
+        let mov0 = nodes * n_obs + forward.len();
+        for k in 0..nodes {
+            for j in 0..n_mov {
+                ri.extend([mov0 + k * n_mov + j; 2]);
+                ci.extend([k * n_z, k * n_z + 1]);
+                if free_tf {
+                    ri.push(mov0 + k * n_mov + j);
+                    ci.push(tf_var);
+                }
             }
         }
         let (mut rh, mut ch) = (Vec::new(), Vec::new());
@@ -389,6 +410,7 @@ impl<M: Model + Clone> BaselineNlp<M> {
             n_z,
             n_a,
             n_obs,
+            n_mov,
             d,
             free_tf,
             tf_fixed: tf_guess,
@@ -422,6 +444,9 @@ impl<M: Model + Clone> BaselineNlp<M> {
                 grad: vec![[0.0; 2]; nodes * n_obs],
                 jq: vec![0.0; n_x * d],
                 jb: vec![0.0; n_end_rows * d],
+                mv: vec![0.0; n_mov],
+                mv_d: vec![zero_d; n_mov],
+                mv_h: vec![zero_h; n_mov],
             },
         })
     }
@@ -491,6 +516,18 @@ impl<M: Model> BaselineNlp<M> {
         }
         let n = self.n_z;
         HyperDual64::new(self.tf(x), e(n, a), e(n, b), 0.0)
+    }
+
+    /// The moving-disc rows of a point `r` at node time `t`.
+    fn moving_rows<T: Scalar>(&self, r: [T; 2], t: T, out: &mut [T]) {
+        moving_disc_constraints(
+            self.problem.moving_obstacles(),
+            r,
+            t,
+            self.problem.obstacles().vehicle_radius(),
+            self.problem.obstacle_form(),
+            out,
+        );
     }
 
     /// Fills `s.points` with the node positions.
@@ -697,6 +734,17 @@ impl<M: Model> BaselineNlp<M> {
             );
             self.s.points = pts;
         }
+        if self.n_mov > 0 {
+            let mov0 = nodes * self.n_obs + self.forward.len();
+            let mut mv = std::mem::take(&mut self.s.mv);
+            for k in 0..nodes {
+                let (_, t) = self.time(k, tf);
+                let r = [x[k * n_z], x[k * n_z + 1]];
+                self.moving_rows(r, t, &mut mv);
+                c_ineq[mov0 + k * self.n_mov..mov0 + (k + 1) * self.n_mov].copy_from_slice(&mv);
+            }
+            self.s.mv = mv;
+        }
         Ok(())
     }
 
@@ -771,6 +819,27 @@ impl<M: Model> BaselineNlp<M> {
             jac_ineq[pi..pi + d].copy_from_slice(&s.jb[(nb + r) * d..(nb + r + 1) * d]);
             pi += d;
         }
+        if self.n_mov > 0 {
+            let (n_z, n_mov) = (self.n_z, self.n_mov);
+            let tf = self.tf(x);
+            // Directions x_k, y_k and (if free) t_f; entries in pattern order.
+            let dirs = if self.free_tf { 3 } else { 2 };
+            for k in 0..nodes {
+                for a in 0..dirs {
+                    let e = |i: usize| if i == a { 1.0 } else { 0.0 };
+                    let r = [
+                        Dual64::new(x[k * n_z], e(0)),
+                        Dual64::new(x[k * n_z + 1], e(1)),
+                    ];
+                    let (_, t) = self.time(k, Dual64::new(tf, e(2)));
+                    self.moving_rows(r, t, &mut s.mv_d);
+                    for j in 0..n_mov {
+                        jac_ineq[pi + j * dirs + a] = s.mv_d[j].eps;
+                    }
+                }
+                pi += n_mov * dirs;
+            }
+        }
         debug_assert_eq!(pos, jac_eq.len());
         debug_assert_eq!(pi, jac_ineq.len());
         self.s = s;
@@ -825,6 +894,15 @@ impl<M: Model> BaselineNlp<M> {
                                 lambda_ineq[nodes * n_obs + r - nb]
                             };
                             phi += self.end_value(r, &s.f_h) * m;
+                        }
+                    }
+                    // Moving discs depend on x_k, y_k and t_f only.
+                    let local = |i: usize| i < 2 || i == self.n_z;
+                    if self.n_mov > 0 && local(a) && local(b) {
+                        self.moving_rows([s.z_h[0], s.z_h[1]], t, &mut s.mv_h);
+                        let mov0 = nodes * n_obs + self.forward.len() + k * self.n_mov;
+                        for (j, g) in s.mv_h.iter().enumerate() {
+                            phi += *g * lambda_ineq[mov0 + j];
                         }
                     }
                     out[pos] = phi.eps1eps2;

@@ -43,6 +43,9 @@ mod baseline;
 mod vmc;
 pub mod vmc_lemmas;
 
+#[cfg(test)]
+mod moving_tests;
+
 pub use crate::solution::Dimensions;
 pub use baseline::{Baseline, BaselineNlp};
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};

@@ -72,6 +72,7 @@ use serde::{Deserialize, Serialize};
 use super::vmc_lemmas::{LemmaError, LemmaPlan};
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::Lgl;
+use crate::geometry::moving_disc_constraints;
 use crate::model::{Gear, Model, Scalar};
 use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult};
 use crate::problem::{FinalTime, Problem};
@@ -523,7 +524,7 @@ impl<M: Model + Clone> VmcNlp<M> {
             },
         };
         // Count the rows of every node with a generous scratch, then size the buffers.
-        let obs = problem.obstacles().len();
+        let obs = problem.obstacles().len() + problem.moving_obstacles().len();
         let cap = obs + 2 * (dims.n_x + dims.n_u) + dims.n_flat_eq + 8;
         nlp.w.eq_f = vec![0.0; cap];
         nlp.w.ineq_f = vec![0.0; cap];
@@ -807,6 +808,19 @@ impl<M: Model> VmcNlp<M> {
                 &mut ineq[mi..mi + obs.len()],
             );
             mi += obs.len();
+        }
+        // Moving discs at the node time t_k = t_0 + (t_f − t_0) τ_k (t_f-dependent).
+        let moving = p.moving_obstacles();
+        if !moving.is_empty() && !fixed {
+            moving_disc_constraints(
+                moving,
+                [r[0], r[1]],
+                t,
+                obs.vehicle_radius(),
+                p.obstacle_form(),
+                &mut ineq[mi..mi + moving.len()],
+            );
+            mi += moving.len();
         }
         for (i, b) in p.state_bounds().iter().enumerate() {
             if fixed && i < na {
