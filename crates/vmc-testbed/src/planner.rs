@@ -1,0 +1,892 @@
+//! The planner: a minimum-time unicycle trajectory per robot (Sec. 8.4).
+//!
+//! Each robot solves
+//!
+//! ```text
+//! min t_f   s.t.  ẋ = v cos θ, ẏ = v sin θ, θ̇ = ω,  |v| ≤ V_max, |ω| ≤ ω_max
+//!                 r(0) = start, θ(0) = heading, r(t_f) = goal (final heading free)
+//!                 ‖r − c_j‖ ≥ buffer + margin              every known obstacle j
+//!                 ‖r(t) − r_i(t)‖ ≥ d_r + separation_margin  every higher-priority plan i
+//!                 r inside the arena
+//! ```
+//!
+//! in section time (each section's plans start at 0 together). Robots plan in
+//! priority order; a higher-priority robot's plan enters as a
+//! [`MovingDisc`] through its trajectory (holding its goal after it arrives),
+//! evaluated at this robot's node times, which move with the free `t_f`.
+//!
+//! The method is any [`Transcription`] (polynomial VMC by default; the
+//! B-spline VMC drops in through [`Planner::new`]). A *try*, as in Tables
+//! 8.13–8.15, is a solve from one initial guess: the planner tries the previous
+//! plan's remainder (a warm start) when there is one, then shortest paths
+//! around the keep-outs ([`crate::guess`]), then the library's detours and
+//! the straight line, and accepts
+//! the first converged plan that also passes the dense checks. The constraints
+//! hold at the nodes only, and with a dozen nodes on a 2.5 m path the
+//! interpolant can cut a 20 cm keep-out between two of them; a try whose plan
+//! does that is refined: solved again from its own plan with the cut keep-outs
+//! enlarged by the depth of the cut (up to `refinements` times). When the
+//! method finds nothing, the LGL baseline gets the first two guesses. A plan
+//! is never accepted from a solve that did not converge; a robot without a
+//! plan stays stopped.
+//!
+//! The margins are the room the tracking and the vision errors need: a plan
+//! on the boundary of the buffer would put half of the real robot's wobble
+//! inside it.
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use vmc_core::collocation::Barycentric;
+use vmc_core::geometry::{MovingDisc, Obstacle, Obstacles};
+use vmc_core::model::{Bound, Unicycle};
+use vmc_core::problem::{FinalTime, Problem};
+use vmc_core::solution::{Solution, VariableKind};
+use vmc_core::transcribe::{
+    Baseline, Guess, ReferencePoint, SolveOptions, Trajectory, Transcription, Vmc, detour_guesses,
+    solve,
+};
+
+use crate::geom::{Pose, distance};
+use crate::guess::{KeepOut, guesses as grid_guesses};
+use crate::scenario::{Arena, ScenarioError, non_negative, positive, reject};
+
+/// Settings of the planner.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerSettings {
+    /// Speed bound `V_max` (cm/s). Default 22.4 (Sec. 8.4).
+    pub v_max: f64,
+    /// Turn-rate bound `ω_max` (rad/s). Default 1.5 (Sec. 8.4).
+    pub omega_max: f64,
+    /// Keep-out radius around each obstacle's center, the dissertation's
+    /// `a_buf` (cm). Default 17.6.
+    pub buffer: f64,
+    /// Least distance between robots, `d_r` (cm). Default 17.6.
+    pub separation: f64,
+    /// Planning margin added to the buffer (cm). Default 5: a plan may dip
+    /// half of it into the keep-out between nodes, a robot may stray
+    /// `loop.deviation_tolerance` (2.5 cm) from its plan.
+    pub margin: f64,
+    /// Planning margin added to `d_r` (cm). Default 10: half of it between
+    /// nodes, and both robots' tracking errors.
+    pub separation_margin: f64,
+    /// Collocation points of a plan. Default 12.
+    pub nodes: usize,
+    /// Most tries (initial guesses) of the method per plan; the baseline's
+    /// come on top. Default 6.
+    pub max_tries: usize,
+    /// Most refinements of a try (see [`Planner`]). Default 3.
+    pub refinements: usize,
+    /// When no plan starts along the robot's heading, plan with a free start
+    /// heading (the robot turns on the spot first). Default true.
+    pub turn_in_place: bool,
+    /// Most shortest-path guesses (see [`crate::guess`]). Default 2.
+    pub paths: usize,
+    /// Most of the library's detour guesses. Default 2.
+    pub detours: usize,
+    /// SQP tolerances (stationarity, feasibility, complementarity; scaled).
+    /// Default 1e-6.
+    pub tolerance: f64,
+    /// Try the LGL baseline when the method finds no plan. Default true.
+    pub fallback: bool,
+    /// Collocation points of a baseline try. Default 12.
+    pub baseline_nodes: usize,
+    /// SQP iteration limit per solve. Default 200.
+    pub max_iter: usize,
+    /// Wall-time limit per try (s). Default 2.
+    pub max_solve_time: f64,
+    /// Samples per node of a higher-priority plan's moving disc. Default 4.
+    pub disc_samples_per_node: usize,
+}
+
+impl Default for PlannerSettings {
+    fn default() -> Self {
+        Self {
+            v_max: 22.4,
+            omega_max: 1.5,
+            buffer: 17.6,
+            separation: 17.6,
+            margin: 5.0,
+            separation_margin: 10.0,
+            nodes: 12,
+            max_tries: 6,
+            refinements: 3,
+            turn_in_place: true,
+            paths: 2,
+            detours: 2,
+            tolerance: 1e-6,
+            fallback: true,
+            baseline_nodes: 12,
+            max_iter: 200,
+            max_solve_time: 2.0,
+            disc_samples_per_node: 4,
+        }
+    }
+}
+
+impl PlannerSettings {
+    /// Checks every field.
+    ///
+    /// # Errors
+    ///
+    /// [`ScenarioError::Invalid`] naming `planner.<field>`.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        positive("planner.v_max", self.v_max)?;
+        positive("planner.omega_max", self.omega_max)?;
+        positive("planner.buffer", self.buffer)?;
+        positive("planner.separation", self.separation)?;
+        non_negative("planner.margin", self.margin)?;
+        non_negative("planner.separation_margin", self.separation_margin)?;
+        positive("planner.max_solve_time", self.max_solve_time)?;
+        positive("planner.tolerance", self.tolerance)?;
+        if !(4..=60).contains(&self.nodes) {
+            return reject("planner.nodes", "must be 4 to 60");
+        }
+        if !(4..=60).contains(&self.baseline_nodes) {
+            return reject("planner.baseline_nodes", "must be 4 to 60");
+        }
+        if self.max_tries == 0 {
+            return reject("planner.max_tries", "must be at least 1");
+        }
+        if self.max_iter == 0 {
+            return reject("planner.max_iter", "must be at least 1");
+        }
+        if self.disc_samples_per_node == 0 {
+            return reject("planner.disc_samples_per_node", "must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// What a robot must plan around.
+#[derive(Debug, Clone)]
+pub struct PlanRequest {
+    /// Where the robot is (section time 0).
+    pub start: Pose,
+    /// Where it must go.
+    pub goal: [f64; 2],
+    /// The known obstacles' centers.
+    pub obstacles: Vec<[f64; 2]>,
+    /// Higher-priority robots' plans, as discs of radius `separation +
+    /// separation_margin` (see [`plan_disc`]).
+    pub moving: Vec<MovingDisc>,
+    /// Stopped robots without a plan: discs of that radius at their positions.
+    pub parked: Vec<[f64; 2]>,
+    /// The previous plan's remainder (see [`remainder`]).
+    pub warm: Option<Trajectory>,
+    /// The arena.
+    pub arena: Arena,
+}
+
+/// One solve of a plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Try {
+    /// The transcription (`vmc`, `baseline`, ...).
+    pub method: String,
+    /// The guess: `warm start`, `detour k`, `straight line`.
+    pub guess: String,
+    /// 0 for the solve from the guess, `k` for its `k`-th refinement (keep-outs
+    /// enlarged where the previous solve cut them between nodes).
+    pub round: usize,
+    /// Collocation points.
+    pub nodes: usize,
+    /// How the SQP ended.
+    pub status: String,
+    /// Its final time (s).
+    pub tf: f64,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// Wall time (s).
+    pub time: f64,
+    /// Whether the plan was taken.
+    pub accepted: bool,
+    /// Why not.
+    pub rejected: Option<String>,
+}
+
+/// The result of planning one robot.
+#[derive(Debug, Clone)]
+pub struct PlanOutcome {
+    /// The accepted plan.
+    pub plan: Option<Solution>,
+    /// Every try, in order.
+    pub tries: Vec<Try>,
+    /// Wall time of the whole planning call on one thread (s).
+    pub cpu_time: f64,
+    /// Why there is no plan (bad request or no try accepted).
+    pub failure: Option<String>,
+    /// Adjustments made to keep the problem feasible (e.g. a keep-out shrunk
+    /// because the robot already stood in it).
+    pub notes: Vec<String>,
+}
+
+/// The transcription to use for one problem.
+pub type MethodFor<P> = Box<dyn Fn(&Problem<Unicycle>) -> P + Send + Sync>;
+
+/// The planner over a transcription `P`, with the LGL baseline as fallback.
+pub struct Planner<P = Vmc> {
+    method: MethodFor<P>,
+    name: &'static str,
+    settings: PlannerSettings,
+    options: SolveOptions,
+}
+
+impl<P> std::fmt::Debug for Planner<P> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Planner")
+            .field("method", &self.name)
+            .field("settings", &self.settings)
+            .finish()
+    }
+}
+
+impl Planner<Vmc> {
+    /// Polynomial VMC with the straight-line prey and, for each problem, the
+    /// reference point ten path lengths to the right of the start–goal line's
+    /// midpoint: the rays through the prey are then nearly perpendicular to
+    /// it, so every node may move sideways around the obstacles (with the
+    /// library's default reference point, off along `(1, −1)`, they are
+    /// oblique to most of the testbed's paths and the subspace holds only
+    /// poor detours).
+    pub fn vmc(settings: PlannerSettings) -> Self {
+        Self::with(
+            |p: &Problem<Unicycle>| Vmc {
+                reference: ReferencePoint::Fixed(side_reference(p).to_vec()),
+                ..Vmc::default()
+            },
+            "vmc",
+            settings,
+        )
+    }
+}
+
+/// Ten path lengths (at least 10 cm) to the right of the midpoint of the
+/// start and the goal, looking from the start.
+pub fn side_reference(p: &Problem<Unicycle>) -> [f64; 2] {
+    let s = p
+        .initial()
+        .position
+        .clone()
+        .unwrap_or_else(|| vec![0.0, 0.0]);
+    let g = p.terminal().position.clone().unwrap_or_else(|| s.clone());
+    let d = [g[0] - s[0], g[1] - s[1]];
+    let l = d[0].hypot(d[1]);
+    let (n, reach) = if l > 0.0 {
+        ([d[1] / l, -d[0] / l], 10.0 * l.max(1.0))
+    } else {
+        ([0.0, -1.0], 10.0)
+    };
+    [
+        0.5 * (s[0] + g[0]) + reach * n[0],
+        0.5 * (s[1] + g[1]) + reach * n[1],
+    ]
+}
+
+impl<P: Transcription<Unicycle> + Clone + Send + Sync + 'static> Planner<P> {
+    /// A planner with the same `method` for every problem, e.g.
+    /// `Planner::new(Bvmc { degree, control_points, reference }, settings)`.
+    pub fn new(method: P, settings: PlannerSettings) -> Self {
+        let name = method.name();
+        Self::with(move |_: &Problem<Unicycle>| method.clone(), name, settings)
+    }
+}
+
+impl<P: Transcription<Unicycle>> Planner<P> {
+    /// A planner that picks the transcription for each problem with `method`.
+    pub fn with(
+        method: impl Fn(&Problem<Unicycle>) -> P + Send + Sync + 'static,
+        name: &'static str,
+        settings: PlannerSettings,
+    ) -> Self {
+        let mut options = SolveOptions::default();
+        options.sqp.max_iter = settings.max_iter;
+        options.sqp.max_time = settings.max_solve_time;
+        // A plan needs centimetres, not the last digits: stop at 1e-6.
+        options.sqp.tol = settings.tolerance;
+        options.sqp.tol_feasibility = settings.tolerance;
+        options.sqp.tol_complementarity = settings.tolerance;
+        Self {
+            method: Box::new(method),
+            name,
+            settings,
+            options,
+        }
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &PlannerSettings {
+        &self.settings
+    }
+
+    /// The method's name.
+    pub fn method_name(&self) -> &'static str {
+        self.name
+    }
+
+    /// Plans one robot (never panics; a failure is in the outcome).
+    pub fn plan(&self, req: &PlanRequest) -> PlanOutcome {
+        let start = Instant::now();
+        let mut out = PlanOutcome {
+            plan: None,
+            tries: Vec::new(),
+            cpu_time: 0.0,
+            failure: None,
+            notes: Vec::new(),
+        };
+        match Geometry::new(req, &self.settings, &mut out.notes) {
+            Ok(mut geometry) => {
+                self.search(req, &geometry, &mut out, "");
+                // A robot standing still can turn on the spot: without a plan
+                // from its heading, plan from its position alone and turn first.
+                if out.plan.is_none() && self.settings.turn_in_place {
+                    geometry.heading = None;
+                    let failure = out.failure.take();
+                    self.search(req, &geometry, &mut out, "turn first, ");
+                    if out.plan.is_none() {
+                        out.failure = failure.or(out.failure.take());
+                    }
+                }
+            }
+            Err(why) => out.failure = Some(why),
+        }
+        out.cpu_time = start.elapsed().as_secs_f64();
+        out
+    }
+
+    fn search(&self, req: &PlanRequest, geo: &Geometry, out: &mut PlanOutcome, prefix: &str) {
+        let s = &self.settings;
+        let none = Growth {
+            statics: vec![0.0; geo.statics.len()],
+            moving: vec![0.0; geo.moving.len()],
+            walls: [0.0; 4],
+            cuts: Vec::new(),
+        };
+        let problem = match geo.problem(&none) {
+            Ok(p) => p,
+            Err(e) => {
+                out.failure = Some(e);
+                return;
+            }
+        };
+        let mut guesses: Vec<(String, Guess)> = Vec::new();
+        if let Some(w) = &req.warm {
+            guesses.push(("warm start".into(), Guess::Trajectory(w.clone())));
+        }
+        // Shortest paths around the keep-outs (a little enlarged, so that the
+        // guess keeps clear of them), then the library's detours.
+        let discs: Vec<KeepOut> = geo
+            .statics
+            .iter()
+            .map(|d| KeepOut {
+                center: d.center,
+                radius: (1.15 * d.target + 2.0).min(d.cap),
+            })
+            .collect();
+        for (k, w) in grid_guesses(req.arena, geo.start, geo.goal, &discs, s.paths)
+            .into_iter()
+            .enumerate()
+        {
+            let g = if w.is_empty() {
+                Guess::StraightLine
+            } else {
+                Guess::Waypoints(w.into_iter().map(|p| p.to_vec()).collect())
+            };
+            guesses.push((format!("path {}", k + 1), g));
+        }
+        for (k, g) in detour_guesses(&problem, s.detours).into_iter().enumerate() {
+            let label = match g {
+                Guess::StraightLine => "straight line".to_owned(),
+                _ => format!("detour {}", k + 1),
+            };
+            guesses.push((label, g));
+        }
+        if !guesses.iter().any(|g| g.1 == Guess::StraightLine) {
+            guesses.push(("straight line".into(), Guess::StraightLine));
+        }
+        // The same guess twice is one try.
+        let mut seen: Vec<Guess> = Vec::new();
+        guesses.retain(|(_, g)| {
+            let new = !seen.contains(g);
+            seen.push(g.clone());
+            new
+        });
+        for g in &mut guesses {
+            g.0.insert_str(0, prefix);
+        }
+        let method = (self.method)(&problem);
+        for (label, guess) in guesses.iter().take(s.max_tries) {
+            if let Some(plan) = self.attempt(&method, geo, s.nodes, label, guess, out) {
+                out.plan = Some(plan);
+                return;
+            }
+        }
+        if s.fallback {
+            for (label, guess) in guesses.iter().take(2) {
+                if let Some(plan) =
+                    self.attempt(&Baseline::new(), geo, s.baseline_nodes, label, guess, out)
+                {
+                    out.plan = Some(plan);
+                    return;
+                }
+            }
+        }
+        let tries = out.tries.iter().filter(|t| t.round == 0).count();
+        out.failure = Some(format!("no plan after {tries} tries"));
+    }
+
+    /// One try: a solve from `guess`, then up to `refinements` solves warm
+    /// started from the last one, each with the keep-outs that were cut between
+    /// nodes enlarged by the depth of the cut (the constraints hold at the nodes
+    /// only).
+    fn attempt<T: Transcription<Unicycle>>(
+        &self,
+        method: &T,
+        geo: &Geometry,
+        nodes: usize,
+        label: &str,
+        guess: &Guess,
+        out: &mut PlanOutcome,
+    ) -> Option<Solution> {
+        let mut grow = Growth {
+            statics: vec![0.0; geo.statics.len()],
+            moving: vec![0.0; geo.moving.len()],
+            walls: [0.0; 4],
+            cuts: Vec::new(),
+        };
+        let mut guess = guess.clone();
+        let mut last_cuts: Vec<f64> = Vec::new();
+        for round in 0..=self.settings.refinements {
+            let problem = match geo.problem(&grow) {
+                Ok(p) => p,
+                Err(e) => {
+                    out.notes.push(e);
+                    return None;
+                }
+            };
+            let t = Instant::now();
+            let result = solve(method, &problem, nodes, &guess, &self.options);
+            let time = t.elapsed().as_secs_f64();
+            let (verdict, sol) = match result {
+                Ok(sol) => (self.judge(geo, &problem, &sol, &mut grow), Some(sol)),
+                // A guess that does not fit (e.g. a degenerate warm start).
+                Err(e) => (Verdict::Reject(e.to_string()), None),
+            };
+            out.tries.push(Try {
+                method: method.name().to_owned(),
+                guess: label.to_owned(),
+                round,
+                nodes,
+                status: sol
+                    .as_ref()
+                    .map_or_else(|| "error".to_owned(), |s| format!("{:?}", s.status)),
+                tf: sol.as_ref().map_or(f64::NAN, |s| s.tf),
+                iterations: sol.as_ref().map_or(0, |s| s.stats.iterations),
+                time,
+                accepted: verdict == Verdict::Accept,
+                rejected: match &verdict {
+                    Verdict::Accept => None,
+                    Verdict::Refine(w) | Verdict::Reject(w) => Some(w.clone()),
+                },
+            });
+            match (verdict, sol) {
+                (Verdict::Accept, sol) => return sol,
+                // Refine while every cut that was there before shrinks by a
+                // fifth or more each round.
+                (Verdict::Refine(_), Some(sol))
+                    if last_cuts.is_empty()
+                        || grow
+                            .cuts
+                            .iter()
+                            .zip(&last_cuts)
+                            .all(|(&now, &before)| before == 0.0 || now < 0.8 * before) =>
+                {
+                    last_cuts = grow.cuts.clone();
+                    guess = Guess::Solution(Box::new(sol));
+                }
+                _ => return None,
+            }
+        }
+        None
+    }
+
+    /// Whether a solve gives a plan the robots can follow; for a plan that
+    /// cuts into keep-outs (or leaves the arena) between nodes, the
+    /// enlargements that would push it out (added to `grow`).
+    fn judge(
+        &self,
+        geo: &Geometry,
+        problem: &Problem<Unicycle>,
+        sol: &Solution,
+        grow: &mut Growth,
+    ) -> Verdict {
+        let s = &self.settings;
+        if !sol.is_success() {
+            return Verdict::Reject(format!("{:?}", sol.status));
+        }
+        if sol.check.max_node_penetration() > 1e-6 {
+            return Verdict::Reject("inside a keep-out at a node".into());
+        }
+        let mut cut: Vec<String> = Vec::new();
+        let (ns, nm) = (geo.statics.len(), geo.moving.len());
+        grow.cuts = vec![0.0; ns + nm + 4];
+        // Clearance from the keep-out the plan must respect, not the enlarged
+        // one it was solved with.
+        if let Some(dense) = &sol.check.dense {
+            for (j, oc) in dense.obstacles.iter().enumerate() {
+                let planned = problem.obstacles().as_slice()[j].buffer();
+                let target = geo.statics[j].target;
+                let depth = -(oc.clearance + planned - target);
+                if depth > 0.5 * geo.statics[j].slack {
+                    grow.statics[j] += depth + 0.5 * geo.statics[j].slack;
+                    grow.cuts[j] = depth;
+                    cut.push(format!("{} by {depth:.1} cm", geo.statics[j].label));
+                }
+            }
+        }
+        for (j, mc) in sol.check.moving_dense.iter().enumerate() {
+            let planned = problem.moving_obstacles()[j].radius();
+            let target = geo.moving[j].1;
+            let depth = -(mc.clearance + planned - target);
+            if depth > 0.5 * s.separation_margin {
+                grow.moving[j] += depth + 0.5 * s.separation_margin;
+                grow.cuts[ns + j] = depth;
+                cut.push(format!("robot plan {j} by {depth:.1} cm"));
+            }
+        }
+        for b in &sol.check.bounds {
+            // The arena's walls, like the keep-outs, hold at the nodes only.
+            if b.kind == VariableKind::State && b.index < 2 && b.amount > 0.5 {
+                let bound = problem.state_bounds()[b.index];
+                let wall = 2 * b.index + usize::from(b.value > bound.upper);
+                grow.walls[wall] += b.amount + 1.0;
+                grow.cuts[ns + nm + wall] = b.amount;
+                cut.push(format!("the arena's edge by {:.1} cm", b.amount));
+            }
+        }
+        if !cut.is_empty() {
+            return Verdict::Refine(format!("cuts between nodes: {}", cut.join(", ")));
+        }
+        for b in &sol.check.bounds {
+            // Between nodes the interpolant may exceed a bound a little; the
+            // wheels have headroom above V_max for that.
+            let limit = match (b.kind, b.index) {
+                (VariableKind::Control, 0) => 0.1 * s.v_max,
+                (VariableKind::Control, 1) => 0.25 * s.omega_max,
+                (VariableKind::State, i) if i < 2 => 0.5,
+                _ => f64::INFINITY,
+            };
+            if b.amount > limit {
+                return Verdict::Reject(format!(
+                    "{} exceeds its bound by {:.3} between nodes",
+                    b.name, b.amount
+                ));
+            }
+        }
+        Verdict::Accept
+    }
+}
+
+/// How much a try's refinements have enlarged the keep-outs (cm).
+#[derive(Debug, Clone)]
+struct Growth {
+    statics: Vec<f64>,
+    moving: Vec<f64>,
+    /// The arena's walls pulled in: left, right, bottom, top.
+    walls: [f64; 4],
+    /// Each constraint's cut in the last judged solve: statics, moving, walls.
+    cuts: Vec<f64>,
+}
+
+/// A keep-out disc around a fixed point.
+#[derive(Debug, Clone)]
+struct StaticDisc {
+    center: [f64; 2],
+    /// The radius the plan must keep (buffer + margin, or less where the
+    /// robot already stands inside it).
+    target: f64,
+    /// How far the plan may dip into `target` between nodes, doubled.
+    slack: f64,
+    /// Largest radius that keeps the start and goal outside.
+    cap: f64,
+    label: String,
+}
+
+/// The discs of a request, before enlargement.
+#[derive(Debug, Clone)]
+struct Geometry {
+    start: [f64; 2],
+    /// The start heading (`None`: free, the robot turns on the spot first).
+    heading: Option<f64>,
+    goal: [f64; 2],
+    arena: Arena,
+    statics: Vec<StaticDisc>,
+    /// Moving discs with their target radius and cap.
+    moving: Vec<(MovingDisc, f64, f64)>,
+    v_max: f64,
+    omega_max: f64,
+}
+
+impl Geometry {
+    fn new(
+        req: &PlanRequest,
+        s: &PlannerSettings,
+        notes: &mut Vec<String>,
+    ) -> Result<Self, String> {
+        let a = req.arena;
+        let clamp = |p: [f64; 2]| [p[0].clamp(0.0, a.width), p[1].clamp(0.0, a.height)];
+        let start = clamp(req.start.position());
+        let goal = clamp(req.goal);
+        let mut statics = Vec::new();
+        let discs = req
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(j, c)| (*c, s.buffer, s.margin, format!("obstacle {}", j + 1)))
+            .chain(req.parked.iter().enumerate().map(|(j, c)| {
+                (
+                    *c,
+                    s.separation,
+                    s.separation_margin,
+                    format!("stopped robot {}", j + 1),
+                )
+            }));
+        for (center, hard, margin, label) in discs {
+            // Start and goal must lie outside; a robot already inside may leave.
+            let ds = distance(start, center) - 0.5;
+            let dg = distance(goal, center) - 0.5;
+            if dg + 0.5 < hard {
+                return Err(format!("goal within {hard} cm of {label}"));
+            }
+            let cap = ds.min(dg).max(0.0);
+            let target = (hard + margin).min(cap);
+            if target < hard + margin {
+                notes.push(format!(
+                    "{label}: keep-out {target:.1} cm (the robot is near it)"
+                ));
+            }
+            statics.push(StaticDisc {
+                center,
+                target,
+                slack: margin,
+                cap,
+                label,
+            });
+        }
+        let mut moving = Vec::new();
+        for (i, d) in req.moving.iter().enumerate() {
+            let d0 = distance(start, d.center(0.0)) - 0.5;
+            let end = d.center(f64::INFINITY);
+            let dg = distance(goal, end) - 0.5;
+            if dg + 0.5 < s.separation {
+                return Err(format!(
+                    "goal within {} cm of robot plan {}'s goal",
+                    s.separation,
+                    i + 1
+                ));
+            }
+            let cap = d0.min(dg).max(0.0);
+            let target = d.radius().min(cap);
+            if target < d.radius() {
+                notes.push(format!(
+                    "robot plan {}: separation {target:.1} cm (the robots are close)",
+                    i + 1
+                ));
+            }
+            moving.push((d.clone(), target, cap));
+        }
+        Ok(Self {
+            start,
+            heading: Some(req.start.theta),
+            goal,
+            arena: a,
+            statics,
+            moving,
+            v_max: s.v_max,
+            omega_max: s.omega_max,
+        })
+    }
+
+    /// The problem with each disc enlarged by `grow` (capped so that the start
+    /// and the goal stay outside).
+    fn problem(&self, grow: &Growth) -> Result<Problem<Unicycle>, String> {
+        let obstacles = self
+            .statics
+            .iter()
+            .zip(&grow.statics)
+            .map(|(d, g)| {
+                // The keep-out is carried as the buffer of a point obstacle, so
+                // that the dense check reports it back.
+                Obstacle::circle(d.center, 0.0, (d.target + g).min(d.cap))
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| e.to_string())?;
+        let moving = self
+            .moving
+            .iter()
+            .zip(&grow.moving)
+            .map(|((d, target, cap), g)| {
+                MovingDisc::with_velocities(
+                    d.times().to_vec(),
+                    d.points().to_vec(),
+                    d.velocities().to_vec(),
+                    (target + g).min(*cap),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| e.to_string())?;
+        let obstacles = Obstacles::new(obstacles, 0.0).map_err(|e| e.to_string())?;
+        let length = distance(self.start, self.goal);
+        let guess = 1.3 * length / self.v_max + 1.0;
+        let bounds =
+            Unicycle::control_bounds(self.v_max, self.omega_max).map_err(|e| e.to_string())?;
+        let a = self.arena;
+        // Walls pulled in, never past the start or the goal.
+        let (lo_x, hi_x) = (
+            self.start[0].min(self.goal[0]),
+            self.start[0].max(self.goal[0]),
+        );
+        let (lo_y, hi_y) = (
+            self.start[1].min(self.goal[1]),
+            self.start[1].max(self.goal[1]),
+        );
+        let w = &grow.walls;
+        let x = Bound {
+            lower: w[0].min(lo_x),
+            upper: (a.width - w[1]).max(hi_x),
+        };
+        let y = Bound {
+            lower: w[2].min(lo_y),
+            upper: (a.height - w[3]).max(hi_y),
+        };
+        let mut b = Problem::builder(Unicycle::default());
+        if let Some(h) = self.heading {
+            b = b.initial_heading(h);
+        }
+        b.final_time(FinalTime::Free {
+            guess,
+            lower: 0.0,
+            upper: f64::INFINITY,
+        })
+        .initial_position(self.start.to_vec())
+        .final_position(self.goal.to_vec())
+        .control_bounds(bounds.to_vec())
+        .state_bound(0, x)
+        .state_bound(1, y)
+        .obstacles(obstacles)
+        .moving_obstacles(moving)
+        .build()
+        .map_err(|e| e.to_string())
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Verdict {
+    Accept,
+    /// Converged and feasible at the nodes, but not between them.
+    Refine(String),
+    Reject(String),
+}
+
+/// Position, velocity and acceleration of a plan's interpolant at `t`
+/// (clamped to the plan's interval).
+#[derive(Debug, Clone)]
+pub struct PlanCurve {
+    interp: Barycentric,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    t0: f64,
+    tf: f64,
+}
+
+impl PlanCurve {
+    /// The curve of a plan (`None` for a plan without finite node times).
+    pub fn new(sol: &Solution) -> Option<Self> {
+        let interp = sol.interpolator().ok()?;
+        let (xs, ys) = sol.positions.iter().map(|p| (p[0], p[1])).unzip();
+        Some(Self {
+            interp,
+            xs,
+            ys,
+            t0: sol.t0,
+            tf: sol.tf,
+        })
+    }
+
+    /// Start and end time.
+    pub fn span(&self) -> (f64, f64) {
+        (self.t0, self.tf)
+    }
+
+    /// `(r, ṙ, r̈)` at `t` in `[t0, tf]` (clamped).
+    pub fn eval(&self, t: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let t = t.clamp(self.t0, self.tf);
+        let x = self
+            .interp
+            .eval_with_derivatives(&self.xs, t)
+            .unwrap_or((f64::NAN, 0.0, 0.0));
+        let y = self
+            .interp
+            .eval_with_derivatives(&self.ys, t)
+            .unwrap_or((f64::NAN, 0.0, 0.0));
+        ([x.0, y.0], [x.1, y.1], [x.2, y.2])
+    }
+}
+
+/// A higher-priority plan as a disc of `radius` for the robots below it: the
+/// interpolant sampled at `per_node` points per node with its own velocities
+/// (a C¹ Hermite curve through them), holding the goal afterwards.
+///
+/// # Errors
+///
+/// A message if the plan has no finite trajectory.
+pub fn plan_disc(sol: &Solution, radius: f64, per_node: usize) -> Result<MovingDisc, String> {
+    let c = PlanCurve::new(sol).ok_or("plan without a trajectory")?;
+    let (t0, tf) = c.span();
+    let n = (per_node * sol.nodes()).max(2);
+    let times: Vec<f64> = (0..n)
+        .map(|k| t0 + (tf - t0) * k as f64 / (n - 1) as f64)
+        .collect();
+    let (points, velocities): (Vec<_>, Vec<_>) = times
+        .iter()
+        .map(|&t| {
+            let (r, v, _) = c.eval(t);
+            (r, v)
+        })
+        .unzip();
+    MovingDisc::with_velocities(times, points, velocities, radius).map_err(|e| e.to_string())
+}
+
+/// The part of `sol` after time `from`, shifted to start at 0, as a warm-start
+/// guess (`None` if less than half a second is left). States and controls come
+/// from the interpolant's derivatives (`θ = atan2(ẏ, ẋ)`, `v = ‖ṙ‖`).
+pub fn remainder(sol: &Solution, from: f64) -> Option<Trajectory> {
+    let c = PlanCurve::new(sol)?;
+    let (_, tf) = c.span();
+    if tf - from < 0.5 {
+        return None;
+    }
+    let n = 2 * sol.nodes();
+    let mut tr = Trajectory {
+        times: Vec::with_capacity(n),
+        states: Vec::with_capacity(n),
+        controls: Vec::with_capacity(n),
+    };
+    for k in 0..n {
+        let t = from + (tf - from) * k as f64 / (n - 1) as f64;
+        let (r, v, a) = c.eval(t);
+        let s2 = v[0] * v[0] + v[1] * v[1];
+        let (theta, w) = if s2 > 0.0 {
+            (v[1].atan2(v[0]), (a[1] * v[0] - a[0] * v[1]) / s2)
+        } else {
+            (0.0, 0.0)
+        };
+        tr.times.push(t - from);
+        tr.states.push(vec![r[0], r[1], theta]);
+        tr.controls.push(vec![s2.sqrt(), w]);
+    }
+    tr.states
+        .iter()
+        .all(|x| x.iter().all(|v| v.is_finite()))
+        .then_some(tr)
+}
