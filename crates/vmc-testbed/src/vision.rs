@@ -148,11 +148,40 @@ pub struct Blob {
     pub centroid: [f64; 2],
 }
 
+/// A look-up table of [`Palette::classify`] on a 64³ grid of colours (4
+/// levels per cell, classified at the cell's center): one table read per
+/// pixel instead of a distance to every marker colour. Within 3.5 levels
+/// (half a cell's diagonal) of the tolerance it can differ from the exact rule.
+#[derive(Debug, Clone)]
+pub struct Classifier {
+    lut: Vec<u8>,
+}
+
+impl Classifier {
+    /// The table of `palette` at `tolerance`.
+    pub fn new(palette: &Palette, tolerance: f64) -> Self {
+        let mut lut = vec![0u8; 1 << 18];
+        for (i, c) in lut.iter_mut().enumerate() {
+            let center = |k: usize| ((k & 63) * 4 + 2).min(255) as u8;
+            *c = palette.classify([center(i >> 12), center(i >> 6), center(i)], tolerance);
+        }
+        Self { lut }
+    }
+
+    /// The class of a colour.
+    #[inline]
+    pub fn classify(&self, c: [u8; 3]) -> u8 {
+        let i =
+            (usize::from(c[0] >> 2) << 12) | (usize::from(c[1] >> 2) << 6) | usize::from(c[2] >> 2);
+        self.lut[i]
+    }
+}
+
 /// The class of every pixel.
-pub fn segment(image: &RgbImage, palette: &Palette, tolerance: f64) -> GrayImage {
+pub fn segment(image: &RgbImage, classifier: &Classifier) -> GrayImage {
     let mut out = GrayImage::new(image.width(), image.height());
     for (o, p) in out.pixels_mut().zip(image.pixels()) {
-        *o = Luma([palette.classify(p.0, tolerance)]);
+        *o = Luma([classifier.classify(p.0)]);
     }
     out
 }
@@ -264,7 +293,7 @@ pub struct Detections {
 #[derive(Debug, Clone)]
 pub struct Vision {
     settings: VisionSettings,
-    palette: Palette,
+    classifier: Classifier,
     fiducials: Vec<[f64; 2]>,
     robots: usize,
     calibration: Option<Calibration>,
@@ -281,7 +310,7 @@ impl Vision {
     ) -> Self {
         Self {
             settings: settings.clone(),
-            palette,
+            classifier: Classifier::new(&palette, settings.color_tolerance),
             fiducials,
             robots,
             calibration: None,
@@ -299,7 +328,7 @@ impl Vision {
     ///
     /// As [`Calibration::from_fiducials`].
     pub fn calibrate(&mut self, image: &RgbImage) -> Result<Calibration, VisionError> {
-        let classes = segment(image, &self.palette, self.settings.color_tolerance);
+        let classes = segment(image, &self.classifier);
         let found: Vec<[f64; 2]> = blobs(&classes, self.settings.min_area)
             .into_iter()
             .filter(|b| b.class == FIDUCIAL)
@@ -317,7 +346,7 @@ impl Vision {
     /// [`VisionError::NotCalibrated`] before [`Vision::calibrate`].
     pub fn detect(&self, image: &RgbImage, time: f64) -> Result<Detections, VisionError> {
         let cal = self.calibration.ok_or(VisionError::NotCalibrated)?;
-        let classes = segment(image, &self.palette, self.settings.color_tolerance);
+        let classes = segment(image, &self.classifier);
         let all = blobs(&classes, self.settings.min_area);
         let dots: Vec<&Blob> = all.iter().filter(|b| b.class == HEADING).collect();
         let robots = (0..self.robots)
@@ -658,6 +687,42 @@ mod tests {
             2,
         );
         (cam, vision)
+    }
+
+    #[test]
+    fn the_table_classifies_as_the_exact_rule() {
+        use rand::{RngExt, SeedableRng};
+        let s = CameraSettings::default();
+        let palette = Palette::new(
+            s.fiducial_color,
+            s.obstacle_color,
+            s.heading_color,
+            &[RED, GREEN],
+        );
+        let c = Classifier::new(&palette, 60.0);
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(3);
+        let mut near = 0;
+        for _ in 0..200_000 {
+            // around the marker colours, where it matters
+            let base = [
+                RED,
+                GREEN,
+                s.heading_color,
+                s.obstacle_color,
+                s.fiducial_color,
+            ][rng.random_range(0..5)];
+            let col = base.map(|v| (i32::from(v) + rng.random_range(-70..=70)).clamp(0, 255) as u8);
+            let exact = palette.classify(col, 60.0);
+            if c.classify(col) != exact {
+                // only next to the tolerance's boundary
+                let d = (1..palette.colors.len())
+                    .map(|k| color_distance(col, palette.colors[k]))
+                    .fold(f64::INFINITY, f64::min);
+                assert!((d - 60.0).abs() <= 3.5, "{col:?}: {d}");
+                near += 1;
+            }
+        }
+        assert!(near < 2_000, "{near}");
     }
 
     #[test]
