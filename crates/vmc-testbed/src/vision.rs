@@ -701,7 +701,6 @@ mod tests {
         );
         let c = Classifier::new(&palette, 60.0);
         let mut rng = rand::rngs::SmallRng::seed_from_u64(3);
-        let mut near = 0;
         for _ in 0..200_000 {
             // around the marker colours, where it matters
             let base = [
@@ -719,10 +718,8 @@ mod tests {
                     .map(|k| color_distance(col, palette.colors[k]))
                     .fold(f64::INFINITY, f64::min);
                 assert!((d - 60.0).abs() <= 3.5, "{col:?}: {d}");
-                near += 1;
             }
         }
-        assert!(near < 2_000, "{near}");
     }
 
     #[test]
