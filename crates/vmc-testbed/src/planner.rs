@@ -335,6 +335,10 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             notes: Vec::new(),
         };
         match Geometry::new(req, &self.settings, &mut out.notes) {
+            Ok(geometry) if !geometry.reachable(req.arena) => {
+                out.failure =
+                    Some("the goal cannot be reached: no way around the obstacles".into());
+            }
             Ok(mut geometry) => {
                 self.search(req, &geometry, &mut out, "");
                 // A robot standing still can turn on the spot: without a plan
@@ -609,6 +613,8 @@ struct StaticDisc {
     slack: f64,
     /// Largest radius that keeps the start and goal outside.
     cap: f64,
+    /// The radius that must never be entered (the buffer, or `d_r`).
+    hard: f64,
     label: String,
 }
 
@@ -670,6 +676,7 @@ impl Geometry {
                 target,
                 slack: margin,
                 cap,
+                hard,
                 label,
             });
         }
@@ -705,6 +712,22 @@ impl Geometry {
             v_max: s.v_max,
             omega_max: s.omega_max,
         })
+    }
+
+    /// Whether any path at all leads from the start to the goal outside the
+    /// hard radii (each shrunk by a grid cell, so that the grid cannot close a
+    /// gap that is there): a walled-in goal needs no solve to be given up.
+    fn reachable(&self, arena: Arena) -> bool {
+        let grid = crate::guess::GridPlanner::new(arena, 2.5);
+        let discs: Vec<KeepOut> = self
+            .statics
+            .iter()
+            .map(|d| KeepOut {
+                center: d.center,
+                radius: (d.hard - 2.5).max(0.0).min(d.cap),
+            })
+            .collect();
+        grid.shortest(self.start, self.goal, &discs).is_some()
     }
 
     /// The problem with each disc enlarged by `grow` (capped so that the start

@@ -1,0 +1,220 @@
+//! The loop on the three embedded cases, in process: both robots reach their
+//! goals, safety holds on the simulated ground truth (re-measured here from
+//! the true paths, independently of the loop's own bookkeeping), the robots
+//! replan after the new obstacles appear, and the vision stays within its
+//! stated bound. And a walled-in goal leaves its robot stopped and reported.
+
+use std::path::PathBuf;
+
+use vmc_testbed::geom::distance;
+use vmc_testbed::report::{Outcome, Report};
+use vmc_testbed::scenario::{CASES, Scenario};
+use vmc_testbed::testbed::{Event, RunOptions, Trigger, run};
+
+/// The vision bound stated for the default camera (640 × 480, noise 6): a
+/// pixel is 0.45 cm, and a marker's centroid over ~250 noisy pixels is good
+/// to a small fraction of one; the heading comes from a dot 4.5 cm ahead of
+/// the center.
+const POSITION_BOUND: f64 = 0.5;
+const HEADING_BOUND: f64 = 0.06;
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vmc-testbed-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run_case(sc: &Scenario, name: &str) -> (Report, PathBuf) {
+    let dir = out_dir(name);
+    let options = RunOptions {
+        events: Some(dir.join("events.jsonl")),
+        ..RunOptions::default()
+    };
+    let report = run(sc, &options).expect("the loop runs");
+    eprintln!("{}", report.table());
+    (report, dir)
+}
+
+/// The true positions of robot `i` at tick `k` are `driven[i][k]`, at time
+/// `k / frame_rate`.
+fn check_ground_truth(sc: &Scenario, report: &Report) {
+    let dt = 1.0 / sc.camera.frame_rate;
+    let ticks = report.driven[0].len();
+    let mut closest_obstacle = f64::INFINITY;
+    let mut closest_robots = f64::INFINITY;
+    for k in 0..ticks {
+        let t = k as f64 * dt;
+        for path in &report.driven {
+            for o in sc.obstacles.iter().filter(|o| o.appears_at <= t) {
+                closest_obstacle = closest_obstacle.min(distance(path[k], o.center));
+            }
+        }
+        for i in 0..report.driven.len() {
+            for j in i + 1..report.driven.len() {
+                closest_robots =
+                    closest_robots.min(distance(report.driven[i][k], report.driven[j][k]));
+            }
+        }
+    }
+    assert!(
+        closest_obstacle >= sc.planner.buffer,
+        "a robot entered a buffer: {closest_obstacle:.2} cm from an obstacle's center"
+    );
+    assert!(
+        closest_robots >= sc.planner.separation,
+        "robots {closest_robots:.2} cm apart"
+    );
+    // The loop's own measure (between frames too) agrees and is no larger.
+    let s = &report.safety;
+    assert_eq!((s.buffer_violations, s.separation_violations), (0, 0));
+    assert!(s.min_obstacle_distance <= closest_obstacle + 1e-9);
+    assert!(s.min_obstacle_distance >= sc.planner.buffer);
+    assert!(s.min_robot_distance <= closest_robots + 1e-9);
+    assert!(s.min_robot_distance >= sc.planner.separation);
+}
+
+fn check_case(n: usize) {
+    let sc = Scenario::case(n).unwrap();
+    let (report, dir) = run_case(&sc, &format!("case{n}"));
+    assert_eq!(report.outcome, Outcome::Completed, "case {n}");
+    for (r, spec) in report.robots.iter().zip(&sc.robots) {
+        assert!(r.arrived, "case {n}: {} did not arrive", r.name);
+        // arrival is judged by the vision; the truth is within its error
+        assert!(
+            distance(r.final_pose.position(), spec.goal) <= sc.run.arrive_tolerance + 1.0,
+            "{r:?}"
+        );
+    }
+    check_ground_truth(&sc, &report);
+    // Every robot still on its way when the new obstacles appear replans
+    // after they appear.
+    let appear = sc
+        .obstacles
+        .iter()
+        .map(|o| o.appears_at)
+        .filter(|&t| t > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    for i in 0..sc.robots.len() {
+        let sections: Vec<_> = report.sections_of(i).collect();
+        assert!(sections.len() >= 2, "case {n}: robot {i} never replanned");
+        assert!(
+            sections
+                .iter()
+                .any(|s| s.started_by.starts_with("new obstacle") && s.start >= appear),
+            "case {n}: robot {i}: {:?}",
+            sections.iter().map(|s| &s.started_by).collect::<Vec<_>>()
+        );
+        for s in &sections {
+            assert!(s.planned_time.is_some() && s.tries >= 1, "{s:?}");
+            // the plan the robot drove is the minimum time it was given,
+            // give or take the tracking
+            if s.arrived {
+                let taken = s.time_taken.unwrap();
+                assert!((taken - s.planned_time.unwrap()).abs() < 1.0, "{s:?}");
+            }
+        }
+    }
+    let v = &report.vision;
+    assert!(v.detections > 100 && v.missed == 0, "{v:?}");
+    assert!(
+        v.max_position_error <= POSITION_BOUND && v.max_heading_error <= HEADING_BOUND,
+        "{v:?}"
+    );
+    // The event log: one JSON event per line, with every kind of event.
+    let log = std::fs::read_to_string(dir.join("events.jsonl")).unwrap();
+    let events: Vec<Event> = log
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let has = |f: &dyn Fn(&Event) -> bool| events.iter().any(f);
+    assert!(has(&|e| matches!(e, Event::Detection { .. })));
+    assert!(has(&|e| matches!(e, Event::Command { .. })));
+    assert!(has(&|e| matches!(e, Event::Plan { .. })));
+    assert!(has(&|e| matches!(
+        e,
+        Event::Replan {
+            trigger: Trigger::NewObstacle { .. },
+            ..
+        }
+    )));
+    assert_eq!(
+        events
+            .iter()
+            .filter(|e| matches!(e, Event::Arrived { .. }))
+            .count(),
+        sc.robots.len()
+    );
+    assert!(matches!(
+        events.last(),
+        Some(Event::Finished {
+            outcome: Outcome::Completed,
+            ..
+        })
+    ));
+    // The report files.
+    let files = report.write(&dir).unwrap();
+    assert_eq!(files.len(), 3);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        json["sections"].as_array().unwrap().len(),
+        report.sections.len()
+    );
+    let png = image::open(dir.join("paths.png")).unwrap();
+    assert_eq!(
+        (png.width(), png.height()),
+        (sc.camera.width, sc.camera.height)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn case_1_completes_safely() {
+    check_case(1);
+}
+
+#[test]
+fn case_2_completes_safely() {
+    check_case(2);
+}
+
+#[test]
+fn case_3_completes_safely() {
+    check_case(3);
+}
+
+/// Robot 2's goal inside a ring of obstacles whose buffers overlap: no plan,
+/// so it stays where it is, and the run ends reporting it; Robot 1 still
+/// arrives, and nothing enters a buffer.
+#[test]
+fn a_walled_in_goal_leaves_the_robot_stopped_and_reported() {
+    let goal = [200.0, 60.0];
+    let mut text = CASES[0].replace(
+        "goal = [248.0, 8.0]",
+        &format!("goal = [{}, {}]", goal[0], goal[1]),
+    );
+    for k in 0..8 {
+        let a = k as f64 * std::f64::consts::TAU / 8.0;
+        text.push_str(&format!(
+            "\n[[obstacles]]\ncenter = [{:.3}, {:.3}]\n",
+            goal[0] + 28.0 * a.cos(),
+            goal[1] + 28.0 * a.sin()
+        ));
+    }
+    let sc = Scenario::from_toml(&text).unwrap();
+    let (report, dir) = run_case(&sc, "walled");
+    assert_eq!(report.outcome, Outcome::Stuck { robots: vec![1] });
+    assert!(report.robots[0].arrived && !report.robots[1].arrived && report.robots[1].stuck);
+    let failure = report
+        .sections_of(1)
+        .last()
+        .and_then(|s| s.failure.clone())
+        .expect("robot 2's failure is reported");
+    assert!(failure.contains("cannot be reached"), "{failure}");
+    // it never moved (beyond the camera's noise on its own pose: nothing)
+    let start = sc.robots[1].start;
+    assert!(report.driven[1].iter().all(|p| distance(*p, start) < 1e-9));
+    check_ground_truth(&sc, &report);
+    assert!(report.table().contains("no plan"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
