@@ -6,6 +6,9 @@
 //!   at the LGL nodes with the boundary conditions computed by Lemmas 3.1–3.6
 //!   (Ch. 3, Algorithm 3.4).
 //!
+//! On top of them, [`certify()`] checks any method's solution against the
+//! full-space problem (Lemma 3.7).
+//!
 //! Every transcription reports its [`Dimensions`] (parameters, equality and
 //! inequality constraints, Table 3.1), counted from the NLP it built.
 //!
@@ -40,11 +43,13 @@
 //! ```
 
 mod baseline;
+pub mod certify;
 mod vmc;
 pub mod vmc_lemmas;
 
 pub use crate::solution::Dimensions;
 pub use baseline::{Baseline, BaselineNlp};
+pub use certify::{ActiveConstraint, ActiveKind, Certificate, CertifySettings, Verdict, certify};
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 
 use serde::{Deserialize, Serialize};
