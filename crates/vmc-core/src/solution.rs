@@ -197,6 +197,110 @@ pub enum MethodData {
         /// The component `i` of Lemmas 3.3 / 3.5 (`None` for BC1).
         component: Option<usize>,
     },
+    /// Sequential VMC (Algorithm 4.1): the subspace of the last accepted run and
+    /// every run, as in Tables 8.5–8.7.
+    Sequential {
+        /// The data of the last accepted VMC run (a [`MethodData::Vmc`]).
+        subspace: Box<MethodData>,
+        /// The runs and why the method stopped.
+        history: SequentialHistory,
+    },
+}
+
+/// Why sequential VMC stopped.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum SequentialStop {
+    /// The last run passed the full-space check of Lemma 3.7 (Algorithm 4.1, Step 2).
+    FullSpaceOptimal,
+    /// The improving feasible direction of P5 and P6 fell below the tolerance (Step 6).
+    SmallDirection,
+    /// The iteration limit was reached.
+    #[default]
+    IterationLimit,
+    /// Every step down to the smallest `ξ` gave a run that was worse (or failed).
+    NoImprovement,
+    /// The direction-finding LP (P5) did not solve.
+    LpFailed,
+    /// The first VMC run did not converge; nothing was improved.
+    FirstRunFailed,
+}
+
+/// A step of sequential VMC that was rejected: its run was worse than the
+/// previous one or did not converge (the fluctuation of Sec. 9.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RejectedStep {
+    /// The step length `ξ` along the direction of P5.
+    pub xi: f64,
+    /// P5's box half-width it came from, relative to the path's extent and `t_f`.
+    pub box_scale: f64,
+    /// The cost the run reached.
+    pub cost: f64,
+    /// How its SQP ended.
+    pub status: Status,
+    /// Wall time of the run (s).
+    pub nlp_time: f64,
+}
+
+/// One VMC run of sequential VMC and the work that followed it (Tables 8.5–8.7:
+/// a run's index and CPU time, then the partial derivatives and the LP that
+/// lead to the next run).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SequentialIteration {
+    /// `0` for the first VMC run, then `1, 2, …`.
+    pub iteration: usize,
+    /// The run's cost.
+    pub cost: f64,
+    /// Its final time.
+    pub tf: f64,
+    /// How its SQP ended.
+    pub status: Status,
+    /// Its SQP iterations.
+    pub sqp_iterations: usize,
+    /// The step length `ξ` that led to it (`0` for the first run).
+    pub xi: f64,
+    /// Wall time of the run: transcription, SQP and solution (s); for the first
+    /// run every guess of the multistart.
+    pub nlp_time: f64,
+    /// Wall time of P5's gradients after the run (s; `0` if none were needed).
+    pub derivative_time: f64,
+    /// Wall time of the LP P5 after the run (s).
+    pub lp_time: f64,
+    /// Wall time of the line search P6 after the run (s).
+    pub line_search_time: f64,
+    /// Wall time of the Lemma 3.7 check of the run (s).
+    pub certify_time: f64,
+    /// The check's NNLS stationarity residual (`None` when not checked).
+    pub residual: Option<f64>,
+    /// The optimum `z` of P5 after the run (`≤ 0`, relative to the box; `None`
+    /// if P5 was not solved).
+    pub lp_z: Option<f64>,
+    /// P5's box half-width after the run, relative to the path's extent and
+    /// `t_f` (the setting `step` times the trust-region factor; `0` if P5 was
+    /// not solved).
+    pub box_scale: f64,
+    /// Steps after this run whose runs were rejected (worse or not converged)
+    /// before the next run was accepted or the method stopped.
+    pub rejected: Vec<RejectedStep>,
+}
+
+/// The history of a sequential VMC solve.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SequentialHistory {
+    /// Every accepted run, first to last; costs never increase.
+    pub iterations: Vec<SequentialIteration>,
+    /// Why it stopped.
+    pub stop: SequentialStop,
+    /// Wall time of the whole method (s).
+    pub total_time: f64,
+}
+
+impl SequentialHistory {
+    /// Number of rejected steps over all iterations.
+    pub fn rejected_steps(&self) -> usize {
+        self.iterations.iter().map(|i| i.rejected.len()).sum()
+    }
 }
 
 /// States and controls at one time.

@@ -44,12 +44,14 @@
 
 mod baseline;
 pub mod certify;
+mod sequential;
 mod vmc;
 pub mod vmc_lemmas;
 
 pub use crate::solution::Dimensions;
 pub use baseline::{Baseline, BaselineNlp};
 pub use certify::{ActiveConstraint, ActiveKind, Certificate, CertifySettings, Verdict, certify};
+pub use sequential::Sequential;
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 
 use serde::{Deserialize, Serialize};

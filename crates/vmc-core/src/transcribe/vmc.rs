@@ -71,7 +71,7 @@ use serde::{Deserialize, Serialize};
 
 use super::vmc_lemmas::{LemmaError, LemmaPlan};
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
-use crate::collocation::Lgl;
+use crate::collocation::{Barycentric, Lgl};
 use crate::model::{Gear, Model, Scalar};
 use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult};
 use crate::problem::{FinalTime, Problem};
@@ -97,6 +97,15 @@ pub enum Prey {
     Polynomial {
         /// `coefficients[c][p]` multiplies `τ^p` in component `c`.
         coefficients: Vec<Vec<f64>>,
+    },
+    /// Positions at the LGL points: `values[k]` is the prey at the `k`-th of
+    /// `values.len()` points (node-major, like [`Solution::positions`]), the
+    /// polynomial through them evaluated at the NLP's nodes (exact when the counts
+    /// agree). Shifted like [`Prey::Polynomial`] to run from the start to the goal;
+    /// sequential VMC (Algorithm 4.1) moves the prey this way.
+    Nodes {
+        /// `values[k][c]`: component `c` at point `k`.
+        values: Vec<Vec<f64>>,
     },
 }
 
@@ -155,6 +164,30 @@ impl<M: Model + Clone> Transcription<M> for Vmc {
     }
 }
 
+/// Where the parameters of the VMC subspace sit among the NLP variables
+/// (scaled: PCPs as displacements `(v − 1) s` in the length unit, `t_f` relative
+/// to its guess, the reference point and prey displacements in the length unit).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct SubspaceLayout {
+    pub pcps: std::ops::Range<usize>,
+    pub tf: Option<usize>,
+    pub reference: Option<std::ops::Range<usize>>,
+    pub prey: std::ops::Range<usize>,
+    /// The node of each PCP variable.
+    pub pcp_nodes: Vec<usize>,
+}
+
+/// The parameters of a VMC subspace and its PCPs (`S_g`, `S_v` and `t_f`).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct SubspacePoint {
+    /// All `N + 1` PCPs.
+    pub pcps: Vec<f64>,
+    pub tf: f64,
+    pub reference: Vec<f64>,
+    /// Prey per node, without a moving target's drift (the base of [`Prey::Nodes`]).
+    pub prey: Vec<Vec<f64>>,
+}
+
 /// Unicycle-specific smooth constraint forms (see [`crate::model::Unicycle`]).
 #[derive(Debug, Clone, Copy)]
 struct UnicycleForms {
@@ -202,6 +235,13 @@ pub struct VmcNlp<M: Model> {
     pat_eq: Vec<usize>,
     pat_ineq: Vec<usize>,
     x0: Vec<f64>,
+    /// Smooth prey displacements as NLP variables (only for the derivatives of
+    /// sequential VMC, [`VmcNlp::with_free_prey`]): `prey_modes` per component,
+    /// their values at the nodes in `prey_basis` (`k m + j`), coefficients from
+    /// `prey_off` on (component-major).
+    prey_modes: usize,
+    prey_basis: Vec<f64>,
+    prey_off: usize,
     w: Work,
 }
 
@@ -290,6 +330,36 @@ impl<M: Model + Clone> VmcNlp<M> {
         nodes: usize,
         guess: &Guess,
     ) -> Result<Self, TranscribeError> {
+        Self::build(vmc, problem, nodes, guess, 0)
+    }
+
+    /// The NLP with `modes` smooth displacements of the prey per component as
+    /// extra variables after the others: every parameter of the subspace
+    /// (`X_s` of Lemma 4.1) is then a variable, so its derivatives give P5's
+    /// gradients. Displacement `j` is `4τ(1 − τ) P_j(2τ − 1)` (`P_j` Legendre,
+    /// so at most one in size and zero at the ends, which Remark 3.1 fixes),
+    /// its coefficient in the problem's length unit.
+    ///
+    /// # Errors
+    ///
+    /// As [`VmcNlp::new`].
+    pub(crate) fn with_free_prey(
+        vmc: &Vmc,
+        problem: &Problem<M>,
+        nodes: usize,
+        guess: &Guess,
+        modes: usize,
+    ) -> Result<Self, TranscribeError> {
+        Self::build(vmc, problem, nodes, guess, modes)
+    }
+
+    fn build(
+        vmc: &Vmc,
+        problem: &Problem<M>,
+        nodes: usize,
+        guess: &Guess,
+        prey_modes: usize,
+    ) -> Result<Self, TranscribeError> {
         let dims = problem.dims();
         let na = dims.n_a;
         let start =
@@ -327,6 +397,9 @@ impl<M: Model + Clone> VmcNlp<M> {
                 let t = tau[k];
                 prey_base[c * np + k] = start[c] + t * (goal[c] - start[c]);
             }
+        }
+        if let Prey::Nodes { values } = &vmc.prey {
+            prey_from_nodes(values, na, &tau, &start, &goal, &mut prey_base)?;
         }
         if let Prey::Polynomial { coefficients } = &vmc.prey {
             if coefficients.len() != na {
@@ -440,6 +513,20 @@ impl<M: Model + Clone> VmcNlp<M> {
             _ => Ok(ref_guess.clone()),
         };
 
+        let prey_off = nz;
+        let mut prey_basis = vec![0.0; np * prey_modes];
+        for (k, &t) in tau.iter().enumerate() {
+            let x = 2.0 * t - 1.0;
+            let bubble = 4.0 * t * (1.0 - t);
+            // Legendre recurrence (j + 1) P_{j+1} = (2j + 1) x P_j − j P_{j−1}
+            let (mut p0, mut p1) = (1.0, x);
+            for j in 0..prey_modes {
+                prey_basis[k * prey_modes + j] = bubble * p0;
+                let p2 = ((2 * j + 3) as f64 * x * p1 - (j + 1) as f64 * p0) / (j + 2) as f64;
+                (p0, p1) = (p1, p2);
+            }
+        }
+        nz += na * prey_modes;
         let unicycle = unicycle_forms(problem);
         let nq = 3 * na + 1;
         let mut nlp = Self {
@@ -473,6 +560,9 @@ impl<M: Model + Clone> VmcNlp<M> {
             pat_eq: Vec::new(),
             pat_ineq: Vec::new(),
             x0: Vec::new(),
+            prey_modes,
+            prey_basis,
+            prey_off,
             w: Work {
                 hq: vec![HyperDual64::from(0.0); nq],
                 h_eq: Vec::new(),
@@ -571,7 +661,7 @@ impl<M: Model> VmcNlp<M> {
 
     /// The NLP variables for the PCPs `v` (all `N + 1`; the computed ones are
     /// ignored), the final time `tf` and the reference point's starting value.
-    fn point(&self, v: &[f64], tf: f64) -> Vec<f64> {
+    pub(crate) fn point(&self, v: &[f64], tf: f64) -> Vec<f64> {
         let mut x = vec![0.0; self.nz];
         for (m, &k) in self.free.iter().enumerate() {
             x[m] = (v[k] - 1.0) * self.pcp_scale;
@@ -583,6 +673,63 @@ impl<M: Model> VmcNlp<M> {
             x[i..i + self.na].copy_from_slice(&self.ref_guess);
         }
         x
+    }
+
+    /// Replaces the starting point (a warm start in a modified subspace,
+    /// Algorithm 4.2).
+    ///
+    /// # Panics
+    ///
+    /// If `x0` does not have one entry per variable (a programmer error).
+    #[track_caller]
+    pub(crate) fn set_initial_point(&mut self, x0: Vec<f64>) {
+        assert_eq!(x0.len(), self.nz, "x0 needs one entry per variable");
+        self.x0 = x0;
+    }
+
+    /// Where each kind of parameter sits among the NLP variables.
+    pub(crate) fn layout(&self) -> SubspaceLayout {
+        SubspaceLayout {
+            pcps: 0..self.free.len(),
+            tf: match self.tf {
+                Tf::Free { index, .. } => Some(index),
+                Tf::Fixed(_) => None,
+            },
+            reference: self.reference.as_ref().err().map(|&i| i..i + self.na),
+            prey: self.prey_off..self.prey_off + self.na * self.prey_modes,
+            pcp_nodes: self.free.clone(),
+        }
+    }
+
+    /// The subspace parameters (PCPs, prey, reference point, `t_f`) at the NLP
+    /// point `z`.
+    ///
+    /// # Errors
+    ///
+    /// [`LemmaError`] if the boundary-condition lemmas fail at `z`.
+    pub(crate) fn decode(&self, z: &[f64]) -> Result<SubspacePoint, LemmaError> {
+        let (np, na) = (self.n + 1, self.na);
+        let mut v = vec![0.0; np];
+        let mut prey = vec![0.0; na * np];
+        let mut r_ref = vec![0.0; na];
+        let (mut v0, mut vn) = (vec![0.0; na], vec![0.0; na]);
+        let (tf, _) = self.prep(z, &mut v, &mut prey, &mut r_ref, &mut v0, &mut vn)?;
+        let prey = (0..np)
+            .map(|k| {
+                (0..na)
+                    .map(|c| {
+                        let drift = self.drift.as_ref().map_or(0.0, |w| self.tau[k] * w[c] * tf);
+                        prey[c * np + k] - drift
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(SubspacePoint {
+            pcps: v,
+            tf,
+            reference: r_ref,
+            prey,
+        })
     }
 
     /// The starting point of `guess` (module docs, "Initial guesses").
@@ -727,6 +874,18 @@ impl<M: Model> VmcNlp<M> {
         }
         if let Some(a) = &self.veln {
             veln.iter_mut().zip(a).for_each(|(x, &y)| *x = T::from(y));
+        }
+        let m = self.prey_modes;
+        if m > 0 {
+            for c in 0..self.na {
+                let coef = &z[self.prey_off + c * m..self.prey_off + (c + 1) * m];
+                for k in 1..self.n {
+                    let b = &self.prey_basis[k * m..(k + 1) * m];
+                    for (&bj, &cj) in b.iter().zip(coef) {
+                        prey[c * np + k] += cj * bj;
+                    }
+                }
+            }
         }
         self.plan.apply(
             &self.d,
@@ -1258,6 +1417,56 @@ impl Work {
     }
 }
 
+/// The prey of [`Prey::Nodes`] at the normalized node times `tau`
+/// (component-major `out[c np + k]`), shifted to run from `start` to `goal`.
+fn prey_from_nodes(
+    values: &[Vec<f64>],
+    na: usize,
+    tau: &[f64],
+    start: &[f64],
+    goal: &[f64],
+    out: &mut [f64],
+) -> Result<(), TranscribeError> {
+    let m = values.len();
+    if m < 2 {
+        return Err(invalid(
+            "prey.values",
+            format!("needs at least 2 points (got {m})"),
+        ));
+    }
+    for (k, row) in values.iter().enumerate() {
+        if row.len() != na {
+            return Err(invalid(
+                format!("prey.values[{k}]"),
+                format!("needs {na} components (got {})", row.len()),
+            ));
+        }
+        if let Some(c) = row.iter().position(|x| !x.is_finite()) {
+            return Err(invalid(format!("prey.values[{k}][{c}]"), "must be finite"));
+        }
+    }
+    let np = tau.len();
+    let own: Vec<f64> = Lgl::new(m - 1)?
+        .nodes()
+        .iter()
+        .map(|x| 0.5 * (x + 1.0))
+        .collect();
+    let same = m == np && own.iter().zip(tau).all(|(a, b)| (a - b).abs() <= 1e-14);
+    let b = Barycentric::new(&own)?;
+    let mut column = vec![0.0; m];
+    for c in 0..na {
+        for (v, row) in column.iter_mut().zip(values) {
+            *v = row[c];
+        }
+        let (a0, a1) = (column[0], column[m - 1]);
+        for (k, &t) in tau.iter().enumerate() {
+            let p = if same { column[k] } else { b.eval(&column, t)? };
+            out[c * np + k] = p + (start[c] - a0) * (1.0 - t) + (goal[c] - a1) * t;
+        }
+    }
+    Ok(())
+}
+
 /// `out = a x` for a square `a`.
 fn matvec(a: &DMatrix<f64>, x: &[f64], out: &mut [f64]) {
     let n = x.len();
@@ -1610,5 +1819,115 @@ mod tests {
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x);
         check_derivatives(&mut nlp, &x, "2-D BC3 moving");
+        // the same with the prey's free node values as variables (sequential VMC)
+        let mut nlp = VmcNlp::with_free_prey(&vmc, &p, 7, &Guess::StraightLine, 3).unwrap();
+        assert_eq!(nlp.layout().prey.len(), 2 * 3);
+        let mut x = nlp.initial_point().to_vec();
+        wiggle(&mut x);
+        check_derivatives(&mut nlp, &x, "2-D BC3 moving, free prey");
+    }
+
+    fn robot_problem() -> Problem<Unicycle> {
+        let obstacles =
+            Obstacles::new(vec![Obstacle::circle([5.0, 5.0], 2.0, 0.0).unwrap()], 0.0).unwrap();
+        Problem::builder(Unicycle::default())
+            .final_time(FinalTime::free(120.0))
+            .initial_position(vec![1.0, 1.0])
+            .initial_heading(0.7)
+            .final_position(vec![9.0, 9.0])
+            .control_bounds(Unicycle::control_bounds(0.1, 2.0).unwrap().to_vec())
+            .obstacles(obstacles)
+            .build()
+            .unwrap()
+    }
+
+    /// A nodal prey through the straight line's own node values is the
+    /// straight-line prey; at another node count it is interpolated (exact for
+    /// this degree-one prey), and shifted onto the start and the goal.
+    #[test]
+    fn nodal_prey_reproduces_the_straight_line() {
+        let p = robot_problem();
+        let reference = ReferencePoint::Fixed(vec![130.0, -120.0]);
+        let plain = Vmc {
+            reference: reference.clone(),
+            ..Vmc::default()
+        };
+        let mut a = plain.transcribe(&p, 9, &Guess::StraightLine).unwrap();
+        let x = a.initial_point().to_vec();
+        let (fa, pa) = (a.objective(&x).unwrap(), a.decode(&x).unwrap());
+        for (count, offset) in [(9, 0.0), (5, 0.0), (12, 0.3)] {
+            // points of another line, moved off the start and goal by `offset`
+            let lgl = Lgl::new(count - 1).unwrap();
+            let values = lgl
+                .nodes()
+                .iter()
+                .map(|t| {
+                    let s = 0.5 * (t + 1.0);
+                    vec![1.0 + 8.0 * s + offset, 1.0 + 8.0 * s - offset]
+                })
+                .collect();
+            let nodal = Vmc {
+                prey: Prey::Nodes { values },
+                reference: reference.clone(),
+            };
+            let mut b = nodal.transcribe(&p, 9, &Guess::StraightLine).unwrap();
+            assert!((b.objective(&x).unwrap() - fa).abs() < 1e-9);
+            let pb = b.decode(&x).unwrap();
+            for (u, v) in pa.prey.iter().flatten().zip(pb.prey.iter().flatten()) {
+                assert!((u - v).abs() < 1e-12, "{count}: {u} vs {v}");
+            }
+        }
+        let bad = Vmc {
+            prey: Prey::Nodes {
+                values: vec![vec![1.0, 1.0], vec![9.0]],
+            },
+            ..Vmc::default()
+        };
+        match bad.transcribe(&p, 9, &Guess::StraightLine) {
+            Err(TranscribeError::Unsupported { field, .. }) => assert_eq!(field, "prey.values[1]"),
+            other => panic!("{:?}", other.err()),
+        }
+    }
+
+    /// `decode` inverts `point`: the PCPs, `t_f`, the reference point and the
+    /// prey come back, and a prey coefficient moves the prey by its
+    /// displacement `4τ(1 − τ) P_j(2τ − 1)` in its component only.
+    #[test]
+    fn decode_inverts_point() {
+        let p = robot_problem();
+        let vmc = Vmc {
+            reference: ReferencePoint::Optimized(vec![130.0, -120.0]),
+            ..Vmc::default()
+        };
+        let nlp = VmcNlp::with_free_prey(&vmc, &p, 8, &Guess::StraightLine, 3).unwrap();
+        let v: Vec<f64> = (0..8).map(|k| 1.0 + 0.01 * (k as f64).sin()).collect();
+        let mut z = nlp.point(&v, 118.0);
+        let layout = nlp.layout();
+        assert_eq!((layout.pcps.len(), layout.prey.len()), (6, 6));
+        let s = nlp.decode(&z).unwrap();
+        assert!((s.tf - 118.0).abs() < 1e-12);
+        assert_eq!(s.reference, vec![130.0, -120.0]);
+        for (a, b) in s.pcps[1..7].iter().zip(&v[1..7]) {
+            assert!((a - b).abs() < 1e-14);
+        }
+        // component 1, mode 2
+        z[layout.prey.start + 3 + 2] += 0.25;
+        let moved = nlp.decode(&z).unwrap();
+        let tau: Vec<f64> = Lgl::new(7)
+            .unwrap()
+            .nodes()
+            .iter()
+            .map(|x| 0.5 * (x + 1.0))
+            .collect();
+        for (k, (a, b)) in s.prey.iter().zip(&moved.prey).enumerate() {
+            let (t, x) = (tau[k], 2.0 * tau[k] - 1.0);
+            let expect = 0.25 * 4.0 * t * (1.0 - t) * 0.5 * (3.0 * x * x - 1.0);
+            assert!((b[0] - a[0]).abs() < 1e-14, "node {k}");
+            assert!(
+                (b[1] - a[1] - expect).abs() < 1e-14,
+                "node {k}: {}",
+                b[1] - a[1]
+            );
+        }
     }
 }
