@@ -10,6 +10,6 @@ mod robot;
 
 pub use breakwell::{breakwell, breakwell_optimum, breakwell_state};
 pub use robot::{
-    ROBOT_GOAL, ROBOT_OMEGA_MAX, ROBOT_START, ROBOT_THETA0, ROBOT_V_MAX, RobotCase, robot,
-    robot_obstacle,
+    ROBOT_GOAL, ROBOT_OMEGA_MAX, ROBOT_START, ROBOT_THETA0, ROBOT_V_MAX, RobotCase,
+    SequentialColumn, robot, robot_obstacle,
 };
