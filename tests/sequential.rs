@@ -174,6 +174,8 @@ fn improve_continues_a_vmc_solution() {
         panic!()
     };
     assert_eq!(reference, &case.vmc_reference_point().to_vec());
+    // the history survives JSON
+    assert_eq!(Solution::from_json(&a.to_json().unwrap()).unwrap(), a);
 }
 
 /// An optimized reference point stays optimized in every run (on the planar

@@ -83,7 +83,7 @@ fn check_case(case: RobotCase) {
             // each rejected step was worse than the run it tried to improve, or failed
             for r in &w[0].rejected {
                 assert!(
-                    !r.status.is_success() || r.cost > w[0].cost,
+                    !r.status.is_success() || r.cost.is_some_and(|c| c > w[0].cost),
                     "{label}: {r:?}"
                 );
             }

@@ -17,7 +17,9 @@
 //! 8. [`solution`] — what every method returns: nodal values, multipliers, solver
 //!    statistics, dimensions, dense checks and interpolation; JSON.
 //! 9. [`transcribe`] — methods turning a problem into an NLP (the LGL baseline,
-//!    Sec. 3.4), initial guesses and multi-start solves.
+//!    Sec. 3.4; polynomial VMC, Ch. 3), initial guesses and multi-start solves;
+//!    on top of them sequential VMC (Ch. 4) and the full-space optimality check
+//!    of Lemma 3.7.
 //! 10. [`scenarios`] — the dissertation's problems with their numbers (Breakwell,
 //!     the minimum-time robot of Sec. 8.2).
 #![warn(missing_docs)]

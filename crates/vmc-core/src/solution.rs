@@ -235,8 +235,9 @@ pub struct RejectedStep {
     pub xi: f64,
     /// P5's box half-width it came from, relative to the path's extent and `t_f`.
     pub box_scale: f64,
-    /// The cost the run reached.
-    pub cost: f64,
+    /// The cost the run reached (`None` when the moved subspace could not be
+    /// built or the cost is not finite).
+    pub cost: Option<f64>,
     /// How its SQP ended.
     pub status: Status,
     /// Wall time of the run (s).

@@ -7,7 +7,8 @@
 //!   (Ch. 3, Algorithm 3.4).
 //!
 //! On top of them, [`certify()`] checks any method's solution against the
-//! full-space problem (Lemma 3.7).
+//! full-space problem (Lemma 3.7), and [`Sequential`] improves the VMC
+//! subspace run after run (Ch. 4, Algorithm 4.1).
 //!
 //! Every transcription reports its [`Dimensions`] (parameters, equality and
 //! inequality constraints, Table 3.1), counted from the NLP it built.

@@ -121,7 +121,8 @@ pub struct Sequential {
     /// The Hessian of the runs after the first, which start next to their
     /// optimum: Newton steps on the (Gauss–Newton) exact Hessian finish them in
     /// 5–15 SQP iterations where BFGS, started from a scaled identity, needs
-    /// 60–140 on the robot (a run that stalls is retried with the other mode).
+    /// 60–140 on the robot (a run not converged after 50 iterations continues
+    /// with the other mode).
     /// The first run uses [`SolveOptions::sqp`]'s. Default [`HessianMode::Exact`].
     pub warm_hessian: HessianMode,
     /// Whether the reference point is part of `X_s`. Default `true`.
@@ -159,6 +160,8 @@ fn invalid(field: &str, reason: String) -> TranscribeError {
 const MIN_RADIUS: f64 = 1e-3;
 /// The box's shrink factor after every step along a direction failed.
 const SHRINK: f64 = 0.25;
+/// SQP iterations of a warm run before it switches Hessian mode.
+const WARM_MAX_ITER: usize = 50;
 
 /// The state one iteration of [`Sequential::advance`] works on.
 struct Step<'a, M: Model> {
@@ -467,7 +470,7 @@ impl Sequential {
                     other => step.record.rejected.push(RejectedStep {
                         xi,
                         box_scale: self.step * *step.radius,
-                        cost: other.as_ref().map_or(f64::NAN, |r| r.cost),
+                        cost: other.as_ref().map(|r| r.cost).filter(|c| c.is_finite()),
                         status: other.as_ref().map_or(Status::InvalidProblem, |r| r.status),
                         nlp_time,
                     }),
@@ -590,7 +593,14 @@ impl Sequential {
         let mut nlp = VmcNlp::new(&vmc, problem, nodes, &Guess::StraightLine)?;
         let x0 = nlp.point(&s.pcps, s.tf);
         nlp.set_initial_point(x0.clone());
+        // A warm run converges in a few iterations or stalls: cap it, and let
+        // the other Hessian mode finish a stalled one from where it stopped.
+        let full = solver.settings().clone();
+        let mut capped = full.clone();
+        capped.max_iter = capped.max_iter.min(WARM_MAX_ITER);
+        solver.set_settings(capped);
         let result = solver.solve(&mut nlp, &x0);
+        solver.set_settings(full);
         let mut sol = nlp.solution(&result, options.dense_samples)?;
         if !sol.is_success() && sol.check.max_node_penetration() <= 1e-6 {
             let mut other = solver.settings().clone();
