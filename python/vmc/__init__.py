@@ -12,7 +12,9 @@ Trajectories:
 
 - :class:`Problem` with the models :class:`DoubleIntegrator`, :class:`Unicycle`,
   :class:`Boat` and the obstacles :class:`Circle`, :class:`Polygon`, :class:`Capsule`;
-- :func:`solve` with a method (:class:`Baseline`, :class:`Vmc`) returning a :class:`Solution`;
+- :func:`solve` with a method (:class:`Baseline`, :class:`Vmc`, :class:`Sequential`) returning a
+  :class:`Solution` (with :attr:`Solution.history` for sequential VMC);
+- :func:`certify` — the full-space optimality check of Lemma 3.7 of any solution;
 - :mod:`vmc.scenarios` — the dissertation's problems; :mod:`vmc.plot` — figures.
 
 Optimization:
@@ -35,15 +37,20 @@ from .problem import (
     Baseline,
     Boat,
     Capsule,
+    Certificate,
+    CertifySettings,
     Circle,
     DoubleIntegrator,
     Polygon,
     Problem,
+    Sequential,
+    SequentialHistory,
     Shear,
     Solution,
     Uniform,
     Unicycle,
     Vmc,
+    certify,
     solve,
 )
 
@@ -51,10 +58,14 @@ __all__ = [
     "Baseline",
     "Boat",
     "Capsule",
+    "Certificate",
+    "CertifySettings",
     "Circle",
     "DoubleIntegrator",
     "Polygon",
     "Problem",
+    "Sequential",
+    "SequentialHistory",
     "Shear",
     "Solution",
     "Uniform",
@@ -62,6 +73,7 @@ __all__ = [
     "Vmc",
     "plot",
     "scenarios",
+    "certify",
     "solve",
     "InvalidInputError",
     "SolverError",

@@ -20,6 +20,7 @@ __all__ = [
     "scenario_robot",
     "breakwell_optimum",
     "solve",
+    "certify",
 ]
 
 class InvalidInputError(ValueError):
@@ -124,3 +125,4 @@ def solve(
     options: Optional[str] = None,
     multistart: int = 0,
 ) -> Solution: ...
+def certify(problem: Problem, solution: Solution, *, settings: Optional[str] = None) -> str: ...

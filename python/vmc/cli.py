@@ -1,6 +1,7 @@
 """The ``vmc`` command line.
 
     vmc solve robot --case 3 --method baseline --nodes 25 --plot robot.png
+    vmc solve robot --case 1 --method sequential --iterations 10
     vmc solve breakwell --l 0.1111 --nodes 60 --json
 """
 
@@ -11,7 +12,7 @@ import sys
 from typing import List, Optional
 
 from . import _vmc, scenarios
-from .problem import Baseline, Problem, Solution, Vmc, solve
+from .problem import Baseline, Problem, Sequential, Solution, Vmc, solve
 
 
 def _method(args: argparse.Namespace):
@@ -20,7 +21,10 @@ def _method(args: argparse.Namespace):
     reference = args.reference
     if reference is None and args.scenario == "robot":
         reference = {1: (130.0, -120.0), 2: (150.0, -160.0), 3: (100.0, -100.0)}[args.case]  # Sec. 8.2
-    return Vmc(reference=reference, optimize_reference=args.optimize_reference)
+    vmc = Vmc(reference=reference, optimize_reference=args.optimize_reference)
+    if args.method == "sequential":
+        return Sequential(vmc=vmc, max_iterations=args.iterations)
+    return vmc
 
 
 def _problem(args: argparse.Namespace) -> Problem:
@@ -52,6 +56,11 @@ def _summary(sol: Solution) -> str:
     if sol.attempts:
         ok = sum(1 for a in sol.attempts if a["feasible"])
         lines.append(f"guesses     {len(sol.attempts)} tried, {ok} feasible")
+    history = sol.history
+    if history is not None:
+        lines.append(f"sequential  {len(history) - 1} iterations, {int(history.rejected.sum())} rejected steps, "
+                     f"stop: {history.stop}")
+        lines.extend("  " + line for line in history.table().splitlines())
     return "\n".join(lines)
 
 
@@ -62,7 +71,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     s.add_argument("scenario", choices=["robot", "breakwell"])
     s.add_argument("--case", type=int, default=1, help="robot case 1, 2 or 3 (default 1)")
     s.add_argument("--l", type=float, default=1.0 / 9.0, help="Breakwell's state bound (default 1/9)")
-    s.add_argument("--method", choices=["baseline", "vmc"], default="baseline")
+    s.add_argument("--method", choices=["baseline", "vmc", "sequential"], default="baseline")
+    s.add_argument("--iterations", type=int, default=20,
+                   help="sequential VMC: runs after the first (default 20)")
     s.add_argument("--reference", type=float, nargs=2, metavar=("X", "Y"),
                    help="VMC reference point (default: the dissertation's for the robot cases)")
     s.add_argument("--optimize-reference", action="store_true", help="VMC: optimize the reference point")

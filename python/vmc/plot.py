@@ -4,7 +4,9 @@
   obstacles and their buffers, start and goal, and the method's extras (VMC prey
   and reference point) where present;
 - :func:`time_histories` — every state and control against time;
-- :func:`plot` — both in one figure.
+- :func:`plot` — both in one figure;
+- :func:`history` — sequential VMC: the cost against the iteration (rejected
+  steps marked) and the time of each stage per run (Tables 8.5–8.7).
 
 Each returns the matplotlib figure and draws nothing on screen by itself.
 """
@@ -155,4 +157,45 @@ def plot(solution: Solution, *, samples: int = 400) -> Any:
     axes = [first] + [fig.add_subplot(grid[k, column], sharex=first) for k in range(1, len(names))]
     time_histories(solution, axes, samples=samples)
     fig.tight_layout()
+    return fig
+
+
+def history(solution: Solution, axes: Optional[Sequence[Any]] = None) -> Any:
+    """Sequential VMC's runs: cost against iteration, and NLP / derivative / LP time per run.
+
+    Rejected steps (runs that ended worse, Sec. 9.2) are marked with ``x`` next
+    to the run they tried to improve. Returns the figure.
+    """
+    h = solution.history
+    if h is None:
+        raise ValueError("history() needs a sequential VMC solution (method=vmc.Sequential(...))")
+    plt = _pyplot()
+    if axes is None:
+        fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    else:
+        fig = axes[0].figure
+    ax, at = axes[0], axes[1]
+    ax.plot(h.iteration, h.cost, "o-", color="C0", label="accepted run")
+    first = True
+    for k, steps in enumerate(h.rejected_steps):
+        costs = [s["cost"] for s in steps if s.get("cost") is not None and np.isfinite(s["cost"])]
+        if costs:
+            ax.plot([h.iteration[k] + 0.5] * len(costs), costs, "x", color="C3",
+                    label="rejected step" if first else None)
+            first = False
+    ax.set_ylabel("cost J")
+    ax.set_title(f"{solution.method}: {len(h) - 1} iterations, stop: {h.stop}")
+    ax.ticklabel_format(axis="y", useOffset=False)
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="best", fontsize="small")
+    bottom = np.zeros(len(h))
+    for values, name, color in ((h.nlp_time, "NLP", "C0"), (h.derivative_time, "derivatives", "C1"),
+                                (h.lp_time, "LP", "C2")):
+        ms = 1e3 * values
+        at.bar(h.iteration, ms, bottom=bottom, color=color, label=name)
+        bottom = bottom + ms
+    at.set_xlabel("iteration (0 = first VMC run)")
+    at.set_ylabel("time (ms)")
+    at.grid(True, lw=0.3, axis="y")
+    at.legend(loc="best", fontsize="small")
     return fig

@@ -298,7 +298,70 @@ class Vmc:
         return {"method": "vmc", "prey": prey, "reference": reference}
 
 
-Method = Union[Baseline, Vmc]
+@dataclass(frozen=True)
+class CertifySettings:
+    """Tolerances of the full-space optimality check (Lemma 3.7), see :func:`certify`.
+
+    ``active_tol``: an inequality or bound is active within this (linearized)
+    distance of its boundary, in the baseline's scaled variables.
+    ``stationarity_tol``: the largest relative NNLS stationarity residual of an
+    optimum. ``feasibility_tol``: the largest full-space constraint violation
+    (defects as rates). ``rcond``: the pseudo-inverse's singular-value cutoff.
+    """
+
+    active_tol: float = 1e-4
+    stationarity_tol: float = 1e-3
+    feasibility_tol: float = 1e-3
+    rcond: float = 1e-10
+
+    def spec(self) -> Dict[str, Any]:
+        return {"active_tol": float(self.active_tol), "stationarity_tol": float(self.stationarity_tol),
+                "feasibility_tol": float(self.feasibility_tol), "rcond": float(self.rcond)}
+
+
+@dataclass(frozen=True)
+class Sequential:
+    """Sequential VMC (Ch. 4, Algorithm 4.1): VMC, then the direction-finding LP
+    (P5), the feasibility line search (P6) and a warm-started VMC run in the
+    moved subspace, repeated; each run no worse than the one before.
+
+    ``vmc``: the first run (prey, reference point). ``max_iterations``: runs
+    after the first. ``xi_min``: smallest step of P6. ``direction_tol``: stop
+    when P5's improvement is below it. ``step``: P5's box relative to the path's
+    extent and t_f. ``prey_modes``: smooth prey displacements per component.
+    ``warm_hessian``: ``'exact'`` or ``'bfgs'`` for the warm-started runs.
+    ``move_reference``: move the reference point too. ``certify``: the Lemma
+    3.7 check after each run (``None`` skips it). The iteration history is
+    :attr:`Solution.history`.
+    """
+
+    vmc: Vmc = field(default_factory=Vmc)
+    max_iterations: int = 20
+    xi_min: float = 0.02
+    direction_tol: float = 1e-6
+    step: float = 0.05
+    prey_modes: int = 4
+    warm_hessian: str = "exact"
+    move_reference: bool = True
+    certify: Optional[CertifySettings] = field(default_factory=CertifySettings)
+
+    def spec(self) -> Dict[str, Any]:
+        hessians = {"exact": "Exact", "bfgs": "Bfgs"}
+        if self.warm_hessian not in hessians:
+            raise _vmc.InvalidInputError(f"Sequential: warm_hessian = {self.warm_hessian!r}: expected 'exact' or 'bfgs'")
+        for name in ("max_iterations", "prey_modes"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise _vmc.InvalidInputError(f"Sequential: {name} = {value!r}: expected a non-negative integer")
+        inner = {k: v for k, v in self.vmc.spec().items() if k != "method"}
+        return {"method": "sequential", "vmc": inner, "max_iterations": int(self.max_iterations),
+                "xi_min": float(self.xi_min), "direction_tol": float(self.direction_tol), "step": float(self.step),
+                "prey_modes": int(self.prey_modes), "warm_hessian": hessians[self.warm_hessian],
+                "move_reference": bool(self.move_reference),
+                "certify": None if self.certify is None else self.certify.spec()}
+
+
+Method = Union[Baseline, Vmc, Sequential]
 
 # --------------------------------------------------------------- solution
 
@@ -344,7 +407,17 @@ class Solution:
 
     def _method_data(self, kind: str) -> Optional[Dict[str, Any]]:
         extras = self.extras
+        if isinstance(extras, dict) and extras.get("kind") == "sequential":
+            extras = extras.get("subspace")  # the last run's subspace
         return extras if isinstance(extras, dict) and extras.get("kind") == kind else None
+
+    @property
+    def history(self) -> Optional["SequentialHistory"]:
+        """Sequential VMC: every run and the work between them (``None`` for other methods)."""
+        extras = self.extras
+        if not (isinstance(extras, dict) and extras.get("kind") == "sequential"):
+            return None
+        return SequentialHistory._from_dict(extras["history"])
 
     @property
     def pcps(self) -> Optional[np.ndarray]:
@@ -395,6 +468,124 @@ class Solution:
                 f"tf={self.tf:.6g}, nodes={len(self.times)}, iterations={self.stats['iterations']})")
 
 
+@dataclass(frozen=True)
+class SequentialHistory:
+    """The runs of a sequential VMC solve as a table (Tables 8.5–8.7), one row per run.
+
+    Arrays (numpy, one entry per run, the first run at 0): ``iteration``,
+    ``cost``, ``tf``, ``xi`` (the step that led to the run), ``nlp_time`` (the
+    run), ``derivative_time``, ``lp_time``, ``line_search_time`` (the work after
+    it toward the next run), ``certify_time`` and ``residual`` (its Lemma 3.7
+    check, NaN when not checked), ``lp_z`` (P5's optimum after it, NaN if none),
+    ``box_scale`` and ``rejected`` (steps after it whose runs were worse).
+    ``status`` per run, ``stop`` (why the method stopped), ``total_time``;
+    ``rejected_steps`` lists the rejected steps (dicts with ``xi``, ``cost``,
+    ``status``, ``nlp_time``) per run.
+    """
+
+    iteration: np.ndarray
+    cost: np.ndarray
+    tf: np.ndarray
+    xi: np.ndarray
+    nlp_time: np.ndarray
+    derivative_time: np.ndarray
+    lp_time: np.ndarray
+    line_search_time: np.ndarray
+    certify_time: np.ndarray
+    residual: np.ndarray
+    lp_z: np.ndarray
+    box_scale: np.ndarray
+    rejected: np.ndarray
+    status: List[str]
+    rejected_steps: List[List[Dict[str, Any]]]
+    stop: str
+    total_time: float
+
+    @classmethod
+    def _from_dict(cls, h: Dict[str, Any]) -> "SequentialHistory":
+        rows = h["iterations"]
+
+        def col(key: str, dtype: Any = float) -> np.ndarray:
+            return np.array([np.nan if r.get(key) is None else r[key] for r in rows], dtype=dtype)
+
+        return cls(iteration=col("iteration", int), cost=col("cost"), tf=col("tf"), xi=col("xi"),
+                   nlp_time=col("nlp_time"), derivative_time=col("derivative_time"), lp_time=col("lp_time"),
+                   line_search_time=col("line_search_time"), certify_time=col("certify_time"),
+                   residual=col("residual"), lp_z=col("lp_z"), box_scale=col("box_scale"),
+                   rejected=np.array([len(r["rejected"]) for r in rows], dtype=int),
+                   status=[r["status"] for r in rows], rejected_steps=[list(r["rejected"]) for r in rows],
+                   stop=h["stop"], total_time=float(h["total_time"]))
+
+    def __len__(self) -> int:
+        return len(self.iteration)
+
+    def table(self) -> str:
+        """The history as text, one line per run (times in ms)."""
+        lines = ["run       cost          t_f    xi      NLP ms  deriv ms     LP ms  rejected"]
+        for k in range(len(self)):
+            lines.append(f"{self.iteration[k]:3d} {self.cost[k]:12.6f} {self.tf[k]:12.6f} {self.xi[k]:5.3f} "
+                         f"{self.nlp_time[k] * 1e3:11.2f} {self.derivative_time[k] * 1e3:9.2f} "
+                         f"{self.lp_time[k] * 1e3:9.2f} {self.rejected[k]:9d}")
+        lines.append(f"stop: {self.stop}, total {self.total_time * 1e3:.1f} ms")
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The outcome of :func:`certify` (Lemma 3.7).
+
+    ``verdict``: ``'optimal'``, ``'not_stationary'`` or ``'infeasible'``.
+    ``residual_ls`` / ``residual_nnls``: relative stationarity residuals of the
+    least-squares and the non-negative multipliers. ``min_multiplier_ls``: the
+    most negative least-squares multiplier of an active inequality or bound
+    (``None`` if none is active). ``active``: the active set (dicts with
+    ``kind``, ``node``, ``index``, ``distance``, ``multiplier_ls``,
+    ``multiplier_nnls``). ``defect_violation``, ``boundary_violation``,
+    ``inequality_violation``: full-space constraint violations. ``settings``:
+    the tolerances used.
+    """
+
+    verdict: str
+    residual_ls: float
+    residual_nnls: float
+    min_multiplier_ls: Optional[float]
+    gradient_norm: float
+    rank: int
+    equalities: int
+    active: List[Dict[str, Any]]
+    defect_violation: float
+    boundary_violation: float
+    inequality_violation: float
+    settings: CertifySettings
+    nodes: int
+    method: str
+
+    @property
+    def optimal(self) -> bool:
+        return self.verdict == "optimal"
+
+
+def certify(solution: "Solution", settings: Optional[CertifySettings] = None) -> Certificate:
+    """Checks ``solution`` against the full-space problem P1 at its node count (Lemma 3.7, Eq. 3.31).
+
+    The LGL baseline's NLP is evaluated at the solution's states, controls and
+    t_f; multipliers are estimated on the active set by least squares and by
+    non-negative least squares. Works for the solution of any method.
+    """
+    if not isinstance(solution, Solution):
+        raise _vmc.InvalidInputError("certify: solution must be a vmc.Solution")
+    raw = _vmc.certify(solution.problem._inner, solution._inner,
+                       settings=None if settings is None else _dumps(settings.spec()))
+    d = json.loads(raw)
+    return Certificate(verdict=d["verdict"], residual_ls=float(d["residual_ls"]),
+                       residual_nnls=float(d["residual_nnls"]), min_multiplier_ls=d["min_multiplier_ls"],
+                       gradient_norm=float(d["gradient_norm"]), rank=int(d["rank"]), equalities=int(d["equalities"]),
+                       active=list(d["active"]), defect_violation=float(d["defect_violation"]),
+                       boundary_violation=float(d["boundary_violation"]),
+                       inequality_violation=float(d["inequality_violation"]),
+                       settings=CertifySettings(**d["settings"]), nodes=int(d["nodes"]), method=d["method"])
+
+
 def solve(
     problem: Problem,
     method: Method = Baseline(),
@@ -411,6 +602,8 @@ def solve(
     line and keeps the best feasible result (``Solution.attempts`` lists them).
     ``options`` is the core's ``SolveOptions`` dict, e.g.
     ``{'sqp': {'max_iter': 100, 'hessian': 'Bfgs'}, 'dense_samples': 2000}``.
+    With :class:`Sequential` the guess and the detours are tried for the first
+    VMC run; :attr:`Solution.history` then lists every run.
     The GIL is released while solving.
     """
     if not isinstance(problem, Problem):

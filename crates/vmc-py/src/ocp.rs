@@ -15,7 +15,8 @@ use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
 use vmc_core::scenarios::{self, RobotCase};
 use vmc_core::solution::Solution;
 use vmc_core::transcribe::{
-    self, Baseline, Guess, SolveOptions, Transcription, Vmc, detour_guesses, solve_multistart,
+    self, Baseline, CertifySettings, Guess, Sequential, SolveOptions, Transcription, Vmc,
+    detour_guesses, solve_multistart,
 };
 
 use crate::error::InvalidInputError;
@@ -244,6 +245,7 @@ pub fn scenario_robot(case: usize) -> PyResult<PyProblem> {
 enum MethodSpec {
     Baseline,
     Vmc(Vmc),
+    Sequential(Sequential),
 }
 
 fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
@@ -270,6 +272,30 @@ fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
             .map(|s| (s, None))
             .map_err(|e| e.to_string())
     }
+}
+
+/// Sequential VMC: the first run over the guess (and the detours, with
+/// `multistart`), then the improving iterations.
+fn run_sequential<M: Model + Clone>(
+    method: &Sequential,
+    problem: &Problem<M>,
+    nodes: usize,
+    guess: &Guess,
+    options: &SolveOptions,
+    multistart: usize,
+) -> Result<(Solution, Option<String>), String> {
+    let mut guesses = vec![guess.clone()];
+    if multistart > 0 {
+        guesses.extend(
+            detour_guesses(problem, multistart)
+                .into_iter()
+                .filter(|g| g != guess),
+        );
+    }
+    method
+        .solve(problem, nodes, &guesses, options)
+        .map(|s| (s, None))
+        .map_err(|e| e.to_string())
 }
 
 /// Transcribes and solves a problem; the GIL is released while solving.
@@ -302,12 +328,38 @@ pub fn solve(
         MethodSpec::Vmc(vmc) => {
             with_problem!(&inner, p => run(&vmc, p, nodes, &guess, &options, multistart))
         }
+        MethodSpec::Sequential(seq) => {
+            with_problem!(&inner, p => run_sequential(&seq, p, nodes, &guess, &options, multistart))
+        }
     });
     let (solution, attempts) = result.map_err(invalid)?;
     Ok(PySolution {
         inner: solution,
         attempts,
     })
+}
+
+/// The full-space optimality check of Lemma 3.7 of `solution` against
+/// `problem`; `settings` is the core's `CertifySettings` as JSON. Returns the
+/// certificate as JSON.
+#[pyfunction]
+#[pyo3(signature = (problem, solution, *, settings = None))]
+pub fn certify(
+    py: Python<'_>,
+    problem: &PyProblem,
+    solution: &PySolution,
+    settings: Option<&str>,
+) -> PyResult<String> {
+    let settings: CertifySettings = match settings {
+        Some(s) => serde_json::from_str(s).map_err(|e| invalid(format!("settings: {e}")))?,
+        None => CertifySettings::default(),
+    };
+    let inner = problem.inner.clone();
+    let sol = solution.inner.clone();
+    let certificate = py
+        .detach(move || with_problem!(&inner, p => transcribe::certify(p, &sol, &settings)))
+        .map_err(invalid)?;
+    serde_json::to_string(&certificate).map_err(invalid)
 }
 
 /// A solved (or not converged) trajectory: arrays at the nodes, status, statistics.
@@ -420,5 +472,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario_robot, m)?)?;
     m.add_function(wrap_pyfunction!(breakwell_optimum, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
+    m.add_function(wrap_pyfunction!(certify, m)?)?;
     Ok(())
 }
