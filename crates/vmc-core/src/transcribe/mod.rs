@@ -5,6 +5,9 @@
 //! - [`Vmc`]: polynomial Virtual Motion Camouflage, the path control parameters
 //!   at the LGL nodes with the boundary conditions computed by Lemmas 3.1–3.6
 //!   (Ch. 3, Algorithm 3.4).
+//! - [`Bvmc`]: B-spline augmented VMC, the prey a B-spline whose control points
+//!   are optimized with the PCPs, boundary conditions by Lemmas 5.1–5.3
+//!   (Ch. 5, Algorithm 5.4).
 //!
 //! Every transcription reports its [`Dimensions`] (parameters, equality and
 //! inequality constraints, Table 3.1), counted from the NLP it built.
@@ -40,11 +43,15 @@
 //! ```
 
 mod baseline;
+mod bvmc;
+pub mod bvmc_lemmas;
+mod flat;
 mod vmc;
 pub mod vmc_lemmas;
 
 pub use crate::solution::Dimensions;
 pub use baseline::{Baseline, BaselineNlp};
+pub use bvmc::{Bvmc, BvmcNlp, Gauge};
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 
 use serde::{Deserialize, Serialize};
@@ -102,6 +109,9 @@ pub enum TranscribeError {
     /// (Remark 3.3, Lemma 3.5).
     #[error(transparent)]
     Lemma(#[from] vmc_lemmas::LemmaError),
+    /// The boundary-condition lemmas of BVMC cannot be applied (Lemmas 5.1–5.3).
+    #[error(transparent)]
+    SplineLemma(#[from] bvmc_lemmas::SplineLemmaError),
 }
 
 /// A trajectory sampled at increasing times (interpolated linearly).

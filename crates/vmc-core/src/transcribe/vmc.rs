@@ -69,19 +69,39 @@ use nalgebra::DMatrix;
 use num_dual::{Dual64, HyperDual64};
 use serde::{Deserialize, Serialize};
 
+use super::flat::{self, FlatParts, NodeContext, UnicycleForms, unicycle_forms};
 use super::vmc_lemmas::{LemmaError, LemmaPlan};
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::Lgl;
-use crate::model::{Gear, Model, Scalar};
+use crate::model::{Model, Scalar};
 use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult};
 use crate::problem::{FinalTime, Problem};
-use crate::solution::{MethodData, Multipliers, Solution, SolveStats};
+use crate::solution::{MethodData, Solution};
 
 fn invalid(field: impl Into<String>, reason: impl Into<String>) -> TranscribeError {
     TranscribeError::Unsupported {
         field: field.into(),
         reason: reason.into(),
     }
+}
+
+/// [`ReferencePoint::Auto`]: from the midpoint of `start` and `goal`, ten path
+/// lengths (at least 10) along `(1, −1, 1)/√n_a`.
+pub(super) fn auto_reference(start: &[f64], goal: &[f64]) -> Vec<f64> {
+    let na = start.len();
+    let len = start
+        .iter()
+        .zip(goal)
+        .map(|(a, b)| (b - a) * (b - a))
+        .sum::<f64>()
+        .sqrt();
+    let dist = 10.0 * len.max(1.0);
+    (0..na)
+        .map(|c| {
+            let sign = if c % 2 == 0 { 1.0 } else { -1.0 };
+            0.5 * (start[c] + goal[c]) + sign * dist / (na as f64).sqrt()
+        })
+        .collect()
 }
 
 /// The virtual prey `r_p(τ)`, a polynomial in normalized time `τ = (t − t_0)/(t_f − t_0)`.
@@ -153,14 +173,6 @@ impl<M: Model + Clone> Transcription<M> for Vmc {
     ) -> Result<VmcNlp<M>, TranscribeError> {
         VmcNlp::new(self, problem, nodes, guess)
     }
-}
-
-/// Unicycle-specific smooth constraint forms (see [`crate::model::Unicycle`]).
-#[derive(Debug, Clone, Copy)]
-struct UnicycleForms {
-    gear: Gear,
-    speed: (f64, f64),
-    omega: (f64, f64),
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -257,27 +269,6 @@ struct Work {
     jac_ineq: Vec<f64>,
 }
 
-fn unicycle_forms<M: Model>(p: &Problem<M>) -> Option<UnicycleForms> {
-    let m = p.model();
-    if m.state_names() != ["x", "y", "theta"] || m.control_names() != ["v", "omega"] {
-        return None;
-    }
-    // Probe the gear: moving along +x, the forward gear reports v > 0.
-    let (mut x, mut u) = ([0.0; 3], [0.0; 2]);
-    m.flat_map(&[0.0, 0.0], &[1.0, 0.0], &[0.0, 0.0], 0.0, &mut x, &mut u);
-    let gear = if u[0] >= 0.0 {
-        Gear::Forward
-    } else {
-        Gear::Reverse
-    };
-    let b = p.control_bounds();
-    Some(UnicycleForms {
-        gear,
-        speed: (b[0].lower, b[0].upper),
-        omega: (b[1].lower, b[1].upper),
-    })
-}
-
 impl<M: Model + Clone> VmcNlp<M> {
     /// Builds the NLP; see [`Vmc`]'s [`Transcription::transcribe`].
     ///
@@ -371,21 +362,7 @@ impl<M: Model + Clone> VmcNlp<M> {
             Ok(())
         };
         let ref_guess: Vec<f64> = match &vmc.reference {
-            ReferencePoint::Auto => {
-                let len = start
-                    .iter()
-                    .zip(&goal_guess)
-                    .map(|(a, b)| (b - a) * (b - a))
-                    .sum::<f64>()
-                    .sqrt();
-                let dist = 10.0 * len.max(1.0);
-                (0..na)
-                    .map(|c| {
-                        let sign = if c % 2 == 0 { 1.0 } else { -1.0 };
-                        0.5 * (start[c] + goal_guess[c]) + sign * dist / (na as f64).sqrt()
-                    })
-                    .collect()
-            }
+            ReferencePoint::Auto => auto_reference(&start, &goal_guess),
             ReferencePoint::Fixed(r) => {
                 check_point("reference", r)?;
                 r.clone()
@@ -752,115 +729,26 @@ impl<M: Model> VmcNlp<M> {
         eq: &mut [T],
         ineq: &mut [T],
     ) -> (usize, usize) {
-        let p = &self.problem;
-        let dims = p.dims();
-        let na = self.na;
-        let (r, rd, rdd, tf) = (&q[..na], &q[na..2 * na], &q[2 * na..3 * na], q[3 * na]);
-        let t0 = p.t0();
-        let t = (tf - t0) * self.tau[k] + t0;
-        let mut x = [T::from(0.0); 12];
-        let mut u = [T::from(0.0); 12];
-        let (x, u) = (&mut x[..dims.n_x], &mut u[..dims.n_u]);
-        p.model().flat_map(r, rd, rdd, t, x, u);
+        flat::node_functions(&self.problem, &self.node(k), q, cost, eq, ineq)
+    }
+
+    /// What node `k` imposes (see [`flat::node_functions`]).
+    fn node(&self, k: usize) -> NodeContext {
         let n = self.n;
-        *cost = T::from(0.0);
-        if !p.cost().lagrange.is_empty() {
-            *cost = p.cost().lagrange_value(x, u, t) * (tf - t0) * (0.5 * self.weights[k]);
+        NodeContext {
+            tau: self.tau[k],
+            weight: self.weights[k],
+            last: k == n,
+            heading: if k == 0 {
+                self.heading0
+            } else if k == n {
+                self.headingn
+            } else {
+                None
+            },
+            fixed: k == 0 || (k == n && self.final_fixed),
+            unicycle: self.unicycle,
         }
-        if k == n {
-            *cost += p.cost().mayer_value(x, tf, t0);
-        }
-        let (mut me, mut mi) = (0, 0);
-        let heading = if k == 0 {
-            self.heading0
-        } else if k == n {
-            self.headingn
-        } else {
-            None
-        };
-        if let Some(theta) = heading {
-            let (s, c) = theta.sin_cos();
-            let along = rd[0] * c + rd[1] * s;
-            eq[me] = rd[1] * c - rd[0] * s;
-            me += 1;
-            let reverse = matches!(
-                self.unicycle,
-                Some(UnicycleForms {
-                    gear: Gear::Reverse,
-                    ..
-                })
-            );
-            ineq[mi] = if reverse { along } else { -along };
-            mi += 1;
-        }
-        if dims.n_flat_eq > 0 {
-            p.model()
-                .flat_equalities(r, rd, rdd, t, &mut eq[me..me + dims.n_flat_eq]);
-            me += dims.n_flat_eq;
-        }
-        let fixed = k == 0 || (k == n && self.final_fixed);
-        let obs = p.obstacles();
-        if !obs.is_empty() && !fixed {
-            obs.constraints_generic(
-                [r[0], r[1]],
-                p.obstacle_form(),
-                &mut ineq[mi..mi + obs.len()],
-            );
-            mi += obs.len();
-        }
-        for (i, b) in p.state_bounds().iter().enumerate() {
-            if fixed && i < na {
-                continue;
-            }
-            if b.lower.is_finite() {
-                ineq[mi] = -x[i] + b.lower;
-                mi += 1;
-            }
-            if b.upper.is_finite() {
-                ineq[mi] = x[i] - b.upper;
-                mi += 1;
-            }
-        }
-        match self.unicycle {
-            Some(f) => {
-                let s2 = rd[0] * rd[0] + rd[1] * rd[1];
-                let (lo, hi) = match f.gear {
-                    Gear::Forward => (f.speed.0, f.speed.1),
-                    Gear::Reverse => (-f.speed.1, -f.speed.0),
-                };
-                // |ṙ| ≤ hi and |ṙ| ≥ lo (when positive) in the smooth squared form.
-                if hi.is_finite() {
-                    ineq[mi] = s2 - hi.max(0.0).powi(2);
-                    mi += 1;
-                }
-                if lo > 0.0 {
-                    ineq[mi] = -s2 + lo * lo;
-                    mi += 1;
-                }
-                let num = rdd[1] * rd[0] - rdd[0] * rd[1];
-                if f.omega.1.is_finite() {
-                    ineq[mi] = num - s2 * f.omega.1;
-                    mi += 1;
-                }
-                if f.omega.0.is_finite() {
-                    ineq[mi] = s2 * f.omega.0 - num;
-                    mi += 1;
-                }
-            }
-            None => {
-                for (i, b) in p.control_bounds().iter().enumerate() {
-                    if b.lower.is_finite() {
-                        ineq[mi] = -u[i] + b.lower;
-                        mi += 1;
-                    }
-                    if b.upper.is_finite() {
-                        ineq[mi] = u[i] - b.upper;
-                        mi += 1;
-                    }
-                }
-            }
-        }
-        (me, mi)
     }
 
     /// Values at `z`: PCPs, prey, their derivatives and the local inputs `q`.
@@ -1101,107 +989,30 @@ impl<M: Model> VmcNlp<M> {
         let x = &result.x;
         let cost = self.objective(x).unwrap_or(result.f);
         self.eval_nodes(x)?;
-        let np = self.n + 1;
-        let (na, nq) = (self.na, self.nq);
-        let dims = self.problem.dims();
-        let tf = self.tf_of(x);
-        let t0 = self.problem.t0();
-        let mut times = Lgl::new(self.n)?.times(t0, tf)?;
-        if let Some(last) = times.last_mut() {
-            *last = tf;
-        }
-        let mut states = Vec::with_capacity(np);
-        let mut controls = Vec::with_capacity(np);
-        let mut positions = Vec::with_capacity(np);
-        let mut velocities = Vec::with_capacity(np);
-        for (k, &t) in times.iter().enumerate() {
-            let q = &self.w.q[k * nq..(k + 1) * nq];
-            let mut xk = vec![0.0; dims.n_x];
-            let mut uk = vec![0.0; dims.n_u];
-            self.problem.model().flat_map(
-                &q[..na],
-                &q[na..2 * na],
-                &q[2 * na..3 * na],
-                t,
-                &mut xk,
-                &mut uk,
-            );
-            states.push(xk);
-            controls.push(uk);
-            positions.push(q[..na].to_vec());
-            velocities.push(q[na..2 * na].to_vec());
-        }
+        let na = self.na;
         let reference = match &self.reference {
             Ok(r0) => r0.clone(),
             Err(i) => x[*i..*i + na].to_vec(),
         };
-        let multipliers = self.multipliers(result);
-        let model = self.problem.model();
-        let mut sol = Solution {
-            method: "vmc".into(),
-            status: result.status,
-            message: result.message.clone(),
+        let multipliers = flat::multipliers(
+            result,
+            self.n + 1,
+            self.problem.obstacles().len(),
+            &self.eq_off,
+            &self.ineq_off,
+            |k| self.node(k),
+        );
+        let parts = FlatParts {
+            method: "vmc",
             cost,
-            t0,
-            tf,
-            times,
-            state_names: model.state_names(),
-            control_names: model.control_names(),
-            states,
-            controls,
-            positions,
-            velocities,
+            tf: self.tf_of(x),
+            q: self.w.q.clone(),
             multipliers,
-            stats: SolveStats::from_sqp(result),
             dimensions: self.dimensions(),
-            check: Default::default(),
             extras: self.method_data(reference),
+            finite: x.iter().all(|v| v.is_finite()),
         };
-        if x.iter().all(|v| v.is_finite()) && tf > t0 {
-            sol.run_check(&self.problem, samples)?;
-        }
-        Ok(sol)
-    }
-
-    /// The multipliers by meaning: the obstacle rows per node (zero at end nodes
-    /// fixed by the boundary conditions, where the rows are not imposed) and the
-    /// heading equalities at the end nodes. VMC has no dynamics constraints.
-    fn multipliers(&self, result: &SqpResult) -> Multipliers {
-        let np = self.n + 1;
-        let n_obs = self.problem.obstacles().len();
-        let heading = |k: usize| {
-            if k == 0 {
-                self.heading0.is_some()
-            } else if k == self.n {
-                self.headingn.is_some()
-            } else {
-                false
-            }
-        };
-        let path = if n_obs == 0 {
-            Vec::new()
-        } else {
-            (0..np)
-                .map(|k| {
-                    let fixed = k == 0 || (k == self.n && self.final_fixed);
-                    let at = self.ineq_off[k] + usize::from(heading(k));
-                    match result.mu_ineq.get(at..at + n_obs) {
-                        Some(mu) if !fixed => mu.to_vec(),
-                        _ => vec![0.0; n_obs],
-                    }
-                })
-                .collect()
-        };
-        let boundary = [0, self.n]
-            .into_iter()
-            .filter(|&k| heading(k))
-            .filter_map(|k| result.lambda_eq.get(self.eq_off[k]).copied())
-            .collect();
-        Multipliers {
-            dynamics: Vec::new(),
-            path,
-            boundary,
-        }
+        flat::solution(&self.problem, result, parts, samples)
     }
 }
 

@@ -1,0 +1,314 @@
+//! What the VMC-family transcriptions share: the node functions of a path
+//! given by its nodal `(r, ṙ, r̈)` and the [`Solution`] built from them.
+//!
+//! Polynomial VMC ([`super::Vmc`]) and B-spline augmented VMC ([`super::Bvmc`])
+//! differ only in how the nodal position, velocity and acceleration of the
+//! aggressor depend on the NLP variables (a polynomial prey or a B-spline prey
+//! with optimized control points). Everything downstream of
+//! `q_k = (r_a,k, ṙ_a,k, r̈_a,k, t_f)` is the same and lives here:
+//!
+//! - [`node_functions`]: node `k`'s share of the cost (Eqs. 3.7 / 5.17), its
+//!   equality constraints (a heading with free speed, the model's flat
+//!   equalities such as Eq. 7.34) and inequality constraints (the heading's
+//!   sign, obstacles, state bounds, the unicycle's speed and turn-rate bounds in
+//!   smooth form or the flat map's control bounds, Eqs. 3.8 / 5.18);
+//! - [`multipliers`]: the SQP's multipliers arranged by meaning;
+//! - [`solution`]: the states and controls from the flat map at the nodes and
+//!   the [`Solution`] with its dense check.
+
+use super::{Dimensions, TranscribeError};
+use crate::collocation::Lgl;
+use crate::model::{Gear, Model, Scalar};
+use crate::nlp::SqpResult;
+use crate::problem::Problem;
+use crate::solution::{MethodData, Multipliers, Solution, SolveStats};
+
+/// Unicycle-specific smooth constraint forms (see [`crate::model::Unicycle`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct UnicycleForms {
+    gear: Gear,
+    speed: (f64, f64),
+    omega: (f64, f64),
+}
+
+/// The smooth forms of the unicycle's bounds, when `p`'s model is a unicycle
+/// (states `x, y, theta`, controls `v, omega`).
+pub(super) fn unicycle_forms<M: Model>(p: &Problem<M>) -> Option<UnicycleForms> {
+    let m = p.model();
+    if m.state_names() != ["x", "y", "theta"] || m.control_names() != ["v", "omega"] {
+        return None;
+    }
+    // Probe the gear: moving along +x, the forward gear reports v > 0.
+    let (mut x, mut u) = ([0.0; 3], [0.0; 2]);
+    m.flat_map(&[0.0, 0.0], &[1.0, 0.0], &[0.0, 0.0], 0.0, &mut x, &mut u);
+    let gear = if u[0] >= 0.0 {
+        Gear::Forward
+    } else {
+        Gear::Reverse
+    };
+    let b = p.control_bounds();
+    Some(UnicycleForms {
+        gear,
+        speed: (b[0].lower, b[0].upper),
+        omega: (b[1].lower, b[1].upper),
+    })
+}
+
+/// What is imposed at one node.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NodeContext {
+    /// Normalized time `τ_k ∈ [0, 1]` of the node.
+    pub tau: f64,
+    /// LGL quadrature weight on `[−1, 1]`.
+    pub weight: f64,
+    /// The final node (the Mayer term is added there).
+    pub last: bool,
+    /// A heading with free speed at this end node.
+    pub heading: Option<f64>,
+    /// The position is fixed by the boundary conditions (the start, a fixed
+    /// goal): obstacle rows and position bounds are not imposed.
+    pub fixed: bool,
+    /// The unicycle's smooth forms, if the model is one.
+    pub unicycle: Option<UnicycleForms>,
+}
+
+/// The node functions at `q = (r, ṙ, r̈, t_f)`: writes the cost contribution,
+/// the equalities and the inequalities (`≤ 0`) of the node and returns their
+/// counts. `eq` and `ineq` must be long enough (a programmer error otherwise).
+pub(super) fn node_functions<M: Model, T: Scalar>(
+    p: &Problem<M>,
+    node: &NodeContext,
+    q: &[T],
+    cost: &mut T,
+    eq: &mut [T],
+    ineq: &mut [T],
+) -> (usize, usize) {
+    let dims = p.dims();
+    let na = dims.n_a;
+    let (r, rd, rdd, tf) = (&q[..na], &q[na..2 * na], &q[2 * na..3 * na], q[3 * na]);
+    let t0 = p.t0();
+    let t = (tf - t0) * node.tau + t0;
+    let mut x = [T::from(0.0); 12];
+    let mut u = [T::from(0.0); 12];
+    let (x, u) = (&mut x[..dims.n_x], &mut u[..dims.n_u]);
+    p.model().flat_map(r, rd, rdd, t, x, u);
+    *cost = T::from(0.0);
+    if !p.cost().lagrange.is_empty() {
+        *cost = p.cost().lagrange_value(x, u, t) * (tf - t0) * (0.5 * node.weight);
+    }
+    if node.last {
+        *cost += p.cost().mayer_value(x, tf, t0);
+    }
+    let (mut me, mut mi) = (0, 0);
+    if let Some(theta) = node.heading {
+        let (s, c) = theta.sin_cos();
+        let along = rd[0] * c + rd[1] * s;
+        eq[me] = rd[1] * c - rd[0] * s;
+        me += 1;
+        let reverse = matches!(
+            node.unicycle,
+            Some(UnicycleForms {
+                gear: Gear::Reverse,
+                ..
+            })
+        );
+        ineq[mi] = if reverse { along } else { -along };
+        mi += 1;
+    }
+    if dims.n_flat_eq > 0 {
+        p.model()
+            .flat_equalities(r, rd, rdd, t, &mut eq[me..me + dims.n_flat_eq]);
+        me += dims.n_flat_eq;
+    }
+    let obs = p.obstacles();
+    if !obs.is_empty() && !node.fixed {
+        obs.constraints_generic(
+            [r[0], r[1]],
+            p.obstacle_form(),
+            &mut ineq[mi..mi + obs.len()],
+        );
+        mi += obs.len();
+    }
+    for (i, b) in p.state_bounds().iter().enumerate() {
+        if node.fixed && i < na {
+            continue;
+        }
+        if b.lower.is_finite() {
+            ineq[mi] = -x[i] + b.lower;
+            mi += 1;
+        }
+        if b.upper.is_finite() {
+            ineq[mi] = x[i] - b.upper;
+            mi += 1;
+        }
+    }
+    match node.unicycle {
+        Some(f) => {
+            let s2 = rd[0] * rd[0] + rd[1] * rd[1];
+            let (lo, hi) = match f.gear {
+                Gear::Forward => (f.speed.0, f.speed.1),
+                Gear::Reverse => (-f.speed.1, -f.speed.0),
+            };
+            // |ṙ| ≤ hi and |ṙ| ≥ lo (when positive) in the smooth squared form.
+            if hi.is_finite() {
+                ineq[mi] = s2 - hi.max(0.0).powi(2);
+                mi += 1;
+            }
+            if lo > 0.0 {
+                ineq[mi] = -s2 + lo * lo;
+                mi += 1;
+            }
+            let num = rdd[1] * rd[0] - rdd[0] * rd[1];
+            if f.omega.1.is_finite() {
+                ineq[mi] = num - s2 * f.omega.1;
+                mi += 1;
+            }
+            if f.omega.0.is_finite() {
+                ineq[mi] = s2 * f.omega.0 - num;
+                mi += 1;
+            }
+        }
+        None => {
+            for (i, b) in p.control_bounds().iter().enumerate() {
+                if b.lower.is_finite() {
+                    ineq[mi] = -u[i] + b.lower;
+                    mi += 1;
+                }
+                if b.upper.is_finite() {
+                    ineq[mi] = u[i] - b.upper;
+                    mi += 1;
+                }
+            }
+        }
+    }
+    (me, mi)
+}
+
+/// The multipliers by meaning: the obstacle rows per node (zero at end nodes
+/// fixed by the boundary conditions, where the rows are not imposed) and the
+/// heading equalities at the end nodes. The VMC family has no dynamics
+/// constraints. `eq_off`, `ineq_off` are the first row of each node;
+/// `node(k)` is what [`node_functions`] imposed there.
+pub(super) fn multipliers(
+    result: &SqpResult,
+    nodes: usize,
+    n_obs: usize,
+    eq_off: &[usize],
+    ineq_off: &[usize],
+    node: impl Fn(usize) -> NodeContext,
+) -> Multipliers {
+    let path = if n_obs == 0 {
+        Vec::new()
+    } else {
+        (0..nodes)
+            .map(|k| {
+                let ctx = node(k);
+                let at = ineq_off[k] + usize::from(ctx.heading.is_some());
+                match result.mu_ineq.get(at..at + n_obs) {
+                    Some(mu) if !ctx.fixed => mu.to_vec(),
+                    _ => vec![0.0; n_obs],
+                }
+            })
+            .collect()
+    };
+    let boundary = [0, nodes - 1]
+        .into_iter()
+        .filter(|&k| node(k).heading.is_some())
+        .filter_map(|k| result.lambda_eq.get(eq_off[k]).copied())
+        .collect();
+    Multipliers {
+        dynamics: Vec::new(),
+        path,
+        boundary,
+    }
+}
+
+/// The parts of a VMC-family [`Solution`] that differ by method.
+pub(super) struct FlatParts {
+    /// The method's name (`vmc`, `bvmc`).
+    pub method: &'static str,
+    /// The cost at the returned point.
+    pub cost: f64,
+    /// The final time.
+    pub tf: f64,
+    /// `q_k = (r, ṙ, r̈, t_f)` per node, `nq = 3 n_a + 1` values each.
+    pub q: Vec<f64>,
+    /// The multipliers by meaning ([`multipliers`]).
+    pub multipliers: Multipliers,
+    /// The NLP's dimensions.
+    pub dimensions: Dimensions,
+    /// The method's data (PCPs, prey, reference point, ...).
+    pub extras: MethodData,
+    /// Whether every NLP variable is finite (the dense check needs it).
+    pub finite: bool,
+}
+
+/// The [`Solution`] of a VMC-family method from its nodal `(r, ṙ, r̈)`: states
+/// and controls by the model's flat map, the dense check on `samples` samples.
+///
+/// # Errors
+///
+/// [`TranscribeError::Collocation`] for a degenerate time interval,
+/// [`TranscribeError::Solution`] if the check fails.
+pub(super) fn solution<M: Model>(
+    problem: &Problem<M>,
+    result: &SqpResult,
+    parts: FlatParts,
+    samples: usize,
+) -> Result<Solution, TranscribeError> {
+    let dims = problem.dims();
+    let na = dims.n_a;
+    let nq = 3 * na + 1;
+    let np = parts.q.len() / nq;
+    let (t0, tf) = (problem.t0(), parts.tf);
+    let mut times = Lgl::new(np - 1)?.times(t0, tf)?;
+    if let Some(last) = times.last_mut() {
+        *last = tf;
+    }
+    let mut states = Vec::with_capacity(np);
+    let mut controls = Vec::with_capacity(np);
+    let mut positions = Vec::with_capacity(np);
+    let mut velocities = Vec::with_capacity(np);
+    for (k, &t) in times.iter().enumerate() {
+        let q = &parts.q[k * nq..(k + 1) * nq];
+        let mut xk = vec![0.0; dims.n_x];
+        let mut uk = vec![0.0; dims.n_u];
+        problem.model().flat_map(
+            &q[..na],
+            &q[na..2 * na],
+            &q[2 * na..3 * na],
+            t,
+            &mut xk,
+            &mut uk,
+        );
+        states.push(xk);
+        controls.push(uk);
+        positions.push(q[..na].to_vec());
+        velocities.push(q[na..2 * na].to_vec());
+    }
+    let model = problem.model();
+    let mut sol = Solution {
+        method: parts.method.into(),
+        status: result.status,
+        message: result.message.clone(),
+        cost: parts.cost,
+        t0,
+        tf,
+        times,
+        state_names: model.state_names(),
+        control_names: model.control_names(),
+        states,
+        controls,
+        positions,
+        velocities,
+        multipliers: parts.multipliers,
+        stats: SolveStats::from_sqp(result),
+        dimensions: parts.dimensions,
+        check: Default::default(),
+        extras: parts.extras,
+    };
+    if parts.finite && tf > t0 {
+        sol.run_check(problem, samples)?;
+    }
+    Ok(sol)
+}
