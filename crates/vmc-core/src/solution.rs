@@ -197,6 +197,35 @@ pub enum MethodData {
         /// The component `i` of Lemmas 3.3 / 3.5 (`None` for BC1).
         component: Option<usize>,
     },
+    /// B-spline augmented VMC (Ch. 5): the motion-camouflage rule with a
+    /// B-spline prey `r_p(t) = Σ_j B_j,d(t) P_j` (Eq. 5.1) on the clamped
+    /// uniform knots of Eq. 5.2.
+    Bvmc {
+        /// The path control parameters `v_k` per node, computed ones included.
+        pcps: Vec<f64>,
+        /// The prey `r_p(t_k)` per node.
+        prey: Vec<Vec<f64>>,
+        /// The reference point `r_ref` (optimized or fixed).
+        reference: Vec<f64>,
+        /// The spline's degree `d`.
+        degree: usize,
+        /// The knot vector in time, `t_0` and `t_f` repeated `d + 1` times (Eq. 5.2).
+        knots: Vec<f64>,
+        /// The control points `P_j` (one row of `n_a` coordinates each).
+        control_points: Vec<Vec<f64>>,
+        /// The free PCPs, NLP variables.
+        free_pcps: usize,
+        /// PCPs computed by Algorithms 5.1–5.3 (`v_0` and `v_N` included).
+        computed_pcps: usize,
+        /// Control-point coordinates that are NLP variables (Remarks 5.2–5.4).
+        free_control_values: usize,
+        /// Control-point coordinates computed by Lemmas 5.1–5.3.
+        computed_control_values: usize,
+        /// Gauge rows among the equality constraints (see `transcribe::Gauge`).
+        gauge_rows: usize,
+        /// The component `i` of Lemmas 5.2 / 5.3 (`None` for BC1).
+        component: Option<usize>,
+    },
 }
 
 /// States and controls at one time.

@@ -4,12 +4,19 @@
 //! - [`breakwell`]: the Breakwell problem (Bryson & Ho), with its analytic optimum.
 //! - [`robot`]: the minimum-time mobile robot among obstacles, Cases 1–3 (Sec. 8.2),
 //!   with the dissertation's reported baseline indices (Tables 8.2–8.4).
+//! - [`snell`]: Snell's river (Sec. 8.1), a boat in a sheared current meeting a
+//!   moving target, with Table 8.1's indices.
 
 mod breakwell;
 mod robot;
+mod snell;
 
 pub use breakwell::{breakwell, breakwell_optimum, breakwell_state};
 pub use robot::{
     ROBOT_GOAL, ROBOT_OMEGA_MAX, ROBOT_START, ROBOT_THETA0, ROBOT_V_MAX, RobotCase, robot,
     robot_obstacle,
+};
+pub use snell::{
+    SNELL_BASELINE_INDICES, SNELL_BVMC_CONTROL_POINTS, SNELL_BVMC_DEGREE, SNELL_BVMC_INDICES,
+    SNELL_OBSTACLE, SNELL_REFERENCE, SNELL_START, SNELL_TARGET_DRIFT, SnellTarget, snell,
 };
