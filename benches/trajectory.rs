@@ -13,7 +13,8 @@
 use vmc::nlp::{HessianMode, SqpResult, SqpSettings, SqpSolver};
 use vmc::scenarios::{RobotCase, breakwell, robot};
 use vmc::transcribe::{
-    Baseline, Guess, ReferencePoint, TranscribedNlp, Transcription, Vmc, detour_guesses,
+    Baseline, Bvmc, Gauge, Guess, ReferencePoint, TranscribedNlp, Transcription, Vmc,
+    detour_guesses,
 };
 
 const NODES: usize = 25;
@@ -110,6 +111,29 @@ fn main() {
         for &mode in &modes {
             let mut nlp = vmc.transcribe(&p, NODES, &guess).expect("transcription");
             run("vmc3", &mut nlp, mode, verbose, repeats);
+        }
+    }
+    if want("bvmc3") {
+        let p = robot(RobotCase::Three).expect("robot case 3");
+        // the north-west detour: Case 3's best homotopy class (SCENARIOS.md)
+        let guess = detour_guesses(&p, 4).remove(0);
+        for gauge in [Gauge::Mean, Gauge::Basis] {
+            let bvmc = Bvmc {
+                degree: 3,
+                control_points: 4,
+                reference: ReferencePoint::Fixed(vec![130.0, -120.0]),
+                gauge,
+            };
+            for &mode in &modes {
+                let mut nlp = bvmc.transcribe(&p, NODES, &guess).expect("transcription");
+                run(
+                    &format!("bvmc3/{gauge:?}"),
+                    &mut nlp,
+                    mode,
+                    verbose,
+                    repeats,
+                );
+            }
         }
     }
     if want("breakwell") {

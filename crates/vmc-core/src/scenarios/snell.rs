@@ -31,6 +31,14 @@ pub const SNELL_BVMC_DEGREE: usize = 4;
 /// Number of control points of BVMC's prey in Sec. 8.1.
 pub const SNELL_BVMC_CONTROL_POINTS: usize = 5;
 
+/// Waypoints of a path that loops south of the start (m), the shape of the
+/// optimum (SCENARIOS.md): at the start the current (`−1.86 m/s` in `x`) is
+/// faster than the boat, so the straight line toward the target runs against
+/// it and no time parameterization of it is feasible; south of `y = 0` the
+/// current turns and carries the boat east. A guess for any method
+/// (`Guess::Waypoints`).
+pub const SNELL_LOOP_WAYPOINTS: [[f64; 2]; 2] = [[-5.0, 0.0], [-3.0, -1.0]];
+
 /// The sign of the moving target.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

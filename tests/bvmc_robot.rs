@@ -1,0 +1,211 @@
+//! Minimum-time robot (Sec. 8.2, Tables 8.2–8.4) by BVMC: a cubic B-spline
+//! prey with 4 control points, the reference point at `[130, −120]`, and the
+//! library's multi-start over the straight line and the geometric detours (one
+//! local minimum per side of each obstacle), next to polynomial VMC with the
+//! dissertation's reference points on the same guesses.
+
+use vmc::geometry::{Obstacle, Obstacles};
+use vmc::model::{Bound, Unicycle};
+use vmc::nlp::NlpProblem;
+use vmc::problem::{FinalTime, Problem};
+use vmc::scenarios::{ROBOT_OMEGA_MAX, ROBOT_V_MAX, RobotCase, robot};
+use vmc::solution::{MethodData, Solution};
+use vmc::transcribe::{
+    Baseline, Bvmc, Guess, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc,
+    detour_guesses, solve_multistart,
+};
+
+const REFERENCE: [f64; 2] = [130.0, -120.0];
+
+fn bvmc() -> Bvmc {
+    Bvmc {
+        degree: 3,
+        control_points: 4,
+        reference: ReferencePoint::Fixed(REFERENCE.to_vec()),
+        ..Bvmc::default()
+    }
+}
+
+fn guesses(p: &Problem<Unicycle>) -> Vec<Guess> {
+    let mut g = vec![Guess::StraightLine];
+    g.extend(detour_guesses(p, 4));
+    g.dedup();
+    g
+}
+
+fn best<T: Transcription<Unicycle>>(method: &T, p: &Problem<Unicycle>, nodes: usize) -> Solution {
+    solve_multistart(method, p, nodes, &guesses(p), &SolveOptions::default())
+        .unwrap()
+        .best
+}
+
+/// Cases 1–3 at 10/15/20/25 nodes: BVMC is solved, clear of the obstacles at
+/// the nodes, and no slower than polynomial VMC on the same case and guesses
+/// (Remark 5.6), with 0.1 % slack.
+#[test]
+fn cases_1_to_3_no_worse_than_polynomial_vmc() {
+    for case in RobotCase::ALL {
+        let p = robot(case).unwrap();
+        let vmc = Vmc {
+            reference: ReferencePoint::Fixed(case.vmc_reference_point().to_vec()),
+            ..Vmc::default()
+        };
+        for (nodes, baseline) in case.baseline_indices() {
+            let ours = best(&bvmc(), &p, nodes);
+            let theirs = best(&vmc, &p, nodes);
+            eprintln!(
+                "case {} {nodes}: BVMC {:?} tf {:.4} ({} it), VMC {:?} tf {:.4}, dissertation baseline {baseline}, sides {:?}",
+                case.number(),
+                ours.status,
+                ours.tf,
+                ours.stats.iterations,
+                theirs.status,
+                theirs.tf,
+                ours.check.sides()
+            );
+            assert!(
+                ours.is_success(),
+                "case {} {nodes}: {:?}",
+                case.number(),
+                ours.status
+            );
+            assert!(theirs.is_success());
+            assert!(ours.check.max_node_penetration() < 1e-6);
+            assert!(
+                ours.tf <= 1.001 * theirs.tf,
+                "case {} {nodes}: BVMC {} vs VMC {}",
+                case.number(),
+                ours.tf,
+                theirs.tf
+            );
+            // not below the full-space optimum by more than the discretization
+            assert!(ours.tf >= 0.99 * baseline);
+            assert!(matches!(ours.extras, MethodData::Bvmc { .. }));
+        }
+    }
+}
+
+/// Convex polygons work exactly as circles: a square in the middle and a
+/// pentagon near the goal, solved by BVMC and by the baseline on the same
+/// nodes, clear at the nodes, on the same side of each obstacle, with BVMC
+/// within 2 % of the baseline.
+#[test]
+fn polygonal_obstacles() {
+    let square =
+        Obstacle::polygon(vec![[4.0, 4.0], [6.0, 4.0], [6.0, 6.0], [4.0, 6.0]], 0.1).unwrap();
+    let pentagon = Obstacle::polygon(
+        vec![[7.3, 6.8], [8.2, 7.2], [8.1, 8.1], [7.2, 8.2], [6.9, 7.4]],
+        0.0,
+    )
+    .unwrap();
+    let p = Problem::builder(Unicycle::default())
+        .final_time(FinalTime::free(120.0))
+        .initial_position(vec![1.0, 1.0])
+        .initial_heading(std::f64::consts::FRAC_PI_4)
+        .final_position(vec![9.0, 9.0])
+        .control_bounds(vec![
+            Bound {
+                lower: -ROBOT_V_MAX,
+                upper: ROBOT_V_MAX,
+            },
+            Bound {
+                lower: -ROBOT_OMEGA_MAX,
+                upper: ROBOT_OMEGA_MAX,
+            },
+        ])
+        .obstacles(Obstacles::new(vec![square, pentagon], 0.0).unwrap())
+        .build()
+        .unwrap();
+    for nodes in [15, 25] {
+        let ours = best(&bvmc(), &p, nodes);
+        let base = best(&Baseline::default(), &p, nodes);
+        eprintln!(
+            "polygons {nodes}: BVMC {:?} tf {:.4} sides {:?}, baseline {:?} tf {:.4} sides {:?}",
+            ours.status,
+            ours.tf,
+            ours.check.sides(),
+            base.status,
+            base.tf,
+            base.check.sides()
+        );
+        assert!(ours.is_success() && base.is_success());
+        assert!(ours.check.max_node_penetration() < 1e-6);
+        assert_eq!(ours.check.sides(), base.check.sides());
+        assert!(
+            (ours.tf - base.tf).abs() <= 0.02 * base.tf,
+            "{} vs {}",
+            ours.tf,
+            base.tf
+        );
+    }
+}
+
+/// A previous BVMC solution as the guess restores its control points, PCPs
+/// and final time: the starting point has the solution's cost, and a solve
+/// from it takes at most a couple of iterations.
+#[test]
+fn warm_start_from_a_solution() {
+    let p = robot(RobotCase::Two).unwrap();
+    let s = best(&bvmc(), &p, 15);
+    assert!(s.is_success());
+    let warm = Guess::Solution(Box::new(s.clone()));
+    let mut nlp = bvmc().transcribe(&p, 15, &warm).unwrap();
+    let x0 = nlp.initial_point().to_vec();
+    let j0 = nlp.objective(&x0).unwrap();
+    assert!((j0 - s.cost).abs() < 1e-9 * s.cost, "{j0} vs {}", s.cost);
+    let again = vmc::transcribe::solve(&bvmc(), &p, 15, &warm, &SolveOptions::default()).unwrap();
+    assert!(
+        again.is_success() && again.stats.iterations <= 3,
+        "{:?} {}",
+        again.status,
+        again.stats.iterations
+    );
+    assert!((again.tf - s.tf).abs() < 1e-6 * s.tf);
+    // a different node count interpolates the PCPs: close, not equal
+    let mut nlp = bvmc().transcribe(&p, 21, &warm).unwrap();
+    let x0 = nlp.initial_point().to_vec();
+    let j0 = nlp.objective(&x0).unwrap();
+    assert!(
+        (j0 - s.cost).abs() < 1e-9 * s.cost,
+        "t_f is restored exactly: {j0}"
+    );
+}
+
+/// Table 5.1 for Case 3 at 25 nodes, counted from the NLPs.
+#[test]
+fn dimensions_table_5_1() {
+    let p = robot(RobotCase::Three).unwrap();
+    let g = Guess::StraightLine;
+    let base = Baseline::default()
+        .transcribe(&p, 25, &g)
+        .unwrap()
+        .dimensions();
+    let vmc = Vmc {
+        reference: ReferencePoint::Fixed(RobotCase::Three.vmc_reference_point().to_vec()),
+        ..Vmc::default()
+    }
+    .transcribe(&p, 25, &g)
+    .unwrap()
+    .dimensions();
+    let fixed = bvmc().transcribe(&p, 25, &g).unwrap().dimensions();
+    let opt = Bvmc {
+        reference: ReferencePoint::Optimized(REFERENCE.to_vec()),
+        ..bvmc()
+    }
+    .transcribe(&p, 25, &g)
+    .unwrap()
+    .dimensions();
+    eprintln!("baseline {base:?}\nvmc {vmc:?}\nbvmc fixed {fixed:?}\nbvmc optimized {opt:?}");
+    // 23 free PCPs + t_f (VMC); + 2 interior control points × 2 (BVMC); + r_ref
+    assert_eq!(
+        (vmc.parameters, fixed.parameters, opt.parameters),
+        (24, 28, 30)
+    );
+    // the initial heading (both); BVMC's gauge row
+    assert_eq!((vmc.equalities, fixed.equalities), (1, 2));
+    // heading sign + 4 obstacles × 23 interior nodes + (speed, 2 turn rates) × 25
+    assert_eq!((vmc.inequalities, fixed.inequalities), (168, 168));
+    // (3 states + 2 controls) × 25 + t_f; dynamics 3 × 25, start 2, heading 1,
+    // goal 2; 4 obstacles × 25 nodes
+    assert_eq!((base.parameters, base.equalities, base.inequalities), (126, 80, 100));
+}
