@@ -12,7 +12,7 @@ Trajectories:
 
 - :class:`Problem` with the models :class:`DoubleIntegrator`, :class:`Unicycle`,
   :class:`Boat` and the obstacles :class:`Circle`, :class:`Polygon`, :class:`Capsule`;
-- :func:`solve` with a method (:class:`Baseline`, :class:`Vmc`) returning a :class:`Solution`;
+- :func:`solve` with a method (:class:`Baseline`, :class:`Vmc`, :class:`Bvmc`) returning a :class:`Solution`;
 - :mod:`vmc.scenarios` — the dissertation's problems; :mod:`vmc.plot` — figures.
 
 Optimization:
@@ -34,6 +34,7 @@ from .optimize import OptimizeResult, Status, minimize
 from .problem import (
     Baseline,
     Boat,
+    Bvmc,
     Capsule,
     Circle,
     DoubleIntegrator,
@@ -50,6 +51,7 @@ from .problem import (
 __all__ = [
     "Baseline",
     "Boat",
+    "Bvmc",
     "Capsule",
     "Circle",
     "DoubleIntegrator",

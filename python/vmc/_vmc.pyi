@@ -18,6 +18,10 @@ __all__ = [
     "Solution",
     "scenario_breakwell",
     "scenario_robot",
+    "scenario_snell",
+    "SNELL_LOOP_WAYPOINTS",
+    "SNELL_REFERENCE",
+    "SNELL_BVMC",
     "breakwell_optimum",
     "solve",
 ]
@@ -114,6 +118,11 @@ class Solution:
 
 def scenario_breakwell(l: float) -> Problem: ...
 def scenario_robot(case: int) -> Problem: ...
+def scenario_snell(printed_sign: bool = False) -> Problem: ...
+
+SNELL_LOOP_WAYPOINTS: List[List[float]]
+SNELL_REFERENCE: List[float]
+SNELL_BVMC: Tuple[int, int]
 def breakwell_optimum(l: float) -> float: ...
 def solve(
     problem: Problem,

@@ -1,6 +1,8 @@
 """The ``vmc`` command line.
 
     vmc solve robot --case 3 --method baseline --nodes 25 --plot robot.png
+    vmc solve robot --case 3 --method bvmc
+    vmc solve snell --method bvmc --plot snell.png
     vmc solve breakwell --l 0.1111 --nodes 60 --json
 """
 
@@ -11,15 +13,27 @@ import sys
 from typing import List, Optional
 
 from . import _vmc, scenarios
-from .problem import Baseline, Problem, Solution, Vmc, solve
+from .problem import Baseline, Bvmc, Problem, Solution, Vmc, solve
 
 
 def _method(args: argparse.Namespace):
     if args.method == "baseline":
         return Baseline()
     reference = args.reference
+    if args.method == "bvmc":
+        # the dissertation's BVMC settings: Sec. 8.2 (robot), Sec. 8.1 (Snell's river)
+        degree, control_points = {"robot": scenarios.ROBOT_BVMC, "snell": scenarios.SNELL_BVMC}.get(
+            args.scenario, (3, 4))
+        if reference is None:
+            reference = {"robot": scenarios.ROBOT_BVMC_REFERENCE, "snell": scenarios.SNELL_REFERENCE}.get(
+                args.scenario)
+        return Bvmc(degree=args.degree if args.degree is not None else degree,
+                    control_points=args.control_points if args.control_points is not None else control_points,
+                    reference=reference, optimize_reference=args.optimize_reference)
     if reference is None and args.scenario == "robot":
         reference = {1: (130.0, -120.0), 2: (150.0, -160.0), 3: (100.0, -100.0)}[args.case]  # Sec. 8.2
+    if reference is None and args.scenario == "snell":
+        reference = scenarios.SNELL_REFERENCE
     return Vmc(reference=reference, optimize_reference=args.optimize_reference)
 
 
@@ -28,6 +42,8 @@ def _problem(args: argparse.Namespace) -> Problem:
         return scenarios.robot(args.case)
     if args.scenario == "breakwell":
         return scenarios.breakwell(args.l)
+    if args.scenario == "snell":
+        return scenarios.snell(printed_sign=args.printed_sign)
     raise SystemExit(f"unknown scenario {args.scenario!r}")
 
 
@@ -59,13 +75,18 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="vmc", description="Trajectory optimization by Virtual Motion Camouflage.")
     sub = parser.add_subparsers(dest="command", required=True)
     s = sub.add_parser("solve", help="solve one of the dissertation's scenarios")
-    s.add_argument("scenario", choices=["robot", "breakwell"])
+    s.add_argument("scenario", choices=["robot", "breakwell", "snell"])
     s.add_argument("--case", type=int, default=1, help="robot case 1, 2 or 3 (default 1)")
     s.add_argument("--l", type=float, default=1.0 / 9.0, help="Breakwell's state bound (default 1/9)")
-    s.add_argument("--method", choices=["baseline", "vmc"], default="baseline")
+    s.add_argument("--printed-sign", action="store_true",
+                   help="Snell's river: the target's sign as printed in Sec. 8.1 (default: corrected)")
+    s.add_argument("--method", choices=["baseline", "vmc", "bvmc"], default="baseline")
     s.add_argument("--reference", type=float, nargs=2, metavar=("X", "Y"),
-                   help="VMC reference point (default: the dissertation's for the robot cases)")
-    s.add_argument("--optimize-reference", action="store_true", help="VMC: optimize the reference point")
+                   help="VMC/BVMC reference point (default: the dissertation's for the robot and Snell's river)")
+    s.add_argument("--optimize-reference", action="store_true", help="VMC/BVMC: optimize the reference point")
+    s.add_argument("--degree", type=int, help="BVMC: the prey's B-spline degree (default: the dissertation's)")
+    s.add_argument("--control-points", type=int,
+                   help="BVMC: the prey's number of control points (default: the dissertation's)")
     s.add_argument("--nodes", type=int, default=25, help="LGL points N + 1 (default 25)")
     s.add_argument("--multistart", type=int, default=4,
                    help="geometric detour guesses tried besides the straight line (default 4; 0 for one solve)")
@@ -74,7 +95,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parser.parse_args(argv)
     try:
         problem = _problem(args)
-        sol = solve(problem, _method(args), args.nodes, multistart=args.multistart)
+        # Snell's river: the straight line runs against the current; start from the loop south of the start
+        guess = scenarios.snell_guess() if args.scenario == "snell" else None
+        sol = solve(problem, _method(args), args.nodes, guess=guess, multistart=args.multistart)
     except _vmc.InvalidInputError as exc:
         print(f"vmc: error: {exc}", file=sys.stderr)
         return 2

@@ -1,8 +1,9 @@
 """Figures of a :class:`vmc.Solution` (matplotlib; ``pip install vmc[plot]``).
 
 - :func:`trajectory` — the path (nodes and the dense interpolant) with the
-  obstacles and their buffers, start and goal, and the method's extras (VMC prey
-  and reference point) where present;
+  obstacles and their buffers, start and goal, and the method's extras where
+  present (VMC: the prey and the reference point; BVMC: the prey's B-spline
+  and its control points);
 - :func:`time_histories` — every state and control against time;
 - :func:`plot` — both in one figure.
 
@@ -88,7 +89,10 @@ def trajectory(solution: Solution, ax: Any = None, *, samples: int = 400, title:
     extras = solution.extras
     data = extras if isinstance(extras, dict) else {}
     prey = data.get("prey") if isinstance(data, dict) else None
-    if prey:
+    curve = solution.prey_curve(t)
+    if curve is not None:
+        ax.plot(curve[:, 0], curve[:, 1], ":", color="C1", label=f"prey (B-spline, degree {solution.degree})")
+    elif prey:
         prey = np.asarray(prey)
         ax.plot(prey[:, 0], prey[:, 1], ":", color="C1", label="prey")
     ref = data.get("reference") if isinstance(data, dict) else None

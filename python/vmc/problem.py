@@ -298,7 +298,45 @@ class Vmc:
         return {"method": "vmc", "prey": prey, "reference": reference}
 
 
-Method = Union[Baseline, Vmc]
+@dataclass(frozen=True)
+class Bvmc:
+    """B-spline augmented VMC (Ch. 5): the prey is a B-spline whose control points are optimized with the PCPs.
+
+    ``degree`` and ``control_points`` (the number of control points, n_cp + 1)
+    define the clamped uniform B-spline of the prey (the robot of Sec. 8.2
+    uses 3 and 4, Snell's river 4 and 5). ``reference``: the reference point;
+    ``None`` places it automatically far from the path. ``optimize_reference``:
+    optimize it too, starting from ``reference``. ``gauge``: ``'mean'``
+    (default), ``'basis'`` or ``'none'`` — linear rows on the PCPs that remove
+    the near-redundancy of PCPs and control points (see the Rust docs of
+    ``transcribe::Gauge``).
+    """
+
+    degree: int = 3
+    control_points: int = 4
+    reference: Optional[Sequence[float]] = None
+    optimize_reference: bool = False
+    gauge: str = "mean"
+
+    def spec(self) -> Dict[str, Any]:
+        if self.gauge not in ("mean", "basis", "none"):
+            raise _vmc.InvalidInputError(f"Bvmc.gauge = {self.gauge!r}: expected 'mean', 'basis' or 'none'")
+        for name in ("degree", "control_points"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise _vmc.InvalidInputError(f"Bvmc.{name} = {value!r}: expected a non-negative integer")
+        if self.reference is None:
+            if self.optimize_reference:
+                raise _vmc.InvalidInputError("Bvmc: optimize_reference needs a starting reference point")
+            reference: Any = "auto"
+        else:
+            key = "optimized" if self.optimize_reference else "fixed"
+            reference = {key: [float(v) for v in self.reference]}
+        return {"method": "bvmc", "degree": int(self.degree), "control_points": int(self.control_points),
+                "reference": reference, "gauge": self.gauge}
+
+
+Method = Union[Baseline, Vmc, Bvmc]
 
 # --------------------------------------------------------------- solution
 
@@ -342,27 +380,55 @@ class Solution:
     multipliers = property(lambda self: self._json()["multipliers"])
     extras = property(lambda self: self._json().get("extras"))
 
-    def _method_data(self, kind: str) -> Optional[Dict[str, Any]]:
+    def _method_data(self, *kinds: str) -> Optional[Dict[str, Any]]:
         extras = self.extras
-        return extras if isinstance(extras, dict) and extras.get("kind") == kind else None
+        return extras if isinstance(extras, dict) and extras.get("kind") in kinds else None
 
     @property
     def pcps(self) -> Optional[np.ndarray]:
-        """VMC: the path control parameters at the nodes (``None`` for other methods)."""
-        data = self._method_data("vmc")
+        """VMC and BVMC: the path control parameters at the nodes (``None`` for other methods)."""
+        data = self._method_data("vmc", "bvmc")
         return None if data is None else np.asarray(data["pcps"])
 
     @property
     def prey(self) -> Optional[np.ndarray]:
-        """VMC: the prey at the nodes, shape (nodes, n_a)."""
-        data = self._method_data("vmc")
+        """VMC and BVMC: the prey at the nodes, shape (nodes, n_a)."""
+        data = self._method_data("vmc", "bvmc")
         return None if data is None else np.asarray(data["prey"])
 
     @property
     def reference_point(self) -> Optional[np.ndarray]:
-        """VMC: the reference point (fixed or optimized)."""
-        data = self._method_data("vmc")
+        """VMC and BVMC: the reference point (fixed or optimized)."""
+        data = self._method_data("vmc", "bvmc")
         return None if data is None else np.asarray(data["reference"])
+
+    @property
+    def control_points(self) -> Optional[np.ndarray]:
+        """BVMC: the prey's B-spline control points, shape (n_control, n_a)."""
+        data = self._method_data("bvmc")
+        return None if data is None else np.asarray(data["control_points"])
+
+    @property
+    def knots(self) -> Optional[np.ndarray]:
+        """BVMC: the prey's knot vector in time (t0 and tf repeated degree + 1 times)."""
+        data = self._method_data("bvmc")
+        return None if data is None else np.asarray(data["knots"])
+
+    @property
+    def degree(self) -> Optional[int]:
+        """BVMC: the degree of the prey's B-spline."""
+        data = self._method_data("bvmc")
+        return None if data is None else int(data["degree"])
+
+    def prey_curve(self, t: Union[float, Sequence[float]]) -> Optional[np.ndarray]:
+        """BVMC: the prey's B-spline at times ``t`` (Eq. 5.1), shape (len(t), n_a); ``None`` otherwise."""
+        data = self._method_data("bvmc")
+        if data is None:
+            return None
+        cp = np.asarray(data["control_points"], dtype=float)
+        basis = _vmc.bspline_basis(int(data["degree"]), len(cp), np.atleast_1d(np.asarray(t, dtype=float)),
+                                   interval=(float(self.times[0]), float(self.tf)))
+        return basis @ cp
 
     @property
     def attempts(self) -> Optional[List[Dict[str, Any]]]:

@@ -12,10 +12,11 @@ use serde::Deserialize;
 use vmc_core::geometry::{ConstraintForm, Obstacle, ObstacleSpec, Obstacles};
 use vmc_core::model::{AnyModel, Boat, Bound as ValueBound, DoubleIntegrator, Model, Unicycle};
 use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
-use vmc_core::scenarios::{self, RobotCase};
+use vmc_core::scenarios::{self, RobotCase, SnellTarget};
 use vmc_core::solution::Solution;
 use vmc_core::transcribe::{
-    self, Baseline, Guess, SolveOptions, Transcription, Vmc, detour_guesses, solve_multistart,
+    self, Baseline, Bvmc, Guess, SolveOptions, Transcription, Vmc, detour_guesses,
+    solve_multistart,
 };
 
 use crate::error::InvalidInputError;
@@ -238,12 +239,28 @@ pub fn scenario_robot(case: usize) -> PyResult<PyProblem> {
     })
 }
 
+/// Snell's river of Sec. 8.1 (Boat model, moving target, one obstacle); the
+/// target's sign corrected as SCENARIOS.md describes unless `printed_sign`.
+#[pyfunction]
+#[pyo3(signature = (printed_sign = false))]
+pub fn scenario_snell(printed_sign: bool) -> PyResult<PyProblem> {
+    let target = if printed_sign {
+        SnellTarget::Printed
+    } else {
+        SnellTarget::Corrected
+    };
+    Ok(PyProblem {
+        inner: AnyProblem::Boat(scenarios::snell(target).map_err(invalid)?),
+    })
+}
+
 /// The method spec (JSON) chosen in Python.
 #[derive(Deserialize)]
 #[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
 enum MethodSpec {
     Baseline,
     Vmc(Vmc),
+    Bvmc(Bvmc),
 }
 
 fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
@@ -301,6 +318,9 @@ pub fn solve(
         }
         MethodSpec::Vmc(vmc) => {
             with_problem!(&inner, p => run(&vmc, p, nodes, &guess, &options, multistart))
+        }
+        MethodSpec::Bvmc(bvmc) => {
+            with_problem!(&inner, p => run(&bvmc, p, nodes, &guess, &options, multistart))
         }
     });
     let (solution, attempts) = result.map_err(invalid)?;
@@ -418,6 +438,17 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySolution>()?;
     m.add_function(wrap_pyfunction!(scenario_breakwell, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_robot, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_snell, m)?)?;
+    let waypoints: Vec<Vec<f64>> = scenarios::SNELL_LOOP_WAYPOINTS
+        .iter()
+        .map(|p| p.to_vec())
+        .collect();
+    m.add("SNELL_LOOP_WAYPOINTS", waypoints)?;
+    m.add("SNELL_REFERENCE", scenarios::SNELL_REFERENCE.to_vec())?;
+    m.add(
+        "SNELL_BVMC",
+        (scenarios::SNELL_BVMC_DEGREE, scenarios::SNELL_BVMC_CONTROL_POINTS),
+    )?;
     m.add_function(wrap_pyfunction!(breakwell_optimum, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     Ok(())
