@@ -12,8 +12,8 @@ Trajectories:
 
 - :class:`Problem` with the models :class:`DoubleIntegrator`, :class:`Unicycle`,
   :class:`Boat` and the obstacles :class:`Circle`, :class:`Polygon`, :class:`Capsule`;
-- :func:`solve` with a method (:class:`Baseline`, :class:`Vmc`, :class:`Sequential`) returning a
-  :class:`Solution` (with :attr:`Solution.history` for sequential VMC);
+- :func:`solve` with a method (:class:`Baseline`, :class:`Vmc`, :class:`Bvmc`, :class:`Sequential`)
+  returning a :class:`Solution` (with :attr:`Solution.history` for sequential VMC);
 - :func:`certify` — the full-space optimality check of Lemma 3.7 of any solution;
 - :mod:`vmc.scenarios` — the dissertation's problems; :mod:`vmc.plot` — figures.
 
@@ -36,6 +36,7 @@ from .optimize import OptimizeResult, Status, minimize
 from .problem import (
     Baseline,
     Boat,
+    Bvmc,
     Capsule,
     Certificate,
     CertifySettings,
@@ -57,6 +58,7 @@ from .problem import (
 __all__ = [
     "Baseline",
     "Boat",
+    "Bvmc",
     "Capsule",
     "Certificate",
     "CertifySettings",

@@ -5,6 +5,9 @@
 //! - [`Vmc`]: polynomial Virtual Motion Camouflage, the path control parameters
 //!   at the LGL nodes with the boundary conditions computed by Lemmas 3.1–3.6
 //!   (Ch. 3, Algorithm 3.4).
+//! - [`Bvmc`]: B-spline augmented VMC, the prey a B-spline whose control points
+//!   are optimized with the PCPs, boundary conditions by Lemmas 5.1–5.3
+//!   (Ch. 5, Algorithm 5.4).
 //!
 //! On top of them, [`certify()`] checks any method's solution against the
 //! full-space problem (Lemma 3.7), and [`Sequential`] improves the VMC
@@ -46,6 +49,9 @@
 mod baseline;
 pub mod certify;
 mod sequential;
+mod bvmc;
+pub mod bvmc_lemmas;
+mod flat;
 mod vmc;
 pub mod vmc_lemmas;
 
@@ -56,6 +62,7 @@ pub use crate::solution::Dimensions;
 pub use baseline::{Baseline, BaselineNlp};
 pub use certify::{ActiveConstraint, ActiveKind, Certificate, CertifySettings, Verdict, certify};
 pub use sequential::Sequential;
+pub use bvmc::{Bvmc, BvmcNlp, Gauge};
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 
 use serde::{Deserialize, Serialize};
@@ -113,6 +120,9 @@ pub enum TranscribeError {
     /// (Remark 3.3, Lemma 3.5).
     #[error(transparent)]
     Lemma(#[from] vmc_lemmas::LemmaError),
+    /// The boundary-condition lemmas of BVMC cannot be applied (Lemmas 5.1–5.3).
+    #[error(transparent)]
+    SplineLemma(#[from] bvmc_lemmas::SplineLemmaError),
 }
 
 /// A trajectory sampled at increasing times (interpolated linearly).
