@@ -45,6 +45,7 @@ fn stages(h: &SequentialHistory) {
     println!(
         "    | run | t_f (s) | NLP (ms) | derivatives (ms) | LP (ms) | line search (ms) | check (ms) | SQP it |"
     );
+    println!("    |---|---|---|---|---|---|---|---|");
     for it in &h.iterations {
         println!(
             "    | {} | {:.4} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
