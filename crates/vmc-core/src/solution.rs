@@ -238,7 +238,8 @@ pub struct RejectedStep {
     /// The cost the run reached (`None` when the moved subspace could not be
     /// built or the cost is not finite).
     pub cost: Option<f64>,
-    /// How its SQP ended.
+    /// How its SQP ended (`InvalidProblem` when the moved subspace could not
+    /// be built, e.g. a reference point the boundary-condition lemmas reject).
     pub status: Status,
     /// Wall time of the run (s).
     pub nlp_time: f64,

@@ -57,6 +57,7 @@
 //!
 //! ```
 //! use vmc_core::scenarios::{RobotCase, robot};
+//! use vmc_core::solution::MethodData;
 //! use vmc_core::transcribe::{Guess, ReferencePoint, Sequential, SolveOptions, Vmc};
 //!
 //! let problem = robot(RobotCase::One)?;
@@ -66,15 +67,9 @@
 //!     ..Sequential::default()
 //! };
 //! let sol = method.solve(&problem, 10, &[Guess::StraightLine], &SolveOptions::default())?;
-//! let history = method_history(&sol);
-//! assert!(history.windows(2).all(|w| w[1] <= w[0]));
-//! # fn method_history(sol: &vmc_core::solution::Solution) -> Vec<f64> {
-//! #     match &sol.extras {
-//! #         vmc_core::solution::MethodData::Sequential { history, .. } =>
-//! #             history.iterations.iter().map(|i| i.cost).collect(),
-//! #         _ => unreachable!(),
-//! #     }
-//! # }
+//! let MethodData::Sequential { history, .. } = &sol.extras else { unreachable!() };
+//! assert!(history.iterations.windows(2).all(|w| w[1].cost <= w[0].cost));
+//! assert!(sol.tf < history.iterations[0].tf);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -116,7 +111,8 @@ pub struct Sequential {
     /// reference point) and to `t_f`. Default `0.05`.
     pub step: f64,
     /// Smooth prey displacements per position component in `X_s` (the prey's
-    /// "coefficients"; module docs, "Prey"). Default `4`.
+    /// coefficients; see "The prey's parameters" in the module docs; at most
+    /// `N − 1` are used). Default `4`.
     pub prey_modes: usize,
     /// The Hessian of the runs after the first, which start next to their
     /// optimum: Newton steps on the (Gauss–Newton) exact Hessian finish them in
