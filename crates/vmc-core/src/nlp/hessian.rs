@@ -27,12 +27,7 @@
 //! `delta ~ 1e3` made every step a tiny gradient step (no convergence in 200
 //! iterations). The constraints the step leaves inactive are dropped from the
 //! term and the QP is solved again (at most three times). `rho` is tried in
-//! `rho_last, 10 rho_last, ...` (five values, starting at 1). If that fails and
-//! the pattern is dense (small problems such as VMC's, `n <= 300`), the matrix
-//! is *mirrored* in its eigenbasis, `V max(|Λ|, 1e-6 max|Λ|) Vᵀ`: the Newton
-//! model is kept in every direction of positive curvature (on robot Case 3 by
-//! VMC this took 11 SQP iterations where the shift took 18, the shift having
-//! grown to `delta ~ 400` and the steps to short gradient steps). Otherwise the
+//! `rho_last, 10 rho_last, ...` (five values, starting at 1). If that fails, the
 //! classical shift `∇²L + delta I` is used with the smallest `delta` in
 //! `delta_0, 8 delta_0, ...` (starting from a third of the last successful shift,
 //! as IPOPT's inertia correction does). "Positive definite" is tested by a
@@ -48,10 +43,6 @@
 //!   line-search algorithm", Math. Program. 106, 2006 (Sec. 3.1, inertia correction).
 
 use faer::Side;
-
-/// Dense patterns up to this size are convexified by eigenvalue mirroring
-/// instead of a diagonal shift (an `O(n³)` eigendecomposition per iteration).
-const DENSE_PROJECTION_MAX_N: usize = 300;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 
@@ -175,9 +166,6 @@ pub(crate) struct Convexifier {
     symbolic: Option<SymbolicLlt<usize>>,
     pub last_shift: f64,
     pub last_rho: f64,
-    /// `vals` holds an eigenvalue-mirrored matrix (dense patterns only), not
-    /// `H + rho J_AᵀJ_A + delta I`.
-    pub projected: bool,
 }
 
 fn rows_of(rows: &[usize], m: usize) -> Vec<Vec<usize>> {
@@ -261,7 +249,6 @@ impl Convexifier {
             symbolic,
             last_shift: 0.0,
             last_rho: 0.0,
-            projected: false,
         }
     }
 
@@ -303,60 +290,6 @@ impl Convexifier {
         }
     }
 
-    /// Whether the pattern is the full upper triangle (then `vals` is a dense
-    /// column-major upper triangle).
-    fn is_dense(&self) -> bool {
-        self.row_idx.len() == self.n * (self.n + 1) / 2
-    }
-
-    /// Replaces the dense matrix in `vals` by `V max(|Λ|, floor) Vᵀ`.
-    ///
-    /// Unlike a shift `delta I`, which damps every direction by the most
-    /// negative eigenvalue (and turns the steps into short gradient steps when
-    /// that is large), mirroring keeps the Newton model in every direction of
-    /// positive curvature and only flips the directions of negative curvature.
-    fn mirror_eigenvalues(&mut self) {
-        let n = self.n;
-        let mut m = nalgebra::DMatrix::<f64>::zeros(n, n);
-        let mut k = 0;
-        for c in 0..n {
-            for r in 0..=c {
-                m[(r, c)] = self.vals[k];
-                m[(c, r)] = self.vals[k];
-                k += 1;
-            }
-        }
-        let eig = nalgebra::SymmetricEigen::new(m);
-        let top = eig.eigenvalues.iter().fold(1.0f64, |a, &l| a.max(l.abs()));
-        let floor = 1e-6 * top;
-        let lam: Vec<f64> = eig.eigenvalues.iter().map(|l| l.abs().max(floor)).collect();
-        let v = &eig.eigenvectors;
-        let mut k = 0;
-        for c in 0..n {
-            for r in 0..=c {
-                let mut s = 0.0;
-                for (i, &l) in lam.iter().enumerate() {
-                    s += v[(r, i)] * l * v[(c, i)];
-                }
-                self.vals[k] = s;
-                k += 1;
-            }
-        }
-    }
-
-    /// `dᵀ P d` of the matrix in `vals`.
-    pub fn quad_form(&self, d: &[f64]) -> f64 {
-        let mut v = 0.0;
-        for c in 0..self.n {
-            for k in self.col_ptr[c]..self.col_ptr[c + 1] {
-                let r = self.row_idx[k];
-                let t = self.vals[k] * d[r] * d[c];
-                v += if r == c { t } else { 2.0 * t };
-            }
-        }
-        v
-    }
-
     /// Adds `v` to the diagonal of the current matrix.
     pub fn add_diagonal(&mut self, v: f64) {
         for &slot in &self.diag {
@@ -393,7 +326,6 @@ impl Convexifier {
         bounds: &[i8],
         allow_rho: bool,
     ) -> Option<(f64, f64)> {
-        self.projected = false;
         if h.iter().any(|v| !v.is_finite()) {
             return None;
         }
@@ -429,12 +361,6 @@ impl Convexifier {
                 rho *= 10.0;
             }
         }
-        if self.is_dense() && self.n <= DENSE_PROJECTION_MAX_N {
-            self.assemble(h, je, ji, active, bounds, 0.0, 0.0);
-            self.mirror_eigenvalues();
-            self.projected = true;
-            return Some((0.0, 0.0));
-        }
         let mut delta = if self.last_shift > 0.0 {
             (self.last_shift / 3.0).max(1e-8)
         } else {
@@ -450,91 +376,5 @@ impl Convexifier {
             delta *= 8.0;
         }
         None
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Lower-triangle triplets of a dense symmetric `n x n` matrix.
-    fn dense_lower(n: usize) -> (Vec<usize>, Vec<usize>) {
-        let (mut r, mut c) = (Vec::new(), Vec::new());
-        for j in 0..n {
-            for i in j..n {
-                r.push(i);
-                c.push(j);
-            }
-        }
-        (r, c)
-    }
-
-    #[test]
-    fn an_indefinite_dense_hessian_is_mirrored_in_its_eigenbasis() {
-        // H = Q diag(2, -3, 0.5) Qᵀ with Q a rotation about (1, 1, 1)/√3 by 40°,
-        // so the mirrored matrix must be Q diag(2, 3, 0.5) Qᵀ.
-        let (s, c) = 40f64.to_radians().sin_cos();
-        let u = [1.0 / 3f64.sqrt(); 3];
-        let mut q = [[0.0; 3]; 3];
-        for i in 0..3 {
-            for j in 0..3 {
-                let cross = match (i, j) {
-                    (0, 1) => -u[2],
-                    (0, 2) => u[1],
-                    (1, 0) => u[2],
-                    (1, 2) => -u[0],
-                    (2, 0) => -u[1],
-                    (2, 1) => u[0],
-                    _ => 0.0,
-                };
-                let id = if i == j { 1.0 } else { 0.0 };
-                q[i][j] = c * id + s * cross + (1.0 - c) * u[i] * u[j];
-            }
-        }
-        let build = |lam: [f64; 3]| {
-            let mut m = [[0.0; 3]; 3];
-            for i in 0..3 {
-                for j in 0..3 {
-                    m[i][j] = (0..3).map(|k| q[i][k] * lam[k] * q[j][k]).sum();
-                }
-            }
-            m
-        };
-        let h = build([2.0, -3.0, 0.5]);
-        let want = build([2.0, 3.0, 0.5]);
-        let (r, cc) = dense_lower(3);
-        let hv: Vec<f64> = r.iter().zip(&cc).map(|(&i, &j)| h[i][j]).collect();
-        let mut conv = Convexifier::new(3, (&r, &cc), (&[], &[], 0), (&[], &[], 0));
-        let out = conv.convexify(&hv, &[], &[], &[], &[0, 0, 0], true);
-        assert_eq!(out, Some((0.0, 0.0)));
-        assert!(conv.projected);
-        let mut k = 0;
-        for j in 0..3 {
-            for i in 0..=j {
-                assert!(
-                    (conv.vals[k] - want[i][j]).abs() < 1e-12,
-                    "({i}, {j}): {} vs {}",
-                    conv.vals[k],
-                    want[i][j]
-                );
-                k += 1;
-            }
-        }
-        // dᵀPd of the mirrored matrix along the eigenvector of -3 is +3.
-        let d = [q[0][1], q[1][1], q[2][1]];
-        assert!((conv.quad_form(&d) - 3.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn a_positive_definite_hessian_is_left_unchanged() {
-        let (r, c) = dense_lower(2);
-        let hv = [4.0, 1.0, 3.0]; // [[4, 1], [1, 3]] in lower triplets (0,0) (1,0) (1,1)
-        let mut conv = Convexifier::new(2, (&r, &c), (&[], &[], 0), (&[], &[], 0));
-        assert_eq!(
-            conv.convexify(&hv, &[], &[], &[], &[0, 0], true),
-            Some((0.0, 0.0))
-        );
-        assert!(!conv.projected);
-        assert_eq!(conv.vals, vec![4.0, 1.0, 3.0]);
     }
 }

@@ -23,12 +23,8 @@
 //!    (Clarabel zero cone), the linearized inequalities of the *working set* and
 //!    the bounds (nonnegative cone); see [`qp`](self) internals.
 //!    - *Working-set prediction*: inequality `i` is left out of the QP when
-//!      `c_i(x) + F ||d_prev||_inf ||∇c_i||_1 + 1e-6 < 0` and its multiplier is
-//!      below the activity threshold `1e-6 max(1, ||(mu, z)||_inf)` (an
-//!      interior-point multiplier is never exactly zero), i.e. when no step of
-//!      `F = 3` times the previous step length can reach it. The reduced QP is a
-//!      relaxation of the full one, so a solution that satisfies the omitted
-//!      linearizations solves the full QP.
+//!      `c_i(x) + F ||d_prev||_inf ||∇c_i||_1 + 1e-6 < 0` and its multiplier is zero,
+//!      i.e. when no step of `F = 3` times the previous step length can reach it.
 //!      Safeguard: after the solve, every omitted constraint whose linearization
 //!      the step violates is added and the QP is solved again (after five
 //!      repairs all inequalities are used).
@@ -42,9 +38,8 @@
 //!      `clamp(0.01 * KKT error, qp_tol_tight, qp_tol_loose)`, loose far from the
 //!      solution and tight near it.
 //! 3. **Hessian**: dense damped BFGS (Powell 1978) or the exact Lagrangian
-//!    Hessian made positive definite by an augmented-Lagrangian term on the
-//!    active constraints, eigenvalue mirroring (dense) or a shift `delta I`
-//!    (see [`HessianMode`]).
+//!    Hessian shifted by `delta I` until a sparse Cholesky succeeds (see
+//!    [`HessianMode`]).
 //! 4. **Globalization**: the ℓ1 exact-penalty merit function
 //!    `phi(x) = f(x) + nu (||c_E(x)||_1 + ||max(0, c_I(x))||_1)` with Armijo
 //!    backtracking on its directional derivative
@@ -64,15 +59,7 @@
 //!    `max(required, 1.5 nu)`. `nu` never decreases within a solve.
 //!    Non-finite function values at a trial point count as a rejected trial
 //!    (backtracking); the iterates stay inside the bounds (trial points are
-//!    clipped). An inexact QP step that is no descent direction (`D >= 0`) is
-//!    solved again with a 100× tighter Clarabel tolerance. The Armijo test
-//!    allows `10 eps |phi|` of rounding, and when both points are feasible to
-//!    the rounding error of the constraint values (`10 eps Σ(|J_ik x_k| + |c_i|)`)
-//!    the objective alone decides: `nu` times rounding noise would otherwise
-//!    reject every step near the solution. A filter line search was tried on
-//!    the minimum-time robot and rejected: from the geometric guess it accepted
-//!    steps that raised the violation a hundredfold, after which the QPs became
-//!    inconsistent.
+//!    clipped).
 //! 5. **Termination** on the scaled KKT conditions at `x` with the QP
 //!    multipliers: stationarity `||∇L||_inf / s_d <= tol` (`s_d` as in IPOPT),
 //!    feasibility `<= tol_feasibility`, complementarity `<= tol_complementarity`

@@ -13,11 +13,8 @@ pub enum HessianMode {
     /// positive definite. Good for `n` up to a few hundred.
     Bfgs,
     /// The problem's exact Lagrangian Hessian ([`super::NlpProblem::hessian_values`]),
-    /// kept in its sparsity pattern and made positive definite by an
-    /// augmented-Lagrangian term on the active constraints, or else by
-    /// eigenvalue mirroring (dense patterns) or the smallest tried diagonal
-    /// shift `delta I` for which a sparse Cholesky succeeds (see the `hessian`
-    /// module).
+    /// kept in its sparsity pattern and made positive definite by the smallest
+    /// tried diagonal shift `delta I` for which a sparse Cholesky succeeds.
     Exact,
 }
 

@@ -1401,9 +1401,6 @@ fn quad_form(ws: &mut Workspace, mode: HessianMode, shift: f64) -> f64 {
             v
         }
         HessianMode::Exact => {
-            if let Some(c) = ws.convex.as_ref().filter(|c| c.projected) {
-                return c.quad_form(&ws.d);
-            }
             let h = ws.pat_h.as_ref().expect("pattern in exact mode");
             let mut v = 0.0;
             for k in 0..ws.hvals.len() {
