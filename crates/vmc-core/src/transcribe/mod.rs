@@ -206,7 +206,7 @@ pub struct SolveOptions {
     /// [`crate::nlp::HessianMode::Auto`] lets each transcription choose: the
     /// baseline uses damped BFGS (its exact-Hessian steps are heavily damped
     /// far from the solution on the robot problems: 73 iterations against
-    /// BFGS's 43 on Case 3 at 25 nodes), VMC the exact Hessian (11 iterations
+    /// BFGS's 43 on Case 3 at 25 nodes), VMC the exact Hessian (18 iterations
     /// against 38). [`crate::solution::SolveStats::hessian`] reports the choice.
     pub sqp: SqpSettings,
     /// Samples of the dense trajectory check. Default 1000.

@@ -1376,7 +1376,7 @@ impl<M: Model> NlpProblem for VmcNlp<M> {
     }
 
     /// A small dense NLP whose Newton steps converge in far fewer iterations
-    /// than BFGS (robot Case 3 at 25 nodes: 11 against 38).
+    /// than BFGS (robot Case 3 at 25 nodes: 18 against 38).
     fn prefers_exact_hessian(&self) -> bool {
         true
     }
