@@ -61,6 +61,29 @@
 //! interior basis function. `v ≡ 1` satisfies both, so every B-spline path is
 //! still in the subspace (Remark 5.6).
 //!
+//! # Hessian modes, gauges and an optimized reference point
+//!
+//! Measured with `cargo run --release --example bvmc_tables` (single solves
+//! from the multistart's winning guess): with the default [`Gauge::Mean`],
+//! damped BFGS (the default [`super::SolveOptions`]) solves every robot case
+//! and node count in 13–43 SQP iterations and Snell's river in 28–137, while
+//! the exact Hessian needs up to 335 on the robot and 274 on Snell's river
+//! (its convexification shifts the indefinite Lagrangian Hessian along the
+//! remaining nearly flat directions). With [`Gauge::Basis`] on the robot (far
+//! reference point) the exact mode is the fast one: 5–6 iterations for Case 3
+//! at every node count (robot Case 3 at 25 nodes: 23 ms against 65 ms for
+//! `Mean` with BFGS, `benches/trajectory.rs`, almost all of it in the QPs), at
+//! a final time up to 0.2 % above `Mean`'s. On Snell's river (reference point
+//! near the path) `Basis` costs 1.9 %, so `Mean` with BFGS is the default.
+//!
+//! With [`ReferencePoint::Optimized`] the reference point is only weakly
+//! determined: the path depends on it through `(v − 1)(r_p − r_ref)` with
+//! `v ≈ 1`, so the cost falls very slowly as it moves, and the SQP reaches its
+//! iteration limit without settling (Snell's river at 10 nodes from the
+//! fixed-reference optimum: 6.3413 s → 6.3392 s in 200 iterations while the
+//! reference point drifts from `[−0.5, −6]` to `[−7.0, −9.0]`; robot Case 1:
+//! 120.2507 s → 120.2434 s). The status says so; the iterate is returned.
+//!
 //! # Initial guesses
 //!
 //! [`Guess::StraightLine`] is the dissertation's guess (Secs. 8.1, 8.2, 9.2):
