@@ -5,8 +5,9 @@
 //! then the dimension table (Table 5.1) at 25 nodes.
 //!
 //! BVMC runs with the reference point fixed (as in the tests) and optimized
-//! from the same point (started from the fixed solution; its status is shown:
-//! the reference point is weakly determined and the SQP does not settle).
+//! from the same point (started from the fixed solution, up to 1000 SQP
+//! iterations; its status is shown: the reference point is weakly determined
+//! and the SQP does not always settle).
 //!
 //! Run: `cargo run --release --example bvmc_tables [-- --repeat 10] [--exact] [--gauge basis|none]`
 
@@ -75,12 +76,15 @@ fn optimized<M: Model + Clone>(
         reference: ReferencePoint::Optimized(r.clone()),
         ..fixed.clone()
     };
+    // the reference point travels far (module docs of `Bvmc`): more iterations
+    let mut options = options.clone();
+    options.sqp.max_iter = 1000;
     Ok(solve(
         &method,
         problem,
         nodes,
         &Guess::Solution(Box::new(from.clone())),
-        options,
+        &options,
     )?)
 }
 
@@ -138,12 +142,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (ours, to) = run(&fixed, &p, nodes, &guesses, &options, repeat)?;
         let opt = optimized(&fixed, &p, nodes, &ours, &options)?;
         println!(
-            "| {nodes} | {} | {published} | {} | {:+.3} | {published_fixed} | {:.4} ({:?}) |",
+            "| {nodes} | {} | {published} | {} | {:+.3} | {published_fixed} | {:.4} ({:?}, {} it) |",
             cell(&base, tb),
             cell(&ours, to),
             100.0 * (ours.tf - base.tf) / base.tf,
             opt.tf,
-            opt.status
+            opt.status,
+            opt.stats.iterations
         );
     }
 
@@ -179,14 +184,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let (ours, to) = run(&fixed, &p, nodes, &guesses, &options, repeat)?;
             let opt = optimized(&fixed, &p, nodes, &ours, &options)?;
             println!(
-                "| {nodes} | {} | {} | {} | {:+.3} | {:+.3} | {:.4} ({:?}) |",
+                "| {nodes} | {} | {} | {} | {:+.3} | {:+.3} | {:.4} ({:?}, {} it) |",
                 cell(&base, tb),
                 cell(&poly, tv),
                 cell(&ours, to),
                 100.0 * (ours.tf - base.tf) / base.tf,
                 100.0 * (ours.tf - poly.tf) / poly.tf,
                 opt.tf,
-                opt.status
+                opt.status,
+                opt.stats.iterations
             );
         }
     }

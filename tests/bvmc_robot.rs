@@ -85,6 +85,63 @@ fn cases_1_to_3_no_worse_than_polynomial_vmc() {
     }
 }
 
+/// The reference point optimized from `[130, −120]`, started from the
+/// fixed-reference solution (a warm start with the same spline) with up to
+/// 1000 SQP iterations. The cost depends on the reference point only through
+/// `(v − 1)(r_p − r_ref)` with `v ≈ 1`, so it moves far: in Case 1 it settles
+/// near `[24, −15]` at every node count (solved, 111–266 iterations); in
+/// Case 2 the cost keeps decreasing as it runs off along the diagonal toward
+/// the parallel-ray limit (at 15 nodes to about `[1.7e6, −1.6e6]`, where the
+/// SQP stops at its acceptable tolerance), and in Case 3 it settles at some
+/// node counts (15: near `[16, −6]`) and not at others. Asserted everywhere: a
+/// path clear at the nodes, feasible, and no slower than with the fixed
+/// reference point; solved: Case 1 at every node count, Cases 2–3 at 15.
+#[test]
+fn optimized_reference_point() {
+    let mut options = SolveOptions::default();
+    options.sqp.max_iter = 1000;
+    let optimized = Bvmc {
+        reference: ReferencePoint::Optimized(REFERENCE.to_vec()),
+        ..bvmc()
+    };
+    let runs = [
+        (RobotCase::One, 10),
+        (RobotCase::One, 15),
+        (RobotCase::One, 20),
+        (RobotCase::One, 25),
+        (RobotCase::Two, 15),
+        (RobotCase::Three, 15),
+    ];
+    for (case, nodes) in runs {
+        let p = robot(case).unwrap();
+        let fixed = best(&bvmc(), &p, nodes);
+        assert!(fixed.is_success());
+        let warm = Guess::Solution(Box::new(fixed.clone()));
+        let s = vmc::transcribe::solve(&optimized, &p, nodes, &warm, &options).unwrap();
+        let MethodData::Bvmc { reference, .. } = &s.extras else {
+            panic!("BVMC data expected");
+        };
+        eprintln!(
+            "case {} {nodes}: optimized {:?} tf {:.4} ({} it), fixed {:.4}, reference {reference:?}, infeasibility {:.1e}",
+            case.number(),
+            s.status,
+            s.tf,
+            s.stats.iterations,
+            fixed.tf,
+            s.stats.kkt.feasibility_unscaled
+        );
+        assert!(
+            s.is_success(),
+            "case {} {nodes}: {:?}",
+            case.number(),
+            s.status
+        );
+        assert!(s.check.max_node_penetration() < 1e-6);
+        assert!(s.stats.kkt.feasibility_unscaled < 1e-6);
+        assert!(s.tf <= fixed.tf * (1.0 + 1e-9), "{} vs {}", s.tf, fixed.tf);
+    }
+}
+
 /// Convex polygons work exactly as circles: a square in the middle and a
 /// pentagon near the goal, solved by BVMC and by the baseline on the same
 /// nodes, clear at the nodes, on the same side of each obstacle, with BVMC
@@ -207,5 +264,8 @@ fn dimensions_table_5_1() {
     assert_eq!((vmc.inequalities, fixed.inequalities), (168, 168));
     // (3 states + 2 controls) × 25 + t_f; dynamics 3 × 25, start 2, heading 1,
     // goal 2; 4 obstacles × 25 nodes
-    assert_eq!((base.parameters, base.equalities, base.inequalities), (126, 80, 100));
+    assert_eq!(
+        (base.parameters, base.equalities, base.inequalities),
+        (126, 80, 100)
+    );
 }

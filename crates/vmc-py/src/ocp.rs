@@ -15,8 +15,7 @@ use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
 use vmc_core::scenarios::{self, RobotCase, SnellTarget};
 use vmc_core::solution::Solution;
 use vmc_core::transcribe::{
-    self, Baseline, Bvmc, Guess, SolveOptions, Transcription, Vmc, detour_guesses,
-    solve_multistart,
+    self, Baseline, Bvmc, Guess, SolveOptions, Transcription, Vmc, detour_guesses, solve_multistart,
 };
 
 use crate::error::InvalidInputError;
@@ -447,7 +446,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SNELL_REFERENCE", scenarios::SNELL_REFERENCE.to_vec())?;
     m.add(
         "SNELL_BVMC",
-        (scenarios::SNELL_BVMC_DEGREE, scenarios::SNELL_BVMC_CONTROL_POINTS),
+        (
+            scenarios::SNELL_BVMC_DEGREE,
+            scenarios::SNELL_BVMC_CONTROL_POINTS,
+        ),
     )?;
     m.add_function(wrap_pyfunction!(breakwell_optimum, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;

@@ -78,11 +78,21 @@
 //!
 //! With [`ReferencePoint::Optimized`] the reference point is only weakly
 //! determined: the path depends on it through `(v − 1)(r_p − r_ref)` with
-//! `v ≈ 1`, so the cost falls very slowly as it moves, and the SQP reaches its
-//! iteration limit without settling (Snell's river at 10 nodes from the
-//! fixed-reference optimum: 6.3413 s → 6.3392 s in 200 iterations while the
-//! reference point drifts from `[−0.5, −6]` to `[−7.0, −9.0]`; robot Case 1:
-//! 120.2507 s → 120.2434 s). The status says so; the iterate is returned.
+//! `v ≈ 1`. Its distance `D` from the middle of the path, in particular,
+//! only scales the PCPs' effect, so the PCP variables of an optimized
+//! reference point are displacements `(v − 1) D` in length units (a PCP
+//! variable times `D_0/D`, `D_0` at the starting value): without that the
+//! distance and the PCPs form a curved valley (`(v − 1) D` constant) along
+//! which the SQP crawls. Even so the optimum may lie far away or at infinity
+//! (the limit of parallel rays): started from the fixed-reference solution
+//! with up to 1000 iterations, robot Case 1 settles near `[24, −15]` at every
+//! node count (10 nodes: 119.8845 s against 120.2507 s fixed), Case 2's
+//! reference point runs off along the diagonal (15 nodes: to `[1.7e6,
+//! −1.6e6]`, stopping at the acceptable tolerance), and on Snell's river the
+//! SQP reaches the iteration limit while the cost still falls (10 nodes:
+//! 6.3413 s fixed, 6.3413 s after 1000 iterations with BFGS; the exact mode
+//! moves the reference point to `[−9.6, −0.7]` at 6.3338 s). The status says
+//! so; the iterate is returned.
 //!
 //! # Initial guesses
 //!
@@ -259,6 +269,11 @@ pub struct BvmcNlp<M: Model> {
     /// Free control-point coordinates `c n_control + j`, in variable order.
     free_cp: Vec<usize>,
     pcp_scale: f64,
+    /// The middle of the start and the (guessed) goal: an optimized reference
+    /// point's distance from it scales the PCP variables (module docs).
+    center: Vec<f64>,
+    /// That distance at the reference point's starting value.
+    center_distance: f64,
     tf: Tf,
     reference: Result<Vec<f64>, usize>,
     ref_guess: Vec<f64>,
@@ -521,7 +536,9 @@ impl<M: Model + Clone> BvmcNlp<M> {
         };
         // With velocities, the lemma systems divide by `r_a,e − r_ref` at the
         // ends, which moves with an optimized reference point or a moving target.
-        let lemma_affine = !plan.has_velocities() || (reference.is_ok() && drift.is_none());
+        // An optimized reference point also scales the PCPs (`ref_factor`).
+        let lemma_affine = reference.is_ok() && (!plan.has_velocities() || drift.is_none());
+        let center: Vec<f64> = (0..na).map(|c| 0.5 * (start[c] + goal_guess[c])).collect();
         let nq = 3 * na + 1;
         let nzeta = np + na * nc;
         let obs = problem.obstacles().len();
@@ -608,6 +625,14 @@ impl<M: Model + Clone> BvmcNlp<M> {
             free_v,
             free_cp,
             pcp_scale,
+            center_distance: ref_guess
+                .iter()
+                .zip(&center)
+                .map(|(r, c)| (r - c) * (r - c))
+                .sum::<f64>()
+                .sqrt()
+                .max(f64::MIN_POSITIVE),
+            center,
             tf,
             reference,
             ref_guess,
@@ -700,8 +725,9 @@ impl<M: Model> BvmcNlp<M> {
     /// the final time and the reference point (the computed entries are ignored).
     fn point(&self, v: &[f64], ctrl: &[f64], tf: f64, r_ref: &[f64]) -> Vec<f64> {
         let mut x = vec![0.0; self.nz];
+        let factor = self.ref_factor(r_ref);
         for (m, &k) in self.free_v.iter().enumerate() {
-            x[m] = (v[k] - 1.0) * self.pcp_scale;
+            x[m] = (v[k] - 1.0) / factor;
         }
         let off = self.free_v.len();
         for (m, &i) in self.free_cp.iter().enumerate() {
@@ -937,6 +963,23 @@ impl<M: Model> BvmcNlp<M> {
         }
     }
 
+    /// `∂v/∂z` of a PCP variable: `1/pcp_scale` for a fixed reference point;
+    /// for an optimized one scaled by `D_0/D(r_ref)`, `D` the reference
+    /// point's distance from the middle of the path, so that a PCP variable is
+    /// a displacement in length units whatever the reference point's distance
+    /// (module docs, "Hessian modes, gauges and an optimized reference point").
+    fn ref_factor<T: Scalar>(&self, r_ref: &[T]) -> T {
+        let base = T::from(1.0 / self.pcp_scale);
+        if self.reference.is_ok() {
+            return base;
+        }
+        let d2 = r_ref
+            .iter()
+            .zip(&self.center)
+            .fold(T::from(0.0), |acc, (&r, &c)| acc + (r - c) * (r - c));
+        base * self.center_distance / d2.sqrt()
+    }
+
     fn tf_of<T: Scalar>(&self, z: &[T]) -> T {
         match self.tf {
             Tf::Fixed(tf) => T::from(tf),
@@ -961,8 +1004,9 @@ impl<M: Model> BvmcNlp<M> {
             Ok(r) => r_ref.iter_mut().zip(r).for_each(|(a, &b)| *a = T::from(b)),
             Err(i) => r_ref.copy_from_slice(&z[*i..*i + self.na]),
         }
+        let factor = self.ref_factor(r_ref);
         for (m, &k) in self.free_v.iter().enumerate() {
-            v[k] = z[m] * (1.0 / self.pcp_scale) + 1.0;
+            v[k] = z[m] * factor + 1.0;
         }
         let off = self.free_v.len();
         for (m, &i) in self.free_cp.iter().enumerate() {
