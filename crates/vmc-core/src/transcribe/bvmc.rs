@@ -42,9 +42,10 @@
 //! [`HessianMode::Exact`](crate::nlp::HessianMode::Exact) is exact: the
 //! curvature of the local functions (hyper-dual numbers over `q_k`), the
 //! curvature of the products of PCPs, prey and `1/Δt` (closed form), and, only
-//! where the lemmas are not affine (prescribed velocities with an optimized
-//! reference point or a moving target), their curvature by hyper-dual numbers. All scratch is
-//! allocated when the NLP is built; the callbacks do not allocate.
+//! where the map from `z` to the PCPs and control points is not affine (an
+//! optimized reference point, which also scales the PCP variables; prescribed
+//! velocities with a moving target), its curvature by hyper-dual numbers. All
+//! scratch is allocated when the NLP is built; the callbacks do not allocate.
 //!
 //! # Gauge
 //!
@@ -283,8 +284,9 @@ pub struct BvmcNlp<M: Model> {
     headingn: Option<f64>,
     unicycle: Option<UnicycleForms>,
     final_fixed: bool,
-    /// The lemma outputs are affine in `z` (no prescribed velocity, or a fixed
-    /// reference point and goal), so they add no curvature to the Hessian.
+    /// The PCPs and control points are affine in `z` (a fixed reference point,
+    /// and no prescribed velocity or a fixed goal), so they add no curvature to
+    /// the Hessian.
     lemma_affine: bool,
     /// The gauge rows (module docs, "Gauge"): row `j` holds the coefficients
     /// `g_jk` of `Σ_k g_jk (v_k − 1) = 0`, one row per interior control point.
@@ -535,8 +537,8 @@ impl<M: Model + Clone> BvmcNlp<M> {
             _ => Ok(ref_guess.clone()),
         };
         // With velocities, the lemma systems divide by `r_a,e − r_ref` at the
-        // ends, which moves with an optimized reference point or a moving target.
-        // An optimized reference point also scales the PCPs (`ref_factor`).
+        // ends, which moves with an optimized reference point or a moving target;
+        // an optimized reference point also scales the PCPs (`ref_factor`).
         let lemma_affine = reference.is_ok() && (!plan.has_velocities() || drift.is_none());
         let center: Vec<f64> = (0..na).map(|c| 0.5 * (start[c] + goal_guess[c])).collect();
         let nq = 3 * na + 1;
