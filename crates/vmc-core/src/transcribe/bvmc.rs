@@ -72,9 +72,10 @@
 //! (its convexification shifts the indefinite Lagrangian Hessian along the
 //! remaining nearly flat directions). With [`Gauge::Basis`] on the robot (far
 //! reference point) the exact mode is the fast one: 5–6 iterations for Case 3
-//! at every node count (robot Case 3 at 25 nodes: 23 ms against 65 ms for
-//! `Mean` with BFGS, `benches/trajectory.rs`, almost all of it in the QPs), at
-//! a final time up to 0.2 % above `Mean`'s. On Snell's river (reference point
+//! at every node count (robot Case 3 at 25 nodes, `cargo bench --bench
+//! trajectory -- bvmc3`, best of 5: 14 ms in 5 iterations and 7 QPs, against
+//! 32 ms in 27 iterations for `Mean` with BFGS; 64–94 % of it in the QPs, about
+//! 1 ms each), at a final time up to 0.2 % above `Mean`'s. On Snell's river (reference point
 //! near the path) `Basis` costs 1.9 %, so `Mean` with BFGS is the default.
 //!
 //! With [`ReferencePoint::Optimized`] the reference point is only weakly
