@@ -498,7 +498,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SNELL_REFERENCE", scenarios::SNELL_REFERENCE.to_vec())?;
     m.add(
         "SNELL_BVMC",
-        (scenarios::SNELL_BVMC_DEGREE, scenarios::SNELL_BVMC_CONTROL_POINTS),
+        (
+            scenarios::SNELL_BVMC_DEGREE,
+            scenarios::SNELL_BVMC_CONTROL_POINTS,
+        ),
     )?;
     m.add_function(wrap_pyfunction!(breakwell_optimum, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;

@@ -42,9 +42,10 @@
 //! [`HessianMode::Exact`](crate::nlp::HessianMode::Exact) is exact: the
 //! curvature of the local functions (hyper-dual numbers over `q_k`), the
 //! curvature of the products of PCPs, prey and `1/Δt` (closed form), and, only
-//! where the lemmas are not affine (prescribed velocities with an optimized
-//! reference point or a moving target), their curvature by hyper-dual numbers. All scratch is
-//! allocated when the NLP is built; the callbacks do not allocate.
+//! where the map from `z` to the PCPs and control points is not affine (an
+//! optimized reference point, which also scales the PCP variables; prescribed
+//! velocities with a moving target), its curvature by hyper-dual numbers. All
+//! scratch is allocated when the NLP is built; the callbacks do not allocate.
 //!
 //! # Gauge
 //!
@@ -60,6 +61,40 @@
 //! average 1, [`Gauge::Basis`] the one whose `v − 1` is orthogonal to every
 //! interior basis function. `v ≡ 1` satisfies both, so every B-spline path is
 //! still in the subspace (Remark 5.6).
+//!
+//! # Hessian modes, gauges and an optimized reference point
+//!
+//! Measured with `cargo run --release --example bvmc_tables` (single solves
+//! from the multistart's winning guess): with the default [`Gauge::Mean`],
+//! damped BFGS (the default [`super::SolveOptions`]) solves every robot case
+//! and node count in 13–43 SQP iterations and Snell's river in 28–137, while
+//! the exact Hessian needs up to 335 on the robot and 274 on Snell's river
+//! (its convexification shifts the indefinite Lagrangian Hessian along the
+//! remaining nearly flat directions). With [`Gauge::Basis`] on the robot (far
+//! reference point) the exact mode is the fast one: 5–6 iterations for Case 3
+//! at every node count (robot Case 3 at 25 nodes, `cargo bench --bench
+//! trajectory -- bvmc3`, best of 5: 14 ms in 5 iterations and 7 QPs, against
+//! 32 ms in 27 iterations for `Mean` with BFGS; 64–94 % of it in the QPs, about
+//! 1 ms each), at a final time up to 0.2 % above `Mean`'s. On Snell's river (reference point
+//! near the path) `Basis` costs 1.9 %, so `Mean` with BFGS is the default.
+//!
+//! With [`ReferencePoint::Optimized`] the reference point is only weakly
+//! determined: the path depends on it through `(v − 1)(r_p − r_ref)` with
+//! `v ≈ 1`. Its distance `D` from the middle of the path, in particular,
+//! only scales the PCPs' effect, so the PCP variables of an optimized
+//! reference point are displacements `(v − 1) D` in length units (a PCP
+//! variable times `D_0/D`, `D_0` at the starting value): without that the
+//! distance and the PCPs form a curved valley (`(v − 1) D` constant) along
+//! which the SQP crawls. Even so the optimum may lie far away or at infinity
+//! (the limit of parallel rays): started from the fixed-reference solution
+//! with up to 1000 iterations, robot Case 1 settles near `[24, −15]` at every
+//! node count (10 nodes: 119.8845 s against 120.2507 s fixed), Case 2's
+//! reference point runs off along the diagonal (15 nodes: to `[1.7e6,
+//! −1.6e6]`, stopping at the acceptable tolerance), and on Snell's river the
+//! SQP reaches the iteration limit while the cost still falls (10 nodes:
+//! 6.3413 s fixed, 6.3413 s after 1000 iterations with BFGS; the exact mode
+//! moves the reference point to `[−9.6, −0.7]` at 6.3338 s). The status says
+//! so; the iterate is returned.
 //!
 //! # Initial guesses
 //!
@@ -236,6 +271,11 @@ pub struct BvmcNlp<M: Model> {
     /// Free control-point coordinates `c n_control + j`, in variable order.
     free_cp: Vec<usize>,
     pcp_scale: f64,
+    /// The middle of the start and the (guessed) goal: an optimized reference
+    /// point's distance from it scales the PCP variables (module docs).
+    center: Vec<f64>,
+    /// That distance at the reference point's starting value.
+    center_distance: f64,
     tf: Tf,
     reference: Result<Vec<f64>, usize>,
     ref_guess: Vec<f64>,
@@ -245,8 +285,9 @@ pub struct BvmcNlp<M: Model> {
     headingn: Option<f64>,
     unicycle: Option<UnicycleForms>,
     final_fixed: bool,
-    /// The lemma outputs are affine in `z` (no prescribed velocity, or a fixed
-    /// reference point and goal), so they add no curvature to the Hessian.
+    /// The PCPs and control points are affine in `z` (a fixed reference point,
+    /// and no prescribed velocity or a fixed goal), so they add no curvature to
+    /// the Hessian.
     lemma_affine: bool,
     /// The gauge rows (module docs, "Gauge"): row `j` holds the coefficients
     /// `g_jk` of `Σ_k g_jk (v_k − 1) = 0`, one row per interior control point.
@@ -497,8 +538,10 @@ impl<M: Model + Clone> BvmcNlp<M> {
             _ => Ok(ref_guess.clone()),
         };
         // With velocities, the lemma systems divide by `r_a,e − r_ref` at the
-        // ends, which moves with an optimized reference point or a moving target.
-        let lemma_affine = !plan.has_velocities() || (reference.is_ok() && drift.is_none());
+        // ends, which moves with an optimized reference point or a moving target;
+        // an optimized reference point also scales the PCPs (`ref_factor`).
+        let lemma_affine = reference.is_ok() && (!plan.has_velocities() || drift.is_none());
+        let center: Vec<f64> = (0..na).map(|c| 0.5 * (start[c] + goal_guess[c])).collect();
         let nq = 3 * na + 1;
         let nzeta = np + na * nc;
         let obs = problem.obstacles().len() + problem.moving_obstacles().len();
@@ -585,6 +628,14 @@ impl<M: Model + Clone> BvmcNlp<M> {
             free_v,
             free_cp,
             pcp_scale,
+            center_distance: ref_guess
+                .iter()
+                .zip(&center)
+                .map(|(r, c)| (r - c) * (r - c))
+                .sum::<f64>()
+                .sqrt()
+                .max(f64::MIN_POSITIVE),
+            center,
             tf,
             reference,
             ref_guess,
@@ -677,8 +728,9 @@ impl<M: Model> BvmcNlp<M> {
     /// the final time and the reference point (the computed entries are ignored).
     fn point(&self, v: &[f64], ctrl: &[f64], tf: f64, r_ref: &[f64]) -> Vec<f64> {
         let mut x = vec![0.0; self.nz];
+        let factor = self.ref_factor(r_ref);
         for (m, &k) in self.free_v.iter().enumerate() {
-            x[m] = (v[k] - 1.0) * self.pcp_scale;
+            x[m] = (v[k] - 1.0) / factor;
         }
         let off = self.free_v.len();
         for (m, &i) in self.free_cp.iter().enumerate() {
@@ -914,6 +966,23 @@ impl<M: Model> BvmcNlp<M> {
         }
     }
 
+    /// `∂v/∂z` of a PCP variable: `1/pcp_scale` for a fixed reference point;
+    /// for an optimized one scaled by `D_0/D(r_ref)`, `D` the reference
+    /// point's distance from the middle of the path, so that a PCP variable is
+    /// a displacement in length units whatever the reference point's distance
+    /// (module docs, "Hessian modes, gauges and an optimized reference point").
+    fn ref_factor<T: Scalar>(&self, r_ref: &[T]) -> T {
+        let base = T::from(1.0 / self.pcp_scale);
+        if self.reference.is_ok() {
+            return base;
+        }
+        let d2 = r_ref
+            .iter()
+            .zip(&self.center)
+            .fold(T::from(0.0), |acc, (&r, &c)| acc + (r - c) * (r - c));
+        base * self.center_distance / d2.sqrt()
+    }
+
     fn tf_of<T: Scalar>(&self, z: &[T]) -> T {
         match self.tf {
             Tf::Fixed(tf) => T::from(tf),
@@ -938,8 +1007,9 @@ impl<M: Model> BvmcNlp<M> {
             Ok(r) => r_ref.iter_mut().zip(r).for_each(|(a, &b)| *a = T::from(b)),
             Err(i) => r_ref.copy_from_slice(&z[*i..*i + self.na]),
         }
+        let factor = self.ref_factor(r_ref);
         for (m, &k) in self.free_v.iter().enumerate() {
-            v[k] = z[m] * (1.0 / self.pcp_scale) + 1.0;
+            v[k] = z[m] * factor + 1.0;
         }
         let off = self.free_v.len();
         for (m, &i) in self.free_cp.iter().enumerate() {
