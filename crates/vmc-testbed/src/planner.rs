@@ -71,7 +71,10 @@ pub struct PlannerSettings {
     /// Planning margin added to `d_r` (cm). Default 10: half of it between
     /// nodes, and both robots' tracking errors.
     pub separation_margin: f64,
-    /// Collocation points of a plan. Default 12.
+    /// Collocation points of a plan. Default 10: the median planning time
+    /// over Cases 1–3 is about 12 ms against about 24 ms at 12 points, for
+    /// plans up to 10 % longer (the refinement keeps either clear of the
+    /// keep-outs between nodes).
     pub nodes: usize,
     /// Most tries (initial guesses) of the method per plan; the baseline's
     /// come on top. Default 6.
@@ -109,7 +112,7 @@ impl Default for PlannerSettings {
             separation: 17.6,
             margin: 5.0,
             separation_margin: 10.0,
-            nodes: 12,
+            nodes: 10,
             max_tries: 6,
             refinements: 3,
             turn_in_place: true,
