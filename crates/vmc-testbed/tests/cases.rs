@@ -218,3 +218,108 @@ fn a_walled_in_goal_leaves_the_robot_stopped_and_reported() {
     assert!(report.table().contains("no plan"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Frames written by a run and read back by the folder camera give the same
+/// detections (PNG is lossless); the run stops at `loop.max_time` and says so.
+#[test]
+fn recorded_frames_replay_to_the_same_detections() {
+    use vmc_testbed::camera::{Camera, FolderCamera, Scene};
+    use vmc_testbed::vision::{Palette, Vision};
+    let mut sc = Scenario::case(1).unwrap();
+    sc.run.max_time = 1.5;
+    sc.camera.drop_rate = 0.0;
+    let dir = out_dir("replay");
+    let options = RunOptions {
+        frames: Some(dir.join("frames")),
+        events: Some(dir.join("events.jsonl")),
+        ..RunOptions::default()
+    };
+    let report = run(&sc, &options).unwrap();
+    assert_eq!(report.outcome, Outcome::TimedOut);
+    let live: Vec<(u64, Vec<Option<vmc_testbed::geom::Pose>>)> =
+        std::fs::read_to_string(dir.join("events.jsonl"))
+            .unwrap()
+            .lines()
+            .filter_map(|l| match serde_json::from_str(l).unwrap() {
+                Event::Detection { frame, robots, .. } => Some((frame, robots)),
+                _ => None,
+            })
+            .collect();
+    let mut cam = FolderCamera::open(&dir.join("frames")).unwrap();
+    // one frame per step; the first also calibrates
+    assert_eq!(cam.len(), live.len());
+    let colors: Vec<[u8; 3]> = sc.robots.iter().map(|r| r.color).collect();
+    let c = &sc.camera;
+    let palette = Palette::new(c.fiducial_color, c.obstacle_color, c.heading_color, &colors);
+    let mut vision = Vision::new(&sc.vision, palette, c.fiducial_points(&sc.arena), 2);
+    let mut k = 0;
+    while let Some(f) = cam.capture(0.0, &Scene::default()).unwrap() {
+        if k == 0 {
+            vision.calibrate(&f.image).unwrap();
+        }
+        let d = vision.detect(&f.image, 0.0).unwrap();
+        assert_eq!(live[k].0, f.index);
+        assert_eq!(d.robots, live[k].1, "frame {k}");
+        k += 1;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--realtime` paces the simulated time to the wall clock.
+#[test]
+fn realtime_runs_no_faster_than_the_clock() {
+    let mut sc = Scenario::case(1).unwrap();
+    sc.run.max_time = 1.0;
+    let start = std::time::Instant::now();
+    let r = run(
+        &sc,
+        &RunOptions {
+            realtime: true,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(r.outcome, Outcome::TimedOut);
+    assert!(
+        start.elapsed().as_secs_f64() >= 0.95,
+        "{:?}",
+        start.elapsed()
+    );
+}
+
+#[test]
+fn the_command_line_prints_scenarios_and_rejects_bad_input() {
+    let bin = env!("CARGO_BIN_EXE_vmc-testbed");
+    let out = std::process::Command::new(bin)
+        .args(["scenario", "--case", "2"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        Scenario::from_toml(&text).unwrap(),
+        Scenario::case(2).unwrap()
+    );
+    let out = std::process::Command::new(bin)
+        .args(["run", "--case", "7"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("case 7 does not exist"));
+    let bad = out_dir("bad.toml");
+    std::fs::write(
+        &bad,
+        CASES[0]
+            .replace("frame_rate", "x")
+            .replace("[camera]", "[camera]\nframe_rate = -2.0"),
+    )
+    .unwrap();
+    let out = std::process::Command::new(bin)
+        .args(["run", "--scenario"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("camera.frame_rate"));
+    let _ = std::fs::remove_file(&bad);
+}
