@@ -1,4 +1,4 @@
-//! Planning latency of the loop: every robot's planning time per section over
+//! Planning latency of the loop: every robot's planning CPU time per section over
 //! the three embedded cases (in-process simulation), with the median and the
 //! worst per robot and section and over all.
 //!
@@ -37,8 +37,10 @@ fn main() {
     let mut all = Vec::new();
     // (robot, section) -> times over the cases
     let mut cells: std::collections::BTreeMap<(usize, usize), Vec<f64>> = Default::default();
-    println!("| case | robot | section | started by | tries | planned t_f (s) | planning (ms) |");
-    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| case | robot | section | started by | tries | planned t_f (s) | planning CPU (ms) | wall (ms) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     for case in 1..=3 {
         let mut sc = Scenario::case(case).expect("embedded case");
         if let Some(n) = arg("--nodes") {
@@ -58,6 +60,12 @@ fn main() {
             .collect();
         let first = &runs[0];
         for (k, s) in first.sections.iter().enumerate() {
+            let mut walls: Vec<f64> = runs
+                .iter()
+                .filter_map(|r| r.sections.get(k))
+                .map(|x| 1e3 * x.wall_time)
+                .collect();
+            let wall = median(&mut walls);
             let mut times: Vec<f64> = runs
                 .iter()
                 .filter_map(|r| r.sections.get(k))
@@ -66,7 +74,7 @@ fn main() {
                 .collect();
             let t = median(&mut times);
             println!(
-                "| {case} | {} | S{} | {} | {} | {} | {t:.1} |",
+                "| {case} | {} | S{} | {} | {} | {} | {t:.1} | {wall:.1} |",
                 s.name,
                 s.section,
                 s.started_by,

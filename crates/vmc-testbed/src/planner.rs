@@ -215,8 +215,10 @@ pub struct PlanOutcome {
     pub plan: Option<Solution>,
     /// Every try, in order.
     pub tries: Vec<Try>,
-    /// Wall time of the whole planning call on one thread (s).
+    /// CPU time of the planning thread for the whole planning call (s).
     pub cpu_time: f64,
+    /// Wall time of the whole planning call (s).
+    pub wall_time: f64,
     /// Why there is no plan (bad request or no try accepted).
     pub failure: Option<String>,
     /// Adjustments made to keep the problem feasible (e.g. a keep-out shrunk
@@ -330,10 +332,12 @@ impl<P: Transcription<Unicycle>> Planner<P> {
     /// Plans one robot (never panics; a failure is in the outcome).
     pub fn plan(&self, req: &PlanRequest) -> PlanOutcome {
         let start = Instant::now();
+        let cpu = thread_cpu_time();
         let mut out = PlanOutcome {
             plan: None,
             tries: Vec::new(),
             cpu_time: 0.0,
+            wall_time: 0.0,
             failure: None,
             notes: Vec::new(),
         };
@@ -357,7 +361,11 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             }
             Err(why) => out.failure = Some(why),
         }
-        out.cpu_time = start.elapsed().as_secs_f64();
+        out.wall_time = start.elapsed().as_secs_f64();
+        out.cpu_time = match (cpu, thread_cpu_time()) {
+            (Some(a), Some(b)) => b - a,
+            _ => out.wall_time,
+        };
         out
     }
 
@@ -915,4 +923,55 @@ pub fn remainder(sol: &Solution, from: f64) -> Option<Trajectory> {
         .iter()
         .all(|x| x.iter().all(|v| v.is_finite()))
         .then_some(tr)
+}
+
+/// CPU time of the calling thread (s), where the platform has it.
+#[cfg(unix)]
+pub fn thread_cpu_time() -> Option<f64> {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `clock_gettime` writes one `timespec` through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then_some(ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64)
+}
+
+/// CPU time of the calling thread (s), where the platform has it.
+#[cfg(not(unix))]
+pub fn thread_cpu_time() -> Option<f64> {
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thread_cpu_time_counts_work_not_sleep() {
+        let Some(a) = thread_cpu_time() else { return };
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        let b = thread_cpu_time().unwrap();
+        // Spinning advances it, never faster than the wall clock (one thread).
+        let t = Instant::now();
+        let mut c = b;
+        while c - b < 0.05 && t.elapsed().as_secs() < 10 {
+            std::hint::black_box(&mut c);
+            c = thread_cpu_time().unwrap();
+        }
+        assert!(b - a < 0.02, "sleeping took {} s of CPU", b - a);
+        assert!(c - b >= 0.05, "no CPU time in {:?}", t.elapsed());
+        assert!(t.elapsed().as_secs_f64() >= c - b - 1e-3);
+    }
+
+    #[test]
+    fn the_reference_point_is_beside_the_line() {
+        let p = Problem::builder(Unicycle::default())
+            .initial_position(vec![0.0, 0.0])
+            .final_position(vec![100.0, 0.0])
+            .build()
+            .unwrap();
+        // ten path lengths to the right (−y) of the midpoint
+        assert_eq!(side_reference(&p), [50.0, -1000.0]);
+    }
 }

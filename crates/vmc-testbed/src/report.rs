@@ -85,8 +85,10 @@ pub struct SectionRecord {
     pub turn_time: f64,
     /// Why it was planned.
     pub started_by: String,
-    /// Planning time (s, wall clock of a single thread).
+    /// Planning CPU time of the planning thread (s).
     pub cpu_time: f64,
+    /// Planning wall time (s).
+    pub wall_time: f64,
     /// Tries: initial guesses solved from (as in Tables 8.13–8.15).
     pub tries: usize,
     /// Solves, refinements of a try included.

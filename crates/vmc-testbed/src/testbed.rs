@@ -1058,6 +1058,7 @@ fn plan_all<P: Transcription<Unicycle>>(
             turn_time: 0.0,
             started_by: trigger.to_string(),
             cpu_time: out.cpu_time,
+            wall_time: out.wall_time,
             tries: out.tries.iter().filter(|x| x.round == 0).count(),
             solves: out.tries.len(),
             method: accepted.map(|a| a.method.clone()),
@@ -1092,6 +1093,7 @@ fn merge(slot: &mut Option<PlanOutcome>, more: PlanOutcome) {
         Some(o) => {
             o.tries.extend(more.tries);
             o.cpu_time += more.cpu_time;
+            o.wall_time += more.wall_time;
             o.notes.extend(more.notes);
             o.plan = more.plan;
             o.failure = more.failure;
