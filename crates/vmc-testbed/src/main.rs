@@ -141,6 +141,16 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     ))
 }
 
+/// Writes to stdout and flushes; a reader that went away (`| head`) is not an
+/// error.
+fn emit(text: &str) -> std::io::Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r,
+    }
+}
+
 fn main() -> ExitCode {
     match real_main() {
         Ok(code) => code,
@@ -183,16 +193,17 @@ fn real_main() -> Result<ExitCode> {
                 },
             };
             let report = run(&scenario, &options)?;
-            print!("{}", report.table());
+            let mut text = report.table();
             if let Some(dir) = &out {
                 for f in report
                     .write(dir)
                     .with_context(|| format!("writing {}", dir.display()))?
                 {
-                    println!("wrote {}", f.display());
+                    text.push_str(&format!("wrote {}\n", f.display()));
                 }
-                println!("wrote {}", dir.join("events.jsonl").display());
+                text.push_str(&format!("wrote {}\n", dir.join("events.jsonl").display()));
             }
+            emit(&text)?;
             Ok(if report.outcome == Outcome::Completed {
                 ExitCode::SUCCESS
             } else {
@@ -215,13 +226,12 @@ fn real_main() -> Result<ExitCode> {
                 bail!("--idle must be positive");
             }
             let socket = UdpSocket::bind(bind).with_context(|| format!("binding {bind}"))?;
-            println!("listening on {}", socket.local_addr()?);
-            std::io::stdout().flush()?;
+            emit(&format!("listening on {}\n", socket.local_addr()?))?;
             let stats = serve(&socket, &loss, seed, Duration::from_secs_f64(idle))?;
-            println!(
-                "robot-sim: {} commands, {} dropped, {} bad datagrams",
+            emit(&format!(
+                "robot-sim: {} commands, {} dropped, {} bad datagrams\n",
                 stats.commands, stats.dropped, stats.bad
-            );
+            ))?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Replay { which, frames } => {
@@ -251,7 +261,7 @@ fn real_main() -> Result<ExitCode> {
                 }
                 let d = vision.detect(&f.image, t)?;
                 let ev = tracker.update(t, Some(&d));
-                println!("{}", serde_json::to_string(&d)?);
+                emit(&format!("{}\n", serde_json::to_string(&d)?))?;
                 for j in ev.new_obstacles {
                     let o = tracker.obstacles()[j];
                     eprintln!(
@@ -272,7 +282,7 @@ fn real_main() -> Result<ExitCode> {
                 .checked_sub(1)
                 .and_then(|i| CASES.get(i))
                 .with_context(|| format!("case {case} does not exist (1, 2 or 3)"))?;
-            print!("{text}");
+            emit(text)?;
             Ok(ExitCode::SUCCESS)
         }
     }

@@ -6,7 +6,11 @@
 //! - **stopping**: every robot is commanded to stand still; once all have been
 //!   at rest for `settle_time` (seen by the camera), can be reached (recent
 //!   acknowledgements) and are tracked, the robots plan in priority order from
-//!   their tracked poses and a new *section* starts;
+//!   their tracked poses;
+//! - **aligning**: a robot whose plan starts in another direction than it
+//!   faces (a plan made with a free start heading, see
+//!   [`crate::planner::PlannerSettings::turn_in_place`]) turns on the spot;
+//!   when all are aligned a new *section* starts, the same clock for all;
 //! - **executing**: each robot with a plan tracks it; a robot within
 //!   `arrive_tolerance` of its goal has arrived and stops.
 //!
