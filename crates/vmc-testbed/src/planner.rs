@@ -964,6 +964,75 @@ mod tests {
         assert!(t.elapsed().as_secs_f64() >= c - b - 1e-3);
     }
 
+    fn head_on(
+        moving: Vec<MovingDisc>,
+        start: [f64; 2],
+        heading: f64,
+        goal: [f64; 2],
+    ) -> PlanRequest {
+        PlanRequest {
+            start: Pose::new(start[0], start[1], heading),
+            goal,
+            obstacles: vec![],
+            moving,
+            parked: vec![],
+            warm: None,
+            arena: Arena::default(),
+        }
+    }
+
+    /// Two robots exchanging places on one line: the lower-priority robot's
+    /// plan keeps `d_r` (and half its margin) from the other's plan at every
+    /// common time, measured by sampling both plans, and without the other's
+    /// plan it would drive straight through it.
+    #[test]
+    fn the_second_robot_keeps_clear_of_the_first_ones_plan() {
+        let s = PlannerSettings::default();
+        let planner = Planner::vmc(s.clone());
+        let first = planner.plan(&head_on(vec![], [30.0, 100.0], 0.0, [250.0, 100.0]));
+        let p1 = first.plan.expect("a straight plan");
+        let disc = plan_disc(
+            &p1,
+            s.separation + s.separation_margin,
+            s.disc_samples_per_node,
+        )
+        .unwrap();
+        let alone = planner.plan(&head_on(
+            vec![],
+            [250.0, 104.0],
+            std::f64::consts::PI,
+            [30.0, 104.0],
+        ));
+        let second = planner.plan(&head_on(
+            vec![disc],
+            [250.0, 104.0],
+            std::f64::consts::PI,
+            [30.0, 104.0],
+        ));
+        let p2 = second
+            .plan
+            .unwrap_or_else(|| panic!("{:?} {:?}", second.failure, second.tries));
+        let (c1, c2, c0) = (
+            PlanCurve::new(&p1).unwrap(),
+            PlanCurve::new(&p2).unwrap(),
+            PlanCurve::new(alone.plan.as_ref().unwrap()).unwrap(),
+        );
+        let gap = |c: &PlanCurve| {
+            (0..=2000)
+                .map(|k| 20.0 * f64::from(k) / 2000.0)
+                .map(|t| distance(c1.eval(t).0, c.eval(t).0))
+                .fold(f64::INFINITY, f64::min)
+        };
+        assert!(
+            gap(&c0) < 10.0,
+            "alone it meets the other robot: {}",
+            gap(&c0)
+        );
+        let min = s.separation + 0.5 * s.separation_margin;
+        assert!(gap(&c2) >= min - 1e-6, "{} < {min}", gap(&c2));
+        assert!(p2.tf > alone.plan.unwrap().tf);
+    }
+
     #[test]
     fn the_reference_point_is_beside_the_line() {
         let p = Problem::builder(Unicycle::default())
