@@ -71,7 +71,10 @@ pub struct PlannerSettings {
     /// Planning margin added to `d_r` (cm). Default 10: half of it between
     /// nodes, and both robots' tracking errors.
     pub separation_margin: f64,
-    /// Collocation points of a plan. Default 12.
+    /// Collocation points of a plan. Default 10: the median planning time
+    /// over Cases 1–3 is about 12 ms against about 24 ms at 12 points, for
+    /// plans up to 10 % longer (the refinement keeps either clear of the
+    /// keep-outs between nodes).
     pub nodes: usize,
     /// Most tries (initial guesses) of the method per plan; the baseline's
     /// come on top. Default 6.
@@ -109,7 +112,7 @@ impl Default for PlannerSettings {
             separation: 17.6,
             margin: 5.0,
             separation_margin: 10.0,
-            nodes: 12,
+            nodes: 10,
             max_tries: 6,
             refinements: 3,
             turn_in_place: true,
@@ -212,8 +215,10 @@ pub struct PlanOutcome {
     pub plan: Option<Solution>,
     /// Every try, in order.
     pub tries: Vec<Try>,
-    /// Wall time of the whole planning call on one thread (s).
+    /// CPU time of the planning thread for the whole planning call (s).
     pub cpu_time: f64,
+    /// Wall time of the whole planning call (s).
+    pub wall_time: f64,
     /// Why there is no plan (bad request or no try accepted).
     pub failure: Option<String>,
     /// Adjustments made to keep the problem feasible (e.g. a keep-out shrunk
@@ -327,10 +332,12 @@ impl<P: Transcription<Unicycle>> Planner<P> {
     /// Plans one robot (never panics; a failure is in the outcome).
     pub fn plan(&self, req: &PlanRequest) -> PlanOutcome {
         let start = Instant::now();
+        let cpu = thread_cpu_time();
         let mut out = PlanOutcome {
             plan: None,
             tries: Vec::new(),
             cpu_time: 0.0,
+            wall_time: 0.0,
             failure: None,
             notes: Vec::new(),
         };
@@ -354,7 +361,11 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             }
             Err(why) => out.failure = Some(why),
         }
-        out.cpu_time = start.elapsed().as_secs_f64();
+        out.wall_time = start.elapsed().as_secs_f64();
+        out.cpu_time = match (cpu, thread_cpu_time()) {
+            (Some(a), Some(b)) => b - a,
+            _ => out.wall_time,
+        };
         out
     }
 
@@ -912,4 +923,124 @@ pub fn remainder(sol: &Solution, from: f64) -> Option<Trajectory> {
         .iter()
         .all(|x| x.iter().all(|v| v.is_finite()))
         .then_some(tr)
+}
+
+/// CPU time of the calling thread (s), where the platform has it.
+#[cfg(unix)]
+pub fn thread_cpu_time() -> Option<f64> {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `clock_gettime` writes one `timespec` through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then_some(ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64)
+}
+
+/// CPU time of the calling thread (s), where the platform has it.
+#[cfg(not(unix))]
+pub fn thread_cpu_time() -> Option<f64> {
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thread_cpu_time_counts_work_not_sleep() {
+        let Some(a) = thread_cpu_time() else { return };
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        let b = thread_cpu_time().unwrap();
+        // Spinning advances it, never faster than the wall clock (one thread).
+        let t = Instant::now();
+        let mut c = b;
+        while c - b < 0.05 && t.elapsed().as_secs() < 10 {
+            std::hint::black_box(&mut c);
+            c = thread_cpu_time().unwrap();
+        }
+        assert!(b - a < 0.02, "sleeping took {} s of CPU", b - a);
+        assert!(c - b >= 0.05, "no CPU time in {:?}", t.elapsed());
+        assert!(t.elapsed().as_secs_f64() >= c - b - 1e-3);
+    }
+
+    fn head_on(
+        moving: Vec<MovingDisc>,
+        start: [f64; 2],
+        heading: f64,
+        goal: [f64; 2],
+    ) -> PlanRequest {
+        PlanRequest {
+            start: Pose::new(start[0], start[1], heading),
+            goal,
+            obstacles: vec![],
+            moving,
+            parked: vec![],
+            warm: None,
+            arena: Arena::default(),
+        }
+    }
+
+    /// Two robots exchanging places on one line: the lower-priority robot's
+    /// plan keeps `d_r` (and half its margin) from the other's plan at every
+    /// common time, measured by sampling both plans, and without the other's
+    /// plan it would drive straight through it.
+    #[test]
+    fn the_second_robot_keeps_clear_of_the_first_ones_plan() {
+        let s = PlannerSettings::default();
+        let planner = Planner::vmc(s.clone());
+        let first = planner.plan(&head_on(vec![], [30.0, 100.0], 0.0, [250.0, 100.0]));
+        let p1 = first.plan.expect("a straight plan");
+        let disc = plan_disc(
+            &p1,
+            s.separation + s.separation_margin,
+            s.disc_samples_per_node,
+        )
+        .unwrap();
+        let alone = planner.plan(&head_on(
+            vec![],
+            [250.0, 104.0],
+            std::f64::consts::PI,
+            [30.0, 104.0],
+        ));
+        let second = planner.plan(&head_on(
+            vec![disc],
+            [250.0, 104.0],
+            std::f64::consts::PI,
+            [30.0, 104.0],
+        ));
+        let p2 = second
+            .plan
+            .unwrap_or_else(|| panic!("{:?} {:?}", second.failure, second.tries));
+        let (c1, c2, c0) = (
+            PlanCurve::new(&p1).unwrap(),
+            PlanCurve::new(&p2).unwrap(),
+            PlanCurve::new(alone.plan.as_ref().unwrap()).unwrap(),
+        );
+        let gap = |c: &PlanCurve| {
+            (0..=2000)
+                .map(|k| 20.0 * f64::from(k) / 2000.0)
+                .map(|t| distance(c1.eval(t).0, c.eval(t).0))
+                .fold(f64::INFINITY, f64::min)
+        };
+        assert!(
+            gap(&c0) < 10.0,
+            "alone it meets the other robot: {}",
+            gap(&c0)
+        );
+        let min = s.separation + 0.5 * s.separation_margin;
+        assert!(gap(&c2) >= min - 1e-6, "{} < {min}", gap(&c2));
+        assert!(p2.tf > alone.plan.unwrap().tf);
+    }
+
+    #[test]
+    fn the_reference_point_is_beside_the_line() {
+        let p = Problem::builder(Unicycle::default())
+            .initial_position(vec![0.0, 0.0])
+            .final_position(vec![100.0, 0.0])
+            .build()
+            .unwrap();
+        // ten path lengths to the right (−y) of the midpoint
+        assert_eq!(side_reference(&p), [50.0, -1000.0]);
+    }
 }

@@ -6,7 +6,11 @@
 //! - **stopping**: every robot is commanded to stand still; once all have been
 //!   at rest for `settle_time` (seen by the camera), can be reached (recent
 //!   acknowledgements) and are tracked, the robots plan in priority order from
-//!   their tracked poses and a new *section* starts;
+//!   their tracked poses;
+//! - **aligning**: a robot whose plan starts in another direction than it
+//!   faces (a plan made with a free start heading, see
+//!   [`crate::planner::PlannerSettings::turn_in_place`]) turns on the spot;
+//!   when all are aligned a new *section* starts, the same clock for all;
 //! - **executing**: each robot with a plan tracks it; a robot within
 //!   `arrive_tolerance` of its goal has arrived and stops.
 //!
@@ -1058,6 +1062,7 @@ fn plan_all<P: Transcription<Unicycle>>(
             turn_time: 0.0,
             started_by: trigger.to_string(),
             cpu_time: out.cpu_time,
+            wall_time: out.wall_time,
             tries: out.tries.iter().filter(|x| x.round == 0).count(),
             solves: out.tries.len(),
             method: accepted.map(|a| a.method.clone()),
@@ -1092,6 +1097,7 @@ fn merge(slot: &mut Option<PlanOutcome>, more: PlanOutcome) {
         Some(o) => {
             o.tries.extend(more.tries);
             o.cpu_time += more.cpu_time;
+            o.wall_time += more.wall_time;
             o.notes.extend(more.notes);
             o.plan = more.plan;
             o.failure = more.failure;
