@@ -15,8 +15,9 @@
 //! [`MovingDisc`] through its trajectory (holding its goal after it arrives),
 //! evaluated at this robot's node times, which move with the free `t_f`.
 //!
-//! The method is any [`Transcription`] (polynomial VMC by default; the
-//! B-spline VMC drops in through [`Planner::new`]). A *try*, as in Tables
+//! The method is any [`Transcription`]: polynomial VMC by default, BVMC with
+//! `planner.method = "bvmc"` ([`PlannerSettings::method`]), any other through
+//! [`Planner::new`]. A *try*, as in Tables
 //! 8.13–8.15, is a solve from one initial guess: the planner tries the previous
 //! plan's remainder (a warm start) when there is one, then shortest paths
 //! around the keep-outs ([`crate::guess`]), then the library's detours and
@@ -40,11 +41,12 @@ use serde::{Deserialize, Serialize};
 use vmc_core::collocation::Barycentric;
 use vmc_core::geometry::{MovingDisc, Obstacle, Obstacles};
 use vmc_core::model::{Bound, Unicycle};
+use vmc_core::nlp::HessianMode;
 use vmc_core::problem::{FinalTime, Problem};
 use vmc_core::solution::{Solution, VariableKind};
 use vmc_core::transcribe::{
-    Baseline, Guess, ReferencePoint, SolveOptions, Trajectory, Transcription, Vmc, detour_guesses,
-    solve,
+    Baseline, Bvmc, Guess, ReferencePoint, SolveOptions, Trajectory, Transcription, Vmc,
+    detour_guesses, solve,
 };
 
 use crate::geom::{Pose, distance};
@@ -59,6 +61,16 @@ pub struct PlannerSettings {
     pub v_max: f64,
     /// Turn-rate bound `ω_max` (rad/s). Default 1.5 (Sec. 8.4).
     pub omega_max: f64,
+    /// The transcription that plans. Default [`PlannerMethod::Vmc`]: on these
+    /// plans (10 nodes, reference point far to the side) the SQP converges on
+    /// every polynomial-VMC try of Cases 2–3 and on about one BVMC try in four
+    /// (the rest stall at the iteration limit), so with BVMC the baseline
+    /// fallback ends up planning most sections.
+    pub method: PlannerMethod,
+    /// The SQP's Hessian. Default [`HessianMode::Bfgs`]: with the exact
+    /// Hessian, polynomial VMC stops at the iteration limit on a third of the
+    /// tries of Cases 2–3.
+    pub hessian: HessianMode,
     /// Keep-out radius around each obstacle's center, the dissertation's
     /// `a_buf` (cm). Default 17.6.
     pub buffer: f64,
@@ -108,6 +120,8 @@ impl Default for PlannerSettings {
         Self {
             v_max: 22.4,
             omega_max: 1.5,
+            method: PlannerMethod::default(),
+            hessian: HessianMode::Bfgs,
             buffer: 17.6,
             separation: 17.6,
             margin: 5.0,
@@ -160,6 +174,18 @@ impl PlannerSettings {
         }
         Ok(())
     }
+}
+
+/// The transcription a [`Planner`] uses; both place their reference point
+/// with [`side_reference`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlannerMethod {
+    /// B-spline augmented VMC, cubic with 4 control points (Sec. 8.4).
+    Bvmc,
+    /// Polynomial VMC with the straight-line prey.
+    #[default]
+    Vmc,
 }
 
 /// What a robot must plan around.
@@ -266,6 +292,24 @@ impl Planner<Vmc> {
     }
 }
 
+impl Planner<Bvmc> {
+    /// B-spline augmented VMC (cubic, 4 control points, Sec. 8.4) with the
+    /// reference point of [`Planner::vmc`]: the control points bend the prey
+    /// around the obstacles, the PCPs slide along the rays.
+    pub fn bvmc(settings: PlannerSettings) -> Self {
+        Self::with(
+            |p: &Problem<Unicycle>| Bvmc {
+                degree: 3,
+                control_points: 4,
+                reference: ReferencePoint::Fixed(side_reference(p).to_vec()),
+                ..Bvmc::default()
+            },
+            "bvmc",
+            settings,
+        )
+    }
+}
+
 /// Ten path lengths (at least 10 cm) to the right of the midpoint of the
 /// start and the goal, looking from the start.
 pub fn side_reference(p: &Problem<Unicycle>) -> [f64; 2] {
@@ -305,6 +349,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         settings: PlannerSettings,
     ) -> Self {
         let mut options = SolveOptions::default();
+        options.sqp.hessian = settings.hessian;
         options.sqp.max_iter = settings.max_iter;
         options.sqp.max_time = settings.max_solve_time;
         // A plan needs centimetres, not the last digits: stop at 1e-6.

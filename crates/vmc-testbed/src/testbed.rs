@@ -41,7 +41,9 @@ use crate::camera::{Camera, CameraError, Frame, Scene, SimCamera};
 use crate::controller::{Controller, Kanayama, Reference, wheel_speeds};
 use crate::geom::{Pose, distance, point_segment_distance};
 use crate::link::{InProcessLink, Link, LinkError};
-use crate::planner::{PlanCurve, PlanOutcome, PlanRequest, Planner, plan_disc, remainder};
+use crate::planner::{
+    PlanCurve, PlanOutcome, PlanRequest, Planner, PlannerMethod, plan_disc, remainder,
+};
 use crate::report::{Outcome, Report, RobotSummary, SafetySummary, SectionRecord, VisionSummary};
 use crate::robot::{RobotTruth, WheelSpeeds};
 use crate::scenario::{Scenario, ScenarioError, non_negative, positive, reject};
@@ -343,14 +345,18 @@ impl Default for RunOptions {
     }
 }
 
-/// Runs the scenario with polynomial VMC and the given transport.
+/// Runs the scenario with the planner its settings name and the given transport.
 ///
 /// # Errors
 ///
 /// [`TestbedError`] for a setup that cannot run (the robots' fate is in the report).
 pub fn run(scenario: &Scenario, options: &RunOptions) -> Result<Report, TestbedError> {
-    let planner = Planner::vmc(scenario.planner.clone());
-    run_with(scenario, &planner, options)
+    match scenario.planner.method {
+        PlannerMethod::Bvmc => {
+            run_with(scenario, &Planner::bvmc(scenario.planner.clone()), options)
+        }
+        PlannerMethod::Vmc => run_with(scenario, &Planner::vmc(scenario.planner.clone()), options),
+    }
 }
 
 /// Runs the scenario with `planner`.

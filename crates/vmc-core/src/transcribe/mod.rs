@@ -47,11 +47,11 @@
 //! ```
 
 mod baseline;
-pub mod certify;
-mod sequential;
 mod bvmc;
 pub mod bvmc_lemmas;
+pub mod certify;
 mod flat;
+mod sequential;
 mod vmc;
 pub mod vmc_lemmas;
 
@@ -60,9 +60,9 @@ mod moving_tests;
 
 pub use crate::solution::Dimensions;
 pub use baseline::{Baseline, BaselineNlp};
+pub use bvmc::{Bvmc, BvmcNlp, Gauge};
 pub use certify::{ActiveConstraint, ActiveKind, Certificate, CertifySettings, Verdict, certify};
 pub use sequential::Sequential;
-pub use bvmc::{Bvmc, BvmcNlp, Gauge};
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 
 use serde::{Deserialize, Serialize};
