@@ -1,14 +1,18 @@
-//! The dissertation's scenarios as `cargo bench` rows: Breakwell (`l = 1/9`)
-//! and the minimum-time robot Cases 1–3 (Sec. 8.2) at 10, 15, 20 and 25 nodes,
-//! by the LGL baseline and by polynomial VMC.
+//! The dissertation's scenarios as `cargo bench` rows: Breakwell (`l = 1/9`),
+//! the minimum-time robot Cases 1–3 (Sec. 8.2) and Snell's river (Sec. 8.1)
+//! at 10, 15, 20 and 25 nodes, by the LGL baseline, polynomial VMC (Breakwell
+//! and the robot) and BVMC with its reference point fixed and optimized (the
+//! robot and Snell's river).
 //!
 //! Each row times one solve from the guess that wins the multistart (the
 //! straight line and the geometric detours, found once before timing), as the
-//! dissertation's tables time one solve. The baseline uses the default SQP
-//! settings (damped BFGS); VMC uses the exact Hessian, which needs fewer
-//! iterations on these problems (`cargo bench --bench trajectory` compares
-//! the two). The status, index and iteration count of each row are printed
-//! to stderr.
+//! dissertation's tables time one solve. The baseline and BVMC use damped
+//! BFGS; VMC uses the exact Hessian, which needs fewer iterations on these
+//! problems (`cargo bench --bench trajectory` compares the two). An optimized
+//! reference point starts from the fixed one's solution (a warm start, as in
+//! the tests) and may end at the iteration limit where it does not settle
+//! (robot Cases 2–3). The status, index and iteration count of each row are
+//! printed to stderr.
 //!
 //! Run: `cargo bench --bench scenarios` (criterion filters apply, e.g.
 //! `-- robot3` or `-- vmc`); `examples/tables.rs` prints the same problems as
@@ -22,11 +26,17 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use vmc::model::Model;
 use vmc::nlp::HessianMode;
 use vmc::problem::Problem;
-use vmc::scenarios::{RobotCase, breakwell, robot};
+use vmc::scenarios::{
+    RobotCase, SNELL_BVMC_CONTROL_POINTS, SNELL_BVMC_DEGREE, SNELL_LOOP_WAYPOINTS, SNELL_REFERENCE,
+    SnellTarget, breakwell, robot, snell,
+};
 use vmc::transcribe::{
-    Baseline, Guess, ReferencePoint, SolveOptions, Transcription, Vmc, detour_guesses, solve,
+    Baseline, Bvmc, Guess, ReferencePoint, SolveOptions, Transcription, Vmc, detour_guesses, solve,
     solve_multistart,
 };
+
+/// The robot's BVMC (Sec. 8.2): cubic, 4 control points, reference `[130, −120]`.
+const ROBOT_BVMC_REFERENCE: [f64; 2] = [130.0, -120.0];
 
 const NODES: [usize; 4] = [10, 15, 20, 25];
 
@@ -34,6 +44,41 @@ fn options(mode: HessianMode) -> SolveOptions {
     let mut o = SolveOptions::default();
     o.sqp.hessian = mode;
     o
+}
+
+/// The row of an optimized reference point: its solve starts from the fixed
+/// reference point's best solution (found once, before timing).
+fn optimized_row<M: Model, T: Transcription<M>, F: Transcription<M>>(
+    c: &mut Criterion,
+    name: &str,
+    (method, fixed): (&T, &F),
+    problem: &Problem<M>,
+    nodes: usize,
+    guesses: &[Guess],
+    opts: &SolveOptions,
+) {
+    let warm: OnceCell<Guess> = OnceCell::new();
+    c.bench_function(name, |b| {
+        let guess = warm.get_or_init(|| {
+            let best = solve_multistart(fixed, problem, nodes, guesses, opts)
+                .expect("multistart")
+                .best;
+            let guess = Guess::Solution(Box::new(best));
+            let sol = solve(method, problem, nodes, &guess, opts).expect("solve");
+            eprintln!(
+                "{name}: {:?} index {:.6} after {} SQP iterations (from the fixed reference point's solution)",
+                sol.status, sol.cost, sol.stats.iterations
+            );
+            guess
+        });
+        b.iter(|| {
+            black_box(
+                solve(method, problem, nodes, guess, opts)
+                    .expect("solve")
+                    .cost,
+            )
+        });
+    });
 }
 
 /// One row: finds the winning guess on first use, then times single solves.
@@ -106,6 +151,16 @@ fn robot_rows(c: &mut Criterion) {
             reference: ReferencePoint::Fixed(case.vmc_reference_point().to_vec()),
             ..Vmc::default()
         };
+        let bvmc = Bvmc {
+            degree: 3,
+            control_points: 4,
+            reference: ReferencePoint::Fixed(ROBOT_BVMC_REFERENCE.to_vec()),
+            ..Bvmc::default()
+        };
+        let bvmc_opt = Bvmc {
+            reference: ReferencePoint::Optimized(ROBOT_BVMC_REFERENCE.to_vec()),
+            ..bvmc.clone()
+        };
         for nodes in NODES {
             let k = case.number();
             row(
@@ -126,7 +181,74 @@ fn robot_rows(c: &mut Criterion) {
                 &guesses,
                 &options(HessianMode::Exact),
             );
+            row(
+                c,
+                &format!("robot{k}/bvmc/{nodes}"),
+                &bvmc,
+                &p,
+                nodes,
+                &guesses,
+                &options(HessianMode::Bfgs),
+            );
+            optimized_row(
+                c,
+                &format!("robot{k}/bvmc-opt/{nodes}"),
+                (&bvmc_opt, &bvmc),
+                &p,
+                nodes,
+                &guesses,
+                &options(HessianMode::Bfgs),
+            );
         }
+    }
+}
+
+fn snell_rows(c: &mut Criterion) {
+    let p = snell(SnellTarget::Corrected).expect("snell");
+    // the loop south of the start (the optimum's shape), then the straight line
+    let guesses = [
+        Guess::Waypoints(SNELL_LOOP_WAYPOINTS.iter().map(|w| w.to_vec()).collect()),
+        Guess::StraightLine,
+    ];
+    let bvmc = Bvmc {
+        degree: SNELL_BVMC_DEGREE,
+        control_points: SNELL_BVMC_CONTROL_POINTS,
+        reference: ReferencePoint::Fixed(SNELL_REFERENCE.to_vec()),
+        ..Bvmc::default()
+    };
+    let bvmc_opt = Bvmc {
+        reference: ReferencePoint::Optimized(SNELL_REFERENCE.to_vec()),
+        ..bvmc.clone()
+    };
+    for nodes in NODES {
+        let bfgs = options(HessianMode::Bfgs);
+        row(
+            c,
+            &format!("snell/baseline/{nodes}"),
+            &Baseline::new(),
+            &p,
+            nodes,
+            &guesses,
+            &bfgs,
+        );
+        row(
+            c,
+            &format!("snell/bvmc/{nodes}"),
+            &bvmc,
+            &p,
+            nodes,
+            &guesses,
+            &bfgs,
+        );
+        optimized_row(
+            c,
+            &format!("snell/bvmc-opt/{nodes}"),
+            (&bvmc_opt, &bvmc),
+            &p,
+            nodes,
+            &guesses,
+            &bfgs,
+        );
     }
 }
 
@@ -136,6 +258,6 @@ criterion_group! {
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
-    targets = breakwell_rows, robot_rows
+    targets = breakwell_rows, robot_rows, snell_rows
 }
 criterion_main!(scenarios);

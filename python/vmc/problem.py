@@ -336,6 +336,7 @@ class Bvmc:
                 "reference": reference, "gauge": self.gauge}
 
 
+@dataclass(frozen=True)
 class CertifySettings:
     """Tolerances of the full-space optimality check (Lemma 3.7), see :func:`certify`.
 
