@@ -17,7 +17,9 @@ control and t_f bounds as variable bounds, obstacles in the squared form
 (R + margin)^2 - |r - c|^2 <= 0 at every node, cost Phi + (t_f - t0)/2 sum w_k L.
 
 Same initial point for both baselines: vmc's multistart (straight line and
-geometric detours, or the problem's own guess for Snell) picks the guess, vmc
+geometric detours, or the problem's own guess for Snell) picks the guess (the
+cheapest feasible attempt; of attempts within 1e-6 relative of it, the one
+with the fewest SQP iterations), vmc
 turns it into the NLP's starting point (read back from a solve with zero SQP
 iterations) and that point is handed to IPOPT as x0. IPOPT uses MUMPS and its
 exact Hessian (CasADi's automatic differentiation), tolerance 1e-8; vmc's
@@ -53,6 +55,7 @@ except ImportError as exc:  # pragma: no cover - bench-only dependency
     raise SystemExit("compare_casadi.py needs casadi: pip install casadi") from exc
 
 AGREE = 1e-4  # relative agreement required of the two baselines in the same homotopy class
+TIE = 1e-6  # multistart attempts this close (relative) in cost found the same minimum
 ROBOT_VMC_REFERENCE = {1: (130.0, -120.0), 2: (150.0, -160.0), 3: (100.0, -100.0)}  # SCENARIOS.md
 
 
@@ -215,7 +218,11 @@ def winning_guess(problem, method, nodes, guess, multistart):
     feasible = [a for a in best.attempts or [] if a["feasible"]]
     if not feasible:
         return guess
-    g = min(feasible, key=lambda a: a["cost"])["guess"]
+    # Attempts within TIE of the best reached the same minimum: take the one that got there
+    # fastest (a multistart attempt may include a restart that a single solve does not make).
+    best_cost = min(a["cost"] for a in feasible)
+    same = [a for a in feasible if a["cost"] <= best_cost + TIE * max(1.0, abs(best_cost))]
+    g = min(same, key=lambda a: a["iterations"])["guess"]
     return g if isinstance(g, dict) else guess
 
 
