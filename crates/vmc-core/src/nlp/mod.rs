@@ -46,17 +46,24 @@
 //!    `D = ∇fᵀd - nu (theta(x) - theta_lin(d))`, and one *second-order
 //!    correction* step (N&W eq. 18.44: the QP re-solved with constants
 //!    `c(x + d) - J d`) when the full step is rejected, which avoids the Maratos
-//!    effect. The correction is skipped after a short step (`alpha < 1/2`): far
-//!    from the solution it almost never rescues the full step and costs a QP
-//!    (on robot Case 3's baseline with the exact Hessian it had been tried in
-//!    each of 60 consecutive damped iterations and accepted in none). A merit function rather than a filter was chosen because it is
+//!    effect, also after a short step: on the exact-Hessian problems the
+//!    damped iterations far from the solution are those where the constraints'
+//!    curvature breaks the full step (robot Case 3's BVMC: 200 iterations
+//!    without the correction after short steps, 14 with it). A merit function rather than a filter was chosen because it is
 //!    simple, has one parameter with a clear meaning, combines naturally with the
 //!    elastic mode (which minimizes the same ℓ1 penalty model) and is the
 //!    classical choice with a robust convergence theory for SQP.
 //!    *Penalty update* (N&W eq. 18.36 with `rho = 0.1`, plus exactness): at each
 //!    QP step `nu` must satisfy `nu >= 1.1 ||(lambda, mu)||_inf` and
 //!    `nu >= (∇fᵀd + ½ dᵀBd) / (0.9 (theta - theta_lin))`; if not, it is raised to
-//!    `max(required, 1.5 nu)`. `nu` never decreases within a solve.
+//!    `max(required, 1.5 nu)`; otherwise it comes down halfway toward the
+//!    required value (Powell 1978, `nu = max(required, (nu + required)/2)`,
+//!    never below `penalty_init`). A `nu` kept at the size of the first,
+//!    far-from-feasible iterations' multipliers makes the merit function reject
+//!    every full step for its second-order constraint violation: on robot
+//!    Case 3's baseline with the exact Hessian `nu` stayed at 98 against
+//!    multipliers of about 9 and the SQP took 60 steps of `alpha = 1/64`
+//!    (73 iterations in all, 17 with the decrease).
 //!    Non-finite function values at a trial point count as a rejected trial
 //!    (backtracking); the iterates stay inside the bounds (trial points are
 //!    clipped).

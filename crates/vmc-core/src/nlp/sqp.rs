@@ -669,7 +669,6 @@ impl SqpSolver {
         let mut acceptable_count = 0usize;
         let mut bfgs_fresh_retry = false;
         let mut last_alpha;
-        let mut prev_alpha = 1.0f64;
 
         self.log(format_args!(
             "iter    objective    inf_pr   inf_du    ||d||     alpha     merit       nu   qp  qp_it  ws   rho_aug    delta  n_act"
@@ -1053,6 +1052,9 @@ impl SqpSolver {
                 }
                 if need > nu {
                     nu = need.max(1.5 * nu);
+                } else {
+                    // Powell's rule: down halfway toward what is required (module docs)
+                    nu = need.max(0.5 * (nu + need)).max(st.penalty_init);
                 }
             }
 
@@ -1117,9 +1119,6 @@ impl SqpSolver {
             let mut phit = phi;
             let mut tried_soc = false;
             let mut use_soc = false;
-            // The correction targets the Maratos effect of the local phase; after a
-            // short step the full step is far outside the region where it helps.
-            let soc_useful = !(0.0..0.5).contains(&prev_alpha);
             while alpha >= st.min_step {
                 let dir: &[f64] = if use_soc { &ws.d_soc } else { &ws.d };
                 for j in 0..n {
@@ -1179,7 +1178,6 @@ impl SqpSolver {
                 if alpha == 1.0
                     && finite
                     && !tried_soc
-                    && soc_useful
                     && st.second_order_correction
                     && elastic.is_none()
                     && (m_eq + m_ineq) > 0
@@ -1256,7 +1254,6 @@ impl SqpSolver {
             bfgs_fresh_retry = false;
             allow_rho = true;
             last_alpha = if use_soc { -1.0 } else { alpha };
-            prev_alpha = last_alpha;
 
             // ---- accept: scale the new derivatives
             for v in ws.gt.iter_mut() {
