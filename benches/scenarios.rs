@@ -6,9 +6,9 @@
 //!
 //! Each row times one solve from the guess that wins the multistart (the
 //! straight line and the geometric detours, found once before timing), as the
-//! dissertation's tables time one solve. The baseline and BVMC use damped
-//! BFGS; VMC uses the exact Hessian, which needs fewer iterations on these
-//! problems (`cargo bench --bench trajectory` compares the two). An optimized
+//! dissertation's tables time one solve. Every row uses the default
+//! `HessianMode::Auto`: the exact Hessian for polynomial VMC, damped BFGS for
+//! the baseline and BVMC (`cargo bench --bench trajectory` compares the two). An optimized
 //! reference point starts from the fixed one's solution (a warm start, as in
 //! the tests) and may end at the iteration limit where it does not settle
 //! (robot Cases 2–3). The status, index and iteration count of each row are
@@ -127,7 +127,7 @@ fn breakwell_rows(c: &mut Criterion) {
             &p,
             nodes,
             &guesses,
-            &options(HessianMode::Bfgs),
+            &options(HessianMode::Auto),
         );
         row(
             c,
@@ -136,7 +136,7 @@ fn breakwell_rows(c: &mut Criterion) {
             &p,
             nodes,
             &guesses,
-            &options(HessianMode::Exact),
+            &options(HessianMode::Auto),
         );
     }
 }
@@ -170,7 +170,7 @@ fn robot_rows(c: &mut Criterion) {
                 &p,
                 nodes,
                 &guesses,
-                &options(HessianMode::Bfgs),
+                &options(HessianMode::Auto),
             );
             row(
                 c,
@@ -179,7 +179,7 @@ fn robot_rows(c: &mut Criterion) {
                 &p,
                 nodes,
                 &guesses,
-                &options(HessianMode::Exact),
+                &options(HessianMode::Auto),
             );
             row(
                 c,
@@ -188,7 +188,7 @@ fn robot_rows(c: &mut Criterion) {
                 &p,
                 nodes,
                 &guesses,
-                &options(HessianMode::Bfgs),
+                &options(HessianMode::Auto),
             );
             optimized_row(
                 c,
@@ -197,7 +197,7 @@ fn robot_rows(c: &mut Criterion) {
                 &p,
                 nodes,
                 &guesses,
-                &options(HessianMode::Bfgs),
+                &options(HessianMode::Auto),
             );
         }
     }
@@ -221,7 +221,7 @@ fn snell_rows(c: &mut Criterion) {
         ..bvmc.clone()
     };
     for nodes in NODES {
-        let bfgs = options(HessianMode::Bfgs);
+        let auto = options(HessianMode::Auto);
         row(
             c,
             &format!("snell/baseline/{nodes}"),
@@ -229,7 +229,7 @@ fn snell_rows(c: &mut Criterion) {
             &p,
             nodes,
             &guesses,
-            &bfgs,
+            &auto,
         );
         row(
             c,
@@ -238,7 +238,7 @@ fn snell_rows(c: &mut Criterion) {
             &p,
             nodes,
             &guesses,
-            &bfgs,
+            &auto,
         );
         optimized_row(
             c,
@@ -247,7 +247,7 @@ fn snell_rows(c: &mut Criterion) {
             &p,
             nodes,
             &guesses,
-            &bfgs,
+            &auto,
         );
     }
 }
