@@ -210,6 +210,26 @@ fn clip(x: &mut [f64], lb: &[f64], ub: &[f64]) {
 }
 
 impl Workspace {
+    /// The linearized constraint changes `J_E d` and `J_I d` into `jd_e`,
+    /// `jd_i`, for the accepted direction `d` or (`from_qp`) the QP's step.
+    fn jacobian_times_step(&mut self, from_qp: bool) {
+        let d = if from_qp { &self.qp.d } else { &self.d };
+        jac_mul(
+            self.pat_eq.rows(),
+            self.pat_eq.cols(),
+            &self.je,
+            d,
+            &mut self.jd_e,
+        );
+        jac_mul(
+            self.pat_ineq.rows(),
+            self.pat_ineq.cols(),
+            &self.ji,
+            d,
+            &mut self.jd_i,
+        );
+    }
+
     fn new(
         dims: Dims,
         pat_eq: Pattern,
@@ -1005,20 +1025,7 @@ impl SqpSolver {
             // tighten the QP as the KKT error decreases
             let new_tol = (0.01 * err).clamp(st.qp_tol_tight, st.qp_tol_loose);
             // ---- linearized violation and penalty update
-            jac_mul(
-                ws.pat_eq.rows(),
-                ws.pat_eq.cols(),
-                &ws.je,
-                &ws.d,
-                &mut ws.jd_e,
-            );
-            jac_mul(
-                ws.pat_ineq.rows(),
-                ws.pat_ineq.cols(),
-                &ws.ji,
-                &ws.d,
-                &mut ws.jd_i,
-            );
+            ws.jacobian_times_step(false);
             let theta = violation_l1(&ws.ce, &ws.ci);
             let mut theta_lin = 0.0;
             for i in 0..m_eq {
@@ -1469,20 +1476,7 @@ fn violation_noise(ws: &Workspace) -> f64 {
 /// one is not, the raw `z` would leave a stationarity error of `rho |c + J d|`
 /// that no step removes.
 fn unaugment_multipliers(ws: &mut Workspace, rho: f64) {
-    jac_mul(
-        ws.pat_eq.rows(),
-        ws.pat_eq.cols(),
-        &ws.je,
-        &ws.d,
-        &mut ws.jd_e,
-    );
-    jac_mul(
-        ws.pat_ineq.rows(),
-        ws.pat_ineq.cols(),
-        &ws.ji,
-        &ws.d,
-        &mut ws.jd_i,
-    );
+    ws.jacobian_times_step(false);
     for i in 0..ws.lam.len() {
         ws.lam[i] += rho * (ws.ce[i] + ws.jd_e[i]);
     }
@@ -1520,20 +1514,7 @@ fn qp_inconsistent(ws: &mut Workspace) -> bool {
     if !(ymax <= 1e5 * scale) {
         return true;
     }
-    jac_mul(
-        ws.pat_eq.rows(),
-        ws.pat_eq.cols(),
-        &ws.je,
-        &qp.d,
-        &mut ws.jd_e,
-    );
-    jac_mul(
-        ws.pat_ineq.rows(),
-        ws.pat_ineq.cols(),
-        &ws.ji,
-        &qp.d,
-        &mut ws.jd_i,
-    );
+    ws.jacobian_times_step(true);
     let tol = 1e-6 * (1.0 + inf_norm(&ws.ce).max(inf_norm(&ws.ci)));
     let bad_eq = (0..ws.ce.len()).any(|i| (ws.ce[i] + ws.jd_e[i]).abs() > tol);
     let bad_in = ws.working.iter().any(|&i| ws.ci[i] + ws.jd_i[i] > tol);
