@@ -136,7 +136,7 @@ use num_dual::{Dual64, HyperDual64};
 use serde::{Deserialize, Serialize};
 
 use super::bvmc_lemmas::SplineLemmaPlan;
-use super::flat::{self, FlatParts, NodeContext, UnicycleForms, unicycle_forms};
+use super::flat::{self, FlatParts, NodeContext, Tf, UnicycleForms, unicycle_forms};
 use super::vmc_lemmas::LemmaError;
 use super::{
     Dimensions, Guess, ReferencePoint, TranscribeError, TranscribedNlp, Transcription, guess_at,
@@ -234,12 +234,6 @@ impl<M: Model + Clone> Transcription<M> for Bvmc {
     ) -> Result<BvmcNlp<M>, TranscribeError> {
         BvmcNlp::new(self, problem, nodes, guess)
     }
-}
-
-#[derive(Debug, Clone, Copy)]
-enum Tf {
-    Fixed(f64),
-    Free { index: usize, scale: f64 },
 }
 
 /// Inputs of the product map of one node and component, in this order:
@@ -1510,23 +1504,7 @@ impl<M: Model> NlpProblem for BvmcNlp<M> {
     }
 
     fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
-        lb.fill(f64::NEG_INFINITY);
-        ub.fill(f64::INFINITY);
-        if let (
-            Tf::Free { index, scale },
-            FinalTime::Free {
-                guess,
-                lower,
-                upper,
-            },
-        ) = (self.tf, self.problem.final_time())
-        {
-            let t0 = self.problem.t0();
-            // keep t_f − t_0 strictly positive: the prey's time derivatives divide by it
-            let floor = 1e-6 * (guess - t0);
-            lb[index] = (lower - t0).max(floor) / scale;
-            ub[index] = (upper - t0) / scale;
-        }
+        flat::variable_bounds(self.tf, &self.problem, lb, ub);
     }
 
     fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {

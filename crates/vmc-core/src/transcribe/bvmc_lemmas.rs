@@ -45,7 +45,7 @@
 use nalgebra::DMatrix;
 use thiserror::Error;
 
-use super::vmc_lemmas::{LemmaError, LemmaPlan};
+use super::vmc_lemmas::{LemmaError, LemmaPlan, solve};
 use crate::bspline::BSplineBasis;
 use crate::model::Scalar;
 
@@ -294,28 +294,6 @@ fn dot<T: Scalar>(a: &[f64], b: &[T]) -> T {
     a.iter()
         .zip(b)
         .fold(T::from(0.0), |acc, (&x, &y)| acc + y * x)
-}
-
-/// Solves the 1 × 1 or 2 × 2 system `a x = b` by Cramer's rule; `None` if singular.
-fn solve<T: Scalar>(a: &[[T; 2]; 2], b: &[T; 2], m: usize) -> Option<[T; 2]> {
-    if m == 1 {
-        let p = a[0][0];
-        let scale = p.re().abs();
-        if scale == 0.0 || !scale.is_finite() {
-            return None;
-        }
-        return Some([b[0] / p, T::from(0.0)]);
-    }
-    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-    let scale =
-        (a[0][0].re().abs() + a[0][1].re().abs()) * (a[1][0].re().abs() + a[1][1].re().abs());
-    if !det.re().is_finite() || !scale.is_finite() || det.re().abs() <= 1e-13 * scale {
-        return None;
-    }
-    Some([
-        (b[0] * a[1][1] - b[1] * a[0][1]) / det,
-        (a[0][0] * b[1] - a[1][0] * b[0]) / det,
-    ])
 }
 
 #[cfg(test)]

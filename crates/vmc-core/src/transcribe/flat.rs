@@ -21,7 +21,7 @@ use crate::collocation::Lgl;
 use crate::geometry::moving_disc_constraints;
 use crate::model::{Gear, Model, Scalar};
 use crate::nlp::SqpResult;
-use crate::problem::Problem;
+use crate::problem::{FinalTime, Problem};
 use crate::solution::{MethodData, Multipliers, Solution, SolveStats};
 
 /// Unicycle-specific smooth constraint forms (see [`crate::model::Unicycle`]).
@@ -30,6 +30,36 @@ pub(super) struct UnicycleForms {
     gear: Gear,
     speed: (f64, f64),
     omega: (f64, f64),
+}
+
+/// The final time of a VMC-family NLP: given, or the NLP variable `index`
+/// holding `(t_f − t_0) / scale`.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Tf {
+    Fixed(f64),
+    Free { index: usize, scale: f64 },
+}
+
+/// Bounds of the NLP variables: free except a free `t_f` within its bounds,
+/// `t_f − t_0` kept strictly positive (the prey's and the PCPs' time
+/// derivatives divide by it).
+pub(super) fn variable_bounds<M: Model>(tf: Tf, p: &Problem<M>, lb: &mut [f64], ub: &mut [f64]) {
+    lb.fill(f64::NEG_INFINITY);
+    ub.fill(f64::INFINITY);
+    if let (
+        Tf::Free { index, scale },
+        FinalTime::Free {
+            guess,
+            lower,
+            upper,
+        },
+    ) = (tf, p.final_time())
+    {
+        let t0 = p.t0();
+        let floor = 1e-6 * (guess - t0);
+        lb[index] = (lower - t0).max(floor) / scale;
+        ub[index] = (upper - t0) / scale;
+    }
 }
 
 /// The smooth forms of the unicycle's bounds, when `p`'s model is a unicycle

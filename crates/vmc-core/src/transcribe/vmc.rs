@@ -70,7 +70,7 @@ use nalgebra::DMatrix;
 use num_dual::{Dual64, HyperDual64};
 use serde::{Deserialize, Serialize};
 
-use super::flat::{self, FlatParts, NodeContext, UnicycleForms, unicycle_forms};
+use super::flat::{self, FlatParts, NodeContext, Tf, UnicycleForms, unicycle_forms};
 use super::vmc_lemmas::{LemmaError, LemmaPlan};
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::{Barycentric, Lgl};
@@ -207,12 +207,6 @@ pub(crate) struct SubspacePoint {
     pub reference: Vec<f64>,
     /// Prey per node, without a moving target's drift (the base of [`Prey::Nodes`]).
     pub prey: Vec<Vec<f64>>,
-}
-
-#[derive(Debug, Clone, Copy)]
-enum Tf {
-    Fixed(f64),
-    Free { index: usize, scale: f64 },
 }
 
 /// The VMC NLP (P4) of one problem at one number of nodes.
@@ -1329,23 +1323,7 @@ impl<M: Model> NlpProblem for VmcNlp<M> {
     }
 
     fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
-        lb.fill(f64::NEG_INFINITY);
-        ub.fill(f64::INFINITY);
-        if let (
-            Tf::Free { index, scale },
-            FinalTime::Free {
-                guess,
-                lower,
-                upper,
-            },
-        ) = (self.tf, self.problem.final_time())
-        {
-            let t0 = self.problem.t0();
-            // keep t_f − t_0 strictly positive: D' divides by it
-            let floor = 1e-6 * (guess - t0);
-            lb[index] = (lower - t0).max(floor) / scale;
-            ub[index] = (upper - t0) / scale;
-        }
+        flat::variable_bounds(self.tf, &self.problem, lb, ub);
     }
 
     fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {

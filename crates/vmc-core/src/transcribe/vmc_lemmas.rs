@@ -274,7 +274,7 @@ impl LemmaPlan {
 }
 
 /// Solves the 1 × 1 or 2 × 2 system `a x = b` by Cramer's rule; `None` if singular.
-fn solve<T: Scalar>(a: &[[T; 2]; 2], b: &[T; 2], m: usize) -> Option<[T; 2]> {
+pub(super) fn solve<T: Scalar>(a: &[[T; 2]; 2], b: &[T; 2], m: usize) -> Option<[T; 2]> {
     if m == 1 {
         let p = a[0][0];
         let scale = p.re().abs();
