@@ -147,11 +147,14 @@ fn optimized_reference_point() {
 /// Convex polygons work exactly as circles: a square in the middle and a
 /// pentagon near the goal, solved by BVMC and by the baseline on the same
 /// nodes, clear at the nodes, on the same side of each obstacle, with BVMC
-/// within 2 % of the baseline.
+/// within 2 % of the baseline. The square sits off the start–goal diagonal
+/// (centred 0.57 below it), so that one side is the better one: centred on the
+/// diagonal the two sides' times differ by 0.2 %, a tie that either method may
+/// break either way.
 #[test]
 fn polygonal_obstacles() {
     let square =
-        Obstacle::polygon(vec![[4.0, 4.0], [6.0, 4.0], [6.0, 6.0], [4.0, 6.0]], 0.1).unwrap();
+        Obstacle::polygon(vec![[4.4, 3.6], [6.4, 3.6], [6.4, 5.6], [4.4, 5.6]], 0.1).unwrap();
     let pentagon = Obstacle::polygon(
         vec![[7.3, 6.8], [8.2, 7.2], [8.1, 8.1], [7.2, 8.2], [6.9, 7.4]],
         0.0,

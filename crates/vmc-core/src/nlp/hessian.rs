@@ -28,9 +28,15 @@
 //! iterations). The constraints the step leaves inactive are dropped from the
 //! term and the QP is solved again (at most three times). `rho` is tried in
 //! `rho_last, 10 rho_last, ...` (five values, starting at 1). If that fails, the
-//! classical shift `∇²L + delta I` is used with the smallest `delta` in
-//! `delta_0, 8 delta_0, ...` (starting from a third of the last successful shift,
-//! as IPOPT's inertia correction does). "Positive definite" is tested by a
+//! classical shift `∇²L + delta I` is used with the smallest working `delta`
+//! to within a factor 1.3: bracketed on the grid `delta_last 8^k` (searching
+//! down or up from the last successful shift), then bisected geometrically
+//! three times. IPOPT's inertia correction instead starts from a third of the
+//! last shift and multiplies by 8, which suits a method whose factorization
+//! is its main cost; here a Cholesky of `P` is cheap next to the QP, while a
+//! shift larger than needed shortens the step (robot Case 3's polynomial VMC
+//! spent six iterations bringing an overshot shift of 393 down by thirds).
+//! "Positive definite" is tested by a
 //! sparse Cholesky factorization (faer, symbolic analysis done once) of
 //! `P - 1e-10 max(1, max|diag|) I`. The pattern stays sparse: that of
 //! `∇²L ∪ diag ∪ J_EᵀJ_E ∪ J_IᵀJ_I`.
@@ -361,20 +367,58 @@ impl Convexifier {
                 rho *= 10.0;
             }
         }
-        let mut delta = if self.last_shift > 0.0 {
-            (self.last_shift / 3.0).max(1e-8)
+        // The smallest shift that works, to within a factor 1.3: bracket it on
+        // the grid `start 8^k` (searching down from a start that works, up from
+        // one that fails), then bisect the bracket geometrically. A Cholesky of
+        // `P` costs little next to the QP, and a shift larger than needed
+        // shortens every step it is used in.
+        let floor = 1e-8;
+        let start = if self.last_shift > 0.0 {
+            self.last_shift.max(floor)
         } else {
             1e-4 * maxdiag.max(1.0)
         };
-        for _ in 0..60 {
-            self.assemble(h, je, ji, active, bounds, 0.0, delta - min_pivot);
-            if self.factor_ok() {
-                self.assemble(h, je, ji, active, bounds, 0.0, delta);
-                self.last_shift = delta;
-                return Some((0.0, delta));
+        let ok = |delta: f64, this: &mut Self| {
+            this.assemble(h, je, ji, active, bounds, 0.0, delta - min_pivot);
+            this.factor_ok()
+        };
+        let (mut lo, mut hi) = if ok(start, self) {
+            let mut hi = start;
+            loop {
+                let lo = hi / 8.0;
+                if lo < floor {
+                    break (0.0, hi);
+                }
+                if !ok(lo, self) {
+                    break (lo, hi);
+                }
+                hi = lo;
             }
-            delta *= 8.0;
+        } else {
+            let mut lo = start;
+            let mut found = None;
+            for _ in 0..60 {
+                let hi = lo * 8.0;
+                if ok(hi, self) {
+                    found = Some((lo, hi));
+                    break;
+                }
+                lo = hi;
+            }
+            found?
+        };
+        if lo > 0.0 {
+            for _ in 0..3 {
+                let mid = (lo * hi).sqrt();
+                if ok(mid, self) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
         }
-        None
+        self.assemble(h, je, ji, active, bounds, 0.0, hi);
+        self.last_shift = hi;
+        Some((0.0, hi))
     }
 }

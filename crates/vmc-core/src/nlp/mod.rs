@@ -34,12 +34,37 @@
 //!      merit penalty `nu`, and `nu` is multiplied by ten while the elastic step
 //!      leaves more than 10 % of the linearized violation (steering towards
 //!      feasibility).
+//!    - *Active-set prediction*: from the second iteration on, the QP is
+//!      first solved as the equality-constrained QP of the last QP's active set
+//!      (the inequalities and bounds whose multipliers exceed `1e-6 ||y||_inf`,
+//!      all rows in Clarabel's zero cone: one factorization instead of an
+//!      interior-point run). Its solution is kept only if it satisfies the full
+//!      QP's optimality conditions: every linearized inequality and every bound
+//!      holds at the step (to `10 tol_QP`) and the active multipliers are
+//!      nonnegative (to `1e-8 ||y||_inf`). The QP is convex, so such a point is
+//!      its solution, not an approximation of it; otherwise the full QP is
+//!      solved. Near the solution, where the active set has settled, most QPs
+//!      end here (robot Case 3's baseline with BFGS: 803 → 353 interior-point
+//!      iterations).
+//!    - *Step bound*: after a step the line search shortened (`alpha < 1`), the
+//!      next QP carries the box `|d_j| <= beta max(1, |x_j|)` with `beta` the
+//!      accepted step's length in that norm; `beta` doubles while the steps
+//!      reach a tenth of it and is dropped after. A QP step that the model
+//!      trusts too far (a strongly curved constraint or objective along it)
+//!      otherwise gets cut by backtracking at every iteration: the next QP
+//!      solution inside the box is a better direction than a shortened long one
+//!      (robot Case 3's BVMC with the exact Hessian: 54 → 13 iterations). A QP
+//!      the box makes infeasible is solved again without it before the elastic
+//!      mode is considered, and steps at the rounding level (`beta < 1e-6`) set
+//!      no bound. The box's multipliers are not bound multipliers and are
+//!      discarded.
 //!    - *Inexact QPs*: Clarabel's gap and feasibility tolerances are
 //!      `clamp(0.01 * KKT error, qp_tol_tight, qp_tol_loose)`, loose far from the
 //!      solution and tight near it.
 //! 3. **Hessian**: dense damped BFGS (Powell 1978) or the exact Lagrangian
-//!    Hessian shifted by `delta I` until a sparse Cholesky succeeds (see
-//!    [`HessianMode`]).
+//!    Hessian convexified by an augmented-Lagrangian term or shifted by the
+//!    smallest `delta I` (to within a factor 1.3) for which a sparse Cholesky
+//!    succeeds (see [`HessianMode`] and the `hessian` module).
 //! 4. **Globalization**: the ℓ1 exact-penalty merit function
 //!    `phi(x) = f(x) + nu (||c_E(x)||_1 + ||max(0, c_I(x))||_1)` with Armijo
 //!    backtracking on its directional derivative

@@ -101,6 +101,10 @@ pub(crate) struct QpWorkspace {
     solver_tol: f64,
     pub reuse: bool,
     pub equilibrate: bool,
+    /// Every row in the zero cone: the equality-constrained QP of a predicted
+    /// active set (the working set and the finite bounds are the active ones).
+    /// Its multipliers are returned with their signs.
+    pub equality_only: bool,
     pub max_iter: u32,
     // outputs
     pub d: Vec<f64>,
@@ -155,6 +159,7 @@ impl QpWorkspace {
             solver_tol: f64::NAN,
             reuse: true,
             equilibrate: true,
+            equality_only: false,
             max_iter: 100,
             d: vec![0.0; n],
             lambda: vec![0.0; m_eq],
@@ -191,9 +196,28 @@ impl QpWorkspace {
             // static regularization's level (1e-8); loose QPs far from the
             // solution do not need it, and it costs about a fifth of the
             // solve (instruction counts on the robot problems).
-            iterative_refinement_enable: tol <= REFINE_AT_OR_BELOW,
+            // The equality-constrained QP is one KKT solve: refining it is
+            // what makes it exact.
+            iterative_refinement_enable: tol <= REFINE_AT_OR_BELOW || self.equality_only,
             ..DefaultSettings::default()
         }
+    }
+
+    /// `true` if the finite bounds of `inp` are those the structure was built for
+    /// (the step bound makes infinite bounds finite and back).
+    fn same_bound_rows(&self, inp: &QpInputs<'_>) -> bool {
+        let mut rows = self.bound_rows.iter();
+        for j in 0..self.n {
+            for (finite, upper) in [
+                (inp.ub[j].is_finite(), true),
+                (inp.lb[j].is_finite(), false),
+            ] {
+                if finite && rows.next() != Some(&(j, upper)) {
+                    return false;
+                }
+            }
+        }
+        rows.next().is_none()
     }
 
     fn build_structure(&mut self, inp: &QpInputs<'_>) {
@@ -310,10 +334,12 @@ impl QpWorkspace {
         self.b.clear();
         self.b.resize(m_rows, 0.0);
         self.cones.clear();
-        if self.m_eq > 0 {
+        if self.equality_only {
+            self.cones.push(SupportedConeT::ZeroConeT(m_rows));
+        } else if self.m_eq > 0 {
             self.cones.push(SupportedConeT::ZeroConeT(self.m_eq));
         }
-        if m_rows > self.m_eq {
+        if m_rows > self.m_eq && !self.equality_only {
             self.cones
                 .push(SupportedConeT::NonnegativeConeT(m_rows - self.m_eq));
         }
@@ -374,7 +400,8 @@ impl QpWorkspace {
     pub(crate) fn solve(&mut self, inp: &QpInputs<'_>) -> QpStatus {
         let same = self.key_valid
             && self.key_elastic == inp.elastic.is_some()
-            && self.key_ws == inp.working_set;
+            && self.key_ws == inp.working_set
+            && self.same_bound_rows(inp);
         if !same {
             self.build_structure(inp);
         }
@@ -443,15 +470,21 @@ impl QpWorkspace {
         for i in 0..self.m_eq {
             self.lambda[i] = sol.z[i];
         }
+        // an active set's multipliers keep their signs (the caller checks them)
+        let floor = if self.equality_only {
+            f64::NEG_INFINITY
+        } else {
+            0.0
+        };
         self.mu.fill(0.0);
         for (r, &i) in inp.working_set.iter().enumerate() {
-            self.mu[i] = sol.z[self.m_eq + r].max(0.0);
+            self.mu[i] = sol.z[self.m_eq + r].max(floor);
         }
         self.z_lower.fill(0.0);
         self.z_upper.fill(0.0);
         let row_bounds = self.m_eq + inp.working_set.len();
         for (t, &(j, upper)) in self.bound_rows.iter().enumerate() {
-            let z = sol.z[row_bounds + t].max(0.0);
+            let z = sol.z[row_bounds + t].max(floor);
             if upper {
                 self.z_upper[j] = z;
             } else {

@@ -120,6 +120,10 @@ pub struct SqpResult {
     pub qp_solves: usize,
     /// Total Clarabel interior-point iterations.
     pub qp_iterations: usize,
+    /// QP solves (of `qp_solves`) answered by the equality-constrained QP of
+    /// the predicted active set.
+    #[serde(default)]
+    pub qp_predicted: usize,
     /// Evaluation counts.
     pub evals: EvalCounts,
     /// Wall-time breakdown.

@@ -89,6 +89,13 @@ pub struct SqpSettings {
     /// rule: constraint `i` is omitted when `c_i + factor ||d_prev||_inf ||∇c_i||_1 < 0`.
     /// Default `3.0`.
     pub working_set_factor: f64,
+    /// Try the equality-constrained QP of the last QP's active set before the
+    /// full QP, and keep its solution when it satisfies the full QP's
+    /// optimality conditions (active-set prediction, module docs). Default `true`.
+    pub active_set_prediction: bool,
+    /// Bound the QP step after a short line-search step (the step bound of
+    /// the module docs). Default `true`.
+    pub step_bound: bool,
     /// Reuse the Clarabel solver (update data instead of rebuilding) when the
     /// QP structure did not change. Default `true`.
     pub qp_reuse: bool,
@@ -130,6 +137,8 @@ impl Default for SqpSettings {
             penalty_max: 1e10,
             working_set: true,
             working_set_factor: 3.0,
+            active_set_prediction: true,
+            step_bound: true,
             qp_reuse: true,
             qp_tol_loose: 1e-6,
             qp_tol_tight: 1e-10,
@@ -249,6 +258,8 @@ impl SqpSettingsBuilder {
         penalty_max: f64,
         working_set: bool,
         working_set_factor: f64,
+        active_set_prediction: bool,
+        step_bound: bool,
         qp_reuse: bool,
         qp_tol_loose: f64,
         qp_tol_tight: f64,

@@ -59,6 +59,9 @@ struct Workspace {
     mode: HessianMode,
     lb: Vec<f64>,
     ub: Vec<f64>,
+    /// The QP's bounds on `x + d`: `lb`, `ub` tightened by the step bound.
+    lbq: Vec<f64>,
+    ubq: Vec<f64>,
     x: Vec<f64>,
     xt: Vec<f64>,
     d: Vec<f64>,
@@ -98,6 +101,15 @@ struct Workspace {
     bound_side: Vec<i8>,
     g_aug: Vec<f64>,
     qp: QpWorkspace,
+    /// The equality-constrained QP of a predicted active set.
+    eqp: QpWorkspace,
+    /// Its bounds (the active ones finite) and inequalities.
+    eqp_lb: Vec<f64>,
+    eqp_ub: Vec<f64>,
+    eqp_set: Vec<usize>,
+    /// Active set of the last QP: inequality `i` as `i`, the lower / upper
+    /// bound of `j` as `m_ineq + 2 j` / `m_ineq + 2 j + 1`.
+    act: Vec<usize>,
     f_scaled: f64,
     iterations_done: usize,
 }
@@ -110,6 +122,7 @@ struct Stats {
     t_qp: f64,
     qp_solves: usize,
     qp_iters: usize,
+    predicted: usize,
 }
 
 impl Stats {
@@ -248,22 +261,29 @@ impl Workspace {
             )),
             _ => None,
         };
-        let qp = QpWorkspace::new(
-            n,
-            m_eq,
-            m_ineq,
-            (pat_eq.rows(), pat_eq.cols()),
-            (pat_ineq.rows(), pat_ineq.cols()),
-            convex
-                .as_ref()
-                .map(|c| (c.col_ptr.as_slice(), c.row_idx.as_slice())),
-        );
+        let new_qp = || {
+            QpWorkspace::new(
+                n,
+                m_eq,
+                m_ineq,
+                (pat_eq.rows(), pat_eq.cols()),
+                (pat_ineq.rows(), pat_ineq.cols()),
+                convex
+                    .as_ref()
+                    .map(|c| (c.col_ptr.as_slice(), c.row_idx.as_slice())),
+            )
+        };
+        let qp = new_qp();
+        let mut eqp = new_qp();
+        eqp.equality_only = true;
         let nh = pat_h.as_ref().map_or(0, |p| p.len());
         Self {
             dims,
             mode,
             lb: vec![0.0; n],
             ub: vec![0.0; n],
+            lbq: vec![0.0; n],
+            ubq: vec![0.0; n],
             x: vec![0.0; n],
             xt: vec![0.0; n],
             d: vec![0.0; n],
@@ -302,6 +322,11 @@ impl Workspace {
             bound_side: vec![0; n],
             g_aug: vec![0.0; n],
             qp,
+            eqp,
+            eqp_lb: vec![0.0; n],
+            eqp_ub: vec![0.0; n],
+            eqp_set: Vec::with_capacity(m_ineq),
+            act: Vec::with_capacity(m_ineq + 2 * n),
             f_scaled: f64::NAN,
             iterations_done: 0,
             pat_eq,
@@ -326,6 +351,12 @@ impl Workspace {
     }
 
     /// `gl = g + J_Eᵀ lam + J_Iᵀ mu` with the given Jacobian values.
+    /// The QP's bounds without the step bound.
+    fn drop_step_bound(&mut self) {
+        self.lbq.copy_from_slice(&self.lb);
+        self.ubq.copy_from_slice(&self.ub);
+    }
+
     fn grad_lagrangian(&self, g: &[f64], je: &[f64], ji: &[f64], out: &mut [f64]) {
         out.copy_from_slice(g);
         jac_tmul_add(self.pat_eq.rows(), self.pat_eq.cols(), je, &self.lam, out);
@@ -563,6 +594,10 @@ impl SqpSolver {
         ws.qp.reuse = st.qp_reuse;
         ws.qp.equilibrate = st.qp_equilibrate;
         ws.qp.max_iter = st.qp_max_iter;
+        ws.eqp.reuse = st.qp_reuse;
+        ws.eqp.equilibrate = st.qp_equilibrate;
+        ws.eqp.max_iter = st.qp_max_iter;
+        ws.act.clear();
 
         // bounds
         {
@@ -582,6 +617,7 @@ impl SqpSolver {
             }
         }
         ws.qp.invalidate();
+        ws.eqp.invalidate();
         ws.x.copy_from_slice(x0);
         clip(&mut ws.x, &ws.lb, &ws.ub);
 
@@ -689,9 +725,11 @@ impl SqpSolver {
         let mut acceptable_count = 0usize;
         let mut bfgs_fresh_retry = false;
         let mut last_alpha;
+        // step bound (module docs): `||d_j|| <= bound max(1, |x_j|)`
+        let mut bound = f64::INFINITY;
 
         self.log(format_args!(
-            "iter    objective    inf_pr   inf_du    ||d||     alpha     merit       nu   qp  qp_it  ws   rho_aug    delta  n_act"
+            "iter    objective    inf_pr   inf_du    ||d||     alpha     merit       nu   qp  qp_it  ws   rho_aug    delta  n_act    bound"
         ));
 
         loop {
@@ -793,193 +831,225 @@ impl SqpSolver {
                 ws.working.extend(0..m_ineq);
             }
 
+            // ---- the QP's bounds: the variable bounds within the step bound
+            for j in 0..n {
+                let r = bound * ws.x[j].abs().max(1.0);
+                ws.lbq[j] = ws.lb[j].max(ws.x[j] - r);
+                ws.ubq[j] = ws.ub[j].min(ws.x[j] + r);
+            }
+
+            // ---- active-set prediction: the last QP's active set as equalities
+            active_set(ws);
+            let mut predicted = false;
+            if st.active_set_prediction && iter > 0 && !ws.act.is_empty() {
+                let remaining = st.max_time - t0.elapsed().as_secs_f64();
+                let t = Instant::now();
+                predicted = solve_predicted(ws, qp_tol, remaining);
+                stats.t_qp += t.elapsed().as_secs_f64();
+                stats.qp_solves += 1;
+                stats.qp_iters += ws.eqp.iterations as usize;
+                if predicted {
+                    stats.predicted += 1;
+                }
+            }
+
             // ---- QP solve (with working-set repair, elastic fallback, Hessian reset)
             let mut elastic: Option<f64> = None;
             let mut qp_status;
             let mut aug_passes = 0;
-            loop {
-                let mut repairs = 0;
-                let mut resets = 0;
+            if !predicted {
                 loop {
-                    let remaining = st.max_time - t0.elapsed().as_secs_f64();
-                    let (hess, gq) = match ws.convex.as_ref() {
-                        Some(c) => (HessianRef::Csc(&c.vals), &ws.g_aug),
-                        None => (HessianRef::Dense(&ws.bfgs.b), &ws.g),
-                    };
-                    let wset: &[usize] = if elastic.is_some() {
-                        &ws.all_ineq
-                    } else {
-                        &ws.working
-                    };
-                    let inp = QpInputs {
-                        x: &ws.x,
-                        lb: &ws.lb,
-                        ub: &ws.ub,
-                        g: gq,
-                        c_eq: &ws.ce,
-                        c_ineq: &ws.ci,
-                        jac_eq: &ws.je,
-                        jac_ineq: &ws.ji,
-                        hessian: hess,
-                        working_set: wset,
-                        elastic,
-                        tol: qp_tol,
-                        time_limit: remaining,
-                    };
-                    let t = Instant::now();
-                    qp_status = ws.qp.solve(&inp);
-                    stats.t_qp += t.elapsed().as_secs_f64();
-                    stats.qp_solves += 1;
-                    stats.qp_iters += ws.qp.iterations as usize;
-                    match qp_status {
-                        QpStatus::Solved => {
-                            if elastic.is_none() && qp_inconsistent(ws) {
-                                // an "optimal" QP whose step misses its own constraints, or
-                                // with exploding multipliers, is an infeasible QP in disguise
+                    let mut repairs = 0;
+                    let mut resets = 0;
+                    loop {
+                        let remaining = st.max_time - t0.elapsed().as_secs_f64();
+                        let (hess, gq) = qp_objective(&ws.convex, &ws.bfgs, &ws.g_aug, &ws.g);
+                        let wset: &[usize] = if elastic.is_some() {
+                            &ws.all_ineq
+                        } else {
+                            &ws.working
+                        };
+                        let inp = QpInputs {
+                            x: &ws.x,
+                            lb: &ws.lbq,
+                            ub: &ws.ubq,
+                            g: gq,
+                            c_eq: &ws.ce,
+                            c_ineq: &ws.ci,
+                            jac_eq: &ws.je,
+                            jac_ineq: &ws.ji,
+                            hessian: hess,
+                            working_set: wset,
+                            elastic,
+                            tol: qp_tol,
+                            time_limit: remaining,
+                        };
+                        let t = Instant::now();
+                        qp_status = ws.qp.solve(&inp);
+                        stats.t_qp += t.elapsed().as_secs_f64();
+                        stats.qp_solves += 1;
+                        stats.qp_iters += ws.qp.iterations as usize;
+                        match qp_status {
+                            QpStatus::Solved => {
+                                if elastic.is_none() && qp_inconsistent(ws) {
+                                    // an "optimal" QP whose step misses its own constraints, or
+                                    // with exploding multipliers, is an infeasible QP in disguise
+                                    if bound.is_finite() {
+                                        bound = f64::INFINITY;
+                                        ws.drop_step_bound();
+                                    } else {
+                                        elastic = Some(nu);
+                                    }
+                                    continue;
+                                }
+                                if elastic.is_some() || ws.working.len() == m_ineq {
+                                    break;
+                                }
+                                // safeguard: omitted constraints violated by the linearization
+                                jac_mul(
+                                    ws.pat_ineq.rows(),
+                                    ws.pat_ineq.cols(),
+                                    &ws.ji,
+                                    &ws.qp.d,
+                                    &mut ws.jd_i,
+                                );
+                                let before = ws.working.len();
+                                let mut added = false;
+                                let mut j = 0;
+                                for i in 0..m_ineq {
+                                    let in_ws = j < before && ws.working[j] == i;
+                                    if in_ws {
+                                        j += 1;
+                                        continue;
+                                    }
+                                    if ws.ci[i] + ws.jd_i[i] > -1e-9 {
+                                        ws.working.push(i);
+                                        added = true;
+                                    }
+                                }
+                                if !added || repairs >= 5 {
+                                    if added {
+                                        // give up predicting: all constraints
+                                        ws.working.clear();
+                                        ws.working.extend(0..m_ineq);
+                                        repairs += 1;
+                                        continue;
+                                    }
+                                    break;
+                                }
+                                ws.working.sort_unstable();
+                                repairs += 1;
+                            }
+                            QpStatus::Infeasible => {
+                                if elastic.is_some() {
+                                    // elastic QP is always feasible: numerical trouble
+                                    qp_status = QpStatus::Failed;
+                                } else if bound.is_finite() {
+                                    // the step bound, not the linearization, is at fault
+                                    bound = f64::INFINITY;
+                                    ws.drop_step_bound();
+                                    continue;
+                                } else {
+                                    elastic = Some(nu);
+                                    continue;
+                                }
+                            }
+                            QpStatus::Failed => {}
+                        }
+                        if qp_status == QpStatus::Failed {
+                            if resets == 0 && elastic.is_none() {
                                 elastic = Some(nu);
+                                resets += 1;
                                 continue;
                             }
-                            if elastic.is_some() || ws.working.len() == m_ineq {
-                                break;
+                            if resets <= 1 && st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0
+                            {
+                                ws.bfgs.reset(1.0);
+                                resets += 2;
+                                elastic = None;
+                                continue;
                             }
-                            // safeguard: omitted constraints violated by the linearization
-                            jac_mul(
-                                ws.pat_ineq.rows(),
-                                ws.pat_ineq.cols(),
-                                &ws.ji,
-                                &ws.qp.d,
-                                &mut ws.jd_i,
+                            if resets <= 1 && st.hessian == HessianMode::Exact {
+                                let add = shift.max(1e-4) * 100.0;
+                                shift += add;
+                                if let Some(c) = ws.convex.as_mut() {
+                                    c.add_diagonal(add);
+                                }
+                                resets += 2;
+                                elastic = None;
+                                continue;
+                            }
+                            bail!(
+                                Status::NumericalError,
+                                "the QP subproblem could not be solved".into()
                             );
-                            let before = ws.working.len();
-                            let mut added = false;
-                            let mut j = 0;
-                            for i in 0..m_ineq {
-                                let in_ws = j < before && ws.working[j] == i;
-                                if in_ws {
-                                    j += 1;
-                                    continue;
-                                }
-                                if ws.ci[i] + ws.jd_i[i] > -1e-9 {
-                                    ws.working.push(i);
-                                    added = true;
-                                }
-                            }
-                            if !added || repairs >= 5 {
-                                if added {
-                                    // give up predicting: all constraints
-                                    ws.working.clear();
-                                    ws.working.extend(0..m_ineq);
-                                    repairs += 1;
-                                    continue;
-                                }
-                                break;
-                            }
-                            ws.working.sort_unstable();
-                            repairs += 1;
                         }
-                        QpStatus::Infeasible => {
-                            if elastic.is_some() {
-                                // elastic QP is always feasible: numerical trouble
-                                qp_status = QpStatus::Failed;
-                            } else {
-                                elastic = Some(nu);
-                                continue;
-                            }
-                        }
-                        QpStatus::Failed => {}
+                        break;
                     }
-                    if qp_status == QpStatus::Failed {
-                        if resets == 0 && elastic.is_none() {
-                            elastic = Some(nu);
-                            resets += 1;
-                            continue;
-                        }
-                        if resets <= 1 && st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0 {
-                            ws.bfgs.reset(1.0);
-                            resets += 2;
-                            elastic = None;
-                            continue;
-                        }
-                        if resets <= 1 && st.hessian == HessianMode::Exact {
-                            let add = shift.max(1e-4) * 100.0;
-                            shift += add;
-                            if let Some(c) = ws.convex.as_mut() {
-                                c.add_diagonal(add);
-                            }
-                            resets += 2;
-                            elastic = None;
-                            continue;
-                        }
-                        bail!(
-                            Status::NumericalError,
-                            "the QP subproblem could not be solved".into()
+
+                    // the augmented term must vanish at the QP solution: drop inequalities
+                    // that the step leaves inactive and solve again
+                    if rho_aug > 0.0 && elastic.is_none() && aug_passes < 3 {
+                        jac_mul(
+                            ws.pat_ineq.rows(),
+                            ws.pat_ineq.cols(),
+                            &ws.ji,
+                            &ws.qp.d,
+                            &mut ws.jd_i,
                         );
+                        // an interior-point solution keeps active constraints within
+                        // about its tolerance of the boundary
+                        // about its tolerance of the boundary; a member whose multiplier
+                        // in the un-augmented QP (see `unaugment_multipliers`) is
+                        // negative wants to leave the active set
+                        let slack = (100.0 * qp_tol).max(1e-8);
+                        let mut changed = false;
+                        for i in 0..m_ineq {
+                            let r = ws.ci[i] + ws.jd_i[i];
+                            if ws.active[i] && (r < -slack || ws.qp.mu[i] + rho_aug * r < 0.0) {
+                                ws.active[i] = false;
+                                changed = true;
+                            }
+                        }
+                        for j in 0..n {
+                            let xd = ws.x[j] + ws.qp.d[j];
+                            let off = match ws.bound_side[j] {
+                                -1 => {
+                                    xd - ws.lb[j] > slack
+                                        || ws.qp.z_lower[j] - rho_aug * (xd - ws.lb[j]) < 0.0
+                                }
+                                1 => {
+                                    ws.ub[j] - xd > slack
+                                        || ws.qp.z_upper[j] + rho_aug * (xd - ws.ub[j]) < 0.0
+                                }
+                                _ => false,
+                            };
+                            if off {
+                                ws.bound_side[j] = 0;
+                                changed = true;
+                            }
+                        }
+                        if changed {
+                            aug_passes += 1;
+                            let conv = ws.convex.as_mut().expect("convexifier in exact mode");
+                            let (r_aug, delta) = conv
+                                .convexify(
+                                    &ws.hvals,
+                                    &ws.je,
+                                    &ws.ji,
+                                    &ws.active,
+                                    &ws.bound_side,
+                                    allow_rho,
+                                )
+                                .unwrap_or((0.0, 1.0));
+                            rho_aug = r_aug;
+                            shift = delta;
+                            augmented_gradient(ws, rho_aug, false);
+                            continue;
+                        }
                     }
                     break;
                 }
-
-                // the augmented term must vanish at the QP solution: drop inequalities
-                // that the step leaves inactive and solve again
-                if rho_aug > 0.0 && elastic.is_none() && aug_passes < 3 {
-                    jac_mul(
-                        ws.pat_ineq.rows(),
-                        ws.pat_ineq.cols(),
-                        &ws.ji,
-                        &ws.qp.d,
-                        &mut ws.jd_i,
-                    );
-                    // an interior-point solution keeps active constraints within
-                    // about its tolerance of the boundary
-                    // about its tolerance of the boundary; a member whose multiplier
-                    // in the un-augmented QP (see `unaugment_multipliers`) is
-                    // negative wants to leave the active set
-                    let slack = (100.0 * qp_tol).max(1e-8);
-                    let mut changed = false;
-                    for i in 0..m_ineq {
-                        let r = ws.ci[i] + ws.jd_i[i];
-                        if ws.active[i] && (r < -slack || ws.qp.mu[i] + rho_aug * r < 0.0) {
-                            ws.active[i] = false;
-                            changed = true;
-                        }
-                    }
-                    for j in 0..n {
-                        let xd = ws.x[j] + ws.qp.d[j];
-                        let off = match ws.bound_side[j] {
-                            -1 => {
-                                xd - ws.lb[j] > slack
-                                    || ws.qp.z_lower[j] - rho_aug * (xd - ws.lb[j]) < 0.0
-                            }
-                            1 => {
-                                ws.ub[j] - xd > slack
-                                    || ws.qp.z_upper[j] + rho_aug * (xd - ws.ub[j]) < 0.0
-                            }
-                            _ => false,
-                        };
-                        if off {
-                            ws.bound_side[j] = 0;
-                            changed = true;
-                        }
-                    }
-                    if changed {
-                        aug_passes += 1;
-                        let conv = ws.convex.as_mut().expect("convexifier in exact mode");
-                        let (r_aug, delta) = conv
-                            .convexify(
-                                &ws.hvals,
-                                &ws.je,
-                                &ws.ji,
-                                &ws.active,
-                                &ws.bound_side,
-                                allow_rho,
-                            )
-                            .unwrap_or((0.0, 1.0));
-                        rho_aug = r_aug;
-                        shift = delta;
-                        augmented_gradient(ws, rho_aug, false);
-                        continue;
-                    }
-                }
-                break;
             }
 
             // ---- multipliers from the QP
@@ -990,6 +1060,15 @@ impl SqpSolver {
             ws.zu.copy_from_slice(&ws.qp.z_upper);
             if rho_aug > 0.0 && elastic.is_none() {
                 unaugment_multipliers(ws, rho_aug);
+            }
+            // the step bound's multipliers are not those of the problem's bounds
+            for j in 0..n {
+                if ws.lbq[j] > ws.lb[j] {
+                    ws.zl[j] = 0.0;
+                }
+                if ws.ubq[j] < ws.ub[j] {
+                    ws.zu[j] = 0.0;
+                }
             }
             let dnorm = inf_norm(&ws.d);
 
@@ -1005,7 +1084,7 @@ impl SqpSolver {
                     f / ws.sf,
                     kkt.feasibility,
                     kkt.stationarity,
-                    qp_tag(elastic),
+                    qp_tag(elastic, predicted),
                     ws.qp.iterations,
                 ));
                 bail!(Status::Solved, String::new());
@@ -1201,14 +1280,11 @@ impl SqpSolver {
                     if rho_aug > 0.0 {
                         augmented_gradient(ws, rho_aug, true);
                     }
-                    let (hess, gq) = match ws.convex.as_ref() {
-                        Some(c) => (HessianRef::Csc(&c.vals), &ws.g_aug),
-                        None => (HessianRef::Dense(&ws.bfgs.b), &ws.g),
-                    };
+                    let (hess, gq) = qp_objective(&ws.convex, &ws.bfgs, &ws.g_aug, &ws.g);
                     let inp = QpInputs {
                         x: &ws.x,
-                        lb: &ws.lb,
-                        ub: &ws.ub,
+                        lb: &ws.lbq,
+                        ub: &ws.ubq,
                         g: gq,
                         c_eq: &ws.soc_e,
                         c_ineq: &ws.soc_i,
@@ -1261,6 +1337,31 @@ impl SqpSolver {
             bfgs_fresh_retry = false;
             allow_rho = true;
             last_alpha = if use_soc { -1.0 } else { alpha };
+            if st.step_bound && elastic.is_none() {
+                let dw =
+                    ws.d.iter()
+                        .zip(&ws.x)
+                        .map(|(d, x)| d.abs() / x.abs().max(1.0))
+                        .fold(0.0, f64::max);
+                if !use_soc && alpha < 1.0 {
+                    // the model was trusted too far: bound the next step by the
+                    // accepted one (not for steps at the level of rounding,
+                    // where the line search's cuts are noise)
+                    let accepted = alpha * dw;
+                    bound = if accepted >= 1e-6 {
+                        accepted
+                    } else {
+                        f64::INFINITY
+                    };
+                } else if bound.is_finite() {
+                    // doubled while the steps reach a tenth of it, dropped after
+                    bound = if dw >= 0.1 * bound {
+                        2.0 * bound
+                    } else {
+                        f64::INFINITY
+                    };
+                }
+            }
 
             // ---- accept: scale the new derivatives
             for v in ws.gt.iter_mut() {
@@ -1296,13 +1397,13 @@ impl SqpSolver {
 
             let kkt_new = ws.kkt(smax);
             self.log(format_args!(
-                "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e} {:>9} {:+.4e} {nu:.2e}  {:>3} {:>5} {:>3}  {rho_aug:.2e} {shift:.2e} {:>4}",
+                "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e} {:>9} {:+.4e} {nu:.2e}  {:>3} {:>5} {:>3}  {rho_aug:.2e} {shift:.2e} {:>4} {bound:>8.2e}",
                 f / ws.sf,
                 kkt_new.feasibility,
                 kkt_new.stationarity,
                 if last_alpha < 0.0 { "soc".to_string() } else { format!("{last_alpha:.2e}") },
                 phit,
-                qp_tag(elastic),
+                qp_tag(elastic, predicted),
                 ws.qp.iterations,
                 ws.qp.working_set_len(),
                 ws.active.iter().filter(|&&a| a).count(),
@@ -1361,6 +1462,7 @@ impl SqpSolver {
             iterations: ws.iterations_done,
             qp_solves: stats.qp_solves,
             qp_iterations: stats.qp_iters,
+            qp_predicted: stats.predicted,
             evals: stats.evals,
             timings: Timings {
                 total,
@@ -1389,8 +1491,12 @@ fn mode_is_bfgs(st: &SqpSettings) -> bool {
     st.hessian == HessianMode::Bfgs
 }
 
-fn qp_tag(elastic: Option<f64>) -> &'static str {
-    if elastic.is_some() { "el" } else { "ok" }
+fn qp_tag(elastic: Option<f64>, predicted: bool) -> &'static str {
+    match (elastic.is_some(), predicted) {
+        (true, _) => "el",
+        (false, true) => "as",
+        (false, false) => "ok",
+    }
 }
 
 /// `dᵀ B d` of the QP Hessian.
@@ -1493,6 +1599,128 @@ fn unaugment_multipliers(ws: &mut Workspace, rho: f64) {
             _ => {}
         }
     }
+}
+
+/// The QP's Hessian and gradient: the convexified exact Hessian with the
+/// augmented gradient, or the BFGS matrix with the plain one.
+fn qp_objective<'a>(
+    convex: &'a Option<Convexifier>,
+    bfgs: &'a Bfgs,
+    g_aug: &'a [f64],
+    g: &'a [f64],
+) -> (HessianRef<'a>, &'a [f64]) {
+    match convex {
+        Some(c) => (HessianRef::Csc(&c.vals), g_aug),
+        None => (HessianRef::Dense(&bfgs.b), g),
+    }
+}
+
+/// Fills `ws.act` with the active set of the last QP (multipliers above
+/// [`active_threshold`]; the step bound's multipliers are already zero).
+fn active_set(ws: &mut Workspace) {
+    let thr = active_threshold(ws);
+    let m = ws.mu.len();
+    ws.act.clear();
+    ws.act.extend((0..m).filter(|&i| ws.mu[i] > thr));
+    for j in 0..ws.x.len() {
+        if ws.zl[j] > thr {
+            ws.act.push(m + 2 * j);
+        } else if ws.zu[j] > thr {
+            ws.act.push(m + 2 * j + 1);
+        }
+    }
+}
+
+/// Solves the QP as the equality-constrained QP of the predicted active set
+/// `ws.act` and keeps the solution (in `ws.qp`'s outputs) only if it satisfies
+/// the full QP's optimality conditions: every inequality and bound of the QP
+/// holds at the step and the active ones' multipliers are nonnegative. The QP
+/// is convex, so such a point *is* its solution. Returns `false` (leaving
+/// `ws.qp` untouched) otherwise.
+fn solve_predicted(ws: &mut Workspace, tol: f64, time_limit: f64) -> bool {
+    let m = ws.mu.len();
+    let n = ws.x.len();
+    ws.eqp_set.clear();
+    ws.eqp_lb.fill(f64::NEG_INFINITY);
+    ws.eqp_ub.fill(f64::INFINITY);
+    for &a in &ws.act {
+        if a < m {
+            ws.eqp_set.push(a);
+        } else if (a - m).is_multiple_of(2) {
+            ws.eqp_lb[(a - m) / 2] = ws.lb[(a - m) / 2];
+        } else {
+            ws.eqp_ub[(a - m) / 2] = ws.ub[(a - m) / 2];
+        }
+    }
+    let (hess, gq) = qp_objective(&ws.convex, &ws.bfgs, &ws.g_aug, &ws.g);
+    let inp = QpInputs {
+        x: &ws.x,
+        lb: &ws.eqp_lb,
+        ub: &ws.eqp_ub,
+        g: gq,
+        c_eq: &ws.ce,
+        c_ineq: &ws.ci,
+        jac_eq: &ws.je,
+        jac_ineq: &ws.ji,
+        hessian: hess,
+        working_set: &ws.eqp_set,
+        elastic: None,
+        tol,
+        time_limit,
+    };
+    if ws.eqp.solve(&inp) != QpStatus::Solved {
+        return false;
+    }
+    let e = &ws.eqp;
+    let ymax = inf_norm(&e.lambda)
+        .max(inf_norm(&e.mu))
+        .max(inf_norm(&e.z_lower))
+        .max(inf_norm(&e.z_upper));
+    if !(ymax <= 1e5 * (1.0 + inf_norm(&ws.g))) {
+        return false;
+    }
+    let dual_tol = 1e-8 * ymax.max(1.0);
+    if e.mu
+        .iter()
+        .chain(&e.z_lower)
+        .chain(&e.z_upper)
+        .any(|&v| v < -dual_tol)
+    {
+        return false;
+    }
+    let primal_tol = (10.0 * tol).max(1e-9) * (1.0 + inf_norm(&ws.ci).max(inf_norm(&ws.ce)));
+    jac_mul(
+        ws.pat_ineq.rows(),
+        ws.pat_ineq.cols(),
+        &ws.ji,
+        &e.d,
+        &mut ws.jd_i,
+    );
+    if (0..m).any(|i| ws.ci[i] + ws.jd_i[i] > primal_tol) {
+        return false;
+    }
+    if (0..n).any(|j| {
+        let xd = ws.x[j] + e.d[j];
+        xd < ws.lbq[j] - primal_tol || xd > ws.ubq[j] + primal_tol
+    }) {
+        return false;
+    }
+    let q = &mut ws.qp;
+    q.d.copy_from_slice(&e.d);
+    q.lambda.copy_from_slice(&e.lambda);
+    for (dst, src) in [
+        (&mut q.mu, &e.mu),
+        (&mut q.z_lower, &e.z_lower),
+        (&mut q.z_upper, &e.z_upper),
+    ] {
+        for (a, b) in dst.iter_mut().zip(src) {
+            *a = b.max(0.0);
+        }
+    }
+    q.slack_eq.fill(0.0);
+    q.slack_ineq.fill(0.0);
+    q.iterations = e.iterations;
+    true
 }
 
 /// Multipliers above this count as active in the augmented term: interior-point

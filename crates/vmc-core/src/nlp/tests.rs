@@ -422,6 +422,59 @@ fn qp_reuse_and_working_set_do_not_change_the_solution() {
     }
 }
 
+/// The predicted active set's equality-constrained QP and the step bound
+/// change the path, not the answer: every HS problem reaches the same optimum
+/// and multipliers with each of them off, and the prediction does answer QPs.
+#[test]
+fn active_set_prediction_and_step_bound_keep_the_solution() {
+    let mut predicted = 0;
+    for mode in [HessianMode::Bfgs, HessianMode::Exact] {
+        for mut p in hock_schittkowski::all() {
+            let info = p.hs_info();
+            let reference = SqpSolver::new(
+                SqpSettings::builder()
+                    .hessian(mode)
+                    .active_set_prediction(false)
+                    .step_bound(false)
+                    .build()
+                    .unwrap(),
+            )
+            .solve(p.as_mut(), &info.x0);
+            assert_eq!(reference.status, Status::Solved, "{} {mode:?}", info.name);
+            for (asp, bound) in [(true, false), (false, true), (true, true)] {
+                let s = SqpSettings::builder()
+                    .hessian(mode)
+                    .active_set_prediction(asp)
+                    .step_bound(bound)
+                    .build()
+                    .unwrap();
+                let r = SqpSolver::new(s).solve(p.as_mut(), &info.x0);
+                let tag = format!("{} {mode:?} prediction={asp} bound={bound}", info.name);
+                assert_eq!(r.status, Status::Solved, "{tag}");
+                assert!(
+                    (r.f - info.f_star).abs() <= 1e-6 * info.f_star.abs().max(1.0),
+                    "{tag}: f = {}",
+                    r.f
+                );
+                for (a, b) in r.mu_ineq.iter().zip(&reference.mu_ineq) {
+                    assert!(
+                        (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                        "{tag}: mu {a} vs {b}"
+                    );
+                }
+                if !asp {
+                    assert_eq!(r.qp_predicted, 0, "{tag}");
+                }
+                predicted += r.qp_predicted;
+            }
+        }
+    }
+    assert!(
+        predicted > 0,
+        "no QP was answered by the predicted active set"
+    );
+}
+
 /// Minimum-energy double integrator, `x' = v, v' = u`, `x(0) = v(0) = 0`,
 /// `x(1) = 1, v(1) = 0`, `min Σ h u_k^2`, with the nonlinear path constraint
 /// `u_k^2 <= u_max^2` (active near both ends since the unconstrained optimum is
