@@ -7,11 +7,13 @@
 //! the SQP iterations, status and time of one solve from the winning guess
 //! (medians of repeated runs, single thread).
 //!
-//! Run: `cargo run --release --example tables [-- --repeat 10]`
+//! Run: `cargo run --release --example tables [-- --repeat 10] [--hessian exact|bfgs]`
+//! (`--hessian` overrides the default `HessianMode::Auto` for every solve).
 
 use std::time::Instant;
 
 use vmc::model::Unicycle;
+use vmc::nlp::HessianMode;
 use vmc::problem::Problem;
 use vmc::scenarios::{RobotCase, robot};
 use vmc::transcribe::{
@@ -79,8 +81,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .skip_while(|a| a != "--repeat")
         .nth(1)
         .map_or(Ok(5), |s| s.parse())?;
-    let options = SolveOptions::default();
-    println!("nodes = LGL points N + 1; times: medians of {repeat} runs\n");
+    let mut options = SolveOptions::default();
+    match std::env::args()
+        .skip_while(|a| a != "--hessian")
+        .nth(1)
+        .as_deref()
+    {
+        None => {}
+        Some("exact") => options.sqp.hessian = HessianMode::Exact,
+        Some("bfgs") => options.sqp.hessian = HessianMode::Bfgs,
+        Some(other) => return Err(format!("--hessian: expected exact or bfgs, got {other}").into()),
+    }
+    println!(
+        "nodes = LGL points N + 1; times: medians of {repeat} runs; Hessian {:?}\n",
+        options.sqp.hessian
+    );
     for case in RobotCase::ALL {
         let problem = robot(case)?;
         let vmc = Vmc {

@@ -14,7 +14,7 @@
 //! |---|---|---|---|
 //! | [`camera`] | [`camera::Camera`] | [`camera::SimCamera`] (renders RGB frames) | [`camera::FolderCamera`] (replays images) |
 //! | [`vision`] | — | segmentation, components, [`vision::Homography`], [`vision::Tracker`] | |
-//! | [`planner`] | [`planner::Planner`] over any `Transcription` | polynomial VMC, LGL baseline fallback | BVMC by one constructor |
+//! | [`planner`] | [`planner::Planner`] over any `Transcription` | BVMC, LGL baseline fallback | polynomial VMC by one setting |
 //! | [`controller`] | [`controller::Controller`] | Kanayama tracking law → wheel speeds | |
 //! | [`link`] | [`link::Link`] | [`link::InProcessLink`] | [`udp::UdpLink`] to `vmc-testbed robot-sim` |
 //! | [`robot`] | — | [`robot::SimRobot`]: differential drive, motor limits, noise, command timeout | |

@@ -15,8 +15,8 @@
 //! [`MovingDisc`] through its trajectory (holding its goal after it arrives),
 //! evaluated at this robot's node times, which move with the free `t_f`.
 //!
-//! The method is any [`Transcription`]: polynomial VMC by default, BVMC with
-//! `planner.method = "bvmc"` ([`PlannerSettings::method`]), any other through
+//! The method is any [`Transcription`]: BVMC by default (Sec. 8.4), polynomial
+//! VMC with `planner.method = "vmc"` ([`PlannerSettings::method`]), any other through
 //! [`Planner::new`]. A *try*, as in Tables
 //! 8.13–8.15, is a solve from one initial guess: the planner tries the previous
 //! plan's remainder (a warm start) when there is one, then shortest paths
@@ -45,7 +45,7 @@ use vmc_core::nlp::HessianMode;
 use vmc_core::problem::{FinalTime, Problem};
 use vmc_core::solution::{Solution, VariableKind};
 use vmc_core::transcribe::{
-    Baseline, Bvmc, Guess, ReferencePoint, SolveOptions, Trajectory, Transcription, Vmc,
+    Baseline, Bvmc, Gauge, Guess, ReferencePoint, SolveOptions, Trajectory, Transcription, Vmc,
     detour_guesses, solve,
 };
 
@@ -61,16 +61,24 @@ pub struct PlannerSettings {
     pub v_max: f64,
     /// Turn-rate bound `ω_max` (rad/s). Default 1.5 (Sec. 8.4).
     pub omega_max: f64,
-    /// The transcription that plans. Default [`PlannerMethod::Vmc`]: on these
-    /// plans (10 nodes, reference point far to the side) the SQP converges on
-    /// every polynomial-VMC try of Cases 2–3 and on about one BVMC try in four
-    /// (the rest stall at the iteration limit), so with BVMC the baseline
-    /// fallback ends up planning most sections.
+    /// The transcription that plans. Default [`PlannerMethod::Bvmc`], the
+    /// dissertation's planner (Sec. 8.4): on Cases 1–3 it converges on 22 of
+    /// its 25 tries, and Robot 1's first plans are shorter than polynomial
+    /// VMC's (11.27, 12.17 and 11.11 s against 11.94, 14.17 and 12.64 s),
+    /// at a median planning time of 17 ms against 10 ms.
     pub method: PlannerMethod,
-    /// The SQP's Hessian. Default [`HessianMode::Bfgs`]: with the exact
-    /// Hessian, polynomial VMC stops at the iteration limit on a third of the
-    /// tries of Cases 2–3.
-    pub hessian: HessianMode,
+    /// BVMC's gauge rows ([`Gauge`]). Default [`Gauge::Basis`]: the
+    /// reference point is far to the side, where every radial move of a
+    /// control point is nearly reproduced by the PCPs; with [`Gauge::Mean`]
+    /// the SQP crawls along those directions (up to 138 iterations per try).
+    pub gauge: Gauge,
+    /// The SQP's Hessian for every solve of a plan. Default (omitted): each
+    /// method's own, [`HessianMode::Exact`] for BVMC (with the basis gauge it
+    /// converges in fewer iterations than BFGS) and [`HessianMode::Bfgs`] for
+    /// polynomial VMC and the baseline fallback (with the exact Hessian,
+    /// polynomial VMC stops at the iteration limit on a third of the tries of
+    /// Cases 2–3; the baseline's is not robust on the robot table either).
+    pub hessian: Option<HessianMode>,
     /// Keep-out radius around each obstacle's center, the dissertation's
     /// `a_buf` (cm). Default 17.6.
     pub buffer: f64,
@@ -121,7 +129,8 @@ impl Default for PlannerSettings {
             v_max: 22.4,
             omega_max: 1.5,
             method: PlannerMethod::default(),
-            hessian: HessianMode::Bfgs,
+            gauge: Gauge::Basis,
+            hessian: None,
             buffer: 17.6,
             separation: 17.6,
             margin: 5.0,
@@ -182,9 +191,9 @@ impl PlannerSettings {
 #[serde(rename_all = "lowercase")]
 pub enum PlannerMethod {
     /// B-spline augmented VMC, cubic with 4 control points (Sec. 8.4).
+    #[default]
     Bvmc,
     /// Polynomial VMC with the straight-line prey.
-    #[default]
     Vmc,
 }
 
@@ -261,6 +270,8 @@ pub struct Planner<P = Vmc> {
     name: &'static str,
     settings: PlannerSettings,
     options: SolveOptions,
+    /// The baseline fallback's options (its own Hessian default).
+    fallback_options: SolveOptions,
 }
 
 impl<P> std::fmt::Debug for Planner<P> {
@@ -287,6 +298,7 @@ impl Planner<Vmc> {
                 ..Vmc::default()
             },
             "vmc",
+            HessianMode::Bfgs,
             settings,
         )
     }
@@ -297,14 +309,16 @@ impl Planner<Bvmc> {
     /// reference point of [`Planner::vmc`]: the control points bend the prey
     /// around the obstacles, the PCPs slide along the rays.
     pub fn bvmc(settings: PlannerSettings) -> Self {
+        let gauge = settings.gauge;
         Self::with(
-            |p: &Problem<Unicycle>| Bvmc {
+            move |p: &Problem<Unicycle>| Bvmc {
                 degree: 3,
                 control_points: 4,
                 reference: ReferencePoint::Fixed(side_reference(p).to_vec()),
-                ..Bvmc::default()
+                gauge,
             },
             "bvmc",
+            HessianMode::Exact,
             settings,
         )
     }
@@ -337,30 +351,40 @@ impl<P: Transcription<Unicycle> + Clone + Send + Sync + 'static> Planner<P> {
     /// `Planner::new(Bvmc { degree, control_points, reference }, settings)`.
     pub fn new(method: P, settings: PlannerSettings) -> Self {
         let name = method.name();
-        Self::with(move |_: &Problem<Unicycle>| method.clone(), name, settings)
+        Self::with(
+            move |_: &Problem<Unicycle>| method.clone(),
+            name,
+            HessianMode::Auto,
+            settings,
+        )
     }
 }
 
 impl<P: Transcription<Unicycle>> Planner<P> {
-    /// A planner that picks the transcription for each problem with `method`.
+    /// A planner that picks the transcription for each problem with `method`,
+    /// solving with `hessian` unless [`PlannerSettings::hessian`] says otherwise.
     pub fn with(
         method: impl Fn(&Problem<Unicycle>) -> P + Send + Sync + 'static,
         name: &'static str,
+        hessian: HessianMode,
         settings: PlannerSettings,
     ) -> Self {
         let mut options = SolveOptions::default();
-        options.sqp.hessian = settings.hessian;
         options.sqp.max_iter = settings.max_iter;
         options.sqp.max_time = settings.max_solve_time;
         // A plan needs centimetres, not the last digits: stop at 1e-6.
         options.sqp.tol = settings.tolerance;
         options.sqp.tol_feasibility = settings.tolerance;
         options.sqp.tol_complementarity = settings.tolerance;
+        let mut fallback_options = options.clone();
+        options.sqp.hessian = settings.hessian.unwrap_or(hessian);
+        fallback_options.sqp.hessian = settings.hessian.unwrap_or(HessianMode::Bfgs);
         Self {
             method: Box::new(method),
             name,
             settings,
             options,
+            fallback_options,
         }
     }
 
@@ -476,16 +500,24 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         }
         let method = (self.method)(&problem);
         for (label, guess) in guesses.iter().take(s.max_tries) {
-            if let Some(plan) = self.attempt(&method, geo, s.nodes, label, guess, out) {
+            if let Some(plan) =
+                self.attempt(&method, &self.options, geo, s.nodes, label, guess, out)
+            {
                 out.plan = Some(plan);
                 return;
             }
         }
         if s.fallback {
             for (label, guess) in guesses.iter().take(2) {
-                if let Some(plan) =
-                    self.attempt(&Baseline::new(), geo, s.baseline_nodes, label, guess, out)
-                {
+                if let Some(plan) = self.attempt(
+                    &Baseline::new(),
+                    &self.fallback_options,
+                    geo,
+                    s.baseline_nodes,
+                    label,
+                    guess,
+                    out,
+                ) {
                     out.plan = Some(plan);
                     return;
                 }
@@ -499,9 +531,11 @@ impl<P: Transcription<Unicycle>> Planner<P> {
     /// started from the last one, each with the keep-outs that were cut between
     /// nodes enlarged by the depth of the cut (the constraints hold at the nodes
     /// only).
+    #[allow(clippy::too_many_arguments)]
     fn attempt<T: Transcription<Unicycle>>(
         &self,
         method: &T,
+        options: &SolveOptions,
         geo: &Geometry,
         nodes: usize,
         label: &str,
@@ -525,7 +559,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 }
             };
             let t = Instant::now();
-            let result = solve(method, &problem, nodes, &guess, &self.options);
+            let result = solve(method, &problem, nodes, &guess, options);
             let time = t.elapsed().as_secs_f64();
             let (verdict, sol) = match result {
                 Ok(sol) => (self.judge(geo, &problem, &sol, &mut grow), Some(sol)),

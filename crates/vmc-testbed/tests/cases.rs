@@ -106,6 +106,8 @@ fn check_case(n: usize) {
         );
         for s in &sections {
             assert!(s.planned_time.is_some() && s.tries >= 1, "{s:?}");
+            // BVMC plans every section (Sec. 8.4); the baseline is the fallback
+            assert_eq!(s.method.as_deref(), Some("bvmc"), "case {n}: {s:?}");
             // the plan the robot drove is the minimum time it was given,
             // give or take the tracking
             if s.arrived {
