@@ -87,6 +87,17 @@ def test_bad_nodes_and_cases_are_value_errors():
         vmc.scenarios.robot(4)
 
 
+def test_misspelt_options_are_value_errors():
+    bw = vmc.scenarios.breakwell()
+    # a setting at the wrong level, and a misspelt one, are named
+    with pytest.raises(ValueError, match="step_bound"):
+        vmc.solve(bw, vmc.Baseline(), nodes=10, options={"step_bound": False})
+    with pytest.raises(ValueError, match="max_iterations"):
+        vmc.solve(bw, vmc.Baseline(), nodes=10, options={"sqp": {"max_iterations": 5}})
+    ok = vmc.solve(bw, vmc.Baseline(), nodes=10, options={"sqp": {"step_bound": False}})
+    assert ok.success
+
+
 def test_solves_run_in_threads():
     results = []
 

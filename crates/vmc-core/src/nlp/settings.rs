@@ -39,7 +39,7 @@ pub enum SettingsError {
 /// [`SqpSettings::scaling_max_gradient`]); stationarity is additionally divided
 /// by IPOPT's multiplier-size factor `s_d = max(1, ||y||_1 / (100 (m + n)))`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SqpSettings {
     /// Maximum number of SQP iterations. Default `200`.
     pub max_iter: usize,

@@ -348,6 +348,9 @@ fn settings_are_validated_and_serializable() {
     let json = serde_json::to_string(&s).unwrap();
     let back: SqpSettings = serde_json::from_str(&json).unwrap();
     assert_eq!(back, s);
+    // a misspelt field is an error that names it, not a silent default
+    let e = serde_json::from_str::<SqpSettings>(r#"{"max_iterations": 5}"#).unwrap_err();
+    assert!(e.to_string().contains("max_iterations"), "{e}");
     // invalid settings handed to the solver become a status
     let mut p = hock_schittkowski::Hs::<hock_schittkowski::Hs028, 3>::new();
     let bad = SqpSettings {

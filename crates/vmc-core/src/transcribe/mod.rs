@@ -199,15 +199,19 @@ pub trait TranscribedNlp: NlpProblem {
 }
 
 /// Options of [`solve`]: the SQP settings and the dense check.
+///
+/// Unknown fields are an error when deserializing (a misspelt setting must
+/// not be ignored silently).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SolveOptions {
     /// SQP settings. Default: [`SqpSettings::default`], whose
     /// [`crate::nlp::HessianMode::Auto`] lets each transcription choose: the
-    /// baseline uses damped BFGS (its exact-Hessian steps are heavily damped
-    /// far from the solution on the robot problems: 73 iterations against
-    /// BFGS's 43 on Case 3 at 25 nodes), VMC the exact Hessian (18 iterations
-    /// against 38). [`crate::solution::SolveStats::hessian`] reports the choice.
+    /// baseline uses damped BFGS (its exact Hessian is not robust over the
+    /// robot table: `cargo run --release --example tables -- --hessian exact`
+    /// ends with NumericalError on Case 2 at 15 nodes and MaxIterations at
+    /// 25), VMC the exact Hessian (13 iterations against 36 on Case 3 at 25
+    /// nodes). [`crate::solution::SolveStats::hessian`] reports the choice.
     pub sqp: SqpSettings,
     /// Samples of the dense trajectory check. Default 1000.
     pub dense_samples: usize,
