@@ -64,19 +64,21 @@
 //!
 //! # Hessian modes, gauges and an optimized reference point
 //!
-//! Measured with `cargo run --release --example bvmc_tables` (single solves
-//! from the multistart's winning guess): with the default [`Gauge::Mean`],
-//! damped BFGS (the default [`super::SolveOptions`]) solves every robot case
-//! and node count in 13–43 SQP iterations and Snell's river in 28–137, while
-//! the exact Hessian needs up to 335 on the robot and 274 on Snell's river
-//! (its convexification shifts the indefinite Lagrangian Hessian along the
+//! Measured with `cargo run --release --example bvmc_tables -- --repeat 1`
+//! (single solves from the multistart's winning guess; `--exact`, `--gauge
+//! basis` for the other rows): with the default [`Gauge::Mean`], damped BFGS
+//! (the default [`super::SolveOptions`]) solves every robot case and node
+//! count in 10–37 SQP iterations and Snell's river in 29–38, while the exact
+//! Hessian needs 4–239 on the robot and 11–51 on Snell's river (its
+//! convexification shifts the indefinite Lagrangian Hessian along the
 //! remaining nearly flat directions). With [`Gauge::Basis`] on the robot (far
-//! reference point) the exact mode is the fast one: 5–6 iterations for Case 3
-//! at every node count (robot Case 3 at 25 nodes, `cargo bench --bench
-//! trajectory -- bvmc3`, best of 5: 14 ms in 5 iterations and 7 QPs, against
-//! 32 ms in 27 iterations for `Mean` with BFGS; 64–94 % of it in the QPs, about
-//! 1 ms each), at a final time up to 0.2 % above `Mean`'s. On Snell's river (reference point
-//! near the path) `Basis` costs 1.9 %, so `Mean` with BFGS is the default.
+//! reference point) the exact mode is the fast one on Case 3: 4–5 iterations
+//! at every node count, 1.1–9.8 ms (robot Case 3 at 25 nodes, `cargo bench
+//! --bench trajectory -- bvmc3`, best of 5: 6.8 ms in 5 iterations and 8 QPs,
+//! against 16.1 ms in 27 iterations for `Mean` with BFGS), at a final time up
+//! to 0.2 % above `Mean`'s; on Case 1 at 25 nodes it takes 235. On Snell's
+//! river (reference point near the path) `Basis` costs 1.9 %, so `Mean` with
+//! BFGS is the default.
 //!
 //! With [`ReferencePoint::Optimized`] the reference point is only weakly
 //! determined: the path depends on it through `(v − 1)(r_p − r_ref)` with
