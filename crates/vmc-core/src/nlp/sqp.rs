@@ -1121,6 +1121,9 @@ impl SqpSolver {
                 // the augmented exact-Hessian step is no descent direction for the
                 // merit function: redo the iteration with the pure diagonal shift
                 allow_rho = false;
+                self.log(format_args!(
+                    "{iter:4} redo: the augmented step is no descent direction; pure shift"
+                ));
                 continue;
             }
             if elastic.is_some() {
@@ -1192,6 +1195,9 @@ impl SqpSolver {
                 // an inexact one need not be (the interior-point iterate stays
                 // about its tolerance off the active bounds): solve it exactly.
                 qp_tol = (1e-2 * qp_tol).max(st.qp_tol_tight);
+                self.log(format_args!(
+                    "{iter:4} redo: the QP step is no descent direction; QP tolerance {qp_tol:.1e}"
+                ));
                 continue;
             }
             let dphi = if dphi < 0.0 {
