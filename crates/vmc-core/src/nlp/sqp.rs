@@ -839,9 +839,8 @@ impl SqpSolver {
             }
 
             // ---- active-set prediction: the last QP's active set as equalities
-            active_set(ws);
             let mut predicted = false;
-            if st.active_set_prediction && iter > 0 && !ws.act.is_empty() {
+            if st.active_set_prediction && iter > 0 && active_set(ws) {
                 let remaining = st.max_time - t0.elapsed().as_secs_f64();
                 let t = Instant::now();
                 predicted = solve_predicted(ws, qp_tol, remaining);
@@ -857,199 +856,200 @@ impl SqpSolver {
             let mut elastic: Option<f64> = None;
             let mut qp_status;
             let mut aug_passes = 0;
-            if !predicted {
+            loop {
+                if predicted {
+                    // the predicted active set's solution is the QP's
+                    break;
+                }
+                let mut repairs = 0;
+                let mut resets = 0;
                 loop {
-                    let mut repairs = 0;
-                    let mut resets = 0;
-                    loop {
-                        let remaining = st.max_time - t0.elapsed().as_secs_f64();
-                        let (hess, gq) = qp_objective(&ws.convex, &ws.bfgs, &ws.g_aug, &ws.g);
-                        let wset: &[usize] = if elastic.is_some() {
-                            &ws.all_ineq
-                        } else {
-                            &ws.working
-                        };
-                        let inp = QpInputs {
-                            x: &ws.x,
-                            lb: &ws.lbq,
-                            ub: &ws.ubq,
-                            g: gq,
-                            c_eq: &ws.ce,
-                            c_ineq: &ws.ci,
-                            jac_eq: &ws.je,
-                            jac_ineq: &ws.ji,
-                            hessian: hess,
-                            working_set: wset,
-                            elastic,
-                            tol: qp_tol,
-                            time_limit: remaining,
-                        };
-                        let t = Instant::now();
-                        qp_status = ws.qp.solve(&inp);
-                        stats.t_qp += t.elapsed().as_secs_f64();
-                        stats.qp_solves += 1;
-                        stats.qp_iters += ws.qp.iterations as usize;
-                        match qp_status {
-                            QpStatus::Solved => {
-                                if elastic.is_none() && qp_inconsistent(ws) {
-                                    // an "optimal" QP whose step misses its own constraints, or
-                                    // with exploding multipliers, is an infeasible QP in disguise
-                                    if bound.is_finite() {
-                                        bound = f64::INFINITY;
-                                        ws.drop_step_bound();
-                                    } else {
-                                        elastic = Some(nu);
-                                    }
-                                    continue;
-                                }
-                                if elastic.is_some() || ws.working.len() == m_ineq {
-                                    break;
-                                }
-                                // safeguard: omitted constraints violated by the linearization
-                                jac_mul(
-                                    ws.pat_ineq.rows(),
-                                    ws.pat_ineq.cols(),
-                                    &ws.ji,
-                                    &ws.qp.d,
-                                    &mut ws.jd_i,
-                                );
-                                let before = ws.working.len();
-                                let mut added = false;
-                                let mut j = 0;
-                                for i in 0..m_ineq {
-                                    let in_ws = j < before && ws.working[j] == i;
-                                    if in_ws {
-                                        j += 1;
-                                        continue;
-                                    }
-                                    if ws.ci[i] + ws.jd_i[i] > -1e-9 {
-                                        ws.working.push(i);
-                                        added = true;
-                                    }
-                                }
-                                if !added || repairs >= 5 {
-                                    if added {
-                                        // give up predicting: all constraints
-                                        ws.working.clear();
-                                        ws.working.extend(0..m_ineq);
-                                        repairs += 1;
-                                        continue;
-                                    }
-                                    break;
-                                }
-                                ws.working.sort_unstable();
-                                repairs += 1;
-                            }
-                            QpStatus::Infeasible => {
-                                if elastic.is_some() {
-                                    // elastic QP is always feasible: numerical trouble
-                                    qp_status = QpStatus::Failed;
-                                } else if bound.is_finite() {
-                                    // the step bound, not the linearization, is at fault
+                    let remaining = st.max_time - t0.elapsed().as_secs_f64();
+                    let (hess, gq) = qp_objective(&ws.convex, &ws.bfgs, &ws.g_aug, &ws.g);
+                    let wset: &[usize] = if elastic.is_some() {
+                        &ws.all_ineq
+                    } else {
+                        &ws.working
+                    };
+                    let inp = QpInputs {
+                        x: &ws.x,
+                        lb: &ws.lbq,
+                        ub: &ws.ubq,
+                        g: gq,
+                        c_eq: &ws.ce,
+                        c_ineq: &ws.ci,
+                        jac_eq: &ws.je,
+                        jac_ineq: &ws.ji,
+                        hessian: hess,
+                        working_set: wset,
+                        elastic,
+                        tol: qp_tol,
+                        time_limit: remaining,
+                    };
+                    let t = Instant::now();
+                    qp_status = ws.qp.solve(&inp);
+                    stats.t_qp += t.elapsed().as_secs_f64();
+                    stats.qp_solves += 1;
+                    stats.qp_iters += ws.qp.iterations as usize;
+                    match qp_status {
+                        QpStatus::Solved => {
+                            if elastic.is_none() && qp_inconsistent(ws) {
+                                // an "optimal" QP whose step misses its own constraints, or
+                                // with exploding multipliers, is an infeasible QP in disguise
+                                if bound.is_finite() {
                                     bound = f64::INFINITY;
                                     ws.drop_step_bound();
-                                    continue;
                                 } else {
                                     elastic = Some(nu);
+                                }
+                                continue;
+                            }
+                            if elastic.is_some() || ws.working.len() == m_ineq {
+                                break;
+                            }
+                            // safeguard: omitted constraints violated by the linearization
+                            jac_mul(
+                                ws.pat_ineq.rows(),
+                                ws.pat_ineq.cols(),
+                                &ws.ji,
+                                &ws.qp.d,
+                                &mut ws.jd_i,
+                            );
+                            let before = ws.working.len();
+                            let mut added = false;
+                            let mut j = 0;
+                            for i in 0..m_ineq {
+                                let in_ws = j < before && ws.working[j] == i;
+                                if in_ws {
+                                    j += 1;
                                     continue;
                                 }
+                                if ws.ci[i] + ws.jd_i[i] > -1e-9 {
+                                    ws.working.push(i);
+                                    added = true;
+                                }
                             }
-                            QpStatus::Failed => {}
+                            if !added || repairs >= 5 {
+                                if added {
+                                    // give up predicting: all constraints
+                                    ws.working.clear();
+                                    ws.working.extend(0..m_ineq);
+                                    repairs += 1;
+                                    continue;
+                                }
+                                break;
+                            }
+                            ws.working.sort_unstable();
+                            repairs += 1;
                         }
-                        if qp_status == QpStatus::Failed {
-                            if resets == 0 && elastic.is_none() {
+                        QpStatus::Infeasible => {
+                            if elastic.is_some() {
+                                // elastic QP is always feasible: numerical trouble
+                                qp_status = QpStatus::Failed;
+                            } else if bound.is_finite() {
+                                // the step bound, not the linearization, is at fault
+                                bound = f64::INFINITY;
+                                ws.drop_step_bound();
+                                continue;
+                            } else {
                                 elastic = Some(nu);
-                                resets += 1;
                                 continue;
                             }
-                            if resets <= 1 && st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0
-                            {
-                                ws.bfgs.reset(1.0);
-                                resets += 2;
-                                elastic = None;
-                                continue;
-                            }
-                            if resets <= 1 && st.hessian == HessianMode::Exact {
-                                let add = shift.max(1e-4) * 100.0;
-                                shift += add;
-                                if let Some(c) = ws.convex.as_mut() {
-                                    c.add_diagonal(add);
-                                }
-                                resets += 2;
-                                elastic = None;
-                                continue;
-                            }
-                            bail!(
-                                Status::NumericalError,
-                                "the QP subproblem could not be solved".into()
-                            );
                         }
-                        break;
+                        QpStatus::Failed => {}
                     }
-
-                    // the augmented term must vanish at the QP solution: drop inequalities
-                    // that the step leaves inactive and solve again
-                    if rho_aug > 0.0 && elastic.is_none() && aug_passes < 3 {
-                        jac_mul(
-                            ws.pat_ineq.rows(),
-                            ws.pat_ineq.cols(),
-                            &ws.ji,
-                            &ws.qp.d,
-                            &mut ws.jd_i,
-                        );
-                        // an interior-point solution keeps active constraints within
-                        // about its tolerance of the boundary
-                        // about its tolerance of the boundary; a member whose multiplier
-                        // in the un-augmented QP (see `unaugment_multipliers`) is
-                        // negative wants to leave the active set
-                        let slack = (100.0 * qp_tol).max(1e-8);
-                        let mut changed = false;
-                        for i in 0..m_ineq {
-                            let r = ws.ci[i] + ws.jd_i[i];
-                            if ws.active[i] && (r < -slack || ws.qp.mu[i] + rho_aug * r < 0.0) {
-                                ws.active[i] = false;
-                                changed = true;
-                            }
-                        }
-                        for j in 0..n {
-                            let xd = ws.x[j] + ws.qp.d[j];
-                            let off = match ws.bound_side[j] {
-                                -1 => {
-                                    xd - ws.lb[j] > slack
-                                        || ws.qp.z_lower[j] - rho_aug * (xd - ws.lb[j]) < 0.0
-                                }
-                                1 => {
-                                    ws.ub[j] - xd > slack
-                                        || ws.qp.z_upper[j] + rho_aug * (xd - ws.ub[j]) < 0.0
-                                }
-                                _ => false,
-                            };
-                            if off {
-                                ws.bound_side[j] = 0;
-                                changed = true;
-                            }
-                        }
-                        if changed {
-                            aug_passes += 1;
-                            let conv = ws.convex.as_mut().expect("convexifier in exact mode");
-                            let (r_aug, delta) = conv
-                                .convexify(
-                                    &ws.hvals,
-                                    &ws.je,
-                                    &ws.ji,
-                                    &ws.active,
-                                    &ws.bound_side,
-                                    allow_rho,
-                                )
-                                .unwrap_or((0.0, 1.0));
-                            rho_aug = r_aug;
-                            shift = delta;
-                            augmented_gradient(ws, rho_aug, false);
+                    if qp_status == QpStatus::Failed {
+                        if resets == 0 && elastic.is_none() {
+                            elastic = Some(nu);
+                            resets += 1;
                             continue;
                         }
+                        if resets <= 1 && st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0 {
+                            ws.bfgs.reset(1.0);
+                            resets += 2;
+                            elastic = None;
+                            continue;
+                        }
+                        if resets <= 1 && st.hessian == HessianMode::Exact {
+                            let add = shift.max(1e-4) * 100.0;
+                            shift += add;
+                            if let Some(c) = ws.convex.as_mut() {
+                                c.add_diagonal(add);
+                            }
+                            resets += 2;
+                            elastic = None;
+                            continue;
+                        }
+                        bail!(
+                            Status::NumericalError,
+                            "the QP subproblem could not be solved".into()
+                        );
                     }
                     break;
                 }
+
+                // the augmented term must vanish at the QP solution: drop inequalities
+                // that the step leaves inactive and solve again
+                if rho_aug > 0.0 && elastic.is_none() && aug_passes < 3 {
+                    jac_mul(
+                        ws.pat_ineq.rows(),
+                        ws.pat_ineq.cols(),
+                        &ws.ji,
+                        &ws.qp.d,
+                        &mut ws.jd_i,
+                    );
+                    // an interior-point solution keeps active constraints within
+                    // about its tolerance of the boundary
+                    // about its tolerance of the boundary; a member whose multiplier
+                    // in the un-augmented QP (see `unaugment_multipliers`) is
+                    // negative wants to leave the active set
+                    let slack = (100.0 * qp_tol).max(1e-8);
+                    let mut changed = false;
+                    for i in 0..m_ineq {
+                        let r = ws.ci[i] + ws.jd_i[i];
+                        if ws.active[i] && (r < -slack || ws.qp.mu[i] + rho_aug * r < 0.0) {
+                            ws.active[i] = false;
+                            changed = true;
+                        }
+                    }
+                    for j in 0..n {
+                        let xd = ws.x[j] + ws.qp.d[j];
+                        let off = match ws.bound_side[j] {
+                            -1 => {
+                                xd - ws.lb[j] > slack
+                                    || ws.qp.z_lower[j] - rho_aug * (xd - ws.lb[j]) < 0.0
+                            }
+                            1 => {
+                                ws.ub[j] - xd > slack
+                                    || ws.qp.z_upper[j] + rho_aug * (xd - ws.ub[j]) < 0.0
+                            }
+                            _ => false,
+                        };
+                        if off {
+                            ws.bound_side[j] = 0;
+                            changed = true;
+                        }
+                    }
+                    if changed {
+                        aug_passes += 1;
+                        let conv = ws.convex.as_mut().expect("convexifier in exact mode");
+                        let (r_aug, delta) = conv
+                            .convexify(
+                                &ws.hvals,
+                                &ws.je,
+                                &ws.ji,
+                                &ws.active,
+                                &ws.bound_side,
+                                allow_rho,
+                            )
+                            .unwrap_or((0.0, 1.0));
+                        rho_aug = r_aug;
+                        shift = delta;
+                        augmented_gradient(ws, rho_aug, false);
+                        continue;
+                    }
+                }
+                break;
             }
 
             // ---- multipliers from the QP
@@ -1622,8 +1622,9 @@ fn qp_objective<'a>(
 }
 
 /// Fills `ws.act` with the active set of the last QP (multipliers above
-/// [`active_threshold`]; the step bound's multipliers are already zero).
-fn active_set(ws: &mut Workspace) {
+/// [`active_threshold`]; the step bound's multipliers are already zero) and
+/// tells whether it is nonempty.
+fn active_set(ws: &mut Workspace) -> bool {
     let thr = active_threshold(ws);
     let m = ws.mu.len();
     ws.act.clear();
@@ -1635,6 +1636,7 @@ fn active_set(ws: &mut Workspace) {
             ws.act.push(m + 2 * j + 1);
         }
     }
+    !ws.act.is_empty()
 }
 
 /// Solves the QP as the equality-constrained QP of the predicted active set
