@@ -34,18 +34,24 @@
 //!      merit penalty `nu`, and `nu` is multiplied by ten while the elastic step
 //!      leaves more than 10 % of the linearized violation (steering towards
 //!      feasibility).
-//!    - *Active-set prediction*: from the second iteration on, the QP is
-//!      first solved as the equality-constrained QP of the last QP's active set
-//!      (the inequalities and bounds whose multipliers exceed `1e-6 ||y||_inf`,
-//!      all rows in Clarabel's zero cone: one factorization instead of an
-//!      interior-point run). Its solution is kept only if it satisfies the full
-//!      QP's optimality conditions: every linearized inequality and every bound
-//!      holds at the step (to `10 tol_QP`) and the active multipliers are
-//!      nonnegative (to `1e-8 ||y||_inf`). The QP is convex, so such a point is
-//!      its solution, not an approximation of it; otherwise the full QP is
-//!      solved. Near the solution, where the active set has settled, most QPs
-//!      end here (robot Case 3's baseline with BFGS: 803 → 353 interior-point
-//!      iterations).
+//!    - *Active-set prediction*: every QP, and every second-order
+//!      correction, is first solved by primal–dual active-set iterations
+//!      (module `active_set`) from the last QP's active set (the inequalities
+//!      and bounds whose multipliers exceed `1e-6 ||y||_inf`; empty at the
+//!      first iteration): each iteration is the equality-constrained QP of a
+//!      working set, solved densely in the range space with one Cholesky
+//!      factorization of the QP Hessian per QP; members with negative
+//!      multipliers leave, violated constraints join, up to eight times. A
+//!      result is kept only if every linearized inequality and bound holds (to
+//!      `1e-9` relative) and the multipliers are nonnegative (to
+//!      `1e-8 ||y||_inf`): the QP is convex, so such a point is its solution,
+//!      not an approximation of it. Otherwise Clarabel solves the QP. Near the
+//!      solution, where the active set has settled, most QPs end here (robot
+//!      Case 3's baseline with BFGS at 25 nodes: 282 Clarabel iterations
+//!      before, 10 after, with the corrections' QPs included). Beyond
+//!      400 variables, where dense factorizations stop paying, the prediction
+//!      is the single equality-constrained QP of the active set on Clarabel
+//!      (all rows in its zero cone).
 //!    - *Step bound*: after a step the line search shortened (`alpha < 1`), the
 //!      next QP carries the box `|d_j| <= beta max(1, |x_j|)` with `beta` the
 //!      accepted step's length in that norm; `beta` doubles while the steps
@@ -89,6 +95,10 @@
 //!    Case 3's baseline with the exact Hessian `nu` stayed at 98 against
 //!    multipliers of about 9 and the SQP took 60 steps of `alpha = 1/64`
 //!    (73 iterations in all, 17 with the decrease).
+//!    Steps at the rounding level of `x` (`max_j |s_j| / max(1, |x_j|) <=
+//!    1e-13`) three times in a row, after one BFGS reset, end the solve
+//!    (`SolvedAcceptable` at an acceptable point, `LineSearchFailed`
+//!    otherwise) instead of repeating the same iteration.
 //!    Non-finite function values at a trial point count as a rejected trial
 //!    (backtracking); the iterates stay inside the bounds (trial points are
 //!    clipped).
@@ -121,6 +131,7 @@
 // `!(a > b)` is the deliberate NaN-rejecting comparison.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+mod active_set;
 mod hessian;
 pub mod hock_schittkowski;
 mod lp;

@@ -29,6 +29,7 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, S
 const REFINE_AT_OR_BELOW: f64 = 1e-8;
 
 /// The Hessian block handed to the QP.
+#[derive(Clone, Copy)]
 pub(crate) enum HessianRef<'a> {
     /// Dense column-major `n x n` (only the upper triangle is read).
     Dense(&'a [f64]),
@@ -36,8 +37,10 @@ pub(crate) enum HessianRef<'a> {
     Csc(&'a [f64]),
 }
 
-/// One QP's numbers (scaled problem).
-pub(crate) struct QpInputs<'a> {
+/// One QP's data (scaled problem): the iterate, the bounds on `x + d`, the
+/// objective and the linearized constraints.
+#[derive(Clone, Copy)]
+pub(crate) struct QpData<'a> {
     pub x: &'a [f64],
     pub lb: &'a [f64],
     pub ub: &'a [f64],
@@ -47,6 +50,11 @@ pub(crate) struct QpInputs<'a> {
     pub jac_eq: &'a [f64],
     pub jac_ineq: &'a [f64],
     pub hessian: HessianRef<'a>,
+}
+
+/// One QP for Clarabel.
+pub(crate) struct QpInputs<'a> {
+    pub data: QpData<'a>,
     /// Working set: indices of the inequalities in the QP (sorted).
     pub working_set: &'a [usize],
     /// Elastic mode with penalty `rho`.
@@ -209,8 +217,8 @@ impl QpWorkspace {
         let mut rows = self.bound_rows.iter();
         for j in 0..self.n {
             for (finite, upper) in [
-                (inp.ub[j].is_finite(), true),
-                (inp.lb[j].is_finite(), false),
+                (inp.data.ub[j].is_finite(), true),
+                (inp.data.lb[j].is_finite(), false),
             ] {
                 if finite && rows.next() != Some(&(j, upper)) {
                     return false;
@@ -233,10 +241,10 @@ impl QpWorkspace {
         }
         self.bound_rows.clear();
         for j in 0..n {
-            if inp.ub[j].is_finite() {
+            if inp.data.ub[j].is_finite() {
                 self.bound_rows.push((j, true));
             }
-            if inp.lb[j].is_finite() {
+            if inp.data.lb[j].is_finite() {
                 self.bound_rows.push((j, false));
             }
         }
@@ -358,12 +366,12 @@ impl QpWorkspace {
         }
         for &(slot, src) in &self.a_src {
             self.a.nzval[slot] += match src {
-                Src::Eq(k) => inp.jac_eq[k],
-                Src::Ineq(k) => inp.jac_ineq[k],
+                Src::Eq(k) => inp.data.jac_eq[k],
+                Src::Ineq(k) => inp.data.jac_ineq[k],
                 Src::Const(v) => v,
             };
         }
-        match inp.hessian {
+        match inp.data.hessian {
             HessianRef::Dense(bm) => {
                 for (slot, &(i, j)) in self.p_dense_src.iter().enumerate() {
                     self.p.nzval[slot] = bm[j * n + i];
@@ -373,24 +381,24 @@ impl QpWorkspace {
                 self.p.nzval[..values.len()].copy_from_slice(values);
             }
         }
-        self.q[..n].copy_from_slice(inp.g);
+        self.q[..n].copy_from_slice(inp.data.g);
         if let Some(rho) = inp.elastic {
             for v in &mut self.q[n..] {
                 *v = rho;
             }
         }
         for i in 0..self.m_eq {
-            self.b[i] = -inp.c_eq[i];
+            self.b[i] = -inp.data.c_eq[i];
         }
         for (r, &i) in inp.working_set.iter().enumerate() {
-            self.b[self.m_eq + r] = -inp.c_ineq[i];
+            self.b[self.m_eq + r] = -inp.data.c_ineq[i];
         }
         let row_bounds = self.m_eq + inp.working_set.len();
         for (t, &(j, upper)) in self.bound_rows.iter().enumerate() {
             self.b[row_bounds + t] = if upper {
-                (inp.ub[j] - inp.x[j]).max(0.0)
+                (inp.data.ub[j] - inp.data.x[j]).max(0.0)
             } else {
-                (inp.x[j] - inp.lb[j]).max(0.0)
+                (inp.data.x[j] - inp.data.lb[j]).max(0.0)
             };
         }
         // slack rows have b = 0 (already zero since build; never overwritten)

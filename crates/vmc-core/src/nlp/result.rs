@@ -75,7 +75,8 @@ pub struct Timings {
     pub total: f64,
     /// Time in user callbacks (functions and derivatives).
     pub evaluation: f64,
-    /// Time in Clarabel (setup, data updates and solves).
+    /// Time in the QP solves (Clarabel's setup, data updates and solves, and
+    /// the active-set iterations before them).
     pub qp: f64,
     /// Everything else (linear algebra of the SQP, BFGS, PD-ification, line search).
     pub other: f64,
@@ -120,10 +121,14 @@ pub struct SqpResult {
     pub qp_solves: usize,
     /// Total Clarabel interior-point iterations.
     pub qp_iterations: usize,
-    /// QP solves (of `qp_solves`) answered by the equality-constrained QP of
-    /// the predicted active set.
+    /// QP solves (of `qp_solves`, second-order corrections included)
+    /// answered by the active-set iterations from the predicted active set.
     #[serde(default)]
     pub qp_predicted: usize,
+    /// Equality-constrained QPs (one linear solve each) of the active-set
+    /// iterations that try the predicted active set before Clarabel.
+    #[serde(default)]
+    pub eqp_solves: usize,
     /// Evaluation counts.
     pub evals: EvalCounts,
     /// Wall-time breakdown.

@@ -5,11 +5,32 @@
 use std::io::Write;
 use std::time::Instant;
 
+use super::active_set::{ActiveSetQp, DENSE_MAX};
 use super::hessian::{Bfgs, Convexifier};
 use super::problem::{Dims, EvalError, NlpProblem, Pattern};
-use super::qp::{HessianRef, QpInputs, QpStatus, QpWorkspace};
+use super::qp::{HessianRef, QpData, QpInputs, QpStatus, QpWorkspace};
 use super::result::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
 use super::settings::{HessianMode, SqpSettings};
+
+/// The QP's data at the iterate with the constraint constants `ce`, `ci`
+/// (a macro, not a function, so that it borrows only the fields it names
+/// while the QP workspace is borrowed mutably).
+macro_rules! qp_data {
+    ($ws:expr, $ce:expr, $ci:expr) => {{
+        let (hessian, g) = qp_objective(&$ws.convex, &$ws.bfgs, &$ws.g_aug, &$ws.g);
+        QpData {
+            x: &$ws.x,
+            lb: &$ws.lbq,
+            ub: &$ws.ubq,
+            g,
+            c_eq: $ce,
+            c_ineq: $ci,
+            jac_eq: &$ws.je,
+            jac_ineq: &$ws.ji,
+            hessian,
+        }
+    }};
+}
 
 /// Multipliers and point of a previous solve, for [`SqpSolver::solve_warm`].
 #[derive(Debug, Clone, Copy)]
@@ -101,7 +122,10 @@ struct Workspace {
     bound_side: Vec<i8>,
     g_aug: Vec<f64>,
     qp: QpWorkspace,
-    /// The equality-constrained QP of a predicted active set.
+    /// The QP from the predicted active set, dense (up to `DENSE_MAX` variables).
+    asqp: ActiveSetQp,
+    /// The same, beyond `DENSE_MAX` variables: the equality-constrained QP of
+    /// the predicted active set on Clarabel.
     eqp: QpWorkspace,
     /// Its bounds (the active ones finite) and inequalities.
     eqp_lb: Vec<f64>,
@@ -123,6 +147,7 @@ struct Stats {
     qp_solves: usize,
     qp_iters: usize,
     predicted: usize,
+    eqp_solves: usize,
 }
 
 impl Stats {
@@ -261,20 +286,14 @@ impl Workspace {
             )),
             _ => None,
         };
-        let new_qp = || {
-            QpWorkspace::new(
-                n,
-                m_eq,
-                m_ineq,
-                (pat_eq.rows(), pat_eq.cols()),
-                (pat_ineq.rows(), pat_ineq.cols()),
-                convex
-                    .as_ref()
-                    .map(|c| (c.col_ptr.as_slice(), c.row_idx.as_slice())),
-            )
-        };
-        let qp = new_qp();
-        let mut eqp = new_qp();
+        let je = (pat_eq.rows(), pat_eq.cols());
+        let ji = (pat_ineq.rows(), pat_ineq.cols());
+        let h_csc = convex
+            .as_ref()
+            .map(|c| (c.col_ptr.as_slice(), c.row_idx.as_slice()));
+        let qp = QpWorkspace::new(n, m_eq, m_ineq, je, ji, h_csc);
+        let asqp = ActiveSetQp::new(n, m_eq, m_ineq, je, ji, h_csc);
+        let mut eqp = QpWorkspace::new(n, m_eq, m_ineq, je, ji, h_csc);
         eqp.equality_only = true;
         let nh = pat_h.as_ref().map_or(0, |p| p.len());
         Self {
@@ -322,6 +341,7 @@ impl Workspace {
             bound_side: vec![0; n],
             g_aug: vec![0.0; n],
             qp,
+            asqp,
             eqp,
             eqp_lb: vec![0.0; n],
             eqp_ub: vec![0.0; n],
@@ -412,6 +432,12 @@ impl Workspace {
         }
     }
 }
+
+/// A step `max_j |s_j| / max(1, |x_j|)` at or below this is at the rounding
+/// level of `x`.
+const STALL_STEP: f64 = 1e-13;
+/// Consecutive such steps that end the solve (after one BFGS reset).
+const STALL_ITERATIONS: usize = 3;
 
 fn kkt_max(k: &KktResiduals) -> f64 {
     k.stationarity.max(k.feasibility).max(k.complementarity)
@@ -724,6 +750,10 @@ impl SqpSolver {
         let mut qp_tol = st.qp_tol_loose;
         let mut acceptable_count = 0usize;
         let mut bfgs_fresh_retry = false;
+        // consecutive steps at the rounding level of x, and whether BFGS was
+        // reset for them
+        let mut stalled = 0usize;
+        let mut stall_reset = false;
         let mut last_alpha;
         // step bound (module docs): `||d_j|| <= bound max(1, |x_j|)`
         let mut bound = f64::INFINITY;
@@ -840,13 +870,22 @@ impl SqpSolver {
 
             // ---- active-set prediction: the last QP's active set as equalities
             let mut predicted = false;
-            if st.active_set_prediction && iter > 0 && active_set(ws) {
+            // (the dense iterations also start from nothing: the first QP's
+            // active set is often a few constraints from the empty one)
+            let has_set = active_set(ws);
+            if st.active_set_prediction && (n <= DENSE_MAX || iter > 0 && has_set) {
                 let remaining = st.max_time - t0.elapsed().as_secs_f64();
                 let t = Instant::now();
-                predicted = solve_predicted(ws, qp_tol, remaining);
+                if n <= DENSE_MAX {
+                    predicted = solve_active_set(ws, false);
+                    stats.eqp_solves += ws.asqp.solves;
+                } else {
+                    predicted = solve_predicted(ws, qp_tol, remaining);
+                    stats.eqp_solves += 1;
+                    stats.qp_iters += ws.eqp.iterations as usize;
+                }
                 stats.t_qp += t.elapsed().as_secs_f64();
                 stats.qp_solves += 1;
-                stats.qp_iters += ws.eqp.iterations as usize;
                 if predicted {
                     stats.predicted += 1;
                 }
@@ -865,22 +904,13 @@ impl SqpSolver {
                 let mut resets = 0;
                 loop {
                     let remaining = st.max_time - t0.elapsed().as_secs_f64();
-                    let (hess, gq) = qp_objective(&ws.convex, &ws.bfgs, &ws.g_aug, &ws.g);
                     let wset: &[usize] = if elastic.is_some() {
                         &ws.all_ineq
                     } else {
                         &ws.working
                     };
                     let inp = QpInputs {
-                        x: &ws.x,
-                        lb: &ws.lbq,
-                        ub: &ws.ubq,
-                        g: gq,
-                        c_eq: &ws.ce,
-                        c_ineq: &ws.ci,
-                        jac_eq: &ws.je,
-                        jac_ineq: &ws.ji,
-                        hessian: hess,
+                        data: qp_data!(ws, &ws.ce, &ws.ci),
                         working_set: wset,
                         elastic,
                         tol: qp_tol,
@@ -1286,27 +1316,31 @@ impl SqpSolver {
                     if rho_aug > 0.0 {
                         augmented_gradient(ws, rho_aug, true);
                     }
-                    let (hess, gq) = qp_objective(&ws.convex, &ws.bfgs, &ws.g_aug, &ws.g);
-                    let inp = QpInputs {
-                        x: &ws.x,
-                        lb: &ws.lbq,
-                        ub: &ws.ubq,
-                        g: gq,
-                        c_eq: &ws.soc_e,
-                        c_ineq: &ws.soc_i,
-                        jac_eq: &ws.je,
-                        jac_ineq: &ws.ji,
-                        hessian: hess,
-                        working_set: &ws.working,
-                        elastic: None,
-                        tol: qp_tol,
-                        time_limit: remaining,
-                    };
                     let t = Instant::now();
-                    let s = ws.qp.solve(&inp);
+                    // the step's active set is the correction's, or close to it
+                    let s = if st.active_set_prediction
+                        && n <= DENSE_MAX
+                        && active_set(ws)
+                        && solve_active_set(ws, true)
+                    {
+                        stats.eqp_solves += ws.asqp.solves;
+                        stats.predicted += 1;
+                        QpStatus::Solved
+                    } else {
+                        stats.eqp_solves += ws.asqp.solves;
+                        let inp = QpInputs {
+                            data: qp_data!(ws, &ws.soc_e, &ws.soc_i),
+                            working_set: &ws.working,
+                            elastic: None,
+                            tol: qp_tol,
+                            time_limit: remaining,
+                        };
+                        let s = ws.qp.solve(&inp);
+                        stats.qp_iters += ws.qp.iterations as usize;
+                        s
+                    };
                     stats.t_qp += t.elapsed().as_secs_f64();
                     stats.qp_solves += 1;
-                    stats.qp_iters += ws.qp.iterations as usize;
                     if s == QpStatus::Solved {
                         ws.d_soc.copy_from_slice(&ws.qp.d);
                         use_soc = true;
@@ -1426,7 +1460,39 @@ impl SqpSolver {
                     format!("objective {:.3e}, |x| {:.3e}", f / ws.sf, inf_norm(&ws.x))
                 );
             }
-            let _ = phit;
+            // Steps at the rounding level of `x` leave the iterate where it is
+            // and the next QP where it was: without this test the SQP would
+            // repeat the same iteration until `max_iter`.
+            let rel_step = ws
+                .svec
+                .iter()
+                .zip(&ws.xt)
+                .map(|(s, x)| s.abs() / x.abs().max(1.0))
+                .fold(0.0, f64::max);
+            stalled = if rel_step <= STALL_STEP {
+                stalled + 1
+            } else {
+                0
+            };
+            if stalled >= STALL_ITERATIONS {
+                if st.hessian == HessianMode::Bfgs && !stall_reset {
+                    ws.bfgs.reset(1.0);
+                    stall_reset = true;
+                    stalled = 0;
+                } else if kkt_max(&kkt_new) <= st.acceptable_tol {
+                    bail!(
+                        Status::SolvedAcceptable,
+                        "steps at the rounding level of x at an acceptable point".into()
+                    );
+                } else {
+                    bail!(
+                        Status::LineSearchFailed,
+                        format!(
+                            "no progress: {stalled} steps at the rounding level of x (merit {phit:.6e})"
+                        )
+                    );
+                }
+            }
         }
     }
 
@@ -1469,6 +1535,7 @@ impl SqpSolver {
             qp_solves: stats.qp_solves,
             qp_iterations: stats.qp_iters,
             qp_predicted: stats.predicted,
+            eqp_solves: stats.eqp_solves,
             evals: stats.evals,
             timings: Timings {
                 total,
@@ -1660,17 +1727,12 @@ fn solve_predicted(ws: &mut Workspace, tol: f64, time_limit: f64) -> bool {
             ws.eqp_ub[(a - m) / 2] = ws.ub[(a - m) / 2];
         }
     }
-    let (hess, gq) = qp_objective(&ws.convex, &ws.bfgs, &ws.g_aug, &ws.g);
     let inp = QpInputs {
-        x: &ws.x,
-        lb: &ws.eqp_lb,
-        ub: &ws.eqp_ub,
-        g: gq,
-        c_eq: &ws.ce,
-        c_ineq: &ws.ci,
-        jac_eq: &ws.je,
-        jac_ineq: &ws.ji,
-        hessian: hess,
+        data: QpData {
+            lb: &ws.eqp_lb,
+            ub: &ws.eqp_ub,
+            ..qp_data!(ws, &ws.ce, &ws.ci)
+        },
         working_set: &ws.eqp_set,
         elastic: None,
         tol,
@@ -1728,6 +1790,31 @@ fn solve_predicted(ws: &mut Workspace, tol: f64, time_limit: f64) -> bool {
     q.slack_eq.fill(0.0);
     q.slack_ineq.fill(0.0);
     q.iterations = e.iterations;
+    true
+}
+
+/// Solves the QP (with the second-order correction's constants if `soc`) by
+/// active-set iterations from the last QP's active set `ws.act` (see
+/// `active_set`) and, if they reach its solution, moves it into `ws.qp`'s
+/// outputs. Returns `false` (leaving `ws.qp` untouched) otherwise.
+fn solve_active_set(ws: &mut Workspace, soc: bool) -> bool {
+    let inp = if soc {
+        qp_data!(ws, &ws.soc_e, &ws.soc_i)
+    } else {
+        qp_data!(ws, &ws.ce, &ws.ci)
+    };
+    if !ws.asqp.solve(&inp, &ws.act) {
+        return false;
+    }
+    let (a, q) = (&ws.asqp, &mut ws.qp);
+    q.d.copy_from_slice(&a.d);
+    q.lambda.copy_from_slice(&a.lambda);
+    q.mu.copy_from_slice(&a.mu);
+    q.z_lower.copy_from_slice(&a.z_lower);
+    q.z_upper.copy_from_slice(&a.z_upper);
+    q.slack_eq.fill(0.0);
+    q.slack_ineq.fill(0.0);
+    q.iterations = 0;
     true
 }
 

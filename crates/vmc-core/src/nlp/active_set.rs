@@ -1,0 +1,962 @@
+//! The QP from a predicted active set, by primal–dual active-set iterations.
+//!
+//! Near a solution the SQP's QPs change little from one iteration to the
+//! next: the last QP's active set is this QP's, or a few constraints away from
+//! it. For a working set `W` of inequalities and bounds held as equalities,
+//! the equality-constrained QP
+//!
+//! ```text
+//! min ½ dᵀPd + gᵀd   s.t.   J_E d = -c_E,   J_i d = -c_i (i ∈ W),   d_j = bound_j - x_j (j ∈ W)
+//! ```
+//!
+//! is one linear solve. `P` is positive definite, so the QP is convex and its
+//! solution is this one if every other linearized inequality and bound holds
+//! at `d` (to `1e-9 (1 + ||c||_inf)`) and the multipliers of `W` are
+//! nonnegative (to `1e-8 ||y||_inf`). Otherwise `W` loses its negative
+//! multipliers and gains the violated constraints, most violated first
+//! (distance to the constraint's boundary) and at most `n` rows in all: the
+//! primal–dual active-set step of Hintermüller, Ito and Kunisch. A full `W`
+//! that nothing leaves exchanges its smallest multiplier for the most violated
+//! constraint. After eight working sets without the solution the caller
+//! solves the QP with Clarabel.
+//!
+//! Each equality-constrained QP is solved in the range space, dense: with
+//! `P = LLᵀ` (one Cholesky per QP, shared by its iterations), `V = L⁻¹A_Wᵀ`
+//! and `u = L⁻¹g`, the multipliers solve `(VᵀV) y = -(r + Vᵀu)` and
+//! `d = -L⁻ᵀ(u + V y)`, followed by one step of iterative refinement on the
+//! residual of the whole KKT system. A working set with (numerically)
+//! dependent gradients makes `VᵀV` singular and ends the iterations: degenerate
+//! QPs are Clarabel's. Dense suits the trajectory NLPs (tens to a few hundred
+//! variables): one equality-constrained QP of polynomial VMC on robot Case 3
+//! costs a few microseconds here, against a Clarabel setup plus one sparse
+//! factorization of the whole QP's KKT matrix, and an interior-point solve
+//! needs one factorization per iteration (5–25 per QP).
+//!
+//! ## Reference
+//! M. Hintermüller, K. Ito, K. Kunisch, "The primal-dual active set strategy as
+//! a semismooth Newton method", SIAM J. Optim. 13 (2003) 865–888.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::{LltRegularization, cholesky_in_place};
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::{Accum, MatMut, MatRef, Par, Spec};
+
+use super::qp::{HessianRef, QpData};
+
+/// Above this many variables the dense factorizations stop paying off.
+pub(crate) const DENSE_MAX: usize = 400;
+
+/// Working-set changes tried before the QP goes to Clarabel.
+const MAX_ITER: usize = 8;
+
+/// A pivot of the Cholesky of `VᵀV` below this fraction of its diagonal entry
+/// marks dependent working-set gradients.
+const RANK_TOL: f64 = 1e-12;
+
+/// Linearized constraints outside the working set hold to this (relative to
+/// `1 + ||c||_inf`). The solution is exact, so there is no interior-point
+/// tolerance to allow for, and a looser test lets through steps whose
+/// linearized violation spoils the merit function's descent.
+const PRIMAL_TOL: f64 = 1e-9;
+
+/// Triplet indices of a Jacobian, row by row.
+struct Rows {
+    start: Vec<usize>,
+    triplet: Vec<usize>,
+}
+
+impl Rows {
+    fn new(rows: &[usize], m: usize) -> Self {
+        let mut start = vec![0usize; m + 1];
+        for &r in rows {
+            start[r + 1] += 1;
+        }
+        for r in 0..m {
+            start[r + 1] += start[r];
+        }
+        let mut next = start.clone();
+        let mut triplet = vec![0usize; rows.len()];
+        for (k, &r) in rows.iter().enumerate() {
+            triplet[next[r]] = k;
+            next[r] += 1;
+        }
+        Self { start, triplet }
+    }
+
+    fn of(&self, r: usize) -> &[usize] {
+        &self.triplet[self.start[r]..self.start[r + 1]]
+    }
+}
+
+/// A constraint held as an equality: `Eq(i)`, `Ineq(i)` or the bound of `j`
+/// (`Lower(j)`, `Upper(j)`).
+#[derive(Clone, Copy)]
+enum Row {
+    Eq(usize),
+    Ineq(usize),
+    Lower(usize),
+    Upper(usize),
+}
+
+/// Workspace of the active-set iterations; see the module docs.
+pub(crate) struct ActiveSetQp {
+    n: usize,
+    m_eq: usize,
+    m_ineq: usize,
+    eq_cols: Vec<usize>,
+    in_cols: Vec<usize>,
+    eq_rows: Rows,
+    in_rows: Rows,
+    /// Exact-Hessian upper-triangle CSC pattern `(col_ptr, row_idx)`.
+    h_csc: Option<(Vec<usize>, Vec<usize>)>,
+    /// Cholesky factor `L` of `P` (lower triangle, column-major `n x n`).
+    l: Vec<f64>,
+    /// `A_Wᵀ`, then `V = L⁻¹A_Wᵀ` (column-major `n x |rows|`).
+    v: Vec<f64>,
+    /// `VᵀV` and its Cholesky factor (column-major `|rows| x |rows|`).
+    m: Vec<f64>,
+    mdiag: Vec<f64>,
+    rows: Vec<Row>,
+    /// Right-hand sides `r` of the rows, multipliers `y`.
+    r: Vec<f64>,
+    y: Vec<f64>,
+    dy: Vec<f64>,
+    u: Vec<f64>,
+    dd: Vec<f64>,
+    res_d: Vec<f64>,
+    res_p: Vec<f64>,
+    /// Working set in the SQP's encoding: inequality `i` as `i`, the lower /
+    /// upper bound of `j` as `m_ineq + 2 j` / `m_ineq + 2 j + 1` (sorted).
+    set: Vec<usize>,
+    next: Vec<usize>,
+    /// Violated constraints `(violation, index)` of an iteration.
+    cand: Vec<(f64, usize)>,
+    stack: MemBuffer,
+    // outputs
+    pub d: Vec<f64>,
+    pub lambda: Vec<f64>,
+    pub mu: Vec<f64>,
+    pub z_lower: Vec<f64>,
+    pub z_upper: Vec<f64>,
+    /// Equality-constrained QPs solved by the last call.
+    pub solves: usize,
+}
+
+impl ActiveSetQp {
+    pub(crate) fn new(
+        n: usize,
+        m_eq: usize,
+        m_ineq: usize,
+        jac_eq: (&[usize], &[usize]),
+        jac_ineq: (&[usize], &[usize]),
+        hessian_csc: Option<(&[usize], &[usize])>,
+    ) -> Self {
+        let dense = n <= DENSE_MAX;
+        let nn = if dense { n * n } else { 0 };
+        let scratch = faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
+            if dense { n } else { 1 },
+            Par::Seq,
+            Spec::default(),
+        );
+        Self {
+            n,
+            m_eq,
+            m_ineq,
+            eq_cols: jac_eq.1.to_vec(),
+            in_cols: jac_ineq.1.to_vec(),
+            eq_rows: Rows::new(jac_eq.0, m_eq),
+            in_rows: Rows::new(jac_ineq.0, m_ineq),
+            h_csc: hessian_csc.map(|(c, r)| (c.to_vec(), r.to_vec())),
+            l: vec![0.0; nn],
+            v: vec![0.0; nn],
+            m: vec![0.0; nn],
+            mdiag: Vec::with_capacity(n),
+            rows: Vec::with_capacity(n),
+            r: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            dy: Vec::with_capacity(n),
+            u: vec![0.0; n],
+            dd: vec![0.0; n],
+            res_d: vec![0.0; n],
+            res_p: Vec::with_capacity(n),
+            set: Vec::with_capacity(m_ineq + 2 * n),
+            next: Vec::with_capacity(m_ineq + 2 * n),
+            cand: Vec::with_capacity(m_ineq + n),
+            stack: MemBuffer::new(scratch),
+            d: vec![0.0; n],
+            lambda: vec![0.0; m_eq],
+            mu: vec![0.0; m_ineq],
+            z_lower: vec![0.0; n],
+            z_upper: vec![0.0; n],
+            solves: 0,
+        }
+    }
+
+    /// Solves the QP from the working set `start` (SQP encoding, see `set`).
+    /// Returns `true` with the solution and its multipliers in the outputs,
+    /// or `false` if the iterations did not reach it (too large a problem, a
+    /// non-positive-definite `P`, dependent gradients, or `MAX_ITER` working
+    /// sets).
+    pub(crate) fn solve(&mut self, inp: &QpData<'_>, start: &[usize]) -> bool {
+        self.solves = 0;
+        if self.n > DENSE_MAX || !self.factor_hessian(&inp.hessian) {
+            return false;
+        }
+        let n = self.n;
+        // u = L⁻¹ g, shared by every working set
+        self.u.copy_from_slice(inp.g);
+        solve_lower_triangular_in_place(
+            MatRef::from_column_major_slice(&self.l, n, n),
+            MatMut::from_column_major_slice_mut(&mut self.u, n, 1),
+            Par::Seq,
+        );
+        self.set.clear();
+        self.set.extend_from_slice(start);
+        let scale_c = 1.0 + inf_norm(inp.c_ineq).max(inf_norm(inp.c_eq));
+        let primal_tol = PRIMAL_TOL * scale_c;
+        let g_scale = 1.0 + inf_norm(inp.g);
+        for _ in 0..MAX_ITER {
+            if !self.solve_working_set(inp) {
+                return false;
+            }
+            self.solves += 1;
+            self.unpack_multipliers();
+            let ymax = inf_norm(&self.lambda)
+                .max(inf_norm(&self.mu))
+                .max(inf_norm(&self.z_lower))
+                .max(inf_norm(&self.z_upper));
+            if !(ymax <= 1e5 * g_scale) {
+                return false;
+            }
+            let dual_tol = 1e-8 * ymax.max(1.0);
+            // the next working set: members with nonnegative multipliers,
+            // plus the constraints the step violates
+            self.next.clear();
+            let mut optimal = true;
+            for &a in &self.set {
+                if self.member_multiplier(a) < -dual_tol {
+                    optimal = false;
+                } else {
+                    self.next.push(a);
+                }
+            }
+            // violations, in units of distance (row norms), most violated first
+            self.cand.clear();
+            for i in 0..self.m_ineq {
+                let (mut s, mut norm2) = (inp.c_ineq[i], 0.0);
+                for &k in self.in_rows.of(i) {
+                    s += inp.jac_ineq[k] * self.d[self.in_cols[k]];
+                    norm2 += inp.jac_ineq[k] * inp.jac_ineq[k];
+                }
+                if s > primal_tol && self.set.binary_search(&i).is_err() {
+                    self.cand.push((s / norm2.sqrt().max(1e-300), i));
+                }
+            }
+            for j in 0..n {
+                let xd = inp.x[j] + self.d[j];
+                let lo = self.m_ineq + 2 * j;
+                if xd < inp.lb[j] - primal_tol && self.set.binary_search(&lo).is_err() {
+                    self.cand.push((inp.lb[j] - xd, lo));
+                } else if xd > inp.ub[j] + primal_tol && self.set.binary_search(&(lo + 1)).is_err()
+                {
+                    self.cand.push((xd - inp.ub[j], lo + 1));
+                }
+            }
+            optimal &= self.cand.is_empty();
+            // as many as the working set has room for (independent rows: at most n)
+            self.cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+            let room = n.saturating_sub(self.m_eq + self.next.len());
+            self.next
+                .extend(self.cand.iter().take(room).map(|&(_, a)| a));
+            if optimal {
+                for v in self
+                    .mu
+                    .iter_mut()
+                    .chain(self.z_lower.iter_mut())
+                    .chain(self.z_upper.iter_mut())
+                {
+                    *v = v.max(0.0);
+                }
+                return true;
+            }
+            if self.next.len() == self.set.len() && room == 0 {
+                // A full working set that nothing leaves, with constraints
+                // outside it violated: exchange the member with the smallest
+                // multiplier for the most violated constraint.
+                let Some(k) = (0..self.next.len()).min_by(|&a, &b| {
+                    self.member_multiplier(self.next[a])
+                        .total_cmp(&self.member_multiplier(self.next[b]))
+                }) else {
+                    return false;
+                };
+                self.next[k] = self.cand[0].1;
+            }
+            self.next.sort_unstable();
+            std::mem::swap(&mut self.set, &mut self.next);
+        }
+        false
+    }
+
+    /// The multiplier of working-set member `a` (SQP encoding).
+    fn member_multiplier(&self, a: usize) -> f64 {
+        if a < self.m_ineq {
+            self.mu[a]
+        } else if (a - self.m_ineq).is_multiple_of(2) {
+            self.z_lower[(a - self.m_ineq) / 2]
+        } else {
+            self.z_upper[(a - self.m_ineq) / 2]
+        }
+    }
+
+    /// `L` with `P = LLᵀ`; `false` if `P` is not numerically positive definite.
+    fn factor_hessian(&mut self, h: &HessianRef<'_>) -> bool {
+        let n = self.n;
+        self.l.fill(0.0);
+        match h {
+            HessianRef::Dense(b) => {
+                for j in 0..n {
+                    for i in j..n {
+                        // upper triangle of b: (j, i) with j <= i
+                        self.l[j * n + i] = b[i * n + j];
+                    }
+                }
+            }
+            HessianRef::Csc(vals) => {
+                let Some((col_ptr, row_idx)) = self.h_csc.as_ref() else {
+                    return false;
+                };
+                for c in 0..n {
+                    for k in col_ptr[c]..col_ptr[c + 1] {
+                        // upper entry (row_idx[k], c) stored as lower (c, row_idx[k])
+                        self.l[row_idx[k] * n + c] = vals[k];
+                    }
+                }
+            }
+        }
+        if self.l.iter().any(|v| !v.is_finite()) {
+            return false;
+        }
+        let stack = MemStack::new(&mut self.stack);
+        cholesky_in_place(
+            MatMut::from_column_major_slice_mut(&mut self.l, n, n),
+            LltRegularization::default(),
+            Par::Seq,
+            stack,
+            Spec::default(),
+        )
+        .is_ok()
+    }
+
+    /// The rows of the working set and their right-hand sides.
+    fn collect_rows(&mut self, inp: &QpData<'_>) -> bool {
+        self.rows.clear();
+        self.r.clear();
+        for i in 0..self.m_eq {
+            self.rows.push(Row::Eq(i));
+            self.r.push(-inp.c_eq[i]);
+        }
+        for &a in &self.set {
+            if a < self.m_ineq {
+                self.rows.push(Row::Ineq(a));
+                self.r.push(-inp.c_ineq[a]);
+            } else {
+                let j = (a - self.m_ineq) / 2;
+                let (row, bound) = if (a - self.m_ineq).is_multiple_of(2) {
+                    (Row::Lower(j), inp.lb[j])
+                } else {
+                    (Row::Upper(j), inp.ub[j])
+                };
+                if !bound.is_finite() {
+                    return false;
+                }
+                self.rows.push(row);
+                self.r.push(bound - inp.x[j]);
+            }
+        }
+        self.rows.len() <= self.n
+    }
+
+    /// `A_row v`.
+    fn row_dot(&self, inp: &QpData<'_>, row: Row, v: &[f64]) -> f64 {
+        match row {
+            Row::Eq(i) => self
+                .eq_rows
+                .of(i)
+                .iter()
+                .map(|&k| inp.jac_eq[k] * v[self.eq_cols[k]])
+                .sum(),
+            Row::Ineq(i) => self
+                .in_rows
+                .of(i)
+                .iter()
+                .map(|&k| inp.jac_ineq[k] * v[self.in_cols[k]])
+                .sum(),
+            Row::Lower(j) | Row::Upper(j) => v[j],
+        }
+    }
+
+    /// `out += y_row A_rowᵀ`.
+    fn row_axpy(&self, inp: &QpData<'_>, row: Row, y: f64, out: &mut [f64]) {
+        match row {
+            Row::Eq(i) => {
+                for &k in self.eq_rows.of(i) {
+                    out[self.eq_cols[k]] += y * inp.jac_eq[k];
+                }
+            }
+            Row::Ineq(i) => {
+                for &k in self.in_rows.of(i) {
+                    out[self.in_cols[k]] += y * inp.jac_ineq[k];
+                }
+            }
+            Row::Lower(j) | Row::Upper(j) => out[j] += y,
+        }
+    }
+
+    /// The equality-constrained QP of the current working set, with one step of
+    /// iterative refinement; `false` if the rows are dependent or the refined
+    /// residual stays large.
+    fn solve_working_set(&mut self, inp: &QpData<'_>) -> bool {
+        // at most twice: a second pass after dependent rows were dropped
+        for _ in 0..2 {
+            if !self.collect_rows(inp) {
+                return false;
+            }
+            match self.factor_rows(inp) {
+                Some(true) => return self.solve_factored(inp),
+                Some(false) => continue,
+                None => return false,
+            }
+        }
+        false
+    }
+
+    /// `V = L⁻¹A_Wᵀ` and the Cholesky factor of `VᵀV`. Rows (other than
+    /// equalities) that depend on the rows before them are dropped from the
+    /// working set, and `Some(false)` asks for another pass; `None` if an
+    /// equality is dependent.
+    fn factor_rows(&mut self, inp: &QpData<'_>) -> Option<bool> {
+        let (n, mw) = (self.n, self.rows.len());
+        if mw == 0 {
+            return Some(true);
+        }
+        self.v[..n * mw].fill(0.0);
+        for (c, &row) in self.rows.iter().enumerate() {
+            let col = &mut self.v[c * n..(c + 1) * n];
+            match row {
+                Row::Eq(i) => {
+                    for &k in self.eq_rows.of(i) {
+                        col[self.eq_cols[k]] += inp.jac_eq[k];
+                    }
+                }
+                Row::Ineq(i) => {
+                    for &k in self.in_rows.of(i) {
+                        col[self.in_cols[k]] += inp.jac_ineq[k];
+                    }
+                }
+                Row::Lower(j) | Row::Upper(j) => col[j] = 1.0,
+            }
+        }
+        solve_lower_triangular_in_place(
+            MatRef::from_column_major_slice(&self.l, n, n),
+            MatMut::from_column_major_slice_mut(&mut self.v[..n * mw], n, mw),
+            Par::Seq,
+        );
+        self.gram(mw);
+        self.mdiag.clear();
+        self.mdiag.extend((0..mw).map(|i| self.m[i * mw + i]));
+        let stack = MemStack::new(&mut self.stack);
+        let m = MatMut::from_column_major_slice_mut(&mut self.m[..mw * mw], mw, mw);
+        let ok = cholesky_in_place(
+            m,
+            LltRegularization::default(),
+            Par::Seq,
+            stack,
+            Spec::default(),
+        )
+        .is_ok()
+            && (0..mw).all(|i| {
+                let p = self.m[i * mw + i];
+                p * p > RANK_TOL * self.mdiag[i]
+            });
+        if ok {
+            return Some(true);
+        }
+        // find the dependent rows by a Cholesky that skips them
+        self.gram(mw);
+        let m = &mut self.m[..mw * mw];
+        let mut dropped = false;
+        for k in 0..mw {
+            let mut pivot = m[k * mw + k];
+            for j in 0..k {
+                pivot -= m[j * mw + k] * m[j * mw + k];
+            }
+            if !(pivot > RANK_TOL * self.mdiag[k]) {
+                if matches!(self.rows[k], Row::Eq(_)) {
+                    return None;
+                }
+                let a = match self.rows[k] {
+                    Row::Ineq(i) => i,
+                    Row::Lower(j) => self.m_ineq + 2 * j,
+                    Row::Upper(j) => self.m_ineq + 2 * j + 1,
+                    Row::Eq(_) => unreachable!("returned above"),
+                };
+                self.set.retain(|&b| b != a);
+                dropped = true;
+                // the row leaves: L[i, k] = 0 below
+                for i in k..mw {
+                    m[k * mw + i] = 0.0;
+                }
+                continue;
+            }
+            let lkk = pivot.sqrt();
+            m[k * mw + k] = lkk;
+            for i in k + 1..mw {
+                let mut v = m[k * mw + i];
+                for j in 0..k {
+                    v -= m[j * mw + i] * m[j * mw + k];
+                }
+                m[k * mw + i] = v / lkk;
+            }
+        }
+        if dropped { Some(false) } else { None }
+    }
+
+    /// `m = VᵀV` (lower triangle and more) for the first `mw` columns of `V`.
+    fn gram(&mut self, mw: usize) {
+        let n = self.n;
+        let v = MatRef::from_column_major_slice(&self.v[..n * mw], n, mw);
+        let m = MatMut::from_column_major_slice_mut(&mut self.m[..mw * mw], mw, mw);
+        faer::linalg::matmul::matmul(m, Accum::Replace, v.transpose(), v, 1.0, Par::Seq);
+    }
+
+    /// The equality-constrained QP with `V` and the factor of `VᵀV` in place.
+    fn solve_factored(&mut self, inp: &QpData<'_>) -> bool {
+        let (n, mw) = (self.n, self.rows.len());
+        // solve with (g, r), then refine with the KKT residual
+        self.y.clear();
+        self.y.resize(mw, 0.0);
+        self.d.copy_from_slice(&self.u);
+        range_space_solve(
+            &self.l,
+            &self.v,
+            &self.m,
+            n,
+            mw,
+            &self.r,
+            &mut self.d,
+            &mut self.y,
+        );
+        self.kkt_residual(inp);
+        self.dd.copy_from_slice(&self.res_d);
+        solve_lower_triangular_in_place(
+            MatRef::from_column_major_slice(&self.l, n, n),
+            MatMut::from_column_major_slice_mut(&mut self.dd, n, 1),
+            Par::Seq,
+        );
+        self.dy.clear();
+        self.dy.resize(mw, 0.0);
+        range_space_solve(
+            &self.l,
+            &self.v,
+            &self.m,
+            n,
+            mw,
+            &self.res_p,
+            &mut self.dd,
+            &mut self.dy,
+        );
+        for (a, b) in self.d.iter_mut().zip(&self.dd) {
+            *a += b;
+        }
+        for (a, b) in self.y.iter_mut().zip(&self.dy) {
+            *a += b;
+        }
+        self.kkt_residual(inp);
+        let scale = 1.0 + inf_norm(inp.g).max(inf_norm(&self.r));
+        inf_norm(&self.res_d).max(inf_norm(&self.res_p)) <= 1e-9 * scale
+    }
+
+    /// `res_d = P d + g + A_Wᵀ y` and `res_p = r - A_W d` (the right-hand sides
+    /// of the refinement step), with `P` as given, not as factored.
+    fn kkt_residual(&mut self, inp: &QpData<'_>) {
+        let n = self.n;
+        let mut t = std::mem::take(&mut self.res_d);
+        t.copy_from_slice(inp.g);
+        match &inp.hessian {
+            HessianRef::Dense(b) => {
+                for j in 0..n {
+                    let dj = self.d[j];
+                    let col = &b[j * n..(j + 1) * n];
+                    for i in 0..n {
+                        t[i] += col[i] * dj;
+                    }
+                }
+            }
+            HessianRef::Csc(vals) => {
+                let (col_ptr, row_idx) = self.h_csc.as_ref().expect("checked in factor_hessian");
+                for c in 0..n {
+                    for k in col_ptr[c]..col_ptr[c + 1] {
+                        let r = row_idx[k];
+                        t[r] += vals[k] * self.d[c];
+                        if r != c {
+                            t[c] += vals[k] * self.d[r];
+                        }
+                    }
+                }
+            }
+        }
+        for (c, &row) in self.rows.iter().enumerate() {
+            self.row_axpy(inp, row, self.y[c], &mut t);
+        }
+        self.res_d = t;
+        self.res_p.clear();
+        for c in 0..self.rows.len() {
+            let v = self.r[c] - self.row_dot(inp, self.rows[c], &self.d);
+            self.res_p.push(v);
+        }
+    }
+
+    /// Multipliers in the SQP's convention from `y` (`z_L = -y` on a lower
+    /// bound's row `d_j = lb_j - x_j`).
+    fn unpack_multipliers(&mut self) {
+        self.mu.fill(0.0);
+        self.z_lower.fill(0.0);
+        self.z_upper.fill(0.0);
+        for (c, &row) in self.rows.iter().enumerate() {
+            let y = self.y[c];
+            match row {
+                Row::Eq(i) => self.lambda[i] = y,
+                Row::Ineq(i) => self.mu[i] = y,
+                Row::Lower(j) => self.z_lower[j] = -y,
+                Row::Upper(j) => self.z_upper[j] = y,
+            }
+        }
+    }
+}
+
+/// With `w = L⁻¹g'` on entry, solves `P d + A_Wᵀ y = -g'`, `A_W d = r'` in the
+/// range space (`V = L⁻¹A_Wᵀ`, `lm` the Cholesky factor of `VᵀV`) and leaves
+/// `d` in `w`.
+#[allow(clippy::too_many_arguments)]
+fn range_space_solve(
+    l: &[f64],
+    v: &[f64],
+    lm: &[f64],
+    n: usize,
+    mw: usize,
+    r: &[f64],
+    w: &mut [f64],
+    y: &mut [f64],
+) {
+    // y = -(VᵀV)⁻¹ (r' + Vᵀw)
+    for c in 0..mw {
+        let col = &v[c * n..(c + 1) * n];
+        let vw: f64 = col.iter().zip(w.iter()).map(|(a, b)| a * b).sum();
+        y[c] = -(r[c] + vw);
+    }
+    if mw > 0 {
+        let lm = MatRef::from_column_major_slice(&lm[..mw * mw], mw, mw);
+        let mut ym = MatMut::from_column_major_slice_mut(&mut y[..mw], mw, 1);
+        solve_lower_triangular_in_place(lm, ym.as_mut(), Par::Seq);
+        solve_upper_triangular_in_place(lm.transpose(), ym, Par::Seq);
+    }
+    // d = -L⁻ᵀ (w + V y)
+    for c in 0..mw {
+        let yc = y[c];
+        let col = &v[c * n..(c + 1) * n];
+        for (a, b) in w.iter_mut().zip(col) {
+            *a += yc * b;
+        }
+    }
+    for a in w.iter_mut() {
+        *a = -*a;
+    }
+    solve_upper_triangular_in_place(
+        MatRef::from_column_major_slice(l, n, n).transpose(),
+        MatMut::from_column_major_slice_mut(w, n, 1),
+        Par::Seq,
+    );
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nlp::qp::{QpInputs, QpStatus, QpWorkspace};
+
+    /// A random strictly convex QP with `n` variables, one equality, `m`
+    /// dense inequalities (the first two rows identical) and finite bounds on
+    /// every other variable, around `x = 0`.
+    struct RandomQp {
+        n: usize,
+        m: usize,
+        p: Vec<f64>,
+        g: Vec<f64>,
+        x: Vec<f64>,
+        lb: Vec<f64>,
+        ub: Vec<f64>,
+        ce: Vec<f64>,
+        ci: Vec<f64>,
+        je: Vec<f64>,
+        ji: Vec<f64>,
+        pat_e: (Vec<usize>, Vec<usize>),
+        pat_i: (Vec<usize>, Vec<usize>),
+    }
+
+    impl RandomQp {
+        fn new(n: usize, m: usize, v: &[f64]) -> Self {
+            let mut it = v.iter().copied().cycle();
+            let mut next = move || it.next().unwrap();
+            // P = R Rᵀ + 0.1 I
+            let r: Vec<f64> = (0..n * n).map(|_| next()).collect();
+            let mut p = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    p[j * n + i] = (0..n).map(|k| r[k * n + i] * r[k * n + j]).sum::<f64>()
+                        + if i == j { 0.1 } else { 0.0 };
+                }
+            }
+            let g = (0..n).map(|_| 3.0 * next()).collect();
+            let je: Vec<f64> = (0..n).map(|_| next()).collect();
+            let mut ji: Vec<f64> = (0..m * n).map(|_| next()).collect();
+            for j in 0..n {
+                ji[n + j] = ji[j];
+            }
+            let mut ci: Vec<f64> = (0..m).map(|_| -0.5 + 0.4 * next()).collect();
+            ci[1] = ci[0];
+            let (lb, ub) = (0..n)
+                .map(|j| {
+                    if j % 2 == 0 {
+                        (-0.3 - 0.1 * next().abs(), 0.2 + 0.1 * next().abs())
+                    } else {
+                        (f64::NEG_INFINITY, f64::INFINITY)
+                    }
+                })
+                .unzip();
+            Self {
+                n,
+                m,
+                p,
+                g,
+                x: vec![0.0; n],
+                lb,
+                ub,
+                ce: vec![0.1 * next()],
+                ci,
+                je,
+                ji,
+                pat_e: (vec![0; n], (0..n).collect()),
+                pat_i: (
+                    (0..m * n).map(|k| k / n).collect(),
+                    (0..m * n).map(|k| k % n).collect(),
+                ),
+            }
+        }
+
+        /// The upper triangle of `P` as CSC values over the full pattern.
+        fn csc(&self) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+            let n = self.n;
+            let (mut cp, mut ri, mut v) = (vec![0], Vec::new(), Vec::new());
+            for c in 0..n {
+                for r in 0..=c {
+                    ri.push(r);
+                    v.push(self.p[c * n + r]);
+                }
+                cp.push(ri.len());
+            }
+            (cp, ri, v)
+        }
+
+        fn inputs<'a>(&'a self, h: HessianRef<'a>) -> QpData<'a> {
+            QpData {
+                x: &self.x,
+                lb: &self.lb,
+                ub: &self.ub,
+                g: &self.g,
+                c_eq: &self.ce,
+                c_ineq: &self.ci,
+                jac_eq: &self.je,
+                jac_ineq: &self.ji,
+                hessian: h,
+            }
+        }
+
+        /// The solution by Clarabel (all rows, tight tolerance).
+        fn clarabel(&self) -> Option<QpWorkspace> {
+            let mut q = QpWorkspace::new(
+                self.n,
+                1,
+                self.m,
+                (&self.pat_e.0, &self.pat_e.1),
+                (&self.pat_i.0, &self.pat_i.1),
+                None,
+            );
+            let all: Vec<usize> = (0..self.m).collect();
+            let inp = QpInputs {
+                data: self.inputs(HessianRef::Dense(&self.p)),
+                working_set: &all,
+                elastic: None,
+                tol: 1e-10,
+                time_limit: 10.0,
+            };
+            (q.solve(&inp) == QpStatus::Solved).then_some(q)
+        }
+
+        fn solver(&self, csc: Option<(&[usize], &[usize])>) -> ActiveSetQp {
+            ActiveSetQp::new(
+                self.n,
+                1,
+                self.m,
+                (&self.pat_e.0, &self.pat_e.1),
+                (&self.pat_i.0, &self.pat_i.1),
+                csc,
+            )
+        }
+    }
+
+    /// The active set of Clarabel's solution in the SQP encoding, without the
+    /// duplicate row 1 (its multiplier is split with row 0's).
+    fn active_set_of(q: &QpWorkspace, m: usize) -> Vec<usize> {
+        let ymax =
+            q.mu.iter()
+                .chain(&q.z_lower)
+                .chain(&q.z_upper)
+                .fold(1.0f64, |a, b| a.max(*b));
+        let thr = 1e-6 * ymax;
+        let mut act: Vec<usize> = (0..m).filter(|&i| i != 1 && q.mu[i] > thr).collect();
+        if q.mu[1] > thr && !act.contains(&0) {
+            act.push(0);
+        }
+        for j in 0..q.d.len() {
+            if q.z_lower[j] > thr {
+                act.push(m + 2 * j);
+            } else if q.z_upper[j] > thr {
+                act.push(m + 2 * j + 1);
+            }
+        }
+        act.sort_unstable();
+        act
+    }
+
+    fn assert_matches(a: &ActiveSetQp, q: &QpWorkspace, tag: &str) {
+        for j in 0..a.d.len() {
+            assert!(
+                (a.d[j] - q.d[j]).abs() <= 1e-6,
+                "{tag}: d[{j}] {} vs {}",
+                a.d[j],
+                q.d[j]
+            );
+            assert!(
+                (a.z_lower[j] - q.z_lower[j]).abs() <= 1e-5,
+                "{tag}: z_lower[{j}]"
+            );
+            assert!(
+                (a.z_upper[j] - q.z_upper[j]).abs() <= 1e-5,
+                "{tag}: z_upper[{j}]"
+            );
+        }
+        assert!((a.lambda[0] - q.lambda[0]).abs() <= 1e-5, "{tag}: lambda");
+        // rows 0 and 1 are one constraint: only their sum is determined
+        assert!(
+            (a.mu[0] + a.mu[1] - q.mu[0] - q.mu[1]).abs() <= 1e-5,
+            "{tag}: mu[0] + mu[1]"
+        );
+        for i in 2..a.mu.len() {
+            assert!(
+                (a.mu[i] - q.mu[i]).abs() <= 1e-5,
+                "{tag}: mu[{i}] {} vs {}",
+                a.mu[i],
+                q.mu[i]
+            );
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig {
+            cases: 200,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(5),
+            ..Default::default()
+        })]
+
+        /// From Clarabel's own active set one equality-constrained QP gives
+        /// Clarabel's solution and multipliers, with the dense and with the
+        /// sparse Hessian; from the empty set the iterations either reach
+        /// the same solution or give up (never a wrong answer), also from a
+        /// working set with the duplicated row twice (dependent rows).
+        #[test]
+        fn matches_clarabel_on_random_convex_qps(v in proptest::collection::vec(-1.0..1.0f64, 97)) {
+            let qp = RandomQp::new(6, 9, &v);
+            // independent rows in every working set but the duplicate's
+            proptest::prop_assume!(qp.je.iter().map(|a| a * a).sum::<f64>() > 0.25);
+            let Some(reference) = qp.clarabel() else {
+                return Ok(()); // infeasible draw
+            };
+            let act = active_set_of(&reference, qp.m);
+            let (cp, ri, vals) = qp.csc();
+            let mut dense = qp.solver(None);
+            let mut sparse = qp.solver(Some((&cp, &ri)));
+            if act.len() < qp.n {
+                proptest::prop_assert!(dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &act));
+                proptest::prop_assert_eq!(dense.solves, 1);
+                assert_matches(&dense, &reference, "dense, Clarabel's active set");
+                proptest::prop_assert!(sparse.solve(&qp.inputs(HessianRef::Csc(&vals)), &act));
+                assert_matches(&sparse, &reference, "sparse, Clarabel's active set");
+            }
+            if dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[]) {
+                assert_matches(&dense, &reference, "from the empty set");
+            }
+            // rows 0 and 1 are the same: one of them leaves the working set
+            if dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[0, 1]) {
+                assert_matches(&dense, &reference, "from the duplicated row");
+            }
+        }
+    }
+
+    /// The iterations find the active set from the empty one, and from a
+    /// dependent working set, on most random QPs (9 inequalities, 3 bounded
+    /// variables of 6): they are meant to find it from nearby sets.
+    #[test]
+    fn reaches_the_solution_from_the_empty_set() {
+        let (mut solved, mut feasible, mut solves, mut duplicate) = (0, 0, 0, 0);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..200 {
+            let v: Vec<f64> = (0..97)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+                })
+                .collect();
+            let qp = RandomQp::new(6, 9, &v);
+            let Some(reference) = qp.clarabel() else {
+                continue;
+            };
+            feasible += 1;
+            let mut a = qp.solver(None);
+            if a.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[]) {
+                assert_matches(&a, &reference, "from the empty set");
+                solved += 1;
+                solves += a.solves;
+            }
+            if a.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[0, 1]) {
+                assert_matches(&a, &reference, "from the duplicated row");
+                duplicate += 1;
+            }
+        }
+        eprintln!(
+            "of {feasible} QPs: {solved} from the empty set ({solves} solves), {duplicate} from the duplicated row"
+        );
+        assert!(feasible >= 100, "{feasible} feasible draws");
+        assert!(solved * 2 >= feasible, "{solved} of {feasible} reached");
+        assert!(
+            duplicate * 2 >= feasible,
+            "{duplicate} of {feasible} reached"
+        );
+    }
+}
