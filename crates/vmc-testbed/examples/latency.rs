@@ -3,7 +3,7 @@
 //! worst per robot and section and over all.
 //!
 //! ```text
-//! cargo run --release -p vmc-testbed --example latency [-- --nodes 12 --repeat 3]
+//! cargo run --release -p vmc-testbed --example latency [-- --nodes 12 --repeat 3 --hessian exact|bfgs]
 //! ```
 //!
 //! Each case is run `--repeat` times (seeds unchanged, so the same sections
@@ -34,6 +34,11 @@ fn main() {
             .map(|s| s.parse::<f64>().expect("a number"))
     };
     let repeat = arg("--repeat").unwrap_or(3.0) as usize;
+    let hessian = args
+        .iter()
+        .position(|a| a == "--hessian")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
     let mut all = Vec::new();
     // (robot, section) -> times over the cases
     let mut cells: std::collections::BTreeMap<(usize, usize), Vec<f64>> = Default::default();
@@ -45,6 +50,11 @@ fn main() {
         let mut sc = Scenario::case(case).expect("embedded case");
         if let Some(n) = arg("--nodes") {
             sc.planner.nodes = n as usize;
+        }
+        match hessian.as_deref() {
+            Some("exact") => sc.planner.hessian = Some(vmc_core::nlp::HessianMode::Exact),
+            Some("bfgs") => sc.planner.hessian = Some(vmc_core::nlp::HessianMode::Bfgs),
+            _ => {}
         }
         let runs: Vec<_> = (0..repeat.max(1))
             .map(|_| {

@@ -73,11 +73,13 @@ pub struct PlannerSettings {
     /// the SQP crawls along those directions (up to 138 iterations per try).
     pub gauge: Gauge,
     /// The SQP's Hessian for every solve of a plan. Default (omitted): each
-    /// method's own, [`HessianMode::Exact`] for BVMC (with the basis gauge it
-    /// converges in fewer iterations than BFGS) and [`HessianMode::Bfgs`] for
-    /// polynomial VMC and the baseline fallback (with the exact Hessian,
-    /// polynomial VMC stops at the iteration limit on a third of the tries of
-    /// Cases 2–3; the baseline's is not robust on the robot table either).
+    /// method's own, [`HessianMode::Bfgs`] for each (BVMC with the exact
+    /// Hessian plans the same paths, in one try each, with a median of
+    /// 12.2 ms and a worst plan of 57 ms over Cases 1–3, against 12.4 and
+    /// 30 ms with BFGS: `cargo run --release -p vmc-testbed --example latency
+    /// -- --hessian exact`; with the exact Hessian, polynomial VMC stops at
+    /// the iteration limit on a third of the tries of Cases 2–3, and the
+    /// baseline's is not robust on the robot table either).
     pub hessian: Option<HessianMode>,
     /// Keep-out radius around each obstacle's center, the dissertation's
     /// `a_buf` (cm). Default 17.6.
@@ -318,7 +320,7 @@ impl Planner<Bvmc> {
                 gauge,
             },
             "bvmc",
-            HessianMode::Exact,
+            HessianMode::Bfgs,
             settings,
         )
     }

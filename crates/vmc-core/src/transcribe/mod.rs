@@ -210,8 +210,9 @@ pub struct SolveOptions {
     /// baseline uses damped BFGS (its exact Hessian is not robust over the
     /// robot table: `cargo run --release --example tables -- --hessian exact`
     /// ends with NumericalError on Case 2 at 15 nodes and MaxIterations at
-    /// 25), VMC the exact Hessian (13 iterations against 36 on Case 3 at 25
-    /// nodes). [`crate::solution::SolveStats::hessian`] reports the choice.
+    /// 25), VMC and BVMC too, except polynomial VMC where its Hessian is exact
+    /// (one position component, fixed `t_f` and reference point: Breakwell).
+    /// [`crate::solution::SolveStats::hessian`] reports the choice.
     pub sqp: SqpSettings,
     /// Samples of the dense trajectory check. Default 1000.
     pub dense_samples: usize,

@@ -47,10 +47,11 @@
 //!
 //! # Example
 //!
-//! With a fixed `t_f` and reference point `(r, ṙ, r̈)` are affine in the free
-//! PCPs and the Lagrangian Hessian below is exact. VMC's NLP prefers the exact
-//! Hessian, so the default [`HessianMode::Auto`](crate::nlp::HessianMode::Auto)
-//! uses it:
+//! With one position component and a fixed `t_f` and reference point,
+//! `(r, ṙ, r̈)` are affine in the free PCPs and the Lagrangian Hessian below is
+//! exact. VMC's NLP then prefers the exact Hessian, so the default
+//! [`HessianMode::Auto`](crate::nlp::HessianMode::Auto) uses it (elsewhere
+//! BFGS):
 //!
 //! ```
 //! use vmc_core::nlp::HessianMode;
@@ -1353,10 +1354,19 @@ impl<M: Model> NlpProblem for VmcNlp<M> {
         Some(Pattern::dense_lower(self.nz))
     }
 
-    /// A small dense NLP whose Newton steps converge in far fewer iterations
-    /// than BFGS (robot Case 3 at 25 nodes: 18 against 38).
+    /// Where the Hessian below is exact (`q(z)` affine: one position
+    /// component, fixed `t_f` and reference point, no free prey), Newton steps
+    /// finish in a few iterations (Breakwell: 1–2). Elsewhere it is a
+    /// Gauss–Newton-type approximation, and BFGS solves are faster although
+    /// longer: over the robot table (`cargo run --release --example tables`)
+    /// the multistart takes 2.7–63 ms with BFGS against 4.8–423 ms with it, to
+    /// the same indices, because each exact-Hessian iteration pays for the
+    /// convexification and for QPs the active-set iterations rarely answer.
     fn prefers_exact_hessian(&self) -> bool {
-        true
+        self.na == 1
+            && matches!(self.tf, Tf::Fixed(_))
+            && self.reference.is_ok()
+            && self.prey_modes == 0
     }
 
     /// `Σ_k (∂q_k/∂z)ᵀ ∇²_q ℓ_k (∂q_k/∂z)` with `ℓ_k` the node's share of the
