@@ -26,7 +26,10 @@
 //! `d = -L⁻ᵀ(u + V y)`, followed by one step of iterative refinement on the
 //! residual of the whole KKT system. A working set with (numerically)
 //! dependent gradients makes `VᵀV` singular and ends the iterations: degenerate
-//! QPs are Clarabel's. Dense suits the trajectory NLPs (tens to a few hundred
+//! QPs are Clarabel's. The factorizations are kept with the values they were
+//! computed from and reused when a QP brings the same ones (the second-order
+//! correction's QP has its step's Hessian, Jacobians and, mostly, active
+//! set: robot Case 3's baseline with BFGS, 28 → 22 ms). Dense suits the trajectory NLPs (tens to a few hundred
 //! variables): one equality-constrained QP of polynomial VMC on robot Case 3
 //! costs a few microseconds here, against a Clarabel setup plus one sparse
 //! factorization of the whole QP's KKT matrix, and an interior-point solve
@@ -100,6 +103,21 @@ enum Row {
     Upper(usize),
 }
 
+/// What the factorizations in an [`ActiveSetQp`] were computed from: the
+/// Hessian values (for `L`), and the working set and Jacobian values (for `V`
+/// and the factor of `VᵀV`), so that a QP with the same matrices (a
+/// second-order correction's, or the last working set tried again) reuses
+/// them.
+#[derive(Default)]
+struct Factored {
+    p: Vec<f64>,
+    p_ok: bool,
+    set: Vec<usize>,
+    jac_eq: Vec<f64>,
+    jac_ineq: Vec<f64>,
+    rows_ok: bool,
+}
+
 /// Workspace of the active-set iterations; see the module docs.
 pub(crate) struct ActiveSetQp {
     n: usize,
@@ -134,6 +152,7 @@ pub(crate) struct ActiveSetQp {
     /// Violated constraints `(violation, index)` of an iteration.
     cand: Vec<(f64, usize)>,
     stack: MemBuffer,
+    cache: Factored,
     // outputs
     pub d: Vec<f64>,
     pub lambda: Vec<f64>,
@@ -185,6 +204,7 @@ impl ActiveSetQp {
             next: Vec::with_capacity(m_ineq + 2 * n),
             cand: Vec::with_capacity(m_ineq + n),
             stack: MemBuffer::new(scratch),
+            cache: Factored::default(),
             d: vec![0.0; n],
             lambda: vec![0.0; m_eq],
             mu: vec![0.0; m_ineq],
@@ -312,6 +332,22 @@ impl ActiveSetQp {
 
     /// `L` with `P = LLᵀ`; `false` if `P` is not numerically positive definite.
     fn factor_hessian(&mut self, h: &HessianRef<'_>) -> bool {
+        let src = match h {
+            HessianRef::Dense(b) => *b,
+            HessianRef::Csc(vals) => *vals,
+        };
+        // a second-order correction's QP has the step's Hessian
+        if self.cache.p_ok && self.cache.p == src {
+            return true;
+        }
+        self.cache.p.clear();
+        self.cache.p.extend_from_slice(src);
+        self.cache.rows_ok = false;
+        self.cache.p_ok = self.factor_hessian_values(h);
+        self.cache.p_ok
+    }
+
+    fn factor_hessian_values(&mut self, h: &HessianRef<'_>) -> bool {
         let n = self.n;
         self.l.fill(0.0);
         match h {
@@ -423,8 +459,25 @@ impl ActiveSetQp {
             if !self.collect_rows(inp) {
                 return false;
             }
+            let c = &self.cache;
+            if c.rows_ok
+                && c.set == self.set
+                && c.jac_eq == inp.jac_eq
+                && c.jac_ineq == inp.jac_ineq
+            {
+                return self.solve_factored(inp);
+            }
             match self.factor_rows(inp) {
-                Some(true) => return self.solve_factored(inp),
+                Some(true) => {
+                    let c = &mut self.cache;
+                    c.set.clone_from(&self.set);
+                    c.jac_eq.clear();
+                    c.jac_eq.extend_from_slice(inp.jac_eq);
+                    c.jac_ineq.clear();
+                    c.jac_ineq.extend_from_slice(inp.jac_ineq);
+                    c.rows_ok = true;
+                    return self.solve_factored(inp);
+                }
                 Some(false) => continue,
                 None => return false,
             }
@@ -692,6 +745,7 @@ mod tests {
     /// A random strictly convex QP with `n` variables, one equality, `m`
     /// dense inequalities (the first two rows identical) and finite bounds on
     /// every other variable, around `x = 0`.
+    #[derive(Clone)]
     struct RandomQp {
         n: usize,
         m: usize,
@@ -913,6 +967,20 @@ mod tests {
             // rows 0 and 1 are the same: one of them leaves the working set
             if dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[0, 1]) {
                 assert_matches(&dense, &reference, "from the duplicated row");
+            }
+            // a workspace that has factored other data answers as a fresh one:
+            // new constants (a second-order correction), then a new Hessian
+            let mut other = RandomQp { ci: qp.ci.iter().map(|c| c - 0.05).collect(), ..qp.clone() };
+            for round in 0..2 {
+                let mut fresh = other.solver(None);
+                let a = dense.solve(&other.inputs(HessianRef::Dense(&other.p)), &act);
+                let b = fresh.solve(&other.inputs(HessianRef::Dense(&other.p)), &act);
+                proptest::prop_assert_eq!(a, b, "round {}", round);
+                proptest::prop_assert_eq!(&dense.d, &fresh.d, "round {}", round);
+                proptest::prop_assert_eq!(&dense.mu, &fresh.mu, "round {}", round);
+                for v in other.p.iter_mut() {
+                    *v *= 1.5;
+                }
             }
         }
     }
