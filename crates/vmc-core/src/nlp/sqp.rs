@@ -1318,16 +1318,15 @@ impl SqpSolver {
                     }
                     let t = Instant::now();
                     // the step's active set is the correction's, or close to it
-                    let s = if st.active_set_prediction
-                        && n <= DENSE_MAX
-                        && active_set(ws)
-                        && solve_active_set(ws, true)
-                    {
+                    let tried = st.active_set_prediction && n <= DENSE_MAX && active_set(ws);
+                    let answered = tried && solve_active_set(ws, true);
+                    if tried {
                         stats.eqp_solves += ws.asqp.solves;
+                    }
+                    let s = if answered {
                         stats.predicted += 1;
                         QpStatus::Solved
                     } else {
-                        stats.eqp_solves += ws.asqp.solves;
                         let inp = QpInputs {
                             data: qp_data!(ws, &ws.soc_e, &ws.soc_i),
                             working_set: &ws.working,
