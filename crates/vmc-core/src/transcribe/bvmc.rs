@@ -1563,6 +1563,15 @@ impl<M: Model> NlpProblem for BvmcNlp<M> {
         Some(Pattern::dense_lower(self.nz))
     }
 
+    /// With one position component (Breakwell) Newton steps finish in 3
+    /// iterations where BFGS takes 11–98 (10–25 nodes). On the planar robot
+    /// BFGS is faster and more robust: with the exact Hessian BVMC takes 153
+    /// and 106 iterations on Cases 1 and 2 at 25 nodes, against 16 and 19
+    /// (`cargo run --release --example bvmc_tables [-- --exact]`).
+    fn prefers_exact_hessian(&self) -> bool {
+        self.na == 1
+    }
+
     /// The exact Lagrangian Hessian (module docs, "Derivatives").
     fn hessian_values(
         &mut self,

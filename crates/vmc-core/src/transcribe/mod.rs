@@ -210,8 +210,9 @@ pub struct SolveOptions {
     /// baseline uses damped BFGS (its exact Hessian is not robust over the
     /// robot table: `cargo run --release --example tables -- --hessian exact`
     /// ends with NumericalError on Case 2 at 15 nodes and MaxIterations at
-    /// 25), VMC and BVMC too, except polynomial VMC where its Hessian is exact
-    /// (one position component, fixed `t_f` and reference point: Breakwell).
+    /// 25), VMC and BVMC too, except on problems with one position component
+    /// (Breakwell), where polynomial VMC's Hessian is exact (with a fixed `t_f`
+    /// and reference point) and BVMC's Newton steps finish in 3 iterations.
     /// [`crate::solution::SolveStats::hessian`] reports the choice.
     pub sqp: SqpSettings,
     /// Samples of the dense trajectory check. Default 1000.
