@@ -47,6 +47,7 @@ use faer::linalg::triangular_solve::{
 use faer::{Accum, MatMut, MatRef, Par, Spec};
 
 use super::qp::{HessianRef, QpData};
+use super::sqp::inf_norm;
 
 /// Above this many variables the dense factorizations stop paying off.
 pub(crate) const DENSE_MAX: usize = 400;
@@ -93,6 +94,32 @@ impl Rows {
     }
 }
 
+/// The Jacobians' sparsity, row by row.
+struct Jacobians {
+    eq_cols: Vec<usize>,
+    in_cols: Vec<usize>,
+    eq_rows: Rows,
+    in_rows: Rows,
+}
+
+impl Jacobians {
+    /// `(column, value)` of the nonzeros of `row` (a bound's row is a unit vector).
+    fn entries<'a>(
+        &'a self,
+        inp: &QpData<'a>,
+        row: Row,
+    ) -> impl Iterator<Item = (usize, f64)> + 'a {
+        let (ks, cols, vals, unit): (&[usize], &[usize], &[f64], _) = match row {
+            Row::Eq(i) => (self.eq_rows.of(i), &self.eq_cols, inp.jac_eq, None),
+            Row::Ineq(i) => (self.in_rows.of(i), &self.in_cols, inp.jac_ineq, None),
+            Row::Lower(j) | Row::Upper(j) => (&[], &[], &[], Some(j)),
+        };
+        ks.iter()
+            .map(move |&k| (cols[k], vals[k]))
+            .chain(unit.map(|j| (j, 1.0)))
+    }
+}
+
 /// A constraint held as an equality: `Eq(i)`, `Ineq(i)` or the bound of `j`
 /// (`Lower(j)`, `Upper(j)`).
 #[derive(Clone, Copy)]
@@ -123,10 +150,7 @@ pub(crate) struct ActiveSetQp {
     n: usize,
     m_eq: usize,
     m_ineq: usize,
-    eq_cols: Vec<usize>,
-    in_cols: Vec<usize>,
-    eq_rows: Rows,
-    in_rows: Rows,
+    jac: Jacobians,
     /// Exact-Hessian upper-triangle CSC pattern `(col_ptr, row_idx)`.
     h_csc: Option<(Vec<usize>, Vec<usize>)>,
     /// Cholesky factor `L` of `P` (lower triangle, column-major `n x n`).
@@ -183,10 +207,12 @@ impl ActiveSetQp {
             n,
             m_eq,
             m_ineq,
-            eq_cols: jac_eq.1.to_vec(),
-            in_cols: jac_ineq.1.to_vec(),
-            eq_rows: Rows::new(jac_eq.0, m_eq),
-            in_rows: Rows::new(jac_ineq.0, m_ineq),
+            jac: Jacobians {
+                eq_cols: jac_eq.1.to_vec(),
+                in_cols: jac_ineq.1.to_vec(),
+                eq_rows: Rows::new(jac_eq.0, m_eq),
+                in_rows: Rows::new(jac_ineq.0, m_ineq),
+            },
             h_csc: hessian_csc.map(|(c, r)| (c.to_vec(), r.to_vec())),
             l: vec![0.0; nn],
             v: vec![0.0; nn],
@@ -265,12 +291,13 @@ impl ActiveSetQp {
             // violations, in units of distance (row norms), most violated first
             self.cand.clear();
             for i in 0..self.m_ineq {
-                let (mut s, mut norm2) = (inp.c_ineq[i], 0.0);
-                for &k in self.in_rows.of(i) {
-                    s += inp.jac_ineq[k] * self.d[self.in_cols[k]];
-                    norm2 += inp.jac_ineq[k] * inp.jac_ineq[k];
-                }
+                let s = inp.c_ineq[i] + self.row_dot(inp, Row::Ineq(i), &self.d);
                 if s > primal_tol && self.set.binary_search(&i).is_err() {
+                    let norm2: f64 = self
+                        .jac
+                        .entries(inp, Row::Ineq(i))
+                        .map(|(_, a)| a * a)
+                        .sum();
                     self.cand.push((s / norm2.sqrt().max(1e-300), i));
                 }
             }
@@ -416,38 +443,7 @@ impl ActiveSetQp {
 
     /// `A_row v`.
     fn row_dot(&self, inp: &QpData<'_>, row: Row, v: &[f64]) -> f64 {
-        match row {
-            Row::Eq(i) => self
-                .eq_rows
-                .of(i)
-                .iter()
-                .map(|&k| inp.jac_eq[k] * v[self.eq_cols[k]])
-                .sum(),
-            Row::Ineq(i) => self
-                .in_rows
-                .of(i)
-                .iter()
-                .map(|&k| inp.jac_ineq[k] * v[self.in_cols[k]])
-                .sum(),
-            Row::Lower(j) | Row::Upper(j) => v[j],
-        }
-    }
-
-    /// `out += y_row A_rowᵀ`.
-    fn row_axpy(&self, inp: &QpData<'_>, row: Row, y: f64, out: &mut [f64]) {
-        match row {
-            Row::Eq(i) => {
-                for &k in self.eq_rows.of(i) {
-                    out[self.eq_cols[k]] += y * inp.jac_eq[k];
-                }
-            }
-            Row::Ineq(i) => {
-                for &k in self.in_rows.of(i) {
-                    out[self.in_cols[k]] += y * inp.jac_ineq[k];
-                }
-            }
-            Row::Lower(j) | Row::Upper(j) => out[j] += y,
-        }
+        self.jac.entries(inp, row).map(|(c, a)| a * v[c]).sum()
     }
 
     /// The equality-constrained QP of the current working set, with one step of
@@ -497,18 +493,8 @@ impl ActiveSetQp {
         self.v[..n * mw].fill(0.0);
         for (c, &row) in self.rows.iter().enumerate() {
             let col = &mut self.v[c * n..(c + 1) * n];
-            match row {
-                Row::Eq(i) => {
-                    for &k in self.eq_rows.of(i) {
-                        col[self.eq_cols[k]] += inp.jac_eq[k];
-                    }
-                }
-                Row::Ineq(i) => {
-                    for &k in self.in_rows.of(i) {
-                        col[self.in_cols[k]] += inp.jac_ineq[k];
-                    }
-                }
-                Row::Lower(j) | Row::Upper(j) => col[j] = 1.0,
+            for (j, a) in self.jac.entries(inp, row) {
+                col[j] += a;
             }
         }
         solve_lower_triangular_in_place(
@@ -661,7 +647,9 @@ impl ActiveSetQp {
             }
         }
         for (c, &row) in self.rows.iter().enumerate() {
-            self.row_axpy(inp, row, self.y[c], &mut t);
+            for (j, a) in self.jac.entries(inp, row) {
+                t[j] += self.y[c] * a;
+            }
         }
         self.res_d = t;
         self.res_p.clear();
@@ -731,10 +719,6 @@ fn range_space_solve(
         MatMut::from_column_major_slice_mut(w, n, 1),
         Par::Seq,
     );
-}
-
-fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
 #[cfg(test)]

@@ -197,7 +197,7 @@ fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
-fn inf_norm(v: &[f64]) -> f64 {
+pub(super) fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |a, &b| a.max(b.abs()))
 }
 
@@ -872,7 +872,7 @@ impl SqpSolver {
             let mut predicted = false;
             // (the dense iterations also start from nothing: the first QP's
             // active set is often a few constraints from the empty one)
-            let has_set = active_set(ws);
+            let has_set = st.active_set_prediction && active_set(ws);
             if st.active_set_prediction && (n <= DENSE_MAX || iter > 0 && has_set) {
                 let remaining = st.max_time - t0.elapsed().as_secs_f64();
                 let t = Instant::now();
