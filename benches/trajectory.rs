@@ -52,7 +52,7 @@ fn run<N: TranscribedNlp>(
     let r = best.expect("at least one repeat");
     let t = &r.timings;
     println!(
-        "{name:<10} {mode:<5?} n={} m_eq={} m_in={} | {:?} it={} qp={} qp_it={} eqp={} f={:.8} | \
+        "{name:<10} {mode:<5?} n={} m_eq={} m_in={} | {:?} it={} qp={} qp_it={} eqp={} dual={} f={:.8} | \
          total {:.2} ms (eval {:.2}, qp {:.2}, other {:.2}) {:.2} ms/qp",
         d.n,
         d.m_eq,
@@ -62,6 +62,7 @@ fn run<N: TranscribedNlp>(
         r.qp_solves,
         r.qp_iterations,
         r.eqp_solves,
+        r.dual_solves,
         r.f,
         1e3 * t.total,
         1e3 * t.evaluation,

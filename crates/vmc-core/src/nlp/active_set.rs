@@ -17,8 +17,10 @@
 //! (distance to the constraint's boundary) and at most `n` rows in all: the
 //! primal–dual active-set step of Hintermüller, Ito and Kunisch. A full `W`
 //! that nothing leaves exchanges its smallest multiplier for the most violated
-//! constraint. After eight working sets without the solution the caller
-//! solves the QP with Clarabel.
+//! constraint. After eight working sets without the solution the QP is
+//! solved from nothing by the dual method of [`super::dual_active_set`],
+//! whose active set the iterations then confirm; what neither solves (or the
+//! dual method proves infeasible) goes to Clarabel.
 //!
 //! Each equality-constrained QP is solved in the range space, dense: with
 //! `P = LLᵀ` (one Cholesky per QP, shared by its iterations), `V = L⁻¹A_Wᵀ`
@@ -26,7 +28,7 @@
 //! `d = -L⁻ᵀ(u + V y)`, followed by one step of iterative refinement on the
 //! residual of the whole KKT system. A working set with (numerically)
 //! dependent gradients makes `VᵀV` singular and ends the iterations: degenerate
-//! QPs are Clarabel's. The factorizations are kept with the values they were
+//! QPs are the dual method's. The factorizations are kept with the values they were
 //! computed from and reused when a QP brings the same ones (the second-order
 //! correction's QP has its step's Hessian, Jacobians and, mostly, active
 //! set: robot Case 3's baseline with BFGS, 28 → 22 ms). Dense suits the trajectory NLPs (tens to a few hundred
@@ -46,6 +48,7 @@ use faer::linalg::triangular_solve::{
 };
 use faer::{Accum, MatMut, MatRef, Par, Spec};
 
+use super::dual_active_set::{DualActiveSet, DualOutcome};
 use super::qp::{HessianRef, QpData};
 use super::sqp::inf_norm;
 
@@ -95,7 +98,7 @@ impl Rows {
 }
 
 /// The Jacobians' sparsity, row by row.
-struct Jacobians {
+pub(crate) struct Jacobians {
     eq_cols: Vec<usize>,
     in_cols: Vec<usize>,
     eq_rows: Rows,
@@ -103,8 +106,24 @@ struct Jacobians {
 }
 
 impl Jacobians {
+    /// From the triplet patterns `(rows, cols)` of `J_E` (`m_eq` rows) and
+    /// `J_I` (`m_ineq` rows).
+    pub(crate) fn new(
+        jac_eq: (&[usize], &[usize]),
+        jac_ineq: (&[usize], &[usize]),
+        m_eq: usize,
+        m_ineq: usize,
+    ) -> Self {
+        Self {
+            eq_cols: jac_eq.1.to_vec(),
+            in_cols: jac_ineq.1.to_vec(),
+            eq_rows: Rows::new(jac_eq.0, m_eq),
+            in_rows: Rows::new(jac_ineq.0, m_ineq),
+        }
+    }
+
     /// `(column, value)` of the nonzeros of `row` (a bound's row is a unit vector).
-    fn entries<'a>(
+    pub(crate) fn entries<'a>(
         &'a self,
         inp: &QpData<'a>,
         row: Row,
@@ -123,7 +142,7 @@ impl Jacobians {
 /// A constraint held as an equality: `Eq(i)`, `Ineq(i)` or the bound of `j`
 /// (`Lower(j)`, `Upper(j)`).
 #[derive(Clone, Copy)]
-enum Row {
+pub(crate) enum Row {
     Eq(usize),
     Ineq(usize),
     Lower(usize),
@@ -177,6 +196,9 @@ pub(crate) struct ActiveSetQp {
     cand: Vec<(f64, usize)>,
     stack: MemBuffer,
     cache: Factored,
+    /// The dual method, for QPs the iterations do not solve, and its active set.
+    dual: DualActiveSet,
+    dual_set: Vec<usize>,
     // outputs
     pub d: Vec<f64>,
     pub lambda: Vec<f64>,
@@ -185,6 +207,21 @@ pub(crate) struct ActiveSetQp {
     pub z_upper: Vec<f64>,
     /// Equality-constrained QPs solved by the last call.
     pub solves: usize,
+    /// Runs of the dual method in the last call (0 or 1).
+    pub dual_solves: usize,
+    /// What the last call found.
+    pub outcome: QpOutcome,
+}
+
+/// What [`ActiveSetQp::solve`] found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum QpOutcome {
+    Solved,
+    /// The dual method proved the QP infeasible.
+    Infeasible,
+    /// Neither method reached the solution (too large, not positive
+    /// definite, degenerate, or a step limit): the QP is Clarabel's.
+    NotSolved,
 }
 
 impl ActiveSetQp {
@@ -207,12 +244,7 @@ impl ActiveSetQp {
             n,
             m_eq,
             m_ineq,
-            jac: Jacobians {
-                eq_cols: jac_eq.1.to_vec(),
-                in_cols: jac_ineq.1.to_vec(),
-                eq_rows: Rows::new(jac_eq.0, m_eq),
-                in_rows: Rows::new(jac_ineq.0, m_ineq),
-            },
+            jac: Jacobians::new(jac_eq, jac_ineq, m_eq, m_ineq),
             h_csc: hessian_csc.map(|(c, r)| (c.to_vec(), r.to_vec())),
             l: vec![0.0; nn],
             v: vec![0.0; nn],
@@ -231,37 +263,83 @@ impl ActiveSetQp {
             cand: Vec::with_capacity(m_ineq + n),
             stack: MemBuffer::new(scratch),
             cache: Factored::default(),
+            dual: DualActiveSet::new(if dense { n } else { 0 }, m_eq, m_ineq),
+            dual_set: Vec::with_capacity(m_ineq + n),
             d: vec![0.0; n],
             lambda: vec![0.0; m_eq],
             mu: vec![0.0; m_ineq],
             z_lower: vec![0.0; n],
             z_upper: vec![0.0; n],
             solves: 0,
+            dual_solves: 0,
+            outcome: QpOutcome::NotSolved,
         }
     }
 
-    /// Solves the QP from the working set `start` (SQP encoding, see `set`).
-    /// Returns `true` with the solution and its multipliers in the outputs,
-    /// or `false` if the iterations did not reach it (too large a problem, a
-    /// non-positive-definite `P`, dependent gradients, or `MAX_ITER` working
-    /// sets).
+    /// Solves the QP from the working set `start` (SQP encoding, see `set`),
+    /// and from nothing by the dual method if the iterations do not reach
+    /// the solution. Returns `true` with the solution and its multipliers in
+    /// the outputs, or `false` ([`ActiveSetQp::outcome`] says why) for too
+    /// large a problem, a non-positive-definite `P`, a QP the dual method
+    /// proves infeasible, or one neither method solves.
     pub(crate) fn solve(&mut self, inp: &QpData<'_>, start: &[usize]) -> bool {
+        self.outcome = QpOutcome::NotSolved;
         self.solves = 0;
-        if self.n > DENSE_MAX || !self.factor_hessian(&inp.hessian) {
+        self.dual_solves = 0;
+        let Some(primal_tol) = self.prepare(inp) else {
             return false;
+        };
+        if self.iterate(inp, start, primal_tol) {
+            self.outcome = QpOutcome::Solved;
+            return true;
+        }
+        // far from the prediction: the dual method from nothing, whose active
+        // set the iterations then confirm (and refine)
+        self.dual_solves = 1;
+        match self.dual.solve(&self.l, &self.jac, inp, primal_tol) {
+            DualOutcome::Solved => {
+                let mut set = std::mem::take(&mut self.dual_set);
+                set.clear();
+                set.extend(self.dual.active());
+                set.sort_unstable();
+                let ok = self.iterate(inp, &set, primal_tol);
+                self.dual_set = set;
+                if ok {
+                    self.outcome = QpOutcome::Solved;
+                }
+                ok
+            }
+            DualOutcome::Infeasible => {
+                self.outcome = QpOutcome::Infeasible;
+                false
+            }
+            DualOutcome::Failed => false,
+        }
+    }
+
+    /// `L` and `u = L⁻¹g` (shared by every working set), and the tolerance
+    /// of the linearized constraints; `None` if the QP is not for the dense
+    /// factorizations.
+    fn prepare(&mut self, inp: &QpData<'_>) -> Option<f64> {
+        if self.n > DENSE_MAX || !self.factor_hessian(&inp.hessian) {
+            return None;
         }
         let n = self.n;
-        // u = L⁻¹ g, shared by every working set
         self.u.copy_from_slice(inp.g);
         solve_lower_triangular_in_place(
             MatRef::from_column_major_slice(&self.l, n, n),
             MatMut::from_column_major_slice_mut(&mut self.u, n, 1),
             Par::Seq,
         );
+        Some(PRIMAL_TOL * (1.0 + inf_norm(inp.c_ineq).max(inf_norm(inp.c_eq))))
+    }
+
+    /// The primal–dual active-set iterations from the working set `start`
+    /// (`L` and `u = L⁻¹g` in place).
+    fn iterate(&mut self, inp: &QpData<'_>, start: &[usize], primal_tol: f64) -> bool {
+        let n = self.n;
         self.set.clear();
         self.set.extend_from_slice(start);
-        let scale_c = 1.0 + inf_norm(inp.c_ineq).max(inf_norm(inp.c_eq));
-        let primal_tol = PRIMAL_TOL * scale_c;
         let g_scale = 1.0 + inf_norm(inp.g);
         for _ in 0..MAX_ITER {
             if !self.solve_working_set(inp) {
@@ -722,7 +800,7 @@ fn range_space_solve(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::nlp::qp::{QpInputs, QpStatus, QpWorkspace};
 
@@ -730,24 +808,24 @@ mod tests {
     /// dense inequalities (the first two rows identical) and finite bounds on
     /// every other variable, around `x = 0`.
     #[derive(Clone)]
-    struct RandomQp {
-        n: usize,
-        m: usize,
-        p: Vec<f64>,
-        g: Vec<f64>,
+    pub(in crate::nlp) struct RandomQp {
+        pub n: usize,
+        pub m: usize,
+        pub p: Vec<f64>,
+        pub g: Vec<f64>,
         x: Vec<f64>,
         lb: Vec<f64>,
         ub: Vec<f64>,
         ce: Vec<f64>,
-        ci: Vec<f64>,
+        pub ci: Vec<f64>,
         je: Vec<f64>,
-        ji: Vec<f64>,
+        pub ji: Vec<f64>,
         pat_e: (Vec<usize>, Vec<usize>),
         pat_i: (Vec<usize>, Vec<usize>),
     }
 
     impl RandomQp {
-        fn new(n: usize, m: usize, v: &[f64]) -> Self {
+        pub fn new(n: usize, m: usize, v: &[f64]) -> Self {
             let mut it = v.iter().copied().cycle();
             let mut next = move || it.next().unwrap();
             // P = R Rᵀ + 0.1 I
@@ -810,7 +888,7 @@ mod tests {
             (cp, ri, v)
         }
 
-        fn inputs<'a>(&'a self, h: HessianRef<'a>) -> QpData<'a> {
+        pub fn inputs<'a>(&'a self, h: HessianRef<'a>) -> QpData<'a> {
             QpData {
                 x: &self.x,
                 lb: &self.lb,
@@ -825,7 +903,12 @@ mod tests {
         }
 
         /// The solution by Clarabel (all rows, tight tolerance).
-        fn clarabel(&self) -> Option<QpWorkspace> {
+        pub fn clarabel(&self) -> Option<QpWorkspace> {
+            self.clarabel_status().ok()
+        }
+
+        /// Clarabel's workspace with the solution, or its status.
+        pub fn clarabel_status(&self) -> Result<QpWorkspace, QpStatus> {
             let mut q = QpWorkspace::new(
                 self.n,
                 1,
@@ -842,10 +925,13 @@ mod tests {
                 tol: 1e-10,
                 time_limit: 10.0,
             };
-            (q.solve(&inp) == QpStatus::Solved).then_some(q)
+            match q.solve(&inp) {
+                QpStatus::Solved => Ok(q),
+                status => Err(status),
+            }
         }
 
-        fn solver(&self, csc: Option<(&[usize], &[usize])>) -> ActiveSetQp {
+        pub fn solver(&self, csc: Option<(&[usize], &[usize])>) -> ActiveSetQp {
             ActiveSetQp::new(
                 self.n,
                 1,
@@ -881,7 +967,7 @@ mod tests {
         act
     }
 
-    fn assert_matches(a: &ActiveSetQp, q: &QpWorkspace, tag: &str) {
+    pub(in crate::nlp) fn assert_matches(a: &ActiveSetQp, q: &QpWorkspace, tag: &str) {
         for j in 0..a.d.len() {
             assert!(
                 (a.d[j] - q.d[j]).abs() <= 1e-6,
@@ -923,9 +1009,9 @@ mod tests {
 
         /// From Clarabel's own active set one equality-constrained QP gives
         /// Clarabel's solution and multipliers, with the dense and with the
-        /// sparse Hessian; from the empty set the iterations either reach
-        /// the same solution or give up (never a wrong answer), also from a
-        /// working set with the duplicated row twice (dependent rows).
+        /// sparse Hessian; from the empty set, and from a working set with
+        /// the duplicated row twice (dependent rows), the iterations with
+        /// the dual method after them reach the same solution.
         #[test]
         fn matches_clarabel_on_random_convex_qps(v in proptest::collection::vec(-1.0..1.0f64, 97)) {
             let qp = RandomQp::new(6, 9, &v);
@@ -945,13 +1031,12 @@ mod tests {
                 proptest::prop_assert!(sparse.solve(&qp.inputs(HessianRef::Csc(&vals)), &act));
                 assert_matches(&sparse, &reference, "sparse, Clarabel's active set");
             }
-            if dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[]) {
-                assert_matches(&dense, &reference, "from the empty set");
-            }
+            // (the dual method takes over where the iterations give up)
+            proptest::prop_assert!(dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[]));
+            assert_matches(&dense, &reference, "from the empty set");
             // rows 0 and 1 are the same: one of them leaves the working set
-            if dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[0, 1]) {
-                assert_matches(&dense, &reference, "from the duplicated row");
-            }
+            proptest::prop_assert!(dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[0, 1]));
+            assert_matches(&dense, &reference, "from the duplicated row");
             // a workspace that has factored other data answers as a fresh one:
             // new constants (a second-order correction), then a new Hessian
             let mut other = RandomQp { ci: qp.ci.iter().map(|c| c - 0.05).collect(), ..qp.clone() };
@@ -969,34 +1054,47 @@ mod tests {
         }
     }
 
-    /// The iterations find the active set from the empty one, and from a
-    /// dependent working set, on most random QPs (9 inequalities, 3 bounded
-    /// variables of 6): they are meant to find it from nearby sets.
+    /// `len` numbers in `[-1, 1)` from a xorshift generator.
+    pub(in crate::nlp) fn random_numbers(state: &mut u64, len: usize) -> Vec<f64> {
+        (0..len)
+            .map(|_| {
+                *state ^= *state << 13;
+                *state ^= *state >> 7;
+                *state ^= *state << 17;
+                (*state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            })
+            .collect()
+    }
+
+    /// The primal–dual iterations alone (no dual method) from `start`.
+    fn iterations_alone(a: &mut ActiveSetQp, inp: &QpData<'_>, start: &[usize]) -> bool {
+        a.solves = 0;
+        a.prepare(inp).is_some_and(|tol| a.iterate(inp, start, tol))
+    }
+
+    /// The iterations alone find the active set from the empty one, and
+    /// from a dependent working set, on most random QPs (9 inequalities, 3
+    /// bounded variables of 6): they are meant to find it from nearby sets,
+    /// and leave the others to the dual method.
     #[test]
     fn reaches_the_solution_from_the_empty_set() {
         let (mut solved, mut feasible, mut solves, mut duplicate) = (0, 0, 0, 0);
         let mut state = 0x2545_f491_4f6c_dd1du64;
         for _ in 0..200 {
-            let v: Vec<f64> = (0..97)
-                .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-                })
-                .collect();
+            let v = random_numbers(&mut state, 97);
             let qp = RandomQp::new(6, 9, &v);
             let Some(reference) = qp.clarabel() else {
                 continue;
             };
             feasible += 1;
             let mut a = qp.solver(None);
-            if a.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[]) {
+            let inp = qp.inputs(HessianRef::Dense(&qp.p));
+            if iterations_alone(&mut a, &inp, &[]) {
                 assert_matches(&a, &reference, "from the empty set");
                 solved += 1;
                 solves += a.solves;
             }
-            if a.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[0, 1]) {
+            if iterations_alone(&mut a, &inp, &[0, 1]) {
                 assert_matches(&a, &reference, "from the duplicated row");
                 duplicate += 1;
             }

@@ -132,6 +132,7 @@
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 mod active_set;
+mod dual_active_set;
 mod hessian;
 pub mod hock_schittkowski;
 mod lp;

@@ -129,6 +129,10 @@ pub struct SqpResult {
     /// iterations that try the predicted active set before Clarabel.
     #[serde(default)]
     pub eqp_solves: usize,
+    /// QP solves (of `qp_solves`) that the dual active-set method took from
+    /// nothing after the active-set iterations gave up.
+    #[serde(default)]
+    pub dual_solves: usize,
     /// Evaluation counts.
     pub evals: EvalCounts,
     /// Wall-time breakdown.

@@ -5,7 +5,7 @@
 use std::io::Write;
 use std::time::Instant;
 
-use super::active_set::{ActiveSetQp, DENSE_MAX};
+use super::active_set::{ActiveSetQp, DENSE_MAX, QpOutcome};
 use super::hessian::{Bfgs, Convexifier};
 use super::problem::{Dims, EvalError, NlpProblem, Pattern};
 use super::qp::{HessianRef, QpData, QpInputs, QpStatus, QpWorkspace};
@@ -148,6 +148,7 @@ struct Stats {
     qp_iters: usize,
     predicted: usize,
     eqp_solves: usize,
+    dual_solves: usize,
 }
 
 impl Stats {
@@ -870,6 +871,9 @@ impl SqpSolver {
 
             // ---- active-set prediction: the last QP's active set as equalities
             let mut predicted = false;
+            // the dual method's proof that this QP is infeasible spares
+            // Clarabel's (once: a QP without the step bound is another)
+            let mut proved_infeasible = false;
             // (the dense iterations also start from nothing: the first QP's
             // active set is often a few constraints from the empty one)
             let has_set = st.active_set_prediction && active_set(ws);
@@ -878,7 +882,9 @@ impl SqpSolver {
                 let t = Instant::now();
                 if n <= DENSE_MAX {
                     predicted = solve_active_set(ws, false);
+                    proved_infeasible = ws.asqp.outcome == QpOutcome::Infeasible;
                     stats.eqp_solves += ws.asqp.solves;
+                    stats.dual_solves += ws.asqp.dual_solves;
                 } else {
                     predicted = solve_predicted(ws, qp_tol, remaining);
                     stats.eqp_solves += 1;
@@ -916,11 +922,16 @@ impl SqpSolver {
                         tol: qp_tol,
                         time_limit: remaining,
                     };
-                    let t = Instant::now();
-                    qp_status = ws.qp.solve(&inp);
-                    stats.t_qp += t.elapsed().as_secs_f64();
-                    stats.qp_solves += 1;
-                    stats.qp_iters += ws.qp.iterations as usize;
+                    if proved_infeasible && elastic.is_none() {
+                        proved_infeasible = false;
+                        qp_status = QpStatus::Infeasible;
+                    } else {
+                        let t = Instant::now();
+                        qp_status = ws.qp.solve(&inp);
+                        stats.t_qp += t.elapsed().as_secs_f64();
+                        stats.qp_solves += 1;
+                        stats.qp_iters += ws.qp.iterations as usize;
+                    }
                     match qp_status {
                         QpStatus::Solved => {
                             if elastic.is_none() && qp_inconsistent(ws) {
@@ -1318,14 +1329,20 @@ impl SqpSolver {
                     }
                     let t = Instant::now();
                     // the step's active set is the correction's, or close to it
-                    let tried = st.active_set_prediction && n <= DENSE_MAX && active_set(ws);
-                    let answered = tried && solve_active_set(ws, true);
+                    let tried = st.active_set_prediction && n <= DENSE_MAX;
+                    let answered = tried && {
+                        active_set(ws);
+                        solve_active_set(ws, true)
+                    };
                     if tried {
                         stats.eqp_solves += ws.asqp.solves;
+                        stats.dual_solves += ws.asqp.dual_solves;
                     }
                     let s = if answered {
                         stats.predicted += 1;
                         QpStatus::Solved
+                    } else if tried && ws.asqp.outcome == QpOutcome::Infeasible {
+                        QpStatus::Infeasible
                     } else {
                         let inp = QpInputs {
                             data: qp_data!(ws, &ws.soc_e, &ws.soc_i),
@@ -1535,6 +1552,7 @@ impl SqpSolver {
             qp_iterations: stats.qp_iters,
             qp_predicted: stats.predicted,
             eqp_solves: stats.eqp_solves,
+            dual_solves: stats.dual_solves,
             evals: stats.evals,
             timings: Timings {
                 total,
