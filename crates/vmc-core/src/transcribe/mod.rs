@@ -289,6 +289,13 @@ pub struct Attempt {
     pub tf: f64,
     /// SQP iterations.
     pub iterations: usize,
+    /// Clarabel's interior-point iterations (the QPs neither active-set
+    /// method solved: elastic ones, mostly).
+    #[serde(default)]
+    pub qp_iterations: usize,
+    /// Wall time of the solve, seconds.
+    #[serde(default)]
+    pub wall_time: f64,
     /// The side of each obstacle it passed on.
     pub sides: Vec<PassSide>,
     /// Whether it was feasible (converged, clear of obstacles at the nodes).
@@ -387,6 +394,8 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
             cost: sol.cost,
             tf: sol.tf,
             iterations: sol.stats.iterations,
+            qp_iterations: sol.stats.qp_iterations,
+            wall_time: sol.stats.wall_time,
             sides: sol.check.sides(),
             feasible,
         });
