@@ -60,7 +60,9 @@ pub(crate) struct DualActiveSet {
     /// Multipliers of the members.
     u: Vec<f64>,
     in_set: Vec<bool>,
+    /// The normal `n_p` of the constraint joining (`(column, value)`),
     /// `Jᵀn_p`, the primal step `z`, the dual step `R⁻¹(Jᵀn_p)₁`.
+    normal: Vec<(usize, f64)>,
     jn: Vec<f64>,
     z: Vec<f64>,
     rz: Vec<f64>,
@@ -83,6 +85,7 @@ impl DualActiveSet {
             signs: Vec::with_capacity(n),
             u: Vec::with_capacity(n),
             in_set: vec![false; m_eq + m_ineq + 2 * n],
+            normal: Vec::with_capacity(n),
             jn: vec![0.0; n],
             z: vec![0.0; n],
             rz: vec![0.0; n],
@@ -225,6 +228,9 @@ impl DualActiveSet {
     ) -> Added {
         let n = self.n;
         let row = self.row(k);
+        self.normal.clear();
+        self.normal
+            .extend(jac.entries(inp, row).map(|(i, a)| (i, sign * a)));
         let mut u_new = 0.0;
         loop {
             self.steps += 1;
@@ -235,7 +241,7 @@ impl DualActiveSet {
             // Jᵀ n_p
             for c in 0..n {
                 let col = &self.j[c * n..(c + 1) * n];
-                self.jn[c] = sign * jac.entries(inp, row).map(|(i, a)| col[i] * a).sum::<f64>();
+                self.jn[c] = self.normal.iter().map(|&(i, a)| col[i] * a).sum::<f64>();
             }
             // z = J₂ (Jᵀn_p)₂
             self.z.fill(0.0);

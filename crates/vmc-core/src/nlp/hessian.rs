@@ -163,15 +163,59 @@ pub(crate) struct Convexifier {
     pub row_idx: Vec<usize>,
     map: Vec<usize>,  // Hessian triplet k -> slot
     diag: Vec<usize>, // var -> diagonal slot
-    /// (triplet a, triplet b, slot, factor) of `Σ_r J_ra J_rb`: the equality
-    /// rows' pairs first, then each inequality row's in row order
-    pairs: Vec<(usize, usize, usize, f64)>,
-    /// `pairs[ineq_start[r]..ineq_start[r + 1]]` belong to inequality row `r`
-    ineq_start: Vec<usize>,
+    /// The products `Σ_r J_ra J_rb`: listed, or (dense pattern) by row.
+    products: Products,
     pub vals: Vec<f64>,
     symbolic: Option<SymbolicLlt<usize>>,
     pub last_shift: f64,
     pub last_rho: f64,
+}
+
+/// Up to this many variables the pattern is the whole upper triangle: a slot
+/// is a formula, and building the pattern needs no sort of the products
+/// (tens of thousands for dense Jacobian rows, more than the solve's
+/// iterations cost on BVMC's 28 variables).
+const DENSE_PATTERN_MAX: usize = 200;
+
+/// Where the terms of `J_AᵀJ_A` go.
+enum Products {
+    /// `(triplet a, triplet b, slot, factor)`: the equality rows' pairs
+    /// first, then each inequality row's in row order;
+    /// `pairs[ineq_start[r]..ineq_start[r + 1]]` belong to inequality row `r`.
+    Listed {
+        pairs: Vec<(usize, usize, usize, f64)>,
+        ineq_start: Vec<usize>,
+    },
+    /// The triplets of each row and their columns; the slot of `(i, j)`,
+    /// `i <= j`, is `j (j + 1) / 2 + i`.
+    Dense {
+        eq_rows: Vec<Vec<usize>>,
+        in_rows: Vec<Vec<usize>>,
+        eq_cols: Vec<usize>,
+        in_cols: Vec<usize>,
+    },
+}
+
+/// Slot of the upper-triangle entry `(i, j)`, `i <= j`, in the dense pattern.
+fn dense_slot(i: usize, j: usize) -> usize {
+    j * (j + 1) / 2 + i
+}
+
+/// Adds `rho Σ_r a_r a_rᵀ` over the rows `ks` (triplet indices, columns
+/// `cols`, values `vals`) to the dense-pattern `out`.
+fn add_outer_dense(out: &mut [f64], ks: &[usize], cols: &[usize], vals: &[f64], rho: f64) {
+    for (ia, &a) in ks.iter().enumerate() {
+        let va = rho * vals[a];
+        if va == 0.0 {
+            continue;
+        }
+        for &b in &ks[ia..] {
+            let (ca, cb) = (cols[a], cols[b]);
+            // a repeated column within a row is two triplets of one entry
+            let factor = if a != b && ca == cb { 2.0 } else { 1.0 };
+            out[dense_slot(ca.min(cb), ca.max(cb))] += factor * va * vals[b];
+        }
+    }
 }
 
 fn rows_of(rows: &[usize], m: usize) -> Vec<Vec<usize>> {
@@ -190,6 +234,9 @@ impl Convexifier {
         je: (&[usize], &[usize], usize),
         ji: (&[usize], &[usize], usize),
     ) -> Self {
+        if n <= DENSE_PATTERN_MAX {
+            return Self::dense(n, h, je, ji);
+        }
         // entries (col, row, tag) of the upper triangle; tag: 0 = Hessian k, 1 = diag, 2 = pair p
         let mut e: Vec<(usize, usize, u8, usize)> = Vec::new();
         for (k, (&r, &c)) in h.0.iter().zip(h.1).enumerate() {
@@ -240,6 +287,49 @@ impl Convexifier {
         for c in 0..n {
             col_ptr[c + 1] += col_ptr[c];
         }
+        Self::with_pattern(
+            n,
+            col_ptr,
+            row_idx,
+            map,
+            diag,
+            Products::Listed { pairs, ineq_start },
+        )
+    }
+
+    /// The whole upper triangle as the pattern (see [`DENSE_PATTERN_MAX`]).
+    fn dense(
+        n: usize,
+        h: (&[usize], &[usize]),
+        je: (&[usize], &[usize], usize),
+        ji: (&[usize], &[usize], usize),
+    ) -> Self {
+        let col_ptr: Vec<usize> = (0..=n).map(|c| dense_slot(0, c)).collect();
+        let row_idx: Vec<usize> = (0..n).flat_map(|c| 0..=c).collect();
+        // lower-triangle triplet (r, c), c <= r, is the upper entry (c, r)
+        let map =
+            h.0.iter()
+                .zip(h.1)
+                .map(|(&r, &c)| dense_slot(c, r))
+                .collect();
+        let diag = (0..n).map(|j| dense_slot(j, j)).collect();
+        let products = Products::Dense {
+            eq_rows: rows_of(je.0, je.2),
+            in_rows: rows_of(ji.0, ji.2),
+            eq_cols: je.1.to_vec(),
+            in_cols: ji.1.to_vec(),
+        };
+        Self::with_pattern(n, col_ptr, row_idx, map, diag, products)
+    }
+
+    fn with_pattern(
+        n: usize,
+        col_ptr: Vec<usize>,
+        row_idx: Vec<usize>,
+        map: Vec<usize>,
+        diag: Vec<usize>,
+        products: Products,
+    ) -> Self {
         let nnz = row_idx.len();
         let symbolic = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
         let symbolic = SymbolicLlt::try_new(symbolic, Side::Upper).ok();
@@ -249,8 +339,7 @@ impl Convexifier {
             row_idx,
             map,
             diag,
-            pairs,
-            ineq_start,
+            products,
             vals: vec![0.0; nnz],
             symbolic,
             last_shift: 0.0,
@@ -279,13 +368,29 @@ impl Convexifier {
             self.vals[slot] += shift;
         }
         if rho > 0.0 {
-            for &(a, b, slot, factor) in &self.pairs[..self.ineq_start[0]] {
-                self.vals[slot] += rho * factor * je[a] * je[b];
-            }
-            for (r, _) in active.iter().enumerate().filter(|(_, a)| **a) {
-                let range = self.ineq_start[r]..self.ineq_start[r + 1];
-                for &(a, b, slot, factor) in &self.pairs[range] {
-                    self.vals[slot] += rho * factor * ji[a] * ji[b];
+            match &self.products {
+                Products::Listed { pairs, ineq_start } => {
+                    for &(a, b, slot, factor) in &pairs[..ineq_start[0]] {
+                        self.vals[slot] += rho * factor * je[a] * je[b];
+                    }
+                    for (r, _) in active.iter().enumerate().filter(|(_, a)| **a) {
+                        for &(a, b, slot, factor) in &pairs[ineq_start[r]..ineq_start[r + 1]] {
+                            self.vals[slot] += rho * factor * ji[a] * ji[b];
+                        }
+                    }
+                }
+                Products::Dense {
+                    eq_rows,
+                    in_rows,
+                    eq_cols,
+                    in_cols,
+                } => {
+                    for ks in eq_rows {
+                        add_outer_dense(&mut self.vals, ks, eq_cols, je, rho);
+                    }
+                    for (r, _) in active.iter().enumerate().filter(|(_, a)| **a) {
+                        add_outer_dense(&mut self.vals, &in_rows[r], in_cols, ji, rho);
+                    }
                 }
             }
             for (j, &side) in bounds.iter().enumerate() {
