@@ -38,8 +38,10 @@
 //! spent six iterations bringing an overshot shift of 393 down by thirds).
 //! "Positive definite" is tested by a
 //! sparse Cholesky factorization (faer, symbolic analysis done once) of
-//! `P - 1e-10 max(1, max|diag|) I`. The pattern stays sparse: that of
-//! `∇²L ∪ diag ∪ J_EᵀJ_E ∪ J_IᵀJ_I`.
+//! `P - 1e-10 max(1, max|diag|) I`. Beyond 200 variables the pattern stays
+//! sparse: that of `∇²L ∪ diag ∪ J_EᵀJ_E ∪ J_IᵀJ_I`; up to 200 it is the whole
+//! upper triangle, which the trajectory NLPs' dense collocation and obstacle
+//! rows nearly fill anyway, and which needs no sorted list of the products.
 //!
 //! ## References
 //! - M. J. D. Powell, "A fast algorithm for nonlinearly constrained optimization
@@ -155,8 +157,9 @@ impl Bfgs {
 
 /// Convexification of a sparse exact Hessian (see the module docs).
 ///
-/// Owns the upper-triangle CSC pattern of `H ∪ diag ∪ J_Eᵀ J_E ∪ J_Iᵀ J_I`, which is
-/// the QP's `P` block in exact mode.
+/// Owns the upper-triangle CSC pattern of `H ∪ diag ∪ J_Eᵀ J_E ∪ J_Iᵀ J_I` (the
+/// whole upper triangle up to [`DENSE_PATTERN_MAX`] variables), which is the
+/// QP's `P` block in exact mode.
 pub(crate) struct Convexifier {
     n: usize,
     pub col_ptr: Vec<usize>,

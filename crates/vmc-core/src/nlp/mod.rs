@@ -1,4 +1,5 @@
-//! Nonlinear programming: the problem interface and an SQP solver on Clarabel.
+//! Nonlinear programming: the problem interface and an SQP solver whose QPs
+//! are solved by active-set methods, and by Clarabel where those do not apply.
 //!
 //! Every method of the project ends in one nonlinear program (Sec. 2.4, 3.4)
 //!
@@ -8,7 +9,7 @@
 //!
 //! with tens to hundreds of variables, sparse collocation Jacobians and many
 //! obstacle inequalities of which most are inactive. [`NlpProblem`] is the
-//! interface; [`SqpSolver`] solves it; [`linprog`] and [`nnls`] reuse the same
+//! interface; [`SqpSolver`] solves it; [`linprog`] and [`nnls()`] reuse the same
 //! QP engine (Clarabel) for the LP of Sec. 4.2 and the non-negative least
 //! squares of Lemma 3.7.
 //!
@@ -45,10 +46,21 @@
 //!      result is kept only if every linearized inequality and bound holds (to
 //!      `1e-9` relative) and the multipliers are nonnegative (to
 //!      `1e-8 ||y||_inf`): the QP is convex, so such a point is its solution,
-//!      not an approximation of it. Otherwise Clarabel solves the QP. Near the
-//!      solution, where the active set has settled, most QPs end here (robot
-//!      Case 3's baseline with BFGS at 25 nodes: 282 Clarabel iterations
-//!      before, 10 after, with the corrections' QPs included). Beyond
+//!      not an approximation of it. Near the solution, where the active set
+//!      has settled, most QPs end here (robot Case 3's baseline with BFGS at
+//!      25 nodes: 282 Clarabel iterations before, 10 after, with the
+//!      corrections' QPs included).
+//!    - *Dual active-set method*: a QP the iterations do not solve (the
+//!      first of a solve, one after a large step) is solved from nothing by
+//!      the method of Goldfarb and Idnani (module `dual_active_set`): from
+//!      the unconstrained minimizer it adds one violated constraint at a
+//!      time, keeping the multipliers nonnegative, and ends at the solution
+//!      after finitely many steps or with a proof of infeasibility (then the
+//!      elastic QP follows without a Clarabel solve); its active set is
+//!      confirmed by one more equality-constrained QP. Clarabel solves what
+//!      remains: elastic QPs, degenerate ones, and every QP beyond 400
+//!      variables. On the robot and Breakwell trajectory NLPs no QP but the
+//!      elastic ones reaches Clarabel (`benches/RESULTS.md`). Beyond
 //!      400 variables, where dense factorizations stop paying, the prediction
 //!      is the single equality-constrained QP of the active set on Clarabel
 //!      (all rows in its zero cone).

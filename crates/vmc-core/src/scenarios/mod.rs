@@ -1,10 +1,10 @@
 //! The dissertation's problems with all their numbers, so that users, tests and
 //! benchmarks start from the same definitions (see also `SCENARIOS.md`).
 //!
-//! - [`breakwell`]: the Breakwell problem (Bryson & Ho), with its analytic optimum.
-//! - [`robot`]: the minimum-time mobile robot among obstacles, Cases 1–3 (Sec. 8.2),
+//! - [`breakwell()`]: the Breakwell problem (Bryson & Ho), with its analytic optimum.
+//! - [`robot()`]: the minimum-time mobile robot among obstacles, Cases 1–3 (Sec. 8.2),
 //!   with the dissertation's reported baseline indices (Tables 8.2–8.4).
-//! - [`snell`]: Snell's river (Sec. 8.1), a boat in a sheared current meeting a
+//! - [`snell()`]: Snell's river (Sec. 8.1), a boat in a sheared current meeting a
 //!   moving target, with Table 8.1's indices.
 
 mod breakwell;
