@@ -184,12 +184,20 @@ impl DualActiveSet {
                 if self.in_set[k] {
                     continue;
                 }
+                let row = self.row(k);
+                let bounded = match row {
+                    Row::Lower(j) => inp.lb[j].is_finite(),
+                    Row::Upper(j) => inp.ub[j].is_finite(),
+                    _ => true,
+                };
+                if !bounded {
+                    continue;
+                }
                 let res = self.residual(jac, inp, k);
-                let (sign, violation, dist) = match self.row(k) {
+                let (sign, violation, dist) = match row {
                     Row::Ineq(i) => (-1.0, res, res / self.norm[i]),
-                    Row::Lower(j) if inp.lb[j].is_finite() => (1.0, -res, -res),
-                    Row::Upper(j) if inp.ub[j].is_finite() => (-1.0, res, res),
-                    _ => continue,
+                    Row::Lower(_) => (1.0, -res, -res),
+                    _ => (-1.0, res, res),
                 };
                 if violation > primal_tol && worst.is_none_or(|w| dist > w.0) {
                     worst = Some((dist, k, sign));
