@@ -483,6 +483,49 @@ impl Barycentric {
         Ok(values[i] + h * sum / (self.lambda[i] + h * b))
     }
 
+    /// Values at `x` of the interpolants through each of `columns` (one value
+    /// per node each) into `out`: one pass over the nodes for all of them, so
+    /// that sampling a trajectory's states and controls at a time costs one set
+    /// of divisions, not one per column. Each value is that of [`Self::eval`]
+    /// to rounding.
+    ///
+    /// # Errors
+    ///
+    /// As for [`Barycentric::eval`], for any column;
+    /// [`CollocationError::LengthMismatch`] (`what = "out"`) if `out` does not
+    /// have one entry per column.
+    pub fn eval_columns(
+        &self,
+        columns: &[&[f64]],
+        x: f64,
+        out: &mut [f64],
+    ) -> Result<(), CollocationError> {
+        if out.len() != columns.len() {
+            return Err(CollocationError::LengthMismatch {
+                what: "out",
+                expected: columns.len(),
+                actual: out.len(),
+            });
+        }
+        for c in columns {
+            self.check(c, x)?;
+        }
+        let (i, h) = self.nearest(x);
+        out.fill(0.0);
+        let mut b = 0.0;
+        for (j, c, _) in self.others(i, x) {
+            b += c;
+            for (acc, col) in out.iter_mut().zip(columns) {
+                *acc += c * (col[j] - col[i]);
+            }
+        }
+        let scale = h / (self.lambda[i] + h * b);
+        for (acc, col) in out.iter_mut().zip(columns) {
+            *acc = col[i] + scale * *acc;
+        }
+        Ok(())
+    }
+
     /// Value, first and second derivative at `x` of the interpolant through
     /// `values` (one per node).
     ///
@@ -930,6 +973,63 @@ mod tests {
         assert_eq!(
             one.eval_with_derivatives(&[4.0], 3.0).unwrap(),
             (4.0, 0.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn columns_are_evaluated_together_as_one_by_one() {
+        let nodes = [3.1, 2.0, 4.4, 2.5, 5.0, 3.7];
+        let interp = Barycentric::new(&nodes).unwrap();
+        let cubic: Vec<f64> = nodes.iter().map(|&t| t * t * t - 2.0 * t).collect();
+        let ones = vec![1.0; nodes.len()];
+        let line: Vec<f64> = nodes.iter().map(|&t| 4.0 - t).collect();
+        let columns = [&cubic[..], &ones[..], &line[..]];
+        let mut out = [0.0; 3];
+        let mut rng = Rng(5);
+        // Random points, and the nodes themselves (h = 0) and points next to them.
+        let points = (0..100)
+            .map(|_| 1.5 + 4.0 * rng.uniform())
+            .chain(nodes.iter().flat_map(|&t| [t, t + 1e-13]));
+        for t in points {
+            interp.eval_columns(&columns, t, &mut out).unwrap();
+            // polynomials of degree < 6 are reproduced exactly: a cubic, a line,
+            // and the constant (partition of unity)
+            assert_relative_eq!(
+                out[0],
+                t * t * t - 2.0 * t,
+                max_relative = 1e-12,
+                epsilon = 1e-11
+            );
+            assert_relative_eq!(out[1], 1.0, epsilon = 1e-14);
+            assert_relative_eq!(out[2], 4.0 - t, max_relative = 1e-13, epsilon = 1e-12);
+            for (v, col) in out.iter().zip(columns) {
+                assert_relative_eq!(
+                    *v,
+                    interp.eval(col, t).unwrap(),
+                    max_relative = 1e-14,
+                    epsilon = 1e-14
+                );
+            }
+        }
+        assert_eq!(
+            interp
+                .eval_columns(&columns, 3.0, &mut [0.0; 2])
+                .unwrap_err(),
+            CollocationError::LengthMismatch {
+                what: "out",
+                expected: 3,
+                actual: 2
+            }
+        );
+        assert_eq!(
+            interp
+                .eval_columns(&[&cubic[..], &[1.0]], 3.0, &mut out[..2])
+                .unwrap_err(),
+            CollocationError::LengthMismatch {
+                what: "values",
+                expected: 6,
+                actual: 1
+            }
         );
     }
 

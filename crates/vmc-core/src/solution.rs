@@ -511,18 +511,20 @@ impl Solution {
             samples,
             ..Default::default()
         };
+        let position = |xs: &[f64], ys: &[f64], t: f64| {
+            let mut p = [f64::NAN; 2];
+            if b.eval_columns(&[xs, ys], t, &mut p).is_err() {
+                p = [f64::NAN; 2];
+            }
+            p
+        };
         let obstacles = problem.obstacles();
         if !obstacles.is_empty() && self.positions.first().is_some_and(|p| p.len() == 2) {
             let pts: Vec<[f64; 2]> = self.positions.iter().map(|p| [p[0], p[1]]).collect();
             check.nodes = Some(obstacles.check_nodes(&self.times, &pts)?);
             let (xs, ys): (Vec<f64>, Vec<f64>) =
                 self.positions.iter().map(|p| (p[0], p[1])).unzip();
-            let dense = obstacles.check_path(t0, tf, samples, |t| {
-                [
-                    b.eval(&xs, t).unwrap_or(f64::NAN),
-                    b.eval(&ys, t).unwrap_or(f64::NAN),
-                ]
-            })?;
+            let dense = obstacles.check_path(t0, tf, samples, |t| position(&xs, &ys, t))?;
             check.dense = Some(dense);
         }
         let moving = problem.moving_obstacles();
@@ -532,51 +534,55 @@ impl Solution {
             check.moving_nodes = check_moving_nodes(moving, rho, &self.times, &pts)?;
             let (xs, ys): (Vec<f64>, Vec<f64>) =
                 self.positions.iter().map(|p| (p[0], p[1])).unzip();
-            check.moving_dense = check_moving_path(moving, rho, t0, tf, samples, |t| {
-                [
-                    b.eval(&xs, t).unwrap_or(f64::NAN),
-                    b.eval(&ys, t).unwrap_or(f64::NAN),
-                ]
-            })?;
+            check.moving_dense =
+                check_moving_path(moving, rho, t0, tf, samples, |t| position(&xs, &ys, t))?;
         }
-        let bounded = |bounds: &[Bound], rows: &[Vec<f64>], kind, names: &[String]| {
-            let mut out = Vec::new();
+        // Every bounded state and control, sampled together (one set of
+        // barycentric divisions per time); the worst violation of each.
+        let mut bounded: Vec<(VariableKind, usize, Bound, Vec<f64>, String)> = Vec::new();
+        for (kind, bounds, rows, names) in [
+            (
+                VariableKind::State,
+                problem.state_bounds(),
+                &self.states,
+                &self.state_names,
+            ),
+            (
+                VariableKind::Control,
+                problem.control_bounds(),
+                &self.controls,
+                &self.control_names,
+            ),
+        ] {
             for (i, bd) in bounds.iter().enumerate() {
-                if *bd == Bound::FREE {
-                    continue;
+                if *bd != Bound::FREE {
+                    let column = rows.iter().map(|r| r[i]).collect();
+                    let name = names.get(i).cloned().unwrap_or_default();
+                    bounded.push((kind, i, *bd, column, name));
                 }
-                let column: Vec<f64> = rows.iter().map(|r| r[i]).collect();
-                let mut worst: Option<BoundViolation> = None;
-                for &t in &times {
-                    let v = b.eval(&column, t)?;
-                    let amount = (bd.lower - v).max(v - bd.upper);
-                    if amount > 0.0 && worst.as_ref().is_none_or(|w| amount > w.amount) {
-                        worst = Some(BoundViolation {
-                            kind,
-                            index: i,
-                            name: names.get(i).cloned().unwrap_or_default(),
-                            amount,
-                            time: t,
-                            value: v,
-                        });
-                    }
-                }
-                out.extend(worst);
             }
-            Ok::<_, SolutionError>(out)
-        };
-        check.bounds = bounded(
-            problem.state_bounds(),
-            &self.states,
-            VariableKind::State,
-            &self.state_names,
-        )?;
-        check.bounds.extend(bounded(
-            problem.control_bounds(),
-            &self.controls,
-            VariableKind::Control,
-            &self.control_names,
-        )?);
+        }
+        let columns: Vec<&[f64]> = bounded.iter().map(|b| &b.3[..]).collect();
+        let mut values = vec![0.0; columns.len()];
+        let mut worst: Vec<Option<BoundViolation>> = vec![None; columns.len()];
+        for &t in &times {
+            b.eval_columns(&columns, t, &mut values)?;
+            for ((w, &v), (kind, index, bd, _, name)) in worst.iter_mut().zip(&values).zip(&bounded)
+            {
+                let amount = (bd.lower - v).max(v - bd.upper);
+                if amount > 0.0 && w.as_ref().is_none_or(|w| amount > w.amount) {
+                    *w = Some(BoundViolation {
+                        kind: *kind,
+                        index: *index,
+                        name: name.clone(),
+                        amount,
+                        time: t,
+                        value: v,
+                    });
+                }
+            }
+        }
+        check.bounds = worst.into_iter().flatten().collect();
         self.check = check;
         Ok(())
     }

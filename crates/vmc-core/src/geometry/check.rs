@@ -225,7 +225,9 @@ impl Obstacles {
         }
         for (k, (t, p)) in times.iter().zip(points).enumerate() {
             super::check_finite(|| format!("times[{k}]"), *t)?;
-            super::check_point(&format!("path[{k}]"), *p)?;
+            if !(p[0].is_finite() && p[1].is_finite()) {
+                super::check_point(&format!("path[{k}]"), *p)?;
+            }
         }
         let (start, goal) = (points[0], points[points.len() - 1]);
         let obstacles: Vec<ObstacleClearance> = (0..self.len())

@@ -274,7 +274,9 @@ pub fn check_moving_nodes(
     }
     for (k, (t, p)) in times.iter().zip(points).enumerate() {
         super::check_finite(|| format!("times[{k}]"), *t)?;
-        check_point(&format!("path[{k}]"), *p)?;
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            check_point(&format!("path[{k}]"), *p)?;
+        }
     }
     Ok(discs
         .iter()

@@ -68,14 +68,21 @@ const RANK_TOL: f64 = 1e-12;
 /// linearized violation spoils the merit function's descent.
 const PRIMAL_TOL: f64 = 1e-9;
 
-/// Triplet indices of a Jacobian, row by row.
-struct Rows {
+/// One Jacobian's nonzeros in row order: row `r`'s columns are
+/// `cols[start[r]..start[r + 1]]`, and its values the same range of the NLP's
+/// value array if its triplets already come row by row (`perm` is `None`,
+/// as for the trajectory NLPs), else of `vals`, gathered by
+/// [`Jacobians::load`]. Rows are then two contiguous slices: no index
+/// indirection in the QP's inner loops.
+struct RowMajor {
     start: Vec<usize>,
-    triplet: Vec<usize>,
+    cols: Vec<usize>,
+    perm: Option<Vec<usize>>,
+    vals: Vec<f64>,
 }
 
-impl Rows {
-    fn new(rows: &[usize], m: usize) -> Self {
+impl RowMajor {
+    fn new(rows: &[usize], cols: &[usize], m: usize) -> Self {
         let mut start = vec![0usize; m + 1];
         for &r in rows {
             start[r + 1] += 1;
@@ -84,58 +91,101 @@ impl Rows {
             start[r + 1] += start[r];
         }
         let mut next = start.clone();
-        let mut triplet = vec![0usize; rows.len()];
+        let mut perm = vec![0usize; rows.len()];
         for (k, &r) in rows.iter().enumerate() {
-            triplet[next[r]] = k;
+            perm[next[r]] = k;
             next[r] += 1;
         }
-        Self { start, triplet }
+        let ordered = perm.iter().enumerate().all(|(p, &k)| p == k);
+        Self {
+            start,
+            cols: perm.iter().map(|&k| cols[k]).collect(),
+            vals: if ordered {
+                vec![]
+            } else {
+                vec![0.0; rows.len()]
+            },
+            perm: (!ordered).then_some(perm),
+        }
     }
 
-    fn of(&self, r: usize) -> &[usize] {
-        &self.triplet[self.start[r]..self.start[r + 1]]
+    fn load(&mut self, values: &[f64]) {
+        if let Some(perm) = &self.perm {
+            for (v, &k) in self.vals.iter_mut().zip(perm) {
+                *v = values[k];
+            }
+        }
+    }
+
+    fn row<'a>(&'a self, values: &'a [f64], r: usize) -> (&'a [usize], &'a [f64]) {
+        let range = self.start[r]..self.start[r + 1];
+        let vals = if self.perm.is_some() {
+            &self.vals
+        } else {
+            values
+        };
+        (&self.cols[range.clone()], &vals[range])
     }
 }
 
 /// The Jacobians' sparsity, row by row.
 pub(crate) struct Jacobians {
-    eq_cols: Vec<usize>,
-    in_cols: Vec<usize>,
-    eq_rows: Rows,
-    in_rows: Rows,
+    eq: RowMajor,
+    ineq: RowMajor,
+    /// `0..n`: the column of bound `j`'s unit row is `units[j]`.
+    units: Vec<usize>,
 }
+
+const ONE: [f64; 1] = [1.0];
 
 impl Jacobians {
     /// From the triplet patterns `(rows, cols)` of `J_E` (`m_eq` rows) and
-    /// `J_I` (`m_ineq` rows).
+    /// `J_I` (`m_ineq` rows) over `n` variables.
     pub(crate) fn new(
+        n: usize,
         jac_eq: (&[usize], &[usize]),
         jac_ineq: (&[usize], &[usize]),
         m_eq: usize,
         m_ineq: usize,
     ) -> Self {
         Self {
-            eq_cols: jac_eq.1.to_vec(),
-            in_cols: jac_ineq.1.to_vec(),
-            eq_rows: Rows::new(jac_eq.0, m_eq),
-            in_rows: Rows::new(jac_ineq.0, m_ineq),
+            eq: RowMajor::new(jac_eq.0, jac_eq.1, m_eq),
+            ineq: RowMajor::new(jac_ineq.0, jac_ineq.1, m_ineq),
+            units: (0..n).collect(),
         }
     }
 
-    /// `(column, value)` of the nonzeros of `row` (a bound's row is a unit vector).
+    /// Takes `inp`'s Jacobian values (in row order, where the triplets are
+    /// not): before the first [`Jacobians::row`] of a new QP.
+    pub(crate) fn load(&mut self, inp: &QpData<'_>) {
+        self.eq.load(inp.jac_eq);
+        self.ineq.load(inp.jac_ineq);
+    }
+
+    /// The columns and values of the nonzeros of `row` (a bound's row is a
+    /// unit vector), from the values [`Jacobians::load`] took from `inp`.
+    pub(crate) fn row<'a>(&'a self, inp: &QpData<'a>, row: Row) -> (&'a [usize], &'a [f64]) {
+        match row {
+            Row::Eq(i) => self.eq.row(inp.jac_eq, i),
+            Row::Ineq(i) => self.ineq.row(inp.jac_ineq, i),
+            Row::Lower(j) | Row::Upper(j) => (&self.units[j..=j], &ONE),
+        }
+    }
+
+    /// `(column, value)` of the nonzeros of `row`.
     pub(crate) fn entries<'a>(
         &'a self,
         inp: &QpData<'a>,
         row: Row,
     ) -> impl Iterator<Item = (usize, f64)> + 'a {
-        let (ks, cols, vals, unit): (&[usize], &[usize], &[f64], _) = match row {
-            Row::Eq(i) => (self.eq_rows.of(i), &self.eq_cols, inp.jac_eq, None),
-            Row::Ineq(i) => (self.in_rows.of(i), &self.in_cols, inp.jac_ineq, None),
-            Row::Lower(j) | Row::Upper(j) => (&[], &[], &[], Some(j)),
-        };
-        ks.iter()
-            .map(move |&k| (cols[k], vals[k]))
-            .chain(unit.map(|j| (j, 1.0)))
+        let (cols, vals) = self.row(inp, row);
+        cols.iter().copied().zip(vals.iter().copied())
+    }
+
+    /// `a_row · v`.
+    pub(crate) fn dot(&self, inp: &QpData<'_>, row: Row, v: &[f64]) -> f64 {
+        let (cols, vals) = self.row(inp, row);
+        cols.iter().zip(vals).map(|(&c, &a)| a * v[c]).sum()
     }
 }
 
@@ -244,7 +294,7 @@ impl ActiveSetQp {
             n,
             m_eq,
             m_ineq,
-            jac: Jacobians::new(jac_eq, jac_ineq, m_eq, m_ineq),
+            jac: Jacobians::new(n, jac_eq, jac_ineq, m_eq, m_ineq),
             h_csc: hessian_csc.map(|(c, r)| (c.to_vec(), r.to_vec())),
             l: vec![0.0; nn],
             v: vec![0.0; nn],
@@ -289,6 +339,7 @@ impl ActiveSetQp {
         let Some(primal_tol) = self.prepare(inp) else {
             return false;
         };
+        self.jac.load(inp);
         if self.iterate(inp, start, primal_tol) {
             self.outcome = QpOutcome::Solved;
             return true;
@@ -373,8 +424,10 @@ impl ActiveSetQp {
                 if s > primal_tol && self.set.binary_search(&i).is_err() {
                     let norm2: f64 = self
                         .jac
-                        .entries(inp, Row::Ineq(i))
-                        .map(|(_, a)| a * a)
+                        .row(inp, Row::Ineq(i))
+                        .1
+                        .iter()
+                        .map(|a| a * a)
                         .sum();
                     self.cand.push((s / norm2.sqrt().max(1e-300), i));
                 }
@@ -521,7 +574,7 @@ impl ActiveSetQp {
 
     /// `A_row v`.
     fn row_dot(&self, inp: &QpData<'_>, row: Row, v: &[f64]) -> f64 {
-        self.jac.entries(inp, row).map(|(c, a)| a * v[c]).sum()
+        self.jac.dot(inp, row, v)
     }
 
     /// The equality-constrained QP of the current working set, with one step of
@@ -874,6 +927,20 @@ pub(super) mod tests {
             }
         }
 
+        /// The same QP with the inequality Jacobian's triplets column by
+        /// column (not in row order, as a generic NLP may give them).
+        fn column_major(&self) -> Self {
+            let (n, m) = (self.n, self.m);
+            Self {
+                ji: (0..m * n).map(|k| self.ji[(k % m) * n + k / m]).collect(),
+                pat_i: (
+                    (0..m * n).map(|k| k % m).collect(),
+                    (0..m * n).map(|k| k / m).collect(),
+                ),
+                ..self.clone()
+            }
+        }
+
         /// The upper triangle of `P` as CSC values over the full pattern.
         fn csc(&self) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
             let n = self.n;
@@ -1034,6 +1101,12 @@ pub(super) mod tests {
             // (the dual method takes over where the iterations give up)
             proptest::prop_assert!(dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[]));
             assert_matches(&dense, &reference, "from the empty set");
+            // triplets in any order: the same answer (the same sums, in the same order)
+            let shuffled = qp.column_major();
+            let mut by_columns = shuffled.solver(None);
+            proptest::prop_assert!(by_columns.solve(&shuffled.inputs(HessianRef::Dense(&qp.p)), &[]));
+            proptest::prop_assert_eq!(&by_columns.d, &dense.d);
+            proptest::prop_assert_eq!(&by_columns.mu, &dense.mu);
             // rows 0 and 1 are the same: one of them leaves the working set
             proptest::prop_assert!(dense.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[0, 1]));
             assert_matches(&dense, &reference, "from the duplicated row");

@@ -389,7 +389,7 @@ fn rotate_columns(j: &mut [f64], n: usize, i: usize, c: f64, s: f64) {
 
 /// `a_row · v`.
 fn row_dot(jac: &Jacobians, inp: &QpData<'_>, row: Row, v: &[f64]) -> f64 {
-    jac.entries(inp, row).map(|(c, a)| a * v[c]).sum()
+    jac.dot(inp, row, v)
 }
 
 #[cfg(test)]
@@ -432,7 +432,7 @@ mod tests {
                 )
             };
             let (pe, pi) = (dense(me), dense(mi));
-            let jac = Jacobians::new((&pe.0, &pe.1), (&pi.0, &pi.1), me, mi);
+            let mut jac = Jacobians::new(n, (&pe.0, &pe.1), (&pi.0, &pi.1), me, mi);
             let inp = QpData {
                 x: &self.x,
                 lb: &self.lb,
@@ -445,6 +445,7 @@ mod tests {
                 hessian: HessianRef::Dense(&self.p),
             };
             let mut dual = DualActiveSet::new(n, me, mi);
+            jac.load(&inp);
             let out = dual.solve(&cholesky(&self.p, n), &jac, &inp, 1e-12);
             (out, dual)
         }
@@ -548,9 +549,10 @@ mod tests {
                     (0..m * n).map(|k| k / n).collect(),
                     (0..m * n).map(|k| k % n).collect(),
                 );
-                let jac = Jacobians::new((&pat_e.0, &pat_e.1), (&pat_i.0, &pat_i.1), 1, m);
+                let mut jac = Jacobians::new(n, (&pat_e.0, &pat_e.1), (&pat_i.0, &pat_i.1), 1, m);
                 let inp = qp.inputs(HessianRef::Dense(&qp.p));
                 let mut dual = DualActiveSet::new(n, 1, m);
+                jac.load(&inp);
                 let out = dual.solve(&cholesky(&qp.p, n), &jac, &inp, 1e-10);
                 match reference {
                     Ok(r) => {

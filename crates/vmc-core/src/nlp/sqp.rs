@@ -76,6 +76,8 @@ struct Workspace {
     dims: Dims,
     pat_eq: Pattern,
     pat_ineq: Pattern,
+    runs_eq: RowRuns,
+    runs_ineq: RowRuns,
     pat_h: Option<Pattern>,
     mode: HessianMode,
     lb: Vec<f64>,
@@ -215,24 +217,52 @@ fn violation_inf(ce: &[f64], ci: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// A triplet pattern as runs of consecutive entries in one row: `(row, range)`.
+/// Trajectory NLPs list their entries row by row, so a run is a whole row and
+/// the products below load each row's multiplier or result once (and skip a
+/// row whose multiplier is zero: most inequalities' are).
+struct RowRuns(Vec<(usize, std::ops::Range<usize>)>);
+
+impl RowRuns {
+    fn new(rows: &[usize]) -> Self {
+        let mut runs: Vec<(usize, std::ops::Range<usize>)> = Vec::new();
+        for (k, &r) in rows.iter().enumerate() {
+            match runs.last_mut() {
+                Some((last, range)) if *last == r => range.end = k + 1,
+                _ => runs.push((r, k..k + 1)),
+            }
+        }
+        Self(runs)
+    }
+}
+
 /// `out = J v` for a triplet matrix.
-fn jac_mul(rows: &[usize], cols: &[usize], vals: &[f64], v: &[f64], out: &mut [f64]) {
+fn jac_mul(runs: &RowRuns, cols: &[usize], vals: &[f64], v: &[f64], out: &mut [f64]) {
     out.fill(0.0);
-    for k in 0..vals.len() {
-        out[rows[k]] += vals[k] * v[cols[k]];
+    for (r, range) in &runs.0 {
+        let (c, a) = (&cols[range.clone()], &vals[range.clone()]);
+        out[*r] += c.iter().zip(a).map(|(&j, &x)| x * v[j]).sum::<f64>();
     }
 }
 
 /// `out += Jᵀ y` for a triplet matrix.
-fn jac_tmul_add(rows: &[usize], cols: &[usize], vals: &[f64], y: &[f64], out: &mut [f64]) {
-    for k in 0..vals.len() {
-        out[cols[k]] += vals[k] * y[rows[k]];
+fn jac_tmul_add(runs: &RowRuns, cols: &[usize], vals: &[f64], y: &[f64], out: &mut [f64]) {
+    for (r, range) in &runs.0 {
+        let yr = y[*r];
+        if yr != 0.0 {
+            for (&j, &x) in cols[range.clone()].iter().zip(&vals[range.clone()]) {
+                out[j] += x * yr;
+            }
+        }
     }
 }
 
-fn scale_rows(rows: &[usize], vals: &mut [f64], s: &[f64]) {
-    for k in 0..vals.len() {
-        vals[k] *= s[rows[k]];
+fn scale_rows(runs: &RowRuns, vals: &mut [f64], s: &[f64]) {
+    for (r, range) in &runs.0 {
+        let sr = s[*r];
+        for x in &mut vals[range.clone()] {
+            *x *= sr;
+        }
     }
 }
 
@@ -254,14 +284,14 @@ impl Workspace {
     fn jacobian_times_step(&mut self, from_qp: bool) {
         let d = if from_qp { &self.qp.d } else { &self.d };
         jac_mul(
-            self.pat_eq.rows(),
+            &self.runs_eq,
             self.pat_eq.cols(),
             &self.je,
             d,
             &mut self.jd_e,
         );
         jac_mul(
-            self.pat_ineq.rows(),
+            &self.runs_ineq,
             self.pat_ineq.cols(),
             &self.ji,
             d,
@@ -350,6 +380,8 @@ impl Workspace {
             act: Vec::with_capacity(m_ineq + 2 * n),
             f_scaled: f64::NAN,
             iterations_done: 0,
+            runs_eq: RowRuns::new(pat_eq.rows()),
+            runs_ineq: RowRuns::new(pat_ineq.rows()),
             pat_eq,
             pat_ineq,
             pat_h,
@@ -380,9 +412,9 @@ impl Workspace {
 
     fn grad_lagrangian(&self, g: &[f64], je: &[f64], ji: &[f64], out: &mut [f64]) {
         out.copy_from_slice(g);
-        jac_tmul_add(self.pat_eq.rows(), self.pat_eq.cols(), je, &self.lam, out);
+        jac_tmul_add(&self.runs_eq, self.pat_eq.cols(), je, &self.lam, out);
         jac_tmul_add(
-            self.pat_ineq.rows(),
+            &self.runs_ineq,
             self.pat_ineq.cols(),
             ji,
             &self.mu,
@@ -711,8 +743,8 @@ impl SqpSolver {
         }
         scale_vec(&mut ws.ce, &ws.se);
         scale_vec(&mut ws.ci, &ws.si);
-        scale_rows(ws.pat_eq.rows(), &mut ws.je, &ws.se);
-        scale_rows(ws.pat_ineq.rows(), &mut ws.ji, &ws.si);
+        scale_rows(&ws.runs_eq, &mut ws.je, &ws.se);
+        scale_rows(&ws.runs_ineq, &mut ws.ji, &ws.si);
 
         // multipliers (scaled)
         ws.zl.fill(0.0);
@@ -950,7 +982,7 @@ impl SqpSolver {
                             }
                             // safeguard: omitted constraints violated by the linearization
                             jac_mul(
-                                ws.pat_ineq.rows(),
+                                &ws.runs_ineq,
                                 ws.pat_ineq.cols(),
                                 &ws.ji,
                                 &ws.qp.d,
@@ -1033,7 +1065,7 @@ impl SqpSolver {
                 // that the step leaves inactive and solve again
                 if rho_aug > 0.0 && elastic.is_none() && aug_passes < 3 {
                     jac_mul(
-                        ws.pat_ineq.rows(),
+                        &ws.runs_ineq,
                         ws.pat_ineq.cols(),
                         &ws.ji,
                         &ws.qp.d,
@@ -1196,9 +1228,9 @@ impl SqpSolver {
                 // constraints sit at the penalty, the largest value)
                 let mut r = std::mem::take(&mut ws.gl_old);
                 r.fill(0.0);
-                jac_tmul_add(ws.pat_eq.rows(), ws.pat_eq.cols(), &ws.je, &ws.lam, &mut r);
+                jac_tmul_add(&ws.runs_eq, ws.pat_eq.cols(), &ws.je, &ws.lam, &mut r);
                 jac_tmul_add(
-                    ws.pat_ineq.rows(),
+                    &ws.runs_ineq,
                     ws.pat_ineq.cols(),
                     &ws.ji,
                     &ws.mu,
@@ -1423,8 +1455,8 @@ impl SqpSolver {
             for v in ws.gt.iter_mut() {
                 *v *= ws.sf;
             }
-            scale_rows(ws.pat_eq.rows(), &mut ws.jet, &ws.se);
-            scale_rows(ws.pat_ineq.rows(), &mut ws.jit, &ws.si);
+            scale_rows(&ws.runs_eq, &mut ws.jet, &ws.se);
+            scale_rows(&ws.runs_ineq, &mut ws.jit, &ws.si);
             for j in 0..n {
                 ws.svec[j] = ws.xt[j] - ws.x[j];
             }
@@ -1777,7 +1809,7 @@ fn solve_predicted(ws: &mut Workspace, tol: f64, time_limit: f64) -> bool {
     }
     let primal_tol = (10.0 * tol).max(1e-9) * (1.0 + inf_norm(&ws.ci).max(inf_norm(&ws.ce)));
     jac_mul(
-        ws.pat_ineq.rows(),
+        &ws.runs_ineq,
         ws.pat_ineq.cols(),
         &ws.ji,
         &e.d,
