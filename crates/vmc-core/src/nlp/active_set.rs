@@ -68,6 +68,11 @@ const RANK_TOL: f64 = 1e-12;
 /// linearized violation spoils the merit function's descent.
 const PRIMAL_TOL: f64 = 1e-9;
 
+/// A working set's KKT solution whose residual is below this (relative to
+/// `1 + max(||g||, ||r||)`) is not refined: one refinement step would change
+/// it by about as much, far below every tolerance that reads it.
+const REFINED_TOL: f64 = 1e-13;
+
 /// One Jacobian's nonzeros in row order: row `r`'s columns are
 /// `cols[start[r]..start[r + 1]]`, and its values the same range of the NLP's
 /// value array if its triplets already come row by row (`perm` is `None`,
@@ -719,6 +724,11 @@ impl ActiveSetQp {
             &mut self.y,
         );
         self.kkt_residual(inp);
+        let scale = 1.0 + inf_norm(inp.g).max(inf_norm(&self.r));
+        if inf_norm(&self.res_d).max(inf_norm(&self.res_p)) <= REFINED_TOL * scale {
+            // accurate already: the refinement step would not change the answer
+            return true;
+        }
         self.dd.copy_from_slice(&self.res_d);
         solve_lower_triangular_in_place(
             MatRef::from_column_major_slice(&self.l, n, n),
@@ -744,7 +754,6 @@ impl ActiveSetQp {
             *a += b;
         }
         self.kkt_residual(inp);
-        let scale = 1.0 + inf_norm(inp.g).max(inf_norm(&self.r));
         inf_norm(&self.res_d).max(inf_norm(&self.res_p)) <= 1e-9 * scale
     }
 

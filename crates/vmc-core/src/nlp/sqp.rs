@@ -413,13 +413,7 @@ impl Workspace {
     fn grad_lagrangian(&self, g: &[f64], je: &[f64], ji: &[f64], out: &mut [f64]) {
         out.copy_from_slice(g);
         jac_tmul_add(&self.runs_eq, self.pat_eq.cols(), je, &self.lam, out);
-        jac_tmul_add(
-            &self.runs_ineq,
-            self.pat_ineq.cols(),
-            ji,
-            &self.mu,
-            out,
-        );
+        jac_tmul_add(&self.runs_ineq, self.pat_ineq.cols(), ji, &self.mu, out);
     }
 
     /// Scaled KKT residuals at (x, g, c, J) with the current multipliers.
@@ -1229,13 +1223,7 @@ impl SqpSolver {
                 let mut r = std::mem::take(&mut ws.gl_old);
                 r.fill(0.0);
                 jac_tmul_add(&ws.runs_eq, ws.pat_eq.cols(), &ws.je, &ws.lam, &mut r);
-                jac_tmul_add(
-                    &ws.runs_ineq,
-                    ws.pat_ineq.cols(),
-                    &ws.ji,
-                    &ws.mu,
-                    &mut r,
-                );
+                jac_tmul_add(&ws.runs_ineq, ws.pat_ineq.cols(), &ws.ji, &ws.mu, &mut r);
                 for j in 0..n {
                     r[j] += ws.zu[j] - ws.zl[j];
                 }

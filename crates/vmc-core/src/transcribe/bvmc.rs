@@ -1183,22 +1183,17 @@ impl<M: Model> BvmcNlp<M> {
         w.veld = veld;
         apply_rows(&self.d_tau, &w.vz, nz, &mut w.dvz);
         apply_rows(&self.d2_tau, &w.vz, nz, &mut w.d2vz);
+        // the prey's derivatives at the nodes: basis matrix times ∂(control points)/∂z
         for (order, out) in w.pz.iter_mut().enumerate() {
-            let b = &self.b[order];
-            out.fill(0.0);
             for c in 0..na {
-                for k in 0..np {
-                    let row = &mut out[(c * np + k) * nz..(c * np + k + 1) * nz];
-                    for j in 0..nc {
-                        let bkj = b[k * nc + j];
-                        if bkj != 0.0 {
-                            let src = &w.cz[(c * nc + j) * nz..(c * nc + j + 1) * nz];
-                            for (r, &s) in row.iter_mut().zip(src) {
-                                *r += bkj * s;
-                            }
-                        }
-                    }
-                }
+                flat::chain_rows(
+                    &self.b[order],
+                    &w.cz[c * nc * nz..(c + 1) * nc * nz],
+                    nc,
+                    nz,
+                    &mut out[c * np * nz..(c + 1) * np * nz],
+                    false,
+                );
             }
         }
         // ∂q/∂z per node (product rule on Eqs. 2.1, 3.3, 3.4 with h = 1/Δt).
@@ -1280,15 +1275,11 @@ impl<M: Model> BvmcNlp<M> {
                 }
             }
             let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
-            chain(&w.local_cost, qzk, nz, &mut w.grad);
-            for r in 0..me {
-                let row = &mut w.jac_eq[(e0 + r) * nz..(e0 + r + 1) * nz];
-                chain(&w.local_eq[r * nq..(r + 1) * nq], qzk, nz, row);
-            }
-            for r in 0..mi {
-                let row = &mut w.jac_ineq[(i0 + r) * nz..(i0 + r + 1) * nz];
-                chain(&w.local_ineq[r * nq..(r + 1) * nq], qzk, nz, row);
-            }
+            flat::chain_rows(&w.local_cost, qzk, nq, nz, &mut w.grad, true);
+            let eq_rows = &mut w.jac_eq[e0 * nz..(e0 + me) * nz];
+            flat::chain_rows(&w.local_eq, qzk, nq, nz, eq_rows, false);
+            let ineq_rows = &mut w.jac_ineq[i0 * nz..(i0 + mi) * nz];
+            flat::chain_rows(&w.local_ineq, qzk, nq, nz, ineq_rows, false);
         }
         let g0 = self.eq_off[np];
         for (j, coef) in self.gauge.iter().enumerate() {

@@ -40,6 +40,36 @@ pub(super) enum Tf {
     Free { index: usize, scale: f64 },
 }
 
+/// `out = local · qz` (or `out += ...` with `accumulate`) for row-major
+/// `local` (`rows x nq`: a node's derivatives in its local inputs), `qz`
+/// (`nq x nz`: the local inputs' derivatives in the NLP's variables) and
+/// `out` (`rows x nz`): the chain rule, as one small matrix product.
+pub(super) fn chain_rows(
+    local: &[f64],
+    qz: &[f64],
+    nq: usize,
+    nz: usize,
+    out: &mut [f64],
+    accumulate: bool,
+) {
+    let rows = out.len() / nz.max(1);
+    if rows == 0 || nq == 0 || nz == 0 {
+        return;
+    }
+    faer::linalg::matmul::matmul(
+        faer::MatMut::from_row_major_slice_mut(out, rows, nz),
+        if accumulate {
+            faer::Accum::Add
+        } else {
+            faer::Accum::Replace
+        },
+        faer::MatRef::from_row_major_slice(&local[..rows * nq], rows, nq),
+        faer::MatRef::from_row_major_slice(qz, nq, nz),
+        1.0,
+        faer::Par::Seq,
+    );
+}
+
 /// Bounds of the NLP variables: free except a free `t_f` within its bounds,
 /// `t_f − t_0` kept strictly positive (the prey's and the PCPs' time
 /// derivatives divide by it).

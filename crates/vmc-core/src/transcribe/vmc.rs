@@ -1120,15 +1120,11 @@ impl<M: Model> VmcNlp<M> {
                 }
             }
             let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
-            chain(&w.local_cost, qzk, nz, &mut w.grad);
-            for r in 0..me {
-                let row = &mut w.jac_eq[(e0 + r) * nz..(e0 + r + 1) * nz];
-                chain(&w.local_eq[r * nq..(r + 1) * nq], qzk, nz, row);
-            }
-            for r in 0..mi {
-                let row = &mut w.jac_ineq[(i0 + r) * nz..(i0 + r + 1) * nz];
-                chain(&w.local_ineq[r * nq..(r + 1) * nq], qzk, nz, row);
-            }
+            flat::chain_rows(&w.local_cost, qzk, nq, nz, &mut w.grad, true);
+            let eq_rows = &mut w.jac_eq[e0 * nz..(e0 + me) * nz];
+            flat::chain_rows(&w.local_eq, qzk, nq, nz, eq_rows, false);
+            let ineq_rows = &mut w.jac_ineq[i0 * nz..(i0 + mi) * nz];
+            flat::chain_rows(&w.local_ineq, qzk, nq, nz, ineq_rows, false);
         }
         self.w = w;
         Ok(())
@@ -1301,18 +1297,6 @@ fn apply_rows(a: &DMatrix<f64>, x: &[f64], nz: usize, out: &mut [f64]) {
                 for i in 0..n {
                     out[i * nz + m] += col[i] * xm;
                 }
-            }
-        }
-    }
-}
-
-/// `row += Σ_l g[l] qz[l, :]`.
-fn chain(g: &[f64], qz: &[f64], nz: usize, row: &mut [f64]) {
-    for (l, &gl) in g.iter().enumerate() {
-        if gl != 0.0 {
-            let src = &qz[l * nz..(l + 1) * nz];
-            for (r, &s) in row.iter_mut().zip(src) {
-                *r += gl * s;
             }
         }
     }
