@@ -190,8 +190,24 @@ impl Jacobians {
     /// `a_row · v`.
     pub(crate) fn dot(&self, inp: &QpData<'_>, row: Row, v: &[f64]) -> f64 {
         let (cols, vals) = self.row(inp, row);
-        cols.iter().zip(vals).map(|(&c, &a)| a * v[c]).sum()
+        sparse_dot(cols, vals, v)
     }
+}
+
+/// `Σ_k vals[k] v[cols[k]]` with four partial sums: a single running sum
+/// would wait on each addition's latency, and these dots (every inequality
+/// row, every iteration) are the QPs' most frequent operation.
+pub(crate) fn sparse_dot(cols: &[usize], vals: &[f64], v: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (c4, a4) = (cols.chunks_exact(4), vals.chunks_exact(4));
+    let (c_rest, a_rest) = (c4.remainder(), a4.remainder());
+    for (c, a) in c4.zip(a4) {
+        for l in 0..4 {
+            acc[l] += a[l] * v[c[l]];
+        }
+    }
+    let rest: f64 = c_rest.iter().zip(a_rest).map(|(&c, &a)| a * v[c]).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest
 }
 
 /// A constraint held as an equality: `Eq(i)`, `Ineq(i)` or the bound of `j`

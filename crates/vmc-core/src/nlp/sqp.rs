@@ -5,7 +5,7 @@
 use std::io::Write;
 use std::time::Instant;
 
-use super::active_set::{ActiveSetQp, DENSE_MAX, QpOutcome};
+use super::active_set::{ActiveSetQp, DENSE_MAX, QpOutcome, sparse_dot};
 use super::hessian::{Bfgs, Convexifier};
 use super::problem::{Dims, EvalError, NlpProblem, Pattern};
 use super::qp::{HessianRef, QpData, QpInputs, QpStatus, QpWorkspace};
@@ -240,8 +240,7 @@ impl RowRuns {
 fn jac_mul(runs: &RowRuns, cols: &[usize], vals: &[f64], v: &[f64], out: &mut [f64]) {
     out.fill(0.0);
     for (r, range) in &runs.0 {
-        let (c, a) = (&cols[range.clone()], &vals[range.clone()]);
-        out[*r] += c.iter().zip(a).map(|(&j, &x)| x * v[j]).sum::<f64>();
+        out[*r] += sparse_dot(&cols[range.clone()], &vals[range.clone()], v);
     }
 }
 
@@ -868,11 +867,9 @@ impl SqpSolver {
             // ---- working set
             ws.working.clear();
             if st.working_set && m_ineq > 0 {
-                for v in ws.row_norm1.iter_mut() {
-                    *v = 0.0;
-                }
-                for k in 0..ws.ji.len() {
-                    ws.row_norm1[ws.pat_ineq.rows()[k]] += ws.ji[k].abs();
+                ws.row_norm1.fill(0.0);
+                for (r, range) in &ws.runs_ineq.0 {
+                    ws.row_norm1[*r] += ws.ji[range.clone()].iter().map(|v| v.abs()).sum::<f64>();
                 }
                 let reach = st.working_set_factor * d_prev;
                 let thr = active_threshold(ws);
