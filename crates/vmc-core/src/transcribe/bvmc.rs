@@ -38,7 +38,7 @@
 //! variable: they are `O(N + n_a n_control)` sums), the linear maps `D_τ`,
 //! `D_τ²`, `B`, `B'`, `B''`, and the products above (product rule by hand).
 //! Local functions of `q_k` (flat map, cost, bounds, obstacles) are
-//! differentiated with one `Dual64` per local input. The Lagrangian Hessian of
+//! differentiated in one pass of a vector dual number over the local inputs. The Lagrangian Hessian of
 //! [`HessianMode::Exact`](crate::nlp::HessianMode::Exact) is exact: the
 //! curvature of the local functions (hyper-dual numbers over `q_k`), the
 //! curvature of the products of PCPs, prey and `1/Δt` (closed form), and, only
@@ -330,9 +330,7 @@ struct Work {
     pz: [Vec<f64>; 3],
     qz: Vec<f64>,
     // local derivatives
-    qd: Vec<Dual64>,
-    eq_d: Vec<Dual64>,
-    ineq_d: Vec<Dual64>,
+    local_jac: flat::LocalJacobian,
     eq_f: Vec<f64>,
     ineq_f: Vec<f64>,
     local_eq: Vec<f64>,
@@ -567,9 +565,7 @@ impl<M: Model + Clone> BvmcNlp<M> {
             d2vz: vec![0.0; np * nz],
             pz: std::array::from_fn(|_| vec![0.0; na * np * nz]),
             qz: vec![0.0; np * nq * nz],
-            qd: d(nq),
-            eq_d: d(cap),
-            ineq_d: d(cap),
+            local_jac: flat::LocalJacobian::default(),
             eq_f: vec![0.0; cap],
             ineq_f: vec![0.0; cap],
             local_eq: Vec::new(),
@@ -1214,15 +1210,21 @@ impl<M: Model> BvmcNlp<M> {
                 let p1zi = &w.pz[1][i * nz..(i + 1) * nz];
                 let p2zi = &w.pz[2][i * nz..(i + 1) * nz];
                 let refzc = &w.refz[c * nz..(c + 1) * nz];
-                let base = k * nq * nz;
+                let dtz = &w.dtz[..nz];
+                // this node's rows of r, ṙ and r̈ for component c
+                let node = &mut w.qz[k * nq * nz..(k + 1) * nq * nz];
+                let (r_rows, rest) = node.split_at_mut(na * nz);
+                let (v_rows, rest) = rest.split_at_mut(na * nz);
+                let q0 = &mut r_rows[c * nz..(c + 1) * nz];
+                let q1 = &mut v_rows[c * nz..(c + 1) * nz];
+                let q2 = &mut rest[c * nz..(c + 1) * nz];
                 for m in 0..nz {
                     let ddz = pzi[m] - refzc[m];
                     // ∂h/∂z = −h² ∂Δt/∂z
-                    let hz = -h * h * w.dtz[m];
-                    w.qz[base + c * nz + m] = refzc[m] + dk * vzk[m] + vk * ddz;
-                    w.qz[base + (na + c) * nz + m] =
-                        hz * a + h * (dk * dvzk[m] + dvk * ddz + p1 * vzk[m] + vk * p1zi[m]);
-                    w.qz[base + (2 * na + c) * nz + m] = 2.0 * h * hz * bb
+                    let hz = -h * h * dtz[m];
+                    q0[m] = refzc[m] + dk * vzk[m] + vk * ddz;
+                    q1[m] = hz * a + h * (dk * dvzk[m] + dvk * ddz + p1 * vzk[m] + vk * p1zi[m]);
+                    q2[m] = 2.0 * h * hz * bb
                         + h * h
                             * (dk * d2vzk[m]
                                 + d2vk * ddz
@@ -1252,28 +1254,23 @@ impl<M: Model> BvmcNlp<M> {
         let (np, nz, nq) = (self.n + 1, self.nz, self.nq);
         let mut w = std::mem::take(&mut self.w);
         self.node_jacobian(z, &mut w);
-        // Local derivatives, one dual per local input, chained through ∂q/∂z.
+        // Local derivatives (forward mode), chained through ∂q/∂z.
         w.grad.fill(0.0);
         w.jac_eq.fill(0.0);
         w.jac_ineq.fill(0.0);
         for k in 0..np {
             let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
             let (me, mi) = (self.eq_off[k + 1] - e0, self.ineq_off[k + 1] - i0);
-            for l in 0..nq {
-                for j in 0..nq {
-                    w.qd[j] = Dual64::from(w.q[k * nq + j]);
-                }
-                w.qd[l].eps = 1.0;
-                let mut cost = Dual64::from(0.0);
-                self.local(k, &w.qd, &mut cost, &mut w.eq_d, &mut w.ineq_d);
-                w.local_cost[l] = cost.eps;
-                for r in 0..me {
-                    w.local_eq[r * nq + l] = w.eq_d[r].eps;
-                }
-                for r in 0..mi {
-                    w.local_ineq[r * nq + l] = w.ineq_d[r].eps;
-                }
-            }
+            let rows = w.local_jac.eval(
+                &self.problem,
+                &self.node(k),
+                &w.q[k * nq..(k + 1) * nq],
+                w.eq_f.len(),
+                &mut w.local_cost,
+                &mut w.local_eq,
+                &mut w.local_ineq,
+            );
+            debug_assert_eq!(rows, (me, mi), "node {k}: rows of the local functions");
             let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
             flat::chain_rows(&w.local_cost, qzk, nq, nz, &mut w.grad, true);
             let eq_rows = &mut w.jac_eq[e0 * nz..(e0 + me) * nz];

@@ -16,6 +16,8 @@
 //! - [`solution`]: the states and controls from the flat map at the nodes and
 //!   the [`Solution`] with its dense check.
 
+use num_dual::{Dual64, DualSVec64};
+
 use super::{Dimensions, TranscribeError};
 use crate::collocation::Lgl;
 use crate::geometry::moving_disc_constraints;
@@ -38,6 +40,117 @@ pub(super) struct UnicycleForms {
 pub(super) enum Tf {
     Fixed(f64),
     Free { index: usize, scale: f64 },
+}
+
+/// The dual numbers of one forward pass over a node's local functions.
+#[derive(Debug, Clone)]
+struct DualBuffers<T> {
+    q: Vec<T>,
+    eq: Vec<T>,
+    ineq: Vec<T>,
+}
+
+impl<T> Default for DualBuffers<T> {
+    fn default() -> Self {
+        Self {
+            q: Vec::new(),
+            eq: Vec::new(),
+            ineq: Vec::new(),
+        }
+    }
+}
+
+/// Derivatives of one node's local functions ([`node_functions`]) in its
+/// `nq` local inputs by forward mode: one pass of a vector dual number when
+/// `nq` is 4, 7 or 10 (`3 n_a + 1`, one to three position components), so
+/// that each value, square root and arc tangent is computed once and not
+/// once per input; one pass per input otherwise.
+#[derive(Debug, Clone, Default)]
+pub(super) struct LocalJacobian {
+    d1: DualBuffers<Dual64>,
+    d4: DualBuffers<DualSVec64<4>>,
+    d7: DualBuffers<DualSVec64<7>>,
+    d10: DualBuffers<DualSVec64<10>>,
+}
+
+impl LocalJacobian {
+    /// At `q`: the cost's gradient into `cost` (`nq`), the equality and
+    /// inequality rows' Jacobians into `eq` and `ineq` (row-major, `nq`
+    /// columns). `cap` bounds the rows of a node. Returns the row counts.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn eval<M: Model>(
+        &mut self,
+        problem: &Problem<M>,
+        ctx: &NodeContext,
+        q: &[f64],
+        cap: usize,
+        cost: &mut [f64],
+        eq: &mut [f64],
+        ineq: &mut [f64],
+    ) -> (usize, usize) {
+        match q.len() {
+            4 => vector_pass(&mut self.d4, problem, ctx, q, cap, cost, eq, ineq),
+            7 => vector_pass(&mut self.d7, problem, ctx, q, cap, cost, eq, ineq),
+            10 => vector_pass(&mut self.d10, problem, ctx, q, cap, cost, eq, ineq),
+            nq => {
+                let b = &mut self.d1;
+                b.eq.resize(cap.max(b.eq.len()), Dual64::from(0.0));
+                b.ineq.resize(cap.max(b.ineq.len()), Dual64::from(0.0));
+                let mut rows = (0, 0);
+                for l in 0..nq {
+                    b.q.clear();
+                    b.q.extend(q.iter().map(|&x| Dual64::from(x)));
+                    b.q[l].eps = 1.0;
+                    let mut c = Dual64::from(0.0);
+                    rows = node_functions(problem, ctx, &b.q, &mut c, &mut b.eq, &mut b.ineq);
+                    cost[l] = c.eps;
+                    for r in 0..rows.0 {
+                        eq[r * nq + l] = b.eq[r].eps;
+                    }
+                    for r in 0..rows.1 {
+                        ineq[r * nq + l] = b.ineq[r].eps;
+                    }
+                }
+                rows
+            }
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn vector_pass<M: Model, const N: usize>(
+    b: &mut DualBuffers<DualSVec64<N>>,
+    problem: &Problem<M>,
+    ctx: &NodeContext,
+    q: &[f64],
+    cap: usize,
+    cost: &mut [f64],
+    eq: &mut [f64],
+    ineq: &mut [f64],
+) -> (usize, usize) {
+    let zero = DualSVec64::<N>::from_re(0.0);
+    b.eq.resize(cap.max(b.eq.len()), zero);
+    b.ineq.resize(cap.max(b.ineq.len()), zero);
+    b.q.clear();
+    b.q.extend(
+        q.iter()
+            .enumerate()
+            .map(|(i, &x)| DualSVec64::<N>::from_re(x).derivative(i)),
+    );
+    let mut c = zero;
+    let (me, mi) = node_functions(problem, ctx, &b.q, &mut c, &mut b.eq, &mut b.ineq);
+    let gradient = |x: &DualSVec64<N>, out: &mut [f64]| match &x.eps.0 {
+        Some(v) => out.copy_from_slice(v.as_slice()),
+        None => out.fill(0.0),
+    };
+    gradient(&c, &mut cost[..N]);
+    for r in 0..me {
+        gradient(&b.eq[r], &mut eq[r * N..(r + 1) * N]);
+    }
+    for r in 0..mi {
+        gradient(&b.ineq[r], &mut ineq[r * N..(r + 1) * N]);
+    }
+    (me, mi)
 }
 
 /// `out = local · qz` (or `out += ...` with `accumulate`) for row-major

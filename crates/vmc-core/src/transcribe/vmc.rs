@@ -27,9 +27,10 @@
 //! `(r_a,k, ṙ_a,k, r̈_a,k, t_f)` (the flat map, cost integrand, bounds, obstacles).
 //! The Jacobian is assembled by the chain rule: the lemma outputs are differentiated
 //! with one [`Dual64`] per variable (they are `O(N)` sums), the linear maps are
-//! applied to their Jacobians, and the local functions are differentiated with one
-//! `Dual64` per local input (`3 n_a + 1` of them). All scratch is allocated when the
-//! NLP is built; the callbacks do not allocate.
+//! applied to their Jacobians, and the local functions are differentiated in one
+//! pass of a vector dual number over the `3 n_a + 1` local inputs
+//! (`flat::LocalJacobian`). All scratch is allocated when the NLP is built or
+//! on the first evaluation; later callbacks do not allocate.
 //!
 //! # Nodes
 //!
@@ -284,9 +285,7 @@ struct Work {
     refz: Vec<f64>,
     q: Vec<f64>,
     qz: Vec<f64>,
-    qd: Vec<Dual64>,
-    eq_d: Vec<Dual64>,
-    ineq_d: Vec<Dual64>,
+    local_jac: flat::LocalJacobian,
     eq_f: Vec<f64>,
     ineq_f: Vec<f64>,
     local_eq: Vec<f64>,
@@ -565,9 +564,7 @@ impl<M: Model + Clone> VmcNlp<M> {
                 refz: vec![0.0; na * nz],
                 q: vec![0.0; np * nq],
                 qz: vec![0.0; np * nq * nz],
-                qd: vec![Dual64::from(0.0); nq],
-                eq_d: Vec::new(),
-                ineq_d: Vec::new(),
+                local_jac: flat::LocalJacobian::default(),
                 eq_f: Vec::new(),
                 ineq_f: Vec::new(),
                 local_eq: Vec::new(),
@@ -610,10 +607,8 @@ impl<M: Model + Clone> VmcNlp<M> {
         nlp.m_eq = nlp.eq_off[np];
         nlp.m_ineq = nlp.ineq_off[np];
         let w = &mut nlp.w;
-        w.eq_d = vec![Dual64::from(0.0); cap];
         w.h_eq = vec![HyperDual64::from(0.0); cap];
         w.h_ineq = vec![HyperDual64::from(0.0); cap];
-        w.ineq_d = vec![Dual64::from(0.0); cap];
         w.local_eq = vec![0.0; max_eq * nq];
         w.local_ineq = vec![0.0; max_ineq * nq];
         w.c_eq = vec![0.0; nlp.m_eq];
@@ -1097,28 +1092,23 @@ impl<M: Model> VmcNlp<M> {
                 w.qz[base + index] = scale;
             }
         }
-        // Local derivatives, one dual per local input, chained through ∂q/∂z.
+        // Local derivatives (forward mode), chained through ∂q/∂z.
         w.grad.fill(0.0);
         w.jac_eq.fill(0.0);
         w.jac_ineq.fill(0.0);
         for k in 0..np {
             let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
             let (me, mi) = (self.eq_off[k + 1] - e0, self.ineq_off[k + 1] - i0);
-            for l in 0..nq {
-                for j in 0..nq {
-                    w.qd[j] = Dual64::from(w.q[k * nq + j]);
-                }
-                w.qd[l].eps = 1.0;
-                let mut cost = Dual64::from(0.0);
-                self.local(k, &w.qd, &mut cost, &mut w.eq_d, &mut w.ineq_d);
-                w.local_cost[l] = cost.eps;
-                for r in 0..me {
-                    w.local_eq[r * nq + l] = w.eq_d[r].eps;
-                }
-                for r in 0..mi {
-                    w.local_ineq[r * nq + l] = w.ineq_d[r].eps;
-                }
-            }
+            let rows = w.local_jac.eval(
+                &self.problem,
+                &self.node(k),
+                &w.q[k * nq..(k + 1) * nq],
+                w.eq_f.len(),
+                &mut w.local_cost,
+                &mut w.local_eq,
+                &mut w.local_ineq,
+            );
+            debug_assert_eq!(rows, (me, mi), "node {k}: rows of the local functions");
             let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
             flat::chain_rows(&w.local_cost, qzk, nq, nz, &mut w.grad, true);
             let eq_rows = &mut w.jac_eq[e0 * nz..(e0 + me) * nz];
@@ -1198,9 +1188,7 @@ impl Work {
             refz: Vec::new(),
             q: Vec::new(),
             qz: Vec::new(),
-            qd: Vec::new(),
-            eq_d: Vec::new(),
-            ineq_d: Vec::new(),
+            local_jac: flat::LocalJacobian::default(),
             eq_f: Vec::new(),
             ineq_f: Vec::new(),
             local_eq: Vec::new(),
