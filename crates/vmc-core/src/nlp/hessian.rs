@@ -50,9 +50,10 @@
 //! - A. Wächter, L. T. Biegler, "On the implementation of an interior-point filter
 //!   line-search algorithm", Math. Program. 106, 2006 (Sec. 3.1, inertia correction).
 
-use faer::Side;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::sparse::linalg::cholesky::{SymbolicCholesky, factorize_symbolic_cholesky};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Par, Side};
 
 /// Dense damped-BFGS matrix (column-major `n x n`).
 #[derive(Debug, Clone)]
@@ -169,7 +170,12 @@ pub(crate) struct Convexifier {
     /// The products `Σ_r J_ra J_rb`: listed, or (dense pattern) by row.
     products: Products,
     pub vals: Vec<f64>,
-    symbolic: Option<SymbolicLlt<usize>>,
+    symbolic: Option<SymbolicCholesky<usize>>,
+    /// The numeric factor's values and scratch, allocated once; the
+    /// factorization runs on this thread (`Par::Seq`): faer's default global
+    /// parallelism would wake a thread pool for every trial shift.
+    factor: Vec<f64>,
+    scratch: MemBuffer,
     pub last_shift: f64,
     pub last_rho: f64,
 }
@@ -334,8 +340,23 @@ impl Convexifier {
         products: Products,
     ) -> Self {
         let nnz = row_idx.len();
-        let symbolic = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let symbolic = SymbolicLlt::try_new(symbolic, Side::Upper).ok();
+        let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            pattern,
+            Side::Upper,
+            Default::default(),
+            Default::default(),
+        )
+        .ok();
+        let (factor, scratch) = match &symbolic {
+            Some(sym) => (
+                vec![0.0; sym.len_val()],
+                MemBuffer::new(
+                    sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+                ),
+            ),
+            None => (Vec::new(), MemBuffer::new(StackReq::EMPTY)),
+        };
         Self {
             n,
             col_ptr,
@@ -345,6 +366,8 @@ impl Convexifier {
             products,
             vals: vec![0.0; nnz],
             symbolic,
+            factor,
+            scratch,
             last_shift: 0.0,
             last_rho: 0.0,
         }
@@ -411,7 +434,7 @@ impl Convexifier {
         }
     }
 
-    fn factor_ok(&self) -> bool {
+    fn factor_ok(&mut self) -> bool {
         let Some(sym) = self.symbolic.as_ref() else {
             return false;
         };
@@ -423,7 +446,16 @@ impl Convexifier {
             &self.row_idx,
         );
         let mat = SparseColMatRef::new(s, &self.vals);
-        Llt::try_new_with_symbolic(sym.clone(), mat, Side::Upper).is_ok()
+        sym.factorize_numeric_llt(
+            &mut self.factor,
+            mat,
+            Side::Upper,
+            Default::default(),
+            Par::Seq,
+            MemStack::new(&mut self.scratch),
+            Default::default(),
+        )
+        .is_ok()
     }
 
     /// Finds `(rho, delta)` with `H + rho J_AᵀJ_A + delta I` positive definite and
