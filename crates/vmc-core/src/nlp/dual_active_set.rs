@@ -248,8 +248,7 @@ impl DualActiveSet {
             let q = self.members.len();
             // Jᵀ n_p
             for c in 0..n {
-                let col = &self.j[c * n..(c + 1) * n];
-                self.jn[c] = self.normal.iter().map(|&(i, a)| col[i] * a).sum::<f64>();
+                self.jn[c] = normal_dot(&self.normal, &self.j[c * n..(c + 1) * n]);
             }
             // z = J₂ (Jᵀn_p)₂
             self.z.fill(0.0);
@@ -323,7 +322,7 @@ impl DualActiveSet {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
+            let h = norm2(a, b);
             let (c, s) = (a / h, b / h);
             self.jn[i - 1] = h;
             self.jn[i] = 0.0;
@@ -350,7 +349,7 @@ impl DualActiveSet {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
+            let h = norm2(a, b);
             let (cs, sn) = (a / h, b / h);
             self.r[i * n + i] = h;
             self.r[i * n + i + 1] = 0.0;
@@ -384,6 +383,31 @@ fn rotate_columns(j: &mut [f64], n: usize, i: usize, c: f64, s: f64) {
         let (a, b) = (*x, *y);
         *x = c * a + s * b;
         *y = -s * a + c * b;
+    }
+}
+
+/// `Σ a v[i]` over the sparse normal's `(i, a)`, with four partial sums (see
+/// [`super::active_set::sparse_dot`]).
+fn normal_dot(normal: &[(usize, f64)], v: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let chunks = normal.chunks_exact(4);
+    let rest: f64 = chunks.remainder().iter().map(|&(i, a)| a * v[i]).sum();
+    for ch in chunks {
+        for l in 0..4 {
+            acc[l] += ch[l].1 * v[ch[l].0];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest
+}
+
+/// `sqrt(a² + b²)` of a Givens rotation: the plain formula where it cannot
+/// overflow or underflow, `hypot` (several times slower) elsewhere.
+fn norm2(a: f64, b: f64) -> f64 {
+    let m = a.abs().max(b.abs());
+    if m > 1e-150 && m < 1e150 {
+        (a * a + b * b).sqrt()
+    } else {
+        a.hypot(b)
     }
 }
 
