@@ -483,6 +483,43 @@ impl Barycentric {
         Ok(values[i] + h * sum / (self.lambda[i] + h * b))
     }
 
+    /// The Lagrange basis at `x` into `out` (one entry per node): the
+    /// interpolant through any `values` is `Σ_j out[j] values[j]`, and the
+    /// entries sum to one. Sampling many columns at the same points this way
+    /// costs the divisions once per point.
+    ///
+    /// # Errors
+    ///
+    /// [`CollocationError::LengthMismatch`] (`what = "out"`) if `out` does not
+    /// have one entry per node, [`CollocationError::NonFinitePoint`] if `x`
+    /// is not finite.
+    pub fn basis_into(&self, x: f64, out: &mut [f64]) -> Result<(), CollocationError> {
+        if out.len() != self.nodes.len() {
+            return Err(CollocationError::LengthMismatch {
+                what: "out",
+                expected: self.nodes.len(),
+                actual: out.len(),
+            });
+        }
+        if !x.is_finite() {
+            return Err(CollocationError::NonFinitePoint { index: 0, value: x });
+        }
+        let (i, h) = self.nearest(x);
+        // anchored at the nearest node: l_j = h c_j / (lambda_i + h B) for
+        // j ≠ i, l_i = lambda_i / (lambda_i + h B), with no cancellation
+        let mut b = 0.0;
+        for (j, c, _) in self.others(i, x) {
+            out[j] = h * c;
+            b += c;
+        }
+        let den = self.lambda[i] + h * b;
+        for v in out.iter_mut() {
+            *v /= den;
+        }
+        out[i] = self.lambda[i] / den;
+        Ok(())
+    }
+
     /// Values at `x` of the interpolants through each of `columns` (one value
     /// per node each) into `out`: one pass over the nodes for all of them, so
     /// that sampling a trajectory's states and controls at a time costs one set
@@ -1031,6 +1068,53 @@ mod tests {
                 actual: 1
             }
         );
+    }
+
+    #[test]
+    fn the_basis_sums_to_one_and_reproduces_polynomials() {
+        let nodes = [3.1, 2.0, 4.4, 2.5, 5.0, 3.7];
+        let interp = Barycentric::new(&nodes).unwrap();
+        let quintic: Vec<f64> = nodes
+            .iter()
+            .map(|&t| t.powi(5) - 3.0 * t * t + 1.0)
+            .collect();
+        let mut l = [0.0; 6];
+        let mut rng = Rng(9);
+        let points = (0..100)
+            .map(|_| 1.5 + 4.0 * rng.uniform())
+            .chain(nodes.iter().flat_map(|&t| [t, t - 1e-12]));
+        for t in points {
+            interp.basis_into(t, &mut l).unwrap();
+            assert_relative_eq!(l.iter().sum::<f64>(), 1.0, epsilon = 1e-13);
+            let p: f64 = l.iter().zip(&quintic).map(|(a, b)| a * b).sum();
+            assert_relative_eq!(
+                p,
+                t.powi(5) - 3.0 * t * t + 1.0,
+                max_relative = 1e-12,
+                epsilon = 1e-10
+            );
+            assert_relative_eq!(
+                p,
+                interp.eval(&quintic, t).unwrap(),
+                max_relative = 1e-12,
+                epsilon = 1e-10
+            );
+        }
+        // at a node, the basis is that node's unit vector
+        interp.basis_into(nodes[2], &mut l).unwrap();
+        assert_eq!(l, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+        assert!(matches!(
+            interp.basis_into(3.0, &mut [0.0; 5]),
+            Err(CollocationError::LengthMismatch {
+                what: "out",
+                expected: 6,
+                actual: 5
+            })
+        ));
+        assert!(matches!(
+            interp.basis_into(f64::NAN, &mut l),
+            Err(CollocationError::NonFinitePoint { .. })
+        ));
     }
 
     #[test]

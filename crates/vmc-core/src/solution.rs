@@ -518,13 +518,35 @@ impl Solution {
             }
             p
         };
+        // The Lagrange basis at every sample time, shared by the path and the
+        // bounds (NaN where the time is not finite: the checks report it).
+        let nodes = self.times.len();
+        let mut basis = vec![f64::NAN; samples * nodes];
+        let mut basis_error = None;
+        for (row, &t) in basis.chunks_exact_mut(nodes).zip(&times) {
+            if let Err(e) = b.basis_into(t, row) {
+                row.fill(f64::NAN);
+                basis_error.get_or_insert(e);
+            }
+        }
+        let sample = |k: usize, column: &[f64]| -> f64 {
+            basis[k * nodes..(k + 1) * nodes]
+                .iter()
+                .zip(column)
+                .map(|(l, v)| l * v)
+                .sum()
+        };
         let obstacles = problem.obstacles();
         if !obstacles.is_empty() && self.positions.first().is_some_and(|p| p.len() == 2) {
             let pts: Vec<[f64; 2]> = self.positions.iter().map(|p| [p[0], p[1]]).collect();
             check.nodes = Some(obstacles.check_nodes(&self.times, &pts)?);
             let (xs, ys): (Vec<f64>, Vec<f64>) =
                 self.positions.iter().map(|p| (p[0], p[1])).unzip();
-            let dense = obstacles.check_path(t0, tf, samples, |t| position(&xs, &ys, t))?;
+            let points: Vec<[f64; 2]> = (0..samples)
+                .map(|k| [sample(k, &xs), sample(k, &ys)])
+                .collect();
+            let dense =
+                obstacles.check_sampled_path(t0, tf, &times, &points, |t| position(&xs, &ys, t))?;
             check.dense = Some(dense);
         }
         let moving = problem.moving_obstacles();
@@ -562,13 +584,13 @@ impl Solution {
                 }
             }
         }
-        let columns: Vec<&[f64]> = bounded.iter().map(|b| &b.3[..]).collect();
-        let mut values = vec![0.0; columns.len()];
-        let mut worst: Vec<Option<BoundViolation>> = vec![None; columns.len()];
-        for &t in &times {
-            b.eval_columns(&columns, t, &mut values)?;
-            for ((w, &v), (kind, index, bd, _, name)) in worst.iter_mut().zip(&values).zip(&bounded)
-            {
+        if let Some(e) = basis_error.filter(|_| !bounded.is_empty()) {
+            return Err(e.into());
+        }
+        let mut worst: Vec<Option<BoundViolation>> = vec![None; bounded.len()];
+        for (k, &t) in times.iter().enumerate() {
+            for (w, (kind, index, bd, column, name)) in worst.iter_mut().zip(&bounded) {
+                let v = sample(k, column);
                 let amount = (bd.lower - v).max(v - bd.upper);
                 if amount > 0.0 && w.as_ref().is_none_or(|w| amount > w.amount) {
                     *w = Some(BoundViolation {

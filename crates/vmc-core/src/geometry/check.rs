@@ -110,22 +110,7 @@ impl Obstacles {
         samples: usize,
         mut path: F,
     ) -> Result<PathCheck, GeometryError> {
-        if samples < MIN_DENSE_SAMPLES {
-            return Err(GeometryError::TooFewSamples {
-                field: "samples",
-                min: MIN_DENSE_SAMPLES,
-                got: samples,
-            });
-        }
-        finite_or("t0", t0)?;
-        finite_or("tf", tf)?;
-        if tf <= t0 {
-            return Err(GeometryError::OutOfRange {
-                field: "tf".into(),
-                requirement: "greater than t0",
-                value: tf,
-            });
-        }
+        validate_span(t0, tf, samples)?;
         let h = (tf - t0) / (samples - 1) as f64;
         let times: Vec<f64> = (0..samples)
             .map(|k| {
@@ -137,7 +122,24 @@ impl Obstacles {
             })
             .collect();
         let points: Vec<[f64; 2]> = times.iter().map(|&t| path(t)).collect();
-        let mut check = self.scan(&times, &points, 1)?;
+        self.check_sampled_path(t0, tf, &times, &points, path)
+    }
+
+    /// [`Obstacles::check_path`] with the path already sampled at `times`
+    /// (`t0 + k h`, the last one `tf`, as there): `path` is called only to
+    /// refine each closest approach.
+    pub(crate) fn check_sampled_path<F: FnMut(f64) -> [f64; 2]>(
+        &self,
+        t0: f64,
+        tf: f64,
+        times: &[f64],
+        points: &[[f64; 2]],
+        mut path: F,
+    ) -> Result<PathCheck, GeometryError> {
+        let samples = times.len();
+        validate_span(t0, tf, samples)?;
+        let h = (tf - t0) / (samples - 1) as f64;
+        let mut check = self.scan(times, points, 1)?;
         // Golden-section refinement of each closest approach between its neighbours.
         let invphi = (5f64.sqrt() - 1.0) / 2.0;
         for oc in &mut check.obstacles {
@@ -282,4 +284,25 @@ fn worst(obstacles: &[ObstacleClearance]) -> Option<Penetration> {
             time: o.time,
             point: o.point,
         })
+}
+
+/// At least [`MIN_DENSE_SAMPLES`] samples on a finite span `t0 < tf`.
+fn validate_span(t0: f64, tf: f64, samples: usize) -> Result<(), GeometryError> {
+    if samples < MIN_DENSE_SAMPLES {
+        return Err(GeometryError::TooFewSamples {
+            field: "samples",
+            min: MIN_DENSE_SAMPLES,
+            got: samples,
+        });
+    }
+    finite_or("t0", t0)?;
+    finite_or("tf", tf)?;
+    if tf <= t0 {
+        return Err(GeometryError::OutOfRange {
+            field: "tf".into(),
+            requirement: "greater than t0",
+            value: tf,
+        });
+    }
+    Ok(())
 }
