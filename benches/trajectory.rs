@@ -18,7 +18,7 @@ use vmc::transcribe::{
 };
 
 const NODES: usize = 25;
-const REPEATS: usize = 5;
+const REPEATS: usize = 20;
 
 fn run<N: TranscribedNlp>(
     name: &str,
