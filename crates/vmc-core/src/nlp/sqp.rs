@@ -1667,13 +1667,25 @@ fn augmented_gradient(ws: &mut Workspace, rho: f64, soc: bool) {
 /// values are sums of terms of size about `|J_ik x_k|` (for the linear part),
 /// each carrying a relative error of a few ulps.
 fn violation_noise(ws: &Workspace) -> f64 {
-    let mut s = 0.0;
-    for (k, &v) in ws.je.iter().enumerate() {
-        s += (v * ws.x[ws.pat_eq.cols()[k]]).abs();
-    }
-    for (k, &v) in ws.ji.iter().enumerate() {
-        s += (v * ws.x[ws.pat_ineq.cols()[k]]).abs();
-    }
+    // Σ_k |J_k x_col(k)| with four partial sums (one running sum would wait
+    // on each addition)
+    let abs_sum = |vals: &[f64], cols: &[usize]| {
+        let mut acc = [0.0f64; 4];
+        let (v4, c4) = (vals.chunks_exact(4), cols.chunks_exact(4));
+        let rest: f64 = v4
+            .remainder()
+            .iter()
+            .zip(c4.remainder())
+            .map(|(v, &c)| (v * ws.x[c]).abs())
+            .sum();
+        for (v, c) in v4.zip(c4) {
+            for l in 0..4 {
+                acc[l] += (v[l] * ws.x[c[l]]).abs();
+            }
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest
+    };
+    let mut s = abs_sum(&ws.je, ws.pat_eq.cols()) + abs_sum(&ws.ji, ws.pat_ineq.cols());
     s += ws.ce.iter().map(|v| v.abs()).sum::<f64>();
     s += ws.ci.iter().map(|v| v.abs()).sum::<f64>();
     10.0 * f64::EPSILON * s
