@@ -8,12 +8,16 @@
 //!
 //! Run: `cargo bench --bench trajectory` (optionally `-- robot` or `-- breakwell`
 //! to run one problem, `-- verbose` for the SQP iteration log, `-- once` for a
-//! single solve, `-- bfgs` or `-- exact` for one Hessian mode).
+//! single solve, `-- bfgs` or `-- exact` for one Hessian mode). The row
+//! `bvmc3/solve` times the phases of a whole solve as `transcribe::solve`
+//! runs them (transcription, SQP, solution with its dense check).
+
+use std::time::Instant;
 
 use vmc::nlp::{HessianMode, SqpResult, SqpSettings, SqpSolver};
 use vmc::scenarios::{RobotCase, breakwell, robot};
 use vmc::transcribe::{
-    Baseline, Bvmc, Gauge, Guess, ReferencePoint, TranscribedNlp, Transcription, Vmc,
+    Baseline, Bvmc, Gauge, Guess, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc,
     detour_guesses,
 };
 
@@ -137,6 +141,45 @@ fn main() {
                 );
             }
         }
+    }
+    if want("solve") {
+        // What a user's `transcribe::solve` spends on BVMC's Case 3 beyond the
+        // SQP: the transcription and the solution with its dense check.
+        let p = robot(RobotCase::Three).expect("robot case 3");
+        let guess = detour_guesses(&p, 4).remove(0);
+        let bvmc = Bvmc {
+            degree: 3,
+            control_points: 4,
+            reference: ReferencePoint::Fixed(vec![130.0, -120.0]),
+            gauge: Gauge::Mean,
+        };
+        let options = SolveOptions::default();
+        let mut phases: [Vec<f64>; 3] = Default::default();
+        for _ in 0..10 * repeats {
+            let t0 = Instant::now();
+            let mut nlp = bvmc.transcribe(&p, NODES, &guess).expect("transcription");
+            let t1 = Instant::now();
+            let x0 = nlp.initial_point().to_vec();
+            let r = SqpSolver::new(options.sqp.clone()).solve(&mut nlp, &x0);
+            let t2 = Instant::now();
+            let sol = nlp.solution(&r, options.dense_samples).expect("solution");
+            let t3 = Instant::now();
+            assert!(sol.status.is_success(), "{:?}", sol.status);
+            for (v, d) in phases.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2]) {
+                v.push(d.as_secs_f64());
+            }
+        }
+        let [tr, sqp, so] = phases.map(|mut v| {
+            v.sort_by(f64::total_cmp);
+            1e3 * v[v.len() / 2]
+        });
+        println!(
+            "bvmc3/solve (medians of {}): transcription {tr:.3} ms, SQP {sqp:.3} ms, \
+             solution with its {}-sample dense check {so:.3} ms, total {:.3} ms",
+            10 * repeats,
+            options.dense_samples,
+            tr + sqp + so
+        );
     }
     if want("breakwell") {
         let p = breakwell(1.0 / 9.0).expect("breakwell");

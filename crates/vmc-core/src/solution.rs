@@ -576,6 +576,14 @@ impl Solution {
                 &self.control_names,
             ),
         ] {
+            if bounds.iter().any(|bd| *bd != Bound::FREE) && rows.len() != nodes {
+                return Err(CollocationError::LengthMismatch {
+                    what: "values",
+                    expected: nodes,
+                    actual: rows.len(),
+                }
+                .into());
+            }
             for (i, bd) in bounds.iter().enumerate() {
                 if *bd != Bound::FREE {
                     let column = rows.iter().map(|r| r[i]).collect();

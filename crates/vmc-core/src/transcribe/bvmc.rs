@@ -38,7 +38,8 @@
 //! variable: they are `O(N + n_a n_control)` sums), the linear maps `D_τ`,
 //! `D_τ²`, `B`, `B'`, `B''`, and the products above (product rule by hand).
 //! Local functions of `q_k` (flat map, cost, bounds, obstacles) are
-//! differentiated in one pass of a vector dual number over the local inputs. The Lagrangian Hessian of
+//! differentiated in one pass of a vector dual number over the local inputs.
+//! The Lagrangian Hessian of
 //! [`HessianMode::Exact`](crate::nlp::HessianMode::Exact) is exact: the
 //! curvature of the local functions (hyper-dual numbers over `q_k`), the
 //! curvature of the products of PCPs, prey and `1/Δt` (closed form), and, only

@@ -92,29 +92,42 @@ impl LocalJacobian {
             4 => vector_pass(&mut self.d4, problem, ctx, q, cap, cost, eq, ineq),
             7 => vector_pass(&mut self.d7, problem, ctx, q, cap, cost, eq, ineq),
             10 => vector_pass(&mut self.d10, problem, ctx, q, cap, cost, eq, ineq),
-            nq => {
-                let b = &mut self.d1;
-                b.eq.resize(cap.max(b.eq.len()), Dual64::from(0.0));
-                b.ineq.resize(cap.max(b.ineq.len()), Dual64::from(0.0));
-                let mut rows = (0, 0);
-                for l in 0..nq {
-                    b.q.clear();
-                    b.q.extend(q.iter().map(|&x| Dual64::from(x)));
-                    b.q[l].eps = 1.0;
-                    let mut c = Dual64::from(0.0);
-                    rows = node_functions(problem, ctx, &b.q, &mut c, &mut b.eq, &mut b.ineq);
-                    cost[l] = c.eps;
-                    for r in 0..rows.0 {
-                        eq[r * nq + l] = b.eq[r].eps;
-                    }
-                    for r in 0..rows.1 {
-                        ineq[r * nq + l] = b.ineq[r].eps;
-                    }
-                }
-                rows
-            }
+            _ => scalar_passes(&mut self.d1, problem, ctx, q, cap, cost, eq, ineq),
         }
     }
+}
+
+/// [`LocalJacobian::eval`] by one `Dual64` pass per local input.
+#[allow(clippy::too_many_arguments)]
+fn scalar_passes<M: Model>(
+    b: &mut DualBuffers<Dual64>,
+    problem: &Problem<M>,
+    ctx: &NodeContext,
+    q: &[f64],
+    cap: usize,
+    cost: &mut [f64],
+    eq: &mut [f64],
+    ineq: &mut [f64],
+) -> (usize, usize) {
+    let nq = q.len();
+    b.eq.resize(cap.max(b.eq.len()), Dual64::from(0.0));
+    b.ineq.resize(cap.max(b.ineq.len()), Dual64::from(0.0));
+    let mut rows = (0, 0);
+    for l in 0..nq {
+        b.q.clear();
+        b.q.extend(q.iter().map(|&x| Dual64::from(x)));
+        b.q[l].eps = 1.0;
+        let mut c = Dual64::from(0.0);
+        rows = node_functions(problem, ctx, &b.q, &mut c, &mut b.eq, &mut b.ineq);
+        cost[l] = c.eps;
+        for r in 0..rows.0 {
+            eq[r * nq + l] = b.eq[r].eps;
+        }
+        for r in 0..rows.1 {
+            ineq[r * nq + l] = b.ineq[r].eps;
+        }
+    }
+    rows
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -498,4 +511,91 @@ pub(super) fn solution<M: Model>(
         sol.run_check(problem, samples)?;
     }
     Ok(sol)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenarios::{RobotCase, robot};
+
+    /// The vector-dual pass, the per-input passes and central differences of
+    /// the node functions agree, at an interior node and at a final node with
+    /// a heading condition.
+    #[test]
+    fn local_jacobians_agree_with_scalar_passes_and_differences() {
+        let p = robot(RobotCase::Three).unwrap();
+        let interior = NodeContext {
+            tau: 0.4,
+            weight: 0.1,
+            last: false,
+            heading: None,
+            fixed: false,
+            unicycle: unicycle_forms(&p),
+        };
+        let last = NodeContext {
+            tau: 1.0,
+            last: true,
+            heading: Some(0.3),
+            fixed: true,
+            ..interior
+        };
+        // r, ṙ, r̈ near the obstacles of Case 3, and t_f
+        let q = [95.0, -60.0, 1.2, 0.5, 0.01, -0.02, 120.0];
+        let (nq, cap) = (q.len(), 64);
+        for ctx in [interior, last] {
+            let mut lj = LocalJacobian::default();
+            let (mut cost, mut eq, mut ineq) =
+                (vec![0.0; nq], vec![0.0; cap * nq], vec![0.0; cap * nq]);
+            let rows = lj.eval(&p, &ctx, &q, cap, &mut cost, &mut eq, &mut ineq);
+            assert!(rows.1 > 0, "the node has inequality rows");
+            let (mut cost1, mut eq1, mut ineq1) =
+                (vec![0.0; nq], vec![0.0; cap * nq], vec![0.0; cap * nq]);
+            let rows1 = scalar_passes(
+                &mut lj.d1, &p, &ctx, &q, cap, &mut cost1, &mut eq1, &mut ineq1,
+            );
+            assert_eq!(rows, rows1);
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
+            assert!(cost.iter().zip(&cost1).all(|(a, b)| close(*a, *b)));
+            assert!(
+                eq[..rows.0 * nq]
+                    .iter()
+                    .zip(&eq1)
+                    .all(|(a, b)| close(*a, *b))
+            );
+            assert!(
+                ineq[..rows.1 * nq]
+                    .iter()
+                    .zip(&ineq1)
+                    .all(|(a, b)| close(*a, *b))
+            );
+            // central differences of the f64 node functions
+            let values = |q: &[f64]| {
+                let (mut c, mut e, mut i) = (0.0, vec![0.0; cap], vec![0.0; cap]);
+                node_functions(&p, &ctx, q, &mut c, &mut e, &mut i);
+                (c, e, i)
+            };
+            for l in 0..nq {
+                let h = 1e-6 * (1.0 + q[l].abs());
+                let (mut up, mut down) = (q, q);
+                up[l] += h;
+                down[l] -= h;
+                let ((cu, eu, iu), (cd, ed, id)) = (values(&up), values(&down));
+                let fd = |a: f64, b: f64| (a - b) / (2.0 * h);
+                let near = |ad: f64, fd: f64| (ad - fd).abs() <= 1e-5 * (1.0 + fd.abs());
+                assert!(near(cost[l], fd(cu, cd)), "cost, input {l}");
+                for r in 0..rows.0 {
+                    assert!(
+                        near(eq[r * nq + l], fd(eu[r], ed[r])),
+                        "eq row {r}, input {l}"
+                    );
+                }
+                for r in 0..rows.1 {
+                    assert!(
+                        near(ineq[r * nq + l], fd(iu[r], id[r])),
+                        "ineq row {r}, input {l}"
+                    );
+                }
+            }
+        }
+    }
 }
