@@ -314,7 +314,45 @@ pub struct MultiStart {
     pub attempts: Vec<Attempt>,
 }
 
-/// Solves from each guess in turn and keeps the converged solution of least cost.
+/// What ranks a multistart attempt: feasible ones by cost, except that at
+/// costs within [`Standing::TIE`] (relative: the same minimum, to rounding) a
+/// `Solved` attempt beats a `SolvedAcceptable` one; the others by their
+/// constraint violation.
+#[derive(Debug, Clone, Copy)]
+struct Standing {
+    feasible: bool,
+    cost: f64,
+    status: Status,
+    infeasibility: f64,
+}
+
+impl Standing {
+    const TIE: f64 = 1e-9;
+
+    fn beats(&self, other: &Standing) -> bool {
+        match (self.feasible, other.feasible) {
+            (true, false) => true,
+            (false, true) => false,
+            (false, false) => self.infeasibility < other.infeasibility,
+            (true, true) => {
+                let tie = Self::TIE * other.cost.abs().max(1.0);
+                let (a, b) = (
+                    self.status == Status::Solved,
+                    other.status == Status::Solved,
+                );
+                if (self.cost - other.cost).abs() <= tie && a != b {
+                    a
+                } else {
+                    self.cost < other.cost
+                }
+            }
+        }
+    }
+}
+
+/// Solves from each guess in turn and keeps the converged solution of least cost
+/// (costs within 1e-9 relative are the same minimum, where a `Solved` attempt
+/// is kept over a `SolvedAcceptable` one).
 ///
 /// An attempt that ends without converging but clear of the obstacles at the
 /// nodes is restarted from its last iterate (as a [`Guess::Solution`], with a
@@ -341,12 +379,11 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
     options.sqp.validate()?;
     let mut attempts = Vec::with_capacity(guesses.len());
     let mut best: Option<(usize, Solution)> = None;
-    let rank = |s: &Solution, feasible: bool| {
-        if feasible {
-            (0, s.cost)
-        } else {
-            (1, s.stats.kkt.feasibility_unscaled)
-        }
+    let standing = |s: &Solution, feasible: bool| Standing {
+        feasible,
+        cost: s.cost,
+        status: s.status,
+        infeasibility: s.stats.kkt.feasibility_unscaled,
     };
     for (i, g) in guesses.iter().enumerate() {
         // A fresh solver per attempt: nothing of another local minimum's solve
@@ -401,10 +438,7 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
         });
         let better = match &best {
             None => true,
-            Some((j, b)) => {
-                let (rb, rs) = (rank(b, attempts[*j].feasible), rank(&sol, feasible));
-                rs.0 < rb.0 || (rs.0 == rb.0 && rs.1 < rb.1)
-            }
+            Some((j, b)) => standing(&sol, feasible).beats(&standing(b, attempts[*j].feasible)),
         };
         if better {
             best = Some((i, sol));
@@ -702,4 +736,36 @@ fn polyline<M: Model>(
         us.push(u);
     }
     (xs, us)
+}
+
+#[cfg(test)]
+mod standing_tests {
+    use super::*;
+
+    fn at(feasible: bool, cost: f64, status: Status, infeasibility: f64) -> Standing {
+        Standing {
+            feasible,
+            cost,
+            status,
+            infeasibility,
+        }
+    }
+
+    #[test]
+    fn multistart_attempts_rank_by_feasibility_cost_then_status() {
+        let solved = at(true, 120.316, Status::Solved, 0.0);
+        let acceptable = at(true, 120.316 - 4e-13, Status::SolvedAcceptable, 0.0);
+        // the same minimum to rounding: the fully converged attempt wins, either way round
+        assert!(solved.beats(&acceptable));
+        assert!(!acceptable.beats(&solved));
+        // a clearly lower cost wins whatever the status
+        let lower = at(true, 120.0, Status::SolvedAcceptable, 0.0);
+        assert!(lower.beats(&solved) && !solved.beats(&lower));
+        // two Solved attempts: the lower cost, however small the difference
+        assert!(at(true, 120.316 - 1e-12, Status::Solved, 0.0).beats(&solved));
+        // feasible beats infeasible; infeasible ones by their violation
+        let stuck = at(false, 100.0, Status::MaxIterations, 1e-2);
+        assert!(lower.beats(&stuck) && !stuck.beats(&lower));
+        assert!(at(false, 130.0, Status::MaxIterations, 1e-3).beats(&stuck));
+    }
 }
