@@ -334,9 +334,6 @@ struct Work {
     local_jac: flat::LocalJacobian,
     eq_f: Vec<f64>,
     ineq_f: Vec<f64>,
-    local_eq: Vec<f64>,
-    local_ineq: Vec<f64>,
-    local_cost: Vec<f64>,
     // Hessian scratch
     hq: Vec<HyperDual64>,
     h_eq: Vec<HyperDual64>,
@@ -569,9 +566,6 @@ impl<M: Model + Clone> BvmcNlp<M> {
             local_jac: flat::LocalJacobian::default(),
             eq_f: vec![0.0; cap],
             ineq_f: vec![0.0; cap],
-            local_eq: Vec::new(),
-            local_ineq: Vec::new(),
-            local_cost: vec![0.0; nq],
             hq: hd(nq),
             h_eq: hd(cap),
             h_ineq: hd(cap),
@@ -650,21 +644,16 @@ impl<M: Model + Clone> BvmcNlp<M> {
         };
         // Count the rows of every node, then size the buffers.
         let q0 = vec![0.5; nq];
-        let (mut max_eq, mut max_ineq) = (0, 0);
         let (mut ef, mut inf) = (vec![0.0; cap], vec![0.0; cap]);
         for k in 0..np {
             let mut cost = 0.0;
             let (me, mi) = nlp.local(k, &q0, &mut cost, &mut ef, &mut inf);
             nlp.eq_off[k + 1] = nlp.eq_off[k] + me;
             nlp.ineq_off[k + 1] = nlp.ineq_off[k] + mi;
-            max_eq = max_eq.max(me);
-            max_ineq = max_ineq.max(mi);
         }
         nlp.m_eq = nlp.eq_off[np] + nlp.gauge.len();
         nlp.m_ineq = nlp.ineq_off[np];
         let w = &mut nlp.w;
-        w.local_eq = vec![0.0; max_eq * nq];
-        w.local_ineq = vec![0.0; max_ineq * nq];
         w.c_eq = vec![0.0; nlp.m_eq];
         w.c_ineq = vec![0.0; nlp.m_ineq];
         w.jac_eq = vec![0.0; nlp.m_eq * nz];
@@ -1262,22 +1251,16 @@ impl<M: Model> BvmcNlp<M> {
         for k in 0..np {
             let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
             let (me, mi) = (self.eq_off[k + 1] - e0, self.ineq_off[k + 1] - i0);
-            let rows = w.local_jac.eval(
+            w.local_jac.chain_node(
                 &self.problem,
                 &self.node(k),
                 &w.q[k * nq..(k + 1) * nq],
+                &w.qz[k * nq * nz..(k + 1) * nq * nz],
                 w.eq_f.len(),
-                &mut w.local_cost,
-                &mut w.local_eq,
-                &mut w.local_ineq,
+                &mut w.grad,
+                &mut w.jac_eq[e0 * nz..(e0 + me) * nz],
+                &mut w.jac_ineq[i0 * nz..(i0 + mi) * nz],
             );
-            debug_assert_eq!(rows, (me, mi), "node {k}: rows of the local functions");
-            let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
-            flat::chain_rows(&w.local_cost, qzk, nq, nz, &mut w.grad, true);
-            let eq_rows = &mut w.jac_eq[e0 * nz..(e0 + me) * nz];
-            flat::chain_rows(&w.local_eq, qzk, nq, nz, eq_rows, false);
-            let ineq_rows = &mut w.jac_ineq[i0 * nz..(i0 + mi) * nz];
-            flat::chain_rows(&w.local_ineq, qzk, nq, nz, ineq_rows, false);
         }
         let g0 = self.eq_off[np];
         for (j, coef) in self.gauge.iter().enumerate() {

@@ -71,9 +71,51 @@ pub(super) struct LocalJacobian {
     d4: DualBuffers<DualSVec64<4>>,
     d7: DualBuffers<DualSVec64<7>>,
     d10: DualBuffers<DualSVec64<10>>,
+    /// The local derivatives of the last node (row-major, `nq` columns).
+    cost: Vec<f64>,
+    eq: Vec<f64>,
+    ineq: Vec<f64>,
 }
 
 impl LocalJacobian {
+    /// One node's share of the NLP's derivatives: its cost gradient added to
+    /// `grad`, its equality and inequality rows written to `eq_rows` and
+    /// `ineq_rows` (`grad.len()` columns each, as many rows as the node has):
+    /// the local derivatives at `q` chained through `qz` (`∂q/∂z`, row-major).
+    /// `cap` bounds the rows of a node.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn chain_node<M: Model>(
+        &mut self,
+        problem: &Problem<M>,
+        ctx: &NodeContext,
+        q: &[f64],
+        qz: &[f64],
+        cap: usize,
+        grad: &mut [f64],
+        eq_rows: &mut [f64],
+        ineq_rows: &mut [f64],
+    ) {
+        let (nq, nz) = (q.len(), grad.len());
+        for buf in [&mut self.cost, &mut self.eq, &mut self.ineq] {
+            buf.resize(buf.len().max(cap * nq), 0.0);
+        }
+        let (mut cost, mut eq, mut ineq) = (
+            std::mem::take(&mut self.cost),
+            std::mem::take(&mut self.eq),
+            std::mem::take(&mut self.ineq),
+        );
+        let rows = self.eval(problem, ctx, q, cap, &mut cost, &mut eq, &mut ineq);
+        debug_assert_eq!(
+            rows,
+            (eq_rows.len() / nz.max(1), ineq_rows.len() / nz.max(1)),
+            "rows of the local functions"
+        );
+        chain_rows(&cost, qz, nq, nz, grad, true);
+        chain_rows(&eq, qz, nq, nz, eq_rows, false);
+        chain_rows(&ineq, qz, nq, nz, ineq_rows, false);
+        (self.cost, self.eq, self.ineq) = (cost, eq, ineq);
+    }
+
     /// At `q`: the cost's gradient into `cost` (`nq`), the equality and
     /// inequality rows' Jacobians into `eq` and `ineq` (row-major, `nq`
     /// columns). `cap` bounds the rows of a node. Returns the row counts.

@@ -288,9 +288,6 @@ struct Work {
     local_jac: flat::LocalJacobian,
     eq_f: Vec<f64>,
     ineq_f: Vec<f64>,
-    local_eq: Vec<f64>,
-    local_ineq: Vec<f64>,
-    local_cost: Vec<f64>,
     // caches
     val_x: Vec<f64>,
     val_ok: bool,
@@ -567,9 +564,6 @@ impl<M: Model + Clone> VmcNlp<M> {
                 local_jac: flat::LocalJacobian::default(),
                 eq_f: Vec::new(),
                 ineq_f: Vec::new(),
-                local_eq: Vec::new(),
-                local_ineq: Vec::new(),
-                local_cost: vec![0.0; nq],
                 val_x: vec![f64::NAN; nz],
                 val_ok: false,
                 cost: 0.0,
@@ -588,8 +582,6 @@ impl<M: Model + Clone> VmcNlp<M> {
         nlp.w.eq_f = vec![0.0; cap];
         nlp.w.ineq_f = vec![0.0; cap];
         let q0 = vec![0.5; nq];
-        let mut max_eq = 0;
-        let mut max_ineq = 0;
         for k in 0..np {
             let (mut ef, mut inf) = (
                 std::mem::take(&mut nlp.w.eq_f),
@@ -601,16 +593,12 @@ impl<M: Model + Clone> VmcNlp<M> {
             nlp.w.ineq_f = inf;
             nlp.eq_off[k + 1] = nlp.eq_off[k] + me;
             nlp.ineq_off[k + 1] = nlp.ineq_off[k] + mi;
-            max_eq = max_eq.max(me);
-            max_ineq = max_ineq.max(mi);
         }
         nlp.m_eq = nlp.eq_off[np];
         nlp.m_ineq = nlp.ineq_off[np];
         let w = &mut nlp.w;
         w.h_eq = vec![HyperDual64::from(0.0); cap];
         w.h_ineq = vec![HyperDual64::from(0.0); cap];
-        w.local_eq = vec![0.0; max_eq * nq];
-        w.local_ineq = vec![0.0; max_ineq * nq];
         w.c_eq = vec![0.0; nlp.m_eq];
         w.c_ineq = vec![0.0; nlp.m_ineq];
         w.jac_eq = vec![0.0; nlp.m_eq * nz];
@@ -1099,22 +1087,16 @@ impl<M: Model> VmcNlp<M> {
         for k in 0..np {
             let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
             let (me, mi) = (self.eq_off[k + 1] - e0, self.ineq_off[k + 1] - i0);
-            let rows = w.local_jac.eval(
+            w.local_jac.chain_node(
                 &self.problem,
                 &self.node(k),
                 &w.q[k * nq..(k + 1) * nq],
+                &w.qz[k * nq * nz..(k + 1) * nq * nz],
                 w.eq_f.len(),
-                &mut w.local_cost,
-                &mut w.local_eq,
-                &mut w.local_ineq,
+                &mut w.grad,
+                &mut w.jac_eq[e0 * nz..(e0 + me) * nz],
+                &mut w.jac_ineq[i0 * nz..(i0 + mi) * nz],
             );
-            debug_assert_eq!(rows, (me, mi), "node {k}: rows of the local functions");
-            let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
-            flat::chain_rows(&w.local_cost, qzk, nq, nz, &mut w.grad, true);
-            let eq_rows = &mut w.jac_eq[e0 * nz..(e0 + me) * nz];
-            flat::chain_rows(&w.local_eq, qzk, nq, nz, eq_rows, false);
-            let ineq_rows = &mut w.jac_ineq[i0 * nz..(i0 + mi) * nz];
-            flat::chain_rows(&w.local_ineq, qzk, nq, nz, ineq_rows, false);
         }
         self.w = w;
         Ok(())
@@ -1191,9 +1173,6 @@ impl Work {
             local_jac: flat::LocalJacobian::default(),
             eq_f: Vec::new(),
             ineq_f: Vec::new(),
-            local_eq: Vec::new(),
-            local_ineq: Vec::new(),
-            local_cost: Vec::new(),
             val_x: Vec::new(),
             val_ok: false,
             cost: 0.0,
