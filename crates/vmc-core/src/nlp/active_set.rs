@@ -194,20 +194,24 @@ impl Jacobians {
     }
 }
 
-/// `Σ_k vals[k] v[cols[k]]` with four partial sums: a single running sum
-/// would wait on each addition's latency, and these dots (every inequality
-/// row, every iteration) are the QPs' most frequent operation.
-pub(crate) fn sparse_dot(cols: &[usize], vals: &[f64], v: &[f64]) -> f64 {
+/// `Σ_k term(k)` over `0..n` with four partial sums: a single running sum
+/// waits on each addition's latency, and the row dots built on it (every
+/// inequality row, every QP iteration) are the QPs' most frequent operation.
+pub(crate) fn sum4(n: usize, term: impl Fn(usize) -> f64) -> f64 {
     let mut acc = [0.0f64; 4];
-    let (c4, a4) = (cols.chunks_exact(4), vals.chunks_exact(4));
-    let (c_rest, a_rest) = (c4.remainder(), a4.remainder());
-    for (c, a) in c4.zip(a4) {
-        for l in 0..4 {
-            acc[l] += a[l] * v[c[l]];
+    let whole = n - n % 4;
+    for k in (0..whole).step_by(4) {
+        for (l, a) in acc.iter_mut().enumerate() {
+            *a += term(k + l);
         }
     }
-    let rest: f64 = c_rest.iter().zip(a_rest).map(|(&c, &a)| a * v[c]).sum();
+    let rest: f64 = (whole..n).map(&term).sum();
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest
+}
+
+/// `Σ_k vals[k] v[cols[k]]`.
+pub(crate) fn sparse_dot(cols: &[usize], vals: &[f64], v: &[f64]) -> f64 {
+    sum4(cols.len().min(vals.len()), |k| vals[k] * v[cols[k]])
 }
 
 /// A constraint held as an equality: `Eq(i)`, `Ineq(i)` or the bound of `j`

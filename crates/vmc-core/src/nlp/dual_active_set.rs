@@ -25,7 +25,7 @@
 use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
 use faer::{MatMut, MatRef, Par};
 
-use super::active_set::{Jacobians, Row};
+use super::active_set::{Jacobians, Row, sum4};
 use super::qp::QpData;
 
 /// A constraint's normal in the span of the active ones (relative to its
@@ -386,18 +386,9 @@ fn rotate_columns(j: &mut [f64], n: usize, i: usize, c: f64, s: f64) {
     }
 }
 
-/// `Σ a v[i]` over the sparse normal's `(i, a)`, with four partial sums (see
-/// [`super::active_set::sparse_dot`]).
+/// `Σ a v[i]` over the sparse normal's `(i, a)`.
 fn normal_dot(normal: &[(usize, f64)], v: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let chunks = normal.chunks_exact(4);
-    let rest: f64 = chunks.remainder().iter().map(|&(i, a)| a * v[i]).sum();
-    for ch in chunks {
-        for l in 0..4 {
-            acc[l] += ch[l].1 * v[ch[l].0];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest
+    sum4(normal.len(), |k| normal[k].1 * v[normal[k].0])
 }
 
 /// `sqrt(a² + b²)` of a Givens rotation: the plain formula where it cannot

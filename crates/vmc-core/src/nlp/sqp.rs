@@ -5,7 +5,7 @@
 use std::io::Write;
 use std::time::Instant;
 
-use super::active_set::{ActiveSetQp, DENSE_MAX, QpOutcome, sparse_dot};
+use super::active_set::{ActiveSetQp, DENSE_MAX, QpOutcome, sparse_dot, sum4};
 use super::hessian::{Bfgs, Convexifier};
 use super::problem::{Dims, EvalError, NlpProblem, Pattern};
 use super::qp::{HessianRef, QpData, QpInputs, QpStatus, QpWorkspace};
@@ -1667,23 +1667,10 @@ fn augmented_gradient(ws: &mut Workspace, rho: f64, soc: bool) {
 /// values are sums of terms of size about `|J_ik x_k|` (for the linear part),
 /// each carrying a relative error of a few ulps.
 fn violation_noise(ws: &Workspace) -> f64 {
-    // Σ_k |J_k x_col(k)| with four partial sums (one running sum would wait
-    // on each addition)
     let abs_sum = |vals: &[f64], cols: &[usize]| {
-        let mut acc = [0.0f64; 4];
-        let (v4, c4) = (vals.chunks_exact(4), cols.chunks_exact(4));
-        let rest: f64 = v4
-            .remainder()
-            .iter()
-            .zip(c4.remainder())
-            .map(|(v, &c)| (v * ws.x[c]).abs())
-            .sum();
-        for (v, c) in v4.zip(c4) {
-            for l in 0..4 {
-                acc[l] += (v[l] * ws.x[c[l]]).abs();
-            }
-        }
-        (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest
+        sum4(vals.len().min(cols.len()), |k| {
+            (vals[k] * ws.x[cols[k]]).abs()
+        })
     };
     let mut s = abs_sum(&ws.je, ws.pat_eq.cols()) + abs_sum(&ws.ji, ws.pat_ineq.cols());
     s += ws.ce.iter().map(|v| v.abs()).sum::<f64>();
