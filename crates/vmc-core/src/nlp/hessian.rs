@@ -37,11 +37,17 @@
 //! shift larger than needed shortens the step (robot Case 3's polynomial VMC
 //! spent six iterations bringing an overshot shift of 393 down by thirds).
 //! "Positive definite" is tested by a
-//! sparse Cholesky factorization (faer, symbolic analysis done once) of
-//! `P - 1e-10 max(1, max|diag|) I`. Beyond 200 variables the pattern stays
-//! sparse: that of `∇²L ∪ diag ∪ J_EᵀJ_E ∪ J_IᵀJ_I`; up to 200 it is the whole
-//! upper triangle, which the trajectory NLPs' dense collocation and obstacle
-//! rows nearly fill anyway, and which needs no sorted list of the products.
+//! Cholesky factorization (faer) of `P - 1e-10 max(1, max|diag|) I`, with
+//! `J_AᵀJ_A` formed once per convexification whatever the number of trials.
+//! Beyond 200 variables the pattern stays sparse: that of
+//! `∇²L ∪ diag ∪ J_EᵀJ_E ∪ J_IᵀJ_I`, factorized by a sparse Cholesky whose
+//! symbolic analysis is done once. Up to 200 it is the whole upper
+//! triangle, which the trajectory NLPs' dense collocation and obstacle rows
+//! nearly fill anyway, which needs no sorted list of the products, and
+//! whose factorization is dense: on robot Case 3's baseline (126 variables,
+//! exact Hessian) the time outside evaluations and QPs, mostly this
+//! convexification, is 1.5 ms with it against 3.6 ms with the sparse
+//! factorization, which spent a third of its time permuting the matrix.
 //!
 //! ## References
 //! - M. J. D. Powell, "A fast algorithm for nonlinearly constrained optimization
@@ -51,9 +57,12 @@
 //!   line-search algorithm", Math. Program. 106, 2006 (Sec. 3.1, inertia correction).
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::{
+    LltRegularization, cholesky_in_place, cholesky_in_place_scratch,
+};
 use faer::sparse::linalg::cholesky::{SymbolicCholesky, factorize_symbolic_cholesky};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Par, Side};
+use faer::{MatMut, Par, Side};
 
 /// Dense damped-BFGS matrix (column-major `n x n`).
 #[derive(Debug, Clone)]
@@ -170,14 +179,28 @@ pub(crate) struct Convexifier {
     /// The products `Σ_r J_ra J_rb`: listed, or (dense pattern) by row.
     products: Products,
     pub vals: Vec<f64>,
-    symbolic: Option<SymbolicCholesky<usize>>,
-    /// The numeric factor's values and scratch, allocated once; the
-    /// factorization runs on this thread (`Par::Seq`): faer's default global
-    /// parallelism would wake a thread pool for every trial shift.
-    factor: Vec<f64>,
-    scratch: MemBuffer,
+    /// `J_AᵀJ_A` of the current [`Convexifier::convexify`] call's active
+    /// set, by slot: formed once, whatever the number of trial `rho`.
+    outer: Vec<f64>,
+    factor: Factor,
     pub last_shift: f64,
     pub last_rho: f64,
+}
+
+/// The trial Cholesky factorizations, into buffers allocated once, on this
+/// thread (`Par::Seq`: faer's default global parallelism would wake a thread
+/// pool for every trial shift).
+enum Factor {
+    /// The whole upper triangle: a dense factorization of the unpacked
+    /// matrix (column-major `n x n`), with no permutation and no symbolic
+    /// analysis.
+    Dense { l: Vec<f64>, scratch: MemBuffer },
+    /// A sparse pattern, analysed once (`None` if the analysis failed).
+    Sparse {
+        symbolic: Option<Box<SymbolicCholesky<usize>>>,
+        values: Vec<f64>,
+        scratch: MemBuffer,
+    },
 }
 
 /// Up to this many variables the pattern is the whole upper triangle: a slot
@@ -210,11 +233,11 @@ fn dense_slot(i: usize, j: usize) -> usize {
     j * (j + 1) / 2 + i
 }
 
-/// Adds `rho Σ_r a_r a_rᵀ` over the rows `ks` (triplet indices, columns
-/// `cols`, values `vals`) to the dense-pattern `out`.
-fn add_outer_dense(out: &mut [f64], ks: &[usize], cols: &[usize], vals: &[f64], rho: f64) {
+/// Adds `a aᵀ` of the row whose triplets are `ks` (columns `cols`, values
+/// `vals`) to the dense-pattern `out`.
+fn add_outer_dense(out: &mut [f64], ks: &[usize], cols: &[usize], vals: &[f64]) {
     for (ia, &a) in ks.iter().enumerate() {
-        let va = rho * vals[a];
+        let va = vals[a];
         if va == 0.0 {
             continue;
         }
@@ -340,22 +363,36 @@ impl Convexifier {
         products: Products,
     ) -> Self {
         let nnz = row_idx.len();
-        let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            pattern,
-            Side::Upper,
-            Default::default(),
-            Default::default(),
-        )
-        .ok();
-        let (factor, scratch) = match &symbolic {
-            Some(sym) => (
-                vec![0.0; sym.len_val()],
-                MemBuffer::new(
-                    sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+        let factor = if matches!(products, Products::Dense { .. }) {
+            let req = cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default());
+            Factor::Dense {
+                l: vec![0.0; n * n],
+                scratch: MemBuffer::new(req),
+            }
+        } else {
+            let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+            let symbolic = factorize_symbolic_cholesky(
+                pattern,
+                Side::Upper,
+                Default::default(),
+                Default::default(),
+            )
+            .ok()
+            .map(Box::new);
+            let (values, scratch) = match &symbolic {
+                Some(sym) => (
+                    vec![0.0; sym.len_val()],
+                    MemBuffer::new(
+                        sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+                    ),
                 ),
-            ),
-            None => (Vec::new(), MemBuffer::new(StackReq::EMPTY)),
+                None => (Vec::new(), MemBuffer::new(StackReq::EMPTY)),
+            };
+            Factor::Sparse {
+                symbolic,
+                values,
+                scratch,
+            }
         };
         Self {
             n,
@@ -365,65 +402,65 @@ impl Convexifier {
             diag,
             products,
             vals: vec![0.0; nnz],
-            symbolic,
+            outer: vec![0.0; nnz],
             factor,
-            scratch,
             last_shift: 0.0,
             last_rho: 0.0,
         }
     }
 
-    /// `vals = H + rho J_Aᵀ J_A + shift I` (A: equalities, the marked inequalities
-    /// and the marked bounds, whose gradients are unit vectors).
-    #[allow(clippy::too_many_arguments)]
-    fn assemble(
-        &mut self,
-        h: &[f64],
-        je: &[f64],
-        ji: &[f64],
-        active: &[bool],
-        bounds: &[i8],
-        rho: f64,
-        shift: f64,
-    ) {
-        self.vals.fill(0.0);
+    /// `outer = J_AᵀJ_A` (A: equalities, the marked inequalities and the
+    /// marked bounds, whose gradients are unit vectors).
+    fn outer_products(&mut self, je: &[f64], ji: &[f64], active: &[bool], bounds: &[i8]) {
+        let out = &mut self.outer;
+        out.fill(0.0);
+        match &self.products {
+            Products::Listed { pairs, ineq_start } => {
+                for &(a, b, slot, factor) in &pairs[..ineq_start[0]] {
+                    out[slot] += factor * je[a] * je[b];
+                }
+                for (r, _) in active.iter().enumerate().filter(|(_, a)| **a) {
+                    for &(a, b, slot, factor) in &pairs[ineq_start[r]..ineq_start[r + 1]] {
+                        out[slot] += factor * ji[a] * ji[b];
+                    }
+                }
+            }
+            Products::Dense {
+                eq_rows,
+                in_rows,
+                eq_cols,
+                in_cols,
+            } => {
+                for ks in eq_rows {
+                    add_outer_dense(out, ks, eq_cols, je);
+                }
+                for (r, _) in active.iter().enumerate().filter(|(_, a)| **a) {
+                    add_outer_dense(out, &in_rows[r], in_cols, ji);
+                }
+            }
+        }
+        for (j, &side) in bounds.iter().enumerate() {
+            if side != 0 {
+                out[self.diag[j]] += 1.0;
+            }
+        }
+    }
+
+    /// `vals = H + rho J_AᵀJ_A + shift I`, with [`Convexifier::outer_products`]
+    /// in place when `rho > 0`.
+    fn assemble(&mut self, h: &[f64], rho: f64, shift: f64) {
+        if rho > 0.0 {
+            for (v, o) in self.vals.iter_mut().zip(&self.outer) {
+                *v = rho * o;
+            }
+        } else {
+            self.vals.fill(0.0);
+        }
         for (k, &slot) in self.map.iter().enumerate() {
             self.vals[slot] += h[k];
         }
         for &slot in &self.diag {
             self.vals[slot] += shift;
-        }
-        if rho > 0.0 {
-            match &self.products {
-                Products::Listed { pairs, ineq_start } => {
-                    for &(a, b, slot, factor) in &pairs[..ineq_start[0]] {
-                        self.vals[slot] += rho * factor * je[a] * je[b];
-                    }
-                    for (r, _) in active.iter().enumerate().filter(|(_, a)| **a) {
-                        for &(a, b, slot, factor) in &pairs[ineq_start[r]..ineq_start[r + 1]] {
-                            self.vals[slot] += rho * factor * ji[a] * ji[b];
-                        }
-                    }
-                }
-                Products::Dense {
-                    eq_rows,
-                    in_rows,
-                    eq_cols,
-                    in_cols,
-                } => {
-                    for ks in eq_rows {
-                        add_outer_dense(&mut self.vals, ks, eq_cols, je, rho);
-                    }
-                    for (r, _) in active.iter().enumerate().filter(|(_, a)| **a) {
-                        add_outer_dense(&mut self.vals, &in_rows[r], in_cols, ji, rho);
-                    }
-                }
-            }
-            for (j, &side) in bounds.iter().enumerate() {
-                if side != 0 {
-                    self.vals[self.diag[j]] += rho;
-                }
-            }
         }
     }
 
@@ -434,28 +471,50 @@ impl Convexifier {
         }
     }
 
+    /// Whether the Cholesky factorization of `vals` succeeds.
     fn factor_ok(&mut self) -> bool {
-        let Some(sym) = self.symbolic.as_ref() else {
-            return false;
-        };
-        let s = SymbolicSparseColMatRef::new_checked(
-            self.n,
-            self.n,
-            &self.col_ptr,
-            None,
-            &self.row_idx,
-        );
-        let mat = SparseColMatRef::new(s, &self.vals);
-        sym.factorize_numeric_llt(
-            &mut self.factor,
-            mat,
-            Side::Upper,
-            Default::default(),
-            Par::Seq,
-            MemStack::new(&mut self.scratch),
-            Default::default(),
-        )
-        .is_ok()
+        let n = self.n;
+        match &mut self.factor {
+            Factor::Dense { l, scratch } => {
+                // the packed upper entry (i, j), i <= j, is the lower (j, i)
+                for j in 0..n {
+                    let col = &self.vals[dense_slot(0, j)..=dense_slot(j, j)];
+                    for (i, &v) in col.iter().enumerate() {
+                        l[i * n + j] = v;
+                    }
+                }
+                cholesky_in_place(
+                    MatMut::from_column_major_slice_mut(l, n, n),
+                    LltRegularization::default(),
+                    Par::Seq,
+                    MemStack::new(scratch),
+                    Default::default(),
+                )
+                .is_ok()
+            }
+            Factor::Sparse {
+                symbolic,
+                values,
+                scratch,
+            } => {
+                let Some(sym) = symbolic.as_ref() else {
+                    return false;
+                };
+                let s =
+                    SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+                let mat = SparseColMatRef::new(s, &self.vals);
+                sym.factorize_numeric_llt(
+                    values,
+                    mat,
+                    Side::Upper,
+                    Default::default(),
+                    Par::Seq,
+                    MemStack::new(scratch),
+                    Default::default(),
+                )
+                .is_ok()
+            }
+        }
     }
 
     /// Finds `(rho, delta)` with `H + rho J_AᵀJ_A + delta I` positive definite and
@@ -483,24 +542,25 @@ impl Convexifier {
         }
         // success of the Cholesky of (M - min_pivot I) implies lambda_min(M) > min_pivot
         let min_pivot = 1e-10 * maxdiag.max(1.0);
-        self.assemble(h, je, ji, active, bounds, 0.0, -min_pivot);
+        self.assemble(h, 0.0, -min_pivot);
         if self.factor_ok() {
-            self.assemble(h, je, ji, active, bounds, 0.0, 0.0);
+            self.assemble(h, 0.0, 0.0);
             self.last_shift = 0.0;
             return Some((0.0, 0.0));
         }
         let has_rows = allow_rho
             && (!je.is_empty() || active.iter().any(|&a| a) || bounds.iter().any(|&b| b != 0));
         if has_rows {
+            self.outer_products(je, ji, active, bounds);
             let mut rho = if self.last_rho > 0.0 {
                 self.last_rho
             } else {
                 1.0
             };
             for _ in 0..5 {
-                self.assemble(h, je, ji, active, bounds, rho, -min_pivot);
+                self.assemble(h, rho, -min_pivot);
                 if self.factor_ok() {
-                    self.assemble(h, je, ji, active, bounds, rho, 0.0);
+                    self.assemble(h, rho, 0.0);
                     self.last_rho = rho;
                     return Some((rho, 0.0));
                 }
@@ -519,7 +579,7 @@ impl Convexifier {
             1e-4 * maxdiag.max(1.0)
         };
         let ok = |delta: f64, this: &mut Self| {
-            this.assemble(h, je, ji, active, bounds, 0.0, delta - min_pivot);
+            this.assemble(h, 0.0, delta - min_pivot);
             this.factor_ok()
         };
         let (mut lo, mut hi) = if ok(start, self) {
@@ -557,7 +617,7 @@ impl Convexifier {
                 }
             }
         }
-        self.assemble(h, je, ji, active, bounds, 0.0, hi);
+        self.assemble(h, 0.0, hi);
         self.last_shift = hi;
         Some((0.0, hi))
     }
