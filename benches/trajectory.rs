@@ -8,7 +8,8 @@
 //!
 //! Run: `cargo bench --bench trajectory` (optionally `-- robot` or `-- breakwell`
 //! to run one problem, `-- verbose` for the SQP iteration log, `-- once` for a
-//! single solve, `-- bfgs` or `-- exact` for one Hessian mode). The row
+//! single solve, `-- bfgs`, `-- exact` or `-- hybrid` for some of the Hessian
+//! modes). The row
 //! `bvmc3/solve` times the phases of a whole solve as `transcribe::solve`
 //! runs them (transcription, SQP, solution with its dense check).
 
@@ -56,13 +57,14 @@ fn run<N: TranscribedNlp>(
     let r = best.expect("at least one repeat");
     let t = &r.timings;
     println!(
-        "{name:<10} {mode:<5?} n={} m_eq={} m_in={} | {:?} it={} qp={} qp_it={} eqp={} dual={} f={:.8} | \
+        "{name:<10} {mode:<6?} n={} m_eq={} m_in={} | {:?} it={} (exact {}) qp={} qp_it={} eqp={} dual={} f={:.8} | \
          total {:.2} ms (eval {:.2}, qp {:.2}, other {:.2}) {:.2} ms/qp",
         d.n,
         d.m_eq,
         d.m_ineq,
         r.status,
         r.iterations,
+        r.exact_hessian_iterations,
         r.qp_solves,
         r.qp_iterations,
         r.eqp_solves,
@@ -85,18 +87,24 @@ fn main() {
         let named: Vec<&String> = args
             .iter()
             .filter(|a| {
-                !a.starts_with('-') && !["verbose", "once", "bfgs", "exact"].contains(&a.as_str())
+                !a.starts_with('-')
+                    && !["verbose", "once", "bfgs", "exact", "hybrid"].contains(&a.as_str())
             })
             .collect();
         named.is_empty() || named.iter().any(|a| p.contains(a.as_str()))
     };
-    let mut modes = vec![];
-    if !args.iter().any(|a| a == "exact") {
-        modes.push(HessianMode::Bfgs);
-    }
-    if !args.iter().any(|a| a == "bfgs") {
-        modes.push(HessianMode::Exact);
-    }
+    let all = [
+        ("bfgs", HessianMode::Bfgs),
+        ("exact", HessianMode::Exact),
+        ("hybrid", HessianMode::Hybrid),
+    ];
+    let named_mode = |name: &str| args.iter().any(|a| a == name);
+    let any_named = all.iter().any(|(name, _)| named_mode(name));
+    let modes: Vec<HessianMode> = all
+        .iter()
+        .filter(|(name, _)| !any_named || named_mode(name))
+        .map(|&(_, mode)| mode)
+        .collect();
     if want("robot3") {
         let p = robot(RobotCase::Three).expect("robot case 3");
         let guess = detour_guesses(&p, 4).remove(0);

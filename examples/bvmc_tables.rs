@@ -9,7 +9,7 @@
 //! iterations; its status is shown: the reference point is weakly determined
 //! and the SQP does not always settle).
 //!
-//! Run: `cargo run --release --example bvmc_tables [-- --repeat 10] [--exact] [--gauge basis|none]`
+//! Run: `cargo run --release --example bvmc_tables [-- --repeat 10] [--exact | --hybrid | --bfgs] [--gauge basis|none]`
 
 use std::time::Instant;
 
@@ -102,6 +102,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut options = SolveOptions::default();
     if args.iter().any(|a| a == "--exact") {
         options.sqp.hessian = HessianMode::Exact;
+    }
+    if args.iter().any(|a| a == "--hybrid") {
+        options.sqp.hessian = HessianMode::Hybrid;
+    }
+    if args.iter().any(|a| a == "--bfgs") {
+        options.sqp.hessian = HessianMode::Bfgs;
     }
     let gauge = match args
         .iter()

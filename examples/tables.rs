@@ -7,7 +7,7 @@
 //! the SQP iterations, status and time of one solve from the winning guess
 //! (medians of repeated runs, single thread).
 //!
-//! Run: `cargo run --release --example tables [-- --repeat 10] [--hessian exact|bfgs]`
+//! Run: `cargo run --release --example tables [-- --repeat 10] [--hessian exact|bfgs|hybrid]`
 //! (`--hessian` overrides the default `HessianMode::Auto` for every solve).
 
 use std::time::Instant;
@@ -90,7 +90,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => {}
         Some("exact") => options.sqp.hessian = HessianMode::Exact,
         Some("bfgs") => options.sqp.hessian = HessianMode::Bfgs,
-        Some(other) => return Err(format!("--hessian: expected exact or bfgs, got {other}").into()),
+        Some("hybrid") => options.sqp.hessian = HessianMode::Hybrid,
+        Some(other) => {
+            return Err(format!("--hessian: expected exact, bfgs or hybrid, got {other}").into());
+        }
     }
     println!(
         "nodes = LGL points N + 1; times: medians of {repeat} runs; Hessian {:?}\n",

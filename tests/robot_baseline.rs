@@ -2,9 +2,10 @@
 //! library's multi-start over geometric detour guesses.
 
 use vmc::geometry::PassSide;
+use vmc::nlp::HessianMode;
 use vmc::scenarios::{RobotCase, robot};
 use vmc::solution::Solution;
-use vmc::transcribe::{Baseline, SolveOptions, detour_guesses, solve_multistart};
+use vmc::transcribe::{Baseline, SolveOptions, detour_guesses, solve, solve_multistart};
 
 fn best(case: RobotCase, nodes: usize) -> (Solution, usize) {
     let p = robot(case).unwrap();
@@ -64,6 +65,47 @@ fn check_case(case: RobotCase, sides: &[PassSide]) {
         );
         if !sides.is_empty() {
             assert_eq!(sol.check.sides(), sides, "case {} {nodes}", case.number());
+        }
+    }
+}
+
+/// The default (hybrid) Hessian reaches the minimum that BFGS alone reaches
+/// from the same guess, and ends with Newton steps.
+#[test]
+fn hybrid_hessian_reaches_the_bfgs_minimum() {
+    for case in RobotCase::ALL {
+        let p = robot(case).unwrap();
+        let guess = detour_guesses(&p, 4).remove(0);
+        for nodes in [10, 25] {
+            let mut bfgs = SolveOptions::default();
+            bfgs.sqp.hessian = HessianMode::Bfgs;
+            let reference = solve(&Baseline::new(), &p, nodes, &guess, &bfgs).unwrap();
+            let hybrid = solve(
+                &Baseline::new(),
+                &p,
+                nodes,
+                &guess,
+                &SolveOptions::default(),
+            )
+            .unwrap();
+            let tag = format!("case {} {nodes}", case.number());
+            eprintln!(
+                "{tag}: tf {:.8} in {} BFGS iterations, {:.8} in {} hybrid ({} exact)",
+                reference.tf,
+                reference.stats.iterations,
+                hybrid.tf,
+                hybrid.stats.iterations,
+                hybrid.stats.exact_hessian_iterations
+            );
+            assert!(reference.is_success() && hybrid.is_success(), "{tag}");
+            assert_eq!(hybrid.stats.hessian, HessianMode::Hybrid, "{tag}");
+            assert!(hybrid.stats.exact_hessian_iterations > 0, "{tag}");
+            assert!(
+                (hybrid.tf - reference.tf).abs() <= 1e-6 * reference.tf,
+                "{tag}: {} against {}",
+                hybrid.tf,
+                reference.tf
+            );
         }
     }
 }

@@ -367,7 +367,7 @@ class Sequential:
     after the first. ``xi_min``: smallest step of P6. ``direction_tol``: stop
     when P5's improvement is below it. ``step``: P5's box relative to the path's
     extent and t_f. ``prey_modes``: smooth prey displacements per component.
-    ``warm_hessian``: ``'exact'`` or ``'bfgs'`` for the warm-started runs.
+    ``warm_hessian``: ``'exact'``, ``'bfgs'`` or ``'hybrid'`` for the warm-started runs.
     ``move_reference``: move the reference point too. ``certify``: the Lemma
     3.7 check after each run (``None`` skips it). The iteration history is
     :attr:`Solution.history`.
@@ -384,9 +384,9 @@ class Sequential:
     certify: Optional[CertifySettings] = field(default_factory=CertifySettings)
 
     def spec(self) -> Dict[str, Any]:
-        hessians = {"exact": "Exact", "bfgs": "Bfgs"}
+        hessians = {"exact": "Exact", "bfgs": "Bfgs", "hybrid": "Hybrid"}
         if self.warm_hessian not in hessians:
-            raise _vmc.InvalidInputError(f"Sequential: warm_hessian = {self.warm_hessian!r}: expected 'exact' or 'bfgs'")
+            raise _vmc.InvalidInputError(f"Sequential: warm_hessian = {self.warm_hessian!r}: expected 'exact', 'bfgs' or 'hybrid'")
         for name in ("max_iterations", "prey_modes"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:

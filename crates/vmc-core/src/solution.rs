@@ -95,6 +95,10 @@ pub struct SolveStats {
     /// The Hessian mode the SQP used.
     #[serde(default)]
     pub hessian: HessianMode,
+    /// Iterations whose QP had the exact Hessian (see
+    /// [`SqpResult::exact_hessian_iterations`]).
+    #[serde(default)]
+    pub exact_hessian_iterations: usize,
 }
 
 impl SolveStats {
@@ -109,6 +113,7 @@ impl SolveStats {
             kkt: r.kkt,
             wall_time: r.timings.total,
             hessian: r.hessian,
+            exact_hessian_iterations: r.exact_hessian_iterations,
         }
     }
 }

@@ -107,9 +107,10 @@ fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
                     "auto" => HessianMode::Auto,
                     "bfgs" => HessianMode::Bfgs,
                     "exact" => HessianMode::Exact,
+                    "hybrid" => HessianMode::Hybrid,
                     other => {
                         return Err(InvalidInputError::new_err(format!(
-                            "options['hessian'] = {other:?}: expected 'auto', 'bfgs' or 'exact'"
+                            "options['hessian'] = {other:?}: expected 'auto', 'bfgs', 'exact' or 'hybrid'"
                         )));
                     }
                 }

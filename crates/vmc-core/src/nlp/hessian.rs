@@ -207,7 +207,7 @@ enum Factor {
 /// is a formula, and building the pattern needs no sort of the products
 /// (tens of thousands for dense Jacobian rows, more than the solve's
 /// iterations cost on BVMC's 28 variables).
-const DENSE_PATTERN_MAX: usize = 200;
+pub(crate) const DENSE_PATTERN_MAX: usize = 200;
 
 /// Where the terms of `J_AᵀJ_A` go.
 enum Products {

@@ -79,10 +79,23 @@
 //!    - *Inexact QPs*: Clarabel's gap and feasibility tolerances are
 //!      `clamp(0.01 * KKT error, qp_tol_tight, qp_tol_loose)`, loose far from the
 //!      solution and tight near it.
-//! 3. **Hessian**: dense damped BFGS (Powell 1978) or the exact Lagrangian
+//! 3. **Hessian**: dense damped BFGS (Powell 1978), the exact Lagrangian
 //!    Hessian convexified by an augmented-Lagrangian term or shifted by the
-//!    smallest `delta I` (to within a factor 1.3) for which a sparse Cholesky
-//!    succeeds (see [`HessianMode`] and the `hessian` module).
+//!    smallest `delta I` (to within a factor 1.3) for which a Cholesky
+//!    factorization succeeds (see [`HessianMode`] and the `hessian` module),
+//!    or the two in turn (`HessianMode::Hybrid`). Far from a solution BFGS
+//!    steps are the robust ones; near it Newton steps converge
+//!    quadratically where BFGS crawls. So the hybrid mode starts with BFGS
+//!    (updated at every iteration, whichever Hessian the QP had) and turns
+//!    to the exact Hessian after an iteration with a full step and the
+//!    active set of the iteration before. A Newton step that the line search
+//!    would shorten is discarded and the iteration done again with BFGS,
+//!    and the next attempt waits for twice as many such iterations; an exact
+//!    Hessian that needs a diagonal shift hands the next iteration back to
+//!    BFGS. On robot Case 3's baseline at 25 nodes: 43 iterations with BFGS,
+//!    13 hybrid (3 of them exact), 7 with the exact Hessian alone, which
+//!    elsewhere in the robot table takes up to 152 iterations
+//!    (`cargo run --release --example tables -- --hessian exact`).
 //! 4. **Globalization**: the ℓ1 exact-penalty merit function
 //!    `phi(x) = f(x) + nu (||c_E(x)||_1 + ||max(0, c_I(x))||_1)` with Armijo
 //!    backtracking on its directional derivative

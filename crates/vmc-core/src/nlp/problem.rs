@@ -223,11 +223,14 @@ pub trait NlpProblem {
         None
     }
 
-    /// Whether [`HessianMode::Auto`](super::HessianMode::Auto) should use the
-    /// exact Hessian: problems whose Newton steps are cheap and reliable say
-    /// so. Default `false` (damped BFGS).
-    fn prefers_exact_hessian(&self) -> bool {
-        false
+    /// What [`HessianMode::Auto`](super::HessianMode::Auto) uses when the
+    /// problem provides a Hessian: problems whose Newton steps are cheap and
+    /// reliable from anywhere say [`HessianMode::Exact`](super::HessianMode::Exact),
+    /// those whose Newton steps pay off near a solution
+    /// [`HessianMode::Hybrid`](super::HessianMode::Hybrid). Default
+    /// [`HessianMode::Bfgs`](super::HessianMode::Bfgs) (damped BFGS).
+    fn preferred_hessian(&self) -> super::HessianMode {
+        super::HessianMode::Bfgs
     }
 
     /// Values of the lower triangle of

@@ -133,6 +133,11 @@ pub struct SqpResult {
     /// nothing after the active-set iterations gave up.
     #[serde(default)]
     pub dual_solves: usize,
+    /// Iterations whose QP had the exact Hessian (all of them with
+    /// [`HessianMode::Exact`], those of the Newton phase with
+    /// [`HessianMode::Hybrid`]).
+    #[serde(default)]
+    pub exact_hessian_iterations: usize,
     /// Evaluation counts.
     pub evals: EvalCounts,
     /// Wall-time breakdown.

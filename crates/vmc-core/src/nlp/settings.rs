@@ -5,8 +5,8 @@ use serde::{Deserialize, Serialize};
 /// How the QP Hessian `B ≈ ∇²L` is obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 pub enum HessianMode {
-    /// [`HessianMode::Exact`] if the problem provides a Hessian and prefers it
-    /// ([`super::NlpProblem::prefers_exact_hessian`]), else [`HessianMode::Bfgs`].
+    /// The problem's choice ([`super::NlpProblem::preferred_hessian`]) if it
+    /// provides a Hessian, else [`HessianMode::Bfgs`].
     #[default]
     Auto,
     /// Dense damped BFGS (Powell 1978), started from a scaled identity; always
@@ -16,6 +16,12 @@ pub enum HessianMode {
     /// kept in its sparsity pattern and made positive definite by the smallest
     /// tried diagonal shift `delta I` for which a sparse Cholesky succeeds.
     Exact,
+    /// [`HessianMode::Bfgs`] until the active set settles, then
+    /// [`HessianMode::Exact`] for the fast local convergence of Newton steps,
+    /// and back to BFGS when the exact Hessian needs a diagonal shift (see the
+    /// [module docs](super)). Needs a Hessian; above 200 variables it is
+    /// BFGS alone.
+    Hybrid,
 }
 
 /// Invalid settings (the field is named in the message).

@@ -6,7 +6,7 @@ use std::io::Write;
 use std::time::Instant;
 
 use super::active_set::{ActiveSetQp, DENSE_MAX, QpOutcome, sparse_dot, sum4};
-use super::hessian::{Bfgs, Convexifier};
+use super::hessian::{Bfgs, Convexifier, DENSE_PATTERN_MAX};
 use super::problem::{Dims, EvalError, NlpProblem, Pattern};
 use super::qp::{HessianRef, QpData, QpInputs, QpStatus, QpWorkspace};
 use super::result::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
@@ -17,7 +17,14 @@ use super::settings::{HessianMode, SqpSettings};
 /// while the QP workspace is borrowed mutably).
 macro_rules! qp_data {
     ($ws:expr, $ce:expr, $ci:expr) => {{
-        let (hessian, g) = qp_objective(&$ws.convex, &$ws.bfgs, &$ws.g_aug, &$ws.g);
+        let (hessian, g) = qp_objective(
+            $ws.exact_now,
+            &$ws.convex,
+            &$ws.bfgs,
+            &$ws.bfgs_packed,
+            &$ws.g_aug,
+            &$ws.g,
+        );
         QpData {
             x: &$ws.x,
             lb: &$ws.lbq,
@@ -117,8 +124,13 @@ struct Workspace {
     working: Vec<usize>,
     all_ineq: Vec<usize>,
     bfgs: Bfgs,
+    /// Hybrid mode: the BFGS matrix in the convexifier's (dense) pattern,
+    /// for the QPs whose structure that pattern fixed.
+    bfgs_packed: Vec<f64>,
     hvals: Vec<f64>,
     convex: Option<Convexifier>,
+    /// Whether this iteration's QP has the exact Hessian.
+    exact_now: bool,
     active: Vec<bool>,
     /// Bounds in the augmented-Lagrangian term: `-1` lower, `+1` upper, `0` none.
     bound_side: Vec<i8>,
@@ -151,6 +163,7 @@ struct Stats {
     predicted: usize,
     eqp_solves: usize,
     dual_solves: usize,
+    exact_iterations: usize,
 }
 
 impl Stats {
@@ -308,7 +321,7 @@ impl Workspace {
         let Dims { n, m_eq, m_ineq } = dims;
         let (ne, ni) = (pat_eq.len(), pat_ineq.len());
         let convex = match (mode, &pat_h) {
-            (HessianMode::Exact, Some(h)) => Some(Convexifier::new(
+            (HessianMode::Exact | HessianMode::Hybrid, Some(h)) => Some(Convexifier::new(
                 n,
                 (h.rows(), h.cols()),
                 (pat_eq.rows(), pat_eq.cols(), m_eq),
@@ -364,9 +377,18 @@ impl Workspace {
             row_norm1: vec![0.0; m_ineq],
             working: Vec::with_capacity(m_ineq),
             all_ineq: (0..m_ineq).collect(),
-            bfgs: Bfgs::new(if mode == HessianMode::Bfgs { n } else { 0 }),
+            bfgs: Bfgs::new(if mode == HessianMode::Exact { 0 } else { n }),
+            bfgs_packed: vec![
+                0.0;
+                if mode == HessianMode::Hybrid {
+                    n * (n + 1) / 2
+                } else {
+                    0
+                }
+            ],
             hvals: vec![0.0; nh],
             convex,
+            exact_now: mode == HessianMode::Exact,
             active: vec![false; m_ineq],
             bound_side: vec![0; n],
             g_aug: vec![0.0; n],
@@ -464,6 +486,17 @@ impl Workspace {
 const STALL_STEP: f64 = 1e-13;
 /// Consecutive such steps that end the solve (after one BFGS reset).
 const STALL_ITERATIONS: usize = 3;
+
+/// Above this many variables [`HessianMode::Hybrid`] is BFGS: its QPs have
+/// one structure for both Hessians, the convexifier's dense pattern.
+const HYBRID_MAX: usize = DENSE_PATTERN_MAX;
+
+/// BFGS iterations in a row with a full step and the same active set after
+/// which [`HessianMode::Hybrid`] tries the exact Hessian (doubled after each
+/// rejected Newton step). One suffices: the rejection test makes the attempt
+/// safe, and over the robot table (Cases 1–3, 10–25 nodes) waiting for two
+/// took up to 35 iterations where one took at most 13.
+const HYBRID_SETTLED: usize = 1;
 
 fn kkt_max(k: &KktResiduals) -> f64 {
     k.stationarity.max(k.feasibility).max(k.complementarity)
@@ -587,19 +620,20 @@ impl SqpSolver {
         }
         let ph = problem.hessian_pattern();
         let mode = match self.settings.hessian {
-            HessianMode::Auto if ph.is_some() && problem.prefers_exact_hessian() => {
-                HessianMode::Exact
-            }
-            HessianMode::Auto => HessianMode::Bfgs,
+            HessianMode::Auto if ph.is_some() => problem.preferred_hessian(),
             m => m,
         };
-        if mode == HessianMode::Exact {
+        let mode = match mode {
+            HessianMode::Auto => HessianMode::Bfgs,
+            HessianMode::Hybrid if n > HYBRID_MAX => HessianMode::Bfgs,
+            m => m,
+        };
+        if matches!(mode, HessianMode::Exact | HessianMode::Hybrid) {
             match &ph {
                 None => {
-                    return invalid(
-                        "hessian_pattern: HessianMode::Exact needs a Hessian pattern and hessian_values"
-                            .into(),
-                    );
+                    return invalid(format!(
+                        "hessian_pattern: HessianMode::{mode:?} needs a Hessian pattern and hessian_values"
+                    ));
                 }
                 Some(h) => {
                     if let Err(e) = h.validate(n, n, true, "hessian_pattern") {
@@ -633,7 +667,15 @@ impl SqpSolver {
     ) -> SqpResult {
         // the settings with the workspace's resolved Hessian mode (never `Auto`)
         let mut st = self.settings.clone();
-        st.hessian = ws.mode;
+        // (in hybrid mode, each iteration's: BFGS or exact)
+        let hybrid = ws.mode == HessianMode::Hybrid;
+        st.hessian = if hybrid { HessianMode::Bfgs } else { ws.mode };
+        ws.exact_now = st.hessian == HessianMode::Exact;
+        // hybrid mode: BFGS iterations in a row with a full step and the
+        // previous one's active set (the last QP's is `settled_set`)
+        let mut settled = 0usize;
+        let mut settled_set: Vec<usize> = Vec::new();
+        let mut settle_required = HYBRID_SETTLED;
         let Dims { n, m_eq, m_ineq } = ws.dims;
         let mut stats = Stats::default();
         ws.sf = 1.0;
@@ -760,7 +802,7 @@ impl SqpSolver {
                 ws.mu.fill(0.0);
             }
         }
-        if mode_is_bfgs(&st) && !(reused_ws && st.warm_start_hessian && warm.is_some()) {
+        if ws.bfgs.n > 0 && !(reused_ws && st.warm_start_hessian && warm.is_some()) {
             ws.bfgs.reset(1.0);
         }
         if let Some(c) = ws.convex.as_mut() {
@@ -804,6 +846,22 @@ impl SqpSolver {
             // ---- Hessian for this QP
             let mut shift = 0.0;
             let mut rho_aug = 0.0;
+            if hybrid {
+                ws.exact_now = settled >= settle_required;
+                st.hessian = if ws.exact_now {
+                    HessianMode::Exact
+                } else {
+                    HessianMode::Bfgs
+                };
+                if !ws.exact_now {
+                    // the upper triangle by columns: the convexifier's dense pattern
+                    let mut k = 0;
+                    for j in 0..n {
+                        ws.bfgs_packed[k..=k + j].copy_from_slice(&ws.bfgs.b[j * n..=j * n + j]);
+                        k += j + 1;
+                    }
+                }
+            }
             if st.hessian == HessianMode::Exact {
                 // the callback takes multipliers of the unscaled constraints: lambda_i s_i
                 for i in 0..m_eq {
@@ -1269,7 +1327,13 @@ impl SqpSolver {
             let mut phit = phi;
             let mut tried_soc = false;
             let mut use_soc = false;
+            let mut newton_rejected = false;
             while alpha >= st.min_step {
+                if hybrid && ws.exact_now && alpha < 1.0 {
+                    // the Newton step (and its correction) rejected in full
+                    newton_rejected = true;
+                    break;
+                }
                 let dir: &[f64] = if use_soc { &ws.d_soc } else { &ws.d };
                 for j in 0..n {
                     ws.xt[j] = ws.x[j] + alpha * dir[j];
@@ -1382,6 +1446,16 @@ impl SqpSolver {
                 }
                 alpha *= st.backtrack;
             }
+            if newton_rejected {
+                // not yet where Newton steps converge: this iteration again
+                // with BFGS, and more evidence before the next attempt
+                settled = 0;
+                settle_required *= 2;
+                self.log(format_args!(
+                    "{iter:4} redo: the exact-Hessian step is not a full step; BFGS"
+                ));
+                continue;
+            }
             qp_tol = new_tol;
 
             if !accepted {
@@ -1445,7 +1519,7 @@ impl SqpSolver {
             for j in 0..n {
                 ws.svec[j] = ws.xt[j] - ws.x[j];
             }
-            if st.hessian == HessianMode::Bfgs {
+            if ws.bfgs.n > 0 {
                 let mut go = std::mem::take(&mut ws.gl_old);
                 let mut gn = std::mem::take(&mut ws.gl_new);
                 ws.grad_lagrangian(&ws.g, &ws.je, &ws.ji, &mut go);
@@ -1467,6 +1541,26 @@ impl SqpSolver {
             f = ft;
             d_prev = step_norm;
             iter += 1;
+            if ws.exact_now {
+                stats.exact_iterations += 1;
+            }
+            if hybrid {
+                if ws.exact_now {
+                    // an exact Hessian that needs a shift is not near a strict minimizer
+                    if shift > 0.0 {
+                        settled = 0;
+                    }
+                } else {
+                    active_set(ws);
+                    let full = last_alpha < 0.0 || last_alpha == 1.0;
+                    settled = if full && predicted && ws.act == settled_set {
+                        settled + 1
+                    } else {
+                        0
+                    };
+                    settled_set.clone_from(&ws.act);
+                }
+            }
 
             let kkt_new = ws.kkt(smax);
             self.log(format_args!(
@@ -1570,6 +1664,7 @@ impl SqpSolver {
             qp_predicted: stats.predicted,
             eqp_solves: stats.eqp_solves,
             dual_solves: stats.dual_solves,
+            exact_hessian_iterations: stats.exact_iterations,
             evals: stats.evals,
             timings: Timings {
                 total,
@@ -1594,10 +1689,6 @@ fn finish_invalid(ws: &Workspace, x0: &[f64], msg: String) -> SqpResult {
     }
 }
 
-fn mode_is_bfgs(st: &SqpSettings) -> bool {
-    st.hessian == HessianMode::Bfgs
-}
-
 fn qp_tag(elastic: Option<f64>, predicted: bool) -> &'static str {
     match (elastic.is_some(), predicted) {
         (true, _) => "el",
@@ -1609,8 +1700,8 @@ fn qp_tag(elastic: Option<f64>, predicted: bool) -> &'static str {
 /// `dᵀ B d` of the QP Hessian.
 fn quad_form(ws: &mut Workspace, mode: HessianMode, shift: f64) -> f64 {
     match mode {
-        // `Auto` is resolved before the iterations start
-        HessianMode::Bfgs | HessianMode::Auto => {
+        // `Auto` is resolved before the iterations start, `Hybrid` in each
+        HessianMode::Bfgs | HessianMode::Auto | HessianMode::Hybrid => {
             let mut bd = std::mem::take(&mut ws.gl_old);
             ws.bfgs.mul(&ws.d, &mut bd);
             let v = bd.iter().zip(&ws.d).map(|(a, b)| a * b).sum();
@@ -1710,13 +1801,16 @@ fn unaugment_multipliers(ws: &mut Workspace, rho: f64) {
 /// The QP's Hessian and gradient: the convexified exact Hessian with the
 /// augmented gradient, or the BFGS matrix with the plain one.
 fn qp_objective<'a>(
+    exact: bool,
     convex: &'a Option<Convexifier>,
     bfgs: &'a Bfgs,
+    bfgs_packed: &'a [f64],
     g_aug: &'a [f64],
     g: &'a [f64],
 ) -> (HessianRef<'a>, &'a [f64]) {
     match convex {
-        Some(c) => (HessianRef::Csc(&c.vals), g_aug),
+        Some(c) if exact => (HessianRef::Csc(&c.vals), g_aug),
+        Some(_) => (HessianRef::Csc(bfgs_packed), g),
         None => (HessianRef::Dense(&bfgs.b), g),
     }
 }

@@ -45,6 +45,11 @@ fn hock_schittkowski_exact() {
     assert_hs(HessianMode::Exact);
 }
 
+#[test]
+fn hock_schittkowski_hybrid() {
+    assert_hs(HessianMode::Hybrid);
+}
+
 /// A `Write` sink that keeps what the solver logs.
 #[derive(Clone, Default)]
 struct SharedLog(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
@@ -795,7 +800,7 @@ fn nnls_known_solutions() {
 
 /// Rosenbrock's function with its exact Hessian and a declared preference.
 struct Rosenbrock {
-    prefers_exact: bool,
+    preferred: HessianMode,
     with_hessian: bool,
 }
 
@@ -829,8 +834,8 @@ impl NlpProblem for Rosenbrock {
     fn hessian_pattern(&self) -> Option<Pattern> {
         self.with_hessian.then(|| Pattern::dense_lower(2))
     }
-    fn prefers_exact_hessian(&self) -> bool {
-        self.prefers_exact
+    fn preferred_hessian(&self) -> HessianMode {
+        self.preferred
     }
     fn hessian_values(
         &mut self,
@@ -850,18 +855,21 @@ impl NlpProblem for Rosenbrock {
 
 #[test]
 fn auto_hessian_follows_the_problems_preference() {
-    for (prefers_exact, with_hessian, want) in [
-        (true, true, HessianMode::Exact),
-        (false, true, HessianMode::Bfgs),
-        (true, false, HessianMode::Bfgs),
+    use HessianMode::{Bfgs, Exact, Hybrid};
+    for (preferred, with_hessian, want) in [
+        (Exact, true, Exact),
+        (Bfgs, true, Bfgs),
+        (Hybrid, true, Hybrid),
+        (Exact, false, Bfgs),
+        (Hybrid, false, Bfgs),
     ] {
         let mut p = Rosenbrock {
-            prefers_exact,
+            preferred,
             with_hessian,
         };
         let r = SqpSolver::new(SqpSettings::default()).solve(&mut p, &[-1.2, 1.0]);
-        assert_eq!(r.status, Status::Solved, "{prefers_exact} {with_hessian}");
-        assert_eq!(r.hessian, want, "{prefers_exact} {with_hessian}");
+        assert_eq!(r.status, Status::Solved, "{preferred:?} {with_hessian}");
+        assert_eq!(r.hessian, want, "{preferred:?} {with_hessian}");
         // the minimizer of Rosenbrock's function is (1, 1)
         assert!((r.x[0] - 1.0).abs() < 1e-6 && (r.x[1] - 1.0).abs() < 1e-6);
     }

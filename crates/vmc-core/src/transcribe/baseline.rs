@@ -41,7 +41,7 @@ use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, g
 use crate::collocation::Lgl;
 use crate::geometry::moving_disc_constraints;
 use crate::model::{Model, Scalar};
-use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult};
+use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
 use crate::problem::Problem;
 use crate::solution::{MethodData, Multipliers, Solution, SolveStats};
 
@@ -985,6 +985,16 @@ impl<M: Model> NlpProblem for BaselineNlp<M> {
 
     fn hessian_pattern(&self) -> Option<Pattern> {
         Some(self.hess.clone())
+    }
+
+    /// BFGS reaches the neighbourhood of a solution in a few full steps, and
+    /// then crawls: on robot Case 3 at 25 nodes 43 iterations, of which the
+    /// last 37 move the index by 3e-4 relative. The exact Hessian from the
+    /// start takes 7 iterations there, but dozens elsewhere in the robot
+    /// table (up to 152), where far from a solution it needs large shifts.
+    /// Hybrid: BFGS first, Newton steps once the active set settles.
+    fn preferred_hessian(&self) -> HessianMode {
+        HessianMode::Hybrid
     }
 
     fn hessian_values(

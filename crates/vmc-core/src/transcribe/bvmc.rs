@@ -147,7 +147,7 @@ use super::{
 use crate::bspline::{BSplineBasis, BSplineError};
 use crate::collocation::{Barycentric, Lgl};
 use crate::model::{Model, Scalar};
-use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult};
+use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
 use crate::problem::{FinalTime, Problem};
 use crate::solution::{MethodData, Solution};
 
@@ -1540,8 +1540,12 @@ impl<M: Model> NlpProblem for BvmcNlp<M> {
     /// BFGS is faster and more robust: with the exact Hessian BVMC takes 153
     /// and 106 iterations on Cases 1 and 2 at 25 nodes, against 16 and 19
     /// (`cargo run --release --example bvmc_tables [-- --exact]`).
-    fn prefers_exact_hessian(&self) -> bool {
-        self.na == 1
+    fn preferred_hessian(&self) -> HessianMode {
+        if self.na == 1 {
+            HessianMode::Exact
+        } else {
+            HessianMode::Bfgs
+        }
     }
 
     /// The exact Lagrangian Hessian (module docs, "Derivatives").

@@ -77,7 +77,7 @@ use super::vmc_lemmas::{LemmaError, LemmaPlan};
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::{Barycentric, Lgl};
 use crate::model::{Model, Scalar};
-use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult};
+use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
 use crate::problem::{FinalTime, Problem};
 use crate::solution::{MethodData, Solution};
 
@@ -1313,11 +1313,16 @@ impl<M: Model> NlpProblem for VmcNlp<M> {
     /// the multistart takes 2.7–63 ms with BFGS against 4.8–423 ms with it, to
     /// the same indices, because each exact-Hessian iteration pays for the
     /// convexification and for QPs the active-set iterations rarely answer.
-    fn prefers_exact_hessian(&self) -> bool {
-        self.na == 1
+    fn preferred_hessian(&self) -> HessianMode {
+        let exact = self.na == 1
             && matches!(self.tf, Tf::Fixed(_))
             && self.reference.is_ok()
-            && self.prey_modes == 0
+            && self.prey_modes == 0;
+        if exact {
+            HessianMode::Exact
+        } else {
+            HessianMode::Bfgs
+        }
     }
 
     /// `Σ_k (∂q_k/∂z)ᵀ ∇²_q ℓ_k (∂q_k/∂z)` with `ℓ_k` the node's share of the
