@@ -335,9 +335,7 @@ struct Work {
     eq_f: Vec<f64>,
     ineq_f: Vec<f64>,
     // Hessian scratch
-    hq: Vec<HyperDual64>,
-    h_eq: Vec<HyperDual64>,
-    h_ineq: Vec<HyperDual64>,
+    local_hess: flat::LocalHessian,
     hloc: Vec<f64>,
     gloc: Vec<f64>,
     htmp: Vec<f64>,
@@ -566,9 +564,7 @@ impl<M: Model + Clone> BvmcNlp<M> {
             local_jac: flat::LocalJacobian::default(),
             eq_f: vec![0.0; cap],
             ineq_f: vec![0.0; cap],
-            hq: hd(nq),
-            h_eq: hd(cap),
-            h_ineq: hd(cap),
+            local_hess: flat::LocalHessian::default(),
             hloc: vec![0.0; nq * nq],
             gloc: vec![0.0; nq],
             htmp: vec![0.0; nq * nz],
@@ -1569,33 +1565,21 @@ impl<M: Model> NlpProblem for BvmcNlp<M> {
         }
         for k in 0..np {
             let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
-            // ∇²_q ℓ_k and ∇_q ℓ_k by hyper-dual numbers over the local inputs
-            for a in 0..nq {
-                for b in 0..=a {
-                    for j in 0..nq {
-                        w.hq[j] = HyperDual64::from(w.q[k * nq + j]);
-                    }
-                    w.hq[a].eps1 = 1.0;
-                    w.hq[b].eps2 = 1.0;
-                    let mut cost = HyperDual64::from(0.0);
-                    let (me, mi) = self.local(k, &w.hq, &mut cost, &mut w.h_eq, &mut w.h_ineq);
-                    let mut hv = obj_factor * cost.eps1eps2;
-                    let mut gv = obj_factor * cost.eps1;
-                    for r in 0..me {
-                        hv += lambda_eq[e0 + r] * w.h_eq[r].eps1eps2;
-                        gv += lambda_eq[e0 + r] * w.h_eq[r].eps1;
-                    }
-                    for r in 0..mi {
-                        hv += lambda_ineq[i0 + r] * w.h_ineq[r].eps1eps2;
-                        gv += lambda_ineq[i0 + r] * w.h_ineq[r].eps1;
-                    }
-                    w.hloc[a * nq + b] = hv;
-                    w.hloc[b * nq + a] = hv;
-                    if a == b {
-                        w.gloc[a] = gv;
-                    }
-                }
-            }
+            // ∇²_q ℓ_k and ∇_q ℓ_k over the local inputs
+            let weights = flat::NodeWeights {
+                objective: obj_factor,
+                eq: &lambda_eq[e0..],
+                ineq: &lambda_ineq[i0..],
+            };
+            w.local_hess.eval(
+                &self.problem,
+                &self.node(k),
+                &w.q[k * nq..(k + 1) * nq],
+                weights,
+                w.eq_f.len(),
+                &mut w.hloc,
+                &mut w.gloc,
+            );
             // (∂q/∂z)ᵀ ∇²_q ℓ (∂q/∂z)
             let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
             w.htmp.fill(0.0);

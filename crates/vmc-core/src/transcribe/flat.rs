@@ -16,7 +16,7 @@
 //! - [`solution`]: the states and controls from the flat map at the nodes and
 //!   the [`Solution`] with its dense check.
 
-use num_dual::{Dual64, DualSVec64};
+use num_dual::{Dual2SVec64, Dual64, DualSVec64, HyperDual64};
 
 use super::{Dimensions, TranscribeError};
 use crate::collocation::Lgl;
@@ -136,6 +136,144 @@ impl LocalJacobian {
             10 => vector_pass(&mut self.d10, problem, ctx, q, cap, cost, eq, ineq),
             _ => scalar_passes(&mut self.d1, problem, ctx, q, cap, cost, eq, ineq),
         }
+    }
+}
+
+/// The multipliers that weigh a node's local functions in its share of the
+/// Lagrangian, `ℓ = objective · cost + Σ_r eq_r · c_E,r + Σ_r ineq_r · c_I,r`
+/// (each slice at least as long as the node's rows).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NodeWeights<'a> {
+    pub objective: f64,
+    pub eq: &'a [f64],
+    pub ineq: &'a [f64],
+}
+
+/// Second derivatives of one node's share of the Lagrangian in its local
+/// inputs by forward mode: one pass of a second-order vector dual number
+/// when `nq` is 4, 7 or 10 (as for [`LocalJacobian`]), one hyper-dual pass
+/// per pair of inputs otherwise (`nq (nq + 1) / 2` passes: 28 for the planar
+/// robot, each recomputing every value, square root and arc tangent).
+#[derive(Debug, Clone, Default)]
+pub(super) struct LocalHessian {
+    h1: DualBuffers<HyperDual64>,
+    h4: DualBuffers<Dual2SVec64<4>>,
+    h7: DualBuffers<Dual2SVec64<7>>,
+    h10: DualBuffers<Dual2SVec64<10>>,
+}
+
+impl LocalHessian {
+    /// At `q`: `∇²_q ℓ` into `hess` (row-major `nq x nq`) and `∇_q ℓ` into
+    /// `grad`. `cap` bounds the rows of a node.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn eval<M: Model>(
+        &mut self,
+        problem: &Problem<M>,
+        ctx: &NodeContext,
+        q: &[f64],
+        weights: NodeWeights<'_>,
+        cap: usize,
+        hess: &mut [f64],
+        grad: &mut [f64],
+    ) {
+        match q.len() {
+            4 => second_order_pass(&mut self.h4, problem, ctx, q, weights, cap, hess, grad),
+            7 => second_order_pass(&mut self.h7, problem, ctx, q, weights, cap, hess, grad),
+            10 => second_order_pass(&mut self.h10, problem, ctx, q, weights, cap, hess, grad),
+            _ => hyper_dual_passes(&mut self.h1, problem, ctx, q, weights, cap, hess, grad),
+        }
+    }
+}
+
+/// [`LocalHessian::eval`] by one `HyperDual64` pass per pair of local inputs.
+#[allow(clippy::too_many_arguments)]
+fn hyper_dual_passes<M: Model>(
+    b: &mut DualBuffers<HyperDual64>,
+    problem: &Problem<M>,
+    ctx: &NodeContext,
+    q: &[f64],
+    weights: NodeWeights<'_>,
+    cap: usize,
+    hess: &mut [f64],
+    grad: &mut [f64],
+) {
+    let nq = q.len();
+    let zero = HyperDual64::from(0.0);
+    b.eq.resize(cap.max(b.eq.len()), zero);
+    b.ineq.resize(cap.max(b.ineq.len()), zero);
+    for a in 0..nq {
+        for c in 0..=a {
+            b.q.clear();
+            b.q.extend(q.iter().map(|&x| HyperDual64::from(x)));
+            b.q[a].eps1 = 1.0;
+            b.q[c].eps2 = 1.0;
+            let mut cost = zero;
+            let (me, mi) = node_functions(problem, ctx, &b.q, &mut cost, &mut b.eq, &mut b.ineq);
+            let mut hv = weights.objective * cost.eps1eps2;
+            let mut gv = weights.objective * cost.eps1;
+            for r in 0..me {
+                hv += weights.eq[r] * b.eq[r].eps1eps2;
+                gv += weights.eq[r] * b.eq[r].eps1;
+            }
+            for r in 0..mi {
+                hv += weights.ineq[r] * b.ineq[r].eps1eps2;
+                gv += weights.ineq[r] * b.ineq[r].eps1;
+            }
+            hess[a * nq + c] = hv;
+            hess[c * nq + a] = hv;
+            if a == c {
+                grad[a] = gv;
+            }
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn second_order_pass<M: Model, const N: usize>(
+    b: &mut DualBuffers<Dual2SVec64<N>>,
+    problem: &Problem<M>,
+    ctx: &NodeContext,
+    q: &[f64],
+    weights: NodeWeights<'_>,
+    cap: usize,
+    hess: &mut [f64],
+    grad: &mut [f64],
+) {
+    let zero = Dual2SVec64::<N>::from_re(0.0);
+    b.eq.resize(cap.max(b.eq.len()), zero);
+    b.ineq.resize(cap.max(b.ineq.len()), zero);
+    b.q.clear();
+    b.q.extend(
+        q.iter()
+            .enumerate()
+            .map(|(i, &x)| Dual2SVec64::<N>::from_re(x).derivative(i)),
+    );
+    let mut cost = zero;
+    let (me, mi) = node_functions(problem, ctx, &b.q, &mut cost, &mut b.eq, &mut b.ineq);
+    hess[..N * N].fill(0.0);
+    grad[..N].fill(0.0);
+    let mut add = |w: f64, x: &Dual2SVec64<N>| {
+        if w == 0.0 {
+            return;
+        }
+        if let Some(v) = &x.v1.0 {
+            for (g, d) in grad.iter_mut().zip(v.iter()) {
+                *g += w * d;
+            }
+        }
+        if let Some(m) = &x.v2.0 {
+            // symmetric: column-major storage reads as row-major
+            for (h, d) in hess.iter_mut().zip(m.iter()) {
+                *h += w * d;
+            }
+        }
+    };
+    add(weights.objective, &cost);
+    for r in 0..me {
+        add(weights.eq[r], &b.eq[r]);
+    }
+    for r in 0..mi {
+        add(weights.ineq[r], &b.ineq[r]);
     }
 }
 
@@ -637,6 +775,75 @@ mod tests {
                         "ineq row {r}, input {l}"
                     );
                 }
+            }
+        }
+    }
+
+    /// The one-pass local Hessian of a node's Lagrangian share agrees with
+    /// the hyper-dual pass per pair of inputs, and its gradient with central
+    /// differences of the Jacobian-weighted sum (`LocalJacobian`).
+    #[test]
+    fn local_hessians_agree_with_hyper_dual_passes_and_differences() {
+        let p = robot(RobotCase::Three).unwrap();
+        let ctx = NodeContext {
+            tau: 0.4,
+            weight: 0.1,
+            last: false,
+            heading: None,
+            fixed: false,
+            unicycle: unicycle_forms(&p),
+        };
+        let q = [95.0, -60.0, 1.2, 0.5, 0.01, -0.02, 120.0];
+        let (nq, cap) = (q.len(), 64);
+        let lam: Vec<f64> = (0..cap).map(|r| 0.3 + 0.1 * r as f64).collect();
+        let weights = NodeWeights {
+            objective: 0.7,
+            eq: &lam,
+            ineq: &lam,
+        };
+        let mut lh = LocalHessian::default();
+        let (mut hess, mut grad) = (vec![0.0; nq * nq], vec![0.0; nq]);
+        lh.eval(&p, &ctx, &q, weights, cap, &mut hess, &mut grad);
+        let (mut hess1, mut grad1) = (vec![0.0; nq * nq], vec![0.0; nq]);
+        hyper_dual_passes(
+            &mut lh.h1, &p, &ctx, &q, weights, cap, &mut hess1, &mut grad1,
+        );
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
+        assert!(
+            hess.iter().zip(&hess1).all(|(a, b)| close(*a, *b)),
+            "{hess:?}\n{hess1:?}"
+        );
+        assert!(grad.iter().zip(&grad1).all(|(a, b)| close(*a, *b)));
+        assert!(hess.iter().any(|&h| h.abs() > 1e-6), "a nonzero Hessian");
+        // ∇ℓ from the local Jacobians, differenced
+        let lagrangian_gradient = |q: &[f64]| {
+            let mut lj = LocalJacobian::default();
+            let (mut cost, mut eq, mut ineq) =
+                (vec![0.0; nq], vec![0.0; cap * nq], vec![0.0; cap * nq]);
+            let (me, mi) = lj.eval(&p, &ctx, q, cap, &mut cost, &mut eq, &mut ineq);
+            (0..nq)
+                .map(|l| {
+                    weights.objective * cost[l]
+                        + (0..me).map(|r| lam[r] * eq[r * nq + l]).sum::<f64>()
+                        + (0..mi).map(|r| lam[r] * ineq[r * nq + l]).sum::<f64>()
+                })
+                .collect::<Vec<f64>>()
+        };
+        let g0 = lagrangian_gradient(&q);
+        assert!(g0.iter().zip(&grad).all(|(a, b)| close(*a, *b)));
+        for l in 0..nq {
+            let h = 1e-5 * (1.0 + q[l].abs());
+            let (mut up, mut down) = (q, q);
+            up[l] += h;
+            down[l] -= h;
+            let (gu, gd) = (lagrangian_gradient(&up), lagrangian_gradient(&down));
+            for a in 0..nq {
+                let fd = (gu[a] - gd[a]) / (2.0 * h);
+                assert!(
+                    (hess[a * nq + l] - fd).abs() <= 1e-5 * (1.0 + fd.abs()),
+                    "({a}, {l}): {} against {fd}",
+                    hess[a * nq + l]
+                );
             }
         }
     }

@@ -69,7 +69,7 @@
 //! ```
 
 use nalgebra::DMatrix;
-use num_dual::{Dual64, HyperDual64};
+use num_dual::Dual64;
 use serde::{Deserialize, Serialize};
 
 use super::flat::{self, FlatParts, NodeContext, Tf, UnicycleForms, unicycle_forms};
@@ -256,10 +256,9 @@ pub struct VmcNlp<M: Model> {
 
 /// Preallocated scratch of the callbacks.
 struct Work {
-    hq: Vec<HyperDual64>,
-    h_eq: Vec<HyperDual64>,
-    h_ineq: Vec<HyperDual64>,
+    local_hess: flat::LocalHessian,
     hloc: Vec<f64>,
+    gloc: Vec<f64>,
     htmp: Vec<f64>,
     hess: Vec<f64>,
     v: Vec<f64>,
@@ -533,10 +532,9 @@ impl<M: Model + Clone> VmcNlp<M> {
             prey_basis,
             prey_off,
             w: Work {
-                hq: vec![HyperDual64::from(0.0); nq],
-                h_eq: Vec::new(),
-                h_ineq: Vec::new(),
+                local_hess: flat::LocalHessian::default(),
                 hloc: vec![0.0; nq * nq],
+                gloc: vec![0.0; nq],
                 htmp: vec![0.0; nq * nz],
                 hess: vec![0.0; nz * nz],
                 v: vec![0.0; np],
@@ -597,8 +595,6 @@ impl<M: Model + Clone> VmcNlp<M> {
         nlp.m_eq = nlp.eq_off[np];
         nlp.m_ineq = nlp.ineq_off[np];
         let w = &mut nlp.w;
-        w.h_eq = vec![HyperDual64::from(0.0); cap];
-        w.h_ineq = vec![HyperDual64::from(0.0); cap];
         w.c_eq = vec![0.0; nlp.m_eq];
         w.c_ineq = vec![0.0; nlp.m_ineq];
         w.jac_eq = vec![0.0; nlp.m_eq * nz];
@@ -1142,10 +1138,9 @@ impl<M: Model> VmcNlp<M> {
 impl Work {
     fn empty() -> Self {
         Work {
-            hq: Vec::new(),
-            h_eq: Vec::new(),
-            h_ineq: Vec::new(),
+            local_hess: flat::LocalHessian::default(),
             hloc: Vec::new(),
+            gloc: Vec::new(),
             htmp: Vec::new(),
             hess: Vec::new(),
             v: Vec::new(),
@@ -1344,26 +1339,20 @@ impl<M: Model> NlpProblem for VmcNlp<M> {
         w.hess.fill(0.0);
         for k in 0..np {
             let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
-            for a in 0..nq {
-                for b in 0..=a {
-                    for j in 0..nq {
-                        w.hq[j] = HyperDual64::from(w.q[k * nq + j]);
-                    }
-                    w.hq[a].eps1 = 1.0;
-                    w.hq[b].eps2 = 1.0;
-                    let mut cost = HyperDual64::from(0.0);
-                    let (me, mi) = self.local(k, &w.hq, &mut cost, &mut w.h_eq, &mut w.h_ineq);
-                    let mut h = obj_factor * cost.eps1eps2;
-                    for r in 0..me {
-                        h += lambda_eq[e0 + r] * w.h_eq[r].eps1eps2;
-                    }
-                    for r in 0..mi {
-                        h += lambda_ineq[i0 + r] * w.h_ineq[r].eps1eps2;
-                    }
-                    w.hloc[a * nq + b] = h;
-                    w.hloc[b * nq + a] = h;
-                }
-            }
+            let weights = flat::NodeWeights {
+                objective: obj_factor,
+                eq: &lambda_eq[e0..],
+                ineq: &lambda_ineq[i0..],
+            };
+            w.local_hess.eval(
+                &self.problem,
+                &self.node(k),
+                &w.q[k * nq..(k + 1) * nq],
+                weights,
+                w.eq_f.len(),
+                &mut w.hloc,
+                &mut w.gloc,
+            );
             let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
             w.htmp.fill(0.0);
             for a in 0..nq {
