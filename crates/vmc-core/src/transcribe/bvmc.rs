@@ -358,6 +358,9 @@ struct Work {
     c_ineq: Vec<f64>,
     der_x: Vec<f64>,
     der_ok: bool,
+    /// `vz`, `cz`, `refz`, `dtz`, `dvz`, `d2vz` and `pz` hold: with affine
+    /// lemmas (`lemma_affine`) they do not depend on `z`.
+    lemma_jac_ok: bool,
     grad: Vec<f64>,
     jac_eq: Vec<f64>,
     jac_ineq: Vec<f64>,
@@ -585,6 +588,7 @@ impl<M: Model + Clone> BvmcNlp<M> {
             c_ineq: Vec::new(),
             der_x: vec![f64::NAN; nz],
             der_ok: false,
+            lemma_jac_ok: false,
             grad: vec![0.0; nz],
             jac_eq: Vec::new(),
             jac_ineq: Vec::new(),
@@ -1136,11 +1140,11 @@ impl<M: Model> BvmcNlp<M> {
         Ok(())
     }
 
-    /// `∂q/∂z` at `z` (after [`Self::eval_nodes`] at the same point): the lemma
-    /// Jacobian by one dual pass per variable, then the linear maps and the
-    /// product rule.
-    fn node_jacobian(&self, z: &[f64], w: &mut Work) {
-        let (np, na, nc, nz, nq) = (self.n + 1, self.na, self.nc, self.nz, self.nq);
+    /// The lemmas' derivatives at `z` (`vz`, `cz`, `refz`, `dtz`) by one dual
+    /// pass per variable, and through the linear maps those of `v'`, `v''`
+    /// and of the prey at the nodes (`dvz`, `d2vz`, `pz`).
+    fn lemma_jacobians(&self, z: &[f64], w: &mut Work) {
+        let (np, na, nc, nz) = (self.n + 1, self.na, self.nc, self.nz);
         for (i, x) in w.zd.iter_mut().enumerate() {
             *x = Dual64::from(z[i]);
         }
@@ -1178,7 +1182,17 @@ impl<M: Model> BvmcNlp<M> {
                 );
             }
         }
-        // ∂q/∂z per node (product rule on Eqs. 2.1, 3.3, 3.4 with h = 1/Δt).
+    }
+
+    /// `∂q/∂z` at `z` (after [`Self::eval_nodes`] at the same point): the
+    /// product rule on the lemmas' derivatives, which
+    /// [`Self::lemma_jacobians`] computes (once, when they are affine).
+    fn node_jacobian(&self, z: &[f64], w: &mut Work) {
+        let (np, na, nz, nq) = (self.n + 1, self.na, self.nz, self.nq);
+        if !w.lemma_jac_ok {
+            self.lemma_jacobians(z, w);
+            w.lemma_jac_ok = self.lemma_affine;
+        }
         let h = 1.0 / w.dt;
         for k in 0..np {
             let vk = w.v[k];
@@ -1856,6 +1870,21 @@ mod tests {
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x, 0.05);
         check_derivatives(&mut nlp, &x, "robot");
+        // a fixed reference point: affine lemmas, whose derivatives the NLP
+        // computes at the first point only; a second point checks them
+        let b = Bvmc {
+            reference: ReferencePoint::Fixed(vec![130.0, -120.0]),
+            ..Bvmc::default()
+        };
+        let mut nlp = b
+            .transcribe(&robot(), 8, &Guess::Waypoints(vec![vec![2.5, 7.5]]))
+            .unwrap();
+        assert!(nlp.lemma_affine);
+        let mut x = nlp.initial_point().to_vec();
+        wiggle(&mut x, 0.05);
+        check_derivatives(&mut nlp, &x, "robot, fixed reference");
+        wiggle(&mut x, 0.3);
+        check_derivatives(&mut nlp, &x, "robot, fixed reference, second point");
         // BC3 with a moving target: lemma-computed PCPs and control points
         for reference in [
             ReferencePoint::Fixed(vec![5.0, -4.0]),

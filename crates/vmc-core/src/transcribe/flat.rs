@@ -349,7 +349,9 @@ fn vector_pass<M: Model, const N: usize>(
 /// `out = local · qz` (or `out += ...` with `accumulate`) for row-major
 /// `local` (`rows x nq`: a node's derivatives in its local inputs), `qz`
 /// (`nq x nz`: the local inputs' derivatives in the NLP's variables) and
-/// `out` (`rows x nz`): the chain rule, as one small matrix product.
+/// `out` (`rows x nz`): the chain rule, one row of `qz` at a time and only
+/// for the nonzero local derivatives (an obstacle row depends on the
+/// position alone, two of the planar robot's seven inputs).
 pub(super) fn chain_rows(
     local: &[f64],
     qz: &[f64],
@@ -358,22 +360,21 @@ pub(super) fn chain_rows(
     out: &mut [f64],
     accumulate: bool,
 ) {
-    let rows = out.len() / nz.max(1);
-    if rows == 0 || nq == 0 || nz == 0 {
+    if nq == 0 || nz == 0 {
         return;
     }
-    faer::linalg::matmul::matmul(
-        faer::MatMut::from_row_major_slice_mut(out, rows, nz),
-        if accumulate {
-            faer::Accum::Add
-        } else {
-            faer::Accum::Replace
-        },
-        faer::MatRef::from_row_major_slice(&local[..rows * nq], rows, nq),
-        faer::MatRef::from_row_major_slice(qz, nq, nz),
-        1.0,
-        faer::Par::Seq,
-    );
+    for (r, o) in out.chunks_exact_mut(nz).enumerate() {
+        if !accumulate {
+            o.fill(0.0);
+        }
+        for (l, &a) in local[r * nq..(r + 1) * nq].iter().enumerate() {
+            if a != 0.0 {
+                for (x, y) in o.iter_mut().zip(&qz[l * nz..(l + 1) * nz]) {
+                    *x += a * y;
+                }
+            }
+        }
+    }
 }
 
 /// Bounds of the NLP variables: free except a free `t_f` within its bounds,
