@@ -426,12 +426,16 @@ impl Barycentric {
     /// there: with c_j = lambda_j/(x − x_j) and B = sum_{j≠i} c_j, the
     /// barycentric denominator times h, lambda_i + h B, has no cancellation.
     fn nearest(&self, x: f64) -> (usize, f64) {
-        let i = self
-            .nodes
-            .iter()
-            .enumerate()
-            .min_by(|a, b| (x - a.1).abs().total_cmp(&(x - b.1).abs()))
-            .map_or(0, |(i, _)| i);
+        // (x is finite: the callers check it, so every distance compares)
+        let mut i = 0;
+        let mut best = f64::INFINITY;
+        for (j, &xj) in self.nodes.iter().enumerate() {
+            let d = (x - xj).abs();
+            if d < best {
+                best = d;
+                i = j;
+            }
+        }
         (i, x - self.nodes[i])
     }
 
@@ -512,11 +516,11 @@ impl Barycentric {
             out[j] = h * c;
             b += c;
         }
-        let den = self.lambda[i] + h * b;
+        let inv = 1.0 / (self.lambda[i] + h * b);
         for v in out.iter_mut() {
-            *v /= den;
+            *v *= inv;
         }
-        out[i] = self.lambda[i] / den;
+        out[i] = self.lambda[i] * inv;
         Ok(())
     }
 
