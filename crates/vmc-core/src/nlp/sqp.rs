@@ -119,6 +119,10 @@ struct Workspace {
     d_soc: Vec<f64>,
     gl_old: Vec<f64>,
     gl_new: Vec<f64>,
+    /// `∇f + J_Eᵀλ + J_Iᵀμ` at `x` as [`Workspace::kkt`] computed it (the
+    /// BFGS update's gradient at the old point, and at the new one the next
+    /// KKT test's).
+    gl_plain: Vec<f64>,
     svec: Vec<f64>,
     row_norm1: Vec<f64>,
     working: Vec<usize>,
@@ -373,6 +377,7 @@ impl Workspace {
             d_soc: vec![0.0; n],
             gl_old: vec![0.0; n],
             gl_new: vec![0.0; n],
+            gl_plain: vec![0.0; n],
             svec: vec![0.0; n],
             row_norm1: vec![0.0; m_ineq],
             working: Vec::with_capacity(m_ineq),
@@ -439,11 +444,18 @@ impl Workspace {
 
     /// Scaled KKT residuals at (x, g, c, J) with the current multipliers.
     fn kkt(&mut self, scaling_max: f64) -> KktResiduals {
+        let mut plain = std::mem::take(&mut self.gl_plain);
+        self.grad_lagrangian(&self.g, &self.je, &self.ji, &mut plain);
+        self.gl_plain = plain;
+        self.kkt_from_plain(scaling_max)
+    }
+
+    /// [`Workspace::kkt`] with `gl_plain` already at `x` and the multipliers.
+    fn kkt_from_plain(&mut self, scaling_max: f64) -> KktResiduals {
         let Dims { n, m_eq, m_ineq } = self.dims;
         let mut gl = std::mem::take(&mut self.gl_new);
-        self.grad_lagrangian(&self.g, &self.je, &self.ji, &mut gl);
         for j in 0..n {
-            gl[j] += self.zu[j] - self.zl[j];
+            gl[j] = self.gl_plain[j] + (self.zu[j] - self.zl[j]);
         }
         let ysum: f64 = self.lam.iter().map(|v| v.abs()).sum::<f64>()
             + self.mu.iter().sum::<f64>()
@@ -1519,18 +1531,22 @@ impl SqpSolver {
             for j in 0..n {
                 ws.svec[j] = ws.xt[j] - ws.x[j];
             }
+            // the new point's gradient of the Lagrangian (with this
+            // iteration's multipliers) serves the BFGS update and the next
+            // KKT test; the old point's is the one this iteration's KKT test
+            // computed
+            let mut gn = std::mem::take(&mut ws.gl_old);
+            ws.grad_lagrangian(&ws.gt, &ws.jet, &ws.jit, &mut gn);
             if ws.bfgs.n > 0 {
-                let mut go = std::mem::take(&mut ws.gl_old);
-                let mut gn = std::mem::take(&mut ws.gl_new);
-                ws.grad_lagrangian(&ws.g, &ws.je, &ws.ji, &mut go);
-                ws.grad_lagrangian(&ws.gt, &ws.jet, &ws.jit, &mut gn);
+                let mut y = std::mem::take(&mut ws.gl_new);
                 for j in 0..n {
-                    gn[j] -= go[j];
+                    y[j] = gn[j] - ws.gl_plain[j];
                 }
-                ws.bfgs.update(&ws.svec, &gn);
-                ws.gl_old = go;
-                ws.gl_new = gn;
+                ws.bfgs.update(&ws.svec, &y);
+                ws.gl_new = y;
             }
+            std::mem::swap(&mut ws.gl_plain, &mut gn);
+            ws.gl_old = gn;
             let step_norm = inf_norm(&ws.svec);
             std::mem::swap(&mut ws.x, &mut ws.xt);
             std::mem::swap(&mut ws.g, &mut ws.gt);
@@ -1562,7 +1578,7 @@ impl SqpSolver {
                 }
             }
 
-            let kkt_new = ws.kkt(smax);
+            let kkt_new = ws.kkt_from_plain(smax);
             self.log(format_args!(
                 "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e} {:>9} {:+.4e} {nu:.2e}  {:>3} {:>5} {:>3}  {rho_aug:.2e} {shift:.2e} {:>4} {bound:>8.2e}",
                 f / ws.sf,
