@@ -718,12 +718,24 @@ impl ActiveSetQp {
         if dropped { Some(false) } else { None }
     }
 
-    /// `m = VᵀV` (lower triangle and more) for the first `mw` columns of `V`.
+    /// The lower triangle of `m = VᵀV` for the first `mw` columns of `V`
+    /// (all that the Cholesky factorizations read: half the products).
     fn gram(&mut self, mw: usize) {
+        use faer::linalg::matmul::triangular::{BlockStructure, matmul};
         let n = self.n;
         let v = MatRef::from_column_major_slice(&self.v[..n * mw], n, mw);
         let m = MatMut::from_column_major_slice_mut(&mut self.m[..mw * mw], mw, mw);
-        faer::linalg::matmul::matmul(m, Accum::Replace, v.transpose(), v, 1.0, Par::Seq);
+        matmul(
+            m,
+            BlockStructure::TriangularLower,
+            Accum::Replace,
+            v.transpose(),
+            BlockStructure::Rectangular,
+            v,
+            BlockStructure::Rectangular,
+            1.0,
+            Par::Seq,
+        );
     }
 
     /// The equality-constrained QP with `V` and the factor of `VᵀV` in place.

@@ -207,12 +207,13 @@ pub trait TranscribedNlp: NlpProblem {
 pub struct SolveOptions {
     /// SQP settings. Default: [`SqpSettings::default`], whose
     /// [`crate::nlp::HessianMode::Auto`] lets each transcription choose: the
-    /// baseline uses damped BFGS (its exact Hessian is not robust over the
-    /// robot table: `cargo run --release --example tables -- --hessian exact`
-    /// ends with NumericalError on Case 2 at 15 nodes and MaxIterations at
-    /// 25), VMC and BVMC too, except on problems with one position component
-    /// (Breakwell), where polynomial VMC's Hessian is exact (with a fixed `t_f`
-    /// and reference point) and BVMC's Newton steps finish in 3 iterations.
+    /// baseline uses [`crate::nlp::HessianMode::Hybrid`] (damped BFGS, then
+    /// Newton steps once the active set settles: its exact Hessian alone
+    /// takes up to 152 iterations over the robot table, `cargo run --release
+    /// --example tables -- --hessian exact`), VMC and BVMC damped BFGS,
+    /// except on problems with one position component (Breakwell), where
+    /// polynomial VMC's Hessian is exact (with a fixed `t_f` and reference
+    /// point) and BVMC's Newton steps finish in 3 iterations.
     /// [`crate::solution::SolveStats::hessian`] reports the choice.
     pub sqp: SqpSettings,
     /// Samples of the dense trajectory check. Default 1000.
