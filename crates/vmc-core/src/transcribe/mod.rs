@@ -317,13 +317,15 @@ pub struct MultiStart {
 
 /// What ranks a multistart attempt: feasible ones by cost, except that at
 /// costs within [`Standing::TIE`] (relative: the same minimum, to rounding) a
-/// `Solved` attempt beats a `SolvedAcceptable` one; the others by their
-/// constraint violation.
+/// `Solved` attempt beats a `SolvedAcceptable` one and, of two with the same
+/// status, the one with fewer SQP iterations wins (whose guess is the one to
+/// solve from again); the others by their constraint violation.
 #[derive(Debug, Clone, Copy)]
 struct Standing {
     feasible: bool,
     cost: f64,
     status: Status,
+    iterations: usize,
     infeasibility: f64,
 }
 
@@ -341,8 +343,12 @@ impl Standing {
                     self.status == Status::Solved,
                     other.status == Status::Solved,
                 );
-                if (self.cost - other.cost).abs() <= tie && a != b {
+                if (self.cost - other.cost).abs() > tie {
+                    self.cost < other.cost
+                } else if a != b {
                     a
+                } else if self.iterations != other.iterations {
+                    self.iterations < other.iterations
                 } else {
                     self.cost < other.cost
                 }
@@ -353,7 +359,8 @@ impl Standing {
 
 /// Solves from each guess in turn and keeps the converged solution of least cost
 /// (costs within 1e-9 relative are the same minimum, where a `Solved` attempt
-/// is kept over a `SolvedAcceptable` one).
+/// is kept over a `SolvedAcceptable` one, and else the one that took fewer
+/// SQP iterations).
 ///
 /// An attempt that ends without converging but clear of the obstacles at the
 /// nodes is restarted from its last iterate (as a [`Guess::Solution`], with a
@@ -384,6 +391,7 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
         feasible,
         cost: s.cost,
         status: s.status,
+        iterations: s.stats.iterations,
         infeasibility: s.stats.kkt.feasibility_unscaled,
     };
     for (i, g) in guesses.iter().enumerate() {
@@ -748,6 +756,7 @@ mod standing_tests {
             feasible,
             cost,
             status,
+            iterations: 10,
             infeasibility,
         }
     }
@@ -762,8 +771,15 @@ mod standing_tests {
         // a clearly lower cost wins whatever the status
         let lower = at(true, 120.0, Status::SolvedAcceptable, 0.0);
         assert!(lower.beats(&solved) && !solved.beats(&lower));
-        // two Solved attempts: the lower cost, however small the difference
+        // two Solved attempts at the same minimum: the one with fewer
+        // iterations, whatever the last bits of the costs; else the lower cost
+        let quick = Standing {
+            iterations: 4,
+            ..at(true, 120.316 + 7e-14, Status::Solved, 0.0)
+        };
+        assert!(quick.beats(&solved) && !solved.beats(&quick));
         assert!(at(true, 120.316 - 1e-12, Status::Solved, 0.0).beats(&solved));
+        assert!(!at(true, 120.316 + 1e-6, Status::Solved, 0.0).beats(&solved));
         // feasible beats infeasible; infeasible ones by their violation
         let stuck = at(false, 100.0, Status::MaxIterations, 1e-2);
         assert!(lower.beats(&stuck) && !stuck.beats(&lower));
