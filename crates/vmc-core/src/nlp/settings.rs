@@ -13,14 +13,16 @@ pub enum HessianMode {
     /// positive definite. Good for `n` up to a few hundred.
     Bfgs,
     /// The problem's exact Lagrangian Hessian ([`super::NlpProblem::hessian_values`]),
-    /// kept in its sparsity pattern and made positive definite by the smallest
-    /// tried diagonal shift `delta I` for which a sparse Cholesky succeeds.
+    /// kept in its sparsity pattern and made positive definite by an
+    /// augmented-Lagrangian term or the smallest tried diagonal shift
+    /// `delta I` for which a Cholesky factorization succeeds.
     Exact,
     /// [`HessianMode::Bfgs`] until the active set settles, then
-    /// [`HessianMode::Exact`] for the fast local convergence of Newton steps,
-    /// and back to BFGS when the exact Hessian needs a diagonal shift (see the
-    /// [module docs](super)). Needs a Hessian; above 200 variables it is
-    /// BFGS alone.
+    /// [`HessianMode::Exact`] for the fast local convergence of Newton steps;
+    /// an iteration whose Newton step the line search would shorten is done
+    /// again with BFGS, and an exact Hessian that needs a diagonal shift
+    /// hands the next iteration back to BFGS (see the [module docs](super)).
+    /// Needs a Hessian; above 200 variables it is BFGS alone.
     Hybrid,
 }
 
