@@ -336,9 +336,7 @@ struct Work {
     ineq_f: Vec<f64>,
     // Hessian scratch
     local_hess: flat::LocalHessian,
-    hloc: Vec<f64>,
     gloc: Vec<f64>,
-    htmp: Vec<f64>,
     hess: Vec<f64>,
     wz: Vec<f64>,
     nzi: Vec<usize>,
@@ -568,9 +566,7 @@ impl<M: Model + Clone> BvmcNlp<M> {
             eq_f: vec![0.0; cap],
             ineq_f: vec![0.0; cap],
             local_hess: flat::LocalHessian::default(),
-            hloc: vec![0.0; nq * nq],
             gloc: vec![0.0; nq],
-            htmp: vec![0.0; nq * nz],
             hess: vec![0.0; nz * nz],
             wz: vec![0.0; NW * nz],
             nzi: Vec::with_capacity(nz),
@@ -1579,48 +1575,22 @@ impl<M: Model> NlpProblem for BvmcNlp<M> {
         }
         for k in 0..np {
             let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
-            // ∇²_q ℓ_k and ∇_q ℓ_k over the local inputs
+            // (∂q/∂z)ᵀ ∇²_q ℓ_k (∂q/∂z), and ∇_q ℓ_k
             let weights = flat::NodeWeights {
                 objective: obj_factor,
                 eq: &lambda_eq[e0..],
                 ineq: &lambda_ineq[i0..],
             };
-            w.local_hess.eval(
+            w.local_hess.chain_node(
                 &self.problem,
                 &self.node(k),
                 &w.q[k * nq..(k + 1) * nq],
+                &w.qz[k * nq * nz..(k + 1) * nq * nz],
                 weights,
                 w.eq_f.len(),
-                &mut w.hloc,
+                &mut w.hess,
                 &mut w.gloc,
             );
-            // (∂q/∂z)ᵀ ∇²_q ℓ (∂q/∂z)
-            let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
-            w.htmp.fill(0.0);
-            for a in 0..nq {
-                for b in 0..nq {
-                    let hv = w.hloc[a * nq + b];
-                    if hv != 0.0 {
-                        let src = &qzk[b * nz..(b + 1) * nz];
-                        let dst = &mut w.htmp[a * nz..(a + 1) * nz];
-                        for (d, s) in dst.iter_mut().zip(src) {
-                            *d += hv * s;
-                        }
-                    }
-                }
-            }
-            for a in 0..nq {
-                let qa = &qzk[a * nz..(a + 1) * nz];
-                let ta = &w.htmp[a * nz..(a + 1) * nz];
-                for (i, &qai) in qa.iter().enumerate() {
-                    if qai != 0.0 {
-                        let row = &mut w.hess[i * nz..=i * nz + i];
-                        for (hh, &t) in row.iter_mut().zip(ta) {
-                            *hh += qai * t;
-                        }
-                    }
-                }
-            }
             // the curvature of q(z) itself
             self.product_curvature(k, &mut w);
             if !self.lemma_affine {

@@ -160,9 +160,52 @@ pub(super) struct LocalHessian {
     h4: DualBuffers<Dual2SVec64<4>>,
     h7: DualBuffers<Dual2SVec64<7>>,
     h10: DualBuffers<Dual2SVec64<10>>,
+    /// The local Hessian of the last node (row-major `nq x nq`) and its
+    /// product with `∂q/∂z` (`nq x nz`).
+    local: Vec<f64>,
+    times_qz: Vec<f64>,
 }
 
 impl LocalHessian {
+    /// One node's share of the NLP's Lagrangian Hessian: `(∂q/∂z)ᵀ ∇²_q ℓ
+    /// (∂q/∂z)` added to the lower triangle of `hess` (row-major `nz x nz`,
+    /// `nz = qz.len() / q.len()`), with `∂q/∂z` row-major in `qz`; `∇_q ℓ`
+    /// into `grad`. `cap` bounds the rows of a node.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn chain_node<M: Model>(
+        &mut self,
+        problem: &Problem<M>,
+        ctx: &NodeContext,
+        q: &[f64],
+        qz: &[f64],
+        weights: NodeWeights<'_>,
+        cap: usize,
+        hess: &mut [f64],
+        grad: &mut [f64],
+    ) {
+        let nq = q.len();
+        let nz = qz.len() / nq.max(1);
+        let mut local = std::mem::take(&mut self.local);
+        let mut tq = std::mem::take(&mut self.times_qz);
+        local.resize(nq * nq, 0.0);
+        tq.resize(nq * nz, 0.0);
+        self.eval(problem, ctx, q, weights, cap, &mut local, grad);
+        // ∇²_q ℓ (∂q/∂z), then (∂q/∂z)ᵀ times it, skipping zeros
+        chain_rows(&local, qz, nq, nz, &mut tq, false);
+        for a in 0..nq {
+            let ta = &tq[a * nz..(a + 1) * nz];
+            for (i, &qai) in qz[a * nz..(a + 1) * nz].iter().enumerate() {
+                if qai != 0.0 {
+                    let row = &mut hess[i * nz..=i * nz + i];
+                    for (h, &t) in row.iter_mut().zip(ta) {
+                        *h += qai * t;
+                    }
+                }
+            }
+        }
+        (self.local, self.times_qz) = (local, tq);
+    }
+
     /// At `q`: `∇²_q ℓ` into `hess` (row-major `nq x nq`) and `∇_q ℓ` into
     /// `grad`. `cap` bounds the rows of a node.
     #[allow(clippy::too_many_arguments)]

@@ -257,9 +257,7 @@ pub struct VmcNlp<M: Model> {
 /// Preallocated scratch of the callbacks.
 struct Work {
     local_hess: flat::LocalHessian,
-    hloc: Vec<f64>,
     gloc: Vec<f64>,
-    htmp: Vec<f64>,
     hess: Vec<f64>,
     v: Vec<f64>,
     prey: Vec<f64>,
@@ -533,9 +531,7 @@ impl<M: Model + Clone> VmcNlp<M> {
             prey_off,
             w: Work {
                 local_hess: flat::LocalHessian::default(),
-                hloc: vec![0.0; nq * nq],
                 gloc: vec![0.0; nq],
-                htmp: vec![0.0; nq * nz],
                 hess: vec![0.0; nz * nz],
                 v: vec![0.0; np],
                 prey: vec![0.0; na * np],
@@ -1139,9 +1135,7 @@ impl Work {
     fn empty() -> Self {
         Work {
             local_hess: flat::LocalHessian::default(),
-            hloc: Vec::new(),
             gloc: Vec::new(),
-            htmp: Vec::new(),
             hess: Vec::new(),
             v: Vec::new(),
             prey: Vec::new(),
@@ -1344,41 +1338,16 @@ impl<M: Model> NlpProblem for VmcNlp<M> {
                 eq: &lambda_eq[e0..],
                 ineq: &lambda_ineq[i0..],
             };
-            w.local_hess.eval(
+            w.local_hess.chain_node(
                 &self.problem,
                 &self.node(k),
                 &w.q[k * nq..(k + 1) * nq],
+                &w.qz[k * nq * nz..(k + 1) * nq * nz],
                 weights,
                 w.eq_f.len(),
-                &mut w.hloc,
+                &mut w.hess,
                 &mut w.gloc,
             );
-            let qzk = &w.qz[k * nq * nz..(k + 1) * nq * nz];
-            w.htmp.fill(0.0);
-            for a in 0..nq {
-                for b in 0..nq {
-                    let h = w.hloc[a * nq + b];
-                    if h != 0.0 {
-                        let src = &qzk[b * nz..(b + 1) * nz];
-                        let dst = &mut w.htmp[a * nz..(a + 1) * nz];
-                        for (d, s) in dst.iter_mut().zip(src) {
-                            *d += h * s;
-                        }
-                    }
-                }
-            }
-            for a in 0..nq {
-                let qa = &qzk[a * nz..(a + 1) * nz];
-                let ta = &w.htmp[a * nz..(a + 1) * nz];
-                for (i, &qai) in qa.iter().enumerate() {
-                    if qai != 0.0 {
-                        let row = &mut w.hess[i * nz..=i * nz + i];
-                        for (h, &t) in row.iter_mut().zip(ta) {
-                            *h += qai * t;
-                        }
-                    }
-                }
-            }
         }
         let mut idx = 0;
         for i in 0..nz {
