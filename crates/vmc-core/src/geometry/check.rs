@@ -141,25 +141,13 @@ impl Obstacles {
         let h = (tf - t0) / (samples - 1) as f64;
         let mut check = self.scan(times, points, 1)?;
         // Golden-section refinement of each closest approach between its neighbours.
-        let invphi = (5f64.sqrt() - 1.0) / 2.0;
         for oc in &mut check.obstacles {
             let j = oc.obstacle;
-            let (mut a, mut b) = ((oc.time - h).max(t0), (oc.time + h).min(tf));
-            let mut f = |t: f64| {
-                let p = path(t);
-                (self.clearance(j, p), p)
-            };
-            for _ in 0..40 {
-                let (c, d) = (b - invphi * (b - a), a + invphi * (b - a));
-                if f(c).0 < f(d).0 {
-                    b = d;
-                } else {
-                    a = c;
-                }
-                check.samples += 2;
-            }
-            let t = 0.5 * (a + b);
-            let (c, p) = f(t);
+            let (a, b) = ((oc.time - h).max(t0), (oc.time + h).min(tf));
+            let (t, evaluations) = golden_section(a, b, |t| self.clearance(j, path(t)));
+            check.samples += evaluations;
+            let p = path(t);
+            let c = self.clearance(j, p);
             check.samples += 1;
             if c.is_finite() && c < oc.clearance {
                 oc.clearance = c;
@@ -271,6 +259,35 @@ impl Obstacles {
             PassSide::Undecided
         }
     }
+}
+
+/// Bracket shrinks of [`golden_section`]: `0.618⁴⁰ ≈ 4e-9` of the bracket.
+const GOLDEN_STEPS: usize = 40;
+
+/// The midpoint of the final bracket of a golden-section search for the
+/// minimum of `f` on `[a, b]`, and the number of evaluations of `f`: one per
+/// shrink, each reusing the interior point that stays.
+pub(super) fn golden_section<F: FnMut(f64) -> f64>(
+    mut a: f64,
+    mut b: f64,
+    mut f: F,
+) -> (f64, usize) {
+    let invphi = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut c, mut d) = (b - invphi * (b - a), a + invphi * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..GOLDEN_STEPS {
+        // a NaN on the left keeps the right part, as a larger value would
+        if fc < fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - invphi * (b - a);
+            fc = f(c);
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + invphi * (b - a);
+            fd = f(d);
+        }
+    }
+    (0.5 * (a + b), GOLDEN_STEPS + 2)
 }
 
 fn worst(obstacles: &[ObstacleClearance]) -> Option<Penetration> {

@@ -345,23 +345,12 @@ pub fn check_moving_path<F: FnMut(f64) -> [f64; 2]>(
         .collect();
     let points: Vec<[f64; 2]> = times.iter().map(|&t| path(t)).collect();
     let mut out = check_moving_nodes(discs, vehicle_radius, &times, &points)?;
-    let invphi = (5f64.sqrt() - 1.0) / 2.0;
     for (mc, d) in out.iter_mut().zip(discs) {
-        let (mut a, mut b) = ((mc.time - h).max(t0), (mc.time + h).min(tf));
-        let mut f = |t: f64| {
-            let p = path(t);
-            (d.clearance(p, t, vehicle_radius), p)
-        };
-        for _ in 0..40 {
-            let (c, e) = (b - invphi * (b - a), a + invphi * (b - a));
-            if f(c).0 < f(e).0 {
-                b = e;
-            } else {
-                a = c;
-            }
-        }
-        let t = 0.5 * (a + b);
-        let (c, p) = f(t);
+        let (a, b) = ((mc.time - h).max(t0), (mc.time + h).min(tf));
+        let (t, _) =
+            super::check::golden_section(a, b, |t| d.clearance(path(t), t, vehicle_radius));
+        let p = path(t);
+        let c = d.clearance(p, t, vehicle_radius);
         if c.is_finite() && c < mc.clearance {
             mc.clearance = c;
             mc.time = t;

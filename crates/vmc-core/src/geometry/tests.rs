@@ -279,6 +279,26 @@ fn dense_check_finds_penetration_of_a_segment_through_a_circle() {
 }
 
 #[test]
+fn golden_section_finds_the_minimum_with_one_evaluation_per_shrink() {
+    // A smooth and a kinked minimum, inside and at the end of the bracket.
+    for (a, b, want) in [(0.0, 1.0, 0.3), (-2.0, 0.5, -0.71), (0.0, 1.0, 1.0)] {
+        let mut calls = 0;
+        let (t, evaluations) = check::golden_section(a, b, |t| {
+            calls += 1;
+            if want == 0.3 {
+                (t - want) * (t - want) + 1.0
+            } else {
+                (t - want).abs()
+            }
+        });
+        assert_eq!(evaluations, calls);
+        assert_eq!(evaluations, 42);
+        // the final bracket is 0.618⁴⁰ (b − a) ≈ 4e-9 (b − a) wide
+        assert!((t - want).abs() <= 1e-8 * (b - a), "{t} vs {want}");
+    }
+}
+
+#[test]
 fn dense_check_sees_corner_cutting_between_clear_nodes() {
     // Nodes on either side of a square are clear; the chord between them is not.
     let sq =

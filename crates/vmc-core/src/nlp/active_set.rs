@@ -17,7 +17,10 @@
 //! (distance to the constraint's boundary) and at most `n` rows in all: the
 //! primal–dual active-set step of Hintermüller, Ito and Kunisch. A full `W`
 //! that nothing leaves exchanges its smallest multiplier for the most violated
-//! constraint. After eight working sets without the solution the QP is
+//! constraint. Violated constraints that join together can make the working
+//! set nearly dependent, with multipliers beyond `1e5 (1 + ||g||_inf)`; the
+//! iterations then start again from the prediction, adding one violated
+//! constraint at a time. After eight working sets without the solution the QP is
 //! solved from nothing by the dual method of [`super::dual_active_set`],
 //! whose active set the iterations then confirm; what neither solves (or the
 //! dual method proves infeasible) goes to Clarabel.
@@ -288,6 +291,18 @@ pub(crate) struct ActiveSetQp {
     pub outcome: QpOutcome,
 }
 
+/// How [`ActiveSetQp::iterate`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Iterated {
+    Solved,
+    /// A working set whose multipliers exceed `1e5 (1 + ||g||_inf)`: its
+    /// rows are nearly dependent.
+    HugeMultipliers,
+    /// Dependent equalities, a full working set with nothing to exchange,
+    /// or [`MAX_ITER`] working sets without the solution.
+    Failed,
+}
+
 /// What [`ActiveSetQp::solve`] found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum QpOutcome {
@@ -365,7 +380,16 @@ impl ActiveSetQp {
             return false;
         };
         self.jac.load(inp);
-        if self.iterate(inp, start, primal_tol) {
+        let mut ended = self.iterate(inp, start, primal_tol, usize::MAX);
+        if ended == Iterated::HugeMultipliers && !start.is_empty() {
+            // The violated constraints that joined at once made the working
+            // set nearly dependent: from the prediction again, one at a time
+            // (most violated first), before the dual method's restart from
+            // nothing. Robot Case 3's BVMC with BFGS: the QP after a change
+            // of four constraints, 140 → 50 µs.
+            ended = self.iterate(inp, start, primal_tol, 1);
+        }
+        if ended == Iterated::Solved {
             self.outcome = QpOutcome::Solved;
             return true;
         }
@@ -378,7 +402,7 @@ impl ActiveSetQp {
                 set.clear();
                 set.extend(self.dual.active());
                 set.sort_unstable();
-                let ok = self.iterate(inp, &set, primal_tol);
+                let ok = self.iterate(inp, &set, primal_tol, usize::MAX) == Iterated::Solved;
                 self.dual_set = set;
                 if ok {
                     self.outcome = QpOutcome::Solved;
@@ -411,15 +435,22 @@ impl ActiveSetQp {
     }
 
     /// The primal–dual active-set iterations from the working set `start`
-    /// (`L` and `u = L⁻¹g` in place).
-    fn iterate(&mut self, inp: &QpData<'_>, start: &[usize], primal_tol: f64) -> bool {
+    /// (`L` and `u = L⁻¹g` in place), adding at most `max_add` violated
+    /// constraints per iteration.
+    fn iterate(
+        &mut self,
+        inp: &QpData<'_>,
+        start: &[usize],
+        primal_tol: f64,
+        max_add: usize,
+    ) -> Iterated {
         let n = self.n;
         self.set.clear();
         self.set.extend_from_slice(start);
         let g_scale = 1.0 + inf_norm(inp.g);
         for _ in 0..MAX_ITER {
             if !self.solve_working_set(inp) {
-                return false;
+                return Iterated::Failed;
             }
             self.solves += 1;
             self.unpack_multipliers();
@@ -428,7 +459,7 @@ impl ActiveSetQp {
                 .max(inf_norm(&self.z_lower))
                 .max(inf_norm(&self.z_upper));
             if !(ymax <= 1e5 * g_scale) {
-                return false;
+                return Iterated::HugeMultipliers;
             }
             let dual_tol = 1e-8 * ymax.max(1.0);
             // the next working set: members with nonnegative multipliers,
@@ -470,7 +501,7 @@ impl ActiveSetQp {
             optimal &= self.cand.is_empty();
             // as many as the working set has room for (independent rows: at most n)
             self.cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
-            let room = n.saturating_sub(self.m_eq + self.next.len());
+            let room = n.saturating_sub(self.m_eq + self.next.len()).min(max_add);
             self.next
                 .extend(self.cand.iter().take(room).map(|&(_, a)| a));
             if optimal {
@@ -482,7 +513,7 @@ impl ActiveSetQp {
                 {
                     *v = v.max(0.0);
                 }
-                return true;
+                return Iterated::Solved;
             }
             if self.next.len() == self.set.len() && room == 0 {
                 // A full working set that nothing leaves, with constraints
@@ -492,14 +523,14 @@ impl ActiveSetQp {
                     self.member_multiplier(self.next[a])
                         .total_cmp(&self.member_multiplier(self.next[b]))
                 }) else {
-                    return false;
+                    return Iterated::Failed;
                 };
                 self.next[k] = self.cand[0].1;
             }
             self.next.sort_unstable();
             std::mem::swap(&mut self.set, &mut self.next);
         }
-        false
+        Iterated::Failed
     }
 
     /// The multiplier of working-set member `a` (SQP encoding).
@@ -1183,7 +1214,53 @@ pub(super) mod tests {
     /// The primal–dual iterations alone (no dual method) from `start`.
     fn iterations_alone(a: &mut ActiveSetQp, inp: &QpData<'_>, start: &[usize]) -> bool {
         a.solves = 0;
-        a.prepare(inp).is_some_and(|tol| a.iterate(inp, start, tol))
+        a.prepare(inp)
+            .is_some_and(|tol| a.iterate(inp, start, tol, usize::MAX) == Iterated::Solved)
+    }
+
+    /// `min ½|d - (2, 2, 0)|²` subject to `d₃ = 0`, `d₁ + d₂ ≤ 1`, the
+    /// nearly parallel `d₁ + (1 + δ) d₂ ≤ 1 + δ` (`δ = 2.5e-6`) and `d₁ ≥ -5`,
+    /// from the working set `{d₁ ≥ -5}`: its solution is `(0.5, 0.5, 0)` with
+    /// the first line active alone (multiplier 1.5). Both lines are violated
+    /// at the unconstrained minimizer; together they meet at `(0, 1, 0)` with
+    /// multipliers of `±1/δ`, beyond the iterations' bound. Growing the
+    /// working set one constraint at a time reaches the solution without
+    /// the dual method.
+    #[test]
+    fn nearly_dependent_violations_join_one_at_a_time() {
+        let delta = 2.5e-6;
+        let qp = RandomQp {
+            n: 3,
+            m: 3,
+            p: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            g: vec![-2.0, -2.0, 0.0],
+            x: vec![0.0; 3],
+            lb: vec![f64::NEG_INFINITY; 3],
+            ub: vec![f64::INFINITY; 3],
+            ce: vec![0.0],
+            ci: vec![-1.0, -1.0 - delta, -5.0],
+            je: vec![0.0, 0.0, 1.0],
+            ji: vec![1.0, 1.0, 0.0, 1.0, 1.0 + delta, 0.0, -1.0, 0.0, 0.0],
+            pat_e: (vec![0; 3], vec![0, 1, 2]),
+            pat_i: (
+                (0..9).map(|k| k / 3).collect(),
+                (0..9).map(|k| k % 3).collect(),
+            ),
+        };
+        let inp = qp.inputs(HessianRef::Dense(&qp.p));
+        let mut a = qp.solver(None);
+        assert!(
+            !iterations_alone(&mut a, &inp, &[2]),
+            "all violations at once stop at the nearly dependent pair"
+        );
+        assert!(a.solve(&inp, &[2]));
+        assert_eq!(a.dual_solves, 0, "solved without the dual method");
+        for (j, want) in [0.5, 0.5, 0.0].into_iter().enumerate() {
+            assert!((a.d[j] - want).abs() <= 1e-12, "d[{j}] = {}", a.d[j]);
+        }
+        assert!((a.mu[0] - 1.5).abs() <= 1e-12, "mu[0] = {}", a.mu[0]);
+        assert_eq!((a.mu[1], a.mu[2]), (0.0, 0.0));
+        assert!(a.lambda[0].abs() <= 1e-12);
     }
 
     /// The iterations alone find the active set from the empty one, and
