@@ -19,7 +19,7 @@ control and t_f bounds as variable bounds, obstacles in the squared form
 Same initial point for both baselines: vmc's multistart (straight line and
 geometric detours, or the problem's own guess for Snell) picks the guess (the
 cheapest feasible attempt; of attempts within 1e-6 relative of it, the one
-with the fewest SQP iterations, then Clarabel iterations), vmc
+with the fewest SQP plus Clarabel iterations), vmc
 turns it into the NLP's starting point (read back from a solve with zero SQP
 iterations) and that point is handed to IPOPT as x0. IPOPT uses MUMPS and its
 exact Hessian (CasADi's automatic differentiation), tolerance 1e-8; vmc's
@@ -220,10 +220,10 @@ def winning_guess(problem, method, nodes, guess, multistart):
         return guess
     # Attempts within TIE of the best reached the same minimum: take the one that got there
     # with the least work (a multistart attempt may include a restart that a single solve does
-    # not make): the fewest SQP iterations, then the fewest Clarabel iterations (elastic QPs).
+    # not make): the fewest SQP plus Clarabel iterations (elastic QPs), as vmc's multistart ranks them.
     best_cost = min(a["cost"] for a in feasible)
     same = [a for a in feasible if a["cost"] <= best_cost + TIE * max(1.0, abs(best_cost))]
-    g = min(same, key=lambda a: (a["iterations"], a.get("qp_iterations", 0)))["guess"]
+    g = min(same, key=lambda a: a["iterations"] + a.get("qp_iterations", 0))["guess"]
     return g if isinstance(g, dict) else guess
 
 

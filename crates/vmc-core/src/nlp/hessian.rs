@@ -8,6 +8,20 @@
 //! matrix is the identity, rescaled once by `yᵀy / sᵀy` (Shanno–Phua) before the
 //! first update, clamped to `[1e-4, 1e4]`.
 //!
+//! The damping lets the model's curvature along `s` fall by at most a factor
+//! of five per update. Where the initial scaling overstated the curvature of a
+//! nearly flat direction, the steps along it then grow fivefold per
+//! iteration: robot Case 3's BVMC took seven iterations along one direction
+//! while the model's curvature there fell from 194 to the measured 0.0022. A
+//! positive curvature `sᵀy / sᵀs` measured again, within a factor of two, along
+//! the direction of the last damped update (cosine above 0.99) is taken as
+//! the function's: that update's floor is `sᵀr ≥ 0.01 sᵀBs`, a hundredfold
+//! fall at most, so a curvature measured on short steps does not at once
+//! license a step thousands of times longer (with no floor at all, robot
+//! Case 3 at 15 nodes took 15 iterations instead of 10, its line search
+//! cutting the first long step by 64). Over the robot and Snell BVMC tables
+//! the rule takes 188 iterations where the plain damping takes 203.
+//!
 //! **Exact Hessian.** The QP must be convex for Clarabel. A shift `delta I` of an
 //! indefinite `∇²L` would make every step a damped one (linear convergence),
 //! because `∇²L` is typically indefinite even at a strict minimizer: only its
@@ -72,7 +86,20 @@ pub(crate) struct Bfgs {
     bs: Vec<f64>,
     r: Vec<f64>,
     pub updates: usize,
+    /// The last update's unit step and measured curvature `sᵀy / sᵀs`, if
+    /// that update was damped (else the curvature is NaN).
+    damped_dir: Vec<f64>,
+    damped_curvature: f64,
 }
+
+/// A step within this cosine of the last damped one is along the same direction.
+const SAME_DIRECTION: f64 = 0.99;
+
+/// The damping's floor `sᵀr ≥ floor · sᵀBs` for a confirmed curvature.
+const CONFIRMED_FLOOR: f64 = 0.01;
+
+/// Two curvatures within this factor of each other agree.
+const SAME_CURVATURE: f64 = 2.0;
 
 impl Bfgs {
     pub fn new(n: usize) -> Self {
@@ -82,6 +109,8 @@ impl Bfgs {
             bs: vec![0.0; n],
             r: vec![0.0; n],
             updates: 0,
+            damped_dir: vec![0.0; n],
+            damped_curvature: f64::NAN,
         };
         b.reset(1.0);
         b
@@ -93,6 +122,7 @@ impl Bfgs {
             self.b[i * self.n + i] = scale;
         }
         self.updates = 0;
+        self.damped_curvature = f64::NAN;
     }
 
     /// Damped update with step `s` and gradient-of-Lagrangian change `y`.
@@ -126,11 +156,39 @@ impl Bfgs {
         if !(sbs > 0.0) || !sbs.is_finite() || !sy.is_finite() {
             return false;
         }
-        let theta = if sy >= 0.2 * sbs {
-            1.0
+        // A positive curvature measured again along the direction of the
+        // last damped update is the function's, not noise: the update takes
+        // it whole. Damping would only divide the model's curvature there
+        // by five per iteration (robot Case 3's BVMC spent seven iterations
+        // along one direction going from 194 to its 0.0022).
+        let ss_norm = ss.sqrt();
+        let cos = s
+            .iter()
+            .zip(&self.damped_dir)
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+            .abs()
+            / ss_norm;
+        let curvature = sy / ss;
+        let confirmed = sy > 0.0
+            && cos >= SAME_DIRECTION
+            && curvature <= SAME_CURVATURE * self.damped_curvature
+            && self.damped_curvature <= SAME_CURVATURE * curvature;
+        let floor = if confirmed { CONFIRMED_FLOOR } else { 0.2 };
+        let damped = sy < floor * sbs;
+        let theta = if damped {
+            (1.0 - floor) * sbs / (sbs - sy)
         } else {
-            0.8 * sbs / (sbs - sy)
+            1.0
         };
+        if damped {
+            for (d, v) in self.damped_dir.iter_mut().zip(s) {
+                *d = v / ss_norm;
+            }
+            self.damped_curvature = curvature;
+        } else {
+            self.damped_curvature = f64::NAN;
+        }
         for i in 0..n {
             self.r[i] = theta * y[i] + (1.0 - theta) * self.bs[i];
         }
@@ -620,5 +678,58 @@ impl Convexifier {
         self.assemble(h, 0.0, hi);
         self.last_shift = hi;
         Some((0.0, hi))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `B = 100 I` (after one update along `e₂` that consumes the initial
+    /// scaling), then steps along `e₁` whose curvature `sᵀy / sᵀs` is `1e-3`.
+    fn flat_along_e1() -> Bfgs {
+        let mut b = Bfgs::new(2);
+        assert!(b.update(&[0.0, 1.0], &[0.0, 100.0]));
+        assert_eq!(b.b, vec![100.0, 0.0, 0.0, 100.0]);
+        b
+    }
+
+    /// Powell's damping divides the model's curvature along a direction by
+    /// five per update; measured again along the direction of a damped
+    /// update (at any step length), the curvature is trusted a hundredfold
+    /// per update, down to its value.
+    #[test]
+    fn bfgs_curvature_confirmed_along_a_damped_direction_falls_faster() {
+        let mut b = flat_along_e1();
+        let mut model = vec![];
+        for step in [1.0, 2.0, -4.0, 8.0, 16.0] {
+            assert!(b.update(&[step, 0.0], &[1e-3 * step, 0.0]));
+            model.push(b.b[0]);
+            assert!((b.b[3] - 100.0).abs() < 1e-9, "e₂ untouched");
+        }
+        let want = [20.0, 0.2, 0.002, 1e-3, 1e-3];
+        for (m, w) in model.iter().zip(want) {
+            assert!((m - w).abs() <= 1e-9 * w, "{model:?}");
+        }
+    }
+
+    /// A curvature that does not match the damped one (by more than a
+    /// factor of two), or one along another direction, is damped as usual.
+    #[test]
+    fn bfgs_unconfirmed_curvature_is_damped_by_five() {
+        let mut b = flat_along_e1();
+        assert!(b.update(&[1.0, 0.0], &[1e-3, 0.0]));
+        assert!((b.b[0] - 20.0).abs() < 1e-9);
+        assert!(b.update(&[1.0, 0.0], &[3e-3, 0.0]));
+        assert!((b.b[0] - 4.0).abs() < 1e-9, "{}", b.b[0]);
+        // the same curvature along a direction 45° away
+        let mut b = flat_along_e1();
+        assert!(b.update(&[1.0, 0.0], &[1e-3, 0.0]));
+        let (s, y) = ([1.0, 1.0], [1e-3, 1e-3]);
+        let sbs = 20.0 + 100.0;
+        assert!(b.update(&s, &y));
+        // damped to sᵀB₊s = 0.2 sᵀBs
+        let bs = [b.b[0] + b.b[2], b.b[1] + b.b[3]];
+        assert!((s[0] * bs[0] + s[1] * bs[1] - 0.2 * sbs).abs() < 1e-9);
     }
 }

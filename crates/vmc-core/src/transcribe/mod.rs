@@ -318,14 +318,17 @@ pub struct MultiStart {
 /// What ranks a multistart attempt: feasible ones by cost, except that at
 /// costs within [`Standing::TIE`] (relative: the same minimum, to rounding) a
 /// `Solved` attempt beats a `SolvedAcceptable` one and, of two with the same
-/// status, the one with fewer SQP iterations wins (whose guess is the one to
-/// solve from again); the others by their constraint violation.
+/// status, the one that took less work wins (whose guess is the one to solve
+/// from again): SQP iterations plus the interior-point iterations of the QPs
+/// Clarabel solved, each of which costs about as much as an SQP iteration of
+/// the dense active-set QPs. The others rank by their constraint violation.
 #[derive(Debug, Clone, Copy)]
 struct Standing {
     feasible: bool,
     cost: f64,
     status: Status,
-    iterations: usize,
+    /// SQP iterations plus Clarabel's QP iterations.
+    work: usize,
     infeasibility: f64,
 }
 
@@ -347,8 +350,8 @@ impl Standing {
                     self.cost < other.cost
                 } else if a != b {
                     a
-                } else if self.iterations != other.iterations {
-                    self.iterations < other.iterations
+                } else if self.work != other.work {
+                    self.work < other.work
                 } else {
                     self.cost < other.cost
                 }
@@ -360,7 +363,7 @@ impl Standing {
 /// Solves from each guess in turn and keeps the converged solution of least cost
 /// (costs within 1e-9 relative are the same minimum, where a `Solved` attempt
 /// is kept over a `SolvedAcceptable` one, and else the one that took fewer
-/// SQP iterations).
+/// SQP and Clarabel iterations).
 ///
 /// An attempt that ends without converging but clear of the obstacles at the
 /// nodes is restarted from its last iterate (as a [`Guess::Solution`], with a
@@ -391,7 +394,7 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
         feasible,
         cost: s.cost,
         status: s.status,
-        iterations: s.stats.iterations,
+        work: s.stats.iterations + s.stats.qp_iterations,
         infeasibility: s.stats.kkt.feasibility_unscaled,
     };
     for (i, g) in guesses.iter().enumerate() {
@@ -756,7 +759,7 @@ mod standing_tests {
             feasible,
             cost,
             status,
-            iterations: 10,
+            work: 10,
             infeasibility,
         }
     }
@@ -771,10 +774,11 @@ mod standing_tests {
         // a clearly lower cost wins whatever the status
         let lower = at(true, 120.0, Status::SolvedAcceptable, 0.0);
         assert!(lower.beats(&solved) && !solved.beats(&lower));
-        // two Solved attempts at the same minimum: the one with fewer
-        // iterations, whatever the last bits of the costs; else the lower cost
+        // two Solved attempts at the same minimum: the one with less work
+        // (SQP plus Clarabel iterations), whatever the last bits of the
+        // costs; else the lower cost
         let quick = Standing {
-            iterations: 4,
+            work: 4,
             ..at(true, 120.316 + 7e-14, Status::Solved, 0.0)
         };
         assert!(quick.beats(&solved) && !solved.beats(&quick));
