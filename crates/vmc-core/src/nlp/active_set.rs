@@ -46,6 +46,7 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltRegularization, cholesky_in_place};
+use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_upper_triangular_in_place,
 };
@@ -87,10 +88,19 @@ struct RowMajor {
     cols: Vec<usize>,
     perm: Option<Vec<usize>>,
     vals: Vec<f64>,
+    /// For a dense enough Jacobian ([`DENSE_PRODUCT_FILL`]), the row-major
+    /// `m x n` matrix the products with every row ([`RowMajor::times`]) use.
+    dense: Option<Vec<f64>>,
 }
 
+/// A Jacobian with at least this fraction of nonzeros is also kept dense for
+/// its products with every row: faer's vectorized matrix–vector product is
+/// three times faster than the row-by-row sparse dots on BVMC's 168 x 28
+/// inequality Jacobian (55 % filled), 0.65 against 2.1 µs.
+const DENSE_PRODUCT_FILL: f64 = 0.25;
+
 impl RowMajor {
-    fn new(rows: &[usize], cols: &[usize], m: usize) -> Self {
+    fn new(rows: &[usize], cols: &[usize], m: usize, n: usize) -> Self {
         let mut start = vec![0usize; m + 1];
         for &r in rows {
             start[r + 1] += 1;
@@ -105,6 +115,7 @@ impl RowMajor {
             next[r] += 1;
         }
         let ordered = perm.iter().enumerate().all(|(p, &k)| p == k);
+        let fill = rows.len() as f64 / (m * n).max(1) as f64;
         Self {
             start,
             cols: perm.iter().map(|&k| cols[k]).collect(),
@@ -114,6 +125,7 @@ impl RowMajor {
                 vec![0.0; rows.len()]
             },
             perm: (!ordered).then_some(perm),
+            dense: (n <= DENSE_MAX && fill >= DENSE_PRODUCT_FILL).then(|| vec![0.0; m * n]),
         }
     }
 
@@ -121,6 +133,42 @@ impl RowMajor {
         if let Some(perm) = &self.perm {
             for (v, &k) in self.vals.iter_mut().zip(perm) {
                 *v = values[k];
+            }
+        }
+        if let Some(dense) = self.dense.as_mut() {
+            let vals = if self.perm.is_some() {
+                &self.vals
+            } else {
+                values
+            };
+            let n = dense.len() / (self.start.len() - 1).max(1);
+            // the pattern is fixed: the entries outside it stay zero
+            for (r, w) in self.start.windows(2).enumerate() {
+                let row = &mut dense[r * n..(r + 1) * n];
+                for (&c, &v) in self.cols[w[0]..w[1]].iter().zip(&vals[w[0]..w[1]]) {
+                    row[c] = v;
+                }
+            }
+        }
+    }
+
+    /// `out[r] = a_r · v` for every row `r`.
+    fn times(&self, values: &[f64], v: &[f64], out: &mut [f64]) {
+        let m = self.start.len() - 1;
+        if let Some(dense) = &self.dense {
+            let n = v.len();
+            matmul(
+                MatMut::from_column_major_slice_mut(&mut out[..m], m, 1),
+                Accum::Replace,
+                MatRef::from_row_major_slice(dense, m, n),
+                MatRef::from_column_major_slice(v, n, 1),
+                1.0,
+                Par::Seq,
+            );
+        } else {
+            for (r, o) in out[..m].iter_mut().enumerate() {
+                let (cols, vals) = self.row(values, r);
+                *o = sparse_dot(cols, vals, v);
             }
         }
     }
@@ -157,14 +205,15 @@ impl Jacobians {
         m_ineq: usize,
     ) -> Self {
         Self {
-            eq: RowMajor::new(jac_eq.0, jac_eq.1, m_eq),
-            ineq: RowMajor::new(jac_ineq.0, jac_ineq.1, m_ineq),
+            eq: RowMajor::new(jac_eq.0, jac_eq.1, m_eq, n),
+            ineq: RowMajor::new(jac_ineq.0, jac_ineq.1, m_ineq, n),
             units: (0..n).collect(),
         }
     }
 
     /// Takes `inp`'s Jacobian values (in row order, where the triplets are
-    /// not): before the first [`Jacobians::row`] of a new QP.
+    /// not, and into the dense copy): before the first [`Jacobians::row`]
+    /// or [`Jacobians::ineq_times`] of a new QP.
     pub(crate) fn load(&mut self, inp: &QpData<'_>) {
         self.eq.load(inp.jac_eq);
         self.ineq.load(inp.jac_ineq);
@@ -194,6 +243,12 @@ impl Jacobians {
     pub(crate) fn dot(&self, inp: &QpData<'_>, row: Row, v: &[f64]) -> f64 {
         let (cols, vals) = self.row(inp, row);
         sparse_dot(cols, vals, v)
+    }
+
+    /// `out = J_I v` (one entry per inequality), from the values
+    /// [`Jacobians::load`] took from `inp`.
+    pub(crate) fn ineq_times(&self, inp: &QpData<'_>, v: &[f64], out: &mut [f64]) {
+        self.ineq.times(inp.jac_ineq, v, out);
     }
 }
 
@@ -270,8 +325,9 @@ pub(crate) struct ActiveSetQp {
     /// upper bound of `j` as `m_ineq + 2 j` / `m_ineq + 2 j + 1` (sorted).
     set: Vec<usize>,
     next: Vec<usize>,
-    /// Violated constraints `(violation, index)` of an iteration.
+    /// Violated constraints `(violation, index)` of an iteration, and `J_I d`.
     cand: Vec<(f64, usize)>,
+    jd: Vec<f64>,
     stack: MemBuffer,
     cache: Factored,
     /// The dual method, for QPs the iterations do not solve, and its active set.
@@ -351,6 +407,7 @@ impl ActiveSetQp {
             set: Vec::with_capacity(m_ineq + 2 * n),
             next: Vec::with_capacity(m_ineq + 2 * n),
             cand: Vec::with_capacity(m_ineq + n),
+            jd: vec![0.0; m_ineq],
             stack: MemBuffer::new(scratch),
             cache: Factored::default(),
             dual: DualActiveSet::new(if dense { n } else { 0 }, m_eq, m_ineq),
@@ -475,8 +532,9 @@ impl ActiveSetQp {
             }
             // violations, in units of distance (row norms), most violated first
             self.cand.clear();
+            self.jac.ineq_times(inp, &self.d, &mut self.jd);
             for i in 0..self.m_ineq {
-                let s = inp.c_ineq[i] + self.row_dot(inp, Row::Ineq(i), &self.d);
+                let s = inp.c_ineq[i] + self.jd[i];
                 if s > primal_tol && self.set.binary_search(&i).is_err() {
                     let norm2: f64 = self
                         .jac
@@ -1211,9 +1269,50 @@ pub(super) mod tests {
             .collect()
     }
 
+    /// `J_I v` over every row agrees with the row dots: dense enough for the
+    /// dense product (with the triplets in row order and by columns), and
+    /// sparse (one nonzero in five).
+    #[test]
+    fn products_with_every_row_match_the_row_dots() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let v = random_numbers(&mut state, 97);
+        let x = random_numbers(&mut state, 6);
+        let qp = RandomQp::new(6, 9, &v);
+        let mut sparse = qp.clone();
+        let keep: Vec<usize> = (0..qp.ji.len()).filter(|k| k % 5 == 0).collect();
+        sparse.ji = keep.iter().map(|&k| qp.ji[k]).collect();
+        sparse.pat_i = (
+            keep.iter().map(|&k| qp.pat_i.0[k]).collect(),
+            keep.iter().map(|&k| qp.pat_i.1[k]).collect(),
+        );
+        for (q, dense) in [
+            (qp.clone(), true),
+            (qp.column_major(), true),
+            (sparse, false),
+        ] {
+            let inp = q.inputs(HessianRef::Dense(&q.p));
+            let mut jac = Jacobians::new(
+                q.n,
+                (&q.pat_e.0, &q.pat_e.1),
+                (&q.pat_i.0, &q.pat_i.1),
+                1,
+                q.m,
+            );
+            assert_eq!(jac.ineq.dense.is_some(), dense);
+            jac.load(&inp);
+            let mut out = vec![f64::NAN; q.m];
+            jac.ineq_times(&inp, &x, &mut out);
+            for (i, o) in out.iter().enumerate() {
+                let want = jac.dot(&inp, Row::Ineq(i), &x);
+                assert!((o - want).abs() <= 1e-14, "row {i}: {o} vs {want}");
+            }
+        }
+    }
+
     /// The primal–dual iterations alone (no dual method) from `start`.
     fn iterations_alone(a: &mut ActiveSetQp, inp: &QpData<'_>, start: &[usize]) -> bool {
         a.solves = 0;
+        a.jac.load(inp);
         a.prepare(inp)
             .is_some_and(|tol| a.iterate(inp, start, tol, usize::MAX) == Iterated::Solved)
     }

@@ -66,8 +66,10 @@ pub(crate) struct DualActiveSet {
     jn: Vec<f64>,
     z: Vec<f64>,
     rz: Vec<f64>,
-    /// Row norms of the inequalities (violations are compared as distances).
+    /// Row norms of the inequalities (violations are compared as distances),
+    /// and `J_I d`.
     norm: Vec<f64>,
+    jd: Vec<f64>,
     steps: usize,
     /// The solution.
     pub d: Vec<f64>,
@@ -90,6 +92,7 @@ impl DualActiveSet {
             z: vec![0.0; n],
             rz: vec![0.0; n],
             norm: vec![0.0; m_ineq],
+            jd: vec![0.0; m_ineq],
             steps: 0,
             d: vec![0.0; n],
         }
@@ -180,20 +183,18 @@ impl DualActiveSet {
         loop {
             // the most violated inequality or bound, as a distance
             let mut worst: Option<(f64, usize, f64)> = None;
+            jac.ineq_times(inp, &self.d, &mut self.jd);
             for k in self.m_eq..m_all {
                 if self.in_set[k] {
                     continue;
                 }
                 let row = self.row(k);
-                let bounded = match row {
-                    Row::Lower(j) => inp.lb[j].is_finite(),
-                    Row::Upper(j) => inp.ub[j].is_finite(),
-                    _ => true,
+                let res = match row {
+                    Row::Ineq(i) => self.jd[i] + inp.c_ineq[i],
+                    Row::Lower(j) if inp.lb[j].is_finite() => self.d[j] - (inp.lb[j] - inp.x[j]),
+                    Row::Upper(j) if inp.ub[j].is_finite() => self.d[j] - (inp.ub[j] - inp.x[j]),
+                    _ => continue,
                 };
-                if !bounded {
-                    continue;
-                }
-                let res = self.residual(jac, inp, k);
                 let (sign, violation, dist) = match row {
                     Row::Ineq(i) => (-1.0, res, res / self.norm[i]),
                     Row::Lower(_) => (1.0, -res, -res),
