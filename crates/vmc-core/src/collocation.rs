@@ -311,6 +311,7 @@ impl Lgl {
     pub fn interpolator(&self, t0: f64, tf: f64) -> Result<Barycentric, CollocationError> {
         let nodes = self.times(t0, tf)?;
         Ok(Barycentric {
+            ascending: nodes.windows(2).all(|w| w[0] < w[1]),
             nodes,
             lambda: self.legendre.iter().map(|p| 1.0 / p).collect(),
         })
@@ -357,6 +358,9 @@ fn newton_lgl(coeffs: &[(f64, f64)], mut x: f64) -> f64 {
 pub struct Barycentric {
     nodes: Vec<f64>,
     lambda: Vec<f64>,
+    /// The nodes are in increasing order (the nearest one is then found by
+    /// bisection).
+    ascending: bool,
 }
 
 impl Barycentric {
@@ -409,6 +413,7 @@ impl Barycentric {
         Ok(Self {
             nodes: nodes.to_vec(),
             lambda,
+            ascending: nodes.windows(2).all(|w| w[0] < w[1]),
         })
     }
 
@@ -426,6 +431,17 @@ impl Barycentric {
     /// there: with c_j = lambda_j/(x − x_j) and B = sum_{j≠i} c_j, the
     /// barycentric denominator times h, lambda_i + h B, has no cancellation.
     fn nearest(&self, x: f64) -> (usize, f64) {
+        if self.ascending {
+            // the first node above x, or the one below it if that is nearer
+            let above = self.nodes.partition_point(|&xj| xj <= x);
+            let i = match above {
+                0 => 0,
+                k if k == self.nodes.len() => k - 1,
+                k if x - self.nodes[k - 1] <= self.nodes[k] - x => k - 1,
+                k => k,
+            };
+            return (i, x - self.nodes[i]);
+        }
         // (x is finite: the callers check it, so every distance compares)
         let mut i = 0;
         let mut best = f64::INFINITY;
@@ -511,16 +527,23 @@ impl Barycentric {
         let (i, h) = self.nearest(x);
         // anchored at the nearest node: l_j = h c_j / (lambda_i + h B) for
         // j ≠ i, l_i = lambda_i / (lambda_i + h B), with no cancellation
+        // (the nodes before and after i in plain loops, which vectorize)
         let mut b = 0.0;
-        for (j, c, _) in self.others(i, x) {
-            out[j] = h * c;
-            b += c;
+        for range in [0..i, i + 1..self.nodes.len()] {
+            let terms = out[range.clone()]
+                .iter_mut()
+                .zip(&self.nodes[range.clone()])
+                .zip(&self.lambda[range.clone()]);
+            for ((o, &xj), &lj) in terms {
+                *o = lj / (x - xj);
+            }
+            b += out[range].iter().sum::<f64>();
         }
-        let inv = 1.0 / (self.lambda[i] + h * b);
+        let scale = h / (self.lambda[i] + h * b);
         for v in out.iter_mut() {
-            *v *= inv;
+            *v *= scale;
         }
-        out[i] = self.lambda[i] * inv;
+        out[i] = self.lambda[i] / (self.lambda[i] + h * b);
         Ok(())
     }
 
@@ -1076,7 +1099,36 @@ mod tests {
 
     #[test]
     fn the_basis_sums_to_one_and_reproduces_polynomials() {
-        let nodes = [3.1, 2.0, 4.4, 2.5, 5.0, 3.7];
+        // in any order, and in increasing order (the nearest node by bisection)
+        for nodes in [
+            [3.1, 2.0, 4.4, 2.5, 5.0, 3.7],
+            [2.0, 2.5, 3.1, 3.7, 4.4, 5.0],
+        ] {
+            basis_sums_to_one_and_reproduces_polynomials(nodes);
+        }
+    }
+
+    #[test]
+    fn the_nearest_node_by_bisection_is_the_nearest() {
+        let nodes = [2.0, 2.5, 3.1, 3.7, 4.4, 5.0];
+        let interp = Barycentric::new(&nodes).unwrap();
+        assert!(interp.ascending);
+        let mut rng = Rng(4);
+        // random points, beyond both ends, and the midpoints (ties: the lower)
+        let points = (0..200)
+            .map(|_| 1.0 + 5.0 * rng.uniform())
+            .chain(nodes.windows(2).map(|w| 0.5 * (w[0] + w[1])))
+            .chain(nodes);
+        for x in points {
+            let brute = (0..nodes.len())
+                .min_by(|&a, &b| (x - nodes[a]).abs().total_cmp(&(x - nodes[b]).abs()))
+                .unwrap();
+            assert_eq!(interp.nearest(x).0, brute, "x = {x}");
+        }
+        assert!(!Barycentric::new(&[3.1, 2.0, 4.4]).unwrap().ascending);
+    }
+
+    fn basis_sums_to_one_and_reproduces_polynomials(nodes: [f64; 6]) {
         let interp = Barycentric::new(&nodes).unwrap();
         let quintic: Vec<f64> = nodes
             .iter()
@@ -1107,6 +1159,8 @@ mod tests {
         // at a node, the basis is that node's unit vector
         interp.basis_into(nodes[2], &mut l).unwrap();
         assert_eq!(l, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+        interp.basis_into(nodes[5], &mut l).unwrap();
+        assert_eq!(l, [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
         assert!(matches!(
             interp.basis_into(3.0, &mut [0.0; 5]),
             Err(CollocationError::LengthMismatch {

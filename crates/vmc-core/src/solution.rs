@@ -16,6 +16,9 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+
 use crate::collocation::{Barycentric, CollocationError};
 pub use crate::geometry::MIN_DENSE_SAMPLES;
 use crate::geometry::{
@@ -523,50 +526,9 @@ impl Solution {
             }
             p
         };
-        // The Lagrange basis at every sample time, shared by the path and the
-        // bounds (NaN where the time is not finite: the checks report it).
-        let nodes = self.times.len();
-        let mut basis = vec![f64::NAN; samples * nodes];
-        let mut basis_error = None;
-        for (row, &t) in basis.chunks_exact_mut(nodes).zip(&times) {
-            if let Err(e) = b.basis_into(t, row) {
-                row.fill(f64::NAN);
-                basis_error.get_or_insert(e);
-            }
-        }
-        let sample = |k: usize, column: &[f64]| -> f64 {
-            basis[k * nodes..(k + 1) * nodes]
-                .iter()
-                .zip(column)
-                .map(|(l, v)| l * v)
-                .sum()
-        };
-        let obstacles = problem.obstacles();
-        if !obstacles.is_empty() && self.positions.first().is_some_and(|p| p.len() == 2) {
-            let pts: Vec<[f64; 2]> = self.positions.iter().map(|p| [p[0], p[1]]).collect();
-            check.nodes = Some(obstacles.check_nodes(&self.times, &pts)?);
-            let (xs, ys): (Vec<f64>, Vec<f64>) =
-                self.positions.iter().map(|p| (p[0], p[1])).unzip();
-            let points: Vec<[f64; 2]> = (0..samples)
-                .map(|k| [sample(k, &xs), sample(k, &ys)])
-                .collect();
-            let dense =
-                obstacles.check_sampled_path(t0, tf, &times, &points, |t| position(&xs, &ys, t))?;
-            check.dense = Some(dense);
-        }
-        let moving = problem.moving_obstacles();
-        if !moving.is_empty() && self.positions.first().is_some_and(|p| p.len() == 2) {
-            let rho = obstacles.vehicle_radius();
-            let pts: Vec<[f64; 2]> = self.positions.iter().map(|p| [p[0], p[1]]).collect();
-            check.moving_nodes = check_moving_nodes(moving, rho, &self.times, &pts)?;
-            let (xs, ys): (Vec<f64>, Vec<f64>) =
-                self.positions.iter().map(|p| (p[0], p[1])).unzip();
-            check.moving_dense =
-                check_moving_path(moving, rho, t0, tf, samples, |t| position(&xs, &ys, t))?;
-        }
-        // Every bounded state and control, sampled together (one set of
-        // barycentric divisions per time); the worst violation of each.
+        // Every bounded state and control, checked on the samples.
         let mut bounded: Vec<(VariableKind, usize, Bound, Vec<f64>, String)> = Vec::new();
+        let nodes = self.times.len();
         for (kind, bounds, rows, names) in [
             (
                 VariableKind::State,
@@ -597,13 +559,77 @@ impl Solution {
                 }
             }
         }
+        let obstacles = problem.obstacles();
+        let planar = self.positions.first().is_some_and(|p| p.len() == 2);
+        let (xs, ys): (Vec<f64>, Vec<f64>) = if planar {
+            self.positions.iter().map(|p| (p[0], p[1])).unzip()
+        } else {
+            Default::default()
+        };
+        // The Lagrange basis at every sample time (NaN where the time is not
+        // finite: the checks report it) times the node values of every
+        // sampled column, the path's and the bounded ones, in one product.
+        let path_columns = if planar && !obstacles.is_empty() {
+            2
+        } else {
+            0
+        };
+        let ncols = path_columns + bounded.len();
+        let mut basis = vec![f64::NAN; samples * nodes];
+        let mut basis_error = None;
+        for (row, &t) in basis.chunks_exact_mut(nodes).zip(&times) {
+            if let Err(e) = b.basis_into(t, row) {
+                row.fill(f64::NAN);
+                basis_error.get_or_insert(e);
+            }
+        }
+        let mut node_values = Vec::with_capacity(nodes * ncols);
+        if path_columns == 2 {
+            node_values.extend_from_slice(&xs);
+            node_values.extend_from_slice(&ys);
+        }
+        for (.., column, _) in &bounded {
+            node_values.extend_from_slice(column);
+        }
+        let mut sampled = vec![0.0; samples * ncols];
+        if ncols > 0 {
+            matmul(
+                MatMut::from_column_major_slice_mut(&mut sampled, samples, ncols),
+                Accum::Replace,
+                MatRef::from_row_major_slice(&basis, samples, nodes),
+                MatRef::from_column_major_slice(&node_values, nodes, ncols),
+                1.0,
+                Par::Seq,
+            );
+        }
+        let column = |c: usize| &sampled[c * samples..(c + 1) * samples];
+        if path_columns == 2 {
+            let pts: Vec<[f64; 2]> = self.positions.iter().map(|p| [p[0], p[1]]).collect();
+            check.nodes = Some(obstacles.check_nodes(&self.times, &pts)?);
+            let points: Vec<[f64; 2]> = column(0)
+                .iter()
+                .zip(column(1))
+                .map(|(&x, &y)| [x, y])
+                .collect();
+            let dense =
+                obstacles.check_sampled_path(t0, tf, &times, &points, |t| position(&xs, &ys, t))?;
+            check.dense = Some(dense);
+        }
+        let moving = problem.moving_obstacles();
+        if !moving.is_empty() && planar {
+            let rho = obstacles.vehicle_radius();
+            let pts: Vec<[f64; 2]> = self.positions.iter().map(|p| [p[0], p[1]]).collect();
+            check.moving_nodes = check_moving_nodes(moving, rho, &self.times, &pts)?;
+            check.moving_dense =
+                check_moving_path(moving, rho, t0, tf, samples, |t| position(&xs, &ys, t))?;
+        }
         if let Some(e) = basis_error.filter(|_| !bounded.is_empty()) {
             return Err(e.into());
         }
+        // the worst violation of each bound
         let mut worst: Vec<Option<BoundViolation>> = vec![None; bounded.len()];
-        for (k, &t) in times.iter().enumerate() {
-            for (w, (kind, index, bd, column, name)) in worst.iter_mut().zip(&bounded) {
-                let v = sample(k, column);
+        for (c, (w, (kind, index, bd, _, name))) in worst.iter_mut().zip(&bounded).enumerate() {
+            for (&v, &t) in column(path_columns + c).iter().zip(&times) {
                 let amount = (bd.lower - v).max(v - bd.upper);
                 if amount > 0.0 && w.as_ref().is_none_or(|w| amount > w.amount) {
                     *w = Some(BoundViolation {

@@ -199,8 +199,16 @@ fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 #[inline]
+/// `|a|`: the plain formula where the squares neither overflow nor
+/// underflow, `hypot` (several times slower; a dense check's clearances spent
+/// a third of their time in it) elsewhere.
 fn norm(a: [f64; 2]) -> f64 {
-    a[0].hypot(a[1])
+    let m = a[0].abs().max(a[1].abs());
+    if m > 1e-150 && m < 1e150 {
+        (a[0] * a[0] + a[1] * a[1]).sqrt()
+    } else {
+        a[0].hypot(a[1])
+    }
 }
 
 #[cfg(test)]

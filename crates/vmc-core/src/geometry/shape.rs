@@ -250,7 +250,17 @@ impl Obstacle {
 
     /// Clearance `sd(p) − buffer − vehicle_radius`: positive when the vehicle is clear.
     pub fn clearance(&self, p: [f64; 2], vehicle_radius: f64) -> f64 {
-        self.signed_distance(p).value - self.buffer - vehicle_radius
+        self.distance(p) - self.buffer - vehicle_radius
+    }
+
+    /// [`Obstacle::signed_distance`]'s value alone (no gradient or closest
+    /// point to compute).
+    fn distance(&self, p: [f64; 2]) -> f64 {
+        match &self.geom {
+            Geom::Circle { center, radius } => norm(sub(p, *center)) - radius,
+            Geom::Capsule { a, b, radius } => norm(sub(p, closest_on_segment(p, *a, *b))) - radius,
+            Geom::Polygon { .. } => self.polygon_query(p).1.value,
+        }
     }
 
     /// Whether a vehicle of the given radius at `p` violates the obstacle (with buffer).

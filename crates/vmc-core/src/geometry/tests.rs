@@ -180,6 +180,8 @@ proptest! {
             }
             let sd = o.signed_distance(p);
             prop_assert!((norm(sd.gradient) - 1.0).abs() < 1e-12);
+            // the clearance's value-only path is the signed distance's value
+            prop_assert_eq!(o.clearance(p, rho), sd.value - o.buffer() - rho);
         }
     }
 }
