@@ -274,3 +274,27 @@ fn dimensions_table_5_1() {
         (126, 80, 100)
     );
 }
+
+/// Of the multistart's attempts at the best one's minimum (same status, cost
+/// within 1e-9 relative), the best took the least work: SQP iterations plus
+/// Clarabel's. On Case 2 at 25 nodes the straight line through the obstacles
+/// reaches that minimum in fewer SQP iterations than the right detour, but
+/// through elastic QPs that Clarabel solves in dozens of iterations.
+#[test]
+fn multistart_ties_rank_by_sqp_and_clarabel_iterations() {
+    let p = robot(RobotCase::Two).unwrap();
+    let ms = solve_multistart(&bvmc(), &p, 25, &guesses(&p), &SolveOptions::default()).unwrap();
+    let best = &ms.attempts[ms.best_index];
+    let work = |a: &vmc::transcribe::Attempt| a.iterations + a.qp_iterations;
+    for a in &ms.attempts {
+        eprintln!(
+            "{:?}: {:?} cost {:.9} in {} SQP + {} Clarabel iterations",
+            a.guess, a.status, a.cost, a.iterations, a.qp_iterations
+        );
+        let tied = a.status == best.status && (a.cost - best.cost).abs() <= 1e-9 * best.cost.abs();
+        if tied {
+            assert!(work(best) <= work(a), "{best:?} ranked over {a:?}");
+        }
+    }
+    assert_eq!(best.qp_iterations, 0, "no elastic QPs in the winner");
+}

@@ -88,8 +88,9 @@ struct RowMajor {
     cols: Vec<usize>,
     perm: Option<Vec<usize>>,
     vals: Vec<f64>,
-    /// For a dense enough Jacobian ([`DENSE_PRODUCT_FILL`]), the row-major
-    /// `m x n` matrix the products with every row ([`RowMajor::times`]) use.
+    /// For a dense enough Jacobian ([`DENSE_PRODUCT_FILL`]) whose products
+    /// with every row are wanted ([`RowMajor::times`]), the row-major `m x n`
+    /// matrix they use.
     dense: Option<Vec<f64>>,
 }
 
@@ -100,7 +101,7 @@ struct RowMajor {
 const DENSE_PRODUCT_FILL: f64 = 0.25;
 
 impl RowMajor {
-    fn new(rows: &[usize], cols: &[usize], m: usize, n: usize) -> Self {
+    fn new(rows: &[usize], cols: &[usize], m: usize, n: usize, products: bool) -> Self {
         let mut start = vec![0usize; m + 1];
         for &r in rows {
             start[r + 1] += 1;
@@ -125,7 +126,8 @@ impl RowMajor {
                 vec![0.0; rows.len()]
             },
             perm: (!ordered).then_some(perm),
-            dense: (n <= DENSE_MAX && fill >= DENSE_PRODUCT_FILL).then(|| vec![0.0; m * n]),
+            dense: (products && n <= DENSE_MAX && fill >= DENSE_PRODUCT_FILL)
+                .then(|| vec![0.0; m * n]),
         }
     }
 
@@ -205,8 +207,9 @@ impl Jacobians {
         m_ineq: usize,
     ) -> Self {
         Self {
-            eq: RowMajor::new(jac_eq.0, jac_eq.1, m_eq, n),
-            ineq: RowMajor::new(jac_ineq.0, jac_ineq.1, m_ineq, n),
+            // (only the inequalities are scanned whole)
+            eq: RowMajor::new(jac_eq.0, jac_eq.1, m_eq, n, false),
+            ineq: RowMajor::new(jac_ineq.0, jac_ineq.1, m_ineq, n, true),
             units: (0..n).collect(),
         }
     }

@@ -157,10 +157,10 @@ impl Bfgs {
             return false;
         }
         // A positive curvature measured again along the direction of the
-        // last damped update is the function's, not noise: the update takes
-        // it whole. Damping would only divide the model's curvature there
-        // by five per iteration (robot Case 3's BVMC spent seven iterations
-        // along one direction going from 194 to its 0.0022).
+        // last damped update is the function's, not noise: the model's may
+        // fall a hundredfold towards it in this update, where Powell's floor
+        // allows fivefold (robot Case 3's BVMC spent seven iterations along
+        // one direction going from 194 to its 0.0022).
         let ss_norm = ss.sqrt();
         let cos = s
             .iter()

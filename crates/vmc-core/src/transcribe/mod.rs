@@ -320,8 +320,10 @@ pub struct MultiStart {
 /// `Solved` attempt beats a `SolvedAcceptable` one and, of two with the same
 /// status, the one that took less work wins (whose guess is the one to solve
 /// from again): SQP iterations plus the interior-point iterations of the QPs
-/// Clarabel solved, each of which costs about as much as an SQP iteration of
-/// the dense active-set QPs. The others rank by their constraint violation.
+/// Clarabel solved, each of which costs more than an SQP iteration with the
+/// dense active-set QPs (robot Case 2's BVMC at 25 nodes: four elastic QPs in
+/// 63 Clarabel iterations, 10 ms, against 2.3 ms for an 18-iteration solve
+/// without them). The others rank by their constraint violation.
 #[derive(Debug, Clone, Copy)]
 struct Standing {
     feasible: bool,
