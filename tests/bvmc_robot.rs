@@ -64,12 +64,12 @@ fn cases_1_to_3_no_worse_than_polynomial_vmc() {
                 ours.check.sides()
             );
             assert!(
-                ours.is_success(),
+                ours.converged_at_nodes(),
                 "case {} {nodes}: {:?}",
                 case.number(),
                 ours.status
             );
-            assert!(theirs.is_success());
+            assert!(theirs.converged_at_nodes());
             assert!(ours.check.max_node_penetration() < 1e-6);
             assert!(
                 ours.tf <= 1.001 * theirs.tf,
@@ -117,7 +117,7 @@ fn optimized_reference_point() {
     for (case, nodes) in runs {
         let p = robot(case).unwrap();
         let fixed = best(&bvmc(), &p, nodes);
-        assert!(fixed.is_success());
+        assert!(fixed.converged_at_nodes());
         let warm = Guess::Solution(Box::new(fixed.clone()));
         let s = vmc::transcribe::solve(&optimized, &p, nodes, &warm, &options).unwrap();
         let MethodData::Bvmc { reference, .. } = &s.extras else {
@@ -133,7 +133,7 @@ fn optimized_reference_point() {
             s.stats.kkt.feasibility_unscaled
         );
         assert!(
-            s.is_success() || case == RobotCase::Three,
+            s.converged_at_nodes() || case == RobotCase::Three,
             "case {} {nodes}: {:?}",
             case.number(),
             s.status
@@ -209,7 +209,7 @@ fn polygonal_obstacles() {
 fn warm_start_from_a_solution() {
     let p = robot(RobotCase::Two).unwrap();
     let s = best(&bvmc(), &p, 15);
-    assert!(s.is_success());
+    assert!(s.converged_at_nodes());
     let warm = Guess::Solution(Box::new(s.clone()));
     let mut nlp = bvmc().transcribe(&p, 15, &warm).unwrap();
     let x0 = nlp.initial_point().to_vec();
@@ -217,7 +217,7 @@ fn warm_start_from_a_solution() {
     assert!((j0 - s.cost).abs() < 1e-9 * s.cost, "{j0} vs {}", s.cost);
     let again = vmc::transcribe::solve(&bvmc(), &p, 15, &warm, &SolveOptions::default()).unwrap();
     assert!(
-        again.is_success() && again.stats.iterations <= 3,
+        again.converged_at_nodes() && again.stats.iterations <= 3,
         "{:?} {}",
         again.status,
         again.stats.iterations

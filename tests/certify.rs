@@ -95,7 +95,7 @@ fn robot_vmc(case: RobotCase, nodes: usize) -> Solution {
         &SolveOptions::default(),
     )
     .unwrap();
-    assert!(ms.best.is_success());
+    assert!(ms.best.converged_at_nodes());
     ms.best
 }
 
@@ -116,7 +116,7 @@ fn robot_vmc_worse_than_the_baseline_fails_the_check() {
         &SolveOptions::default(),
     )
     .unwrap();
-    assert!(b.is_success(), "{:?}", b.status);
+    assert!(b.converged_at_nodes(), "{:?}", b.status);
     eprintln!("VMC t_f {:.4}, baseline t_f {:.4}", v.tf, b.tf);
     assert!(v.tf > 1.02 * b.tf);
     let settings = CertifySettings::default();

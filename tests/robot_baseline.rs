@@ -35,7 +35,7 @@ fn check_case(case: RobotCase, sides: &[PassSide]) {
     for (nodes, reported) in case.baseline_indices() {
         let (sol, tried) = best(case, nodes);
         assert!(
-            sol.is_success(),
+            sol.converged_at_nodes(),
             "case {} {nodes}: {:?}",
             case.number(),
             sol.status
@@ -97,7 +97,10 @@ fn hybrid_hessian_reaches_the_bfgs_minimum() {
                 hybrid.stats.iterations,
                 hybrid.stats.exact_hessian_iterations
             );
-            assert!(reference.is_success() && hybrid.is_success(), "{tag}");
+            assert!(
+                reference.converged_at_nodes() && hybrid.converged_at_nodes(),
+                "{tag}"
+            );
             assert_eq!(hybrid.stats.hessian, HessianMode::Hybrid, "{tag}");
             assert!(hybrid.stats.exact_hessian_iterations > 0, "{tag}");
             assert!(

@@ -119,7 +119,7 @@ fn planar_double_integrator_approaches_the_baseline() {
         &SolveOptions::default(),
     )
     .unwrap();
-    assert!(base.is_success());
+    assert!(base.converged_at_nodes());
     let h = history(&sol);
     let first = h.iterations[0].cost;
     eprintln!(
@@ -128,7 +128,7 @@ fn planar_double_integrator_approaches_the_baseline() {
         h.iterations.iter().map(|i| i.cost).collect::<Vec<_>>(),
         h.stop
     );
-    assert!(sol.is_success() && h.iterations.len() >= 4);
+    assert!(sol.converged_at_nodes() && h.iterations.len() >= 4);
     monotone(h);
     assert!(
         first > 1.01 * base.cost,
@@ -201,7 +201,7 @@ fn optimized_reference_point_runs() {
         h.iterations.iter().map(|i| i.cost).collect::<Vec<_>>(),
         h.stop
     );
-    assert!(sol.is_success() && h.iterations.len() == 5, "{:?}", h.stop);
+    assert!(sol.converged_at_nodes() && h.iterations.len() == 5, "{:?}", h.stop);
     monotone(h);
     assert!(sol.cost < h.iterations[0].cost);
     // 8 free PCPs (12 nodes, BC3) and the reference point; t_f is fixed

@@ -24,7 +24,7 @@ fn baseline(case: RobotCase, nodes: usize) -> Solution {
     )
     .unwrap();
     assert!(
-        ms.best.is_success(),
+        ms.best.converged_at_nodes(),
         "baseline {nodes}: {:?}",
         ms.best.status
     );
@@ -66,7 +66,7 @@ fn check_case(case: RobotCase) {
             col.index,
             col.difference
         );
-        assert!(sol.is_success(), "{label}: {:?}", sol.status);
+        assert!(sol.converged_at_nodes(), "{label}: {:?}", sol.status);
         assert_eq!(sol.method, "sequential");
         // three or more improving iterations, t_f never increasing
         assert_eq!(history.stop, SequentialStop::IterationLimit, "{label}");
@@ -79,11 +79,11 @@ fn check_case(case: RobotCase) {
                 w[1].tf,
                 w[0].tf
             );
-            assert!(w[1].status.is_success() && w[1].xi > 0.0);
+            assert!(w[1].status.converged_at_nodes() && w[1].xi > 0.0);
             // each rejected step was worse than the run it tried to improve, or failed
             for r in &w[0].rejected {
                 assert!(
-                    !r.status.is_success() || r.cost.is_some_and(|c| c > w[0].cost),
+                    !r.status.converged_at_nodes() || r.cost.is_some_and(|c| c > w[0].cost),
                     "{label}: {r:?}"
                 );
             }

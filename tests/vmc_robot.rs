@@ -47,7 +47,7 @@ fn case_1_within_the_dissertations_gap() {
     {
         let s = best(case, nodes);
         assert!(
-            s.is_success(),
+            s.converged_at_nodes(),
             "{nodes} nodes: {:?} {}",
             s.status,
             s.message
@@ -75,7 +75,7 @@ fn case_1_within_the_dissertations_gap() {
 fn warm_start_from_a_solution() {
     let p = robot(RobotCase::One).unwrap();
     let s = best(RobotCase::One, 10);
-    assert!(s.is_success(), "{:?}", s.status);
+    assert!(s.converged_at_nodes(), "{:?}", s.status);
     let mut nlp = vmc(RobotCase::One)
         .transcribe(&p, 10, &Guess::Solution(Box::new(s.clone())))
         .unwrap();

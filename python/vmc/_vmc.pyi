@@ -21,6 +21,7 @@ __all__ = [
     "scenario_snell",
     "SNELL_LOOP_WAYPOINTS",
     "SNELL_REFERENCE",
+    "STATUS_NAMES",
     "SNELL_BVMC",
     "breakwell_optimum",
     "solve",
@@ -123,6 +124,7 @@ def scenario_snell(printed_sign: bool = False) -> Problem: ...
 
 SNELL_LOOP_WAYPOINTS: List[List[float]]
 SNELL_REFERENCE: List[float]
+STATUS_NAMES: List[str]
 SNELL_BVMC: Tuple[int, int]
 def breakwell_optimum(l: float) -> float: ...
 def solve(

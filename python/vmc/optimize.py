@@ -34,6 +34,9 @@ class Status(str, enum.Enum):
     DIVERGING = "Diverging"
     INVALID_PROBLEM = "InvalidProblem"
     USER_ABORT = "UserAbort"
+    #: Trajectory solves only: converged at the nodes, but between them the path
+    #: cuts into an obstacle or overshoots a bound beyond the dense check's tolerance.
+    VIOLATED_BETWEEN_NODES = "ViolatedBetweenNodes"
 
     def __str__(self) -> str:
         return self.value

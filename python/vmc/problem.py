@@ -667,7 +667,17 @@ def solve(
     up to ``k`` geometric detours around the obstacles that block the straight
     line and keeps the best feasible result (``Solution.attempts`` lists them).
     ``options`` is the core's ``SolveOptions`` dict, e.g.
-    ``{'sqp': {'max_iter': 100, 'hessian': 'Bfgs'}, 'dense_samples': 2000}``.
+    ``{'sqp': {'max_iter': 100, 'hessian': 'Bfgs'}, 'dense_samples': 2000,
+    'check_tolerance': {'obstacle': 0.01, 'bound': 0.05}}``.
+
+    The constraints hold at the nodes; between them a dense check samples the
+    interpolant. A solve that converged at the nodes but cuts into an obstacle
+    deeper than ``check_tolerance['obstacle']`` of its depth (radius, buffer and
+    vehicle radius; default 1 %), or overshoots a bound by more than
+    ``check_tolerance['bound']`` of its range (default 5 %), has the status
+    ``ViolatedBetweenNodes`` and ``success = False``; the message names the
+    worst violation and ``stats['sqp_status']`` keeps the SQP's own status.
+    More nodes reduce it.
     With :class:`Sequential` the guess and the detours are tried for the first
     VMC run; :attr:`Solution.history` then lists every run.
     The GIL is released while solving.

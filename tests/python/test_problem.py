@@ -164,3 +164,23 @@ def test_vmc_robot_case_1_with_the_dissertation_reference_point():
 def test_vmc_rejects_an_optimized_reference_without_a_start():
     with pytest.raises(ValueError, match="reference"):
         vmc.solve(vmc.scenarios.robot(1), vmc.Vmc(optimize_reference=True), nodes=10)
+
+
+def test_status_names_match_the_core():
+    assert {s.value for s in vmc.Status} == set(vmc._vmc.STATUS_NAMES)
+
+
+def test_a_path_through_an_obstacle_between_nodes_is_not_a_success():
+    """Polynomial VMC on robot Case 2 from the straight line converges at the nodes
+    on a path through C2 between them: ``ViolatedBetweenNodes``, not a success."""
+    problem = vmc.scenarios.robot(case=2)
+    method = vmc.Vmc(reference=(150.0, -160.0))  # Sec. 8.2, Case 2
+    sol = vmc.solve(problem, method, nodes=25)
+    assert sol.status == vmc.Status.VIOLATED_BETWEEN_NODES and not sol.success
+    assert sol.stats["sqp_status"] == "Solved"
+    assert "obstacle" in sol.message and sol.max_penetration > 1.0
+    off = {"check_tolerance": {"obstacle": math.inf, "bound": math.inf}}
+    same = vmc.solve(problem, method, nodes=25, options=off)
+    assert same.status == vmc.Status.SOLVED and same.cost == sol.cost
+    with pytest.raises(vmc.InvalidInputError, match="check_tolerance.obstacle"):
+        vmc.solve(problem, method, nodes=25, options={"check_tolerance": {"obstacle": -1.0}})

@@ -54,6 +54,14 @@ pub enum SolutionError {
     /// The dense obstacle check failed (e.g. non-finite positions).
     #[error("dense check: {0}")]
     Geometry(#[from] GeometryError),
+    /// A tolerance of the check is negative or NaN.
+    #[error("check_tolerance.{field}: must be non-negative (got {value})")]
+    Tolerance {
+        /// `obstacle` or `bound`.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
     /// Too few samples for a dense check.
     #[error("samples: a dense check needs at least {min} samples (got {got})")]
     TooFewSamples {
@@ -102,6 +110,11 @@ pub struct SolveStats {
     /// [`SqpResult::exact_hessian_iterations`]).
     #[serde(default)]
     pub exact_hessian_iterations: usize,
+    /// How the SQP itself ended, at the nodes. [`Solution::status`] is the same
+    /// except where the dense check demoted a converged solve to
+    /// [`Status::ViolatedBetweenNodes`].
+    #[serde(default)]
+    pub sqp_status: Status,
 }
 
 impl SolveStats {
@@ -117,8 +130,96 @@ impl SolveStats {
             wall_time: r.timings.total,
             hessian: r.hessian,
             exact_hessian_iterations: r.exact_hessian_iterations,
+            sqp_status: r.status,
         }
     }
+}
+
+/// How far between its nodes a converged trajectory may violate the problem
+/// before it is [`Status::ViolatedBetweenNodes`] instead of a success.
+///
+/// The constraints hold at the nodes only; between them the interpolant may
+/// cut into an obstacle or overshoot a bound. A cut is measured against the
+/// depth of the obstacle's keep-out region ([`crate::geometry::Obstacle::depth`]:
+/// radius, buffer and vehicle radius), so that a path that goes *through* an
+/// obstacle between two nodes is never a success. A bound overshoot is
+/// measured against the bound's range (`upper − lower`, or for a one-sided
+/// bound the larger of its magnitude and the variable's spread over the
+/// nodes): interpolated controls overshoot bang-bang limits by a few percent
+/// between nodes by construction (the polynomial through a switch rings), which
+/// a plant's saturation absorbs; an obstacle cut it cannot.
+///
+/// `f64::INFINITY` turns a test off.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CheckTolerance {
+    /// Penetration of an obstacle's keep-out region (static or moving), relative
+    /// to its depth. Default `0.01`.
+    pub obstacle: f64,
+    /// Violation of a state or control bound, relative to the bound's range.
+    /// Default `0.05`.
+    pub bound: f64,
+}
+
+impl Default for CheckTolerance {
+    fn default() -> Self {
+        Self {
+            obstacle: 0.01,
+            bound: 0.05,
+        }
+    }
+}
+
+impl CheckTolerance {
+    /// Checks that both tolerances are non-negative (`INFINITY` allowed).
+    ///
+    /// # Errors
+    ///
+    /// [`SolutionError::Tolerance`] naming the field.
+    pub fn validate(&self) -> Result<(), SolutionError> {
+        for (field, value) in [("obstacle", self.obstacle), ("bound", self.bound)] {
+            if value.is_nan() || value < 0.0 {
+                return Err(SolutionError::Tolerance { field, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The worst violation between nodes beyond a [`CheckTolerance`], as
+/// [`Solution::violation`] reports it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Violation {
+    /// What is violated, e.g. `obstacle 2`, `moving obstacle 0`, `state v`.
+    pub what: String,
+    /// How far (a depth or an amount past the bound, in the problem's units).
+    pub amount: f64,
+    /// The tolerance it exceeds, in the same units.
+    pub tolerance: f64,
+    /// When.
+    pub time: f64,
+}
+
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} violated by {} at t = {} (tolerance {})",
+            self.what,
+            significant(self.amount, 3),
+            significant(self.time, 4),
+            significant(self.tolerance, 3)
+        )
+    }
+}
+
+/// `x` with `digits` significant digits in fixed notation.
+fn significant(x: f64, digits: i32) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let decimals = (digits - 1 - x.abs().log10().floor() as i32).max(0);
+    format!("{x:.*}", decimals as usize)
 }
 
 /// Whether a bound is on a state or a control.
@@ -420,9 +521,132 @@ pub struct Solution {
 }
 
 impl Solution {
-    /// Whether the SQP converged (`Solved` or `SolvedAcceptable`).
+    /// Whether the solve succeeded: the SQP converged (`Solved` or
+    /// `SolvedAcceptable`) and the dense check found the trajectory within its
+    /// tolerance between the nodes (not [`Status::ViolatedBetweenNodes`]).
     pub fn is_success(&self) -> bool {
         self.status.is_success()
+    }
+
+    /// Whether the SQP converged at the nodes, whatever the dense check found
+    /// between them.
+    pub fn converged_at_nodes(&self) -> bool {
+        self.stats.sqp_status.is_success()
+    }
+
+    /// The worst violation between the nodes beyond `tolerance` that the last
+    /// [`Solution::run_check`] found, relative to its tolerance (an obstacle
+    /// cut of twice its tolerance is worse than a bound overshoot of 1.5 times
+    /// its own); `None` when the trajectory is within it.
+    pub fn violation<M: Model>(
+        &self,
+        problem: &Problem<M>,
+        tolerance: &CheckTolerance,
+    ) -> Option<Violation> {
+        let mut worst: Option<(f64, Violation)> = None;
+        let mut consider = |what: String, amount: f64, scale: f64, rel: f64, time: f64| {
+            let allowed = rel * scale;
+            if amount > allowed {
+                let ratio = if allowed > 0.0 {
+                    amount / allowed
+                } else {
+                    f64::INFINITY
+                };
+                if worst.as_ref().is_none_or(|(r, _)| ratio > *r) {
+                    let tolerance = allowed;
+                    worst = Some((
+                        ratio,
+                        Violation {
+                            what,
+                            amount,
+                            tolerance,
+                            time,
+                        },
+                    ));
+                }
+            }
+        };
+        let obstacles = problem.obstacles();
+        let rho = obstacles.vehicle_radius();
+        if let Some(dense) = &self.check.dense {
+            for (j, (oc, o)) in dense.obstacles.iter().zip(obstacles.as_slice()).enumerate() {
+                let depth = -oc.clearance;
+                consider(
+                    format!("obstacle {j}"),
+                    depth,
+                    o.depth(rho),
+                    tolerance.obstacle,
+                    oc.time,
+                );
+            }
+        }
+        let moving = problem.moving_obstacles();
+        for mc in &self.check.moving_dense {
+            if let Some(disc) = moving.get(mc.obstacle) {
+                let what = format!("moving obstacle {}", mc.obstacle);
+                consider(
+                    what,
+                    -mc.clearance,
+                    disc.radius() + rho,
+                    tolerance.obstacle,
+                    mc.time,
+                );
+            }
+        }
+        for b in &self.check.bounds {
+            let (bounds, rows) = match b.kind {
+                VariableKind::State => (problem.state_bounds(), &self.states),
+                VariableKind::Control => (problem.control_bounds(), &self.controls),
+            };
+            let Some(bd) = bounds.get(b.index) else {
+                continue;
+            };
+            let kind = match b.kind {
+                VariableKind::State => "state",
+                VariableKind::Control => "control",
+            };
+            let scale = if bd.lower.is_finite() && bd.upper.is_finite() {
+                bd.upper - bd.lower
+            } else {
+                let (lo, hi) = rows
+                    .iter()
+                    .filter_map(|r| r.get(b.index))
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                        (lo.min(v), hi.max(v))
+                    });
+                let magnitude = if bd.lower.is_finite() {
+                    bd.lower
+                } else {
+                    bd.upper
+                };
+                magnitude.abs().max(hi - lo)
+            };
+            consider(
+                format!("{kind} {}", b.name),
+                b.amount,
+                scale,
+                tolerance.bound,
+                b.time,
+            );
+        }
+        worst.map(|(_, v)| v)
+    }
+
+    /// Demotes a converged solve to [`Status::ViolatedBetweenNodes`] when
+    /// [`Solution::violation`] finds one, with the violation in the message;
+    /// any other status is left as it is.
+    pub fn judge<M: Model>(&mut self, problem: &Problem<M>, tolerance: &CheckTolerance) {
+        if !self.status.is_success() {
+            return;
+        }
+        if let Some(v) = self.violation(problem, tolerance) {
+            self.message = format!(
+                "converged at the nodes ({:?}), but between them {v}; more nodes or mesh \
+                 refinement reduce it",
+                self.status
+            );
+            self.status = Status::ViolatedBetweenNodes;
+        }
     }
 
     /// Number of nodes.

@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 use serde::Deserialize;
 use vmc_core::geometry::{ConstraintForm, Obstacle, ObstacleSpec, Obstacles};
 use vmc_core::model::{AnyModel, Boat, Bound as ValueBound, DoubleIntegrator, Model, Unicycle};
+use vmc_core::nlp::Status;
 use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
 use vmc_core::scenarios::{self, RobotCase, SnellTarget};
 use vmc_core::solution::Solution;
@@ -403,9 +404,10 @@ impl PySolution {
     /// Status name (see `vmc.Status`).
     #[getter]
     fn status(&self) -> String {
-        format!("{:?}", self.inner.status)
+        status_name(self.inner.status)
     }
-    /// Solved or solved to acceptable tolerance.
+    /// Solved or solved to acceptable tolerance, and within the dense
+    /// check's tolerance between the nodes.
     #[getter]
     fn success(&self) -> bool {
         self.inner.is_success()
@@ -483,9 +485,20 @@ impl PySolution {
     }
 }
 
+/// A status's name as serde writes it (`Solved`, `ViolatedBetweenNodes`):
+/// the values of `vmc.Status`.
+pub fn status_name(status: Status) -> String {
+    match serde_json::to_value(status) {
+        Ok(serde_json::Value::String(name)) => name,
+        _ => format!("{status:?}"),
+    }
+}
+
 /// Registers the classes and functions on the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyProblem>()?;
+    let names: Vec<String> = Status::ALL.into_iter().map(status_name).collect();
+    m.add("STATUS_NAMES", names)?;
     m.add_class::<PySolution>()?;
     m.add_function(wrap_pyfunction!(scenario_breakwell, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_robot, m)?)?;

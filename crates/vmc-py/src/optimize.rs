@@ -10,6 +10,8 @@ use std::sync::{Arc, Mutex};
 
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+
+use crate::ocp::status_name;
 use pyo3::types::PyDict;
 use vmc_core::nlp::{
     DenseProblem, EvalError, HessianMode, SqpResult, SqpSettings, SqpSolver, Status,
@@ -127,10 +129,6 @@ fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
     s.validate()
         .map_err(|e| InvalidInputError::new_err(format!("options: {e}")))?;
     Ok(s)
-}
-
-fn status_name(status: Status) -> String {
-    format!("{status:?}")
 }
 
 fn result_dict<'py>(py: Python<'py>, r: &SqpResult) -> PyResult<Bound<'py, PyDict>> {

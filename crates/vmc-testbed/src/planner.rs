@@ -617,7 +617,9 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         grow: &mut Growth,
     ) -> Verdict {
         let s = &self.settings;
-        if !sol.is_success() {
+        // The cuts between nodes are judged below against the keep-outs the
+        // plan must respect, not the dense check's default tolerance.
+        if !sol.converged_at_nodes() {
             return Verdict::Reject(format!("{:?}", sol.status));
         }
         if sol.check.max_node_penetration() > 1e-6 {

@@ -248,6 +248,20 @@ impl Obstacle {
         }
     }
 
+    /// How deep the keep-out region (shape + buffer + vehicle radius) is from
+    /// its [`Obstacle::center`]: the radius of a circle or capsule, the distance
+    /// from a polygon's vertex centroid to its nearest edge, plus the buffer
+    /// and the vehicle radius. The scale of [`crate::solution::CheckTolerance`]'s
+    /// relative penetration: a path cannot go through the obstacle without
+    /// penetrating at least this deep.
+    pub fn depth(&self, vehicle_radius: f64) -> f64 {
+        let core = match &self.geom {
+            Geom::Circle { radius, .. } | Geom::Capsule { radius, .. } => *radius,
+            Geom::Polygon { .. } => -self.polygon_query(self.center()).1.value,
+        };
+        core + self.buffer + vehicle_radius
+    }
+
     /// Clearance `sd(p) − buffer − vehicle_radius`: positive when the vehicle is clear.
     pub fn clearance(&self, p: [f64; 2], vehicle_radius: f64) -> f64 {
         self.distance(p) - self.buffer - vehicle_radius

@@ -30,6 +30,13 @@ pub enum Status {
     InvalidProblem,
     /// A callback returned [`super::EvalError::Abort`].
     UserAbort,
+    /// Never returned by the SQP: a trajectory solve whose SQP converged at
+    /// the nodes (`Solved` or `SolvedAcceptable`, kept in
+    /// `SolveStats::sqp_status`) but whose dense check finds an obstacle
+    /// penetrated or a bound violated between the nodes beyond the check's
+    /// tolerance (`CheckTolerance` of the solution module). More nodes or
+    /// mesh refinement bring it below.
+    ViolatedBetweenNodes,
 }
 
 impl Status {
@@ -37,6 +44,27 @@ impl Status {
     pub fn is_success(self) -> bool {
         matches!(self, Status::Solved | Status::SolvedAcceptable)
     }
+
+    /// `true` where the SQP converged: [`Status::is_success`], or
+    /// [`Status::ViolatedBetweenNodes`] (converged at the nodes only).
+    pub fn converged_at_nodes(self) -> bool {
+        self.is_success() || self == Status::ViolatedBetweenNodes
+    }
+
+    /// Every status, in declaration order (for bindings that mirror the enum).
+    pub const ALL: [Status; 11] = [
+        Status::Solved,
+        Status::SolvedAcceptable,
+        Status::MaxIterations,
+        Status::MaxTime,
+        Status::LocallyInfeasible,
+        Status::LineSearchFailed,
+        Status::NumericalError,
+        Status::Diverging,
+        Status::InvalidProblem,
+        Status::UserAbort,
+        Status::ViolatedBetweenNodes,
+    ];
 }
 
 /// Scaled KKT residuals of an iterate.

@@ -73,7 +73,7 @@ use crate::geometry::{PassSide, Shape};
 use crate::model::{Model, unwrap_angles};
 use crate::nlp::{HessianMode, NlpProblem, SqpResult, SqpSettings, SqpSolver, Status};
 use crate::problem::Problem;
-use crate::solution::{Solution, SolutionError};
+use crate::solution::{CheckTolerance, Solution, SolutionError};
 
 /// Errors from transcribing a problem (bad input; a solve that does not converge
 /// is a [`Status`], not an error).
@@ -218,6 +218,12 @@ pub struct SolveOptions {
     pub sqp: SqpSettings,
     /// Samples of the dense trajectory check. Default 1000.
     pub dense_samples: usize,
+    /// How far between the nodes a converged trajectory may cut into an
+    /// obstacle or overshoot a bound and still be a success (beyond it the
+    /// status is [`Status::ViolatedBetweenNodes`]). Default
+    /// [`CheckTolerance::default`]: 1 % of an obstacle's depth, 5 % of a
+    /// bound's range.
+    pub check_tolerance: CheckTolerance,
 }
 
 impl Default for SolveOptions {
@@ -225,12 +231,30 @@ impl Default for SolveOptions {
         Self {
             sqp: SqpSettings::default(),
             dense_samples: crate::geometry::MIN_DENSE_SAMPLES,
+            check_tolerance: CheckTolerance::default(),
         }
     }
 }
 
+impl SolveOptions {
+    /// Checks the SQP settings and the check's tolerances.
+    ///
+    /// # Errors
+    ///
+    /// [`TranscribeError::Settings`] or [`TranscribeError::Solution`] naming
+    /// the field.
+    pub fn validate(&self) -> Result<(), TranscribeError> {
+        self.sqp.validate()?;
+        self.check_tolerance.validate()?;
+        Ok(())
+    }
+}
+
 /// Transcribes `problem` with `method` on `nodes` points, solves it by SQP from
-/// `guess` and returns the solution (whatever the status).
+/// `guess` and returns the solution (whatever the status). A solve that
+/// converged at the nodes but cuts into an obstacle or overshoots a bound
+/// between them beyond [`SolveOptions::check_tolerance`] is
+/// [`Status::ViolatedBetweenNodes`], not a success.
 ///
 /// # Errors
 ///
@@ -243,7 +267,7 @@ pub fn solve<M: Model, T: Transcription<M>>(
     guess: &Guess,
     options: &SolveOptions,
 ) -> Result<Solution, TranscribeError> {
-    options.sqp.validate()?;
+    options.validate()?;
     let mut solver = SqpSolver::new(options.sqp.clone());
     solve_with(
         &mut solver,
@@ -252,10 +276,12 @@ pub fn solve<M: Model, T: Transcription<M>>(
         nodes,
         guess,
         options.dense_samples,
+        &options.check_tolerance,
     )
 }
 
-/// [`solve`] with a caller-owned solver (its workspace is reused).
+/// [`solve`] with a caller-owned solver (its workspace is reused), the dense
+/// check on `dense_samples` samples judged by `tolerance`.
 ///
 /// # Errors
 ///
@@ -267,12 +293,15 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
     nodes: usize,
     guess: &Guess,
     dense_samples: usize,
+    tolerance: &CheckTolerance,
 ) -> Result<Solution, TranscribeError> {
+    tolerance.validate()?;
     let start = std::time::Instant::now();
     let mut nlp = method.transcribe(problem, nodes, guess)?;
     let x0 = nlp.initial_point().to_vec();
     let result = solver.solve(&mut nlp, &x0);
     let mut sol = nlp.solution(&result, dense_samples)?;
+    sol.judge(problem, tolerance);
     sol.stats.wall_time = start.elapsed().as_secs_f64();
     Ok(sol)
 }
@@ -299,7 +328,8 @@ pub struct Attempt {
     pub wall_time: f64,
     /// The side of each obstacle it passed on.
     pub sides: Vec<PassSide>,
-    /// Whether it was feasible (converged, clear of obstacles at the nodes).
+    /// Whether it was feasible (converged, clear of obstacles at the nodes;
+    /// [`Attempt::status`] says whether it is also clear between them).
     pub feasible: bool,
 }
 
@@ -315,7 +345,10 @@ pub struct MultiStart {
     pub attempts: Vec<Attempt>,
 }
 
-/// What ranks a multistart attempt: feasible ones by cost, except that at
+/// What ranks a multistart attempt: feasible ones (converged and clear at the
+/// nodes) first, of them the valid ones (clear between the nodes too, not
+/// [`Status::ViolatedBetweenNodes`]) before the rest, each group by cost,
+/// except that at
 /// costs within [`Standing::TIE`] (relative: the same minimum, to rounding) a
 /// `Solved` attempt beats a `SolvedAcceptable` one and, of two with the same
 /// status, the one that took less work wins (whose guess is the one to solve
@@ -327,7 +360,10 @@ pub struct MultiStart {
 #[derive(Debug, Clone, Copy)]
 struct Standing {
     feasible: bool,
+    /// Within the dense check's tolerance between the nodes.
+    valid: bool,
     cost: f64,
+    /// The SQP's status at the nodes.
     status: Status,
     /// SQP iterations plus Clarabel's QP iterations.
     work: usize,
@@ -342,6 +378,7 @@ impl Standing {
             (true, false) => true,
             (false, true) => false,
             (false, false) => self.infeasibility < other.infeasibility,
+            (true, true) if self.valid != other.valid => self.valid,
             (true, true) => {
                 let tie = Self::TIE * other.cost.abs().max(1.0);
                 let (a, b) = (
@@ -389,13 +426,14 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
             reason: "at least one guess is needed".into(),
         });
     }
-    options.sqp.validate()?;
+    options.validate()?;
     let mut attempts = Vec::with_capacity(guesses.len());
     let mut best: Option<(usize, Solution)> = None;
     let standing = |s: &Solution, feasible: bool| Standing {
         feasible,
+        valid: s.is_success(),
         cost: s.cost,
-        status: s.status,
+        status: s.stats.sqp_status,
         work: s.stats.iterations + s.stats.qp_iterations,
         infeasibility: s.stats.kkt.feasibility_unscaled,
     };
@@ -410,8 +448,12 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
             nodes,
             g,
             samples,
+            &options.check_tolerance,
         )?;
-        if !sol.is_success() && sol.check.max_node_penetration() <= 1e-6 && sol.tf.is_finite() {
+        if !sol.converged_at_nodes()
+            && sol.check.max_node_penetration() <= 1e-6
+            && sol.tf.is_finite()
+        {
             // Restart a stalled attempt from its own iterate, first with the other
             // Hessian mode (a BFGS run that stalls next to a minimum finishes in a
             // few exact-Hessian Newton steps, and an exact run that crawls far from
@@ -425,8 +467,16 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
             };
             for settings in [other, same] {
                 let mut solver = SqpSolver::new(settings);
-                let again = solve_with(&mut solver, method, problem, nodes, &restart, samples)?;
-                if again.is_success() {
+                let again = solve_with(
+                    &mut solver,
+                    method,
+                    problem,
+                    nodes,
+                    &restart,
+                    samples,
+                    &options.check_tolerance,
+                )?;
+                if again.converged_at_nodes() {
                     // The statistics cover both runs.
                     let before = sol.stats.clone();
                     sol = again;
@@ -438,7 +488,7 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
                 }
             }
         }
-        let feasible = sol.is_success() && sol.check.max_node_penetration() <= 1e-6;
+        let feasible = sol.converged_at_nodes() && sol.check.max_node_penetration() <= 1e-6;
         attempts.push(Attempt {
             guess: g.clone(),
             status: sol.status,
@@ -759,6 +809,7 @@ mod standing_tests {
     fn at(feasible: bool, cost: f64, status: Status, infeasibility: f64) -> Standing {
         Standing {
             feasible,
+            valid: true,
             cost,
             status,
             work: 10,
@@ -790,5 +841,18 @@ mod standing_tests {
         let stuck = at(false, 100.0, Status::MaxIterations, 1e-2);
         assert!(lower.beats(&stuck) && !stuck.beats(&lower));
         assert!(at(false, 130.0, Status::MaxIterations, 1e-3).beats(&stuck));
+        // a path clear between the nodes beats a cheaper one through an
+        // obstacle between them, which beats an infeasible one
+        let cutting = Standing {
+            valid: false,
+            ..at(true, 110.0, Status::Solved, 0.0)
+        };
+        assert!(solved.beats(&cutting) && !cutting.beats(&solved));
+        assert!(cutting.beats(&stuck) && !stuck.beats(&cutting));
+        let cheaper_cut = Standing {
+            cost: 105.0,
+            ..cutting
+        };
+        assert!(cheaper_cut.beats(&cutting));
     }
 }

@@ -200,7 +200,7 @@ fn a_disc_that_sits_still_is_the_static_circle() {
         ),
     ] {
         assert!(
-            a.is_success() && b.is_success(),
+            a.converged_at_nodes() && b.converged_at_nodes(),
             "{name}: {:?} {:?}",
             a.status,
             b.status
@@ -258,7 +258,12 @@ fn both_methods_avoid_a_crossing_disc() {
             solve(&Baseline::new(), &p, 12, &guess, &o).unwrap(),
         ),
     ] {
-        assert!(s.is_success(), "{name}: {:?} {}", s.status, s.message);
+        assert!(
+            s.converged_at_nodes(),
+            "{name}: {:?} {}",
+            s.status,
+            s.message
+        );
         assert!(s.check.max_node_penetration() < 1e-6, "{name}");
         // Between nodes the interpolant can cut into a disc that moves a long way
         // between node times; the dense check reports it, and agrees with brute

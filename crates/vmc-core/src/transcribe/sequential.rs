@@ -352,7 +352,7 @@ impl Sequential {
         let mut radius: f64 = 1.0;
         let stop = loop {
             // Runs after the first are accepted only when they converged.
-            if !current.is_success() {
+            if !current.converged_at_nodes() {
                 break SequentialStop::FirstRunFailed;
             }
             // Step 2: the full-space check of Lemma 3.7.
@@ -452,8 +452,12 @@ impl Sequential {
                 if let Some(run) = &run {
                     step.totals.add(run);
                 }
+                // Algorithm 4.1 judges runs at the nodes; the last run's
+                // status says what the dense check found between them.
+                let acceptable =
+                    |run: &Solution| run.converged_at_nodes() && run.cost <= step.current.cost;
                 match run {
-                    Some(run) if run.is_success() && run.cost <= step.current.cost => {
+                    Some(run) if acceptable(&run) => {
                         // The next box grows when P6 took (nearly) the whole step
                         // and shrinks when it had to cut it short.
                         *step.radius = (4.0 * xi * *step.radius).clamp(MIN_RADIUS, 1.0);
@@ -598,7 +602,7 @@ impl Sequential {
         let result = solver.solve(&mut nlp, &x0);
         solver.set_settings(full);
         let mut sol = nlp.solution(&result, options.dense_samples)?;
-        if !sol.is_success() && sol.check.max_node_penetration() <= 1e-6 {
+        if !sol.converged_at_nodes() && sol.check.max_node_penetration() <= 1e-6 {
             let mut other = solver.settings().clone();
             other.hessian = match result.hessian {
                 HessianMode::Exact => HessianMode::Bfgs,
@@ -606,7 +610,7 @@ impl Sequential {
             };
             let again = SqpSolver::new(other).solve(&mut nlp, &result.x);
             let retry = nlp.solution(&again, options.dense_samples)?;
-            if retry.is_success() {
+            if retry.converged_at_nodes() {
                 let before = sol.stats.clone();
                 sol = retry;
                 sol.stats.iterations += before.iterations;
@@ -614,6 +618,7 @@ impl Sequential {
                 sol.stats.qp_iterations += before.qp_iterations;
             }
         }
+        sol.judge(problem, &options.check_tolerance);
         sol.stats.wall_time = start.elapsed().as_secs_f64();
         Ok(sol)
     }
