@@ -166,6 +166,87 @@ where
     }
 }
 
+/// One component of [`aggressor_fixed_reference`] on a normalized time `τ`
+/// with `d/dt = sigma d/dτ` (`sigma = 2 / (t_f − t_0)` on LGL's `[−1, 1]`,
+/// `1 / (t_f − t_0)` on `[0, 1]`): `(r, ṙ, r̈)` from the PCP's `v = [v, v_τ,
+/// v_ττ]`, the prey's `p = [p, p_τ, p_ττ]` and the reference coordinate. The
+/// kernel of every VMC transcription, component by component, so that `n_a`
+/// is a run-time size.
+#[inline]
+pub fn component_scaled<T>(r_ref: T, sigma: T, v: [T; 3], p: [T; 3]) -> [T; 3]
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let d = p[0] - r_ref;
+    [
+        r_ref + v[0] * d,
+        sigma * (v[1] * d + v[0] * p[1]),
+        sigma * sigma * (v[2] * d + (v[1] + v[1]) * p[1] + v[0] * p[2]),
+    ]
+}
+
+/// The derivatives of [`component_scaled`]'s inputs along `nz` directions
+/// (the NLP's variables): one slice of length `nz` per input.
+#[derive(Debug, Clone, Copy)]
+pub struct ComponentTangents<'a> {
+    /// ∂r_ref/∂z.
+    pub r_ref: &'a [f64],
+    /// ∂sigma/∂z.
+    pub sigma: &'a [f64],
+    /// ∂v/∂z, ∂v_τ/∂z, ∂v_ττ/∂z.
+    pub v: [&'a [f64]; 3],
+    /// ∂p/∂z, ∂p_τ/∂z, ∂p_ττ/∂z.
+    pub p: [&'a [f64]; 3],
+}
+
+/// The Jacobian of [`component_scaled`] at `(r_ref, sigma, v, p)` along the
+/// directions of `dz`, by the product rule (Eqs. 2.1, 3.3, 3.4 differentiated
+/// once more): writes `∂r/∂z`, `∂ṙ/∂z`, `∂r̈/∂z` into `out` (each of length
+/// `nz`).
+///
+/// # Panics
+///
+/// If a slice of `dz` or `out` is shorter than `out[0]`.
+#[track_caller]
+pub fn component_scaled_jacobian(
+    r_ref: f64,
+    sigma: f64,
+    v: [f64; 3],
+    p: [f64; 3],
+    dz: &ComponentTangents<'_>,
+    out: [&mut [f64]; 3],
+) {
+    let [q0, q1, q2] = out;
+    let nz = q0.len();
+    assert!(
+        q1.len() == nz
+            && q2.len() == nz
+            && dz.r_ref.len() >= nz
+            && dz.sigma.len() >= nz
+            && dz.v.iter().chain(&dz.p).all(|t| t.len() >= nz),
+        "component_scaled_jacobian: slices shorter than {nz}"
+    );
+    let d = p[0] - r_ref;
+    let a = v[1] * d + v[0] * p[1];
+    let b = v[2] * d + 2.0 * v[1] * p[1] + v[0] * p[2];
+    let (vz, v1z, v2z) = (dz.v[0], dz.v[1], dz.v[2]);
+    let (pz, p1z, p2z) = (dz.p[0], dz.p[1], dz.p[2]);
+    for m in 0..nz {
+        let ddz = pz[m] - dz.r_ref[m];
+        q0[m] = dz.r_ref[m] + d * vz[m] + v[0] * ddz;
+        q1[m] = dz.sigma[m] * a + sigma * (d * v1z[m] + v[1] * ddz + p[1] * vz[m] + v[0] * p1z[m]);
+        q2[m] = 2.0 * sigma * dz.sigma[m] * b
+            + sigma
+                * sigma
+                * (d * v2z[m]
+                    + v[2] * ddz
+                    + 2.0 * p[1] * v1z[m]
+                    + 2.0 * v[1] * p1z[m]
+                    + p[2] * vz[m]
+                    + v[0] * p2z[m]);
+    }
+}
+
 /// r_p,i − r_ref,i, or the reason it cannot serve as a divisor.
 fn separation<T, const NA: usize>(
     r_ref: &[T; NA],
@@ -445,6 +526,67 @@ mod tests {
             let (i, v) = pcp(&rr.r, &a.r, &rp.r).unwrap();
             assert_eq!(i, best_component(&rr.r, &rp.r).unwrap());
             assert_relative_eq!(v, p.v, epsilon = 1e-14);
+        }
+    }
+
+    /// The scaled kernel is the fixed-reference rule with time scaled by
+    /// `sigma`, and its Jacobian is what dual numbers give along random
+    /// directions of all eight inputs.
+    #[test]
+    fn scaled_component_and_its_jacobian() {
+        use num_dual::Dual64;
+        let (r_ref, sigma): (f64, f64) = (-1.3, 0.7);
+        let (v, p): ([f64; 3], [f64; 3]) = ([0.4, -0.2, 0.9], [2.5, 0.3, -1.1]);
+        let a = aggressor_fixed_reference(
+            &[r_ref],
+            &Pcp {
+                v: v[0],
+                v_dot: sigma * v[1],
+                v_ddot: sigma * sigma * v[2],
+            },
+            &Motion {
+                r: [p[0]],
+                r_dot: [sigma * p[1]],
+                r_ddot: [sigma * sigma * p[2]],
+            },
+        );
+        let q = component_scaled(r_ref, sigma, v, p);
+        assert!((q[0] - a.r[0]).abs() < 1e-15);
+        assert!((q[1] - a.r_dot[0]).abs() < 1e-15);
+        assert!((q[2] - a.r_ddot[0]).abs() < 1e-15);
+        // tangents of the eight inputs along three directions
+        let t: Vec<[f64; 3]> = (0..8)
+            .map(|i| {
+                let x = i as f64;
+                [(0.3 * x).sin(), (1.1 * x + 0.2).cos(), 0.1 * x - 0.4]
+            })
+            .collect();
+        let col = |i: usize| t[i].to_vec();
+        let cols: Vec<Vec<f64>> = (0..8).map(col).collect();
+        let dz = ComponentTangents {
+            r_ref: &cols[0],
+            sigma: &cols[1],
+            v: [&cols[2], &cols[3], &cols[4]],
+            p: [&cols[5], &cols[6], &cols[7]],
+        };
+        let (mut j0, mut j1, mut j2) = (vec![0.0; 3], vec![0.0; 3], vec![0.0; 3]);
+        component_scaled_jacobian(r_ref, sigma, v, p, &dz, [&mut j0, &mut j1, &mut j2]);
+        for m in 0..3 {
+            let d = |x: f64, i: usize| Dual64::new(x, t[i][m]);
+            let q = component_scaled(
+                d(r_ref, 0),
+                d(sigma, 1),
+                [d(v[0], 2), d(v[1], 3), d(v[2], 4)],
+                [d(p[0], 5), d(p[1], 6), d(p[2], 7)],
+            );
+            for (row, jac) in [&j0, &j1, &j2].into_iter().enumerate() {
+                assert!(
+                    (q[row].eps - jac[m]).abs() < 1e-14,
+                    "row {row}, direction {m}: {} vs {}",
+                    q[row].eps,
+                    jac[m]
+                );
+            }
         }
     }
 

@@ -22,8 +22,8 @@
 //! # Heading
 //!
 //! A heading is the direction `θ = atan2(ẏ, ẋ)` of a planar position path
-//! (`n_a = 2`). A model whose states include one named `theta` (the
-//! [`crate::model::Unicycle`]) carries its heading as that state; see
+//! (`n_a = 2`). A model with a heading state ([`Model::heading_index`], the
+//! [`crate::model::Unicycle`]'s `theta`) carries its heading as that state; see
 //! [`Problem::heading_state`].
 //!
 //! # Example
@@ -104,6 +104,41 @@ pub enum ProblemError {
     /// The model's own parameters are invalid.
     #[error("model: {0}")]
     Model(#[from] ModelError),
+    /// A model dimension outside what the transcriptions support
+    /// ([`crate::model::MAX_STATES`], [`crate::model::MAX_CONTROLS`], `n_a`
+    /// from 1 to [`crate::model::MAX_POSITIONS`] and at most `n_x`).
+    #[error("{field}: {got} is outside the supported range {min}..={max}")]
+    ModelSize {
+        /// `model.n_x`, `model.n_u`, `model.n_a` or `model.n_flat_eq`.
+        field: &'static str,
+        /// The smallest supported value.
+        min: usize,
+        /// The largest supported value.
+        max: usize,
+        /// The model's value.
+        got: usize,
+    },
+}
+
+/// The model's sizes against the fixed local buffers of the transcriptions.
+fn validate_dims(dims: ModelDims) -> Result<(), ProblemError> {
+    use crate::model::{MAX_CONTROLS, MAX_POSITIONS, MAX_STATES};
+    let check = |field, min, max, got| {
+        if (min..=max).contains(&got) {
+            Ok(())
+        } else {
+            Err(ProblemError::ModelSize {
+                field,
+                min,
+                max,
+                got,
+            })
+        }
+    };
+    check("model.n_x", 1, MAX_STATES, dims.n_x)?;
+    check("model.n_u", 0, MAX_CONTROLS, dims.n_u)?;
+    check("model.n_a", 1, MAX_POSITIONS.min(dims.n_x), dims.n_a)?;
+    check("model.n_flat_eq", 0, MAX_STATES, dims.n_flat_eq)
 }
 
 fn finite(field: impl FnOnce() -> String, value: f64) -> Result<(), ProblemError> {
@@ -516,7 +551,8 @@ impl<M: Model> Problem<M> {
         &self.moving_obstacles
     }
 
-    /// Index of the model's heading state (the state named `theta`), if it has one.
+    /// Index of the model's heading state ([`Model::heading_index`]) on a
+    /// planar path, if it has one.
     pub fn heading_state(&self) -> Option<usize> {
         self.heading_state
     }
@@ -717,6 +753,7 @@ impl<M: Model> ProblemBuilder<M> {
         let mut p = self.problem;
         p.model.validate()?;
         let dims = p.model.dims();
+        validate_dims(dims)?;
         finite(|| "t0".into(), p.t0)?;
         match &mut p.final_time {
             FinalTime::Fixed(tf) => {
@@ -830,11 +867,10 @@ impl<M: Model> ProblemBuilder<M> {
             }
         }
         validate_moving(&p, dims.n_a)?;
-        p.heading_state = if dims.n_a == 2 {
-            p.model.state_names().iter().position(|s| s == "theta")
-        } else {
-            None
-        };
+        p.heading_state = p
+            .model
+            .heading_index()
+            .filter(|&i| dims.n_a == 2 && i < dims.n_x);
         Ok(p)
     }
 }
@@ -869,8 +905,74 @@ mod tests {
             | ProblemError::Dimension { field, .. }
             | ProblemError::InsideObstacle { field, .. }
             | ProblemError::Invalid { field, .. } => field,
+            ProblemError::ModelSize { field, .. } => field.to_owned(),
             ProblemError::Model(m) => format!("model: {m}"),
         }
+    }
+
+    /// A chain of integrators with `n_x` states, `n_a` of them positions.
+    #[derive(Debug, Clone)]
+    struct Chain {
+        n_x: usize,
+        n_a: usize,
+    }
+
+    impl Model for Chain {
+        fn dims(&self) -> ModelDims {
+            ModelDims {
+                n_x: self.n_x,
+                n_u: 1,
+                n_a: self.n_a,
+                n_flat_eq: 0,
+            }
+        }
+        fn state_names(&self) -> Vec<String> {
+            (0..self.n_x).map(|i| format!("x{i}")).collect()
+        }
+        fn control_names(&self) -> Vec<String> {
+            vec!["u".into()]
+        }
+        fn dynamics<T: Scalar>(&self, x: &[T], u: &[T], _t: T, dx: &mut [T]) {
+            for i in 0..self.n_x - 1 {
+                dx[i] = x[i + 1];
+            }
+            dx[self.n_x - 1] = u[0];
+        }
+        fn flat_map<T: Scalar>(
+            &self,
+            r: &[T],
+            rd: &[T],
+            rdd: &[T],
+            _t: T,
+            x: &mut [T],
+            u: &mut [T],
+        ) {
+            x.fill(T::from(0.0));
+            x[..self.n_a].copy_from_slice(r);
+            let _ = (rd, rdd);
+            u[0] = T::from(0.0);
+        }
+    }
+
+    #[test]
+    fn model_sizes_beyond_the_local_buffers_are_named_errors() {
+        let build = |n_x, n_a| {
+            Problem::builder(Chain { n_x, n_a })
+                .final_time(FinalTime::Fixed(1.0))
+                .initial_position(vec![0.0; n_a])
+                .final_position(vec![1.0; n_a])
+                .build()
+        };
+        assert!(build(12, 1).is_ok());
+        match build(13, 1) {
+            Err(ProblemError::ModelSize {
+                field, max, got, ..
+            }) => assert_eq!((field, max, got), ("model.n_x", 12, 13)),
+            other => panic!("expected a ModelSize error, got {other:?}"),
+        }
+        assert_eq!(field(build(6, 4).unwrap_err()), "model.n_a");
+        let e = build(13, 1).unwrap_err().to_string();
+        assert!(e.contains("model.n_x") && e.contains("13"), "{e}");
     }
 
     #[test]

@@ -71,6 +71,14 @@ use num_dual::DualNum;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+/// The most states a model may have: the transcriptions evaluate a node's
+/// states in a fixed buffer of this size (checked when a problem is built).
+pub const MAX_STATES: usize = 12;
+/// The most controls a model may have (as [`MAX_STATES`]).
+pub const MAX_CONTROLS: usize = 12;
+/// The most position components `n_a` (Sec. 2.3: planar or spatial paths).
+pub const MAX_POSITIONS: usize = 3;
+
 /// The scalar types models are written for: `f64` and every `num-dual` number over it.
 pub trait Scalar: DualNum<Primitive = f64> + Copy {}
 impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
@@ -148,6 +156,51 @@ pub trait Model: Send + Sync {
     /// The flat map `(r, ṙ, r̈, t) → (x, u)` (Assumption 2.2); `r` and its
     /// derivatives have `n_a` entries, `x[..n_a] = r`.
     fn flat_map<T: Scalar>(&self, r: &[T], rd: &[T], rdd: &[T], t: T, x: &mut [T], u: &mut [T]);
+
+    /// Index of the state that is the heading `θ` of a planar path (the
+    /// direction of `ṙ`, or against it in reverse), if the model has one:
+    /// heading boundary conditions fix it in the baseline, and guesses unwrap
+    /// it. Default `None`.
+    fn heading_index(&self) -> Option<usize> {
+        None
+    }
+
+    /// A heading boundary condition `θ = θ₀` on a planar path's velocity
+    /// direction, smooth and with the speed free: `(h, g)` with the equality
+    /// `h = ẏ cos θ₀ − ẋ sin θ₀ = 0` (ṙ parallel to the heading) and the
+    /// inequality `g ≤ 0` that picks the direction, by default
+    /// `g = −(ẋ cos θ₀ + ẏ sin θ₀)` (moving along the heading).
+    fn heading_constraints<T: Scalar>(&self, rd: &[T], theta0: f64) -> (T, T) {
+        let (s, c) = theta0.sin_cos();
+        (rd[1] * c - rd[0] * s, -(rd[0] * c + rd[1] * s))
+    }
+
+    /// How many rows [`Model::flat_control_bounds`] writes for the control
+    /// bounds `bounds`, or `None` (the default) when the VMC family bounds the
+    /// flat map's controls directly (`lower ≤ u ≤ upper`, one row per finite
+    /// end).
+    fn flat_control_bound_rows(&self, bounds: &[Bound]) -> Option<usize> {
+        let _ = bounds;
+        None
+    }
+
+    /// The control bounds as smooth inequalities `≤ 0` in the flat variables,
+    /// where bounding the flat map's controls would not be smooth (the
+    /// unicycle's `v = ‖ṙ‖`, `ω = (ÿẋ − ẍẏ)/‖ṙ‖²`); writes and returns
+    /// [`Model::flat_control_bound_rows`] rows. Never called when that is
+    /// `None`.
+    fn flat_control_bounds<T: Scalar>(
+        &self,
+        bounds: &[Bound],
+        r: &[T],
+        rd: &[T],
+        rdd: &[T],
+        t: T,
+        out: &mut [T],
+    ) -> usize {
+        let _ = (bounds, r, rd, rdd, t, out);
+        0
+    }
 
     /// The equality constraints `h(r, ṙ, r̈, t) = 0` (`n_flat_eq` of them) without
     /// which `(x, u)` from [`Model::flat_map`] would not satisfy the dynamics.
@@ -317,6 +370,26 @@ impl Model for AnyModel {
     }
     fn flat_equalities<T: Scalar>(&self, r: &[T], rd: &[T], rdd: &[T], t: T, out: &mut [T]) {
         delegate!(self, m => m.flat_equalities(r, rd, rdd, t, out))
+    }
+    fn heading_index(&self) -> Option<usize> {
+        delegate!(self, m => m.heading_index())
+    }
+    fn heading_constraints<T: Scalar>(&self, rd: &[T], theta0: f64) -> (T, T) {
+        delegate!(self, m => m.heading_constraints(rd, theta0))
+    }
+    fn flat_control_bound_rows(&self, bounds: &[Bound]) -> Option<usize> {
+        delegate!(self, m => m.flat_control_bound_rows(bounds))
+    }
+    fn flat_control_bounds<T: Scalar>(
+        &self,
+        bounds: &[Bound],
+        r: &[T],
+        rd: &[T],
+        rdd: &[T],
+        t: T,
+        out: &mut [T],
+    ) -> usize {
+        delegate!(self, m => m.flat_control_bounds(bounds, r, rd, rdd, t, out))
     }
 }
 

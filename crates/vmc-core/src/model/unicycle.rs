@@ -61,18 +61,11 @@ impl Unicycle {
         [num - cap, -num - cap]
     }
 
-    /// A heading boundary condition `θ = θ₀` on the velocity direction:
-    /// returns `(h, g)` with the equality `h = ẏ cos θ₀ − ẋ sin θ₀ = 0` (ṙ parallel
-    /// to the heading) and the inequality `g = −(ẋ cos θ₀ + ẏ sin θ₀) ≤ 0` (pointing
-    /// forward; backward in [`Gear::Reverse`]). Unlike `atan2(ẏ, ẋ) − θ₀` this is
-    /// smooth, has no 2π ambiguity, and leaves the speed free.
-    pub fn heading_constraints<T: Scalar>(&self, rd: &[T], theta0: f64) -> (T, T) {
-        let (s, c) = theta0.sin_cos();
-        let along = rd[0] * c + rd[1] * s;
-        let h = rd[1] * c - rd[0] * s;
+    /// The range of the speed `‖ṙ‖` that the bound on `v` allows in this gear.
+    fn speed_range(&self, v: Bound) -> (f64, f64) {
         match self.gear {
-            Gear::Forward => (h, -along),
-            Gear::Reverse => (h, along),
+            Gear::Forward => (v.lower, v.upper),
+            Gear::Reverse => (-v.upper, -v.lower),
         }
     }
 
@@ -113,6 +106,72 @@ impl Model for Unicycle {
         dx[0] = u[0] * c;
         dx[1] = u[0] * s;
         dx[2] = u[1];
+    }
+
+    fn heading_index(&self) -> Option<usize> {
+        Some(2)
+    }
+
+    /// A heading boundary condition `θ = θ₀` on the velocity direction:
+    /// returns `(h, g)` with the equality `h = ẏ cos θ₀ − ẋ sin θ₀ = 0` (ṙ parallel
+    /// to the heading) and the inequality `g = −(ẋ cos θ₀ + ẏ sin θ₀) ≤ 0` (pointing
+    /// forward; backward in [`Gear::Reverse`]). Unlike `atan2(ẏ, ẋ) − θ₀` this is
+    /// smooth, has no 2π ambiguity, and leaves the speed free.
+    fn heading_constraints<T: Scalar>(&self, rd: &[T], theta0: f64) -> (T, T) {
+        let (s, c) = theta0.sin_cos();
+        let along = rd[0] * c + rd[1] * s;
+        let h = rd[1] * c - rd[0] * s;
+        match self.gear {
+            Gear::Forward => (h, -along),
+            Gear::Reverse => (h, along),
+        }
+    }
+
+    /// The speed bound as `‖ṙ‖² ≤ v_max²` (and `‖ṙ‖² ≥ v_min²` for a positive
+    /// minimum speed in the gear's direction), the turn rate's as
+    /// [`Unicycle::turn_rate_constraints`]' division-free rows: one row per
+    /// finite end.
+    fn flat_control_bound_rows(&self, bounds: &[Bound]) -> Option<usize> {
+        let (lo, hi) = self.speed_range(bounds[0]);
+        Some(
+            usize::from(hi.is_finite())
+                + usize::from(lo > 0.0)
+                + usize::from(bounds[1].upper.is_finite())
+                + usize::from(bounds[1].lower.is_finite()),
+        )
+    }
+
+    fn flat_control_bounds<T: Scalar>(
+        &self,
+        bounds: &[Bound],
+        _r: &[T],
+        rd: &[T],
+        rdd: &[T],
+        _t: T,
+        out: &mut [T],
+    ) -> usize {
+        let s2 = Self::speed_squared(rd);
+        let (lo, hi) = self.speed_range(bounds[0]);
+        let mut m = 0;
+        if hi.is_finite() {
+            out[m] = s2 - hi.max(0.0).powi(2);
+            m += 1;
+        }
+        if lo > 0.0 {
+            out[m] = -s2 + lo * lo;
+            m += 1;
+        }
+        let num = rdd[1] * rd[0] - rdd[0] * rd[1];
+        let omega = bounds[1];
+        if omega.upper.is_finite() {
+            out[m] = num - s2 * omega.upper;
+            m += 1;
+        }
+        if omega.lower.is_finite() {
+            out[m] = s2 * omega.lower - num;
+            m += 1;
+        }
+        m
     }
 
     fn flat_map<T: Scalar>(&self, r: &[T], rd: &[T], rdd: &[T], _t: T, x: &mut [T], u: &mut [T]) {

@@ -129,8 +129,13 @@
 //! };
 //! let guess = Guess::Waypoints(vec![vec![2.5, 7.0]]);
 //! let sol = solve(&bvmc, &problem, 15, &guess, &SolveOptions::default())?;
-//! assert!(sol.is_success());
+//! assert!(sol.converged_at_nodes());
 //! assert!(sol.tf > 119.0 && sol.tf < 122.0);
+//! // Between the 15 nodes the path cuts into C1 by more than 1 % of its
+//! // radius: the status says so, and more nodes bring it within.
+//! assert_eq!(sol.status, vmc_core::nlp::Status::ViolatedBetweenNodes);
+//! let finer = solve(&bvmc, &problem, 25, &Guess::Solution(Box::new(sol)), &SolveOptions::default())?;
+//! assert!(finer.is_success());
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -139,13 +144,14 @@ use num_dual::{Dual64, HyperDual64};
 use serde::{Deserialize, Serialize};
 
 use super::bvmc_lemmas::SplineLemmaPlan;
-use super::flat::{self, FlatParts, NodeContext, Tf, UnicycleForms, unicycle_forms};
+use super::flat::{self, FlatParts, NodeContext, Tf};
 use super::vmc_lemmas::LemmaError;
 use super::{
     Dimensions, Guess, ReferencePoint, TranscribeError, TranscribedNlp, Transcription, guess_at,
 };
 use crate::bspline::{BSplineBasis, BSplineError};
 use crate::collocation::{Barycentric, Lgl};
+use crate::mc;
 use crate::model::{Model, Scalar};
 use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
 use crate::problem::{FinalTime, Problem};
@@ -280,7 +286,6 @@ pub struct BvmcNlp<M: Model> {
     veln: Option<Vec<f64>>,
     heading0: Option<f64>,
     headingn: Option<f64>,
-    unicycle: Option<UnicycleForms>,
     final_fixed: bool,
     /// The PCPs and control points are affine in `z` (a fixed reference point,
     /// and no prescribed velocity or a fixed goal), so they add no curvature to
@@ -325,6 +330,8 @@ struct Work {
     cz: Vec<f64>,
     refz: Vec<f64>,
     dtz: Vec<f64>,
+    /// `∂h/∂z = −h² ∂Δt/∂z` of the time scale `h = 1/Δt`.
+    hz: Vec<f64>,
     dvz: Vec<f64>,
     d2vz: Vec<f64>,
     /// `∂(B^(j) P)/∂z`, component-major rows.
@@ -558,6 +565,7 @@ impl<M: Model + Clone> BvmcNlp<M> {
             cz: vec![0.0; na * nc * nz],
             refz: vec![0.0; na * nz],
             dtz: vec![0.0; nz],
+            hz: vec![0.0; nz],
             dvz: vec![0.0; np * nz],
             d2vz: vec![0.0; np * nz],
             pz: std::array::from_fn(|_| vec![0.0; na * np * nz]),
@@ -626,7 +634,6 @@ impl<M: Model + Clone> BvmcNlp<M> {
             veln,
             heading0,
             headingn,
-            unicycle: unicycle_forms(problem),
             lemma_affine,
             gauge,
             eq_off: vec![0; np + 1],
@@ -1051,7 +1058,6 @@ impl<M: Model> BvmcNlp<M> {
                 None
             },
             fixed: k == 0 || (k == n && self.final_fixed),
-            unicycle: self.unicycle,
         }
     }
 
@@ -1086,11 +1092,13 @@ impl<M: Model> BvmcNlp<M> {
             let q = &mut w.q[k * nq..(k + 1) * nq];
             for c in 0..na {
                 let i = c * np + k;
-                let (p, p1, p2) = (w.p[0][i], w.p[1][i], w.p[2][i]);
-                let dk = p - w.r_ref[c];
-                q[c] = w.r_ref[c] + w.v[k] * dk;
-                q[na + c] = h * (w.dv[k] * dk + w.v[k] * p1);
-                q[2 * na + c] = h * h * (w.d2v[k] * dk + 2.0 * w.dv[k] * p1 + w.v[k] * p2);
+                let [r, rd, rdd] = mc::component_scaled(
+                    w.r_ref[c],
+                    h,
+                    [w.v[k], w.dv[k], w.d2v[k]],
+                    [w.p[0][i], w.p[1][i], w.p[2][i]],
+                );
+                (q[c], q[na + c], q[2 * na + c]) = (r, rd, rdd);
             }
             q[3 * na] = tf;
         }
@@ -1190,45 +1198,46 @@ impl<M: Model> BvmcNlp<M> {
             w.lemma_jac_ok = self.lemma_affine;
         }
         let h = 1.0 / w.dt;
+        for (hz, dtz) in w.hz.iter_mut().zip(&w.dtz) {
+            *hz = -h * h * dtz;
+        }
         for k in 0..np {
-            let vk = w.v[k];
-            let (dvk, d2vk) = (w.dv[k], w.d2v[k]);
-            let vzk = &w.vz[k * nz..(k + 1) * nz];
-            let dvzk = &w.dvz[k * nz..(k + 1) * nz];
-            let d2vzk = &w.d2vz[k * nz..(k + 1) * nz];
+            let v = [w.v[k], w.dv[k], w.d2v[k]];
+            let rows = k * nz..(k + 1) * nz;
+            // this node's rows of r, ṙ and r̈
+            let node = &mut w.qz[k * nq * nz..(k + 1) * nq * nz];
+            let (r_rows, rest) = node.split_at_mut(na * nz);
+            let (v_rows, a_rows) = rest.split_at_mut(na * nz);
             for c in 0..na {
                 let i = c * np + k;
-                let dk = w.p[0][i] - w.r_ref[c];
-                let (p1, p2) = (w.p[1][i], w.p[2][i]);
-                let a = dvk * dk + vk * p1;
-                let bb = d2vk * dk + 2.0 * dvk * p1 + vk * p2;
-                let pzi = &w.pz[0][i * nz..(i + 1) * nz];
-                let p1zi = &w.pz[1][i * nz..(i + 1) * nz];
-                let p2zi = &w.pz[2][i * nz..(i + 1) * nz];
-                let refzc = &w.refz[c * nz..(c + 1) * nz];
-                let dtz = &w.dtz[..nz];
-                // this node's rows of r, ṙ and r̈ for component c
-                let node = &mut w.qz[k * nq * nz..(k + 1) * nq * nz];
-                let (r_rows, rest) = node.split_at_mut(na * nz);
-                let (v_rows, rest) = rest.split_at_mut(na * nz);
-                let q0 = &mut r_rows[c * nz..(c + 1) * nz];
-                let q1 = &mut v_rows[c * nz..(c + 1) * nz];
-                let q2 = &mut rest[c * nz..(c + 1) * nz];
-                for m in 0..nz {
-                    let ddz = pzi[m] - refzc[m];
-                    // ∂h/∂z = −h² ∂Δt/∂z
-                    let hz = -h * h * dtz[m];
-                    q0[m] = refzc[m] + dk * vzk[m] + vk * ddz;
-                    q1[m] = hz * a + h * (dk * dvzk[m] + dvk * ddz + p1 * vzk[m] + vk * p1zi[m]);
-                    q2[m] = 2.0 * h * hz * bb
-                        + h * h
-                            * (dk * d2vzk[m]
-                                + d2vk * ddz
-                                + 2.0 * p1 * dvzk[m]
-                                + 2.0 * dvk * p1zi[m]
-                                + p2 * vzk[m]
-                                + vk * p2zi[m]);
-                }
+                let cols = i * nz..(i + 1) * nz;
+                let tangents = mc::ComponentTangents {
+                    r_ref: &w.refz[c * nz..(c + 1) * nz],
+                    sigma: &w.hz,
+                    v: [
+                        &w.vz[rows.clone()],
+                        &w.dvz[rows.clone()],
+                        &w.d2vz[rows.clone()],
+                    ],
+                    p: [
+                        &w.pz[0][cols.clone()],
+                        &w.pz[1][cols.clone()],
+                        &w.pz[2][cols],
+                    ],
+                };
+                let out = c * nz..(c + 1) * nz;
+                mc::component_scaled_jacobian(
+                    w.r_ref[c],
+                    h,
+                    v,
+                    [w.p[0][i], w.p[1][i], w.p[2][i]],
+                    &tangents,
+                    [
+                        &mut r_rows[out.clone()],
+                        &mut v_rows[out.clone()],
+                        &mut a_rows[out],
+                    ],
+                );
             }
             let base = k * nq * nz + 3 * na * nz;
             w.qz[base..base + nz].copy_from_slice(&w.dtz);

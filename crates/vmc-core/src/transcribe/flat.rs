@@ -10,8 +10,9 @@
 //! - [`node_functions`]: node `k`'s share of the cost (Eqs. 3.7 / 5.17), its
 //!   equality constraints (a heading with free speed, the model's flat
 //!   equalities such as Eq. 7.34) and inequality constraints (the heading's
-//!   sign, obstacles, state bounds, the unicycle's speed and turn-rate bounds in
-//!   smooth form or the flat map's control bounds, Eqs. 3.8 / 5.18);
+//!   sign, obstacles, state bounds, and the control bounds in the model's
+//!   smooth form ([`Model::flat_control_bounds`], the unicycle's speed and
+//!   turn rate) or on the flat map's controls, Eqs. 3.8 / 5.18);
 //! - [`multipliers`]: the SQP's multipliers arranged by meaning;
 //! - [`solution`]: the states and controls from the flat map at the nodes and
 //!   the [`Solution`] with its dense check.
@@ -21,18 +22,10 @@ use num_dual::{Dual2SVec64, Dual64, DualSVec64, HyperDual64};
 use super::{Dimensions, TranscribeError};
 use crate::collocation::Lgl;
 use crate::geometry::moving_disc_constraints;
-use crate::model::{Gear, Model, Scalar};
+use crate::model::{MAX_CONTROLS, MAX_STATES, Model, Scalar};
 use crate::nlp::SqpResult;
 use crate::problem::{FinalTime, Problem};
 use crate::solution::{MethodData, Multipliers, Solution, SolveStats};
-
-/// Unicycle-specific smooth constraint forms (see [`crate::model::Unicycle`]).
-#[derive(Debug, Clone, Copy)]
-pub(super) struct UnicycleForms {
-    gear: Gear,
-    speed: (f64, f64),
-    omega: (f64, f64),
-}
 
 /// The final time of a VMC-family NLP: given, or the NLP variable `index`
 /// holding `(t_f − t_0) / scale`.
@@ -442,29 +435,6 @@ pub(super) fn variable_bounds<M: Model>(tf: Tf, p: &Problem<M>, lb: &mut [f64], 
     }
 }
 
-/// The smooth forms of the unicycle's bounds, when `p`'s model is a unicycle
-/// (states `x, y, theta`, controls `v, omega`).
-pub(super) fn unicycle_forms<M: Model>(p: &Problem<M>) -> Option<UnicycleForms> {
-    let m = p.model();
-    if m.state_names() != ["x", "y", "theta"] || m.control_names() != ["v", "omega"] {
-        return None;
-    }
-    // Probe the gear: moving along +x, the forward gear reports v > 0.
-    let (mut x, mut u) = ([0.0; 3], [0.0; 2]);
-    m.flat_map(&[0.0, 0.0], &[1.0, 0.0], &[0.0, 0.0], 0.0, &mut x, &mut u);
-    let gear = if u[0] >= 0.0 {
-        Gear::Forward
-    } else {
-        Gear::Reverse
-    };
-    let b = p.control_bounds();
-    Some(UnicycleForms {
-        gear,
-        speed: (b[0].lower, b[0].upper),
-        omega: (b[1].lower, b[1].upper),
-    })
-}
-
 /// What is imposed at one node.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct NodeContext {
@@ -479,8 +449,6 @@ pub(super) struct NodeContext {
     /// The position is fixed by the boundary conditions (the start, a fixed
     /// goal): obstacle rows and position bounds are not imposed.
     pub fixed: bool,
-    /// The unicycle's smooth forms, if the model is one.
-    pub unicycle: Option<UnicycleForms>,
 }
 
 /// The node functions at `q = (r, ṙ, r̈, t_f)`: writes the cost contribution,
@@ -499,8 +467,8 @@ pub(super) fn node_functions<M: Model, T: Scalar>(
     let (r, rd, rdd, tf) = (&q[..na], &q[na..2 * na], &q[2 * na..3 * na], q[3 * na]);
     let t0 = p.t0();
     let t = (tf - t0) * node.tau + t0;
-    let mut x = [T::from(0.0); 12];
-    let mut u = [T::from(0.0); 12];
+    let mut x = [T::from(0.0); MAX_STATES];
+    let mut u = [T::from(0.0); MAX_CONTROLS];
     let (x, u) = (&mut x[..dims.n_x], &mut u[..dims.n_u]);
     p.model().flat_map(r, rd, rdd, t, x, u);
     *cost = T::from(0.0);
@@ -512,18 +480,10 @@ pub(super) fn node_functions<M: Model, T: Scalar>(
     }
     let (mut me, mut mi) = (0, 0);
     if let Some(theta) = node.heading {
-        let (s, c) = theta.sin_cos();
-        let along = rd[0] * c + rd[1] * s;
-        eq[me] = rd[1] * c - rd[0] * s;
+        let (h, g) = p.model().heading_constraints(rd, theta);
+        eq[me] = h;
+        ineq[mi] = g;
         me += 1;
-        let reverse = matches!(
-            node.unicycle,
-            Some(UnicycleForms {
-                gear: Gear::Reverse,
-                ..
-            })
-        );
-        ineq[mi] = if reverse { along } else { -along };
         mi += 1;
     }
     if dims.n_flat_eq > 0 {
@@ -566,34 +526,17 @@ pub(super) fn node_functions<M: Model, T: Scalar>(
             mi += 1;
         }
     }
-    match node.unicycle {
-        Some(f) => {
-            let s2 = rd[0] * rd[0] + rd[1] * rd[1];
-            let (lo, hi) = match f.gear {
-                Gear::Forward => (f.speed.0, f.speed.1),
-                Gear::Reverse => (-f.speed.1, -f.speed.0),
-            };
-            // |ṙ| ≤ hi and |ṙ| ≥ lo (when positive) in the smooth squared form.
-            if hi.is_finite() {
-                ineq[mi] = s2 - hi.max(0.0).powi(2);
-                mi += 1;
-            }
-            if lo > 0.0 {
-                ineq[mi] = -s2 + lo * lo;
-                mi += 1;
-            }
-            let num = rdd[1] * rd[0] - rdd[0] * rd[1];
-            if f.omega.1.is_finite() {
-                ineq[mi] = num - s2 * f.omega.1;
-                mi += 1;
-            }
-            if f.omega.0.is_finite() {
-                ineq[mi] = s2 * f.omega.0 - num;
-                mi += 1;
-            }
+    let controls = p.control_bounds();
+    match p.model().flat_control_bound_rows(controls) {
+        Some(rows) => {
+            let written =
+                p.model()
+                    .flat_control_bounds(controls, r, rd, rdd, t, &mut ineq[mi..mi + rows]);
+            debug_assert_eq!(written, rows, "flat_control_bounds wrote a different count");
+            mi += rows;
         }
         None => {
-            for (i, b) in p.control_bounds().iter().enumerate() {
+            for (i, b) in controls.iter().enumerate() {
                 if b.lower.is_finite() {
                     ineq[mi] = -u[i] + b.lower;
                     mi += 1;
@@ -754,7 +697,6 @@ mod tests {
             last: false,
             heading: None,
             fixed: false,
-            unicycle: unicycle_forms(&p),
         };
         let last = NodeContext {
             tau: 1.0,
@@ -835,7 +777,6 @@ mod tests {
             last: false,
             heading: None,
             fixed: false,
-            unicycle: unicycle_forms(&p),
         };
         let q = [95.0, -60.0, 1.2, 0.5, 0.01, -0.02, 120.0];
         let (nq, cap) = (q.len(), 64);

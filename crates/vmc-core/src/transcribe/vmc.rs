@@ -72,10 +72,11 @@ use nalgebra::DMatrix;
 use num_dual::Dual64;
 use serde::{Deserialize, Serialize};
 
-use super::flat::{self, FlatParts, NodeContext, Tf, UnicycleForms, unicycle_forms};
+use super::flat::{self, FlatParts, NodeContext, Tf};
 use super::vmc_lemmas::{LemmaError, LemmaPlan};
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::{Barycentric, Lgl};
+use crate::mc;
 use crate::model::{Model, Scalar};
 use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
 use crate::problem::{FinalTime, Problem};
@@ -234,7 +235,6 @@ pub struct VmcNlp<M: Model> {
     veln: Option<Vec<f64>>,
     heading0: Option<f64>,
     headingn: Option<f64>,
-    unicycle: Option<UnicycleForms>,
     final_fixed: bool,
     eq_off: Vec<usize>,
     ineq_off: Vec<usize>,
@@ -493,7 +493,6 @@ impl<M: Model + Clone> VmcNlp<M> {
             }
         }
         nz += na * prey_modes;
-        let unicycle = unicycle_forms(problem);
         let nq = 3 * na + 1;
         let mut nlp = Self {
             problem: problem.clone(),
@@ -518,7 +517,6 @@ impl<M: Model + Clone> VmcNlp<M> {
             veln,
             heading0,
             headingn,
-            unicycle,
             eq_off: vec![0; np + 1],
             ineq_off: vec![0; np + 1],
             m_eq: 0,
@@ -877,7 +875,6 @@ impl<M: Model> VmcNlp<M> {
                 None
             },
             fixed: k == 0 || (k == n && self.final_fixed),
-            unicycle: self.unicycle,
         }
     }
 
@@ -923,11 +920,13 @@ impl<M: Model> VmcNlp<M> {
             let q = &mut w.q[k * nq..(k + 1) * nq];
             for c in 0..na {
                 let i = c * np + k;
-                let dk = w.prey[i] - r_ref[c];
-                q[c] = r_ref[c] + w.v[k] * dk;
-                q[na + c] = s * (w.dv[k] * dk + w.v[k] * w.dp[i]);
-                q[2 * na + c] =
-                    s * s * (w.d2v[k] * dk + 2.0 * w.dv[k] * w.dp[i] + w.v[k] * w.d2p[i]);
+                let [r, rd, rdd] = mc::component_scaled(
+                    r_ref[c],
+                    s,
+                    [w.v[k], w.dv[k], w.d2v[k]],
+                    [w.prey[i], w.dp[i], w.d2p[i]],
+                );
+                (q[c], q[na + c], q[2 * na + c]) = (r, rd, rdd);
             }
             q[3 * na] = tf;
         }
@@ -1033,36 +1032,37 @@ impl<M: Model> VmcNlp<M> {
             };
         }
         for k in 0..np {
-            let vk = w.v[k];
-            let (dvk, d2vk) = (w.dv[k], w.d2v[k]);
-            let vzk = &w.vz[k * nz..(k + 1) * nz];
-            let dvzk = &w.dvz[k * nz..(k + 1) * nz];
-            let d2vzk = &w.d2vz[k * nz..(k + 1) * nz];
+            let v = [w.v[k], w.dv[k], w.d2v[k]];
+            let rows = k * nz..(k + 1) * nz;
+            let node = &mut w.qz[k * nq * nz..(k + 1) * nq * nz];
+            let (r_rows, rest) = node.split_at_mut(na * nz);
+            let (v_rows, a_rows) = rest.split_at_mut(na * nz);
             for (c, &rc) in r_ref.iter().enumerate().take(na) {
                 let i = c * np + k;
-                let dk = w.prey[i] - rc;
-                let (dp, d2p) = (w.dp[i], w.d2p[i]);
-                let a = dvk * dk + vk * dp;
-                let b = d2vk * dk + 2.0 * dvk * dp + vk * d2p;
-                let pzi = &w.pz[i * nz..(i + 1) * nz];
-                let dpzi = &w.dpz[i * nz..(i + 1) * nz];
-                let d2pzi = &w.d2pz[i * nz..(i + 1) * nz];
-                let refzc = &w.refz[c * nz..(c + 1) * nz];
-                let base = k * nq * nz;
-                for m in 0..nz {
-                    let ddz = pzi[m] - refzc[m];
-                    w.qz[base + c * nz + m] = refzc[m] + dk * vzk[m] + vk * ddz;
-                    w.qz[base + (na + c) * nz + m] =
-                        w.sz[m] * a + s * (dk * dvzk[m] + dvk * ddz + dp * vzk[m] + vk * dpzi[m]);
-                    w.qz[base + (2 * na + c) * nz + m] = 2.0 * s * w.sz[m] * b
-                        + s * s
-                            * (dk * d2vzk[m]
-                                + d2vk * ddz
-                                + 2.0 * dp * dvzk[m]
-                                + 2.0 * dvk * dpzi[m]
-                                + d2p * vzk[m]
-                                + vk * d2pzi[m]);
-                }
+                let cols = i * nz..(i + 1) * nz;
+                let tangents = mc::ComponentTangents {
+                    r_ref: &w.refz[c * nz..(c + 1) * nz],
+                    sigma: &w.sz,
+                    v: [
+                        &w.vz[rows.clone()],
+                        &w.dvz[rows.clone()],
+                        &w.d2vz[rows.clone()],
+                    ],
+                    p: [&w.pz[cols.clone()], &w.dpz[cols.clone()], &w.d2pz[cols]],
+                };
+                let out = c * nz..(c + 1) * nz;
+                mc::component_scaled_jacobian(
+                    rc,
+                    s,
+                    v,
+                    [w.prey[i], w.dp[i], w.d2p[i]],
+                    &tangents,
+                    [
+                        &mut r_rows[out.clone()],
+                        &mut v_rows[out.clone()],
+                        &mut a_rows[out],
+                    ],
+                );
             }
             let base = k * nq * nz + 3 * na * nz;
             for m in 0..nz {
