@@ -29,6 +29,7 @@
 
 pub mod camera;
 pub mod controller;
+pub mod faults;
 pub mod geom;
 pub mod guess;
 pub mod link;

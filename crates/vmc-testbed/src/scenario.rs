@@ -26,6 +26,11 @@ pub const CASES: [&str; 3] = [
     include_str!("../scenarios/case3.toml"),
 ];
 
+/// The crossing layout of the fault tests (`scenarios/crossing.toml`): the
+/// robots' straight paths cross, and a column of obstacles whose upper gap a
+/// fourth one closes at 5 s.
+pub const CROSSING: &str = include_str!("../scenarios/crossing.toml");
+
 /// Errors from reading or validating a scenario; each names the field.
 #[derive(Debug, Error)]
 #[non_exhaustive]
