@@ -30,6 +30,7 @@
 pub mod camera;
 pub mod controller;
 pub mod faults;
+pub mod figure;
 pub mod geom;
 pub mod guess;
 pub mod link;
@@ -38,5 +39,6 @@ pub mod report;
 pub mod robot;
 pub mod scenario;
 pub mod testbed;
+pub mod tracking;
 pub mod udp;
 pub mod vision;

@@ -3,6 +3,7 @@
 //!
 //! ```text
 //! vmc-testbed run --case 1 --out out/      # simulated camera and robots
+//! vmc-testbed run --case 2 --fault all     # under every fault at once
 //! vmc-testbed robot-sim --bind 127.0.0.1:7700 --drop 0.2 &
 //! vmc-testbed run --case 1 --udp 127.0.0.1:7700
 //! vmc-testbed replay --case 1 --frames out/frames
@@ -21,6 +22,7 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use vmc_testbed::camera::{Camera, FolderCamera, Scene};
+use vmc_testbed::faults::Fault;
 use vmc_testbed::link::LossModel;
 use vmc_testbed::report::Outcome;
 use vmc_testbed::scenario::{CASES, Scenario};
@@ -91,6 +93,10 @@ enum Command {
         /// Override the camera resolution, e.g. 320x240.
         #[arg(long, value_parser = parse_size)]
         resolution: Option<(u32, u32)>,
+        /// Run under a fault variant: clean, frame_drops, link_loss,
+        /// wheel_errors or all.
+        #[arg(long, value_parser = parse_fault)]
+        fault: Option<Fault>,
     },
     /// Simulate the robots in a separate process, reached over UDP.
     RobotSim {
@@ -133,6 +139,12 @@ fn parse_window(s: &str) -> Result<[f64; 2], String> {
     Ok([a, b])
 }
 
+fn parse_fault(s: &str) -> Result<Fault, String> {
+    serde_json::from_value(serde_json::Value::String(s.to_owned())).map_err(|_| {
+        "expected clean, frame_drops, link_loss, wheel_errors or all".to_owned()
+    })
+}
+
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (a, b) = s.split_once('x').ok_or("expected WIDTHxHEIGHT")?;
     Ok((
@@ -172,8 +184,12 @@ fn real_main() -> Result<ExitCode> {
             no_command_log,
             frame_rate,
             resolution,
+            fault,
         } => {
             let mut scenario = which.load()?;
+            if let Some(f) = fault {
+                scenario = f.apply(&scenario);
+            }
             if let Some(f) = frame_rate {
                 scenario.camera.frame_rate = f;
             }

@@ -123,6 +123,15 @@ pub struct PlannerSettings {
     pub max_solve_time: f64,
     /// Samples per node of a higher-priority plan's moving disc. Default 4.
     pub disc_samples_per_node: usize,
+    /// The ladder's slower rung: when no plan is found at `v_max`, plan at
+    /// this share of it (a slower robot can let another one pass, and a
+    /// slower plan is easier to keep out of the keep-outs between nodes).
+    /// Default 0.7; 1 leaves the rung out.
+    pub slow_speed: f64,
+    /// The ladder's last rungs: start delays (s) to try, waiting in place for
+    /// the higher-priority robots to pass, when no plan starts at once.
+    /// Default `[2, 4, 8]`.
+    pub waits: Vec<f64>,
 }
 
 impl Default for PlannerSettings {
@@ -149,6 +158,8 @@ impl Default for PlannerSettings {
             max_iter: 200,
             max_solve_time: 2.0,
             disc_samples_per_node: 4,
+            slow_speed: 0.7,
+            waits: vec![2.0, 4.0, 8.0],
         }
     }
 }
@@ -182,6 +193,16 @@ impl PlannerSettings {
         }
         if self.disc_samples_per_node == 0 {
             return reject("planner.disc_samples_per_node", "must be at least 1");
+        }
+        positive("planner.slow_speed", self.slow_speed)?;
+        if self.slow_speed > 1.0 {
+            return reject("planner.slow_speed", "must be at most 1 (a share of v_max)");
+        }
+        for (i, &w) in self.waits.iter().enumerate() {
+            positive(&format!("planner.waits[{i}]"), w)?;
+            if w > 600.0 {
+                return reject(&format!("planner.waits[{i}]"), "must be at most 600 s");
+            }
         }
         Ok(())
     }
@@ -217,11 +238,17 @@ pub struct PlanRequest {
     pub warm: Option<Trajectory>,
     /// The arena.
     pub arena: Arena,
+    /// Whether the robot may turn on the spot before it goes (it may while
+    /// everyone stands still before a section, not when it joins one that
+    /// runs: the others' plans do not wait for its turn).
+    pub may_turn: bool,
 }
 
 /// One solve of a plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Try {
+    /// The rung of the planner's ladder ([`Rung`]).
+    pub rung: Rung,
     /// The transcription (`vmc`, `baseline`, ...).
     pub method: String,
     /// The guess: `warm start`, `detour k`, `straight line`.
@@ -241,15 +268,57 @@ pub struct Try {
     pub time: f64,
     /// Whether the plan was taken.
     pub accepted: bool,
-    /// Why not.
+    /// Why not: the status of a solve that did not converge, or the
+    /// constraint a converged plan breaks between its nodes and where.
     pub rejected: Option<String>,
+}
+
+/// A rung of the planner's ladder, tried in this order until one gives a
+/// plan: the method from the warm start and the shortest routes (then the
+/// LGL baseline) from the robot's heading, the same with a free start heading
+/// (the robot turns on the spot first), at a slower speed bound, and last
+/// waiting in place for the higher-priority robots to pass.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "rung", rename_all = "snake_case")]
+pub enum Rung {
+    /// From the robot's pose at once.
+    Now,
+    /// From its position, turning to the plan's heading first.
+    TurnFirst,
+    /// At `planner.slow_speed` times `V_max`.
+    Slower {
+        /// The speed bound (cm/s).
+        v_max: f64,
+    },
+    /// Waiting in place, then going.
+    Wait {
+        /// The start delay (s of section time).
+        delay: f64,
+    },
+}
+
+impl std::fmt::Display for Rung {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Rung::Now => write!(f, "now"),
+            Rung::TurnFirst => write!(f, "turn first"),
+            Rung::Slower { v_max } => write!(f, "slower ({v_max:.1} cm/s)"),
+            Rung::Wait { delay } => write!(f, "wait {delay:.1} s"),
+        }
+    }
 }
 
 /// The result of planning one robot.
 #[derive(Debug, Clone)]
 pub struct PlanOutcome {
-    /// The accepted plan.
+    /// The accepted plan, in its own time: it starts `delay` seconds into the
+    /// section.
     pub plan: Option<Solution>,
+    /// The rung that gave the plan.
+    pub rung: Option<Rung>,
+    /// Section time at which the plan starts (s; the robot stands still
+    /// until then). 0 but on a [`Rung::Wait`].
+    pub delay: f64,
     /// Every try, in order.
     pub tries: Vec<Try>,
     /// CPU time of the planning thread for the whole planning call (s).
@@ -400,12 +469,15 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         self.name
     }
 
-    /// Plans one robot (never panics; a failure is in the outcome).
+    /// Plans one robot (never panics; a failure is in the outcome), climbing
+    /// the ladder of [`Rung`]s until one gives a plan.
     pub fn plan(&self, req: &PlanRequest) -> PlanOutcome {
         let start = Instant::now();
         let cpu = thread_cpu_time();
         let mut out = PlanOutcome {
             plan: None,
+            rung: None,
+            delay: 0.0,
             tries: Vec::new(),
             cpu_time: 0.0,
             wall_time: 0.0,
@@ -417,19 +489,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 out.failure =
                     Some("the goal cannot be reached: no way around the obstacles".into());
             }
-            Ok(mut geometry) => {
-                self.search(req, &geometry, &mut out, "");
-                // A robot standing still can turn on the spot: without a plan
-                // from its heading, plan from its position alone and turn first.
-                if out.plan.is_none() && self.settings.turn_in_place {
-                    geometry.heading = None;
-                    let failure = out.failure.take();
-                    self.search(req, &geometry, &mut out, "turn first, ");
-                    if out.plan.is_none() {
-                        out.failure = failure.or(out.failure.take());
-                    }
-                }
-            }
+            Ok(geometry) => self.climb(req, &geometry, &mut out),
             Err(why) => out.failure = Some(why),
         }
         out.wall_time = start.elapsed().as_secs_f64();
@@ -440,7 +500,90 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         out
     }
 
-    fn search(&self, req: &PlanRequest, geo: &Geometry, out: &mut PlanOutcome, prefix: &str) {
+    /// The rungs to try for `req`, in order.
+    pub fn ladder(&self, req: &PlanRequest) -> Vec<Rung> {
+        let s = &self.settings;
+        let mut rungs = vec![Rung::Now];
+        if s.turn_in_place && req.may_turn {
+            rungs.push(Rung::TurnFirst);
+        }
+        if s.slow_speed < 1.0 {
+            rungs.push(Rung::Slower {
+                v_max: s.slow_speed * s.v_max,
+            });
+        }
+        if !req.moving.is_empty() {
+            rungs.extend(s.waits.iter().map(|&delay| Rung::Wait { delay }));
+        }
+        rungs
+    }
+
+    fn climb(&self, req: &PlanRequest, geometry: &Geometry, out: &mut PlanOutcome) {
+        let s = &self.settings;
+        let mut failures: Vec<String> = Vec::new();
+        for rung in self.ladder(req) {
+            // A robot standing still can turn on the spot: the later rungs
+            // leave the start heading free when it may.
+            let free = if s.turn_in_place && req.may_turn {
+                None
+            } else {
+                geometry.heading
+            };
+            let geo = match rung {
+                Rung::Now => geometry.clone(),
+                Rung::TurnFirst => Geometry {
+                    heading: None,
+                    ..geometry.clone()
+                },
+                Rung::Slower { v_max } => Geometry {
+                    heading: free,
+                    v_max,
+                    ..geometry.clone()
+                },
+                Rung::Wait { delay } => match geometry.delayed(delay, s) {
+                    Ok(g) => Geometry {
+                        heading: free,
+                        ..g
+                    },
+                    Err(why) => {
+                        failures.push(format!("{rung}: {why}"));
+                        continue;
+                    }
+                },
+            };
+            // The first two rungs take every guess; the others the routes.
+            let (guesses, warm) = match rung {
+                Rung::Now | Rung::TurnFirst => (s.max_tries, true),
+                _ => (s.paths.max(1).min(s.max_tries), false),
+            };
+            self.search(req, &geo, out, rung, guesses, warm);
+            if out.plan.is_some() {
+                out.rung = Some(rung);
+                out.delay = match rung {
+                    Rung::Wait { delay } => delay,
+                    _ => 0.0,
+                };
+                out.failure = None;
+                return;
+            }
+            if let Some(f) = out.failure.take() {
+                failures.push(format!("{rung}: {f}"));
+            }
+        }
+        out.failure = Some(failures.join("; "));
+    }
+
+    /// Solves from up to `max_guesses` guesses (the warm start first if
+    /// `warm`), then the baseline from the first ones.
+    fn search(
+        &self,
+        req: &PlanRequest,
+        geo: &Geometry,
+        out: &mut PlanOutcome,
+        rung: Rung,
+        max_guesses: usize,
+        warm: bool,
+    ) {
         let s = &self.settings;
         let none = Growth {
             statics: vec![0.0; geo.statics.len()],
@@ -456,7 +599,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             }
         };
         let mut guesses: Vec<(String, Guess)> = Vec::new();
-        if let Some(w) = &req.warm {
+        if let Some(w) = req.warm.as_ref().filter(|_| warm) {
             guesses.push(("warm start".into(), Guess::Trajectory(w.clone())));
         }
         // Shortest paths around the keep-outs (a little enlarged, so that the
@@ -497,25 +640,24 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             seen.push(g.clone());
             new
         });
-        for g in &mut guesses {
-            g.0.insert_str(0, prefix);
-        }
         let method = (self.method)(&problem);
-        for (label, guess) in guesses.iter().take(s.max_tries) {
+        let before = out.tries.len();
+        for (label, guess) in guesses.iter().take(max_guesses) {
             if let Some(plan) =
-                self.attempt(&method, &self.options, geo, s.nodes, label, guess, out)
+                self.attempt(&method, &self.options, geo, s.nodes, rung, label, guess, out)
             {
                 out.plan = Some(plan);
                 return;
             }
         }
         if s.fallback {
-            for (label, guess) in guesses.iter().take(2) {
+            for (label, guess) in guesses.iter().take(max_guesses.min(2)) {
                 if let Some(plan) = self.attempt(
                     &Baseline::new(),
                     &self.fallback_options,
                     geo,
                     s.baseline_nodes,
+                    rung,
                     label,
                     guess,
                     out,
@@ -525,8 +667,14 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 }
             }
         }
-        let tries = out.tries.iter().filter(|t| t.round == 0).count();
-        out.failure = Some(format!("no plan after {tries} tries"));
+        let mine = &out.tries[before..];
+        let tries = mine.iter().filter(|t| t.round == 0).count();
+        let last = mine
+            .iter()
+            .rev()
+            .find_map(|t| t.rejected.clone())
+            .unwrap_or_default();
+        out.failure = Some(format!("no plan after {tries} tries, the last: {last}"));
     }
 
     /// One try: a solve from `guess`, then up to `refinements` solves warm
@@ -540,6 +688,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         options: &SolveOptions,
         geo: &Geometry,
         nodes: usize,
+        rung: Rung,
         label: &str,
         guess: &Guess,
         out: &mut PlanOutcome,
@@ -569,6 +718,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 Err(e) => (Verdict::Reject(e.to_string()), None),
             };
             out.tries.push(Try {
+                rung,
                 method: method.name().to_owned(),
                 guess: label.to_owned(),
                 round,
@@ -618,10 +768,27 @@ impl<P: Transcription<Unicycle>> Planner<P> {
     ) -> Verdict {
         let s = &self.settings;
         if !sol.is_success() {
-            return Verdict::Reject(format!("{:?}", sol.status));
+            return Verdict::Reject(format!("not converged: {:?}", sol.status));
         }
         if sol.check.max_node_penetration() > 1e-6 {
-            return Verdict::Reject("inside a keep-out at a node".into());
+            let at = sol
+                .check
+                .nodes
+                .as_ref()
+                .and_then(|c| c.worst)
+                .map(|w| {
+                    format!(
+                        " ({} by {:.2} cm at t = {:.2} s, {})",
+                        geo.statics
+                            .get(w.obstacle)
+                            .map_or("a keep-out", |d| d.label.as_str()),
+                        w.depth,
+                        w.time,
+                        at_point(w.point)
+                    )
+                })
+                .unwrap_or_default();
+            return Verdict::Reject(format!("inside a keep-out at a node{at}"));
         }
         let mut cut: Vec<String> = Vec::new();
         let (ns, nm) = (geo.statics.len(), geo.moving.len());
@@ -636,7 +803,12 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 if depth > 0.5 * geo.statics[j].slack {
                     grow.statics[j] += depth + 0.5 * geo.statics[j].slack;
                     grow.cuts[j] = depth;
-                    cut.push(format!("{} by {depth:.1} cm", geo.statics[j].label));
+                    cut.push(format!(
+                        "{} by {depth:.1} cm at t = {:.2} s, {}",
+                        geo.statics[j].label,
+                        oc.time,
+                        at_point(oc.point)
+                    ));
                 }
             }
         }
@@ -647,7 +819,12 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             if depth > 0.5 * s.separation_margin {
                 grow.moving[j] += depth + 0.5 * s.separation_margin;
                 grow.cuts[ns + j] = depth;
-                cut.push(format!("robot plan {j} by {depth:.1} cm"));
+                cut.push(format!(
+                    "robot plan {} by {depth:.1} cm at t = {:.2} s, {}",
+                    j + 1,
+                    mc.time,
+                    at_point(mc.point)
+                ));
             }
         }
         for b in &sol.check.bounds {
@@ -657,7 +834,10 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 let wall = 2 * b.index + usize::from(b.value > bound.upper);
                 grow.walls[wall] += b.amount + 1.0;
                 grow.cuts[ns + nm + wall] = b.amount;
-                cut.push(format!("the arena's edge by {:.1} cm", b.amount));
+                cut.push(format!(
+                    "the arena's edge by {:.1} cm at t = {:.2} s",
+                    b.amount, b.time
+                ));
             }
         }
         if !cut.is_empty() {
@@ -674,13 +854,17 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             };
             if b.amount > limit {
                 return Verdict::Reject(format!(
-                    "{} exceeds its bound by {:.3} between nodes",
-                    b.name, b.amount
+                    "{} exceeds its bound by {:.3} between nodes at t = {:.2} s",
+                    b.name, b.amount, b.time
                 ));
             }
         }
         Verdict::Accept
     }
+}
+
+fn at_point(p: [f64; 2]) -> String {
+    format!("({:.1}, {:.1})", p[0], p[1])
 }
 
 /// How much a try's refinements have enlarged the keep-outs (cm).
@@ -806,6 +990,36 @@ impl Geometry {
         })
     }
 
+    /// The same request for a plan that starts `delay` seconds into the
+    /// section: the higher-priority plans shifted back by `delay`, after
+    /// checking that the robot may stand at its start until then.
+    fn delayed(&self, delay: f64, s: &PlannerSettings) -> Result<Self, String> {
+        let keep = s.separation + 0.5 * s.separation_margin;
+        let mut moving = Vec::with_capacity(self.moving.len());
+        for (i, (d, _, _)) in self.moving.iter().enumerate() {
+            let samples = 60;
+            let closest = (0..=samples)
+                .map(|k| delay * f64::from(k) / f64::from(samples))
+                .map(|t| distance(self.start, d.center(t)))
+                .fold(f64::INFINITY, f64::min);
+            if closest < keep {
+                return Err(format!(
+                    "robot plan {} passes {closest:.1} cm from the start during the wait",
+                    i + 1
+                ));
+            }
+            let shifted = shift_disc(d, -delay)?;
+            let d0 = distance(self.start, shifted.center(0.0)) - 0.5;
+            let dg = distance(self.goal, d.center(f64::INFINITY)) - 0.5;
+            let cap = d0.min(dg).max(0.0);
+            moving.push((shifted, d.radius().min(cap), cap));
+        }
+        Ok(Self {
+            moving,
+            ..self.clone()
+        })
+    }
+
     /// Whether any path at all leads from the start to the goal outside the
     /// hard radii (each shrunk by a grid cell, so that the grid cannot close a
     /// gap that is there): a walled-in goal needs no solve to be given up.
@@ -928,6 +1142,22 @@ impl PlanCurve {
         })
     }
 
+    /// The interpolant through `points` at the distinct, increasing `times`
+    /// (`None` for fewer than two or for times out of order).
+    pub fn from_nodes(times: &[f64], points: &[[f64; 2]]) -> Option<Self> {
+        if times.len() < 2 || times.len() != points.len() {
+            return None;
+        }
+        let interp = Barycentric::new(times).ok()?;
+        Some(Self {
+            interp,
+            xs: points.iter().map(|p| p[0]).collect(),
+            ys: points.iter().map(|p| p[1]).collect(),
+            t0: times[0],
+            tf: times[times.len() - 1],
+        })
+    }
+
     /// Start and end time.
     pub fn span(&self) -> (f64, f64) {
         (self.t0, self.tf)
@@ -970,6 +1200,21 @@ pub fn plan_disc(sol: &Solution, radius: f64, per_node: usize) -> Result<MovingD
         })
         .unzip();
     MovingDisc::with_velocities(times, points, velocities, radius).map_err(|e| e.to_string())
+}
+
+/// The same disc `by` seconds later: its center at `t + by` is `disc`'s at `t`.
+///
+/// # Errors
+///
+/// A message if the shifted samples are not valid (a non-finite shift).
+pub fn shift_disc(disc: &MovingDisc, by: f64) -> Result<MovingDisc, String> {
+    MovingDisc::with_velocities(
+        disc.times().iter().map(|t| t + by).collect(),
+        disc.points().to_vec(),
+        disc.velocities().to_vec(),
+        disc.radius(),
+    )
+    .map_err(|e| e.to_string())
 }
 
 /// The part of `sol` after time `from`, shifted to start at 0, as a warm-start
@@ -1059,6 +1304,7 @@ mod tests {
             parked: vec![],
             warm: None,
             arena: Arena::default(),
+            may_turn: true,
         }
     }
 

@@ -1,14 +1,14 @@
 //! What a run reports: per robot and section the planning time, tries, planned
 //! minimum time, time taken, arrival, closest approaches and replans (the
-//! columns of Tables 8.13–8.15 and more), the safety and vision summaries, as a
-//! table, as JSON, and as a picture of the planned and driven paths over the
-//! last camera frame (like Fig. 8.23).
+//! columns of Tables 8.13–8.15 and more), per robot its replans by what
+//! started them, its time stopped and why any planning attempt was rejected,
+//! the safety and vision summaries, as a table, as JSON, and as a figure of
+//! the planned and driven paths ([`crate::figure`], like Fig. 8.23).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use image::{Rgb, RgbImage};
-use imageproc::drawing::{draw_hollow_circle_mut, draw_line_segment_mut};
+use image::RgbImage;
 use serde::{Deserialize, Serialize};
 
 use crate::geom::Pose;
@@ -85,6 +85,10 @@ pub struct SectionRecord {
     pub turn_time: f64,
     /// Why it was planned.
     pub started_by: String,
+    /// The kind of trigger ([`crate::testbed::Trigger::kind`]).
+    pub cause: String,
+    /// Where the robot stood when it planned (ground truth, cm).
+    pub start_position: Option<[f64; 2]>,
     /// Planning CPU time of the planning thread (s).
     pub cpu_time: f64,
     /// Planning wall time (s).
@@ -97,6 +101,10 @@ pub struct SectionRecord {
     pub method: Option<String>,
     /// The guess of the accepted plan.
     pub guess: Option<String>,
+    /// The planner's rung that gave the plan ([`crate::planner::Rung`]).
+    pub rung: Option<String>,
+    /// Section time at which the plan starts (s; the robot waits until then).
+    pub delay: f64,
     /// Planned minimum time (the performance index, s).
     pub planned_time: Option<f64>,
     /// Time from the section's start to arrival or interruption (s).
@@ -133,6 +141,14 @@ pub struct RobotSummary {
     pub goal_error: f64,
     /// Sections after the first.
     pub replans: usize,
+    /// Those sections by what started them ([`crate::testbed::Trigger::kind`]).
+    pub replans_by: std::collections::BTreeMap<String, usize>,
+    /// Time stopped short of its goal (s): settling before planning,
+    /// pauses, waiting for a plan's start or without a plan.
+    pub stopped_time: f64,
+    /// Every rejected planning attempt: section, rung, method, guess and
+    /// refinement, and why (which constraint, where).
+    pub rejections: Vec<String>,
     /// Whether it ended without a plan.
     pub stuck: bool,
 }
@@ -250,6 +266,12 @@ pub struct Report {
     pub calibration: Option<Calibration>,
     /// Obstacles (center, radius).
     pub obstacles: Vec<([f64; 2], f64)>,
+    /// When each obstacle appears (s, scenario order).
+    pub obstacle_times: Vec<f64>,
+    /// The arena.
+    pub arena: crate::scenario::Arena,
+    /// Times the robots were paused (a robot unreachable or unseen).
+    pub pauses: usize,
     /// Robot colours.
     pub colors: Vec<[u8; 3]>,
 }
@@ -307,9 +329,9 @@ impl Report {
         }
         let _ = writeln!(
             t,
-            "\n| robot | section | started by | CPU (ms) | tries | method | planned t_f (s) | taken (s) | arrived | closest to obstacles (cm) | closest robot (cm) | ended by |"
+            "\n| robot | section | started by | CPU (ms) | tries | method | rung | planned t_f (s) | taken (s) | arrived | closest to obstacles (cm) | closest robot (cm) | ended by |"
         );
-        let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for s in &self.sections {
             let obstacles: Vec<String> = s
                 .closest_obstacles
@@ -325,13 +347,14 @@ impl Report {
                 .collect();
             let _ = writeln!(
                 t,
-                "| {} | S{} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | S{} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 s.name,
                 s.section,
                 s.started_by,
                 1e3 * s.cpu_time,
                 s.tries,
                 s.method.as_deref().unwrap_or("-"),
+                s.rung.as_deref().unwrap_or("-"),
                 opt(s.planned_time, 2),
                 opt(s.time_taken, 2),
                 if s.arrived { "yes" } else { "no" },
@@ -342,9 +365,14 @@ impl Report {
         }
         let _ = writeln!(t);
         for r in &self.robots {
+            let by: Vec<String> = r
+                .replans_by
+                .iter()
+                .map(|(k, n)| format!("{n} {k}"))
+                .collect();
             let _ = writeln!(
                 t,
-                "{}: {}, {:.1} cm from the goal, {} replans{}",
+                "{}: {}, {:.1} cm from the goal, {} replans{}, stopped {:.1} s{}",
                 r.name,
                 if r.arrived {
                     "arrived"
@@ -353,8 +381,28 @@ impl Report {
                 },
                 r.goal_error,
                 r.replans,
+                if by.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", by.join(", "))
+                },
+                r.stopped_time,
                 if r.stuck { ", no plan (stopped)" } else { "" }
             );
+            const SHOWN: usize = 8;
+            for why in r.rejections.iter().take(SHOWN) {
+                let _ = writeln!(t, "  rejected: {why}");
+            }
+            if r.rejections.len() > SHOWN {
+                let _ = writeln!(
+                    t,
+                    "  ... and {} more rejected attempts (report.json)",
+                    r.rejections.len() - SHOWN
+                );
+            }
+        }
+        if self.pauses > 0 {
+            let _ = writeln!(t, "paused {} times (a robot unreachable or unseen)", self.pauses);
         }
         let s = &self.safety;
         let _ = writeln!(
@@ -385,46 +433,10 @@ impl Report {
         t
     }
 
-    /// The picture: planned paths (thin) and driven paths (thick) over the last
-    /// frame, with the obstacles' buffers.
-    pub fn figure(&self) -> Option<RgbImage> {
-        let cal = self.calibration?;
-        let mut img = self.last_frame.clone()?;
-        let px = |p: [f64; 2]| {
-            let q = cal.to_pixel.apply(p);
-            (q[0] as f32, q[1] as f32)
-        };
-        let scale = |p: [f64; 2]| cal.to_pixel.area_scale(p).sqrt();
-        for (c, _) in &self.obstacles {
-            let (u, v) = px(*c);
-            let r = (self.buffer * scale(*c)).round() as i32;
-            draw_hollow_circle_mut(&mut img, (u as i32, v as i32), r, Rgb([30, 40, 170]));
-        }
-        let light = |c: [u8; 3]| Rgb(c.map(|v| (u16::from(v) / 2 + 120).min(255) as u8));
-        for (i, path) in &self.planned {
-            let color = light(self.colors.get(*i).copied().unwrap_or([0, 0, 0]));
-            for (k, w) in path.windows(2).enumerate() {
-                if k % 2 == 0 {
-                    draw_line_segment_mut(&mut img, px(w[0]), px(w[1]), color);
-                }
-            }
-        }
-        for (i, path) in self.driven.iter().enumerate() {
-            let c = self.colors.get(i).copied().unwrap_or([0, 0, 0]);
-            let color = Rgb(c.map(|v| (f32::from(v) * 0.6) as u8));
-            for w in path.windows(2) {
-                let (a, b) = (px(w[0]), px(w[1]));
-                for (du, dv) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)] {
-                    draw_line_segment_mut(
-                        &mut img,
-                        (a.0 + du, a.1 + dv),
-                        (b.0 + du, b.1 + dv),
-                        color,
-                    );
-                }
-            }
-        }
-        Some(img)
+    /// The figure ([`crate::figure`]): axes in cm, obstacles and buffers,
+    /// planned and driven paths, the robots where they replanned, a legend.
+    pub fn figure(&self) -> RgbImage {
+        crate::figure::draw(self)
     }
 
     /// Writes `report.json`, `report.txt` and `paths.png` into `dir`; returns
@@ -442,12 +454,8 @@ impl Report {
         )?;
         let txt = dir.join("report.txt");
         std::fs::write(&txt, self.table())?;
-        let mut files = vec![json, txt];
-        if let Some(img) = self.figure() {
-            let png = dir.join("paths.png");
-            img.save(&png).map_err(std::io::Error::other)?;
-            files.push(png);
-        }
-        Ok(files)
+        let png = dir.join("paths.png");
+        self.figure().save(&png).map_err(std::io::Error::other)?;
+        Ok(vec![json, txt, png])
     }
 }

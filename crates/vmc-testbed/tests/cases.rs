@@ -4,7 +4,11 @@
 //! replan after the new obstacles appear, and the vision stays within its
 //! stated bound. And a walled-in goal leaves its robot stopped and reported.
 
+mod common;
+
 use std::path::PathBuf;
+
+use common::check_ground_truth;
 
 use vmc_testbed::geom::distance;
 use vmc_testbed::report::{Outcome, Report};
@@ -33,44 +37,6 @@ fn run_case(sc: &Scenario, name: &str) -> (Report, PathBuf) {
     let report = run(sc, &options).expect("the loop runs");
     eprintln!("{}", report.table());
     (report, dir)
-}
-
-/// The true positions of robot `i` at tick `k` are `driven[i][k]`, at time
-/// `k / frame_rate`.
-fn check_ground_truth(sc: &Scenario, report: &Report) {
-    let dt = 1.0 / sc.camera.frame_rate;
-    let ticks = report.driven[0].len();
-    let mut closest_obstacle = f64::INFINITY;
-    let mut closest_robots = f64::INFINITY;
-    for k in 0..ticks {
-        let t = k as f64 * dt;
-        for path in &report.driven {
-            for o in sc.obstacles.iter().filter(|o| o.appears_at <= t) {
-                closest_obstacle = closest_obstacle.min(distance(path[k], o.center));
-            }
-        }
-        for i in 0..report.driven.len() {
-            for j in i + 1..report.driven.len() {
-                closest_robots =
-                    closest_robots.min(distance(report.driven[i][k], report.driven[j][k]));
-            }
-        }
-    }
-    assert!(
-        closest_obstacle >= sc.planner.buffer,
-        "a robot entered a buffer: {closest_obstacle:.2} cm from an obstacle's center"
-    );
-    assert!(
-        closest_robots >= sc.planner.separation,
-        "robots {closest_robots:.2} cm apart"
-    );
-    // The loop's own measure (between frames too) agrees and is no larger.
-    let s = &report.safety;
-    assert_eq!((s.buffer_violations, s.separation_violations), (0, 0));
-    assert!(s.min_obstacle_distance <= closest_obstacle + 1e-9);
-    assert!(s.min_obstacle_distance >= sc.planner.buffer);
-    assert!(s.min_robot_distance <= closest_robots + 1e-9);
-    assert!(s.min_robot_distance >= sc.planner.separation);
 }
 
 fn check_case(n: usize) {
@@ -162,10 +128,13 @@ fn check_case(n: usize) {
         json["sections"].as_array().unwrap().len(),
         report.sections.len()
     );
+    // The figure: the arena at 3 px/cm inside its axes and legend.
     let png = image::open(dir.join("paths.png")).unwrap();
-    assert_eq!(
-        (png.width(), png.height()),
-        (sc.camera.width, sc.camera.height)
+    assert!(
+        png.width() > (3.0 * sc.arena.width) as u32 && png.height() > (3.0 * sc.arena.height) as u32,
+        "{}x{}",
+        png.width(),
+        png.height()
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
