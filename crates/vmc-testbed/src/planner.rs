@@ -1360,6 +1360,81 @@ mod tests {
         assert!(p2.tf > alone.plan.unwrap().tf);
     }
 
+    /// A wall across the arena with one gap a robot's width wide, and two
+    /// robots that must pass it in opposite directions at about the same
+    /// time: the second finds a plan (slower, or after a wait) that keeps
+    /// `d_r` and half its margin from the first one's plan at every time.
+    #[test]
+    fn the_ladder_gets_the_second_robot_through_a_shared_gap() {
+        let s = PlannerSettings::default();
+        let planner = Planner::bvmc(s.clone());
+        let wall: Vec<[f64; 2]> = [15.0, 45.0, 75.0, 135.0, 165.0, 195.0]
+            .iter()
+            .map(|&y| [140.0, y])
+            .collect();
+        let request = |start: [f64; 2], heading: f64, goal: [f64; 2], moving| PlanRequest {
+            start: Pose::new(start[0], start[1], heading),
+            goal,
+            obstacles: wall.clone(),
+            moving,
+            parked: vec![],
+            warm: None,
+            arena: Arena::default(),
+            may_turn: true,
+        };
+        let first = planner.plan(&request([40.0, 105.0], 0.0, [240.0, 105.0], vec![]));
+        let p1 = first.plan.expect("through the gap");
+        let disc = plan_disc(
+            &p1,
+            s.separation + s.separation_margin,
+            s.disc_samples_per_node,
+        )
+        .unwrap();
+        let second = planner.plan(&request(
+            [235.0, 110.0],
+            std::f64::consts::PI,
+            [40.0, 140.0],
+            vec![disc],
+        ));
+        let p2 = second.plan.unwrap_or_else(|| {
+            panic!("{:?}\n{:#?}", second.failure, second.tries)
+        });
+        assert!(second.tries.iter().any(|t| t.rejected.is_some()));
+        let (c1, c2) = (PlanCurve::new(&p1).unwrap(), PlanCurve::new(&p2).unwrap());
+        let end = p1.tf.max(second.delay + p2.tf);
+        let gap = (0..=4000)
+            .map(|k| end * f64::from(k) / 4000.0)
+            .map(|t| distance(c1.eval(t).0, c2.eval(t - second.delay).0))
+            .fold(f64::INFINITY, f64::min);
+        let min = s.separation + 0.5 * s.separation_margin;
+        assert!(gap >= min - 1e-6, "{gap} < {min} ({:?})", second.rung);
+        // the keep-outs hold too, between the nodes
+        for c in &wall {
+            let closest = (0..=2000)
+                .map(|k| p2.tf * f64::from(k) / 2000.0)
+                .map(|t| distance(c2.eval(t).0, *c))
+                .fold(f64::INFINITY, f64::min);
+            assert!(closest >= s.buffer + 0.5 * s.margin - 1e-6, "{closest}");
+        }
+    }
+
+    #[test]
+    fn the_ladder_leaves_out_what_does_not_apply() {
+        let planner = Planner::bvmc(PlannerSettings::default());
+        let mut req = head_on(vec![], [30.0, 100.0], 0.0, [250.0, 100.0]);
+        assert_eq!(
+            planner.ladder(&req),
+            [Rung::Now, Rung::TurnFirst, Rung::Slower { v_max: 0.7 * 22.4 }]
+        );
+        req.may_turn = false;
+        let disc = MovingDisc::new(vec![0.0], vec![[150.0, 150.0]], 27.6).unwrap();
+        req.moving = vec![disc];
+        let rungs = planner.ladder(&req);
+        assert_eq!(rungs[0], Rung::Now);
+        assert!(!rungs.contains(&Rung::TurnFirst));
+        assert_eq!(rungs.last(), Some(&Rung::Wait { delay: 8.0 }));
+    }
+
     #[test]
     fn the_reference_point_is_beside_the_line() {
         let p = Problem::builder(Unicycle::default())

@@ -95,7 +95,8 @@ pub struct LoopSettings {
     /// How long a path error above its allowance must last to end the
     /// section (s); twice the allowance ends it at once. Default 0.4.
     pub trigger_hold: f64,
-    /// A robot whose measured clearance from a buffer, or from `d_r` to
+    /// A robot off its path whose measured clearance from a buffer (where it
+    /// stands, or where it would stop if told to now), or from `d_r` to
     /// another robot, falls below this is unsafe: the section ends at once
     /// (cm). It is also subtracted from a plan's clearance in the allowance.
     /// Default 1.
@@ -882,10 +883,20 @@ fn run_loop<P: Transcription<Unicycle>, L: Link, C: Camera>(
                             tau,
                             path_error: e.path_error,
                         });
+                        // Where the robot would stand if told to stop now: a
+                        // frame on (the command may be lost) and its braking.
+                        let reference = Reference::of_plan(curve, tau);
+                        let reach = reference.v * (dt + reference.v / (2.0 * sc.hardware.accel_max));
+                        let (sin, cos) = pose.theta.sin_cos();
+                        let ahead = [pose.x + reach * cos, pose.y + reach * sin];
                         let clearance = others
                             .iter()
                             .map(|&q| distance(q, pose.position()) - ps.separation)
-                            .fold(static_clearance(pose.position(), &known, ps.buffer), f64::min);
+                            .fold(
+                                static_clearance(pose.position(), &known, ps.buffer)
+                                    .min(static_clearance(ahead, &known, ps.buffer)),
+                                f64::min,
+                            );
                         // Unsafe only off the path: a plan that had to start
                         // close to a keep-out is followed, not replanned.
                         if clearance < ls.safety_reserve
@@ -909,7 +920,6 @@ fn run_loop<P: Transcription<Unicycle>, L: Link, C: Camera>(
                         if tau > tf + ls.overtime {
                             trigger.get_or_insert(Trigger::NotArrived { robot: i });
                         }
-                        let reference = Reference::of_plan(curve, tau);
                         let (v, w) = law.command(&pose, &reference);
                         commands[i] = wheel_speeds(v, w, &sc.hardware);
                         if options.log_commands {

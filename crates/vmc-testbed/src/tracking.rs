@@ -160,7 +160,7 @@ mod tests {
         // far from keep-outs a large error is absorbed; near them the floor
         assert!((e.allowance - 49.0).abs() < 1e-9);
         let near = measure(&c, [100.0, 3.0], 5.0, 2.5, 1.0, 1.5, |p| {
-            distance(p, [110.0, 25.0]) - 20.0
+            distance(p, [110.0, 22.0]) - 20.0
         });
         assert!((near.path_error - 3.0).abs() < 1e-3);
         assert_eq!(near.allowance, 2.5);

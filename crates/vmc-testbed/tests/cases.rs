@@ -8,7 +8,7 @@ mod common;
 
 use std::path::PathBuf;
 
-use common::check_ground_truth;
+use common::{check_arrival, check_ground_truth};
 
 use vmc_testbed::geom::distance;
 use vmc_testbed::report::{Outcome, Report};
@@ -43,14 +43,8 @@ fn check_case(n: usize) {
     let sc = Scenario::case(n).unwrap();
     let (report, dir) = run_case(&sc, &format!("case{n}"));
     assert_eq!(report.outcome, Outcome::Completed, "case {n}");
-    for (r, spec) in report.robots.iter().zip(&sc.robots) {
-        assert!(r.arrived, "case {n}: {} did not arrive", r.name);
-        // arrival is judged by the vision; the truth is within its error
-        assert!(
-            distance(r.final_pose.position(), spec.goal) <= sc.run.arrive_tolerance + 1.0,
-            "{r:?}"
-        );
-    }
+    // arrival is judged by the vision; the truth is within its error
+    check_arrival(&sc, &report);
     check_ground_truth(&sc, &report);
     // Every robot still on its way when the new obstacles appear replans
     // after they appear.

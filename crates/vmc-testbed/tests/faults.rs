@@ -25,7 +25,7 @@ fn quiet() -> RunOptions {
 
 /// Arrival, safety and the replan budget of one run.
 fn check(sc: &Scenario, report: &Report, what: &str) {
-    eprintln!("{what}: {}", report.outcome);
+    eprintln!("{what}: {}\n{}", report.outcome, report.table());
     assert_eq!(
         report.outcome,
         Outcome::Completed,
@@ -122,8 +122,10 @@ fn random_layout(seed: u64) -> Scenario {
             starts[0][0] + s * (goals[0][0] - starts[0][0]),
             starts[0][1] + s * (goals[0][1] - starts[0][1]),
         ]);
-        let clear = obstacles.iter().all(|o| {
+        // Discs that touch are one blob to the camera: keep them apart.
+        let clear = obstacles.iter().enumerate().all(|(j, o)| {
             starts.iter().chain(&goals).all(|p| distance(*p, *o) > keep + 15.0)
+                && obstacles[..j].iter().all(|q| distance(*q, *o) > 30.0)
         });
         if !clear {
             continue;
@@ -165,8 +167,9 @@ fn random_layout(seed: u64) -> Scenario {
 
 #[test]
 fn random_layouts_with_the_default_faults() {
-    for seed in 1..=6 {
+    for seed in 1..=8 {
         let sc = random_layout(seed);
+        eprintln!("{}", toml::to_string(&sc).unwrap_or_default());
         let report = run(&sc, &quiet()).expect("the loop runs");
         check(&sc, &report, &sc.name);
     }
