@@ -27,9 +27,12 @@
 //! interpolant can cut a 20 cm keep-out between two of them; a try whose plan
 //! does that is refined: solved again from its own plan with the cut keep-outs
 //! enlarged by the depth of the cut (up to `refinements` times). When the
-//! method finds nothing, the LGL baseline gets the first two guesses. A plan
-//! is never accepted from a solve that did not converge; a robot without a
-//! plan stays stopped.
+//! method finds nothing, the LGL baseline gets the first two guesses. That is
+//! the first rung of a ladder ([`Rung`]): then the same with a free start
+//! heading, the method at a slower speed bound, and waiting in place for the
+//! higher-priority robots to pass. A plan is never accepted from a solve that
+//! did not converge, and every rejected try says why (which constraint, when
+//! and where); a robot without a plan stays stopped.
 //!
 //! The margins are the room the tracking and the vision errors need: a plan
 //! on the boundary of the buffer would put half of the real robot's wobble
@@ -276,8 +279,9 @@ pub struct Try {
 /// A rung of the planner's ladder, tried in this order until one gives a
 /// plan: the method from the warm start and the shortest routes (then the
 /// LGL baseline) from the robot's heading, the same with a free start heading
-/// (the robot turns on the spot first), at a slower speed bound, and last
-/// waiting in place for the higher-priority robots to pass.
+/// (the robot turns on the spot first), the method from the routes at a
+/// slower speed bound, and last waiting in place for the higher-priority
+/// robots to pass.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "rung", rename_all = "snake_case")]
 pub enum Rung {
@@ -551,12 +555,14 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                     }
                 },
             };
-            // The first two rungs take every guess; the others the routes.
-            let (guesses, warm) = match rung {
+            // The first two rungs take every guess and then the baseline; the
+            // others the method from the routes (the baseline's solves are the
+            // slow ones when a plan is hard to find).
+            let (guesses, first) = match rung {
                 Rung::Now | Rung::TurnFirst => (s.max_tries, true),
                 _ => (s.paths.max(1).min(s.max_tries), false),
             };
-            self.search(req, &geo, out, rung, guesses, warm);
+            self.search(req, &geo, out, rung, guesses, first);
             if out.plan.is_some() {
                 out.rung = Some(rung);
                 out.delay = match rung {
@@ -573,8 +579,9 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         out.failure = Some(failures.join("; "));
     }
 
-    /// Solves from up to `max_guesses` guesses (the warm start first if
-    /// `warm`), then the baseline from the first ones.
+    /// Solves from up to `max_guesses` guesses, and if `first` (a first
+    /// rung) from the warm start before them and with the baseline from the
+    /// first two after them.
     fn search(
         &self,
         req: &PlanRequest,
@@ -582,7 +589,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         out: &mut PlanOutcome,
         rung: Rung,
         max_guesses: usize,
-        warm: bool,
+        first: bool,
     ) {
         let s = &self.settings;
         let none = Growth {
@@ -599,7 +606,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             }
         };
         let mut guesses: Vec<(String, Guess)> = Vec::new();
-        if let Some(w) = req.warm.as_ref().filter(|_| warm) {
+        if let Some(w) = req.warm.as_ref().filter(|_| first) {
             guesses.push(("warm start".into(), Guess::Trajectory(w.clone())));
         }
         // Shortest paths around the keep-outs (a little enlarged, so that the
@@ -650,8 +657,8 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 return;
             }
         }
-        if s.fallback {
-            for (label, guess) in guesses.iter().take(max_guesses.min(2)) {
+        if s.fallback && first {
+            for (label, guess) in guesses.iter().take(2) {
                 if let Some(plan) = self.attempt(
                     &Baseline::new(),
                     &self.fallback_options,
@@ -923,14 +930,13 @@ impl Geometry {
         let discs = req
             .obstacles
             .iter()
-            .enumerate()
-            .map(|(j, c)| (*c, s.buffer, s.margin, format!("obstacle {}", j + 1)))
-            .chain(req.parked.iter().enumerate().map(|(j, c)| {
+            .map(|c| (*c, s.buffer, s.margin, format!("obstacle at {}", at_point(*c))))
+            .chain(req.parked.iter().map(|c| {
                 (
                     *c,
                     s.separation,
                     s.separation_margin,
-                    format!("stopped robot {}", j + 1),
+                    format!("stopped robot at {}", at_point(*c)),
                 )
             }));
         for (center, hard, margin, label) in discs {

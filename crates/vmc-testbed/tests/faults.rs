@@ -165,6 +165,34 @@ fn random_layout(seed: u64) -> Scenario {
     }
 }
 
+/// A wall across the arena with one gap, which both robots must pass in
+/// opposite directions at about the same time: Robot 2 finds no plan at once
+/// and climbs the planner's ladder; both arrive safely.
+#[test]
+fn a_shared_gap_is_passed_by_the_planners_ladder() {
+    let mut text = String::from(
+        "name = \"Gap\"\n\
+         [[robots]]\nname = \"Robot 1\"\nstart = [40.0, 105.0]\ngoal = [240.0, 105.0]\ncolor = [200, 30, 30]\n\
+         [[robots]]\nname = \"Robot 2\"\nstart = [235.0, 110.0]\nheading = 3.14159\ngoal = [40.0, 140.0]\ncolor = [30, 160, 60]\n",
+    );
+    for y in [15.0, 45.0, 75.0, 135.0, 165.0, 195.0] {
+        text.push_str(&format!("[[obstacles]]\ncenter = [140.0, {y}]\n"));
+    }
+    text.push_str("[[obstacles]]\ncenter = [60.0, 180.0]\nappears_at = 3.0\n");
+    let sc = Scenario::from_toml(&text).unwrap();
+    let report = run(&sc, &quiet()).unwrap();
+    check(&sc, &report, "gap");
+    assert!(
+        report
+            .sections
+            .iter()
+            .any(|s| s.rung.as_deref().is_some_and(|r| r != "now")),
+        "{}",
+        report.table()
+    );
+    assert!(report.robots[1].rejections.iter().any(|r| r.contains("robot plan 1")));
+}
+
 #[test]
 fn random_layouts_with_the_default_faults() {
     for seed in 1..=8 {
