@@ -130,7 +130,8 @@ fn case_1_completes_over_udp() {
 
 /// A quarter of the commands and acknowledgements lost at random, and every
 /// packet between 2 s and 3.5 s: the robots stop by their own timeout during
-/// the outage, the loop stops and replans, and the robots finish.
+/// the outage, the loop pauses and resumes the same plans, and the robots
+/// finish.
 #[test]
 fn dropped_packets_stop_the_robots_and_the_loop_recovers() {
     let sc = Scenario::case(1).unwrap();
@@ -157,15 +158,16 @@ fn dropped_packets_stop_the_robots_and_the_loop_recovers() {
             "moved during the outage"
         );
     }
-    // The loop noticed and planned again after the outage.
-    let replanned = r.sections.iter().any(|s| {
-        s.start > 2.0 && (s.started_by.contains("unreachable") || s.started_by.contains("off path"))
-    });
-    assert!(
-        replanned,
-        "{:?}",
-        r.sections.iter().map(|s| &s.started_by).collect::<Vec<_>>()
-    );
+    // The loop noticed, paused everyone and went on with the same plans
+    // once the link was back: no replan for the outage.
+    assert!(r.pauses >= 1, "{}", r.table());
+    for x in &r.robots {
+        assert!(
+            !x.replans_by.contains_key("unreachable") && !x.replans_by.contains_key("displaced"),
+            "{:?}",
+            x.replans_by
+        );
+    }
     assert!(r.link.acked < r.link.sent);
 }
 
