@@ -16,7 +16,12 @@ use vmc_testbed::testbed::{RunOptions, run};
 
 fn layouts() -> Vec<(String, Scenario)> {
     let mut v: Vec<(String, Scenario)> = (1..=3)
-        .map(|n| (format!("case{n}"), Scenario::case(n).expect("embedded case")))
+        .map(|n| {
+            (
+                format!("case{n}"),
+                Scenario::case(n).expect("embedded case"),
+            )
+        })
         .collect();
     v.push((
         "crossing".into(),
@@ -83,7 +88,9 @@ fn main() {
     };
     let only_layout = arg("--layout");
     let only_fault = arg("--fault");
-    println!("| layout | variant | outcome | robots | violations (buffer, separation) | closest (obstacle, robot; cm) | plans: median, worst CPU (ms) |");
+    println!(
+        "| layout | variant | outcome | robots | violations (buffer, separation) | closest (obstacle, robot; cm) | plans: median, worst CPU (ms) |"
+    );
     println!("|---|---|---|---|---|---|---|");
     for (name, sc) in layouts() {
         if only_layout.as_ref().is_some_and(|l| *l != name) {

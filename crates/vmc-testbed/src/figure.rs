@@ -34,7 +34,11 @@ pub fn draw(report: &Report) -> RgbImage {
     let (w, h) = (report.arena.width, report.arena.height);
     let pw = (w * SCALE).ceil() as u32;
     let ph = (h * SCALE).ceil() as u32;
-    let mut img = RgbImage::from_pixel(MARGIN[0] + pw + MARGIN[1], MARGIN[2] + ph + MARGIN[3], WHITE);
+    let mut img = RgbImage::from_pixel(
+        MARGIN[0] + pw + MARGIN[1],
+        MARGIN[2] + ph + MARGIN[3],
+        WHITE,
+    );
     let px = |p: [f64; 2]| -> (f32, f32) {
         (
             (f64::from(MARGIN[0]) + p[0] * SCALE) as f32,
@@ -47,7 +51,11 @@ pub fn draw(report: &Report) -> RgbImage {
     };
     // Grid, axes, ticks every 50 cm.
     let step = 50.0;
-    let ticks = |len: f64| (0..).map(move |k| f64::from(k) * step).take_while(move |&v| v <= len + 1e-9);
+    let ticks = |len: f64| {
+        (0..)
+            .map(move |k| f64::from(k) * step)
+            .take_while(move |&v| v <= len + 1e-9)
+    };
     for x in ticks(w) {
         draw_line_segment_mut(&mut img, px([x, 0.0]), px([x, h]), GRID);
         let (u, v) = px([x, 0.0]);
@@ -59,7 +67,13 @@ pub fn draw(report: &Report) -> RgbImage {
         let (u, v) = px([0.0, y]);
         draw_line_segment_mut(&mut img, (u - 6.0, v), (u, v), BLACK);
         let label = format!("{y:.0}");
-        text(&mut img, &label, u as i32 - 10 - text_width(&label), v as i32 - 7, BLACK);
+        text(
+            &mut img,
+            &label,
+            u as i32 - 10 - text_width(&label),
+            v as i32 - 7,
+            BLACK,
+        );
     }
     draw_hollow_rect_mut(
         &mut img,
@@ -97,7 +111,11 @@ pub fn draw(report: &Report) -> RgbImage {
     let light = |i: usize| Rgb(color(i).0.map(|v| (u16::from(v) / 2 + 110).min(255) as u8));
     // Planned paths, dashed.
     for (i, path) in &report.planned {
-        dashed(&mut img, &path.iter().map(|&p| px(p)).collect::<Vec<_>>(), light(*i));
+        dashed(
+            &mut img,
+            &path.iter().map(|&p| px(p)).collect::<Vec<_>>(),
+            light(*i),
+        );
     }
     // Driven paths, solid and thick.
     for (i, path) in report.driven.iter().enumerate() {
@@ -111,7 +129,13 @@ pub fn draw(report: &Report) -> RgbImage {
         let r = (0.5 * report.separation * SCALE).round() as i32;
         draw_hollow_circle_mut(&mut img, (u, v), r, color(s.robot));
         draw_hollow_circle_mut(&mut img, (u, v), r - 1, color(s.robot));
-        text(&mut img, &format!("S{}", s.section), u + r + 2, v - r, color(s.robot));
+        text(
+            &mut img,
+            &format!("S{}", s.section),
+            u + r + 2,
+            v - r,
+            color(s.robot),
+        );
     }
 
     // The legend.
@@ -124,7 +148,12 @@ pub fn draw(report: &Report) -> RgbImage {
         y += row;
     }
     y += row / 2;
-    let sample = |y: i32| [(x0 as f32, y as f32 + 6.0), (x0 as f32 + 30.0, y as f32 + 6.0)];
+    let sample = |y: i32| {
+        [
+            (x0 as f32, y as f32 + 6.0),
+            (x0 as f32 + 30.0, y as f32 + 6.0),
+        ]
+    };
     let s = sample(y);
     dashed(&mut img, &s, light(0));
     text(&mut img, "planned", x0 + 40, y, BLACK);
@@ -181,7 +210,12 @@ fn dashed(img: &mut RgbImage, pts: &[(f32, f32)], c: Rgb<u8>) {
 fn thick(img: &mut RgbImage, pts: &[(f32, f32)], c: Rgb<u8>) {
     for w in pts.windows(2) {
         for (du, dv) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-            draw_line_segment_mut(img, (w[0].0 + du, w[0].1 + dv), (w[1].0 + du, w[1].1 + dv), c);
+            draw_line_segment_mut(
+                img,
+                (w[0].0 + du, w[0].1 + dv),
+                (w[1].0 + du, w[1].1 + dv),
+                c,
+            );
         }
     }
 }

@@ -20,8 +20,11 @@
 //! | [`robot`] | — | [`robot::SimRobot`]: differential drive, motor limits, noise, command timeout | |
 //!
 //! [`testbed::run`] runs the loop on a [`scenario::Scenario`] and returns a
-//! [`report::Report`] (the tables of Tables 8.13–8.15, JSON, a PNG like
-//! Fig. 8.23, a JSON-lines event log).
+//! [`report::Report`] (the tables of Tables 8.13–8.15, JSON, a figure like
+//! Fig. 8.23 drawn by [`figure`], a JSON-lines event log). [`tracking`]
+//! decides when a tracking error is the controller's job and when it is a
+//! replan; [`faults`] gives the fault variants of a scenario the loop is
+//! tested under.
 //!
 //! Units: centimetres, seconds, radians, arena coordinates with `x` to the right
 //! and `y` up as seen by the camera.

@@ -140,9 +140,8 @@ fn parse_window(s: &str) -> Result<[f64; 2], String> {
 }
 
 fn parse_fault(s: &str) -> Result<Fault, String> {
-    serde_json::from_value(serde_json::Value::String(s.to_owned())).map_err(|_| {
-        "expected clean, frame_drops, link_loss, wheel_errors or all".to_owned()
-    })
+    serde_json::from_value(serde_json::Value::String(s.to_owned()))
+        .map_err(|_| "expected clean, frame_drops, link_loss, wheel_errors or all".to_owned())
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {

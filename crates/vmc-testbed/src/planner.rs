@@ -545,10 +545,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                     ..geometry.clone()
                 },
                 Rung::Wait { delay } => match geometry.delayed(delay, s) {
-                    Ok(g) => Geometry {
-                        heading: free,
-                        ..g
-                    },
+                    Ok(g) => Geometry { heading: free, ..g },
                     Err(why) => {
                         failures.push(format!("{rung}: {why}"));
                         continue;
@@ -650,9 +647,16 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         let method = (self.method)(&problem);
         let before = out.tries.len();
         for (label, guess) in guesses.iter().take(max_guesses) {
-            if let Some(plan) =
-                self.attempt(&method, &self.options, geo, s.nodes, rung, label, guess, out)
-            {
+            if let Some(plan) = self.attempt(
+                &method,
+                &self.options,
+                geo,
+                s.nodes,
+                rung,
+                label,
+                guess,
+                out,
+            ) {
                 out.plan = Some(plan);
                 return;
             }
@@ -930,7 +934,14 @@ impl Geometry {
         let discs = req
             .obstacles
             .iter()
-            .map(|c| (*c, s.buffer, s.margin, format!("obstacle at {}", at_point(*c))))
+            .map(|c| {
+                (
+                    *c,
+                    s.buffer,
+                    s.margin,
+                    format!("obstacle at {}", at_point(*c)),
+                )
+            })
             .chain(req.parked.iter().map(|c| {
                 (
                     *c,
@@ -1402,9 +1413,9 @@ mod tests {
             [40.0, 140.0],
             vec![disc],
         ));
-        let p2 = second.plan.unwrap_or_else(|| {
-            panic!("{:?}\n{:#?}", second.failure, second.tries)
-        });
+        let p2 = second
+            .plan
+            .unwrap_or_else(|| panic!("{:?}\n{:#?}", second.failure, second.tries));
         assert!(second.tries.iter().any(|t| t.rejected.is_some()));
         let (c1, c2) = (PlanCurve::new(&p1).unwrap(), PlanCurve::new(&p2).unwrap());
         let end = p1.tf.max(second.delay + p2.tf);
@@ -1430,7 +1441,11 @@ mod tests {
         let mut req = head_on(vec![], [30.0, 100.0], 0.0, [250.0, 100.0]);
         assert_eq!(
             planner.ladder(&req),
-            [Rung::Now, Rung::TurnFirst, Rung::Slower { v_max: 0.7 * 22.4 }]
+            [
+                Rung::Now,
+                Rung::TurnFirst,
+                Rung::Slower { v_max: 0.7 * 22.4 }
+            ]
         );
         req.may_turn = false;
         let disc = MovingDisc::new(vec![0.0], vec![[150.0, 150.0]], 27.6).unwrap();

@@ -402,7 +402,11 @@ impl Report {
             }
         }
         if self.pauses > 0 {
-            let _ = writeln!(t, "paused {} times (a robot unreachable or unseen)", self.pauses);
+            let _ = writeln!(
+                t,
+                "paused {} times (a robot unreachable or unseen)",
+                self.pauses
+            );
         }
         let s = &self.safety;
         let _ = writeln!(

@@ -435,8 +435,14 @@ mod tests {
                 base.replace("[planner]", "[planner]\nwaits = [2.0, -1.0]"),
                 "planner.waits[1]",
             ),
-            (format!("{base}\n[loop]\nretry_period = 0.0\n"), "loop.retry_period"),
-            (format!("{base}\n[loop]\ntrigger_hold = -0.1\n"), "loop.trigger_hold"),
+            (
+                format!("{base}\n[loop]\nretry_period = 0.0\n"),
+                "loop.retry_period",
+            ),
+            (
+                format!("{base}\n[loop]\ntrigger_hold = -0.1\n"),
+                "loop.trigger_hold",
+            ),
         ];
         for (text, want) in cases {
             match Scenario::from_toml(&text) {

@@ -57,10 +57,10 @@ use crate::link::{InProcessLink, Link, LinkError};
 use crate::planner::{
     PlanCurve, PlanOutcome, PlanRequest, Planner, PlannerMethod, plan_disc, remainder, shift_disc,
 };
-use crate::tracking::{self, Monitor};
 use crate::report::{Outcome, Report, RobotSummary, SafetySummary, SectionRecord, VisionSummary};
 use crate::robot::{RobotTruth, WheelSpeeds};
 use crate::scenario::{Scenario, ScenarioError, non_negative, positive, reject};
+use crate::tracking::{self, Monitor};
 use crate::udp::{UdpLink, UdpTimeouts};
 use crate::vision::{Detections, Palette, TrackStatus, Tracker, Vision, VisionError};
 
@@ -886,7 +886,8 @@ fn run_loop<P: Transcription<Unicycle>, L: Link, C: Camera>(
                         // Where the robot would stand if told to stop now: a
                         // frame on (the command may be lost) and its braking.
                         let reference = Reference::of_plan(curve, tau);
-                        let reach = reference.v * (dt + reference.v / (2.0 * sc.hardware.accel_max));
+                        let reach =
+                            reference.v * (dt + reference.v / (2.0 * sc.hardware.accel_max));
                         let (sin, cos) = pose.theta.sin_cos();
                         let ahead = [pose.x + reach * cos, pose.y + reach * sin];
                         let clearance = others
@@ -914,7 +915,10 @@ fn run_loop<P: Transcription<Unicycle>, L: Link, C: Camera>(
                             });
                         }
                         if e.lag > ls.max_lag {
-                            trigger.get_or_insert(Trigger::Lagging { robot: i, lag: e.lag });
+                            trigger.get_or_insert(Trigger::Lagging {
+                                robot: i,
+                                lag: e.lag,
+                            });
                         }
                         let (_, tf) = curve.span();
                         if tau > tf + ls.overtime {
@@ -979,7 +983,18 @@ fn run_loop<P: Transcription<Unicycle>, L: Link, C: Camera>(
                             {
                                 continue;
                             }
-                            join(sc, planner, &tracker, &known, &mut robots, i, t, ts, &truth, &mut log)?;
+                            join(
+                                sc,
+                                planner,
+                                &tracker,
+                                &known,
+                                &mut robots,
+                                i,
+                                t,
+                                ts,
+                                &truth,
+                                &mut log,
+                            )?;
                         }
                     }
                 }
@@ -1132,7 +1147,11 @@ fn run_loop<P: Transcription<Unicycle>, L: Link, C: Camera>(
             phase = p;
         }
         let settled = robots.iter().all(|r| r.arrived || r.stuck);
-        settled_at = if settled { settled_at.or(Some(t)) } else { None };
+        settled_at = if settled {
+            settled_at.or(Some(t))
+        } else {
+            None
+        };
         for (r, c) in robots.iter_mut().zip(&commands) {
             if !r.arrived && *c == WheelSpeeds::STOP && !matches!(phase, Phase::Calibrating) {
                 r.stopped += dt;
@@ -1467,12 +1486,14 @@ impl<P: Transcription<Unicycle>> Round<'_, P> {
         let apart = ps.separation + ps.separation_margin;
         let mut moving = Vec::new();
         let mut parked = Vec::new();
-        for j in 0..self.poses.len() {
+        for (j, pj) in self.poses.iter().enumerate() {
             if j == i {
                 continue;
             }
-            let Some(pj) = self.poses[j] else { continue };
-            let planned = out[j].as_ref().and_then(|o| o.plan.as_ref().map(|p| (p, o.delay)));
+            let Some(pj) = pj else { continue };
+            let planned = out[j]
+                .as_ref()
+                .and_then(|o| o.plan.as_ref().map(|p| (p, o.delay)));
             match planned {
                 Some((plan, delay)) if higher.contains(&j) => {
                     match plan_disc(plan, apart, ps.disc_samples_per_node)
@@ -1582,7 +1603,9 @@ fn join<P: Transcription<Unicycle>>(
     let mut moving = Vec::new();
     let mut parked = Vec::new();
     for (j, rj) in robots.iter().enumerate() {
-        let Some(pj) = tracker.pose(j, t) else { continue };
+        let Some(pj) = tracker.pose(j, t) else {
+            continue;
+        };
         if j == i {
             continue;
         }
@@ -1682,7 +1705,8 @@ fn resume(
     let kept: Vec<f64> = robots.iter().map(|r| r.offset).collect();
     let keep = ps.separation + ls.safety_reserve;
     let base = closest_plans(robots, tracker, t, &kept, frozen).map_or(f64::INFINITY, |c| c.1);
-    let with_lags = closest_plans(robots, tracker, t, &lagged, frozen).map_or(f64::INFINITY, |c| c.1);
+    let with_lags =
+        closest_plans(robots, tracker, t, &lagged, frozen).map_or(f64::INFINITY, |c| c.1);
     if with_lags >= keep.min(base - ls.safety_reserve) {
         for (r, o) in robots.iter_mut().zip(lagged) {
             r.offset = o;

@@ -92,7 +92,10 @@ pub fn nearest_time(curve: &PlanCurve, position: [f64; 2], from: f64, to: f64) -
         (0..=n)
             .map(|k| a + (b - a) * f64::from(k) / f64::from(n))
             .map(|t| (t, d(t)))
-            .fold((a, f64::INFINITY), |best, x| if x.1 < best.1 { x } else { best })
+            .fold(
+                (a, f64::INFINITY),
+                |best, x| if x.1 < best.1 { x } else { best },
+            )
             .0
     };
     let coarse = scan(a, b, 40);

@@ -125,7 +125,8 @@ fn check_case(n: usize) {
     // The figure: the arena at 3 px/cm inside its axes and legend.
     let png = image::open(dir.join("paths.png")).unwrap();
     assert!(
-        png.width() > (3.0 * sc.arena.width) as u32 && png.height() > (3.0 * sc.arena.height) as u32,
+        png.width() > (3.0 * sc.arena.width) as u32
+            && png.height() > (3.0 * sc.arena.height) as u32,
         "{}x{}",
         png.width(),
         png.height()

@@ -104,12 +104,8 @@ fn random_layout(seed: u64) -> Scenario {
     let (w, h) = (sc.arena.width, sc.arena.height);
     let keep = sc.planner.buffer + sc.planner.margin;
     loop {
-        let mut point = |x: (f64, f64)| {
-            [
-                rng.random_range(x.0..x.1),
-                rng.random_range(25.0..h - 25.0),
-            ]
-        };
+        let mut point =
+            |x: (f64, f64)| [rng.random_range(x.0..x.1), rng.random_range(25.0..h - 25.0)];
         let starts = [point((20.0, 50.0)), point((20.0, 50.0))];
         let goals = [point((w - 50.0, w - 20.0)), point((w - 50.0, w - 20.0))];
         if distance(starts[0], starts[1]) < 50.0 || distance(goals[0], goals[1]) < 50.0 {
@@ -124,7 +120,10 @@ fn random_layout(seed: u64) -> Scenario {
         ]);
         // Discs that touch are one blob to the camera: keep them apart.
         let clear = obstacles.iter().enumerate().all(|(j, o)| {
-            starts.iter().chain(&goals).all(|p| distance(*p, *o) > keep + 15.0)
+            starts
+                .iter()
+                .chain(&goals)
+                .all(|p| distance(*p, *o) > keep + 15.0)
                 && obstacles[..j].iter().all(|q| distance(*q, *o) > 30.0)
         });
         if !clear {
@@ -190,7 +189,12 @@ fn a_shared_gap_is_passed_by_the_planners_ladder() {
         "{}",
         report.table()
     );
-    assert!(report.robots[1].rejections.iter().any(|r| r.contains("robot plan 1")));
+    assert!(
+        report.robots[1]
+            .rejections
+            .iter()
+            .any(|r| r.contains("robot plan 1"))
+    );
 }
 
 #[test]
