@@ -26,6 +26,11 @@ pub const CASES: [&str; 3] = [
     include_str!("../scenarios/case3.toml"),
 ];
 
+/// The crossing layout of the fault tests (`scenarios/crossing.toml`): the
+/// robots' straight paths cross, and a column of obstacles whose upper gap a
+/// fourth one closes at 5 s.
+pub const CROSSING: &str = include_str!("../scenarios/crossing.toml");
+
 /// Errors from reading or validating a scenario; each names the field.
 #[derive(Debug, Error)]
 #[non_exhaustive]
@@ -421,6 +426,22 @@ mod tests {
             (
                 base.replace("[camera]", "[camera]\ndrop_rate = 1.0"),
                 "camera.drop_rate",
+            ),
+            (
+                base.replace("[planner]", "[planner]\nslow_speed = 1.5"),
+                "planner.slow_speed",
+            ),
+            (
+                base.replace("[planner]", "[planner]\nwaits = [2.0, -1.0]"),
+                "planner.waits[1]",
+            ),
+            (
+                format!("{base}\n[loop]\nretry_period = 0.0\n"),
+                "loop.retry_period",
+            ),
+            (
+                format!("{base}\n[loop]\ntrigger_hold = -0.1\n"),
+                "loop.trigger_hold",
             ),
         ];
         for (text, want) in cases {
