@@ -21,9 +21,11 @@
 //!    on top of them sequential VMC (Ch. 4) and the full-space optimality check
 //!    of Lemma 3.7.
 //! 10. [`scenarios`] — the dissertation's problems with their numbers (Breakwell,
-//!     the minimum-time robot of Sec. 8.2).
+//!     the minimum-time robot of Sec. 8.2) and seeded random obstacle fields.
+//! 11. [`batch`] — many solves at once on every core, each isolated, in input order.
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod bspline;
 pub mod collocation;
 pub mod geometry;
