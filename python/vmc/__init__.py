@@ -15,6 +15,8 @@ Trajectories:
 - :func:`solve` with a method (:class:`Baseline`, :class:`Vmc`, :class:`Bvmc`, :class:`Sequential`)
   returning a :class:`Solution` (with :attr:`Solution.history` for sequential VMC);
 - :func:`certify` — the full-space optimality check of Lemma 3.7 of any solution;
+- :func:`solve_many` — many solves at once on every core (in input order, each
+  item isolated); :mod:`vmc.distributed` — the same over a Dask cluster;
 - :mod:`vmc.scenarios` — the dissertation's problems; :mod:`vmc.plot` — figures.
 
 Optimization:
@@ -33,6 +35,7 @@ from ._vmc import (
 )
 from . import plot, scenarios
 from .optimize import OptimizeResult, Status, minimize
+from .batch import solve_many
 from .problem import (
     Baseline,
     Boat,
@@ -77,6 +80,7 @@ __all__ = [
     "scenarios",
     "certify",
     "solve",
+    "solve_many",
     "InvalidInputError",
     "SolverError",
     "__version__",

@@ -25,6 +25,10 @@ __all__ = [
     "breakwell_optimum",
     "solve",
     "certify",
+    "problem_from_dict",
+    "solution_from_json",
+    "scenario_random_field",
+    "solve_many",
 ]
 
 class InvalidInputError(ValueError):
@@ -81,6 +85,7 @@ class Problem:
 
     def __new__(cls, spec: str) -> "Problem": ...
     def to_json(self) -> str: ...
+    def __reduce__(self) -> Tuple[Callable[[str], "Problem"], Tuple[str]]: ...
 
 @final
 class Solution:
@@ -116,6 +121,7 @@ class Solution:
     def attempts_json(self) -> Optional[str]: ...
     def sample(self, times: List[float]) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
     def to_json(self) -> str: ...
+    def __reduce__(self) -> Tuple[Callable[..., "Solution"], Tuple[str, Optional[str]]]: ...
 
 def scenario_breakwell(l: float) -> Problem: ...
 def scenario_robot(case: int) -> Problem: ...
@@ -135,3 +141,24 @@ def solve(
     multistart: int = 0,
 ) -> Solution: ...
 def certify(problem: Problem, solution: Solution, *, settings: Optional[str] = None) -> str: ...
+def problem_from_dict(json: str) -> Problem:
+    """A problem from its ``Problem.to_dict()`` form as JSON."""
+
+def solution_from_json(json: str, attempts: Optional[str] = None) -> Solution:
+    """A solution from ``Solution.to_json()`` and the multistart attempts (JSON)."""
+
+def scenario_random_field(seed: int, settings: Optional[str] = None) -> Tuple[Problem, List[List[float]]]:
+    """The seeded random field (``RandomField`` settings as JSON) and its clear corridor."""
+
+def solve_many(
+    problems: List[Problem],
+    methods: List[str],
+    nodes: List[int],
+    *,
+    guesses: Optional[List[Optional[str]]] = None,
+    options: Optional[str] = None,
+    multistart: int = 0,
+    workers: int = 0,
+    on_item: Optional[Callable[[int, Any], Any]] = None,
+) -> List[Any]:
+    """Solves every problem on ``workers`` threads (0: one per core), GIL released; a Solution or an exception per item."""

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
@@ -226,8 +227,43 @@ class Problem:
         return p
 
     def to_dict(self) -> Dict[str, Any]:
-        """The validated problem as the core sees it (JSON-compatible dict)."""
+        """The validated problem as the core sees it (JSON-compatible dict), in the schema of :meth:`from_dict`."""
         return json.loads(self._inner.to_json())
+
+    @classmethod
+    def from_dict(cls, data: Dict[str, Any]) -> "Problem":
+        """A problem from a dict in the schema of :meth:`to_dict` (so ``Problem.from_dict(p.to_dict())`` is ``p``).
+
+        Fields (all but ``model`` optional)::
+
+            model            {"model": "unicycle" | "double_integrator" | "boat", ...its parameters}
+                             ({"model": "unicycle", "gear": "forward"}, {"model": "double_integrator",
+                             "dim": 2}, {"model": "boat", "speed": 1, "current": {"kind": "shear", ...}})
+            t0               number (default 0)
+            final_time       {"fixed": tf} or {"free": {"guess": g, "lower": lo, "upper": hi}}
+                             (default free from 1; a missing bound is unbounded)
+            cost             {"mayer": [{"term": "final_time"}], "lagrange": [...]} (default minimum time)
+            initial, final   {"position": [...], "velocity": [...], "heading": rad};
+                             final also "drift" (a moving target r(t_f) = position + drift t_f)
+            state_bounds     one {"lower": lo, "upper": hi} or [lo, hi] per state (a missing end is free)
+            control_bounds   the same per control
+            obstacles        {"obstacles": [{"shape": "circle", "center": [x, y], "radius": r,
+                             "buffer": b}, ...], "vehicle_radius": r}, or just the list
+            obstacle_form    "squared" (default) or "signed_distance"
+            moving_obstacles [{"times": [...], "points": [[x, y], ...], "radius": r}]
+
+        ``None`` and ``±inf`` are a missing value (TOML has no null). Errors raise
+        :class:`vmc.InvalidInputError` naming the field (``initial.heading``,
+        ``state_bounds[2]``, ``obstacles[1]``).
+        """
+        if not isinstance(data, dict):
+            raise _vmc.InvalidInputError(f"problem: expected a dict, got {type(data).__name__}")
+        return cls._wrap(_vmc.problem_from_dict(_dumps(_infinite_to_none(data))))
+
+    @classmethod
+    def from_file(cls, path: Union[str, "os.PathLike[str]"]) -> "Problem":
+        """A problem from a ``.toml`` or ``.json`` file in the schema of :meth:`from_dict`."""
+        return cls.from_dict(_read_table(path))
 
     @property
     def obstacles(self) -> List[Dict[str, Any]]:
@@ -240,6 +276,43 @@ class Problem:
 
     def __repr__(self) -> str:
         return repr(self._inner)
+
+
+def _infinite_to_none(v: Any) -> Any:
+    """``±inf`` as a missing value (the JSON the core reads has no infinity, TOML no null)."""
+    if isinstance(v, dict):
+        return {k: _infinite_to_none(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_infinite_to_none(x) for x in v]
+    if isinstance(v, float) and math.isinf(v):
+        return None
+    return v
+
+
+def _read_table(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]:
+    """A ``.toml`` or ``.json`` file as a dict."""
+    name = os.fspath(path)
+    suffix = os.path.splitext(name)[1].lower()
+    try:
+        if suffix == ".json":
+            with open(name, encoding="utf-8") as f:
+                data = json.load(f)
+        elif suffix == ".toml":
+            try:
+                import tomllib  # type: ignore[import-not-found]
+            except ImportError:  # Python < 3.11
+                import tomli as tomllib  # type: ignore[import-not-found,no-redef]
+            with open(name, "rb") as f:
+                data = tomllib.load(f)
+        else:
+            raise _vmc.InvalidInputError(f"{name}: expected a .toml or .json file")
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, _vmc.InvalidInputError):
+            raise
+        raise _vmc.InvalidInputError(f"{name}: {exc}") from exc
+    if not isinstance(data, dict):
+        raise _vmc.InvalidInputError(f"{name}: expected a table (dict) at the top level")
+    return data
 
 
 def _dumps(obj: Any) -> str:
@@ -528,6 +601,10 @@ class Solution:
 
     def to_json(self) -> str:
         return self._inner.to_json()
+
+    def __getstate__(self) -> Dict[str, Any]:
+        # the parsed JSON is a cache: pickles carry the compact core form only
+        return {"_inner": self._inner, "problem": self.problem, "_data": None}
 
     def __repr__(self) -> str:
         return (f"Solution(method={self.method!r}, status={self.status.value}, cost={self.cost:.6g}, "

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict
+import json
+from typing import Any, Dict, List, Sequence, Tuple
 
 from . import _vmc
 from .problem import Problem
@@ -48,3 +49,44 @@ def snell_guess() -> Dict[str, Any]:
     toward the target has no feasible time parameterization.
     """
     return {"waypoints": [list(p) for p in _vmc.SNELL_LOOP_WAYPOINTS]}
+
+
+def random_field(seed: int, obstacles: int = 5, radius: Sequence[float] = (0.5, 1.5),
+                 corridor: float = 0.3) -> Problem:
+    """The robot of :func:`robot` among ``obstacles`` random circles drawn from ``seed``.
+
+    The same seed gives the same field on every machine. The first circle
+    blocks the straight line from the start ``[1, 1]`` to the goal ``[9, 9]``;
+    the others have centers uniform in ``[0, 10]²`` and may overlap; radii are
+    uniform in ``radius = (min, max)``. A corridor start → waypoint → goal
+    (see :func:`random_field_corridor`) is kept clear by ``corridor`` on either
+    side, so every field is feasible and the start and goal are clear.
+    Bad settings raise :class:`vmc.InvalidInputError` naming the field.
+    """
+    return Problem._wrap(_field(seed, obstacles, radius, corridor)[0])
+
+
+def random_field_corridor(seed: int, obstacles: int = 5, radius: Sequence[float] = (0.5, 1.5),
+                          corridor: float = 0.3) -> List[Tuple[float, float]]:
+    """The clear corridor of :func:`random_field`'s field: start, waypoint, goal.
+
+    ``{"waypoints": [corridor[1]]}`` is a guess that avoids every circle.
+    """
+    return [(float(x), float(y)) for x, y in _field(seed, obstacles, radius, corridor)[1]]
+
+
+def _field(seed: int, obstacles: int, radius: Sequence[float], corridor: float) -> Tuple[Any, List[List[float]]]:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
+        raise _vmc.InvalidInputError(f"seed = {seed!r}: expected an integer in [0, 2**64)")
+    if isinstance(obstacles, bool) or not isinstance(obstacles, int) or obstacles < 0:
+        raise _vmc.InvalidInputError(f"obstacles = {obstacles!r}: expected a positive integer")
+    try:
+        lo, hi = (float(r) for r in radius)
+    except (TypeError, ValueError) as exc:
+        raise _vmc.InvalidInputError(f"radius = {radius!r}: expected (min, max)") from exc
+    settings = {"obstacles": obstacles, "radius": [lo, hi], "corridor": float(corridor)}
+    try:
+        text = json.dumps(settings, allow_nan=False)
+    except ValueError as exc:
+        raise _vmc.InvalidInputError(f"random_field: every number must be finite ({settings})") from exc
+    return _vmc.scenario_random_field(seed, text)

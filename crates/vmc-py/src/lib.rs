@@ -1,10 +1,12 @@
 //! Python bindings of `vmc-core`: conversion, validation and error mapping only.
 //! The numerics are in the core; nothing here panics on user input.
 
+mod batch;
 mod error;
 mod foundations;
 mod ocp;
 mod optimize;
+mod spec;
 
 use pyo3::prelude::*;
 
@@ -16,5 +18,6 @@ fn _vmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     foundations::register(m)?;
     optimize::register(m)?;
     ocp::register(m)?;
+    batch::register(m)?;
     Ok(())
 }

@@ -15,13 +15,13 @@ use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
 use vmc_core::scenarios::{self, RobotCase, SnellTarget};
 use vmc_core::solution::Solution;
 use vmc_core::transcribe::{
-    self, Baseline, Bvmc, CertifySettings, Guess, Sequential, SolveOptions, Transcription, Vmc,
-    detour_guesses, solve_multistart,
+    self, Baseline, Bvmc, CertifySettings, Guess, Sequential, SolveOptions, TranscribeError,
+    Transcription, Vmc, detour_guesses, solve_multistart,
 };
 
 use crate::error::InvalidInputError;
 
-fn invalid(msg: impl std::fmt::Display) -> PyErr {
+pub(crate) fn invalid(msg: impl std::fmt::Display) -> PyErr {
     InvalidInputError::new_err(msg.to_string())
 }
 
@@ -191,9 +191,16 @@ impl PyProblem {
         Ok(Self { inner })
     }
 
-    /// The validated problem as JSON (model, times, cost, conditions, bounds, obstacles).
+    /// The validated problem as JSON (model, times, cost, conditions, bounds,
+    /// obstacles) in the schema `problem_from_dict` reads back.
     fn to_json(&self) -> PyResult<String> {
-        with_problem!(&self.inner, p => serde_json::to_string(p)).map_err(invalid)
+        crate::spec::problem_to_dict_json(&self.inner)
+    }
+
+    /// Pickles through the JSON form (every number round-trips exactly).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let rebuild = py.import("vmc._vmc")?.getattr("problem_from_dict")?;
+        Ok((rebuild, (self.to_json()?,)))
     }
 
     fn __repr__(&self) -> String {
@@ -255,23 +262,23 @@ pub fn scenario_snell(printed_sign: bool) -> PyResult<PyProblem> {
 }
 
 /// The method spec (JSON) chosen in Python.
-#[derive(Deserialize)]
+#[derive(Clone, Deserialize)]
 #[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
-enum MethodSpec {
+pub(crate) enum MethodSpec {
     Baseline,
     Vmc(Vmc),
     Sequential(Sequential),
     Bvmc(Bvmc),
 }
 
-fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
+pub(crate) fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
     method: &T,
     problem: &Problem<M>,
     nodes: usize,
     guess: &Guess,
     options: &SolveOptions,
     multistart: usize,
-) -> Result<(Solution, Option<String>), String> {
+) -> Result<(Solution, Option<String>), TranscribeError> {
     if multistart > 0 {
         let mut guesses = vec![guess.clone()];
         guesses.extend(
@@ -279,27 +286,26 @@ fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
                 .into_iter()
                 .filter(|g| g != guess),
         );
-        let ms = solve_multistart(method, problem, nodes, &guesses, options)
-            .map_err(|e| e.to_string())?;
-        let attempts = serde_json::to_string(&ms.attempts).map_err(|e| e.to_string())?;
-        Ok((ms.best, Some(attempts)))
+        let ms = solve_multistart(method, problem, nodes, &guesses, options)?;
+        // Serializing plain numbers and strings cannot fail (serde_json writes
+        // non-finite numbers as null).
+        let attempts = serde_json::to_string(&ms.attempts).ok();
+        Ok((ms.best, attempts))
     } else {
-        transcribe::solve(method, problem, nodes, guess, options)
-            .map(|s| (s, None))
-            .map_err(|e| e.to_string())
+        transcribe::solve(method, problem, nodes, guess, options).map(|s| (s, None))
     }
 }
 
 /// Sequential VMC: the first run over the guess (and the detours, with
 /// `multistart`), then the improving iterations.
-fn run_sequential<M: Model + Clone>(
+pub(crate) fn run_sequential<M: Model + Clone>(
     method: &Sequential,
     problem: &Problem<M>,
     nodes: usize,
     guess: &Guess,
     options: &SolveOptions,
     multistart: usize,
-) -> Result<(Solution, Option<String>), String> {
+) -> Result<(Solution, Option<String>), TranscribeError> {
     let mut guesses = vec![guess.clone()];
     if multistart > 0 {
         guesses.extend(
@@ -311,7 +317,53 @@ fn run_sequential<M: Model + Clone>(
     method
         .solve(problem, nodes, &guesses, options)
         .map(|s| (s, None))
-        .map_err(|e| e.to_string())
+}
+
+/// Solves one problem with one method: the single path of `solve` and of
+/// every item of `solve_many`, so that the two agree to the bit.
+pub(crate) fn run_method(
+    method: &MethodSpec,
+    problem: &AnyProblem,
+    nodes: usize,
+    guess: &Guess,
+    options: &SolveOptions,
+    multistart: usize,
+) -> Result<(Solution, Option<String>), TranscribeError> {
+    match method {
+        MethodSpec::Baseline => {
+            with_problem!(problem, p => run(&Baseline::default(), p, nodes, guess, options, multistart))
+        }
+        MethodSpec::Vmc(vmc) => {
+            with_problem!(problem, p => run(vmc, p, nodes, guess, options, multistart))
+        }
+        MethodSpec::Sequential(seq) => {
+            with_problem!(problem, p => run_sequential(seq, p, nodes, guess, options, multistart))
+        }
+        MethodSpec::Bvmc(bvmc) => {
+            with_problem!(problem, p => run(bvmc, p, nodes, guess, options, multistart))
+        }
+    }
+}
+
+/// Parses a method spec (JSON), naming `field` in the error.
+pub(crate) fn parse_method(field: &str, json: &str) -> PyResult<MethodSpec> {
+    serde_json::from_str(json).map_err(|e| invalid(format!("{field}: {e}")))
+}
+
+/// Parses a guess spec (JSON); `None` is the straight line.
+pub(crate) fn parse_guess(field: &str, json: Option<&str>) -> PyResult<Guess> {
+    match json {
+        Some(g) => serde_json::from_str(g).map_err(|e| invalid(format!("{field}: {e}"))),
+        None => Ok(Guess::StraightLine),
+    }
+}
+
+/// Parses the solve options (JSON); `None` is the default.
+pub(crate) fn parse_options(json: Option<&str>) -> PyResult<SolveOptions> {
+    match json {
+        Some(o) => serde_json::from_str(o).map_err(|e| invalid(format!("options: {e}"))),
+        None => Ok(SolveOptions::default()),
+    }
 }
 
 /// Transcribes and solves a problem; the GIL is released while solving.
@@ -326,32 +378,13 @@ pub fn solve(
     options: Option<&str>,
     multistart: usize,
 ) -> PyResult<PySolution> {
-    let method: MethodSpec =
-        serde_json::from_str(method).map_err(|e| invalid(format!("method: {e}")))?;
-    let guess: Guess = match guess {
-        Some(g) => serde_json::from_str(g).map_err(|e| invalid(format!("guess: {e}")))?,
-        None => Guess::StraightLine,
-    };
-    let options: SolveOptions = match options {
-        Some(o) => serde_json::from_str(o).map_err(|e| invalid(format!("options: {e}")))?,
-        None => SolveOptions::default(),
-    };
+    let method = parse_method("method", method)?;
+    let guess = parse_guess("guess", guess)?;
+    let options = parse_options(options)?;
     let inner = problem.inner.clone();
-    let result = py.detach(move || match method {
-        MethodSpec::Baseline => {
-            with_problem!(&inner, p => run(&Baseline::default(), p, nodes, &guess, &options, multistart))
-        }
-        MethodSpec::Vmc(vmc) => {
-            with_problem!(&inner, p => run(&vmc, p, nodes, &guess, &options, multistart))
-        }
-        MethodSpec::Sequential(seq) => {
-            with_problem!(&inner, p => run_sequential(&seq, p, nodes, &guess, &options, multistart))
-        }
-        MethodSpec::Bvmc(bvmc) => {
-            with_problem!(&inner, p => run(&bvmc, p, nodes, &guess, &options, multistart))
-        }
-    });
-    let (solution, attempts) = result.map_err(invalid)?;
+    let (solution, attempts) = py
+        .detach(move || run_method(&method, &inner, nodes, &guess, &options, multistart))
+        .map_err(invalid)?;
     Ok(PySolution {
         inner: solution,
         attempts,
@@ -385,7 +418,7 @@ pub fn certify(
 #[pyclass(name = "Solution", module = "vmc._vmc", frozen)]
 pub struct PySolution {
     pub inner: Solution,
-    attempts: Option<String>,
+    pub(crate) attempts: Option<String>,
 }
 
 fn rows_to_numpy<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> Bound<'py, PyArray2<f64>> {
@@ -481,6 +514,60 @@ impl PySolution {
     fn to_json(&self) -> PyResult<String> {
         self.inner.to_json().map_err(invalid)
     }
+    /// Pickles through the JSON form (every number round-trips exactly).
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String, Option<String>))> {
+        let rebuild = py.import("vmc._vmc")?.getattr("solution_from_json")?;
+        Ok((rebuild, (self.to_json()?, self.attempts.clone())))
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Solution(method={:?}, status={:?}, cost={}, tf={}, nodes={})",
+            self.inner.method,
+            self.inner.status,
+            self.inner.cost,
+            self.inner.tf,
+            self.inner.times.len()
+        )
+    }
+}
+
+/// A problem from its `Problem.to_dict()` form as JSON (see `vmc.Problem.from_dict`).
+#[pyfunction]
+pub fn problem_from_dict(json: &str) -> PyResult<PyProblem> {
+    Ok(PyProblem {
+        inner: crate::spec::problem_from_dict_json(json)?,
+    })
+}
+
+/// A solution from its JSON form (`Solution.to_json`) and the multistart attempts.
+#[pyfunction]
+#[pyo3(signature = (json, attempts = None))]
+pub fn solution_from_json(json: &str, attempts: Option<String>) -> PyResult<PySolution> {
+    let inner = Solution::from_json(json).map_err(|e| invalid(format!("solution: {e}")))?;
+    Ok(PySolution { inner, attempts })
+}
+
+/// A seeded random obstacle field for the robot of Sec. 8.2 (the core's
+/// `scenarios::random_field`); `settings` is its `RandomField` as JSON.
+#[pyfunction]
+#[pyo3(signature = (seed, settings = None))]
+pub fn scenario_random_field(seed: u64, settings: Option<&str>) -> PyResult<(PyProblem, Vec<Vec<f64>>)> {
+    let settings: scenarios::RandomField = match settings {
+        Some(s) => serde_json::from_str(s).map_err(|e| invalid(format!("random_field: {e}")))?,
+        None => scenarios::RandomField::default(),
+    };
+    let problem = scenarios::random_field(seed, &settings).map_err(invalid)?;
+    let corridor = scenarios::random_field_corridor(seed, &settings).map_err(invalid)?;
+    Ok((
+        PyProblem {
+            inner: AnyProblem::Unicycle(problem),
+        },
+        corridor.iter().map(|p| p.to_vec()).collect(),
+    ))
 }
 
 /// Registers the classes and functions on the module.
@@ -506,5 +593,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(breakwell_optimum, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(certify, m)?)?;
+    m.add_function(wrap_pyfunction!(problem_from_dict, m)?)?;
+    m.add_function(wrap_pyfunction!(solution_from_json, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_random_field, m)?)?;
     Ok(())
 }
