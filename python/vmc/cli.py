@@ -5,6 +5,8 @@
     vmc solve robot --case 3 --method bvmc
     vmc solve snell --method bvmc --plot snell.png
     vmc solve breakwell --l 0.1111 --nodes 60 --json
+    vmc solve my_problem.toml --method bvmc          (a problem file, see Problem.from_dict)
+    vmc sweep sweep.toml [--scheduler tcp://host:8786]  (see vmc.sweep)
 """
 
 from __future__ import annotations
@@ -41,14 +43,19 @@ def _method(args: argparse.Namespace):
     return vmc
 
 
+SCENARIOS = ("robot", "breakwell", "snell")
+
+
 def _problem(args: argparse.Namespace) -> Problem:
+    if args.scenario not in SCENARIOS:
+        return Problem.from_file(args.scenario)
     if args.scenario == "robot":
         return scenarios.robot(args.case)
     if args.scenario == "breakwell":
         return scenarios.breakwell(args.l)
     if args.scenario == "snell":
         return scenarios.snell(printed_sign=args.printed_sign)
-    raise SystemExit(f"unknown scenario {args.scenario!r}")
+    raise AssertionError(args.scenario)  # pragma: no cover
 
 
 def _summary(sol: Solution) -> str:
@@ -83,8 +90,9 @@ def _summary(sol: Solution) -> str:
 def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="vmc", description="Trajectory optimization by Virtual Motion Camouflage.")
     sub = parser.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("solve", help="solve one of the dissertation's scenarios")
-    s.add_argument("scenario", choices=["robot", "breakwell", "snell"])
+    s = sub.add_parser("solve", help="solve one of the dissertation's scenarios or a problem file")
+    s.add_argument("scenario", metavar="SCENARIO|FILE",
+                   help="robot, breakwell, snell, or a .toml/.json problem file (the schema of Problem.from_dict)")
     s.add_argument("--case", type=int, default=1, help="robot case 1, 2 or 3 (default 1)")
     s.add_argument("--l", type=float, default=1.0 / 9.0, help="Breakwell's state bound (default 1/9)")
     s.add_argument("--printed-sign", action="store_true",
@@ -103,7 +111,17 @@ def main(argv: Optional[List[str]] = None) -> int:
                    help="geometric detour guesses tried besides the straight line (default 4; 0 for one solve)")
     s.add_argument("--plot", metavar="PNG", help="write a figure of the solution")
     s.add_argument("--json", action="store_true", help="print the solution as JSON instead of a summary")
+    w = sub.add_parser("sweep", help="solve a sweep described in a TOML file (see vmc.sweep)")
+    w.add_argument("file", help="the sweep file (.toml)")
+    w.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a Dask scheduler (tcp://host:8786) to solve on; default: this machine's cores")
+    w.add_argument("--out", metavar="PATH", help="the table (.csv or .parquet); default: the file's [output] table")
+    w.add_argument("--figures", metavar="DIR", help="where to write the figures; default: the file's [output]")
     args = parser.parse_args(argv)
+    if args.command == "sweep":
+        from .sweep import main as sweep_main
+
+        return sweep_main(args)
     try:
         problem = _problem(args)
         # Snell's river: the straight line runs against the current; start from the loop south of the start
