@@ -333,7 +333,10 @@ mod tests {
         assert!(results[0].as_ref().is_ok_and(Solution::is_success));
         assert!(matches!(
             results[1],
-            Err(BatchError::Transcribe(TranscribeError::TooFewNodes { nodes: 1, .. }))
+            Err(BatchError::Transcribe(TranscribeError::TooFewNodes {
+                nodes: 1,
+                ..
+            }))
         ));
         match &results[2] {
             Err(BatchError::Panicked { index: 2, message }) => {
@@ -358,7 +361,10 @@ mod tests {
             Some(&cancel),
         )
         .unwrap();
-        assert!(matches!(results[0], Err(BatchError::Cancelled { index: 0 })));
+        assert!(matches!(
+            results[0],
+            Err(BatchError::Cancelled { index: 0 })
+        ));
         let results = map(
             &items,
             &BatchSettings { workers: 2 },

@@ -154,7 +154,9 @@ pub fn solve_many(
                     raised = Some(e);
                 }
             }
-            let results = driver.join().map_err(|_| "the batch thread panicked".to_owned());
+            let results = driver
+                .join()
+                .map_err(|_| "the batch thread panicked".to_owned());
             (results, raised)
         })
     });

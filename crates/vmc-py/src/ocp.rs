@@ -555,7 +555,10 @@ pub fn solution_from_json(json: &str, attempts: Option<String>) -> PyResult<PySo
 /// `scenarios::random_field`); `settings` is its `RandomField` as JSON.
 #[pyfunction]
 #[pyo3(signature = (seed, settings = None))]
-pub fn scenario_random_field(seed: u64, settings: Option<&str>) -> PyResult<(PyProblem, Vec<Vec<f64>>)> {
+pub fn scenario_random_field(
+    seed: u64,
+    settings: Option<&str>,
+) -> PyResult<(PyProblem, Vec<Vec<f64>>)> {
     let settings: scenarios::RandomField = match settings {
         Some(s) => serde_json::from_str(s).map_err(|e| invalid(format!("random_field: {e}")))?,
         None => scenarios::RandomField::default(),

@@ -145,7 +145,9 @@ fn endpoint<M: Model>(
                 "initial.drift: a moving target is only allowed at the final time",
             ));
         }
-        (None, Some(_), false) => return Err(invalid("final.drift: a moving target needs a position")),
+        (None, Some(_), false) => {
+            return Err(invalid("final.drift: a moving target needs a position"));
+        }
         (None, None, _) => {}
     }
     if let Some(v) = &e.velocity {
@@ -218,8 +220,7 @@ fn build<M: Model>(model: M, fields: &Map<String, Value>) -> PyResult<Problem<M>
 
 /// The problem of a `Problem.to_dict()`-schema JSON text.
 pub fn problem_from_dict_json(json: &str) -> PyResult<AnyProblem> {
-    let value: Value =
-        serde_json::from_str(json).map_err(|e| invalid(format!("problem: {e}")))?;
+    let value: Value = serde_json::from_str(json).map_err(|e| invalid(format!("problem: {e}")))?;
     let Value::Object(fields) = value else {
         return Err(invalid("problem: expected a table (dict) of fields"));
     };

@@ -36,8 +36,10 @@ use crate::problem::{FinalTime, Problem, ProblemError};
 /// The side of the field: obstacle centers are drawn in `[0, FIELD_SIZE]²`.
 pub const FIELD_SIZE: f64 = 10.0;
 
-/// Draws of one obstacle before [`random_field`] gives up (a corridor too wide
-/// for the field).
+/// Draws of one obstacle before [`random_field`] gives up. Within the
+/// validated ranges a circle always has room (the corner of the square away
+/// from the corridor's waypoint is about 7 m from it, more than the largest
+/// radius plus the widest half-width), so this only bounds the loop.
 const MAX_DRAWS: usize = 10_000;
 
 /// Settings of [`random_field`].
@@ -127,7 +129,10 @@ fn polyline_distance(p: [f64; 2], path: &[[f64; 2]; 3]) -> f64 {
 }
 
 /// The circles `(center, radius)` and the corridor of a seed.
-fn draw(seed: u64, settings: &RandomField) -> Result<(Vec<([f64; 2], f64)>, [[f64; 2]; 3]), ProblemError> {
+fn draw(
+    seed: u64,
+    settings: &RandomField,
+) -> Result<(Vec<([f64; 2], f64)>, [[f64; 2]; 3]), ProblemError> {
     settings.validate()?;
     let mut rng = SplitMix64(seed);
     let (s, g) = (ROBOT_START, ROBOT_GOAL);
@@ -152,7 +157,10 @@ fn draw(seed: u64, settings: &RandomField) -> Result<(Vec<([f64; 2], f64)>, [[f6
     let side = if rng.unit() < 0.5 { 1.0 } else { -1.0 };
     let mut reach = r0 + half;
     let corridor = loop {
-        let w = [c0[0] + side * reach * normal[0], c0[1] + side * reach * normal[1]];
+        let w = [
+            c0[0] + side * reach * normal[0],
+            c0[1] + side * reach * normal[1],
+        ];
         let path = [s, w, g];
         if polyline_distance(c0, &path) >= r0 + half {
             break path;
@@ -165,10 +173,7 @@ fn draw(seed: u64, settings: &RandomField) -> Result<(Vec<([f64; 2], f64)>, [[f6
     for k in 1..settings.obstacles {
         let mut placed = false;
         for _ in 0..MAX_DRAWS {
-            let c = [
-                rng.uniform(0.0, FIELD_SIZE),
-                rng.uniform(0.0, FIELD_SIZE),
-            ];
+            let c = [rng.uniform(0.0, FIELD_SIZE), rng.uniform(0.0, FIELD_SIZE)];
             let r = rng.uniform(r_lo, r_hi);
             if polyline_distance(c, &corridor) >= r + half {
                 circles.push((c, r));
@@ -232,7 +237,10 @@ pub fn random_field(seed: u64, settings: &RandomField) -> Result<Problem<Unicycl
 /// # Errors
 ///
 /// As [`random_field`].
-pub fn random_field_corridor(seed: u64, settings: &RandomField) -> Result<[[f64; 2]; 3], ProblemError> {
+pub fn random_field_corridor(
+    seed: u64,
+    settings: &RandomField,
+) -> Result<[[f64; 2]; 3], ProblemError> {
     draw(seed, settings).map(|(_, corridor)| corridor)
 }
 
@@ -249,7 +257,10 @@ mod tests {
             let p = random_field(seed, &settings).unwrap();
             assert_eq!(p.obstacles().len(), settings.obstacles);
             let json = serde_json::to_string(&p).unwrap();
-            assert_eq!(json, serde_json::to_string(&random_field(seed, &settings).unwrap()).unwrap());
+            assert_eq!(
+                json,
+                serde_json::to_string(&random_field(seed, &settings).unwrap()).unwrap()
+            );
             let corridor = random_field_corridor(seed, &settings).unwrap();
             let obstacles = p.obstacles();
             let blocked = (0..obstacles.len()).any(|j| {
@@ -293,15 +304,41 @@ mod tests {
             other => panic!("expected an error, got {other:?}"),
         };
         let d = RandomField::default();
-        assert_eq!(bad(RandomField { obstacles: 0, ..d.clone() }), "obstacles");
-        assert_eq!(bad(RandomField { radius: [1.0, 0.5], ..d.clone() }), "radius");
-        assert_eq!(bad(RandomField { radius: [0.0, 0.5], ..d.clone() }), "radius");
-        assert_eq!(bad(RandomField { corridor: f64::NAN, ..d.clone() }), "corridor");
-        let crowded = bad(RandomField {
+        assert_eq!(
+            bad(RandomField {
+                obstacles: 0,
+                ..d.clone()
+            }),
+            "obstacles"
+        );
+        assert_eq!(
+            bad(RandomField {
+                radius: [1.0, 0.5],
+                ..d.clone()
+            }),
+            "radius"
+        );
+        assert_eq!(
+            bad(RandomField {
+                radius: [0.0, 0.5],
+                ..d.clone()
+            }),
+            "radius"
+        );
+        assert_eq!(
+            bad(RandomField {
+                corridor: f64::NAN,
+                ..d.clone()
+            }),
+            "corridor"
+        );
+        // The largest circles with the widest corridor still find room: the
+        // corner of the square away from the waypoint is 7 m from the corridor.
+        let crowded = RandomField {
             obstacles: 40,
             radius: [3.0, 3.0],
             corridor: 2.0,
-        });
-        assert!(crowded.starts_with("obstacles["), "{crowded}");
+        };
+        assert_eq!(random_field(0, &crowded).unwrap().obstacles().len(), 40);
     }
 }
