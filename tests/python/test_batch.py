@@ -165,3 +165,34 @@ def test_random_field_rejects_bad_settings(kwargs, field):
     seed = kwargs.pop("seed", 0)
     with pytest.raises(vmc.InvalidInputError, match=field):
         vmc.scenarios.random_field(seed, **kwargs)
+
+
+def test_unconverged_and_sequential_solutions_pickle():
+    problem = vmc.scenarios.random_field(1)
+    stopped = vmc.solve(problem, vmc.Baseline(), 10, options={"sqp": {"max_iter": 2}})
+    assert not stopped.success
+    sequential = vmc.solve(problem, vmc.Sequential(vmc=vmc.Vmc(reference=(130.0, -120.0)), max_iterations=1), 10)
+    for sol in (stopped, sequential):
+        back = pickle.loads(pickle.dumps(sol))
+        assert back.to_json() == sol.to_json() and back.status == sol.status
+
+
+def test_the_gil_is_released_while_the_batch_solves(fields):
+    import threading
+
+    method = vmc.Bvmc(reference=vmc.scenarios.ROBOT_BVMC_REFERENCE)
+    done = threading.Event()
+    out = []
+
+    def work():
+        out.extend(vmc.solve_many(fields * 2, method, 15, workers=1))
+        done.set()
+
+    ticks = 0
+    worker = threading.Thread(target=work)
+    worker.start()
+    while not done.is_set():
+        ticks += 1
+        done.wait(0.001)
+    worker.join()
+    assert len(out) == 2 * len(fields) and ticks > 10

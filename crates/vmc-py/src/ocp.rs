@@ -271,7 +271,7 @@ pub(crate) enum MethodSpec {
     Bvmc(Bvmc),
 }
 
-pub(crate) fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
+fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
     method: &T,
     problem: &Problem<M>,
     nodes: usize,
@@ -298,7 +298,7 @@ pub(crate) fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
 
 /// Sequential VMC: the first run over the guess (and the detours, with
 /// `multistart`), then the improving iterations.
-pub(crate) fn run_sequential<M: Model + Clone>(
+fn run_sequential<M: Model + Clone>(
     method: &Sequential,
     problem: &Problem<M>,
     nodes: usize,
