@@ -124,15 +124,17 @@ fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
 }
 
-fn polyline_distance(p: [f64; 2], path: &[[f64; 2]; 3]) -> f64 {
+fn polyline_distance(p: [f64; 2], path: &Corridor) -> f64 {
     segment_distance(p, path[0], path[1]).min(segment_distance(p, path[1], path[2]))
 }
 
-/// The circles `(center, radius)` and the corridor of a seed.
-fn draw(
-    seed: u64,
-    settings: &RandomField,
-) -> Result<(Vec<([f64; 2], f64)>, [[f64; 2]; 3]), ProblemError> {
+/// A circle: center and radius.
+type Circle = ([f64; 2], f64);
+/// A corridor: start, waypoint, goal.
+type Corridor = [[f64; 2]; 3];
+
+/// The circles and the corridor of a seed.
+fn draw(seed: u64, settings: &RandomField) -> Result<(Vec<Circle>, Corridor), ProblemError> {
     settings.validate()?;
     let mut rng = SplitMix64(seed);
     let (s, g) = (ROBOT_START, ROBOT_GOAL);
