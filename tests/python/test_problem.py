@@ -179,7 +179,7 @@ def test_a_path_through_an_obstacle_between_nodes_is_not_a_success():
     assert sol.status == vmc.Status.VIOLATED_BETWEEN_NODES and not sol.success
     assert sol.stats["sqp_status"] == "Solved"
     assert "obstacle" in sol.message and sol.max_penetration > 1.0
-    off = {"check_tolerance": {"obstacle": math.inf, "bound": math.inf}}
+    off = {"check_tolerance": {"obstacle": 1e9, "bound": 1e9}}  # the tests off
     same = vmc.solve(problem, method, nodes=25, options=off)
     assert same.status == vmc.Status.SOLVED and same.cost == sol.cost
     with pytest.raises(vmc.InvalidInputError, match="check_tolerance.obstacle"):

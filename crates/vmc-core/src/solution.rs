@@ -149,7 +149,7 @@ impl SolveStats {
 /// between nodes by construction (the polynomial through a switch rings), which
 /// a plant's saturation absorbs; an obstacle cut it cannot.
 ///
-/// `f64::INFINITY` turns a test off.
+/// `f64::INFINITY` (from JSON, any large number) turns a test off.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CheckTolerance {
