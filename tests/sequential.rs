@@ -201,7 +201,11 @@ fn optimized_reference_point_runs() {
         h.iterations.iter().map(|i| i.cost).collect::<Vec<_>>(),
         h.stop
     );
-    assert!(sol.converged_at_nodes() && h.iterations.len() == 5, "{:?}", h.stop);
+    assert!(
+        sol.converged_at_nodes() && h.iterations.len() == 5,
+        "{:?}",
+        h.stop
+    );
     monotone(h);
     assert!(sol.cost < h.iterations[0].cost);
     // 8 free PCPs (12 nodes, BC3) and the reference point; t_f is fixed

@@ -87,6 +87,18 @@ def _summary(sol: Solution) -> str:
     return "\n".join(lines)
 
 
+#: Exit status of ``vmc solve`` when the SQP converged at the nodes but the path
+#: cuts into an obstacle or overshoots a bound between them (``ViolatedBetweenNodes``).
+EXIT_VIOLATED_BETWEEN_NODES = 3
+
+
+def exit_code(sol: Solution) -> int:
+    """0 for a success, 3 for ``ViolatedBetweenNodes``, 1 for any other status."""
+    if sol.success:
+        return 0
+    return EXIT_VIOLATED_BETWEEN_NODES if sol.converged_at_nodes else 1
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="vmc", description="Trajectory optimization by Virtual Motion Camouflage.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -140,7 +152,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         plot(sol).savefig(args.plot, dpi=120)
         if not args.json:
             print(f"plot        {args.plot}")
-    return 0 if sol.success else 1
+    return exit_code(sol)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -500,6 +500,8 @@ class Solution:
     method = property(lambda self: self._inner.method)
     status = property(lambda self: Status(self._inner.status))
     success = property(lambda self: self._inner.success)
+    #: The SQP converged at the nodes: a success, or ``ViolatedBetweenNodes``.
+    converged_at_nodes = property(lambda self: self._inner.converged_at_nodes)
     message = property(lambda self: self._inner.message)
     cost = property(lambda self: self._inner.cost)
     tf = property(lambda self: self._inner.tf)

@@ -55,7 +55,7 @@ def test_robot_case_3_bvmc_beats_polynomial_vmc():
     ours = vmc.solve(problem, vmc.Bvmc(degree=3, control_points=4, reference=(130.0, -120.0)), nodes=20,
                      multistart=4)
     theirs = vmc.solve(problem, vmc.Vmc(reference=(100.0, -100.0)), nodes=20, multistart=4)
-    assert ours.success and theirs.success
+    assert ours.converged_at_nodes and theirs.converged_at_nodes
     assert ours.tf <= 1.001 * theirs.tf  # Remark 5.6
     assert ours.sides == ["left"] * 4  # north-west of every obstacle (SCENARIOS.md)
     assert ours.check["nodes"]["worst"] is None or ours.check["nodes"]["worst"]["depth"] < 1e-6
@@ -97,8 +97,9 @@ def test_command_line_bvmc(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "method      bvmc" in out and "status      Solved" in out
     assert png.stat().st_size > 10_000
-    assert vmc.cli.main(["solve", "robot", "--case", "3", "--method", "bvmc", "--nodes", "15", "--json"]) == 0
+    # 15 nodes cut into the obstacles between them: exit status 3, ViolatedBetweenNodes
+    assert vmc.cli.main(["solve", "robot", "--case", "3", "--method", "bvmc", "--nodes", "15", "--json"]) == 3
     data = json.loads(capsys.readouterr().out)
-    assert data["method"] == "bvmc" and data["status"] == "Solved"
+    assert data["method"] == "bvmc" and data["status"] == "ViolatedBetweenNodes"
     assert data["extras"]["kind"] == "bvmc" and data["extras"]["reference"] == [130.0, -120.0]
     assert vmc.cli.main(["solve", "snell", "--method", "bvmc", "--degree", "0"]) == 2

@@ -71,8 +71,9 @@ def test_unreadable_files_are_invalid_input(tmp_path):
 def test_cli_solves_a_problem_file(tmp_path, capsys):
     path = tmp_path / "robot.toml"
     path.write_text(ROBOT_TOML)
-    assert vmc.cli.main(["solve", str(path), "--method", "baseline", "--nodes", "10", "--multistart", "0"]) == 0
-    assert "Solved" in capsys.readouterr().out
+    # 10 nodes converge but cut into the obstacle between them: exit status 3
+    assert vmc.cli.main(["solve", str(path), "--method", "baseline", "--nodes", "10", "--multistart", "0"]) == 3
+    assert "ViolatedBetweenNodes (converged at the nodes (Solved)" in capsys.readouterr().out
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"model": {"model": "unicycle"}, "initial": {"speed": 1}}))
     assert vmc.cli.main(["solve", str(bad)]) == 2

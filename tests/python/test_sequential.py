@@ -18,7 +18,7 @@ def robot_sequential():
 
 def test_sequential_runs_never_get_worse(robot_sequential):
     sol = robot_sequential
-    assert sol.success and sol.method == "sequential"
+    assert sol.converged_at_nodes and sol.method == "sequential"
     h = sol.history
     assert isinstance(h, vmc.SequentialHistory)
     assert len(h) == 6 and h.stop == "iteration_limit"
@@ -56,7 +56,7 @@ def test_certify_breakwell_robot_and_baseline():
     c = vmc.certify(worse)
     assert not c.optimal and c.residual_nnls > 1e-2
     base = vmc.solve(robot, vmc.Baseline(), nodes=10, guess={"solution": json.loads(worse.to_json())})
-    assert base.success and base.tf < worse.tf
+    assert base.converged_at_nodes and base.tf < worse.tf
     c = vmc.certify(base, vmc.CertifySettings(stationarity_tol=1e-6))
     assert c.optimal and c.settings.stationarity_tol == 1e-6
     with pytest.raises(ValueError, match="active_tol"):
@@ -83,8 +83,9 @@ def test_history_plot_and_command_line(robot_sequential, capsys):
     assert len(fig.axes[0].lines[0].get_xdata()) == len(robot_sequential.history)
     with pytest.raises(ValueError, match="sequential"):
         vmc.plot.history(vmc.solve(vmc.scenarios.breakwell(), vmc.Baseline(), nodes=8))
+    # 10 nodes cut into C1 between them: exit status 3
     assert vmc.cli.main(["solve", "robot", "--case", "1", "--method", "sequential", "--nodes", "10",
-                         "--iterations", "3"]) == 0
+                         "--iterations", "3"]) == 3
     out = capsys.readouterr().out
     assert "method      sequential" in out and "3 iterations" in out and "stop: iteration_limit" in out
     assert vmc.cli.main(["solve", "robot", "--method", "sequential", "--iterations", "-1"]) == 2

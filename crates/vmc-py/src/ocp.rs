@@ -445,6 +445,11 @@ impl PySolution {
     fn success(&self) -> bool {
         self.inner.is_success()
     }
+    /// The SQP converged at the nodes (a success, or `ViolatedBetweenNodes`).
+    #[getter]
+    fn converged_at_nodes(&self) -> bool {
+        self.inner.converged_at_nodes()
+    }
     /// Detail of the status.
     #[getter]
     fn message(&self) -> &str {
