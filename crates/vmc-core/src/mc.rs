@@ -247,6 +247,76 @@ pub fn component_scaled_jacobian(
     }
 }
 
+/// The inputs of [`component_scaled`] in the order of
+/// [`component_scaled_gradient`] and [`component_scaled_curvature`]:
+/// `v, v_τ, v_ττ, p, p_τ, p_ττ, r_ref, sigma`.
+pub const COMPONENT_INPUTS: usize = 8;
+
+/// The gradient of `g · component_scaled(r_ref, sigma, v, p)` in its inputs
+/// ([`COMPONENT_INPUTS`] order), for weights `g` on `(r, ṙ, r̈)`: the
+/// transpose of the rule's Jacobian applied to `g`.
+pub fn component_scaled_gradient(
+    r_ref: f64,
+    sigma: f64,
+    v: [f64; 3],
+    p: [f64; 3],
+    g: [f64; 3],
+) -> [f64; COMPONENT_INPUTS] {
+    let d = p[0] - r_ref;
+    let (s, s2) = (sigma, sigma * sigma);
+    let a = v[1] * d + v[0] * p[1];
+    let b = v[2] * d + 2.0 * v[1] * p[1] + v[0] * p[2];
+    let fp = g[0] * v[0] + g[1] * s * v[1] + g[2] * s2 * v[2];
+    [
+        g[0] * d + g[1] * s * p[1] + g[2] * s2 * p[2],
+        g[1] * s * d + 2.0 * g[2] * s2 * p[1],
+        g[2] * s2 * d,
+        fp,
+        g[1] * s * v[0] + 2.0 * g[2] * s2 * v[1],
+        g[2] * s2 * v[0],
+        g[0] - fp,
+        g[1] * a + 2.0 * g[2] * s * b,
+    ]
+}
+
+/// The nonzero second derivatives of `g · component_scaled(r_ref, sigma, v,
+/// p)` in its inputs ([`COMPONENT_INPUTS`] order): `(a, b, value)` with
+/// `a < b`, and last the diagonal entry `(7, 7)` of `sigma` (the rule is
+/// linear in each other input).
+pub fn component_scaled_curvature(
+    r_ref: f64,
+    sigma: f64,
+    v: [f64; 3],
+    p: [f64; 3],
+    g: [f64; 3],
+) -> [(usize, usize, f64); 17] {
+    let d = p[0] - r_ref;
+    let (s, s2) = (sigma, sigma * sigma);
+    let (g0, g1, g2) = (g[0], g[1], g[2]);
+    let b = v[2] * d + 2.0 * v[1] * p[1] + v[0] * p[2];
+    let (v0, v1, v2, p0, p1, p2, r, t) = (0, 1, 2, 3, 4, 5, 6, 7);
+    let ps = g1 * v[1] + 2.0 * g2 * s * v[2];
+    [
+        (v0, p0, g0),
+        (v0, r, -g0),
+        (v0, p1, g1 * s),
+        (v0, p2, g2 * s2),
+        (v0, t, g1 * p[1] + 2.0 * g2 * s * p[2]),
+        (v1, p0, g1 * s),
+        (v1, r, -g1 * s),
+        (v1, p1, 2.0 * g2 * s2),
+        (v1, t, g1 * d + 4.0 * g2 * s * p[1]),
+        (v2, p0, g2 * s2),
+        (v2, r, -g2 * s2),
+        (v2, t, 2.0 * g2 * s * d),
+        (p0, t, ps),
+        (r, t, -ps),
+        (p1, t, g1 * v[0] + 4.0 * g2 * s * v[1]),
+        (p2, t, 2.0 * g2 * s * v[0]),
+        (t, t, 2.0 * g2 * b),
+    ]
+}
+
 /// r_p,i − r_ref,i, or the reason it cannot serve as a divisor.
 fn separation<T, const NA: usize>(
     r_ref: &[T; NA],
@@ -328,6 +398,20 @@ where
 {
     let index = best_component(r_ref, r_p)?;
     Ok((index, pcp_component(r_ref, r_a, r_p, index)?))
+}
+
+/// The PCP whose point on the ray from `r_ref` through `r_p` is closest to
+/// `r_a`: `v = (r_a − r_ref)·(r_p − r_ref) / |r_p − r_ref|²`, the
+/// least-squares inverse of Eq. 2.1 over all components (a path that is not
+/// on the ray, such as an initial guess, has no exact PCP). `None` when the
+/// prey is on the reference point. Slices of length n_a.
+pub fn pcp_projection(r_ref: &[f64], r_a: &[f64], r_p: &[f64]) -> Option<f64> {
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((&q, &a), &p) in r_ref.iter().zip(r_a).zip(r_p) {
+        num += (a - q) * (p - q);
+        den += (p - q) * (p - q);
+    }
+    (den > 0.0).then(|| num / den)
 }
 
 /// The PCP and its first two derivatives from component `index` of the
@@ -585,6 +669,43 @@ mod tests {
                     "row {row}, direction {m}: {} vs {}",
                     q[row].eps,
                     jac[m]
+                );
+            }
+        }
+    }
+
+    /// The gradient and curvature of the weighted rule are what hyper-dual
+    /// numbers give in every pair of inputs.
+    #[test]
+    fn component_gradient_and_curvature_match_hyper_dual_numbers() {
+        let w = [0.7, -0.3, 1.9, 4.0, -2.5, 0.8, -1.2, 0.45];
+        let g = [0.6, -1.1, 2.3];
+        let f = |x: &[HyperDual64]| {
+            let q = component_scaled(x[6], x[7], [x[0], x[1], x[2]], [x[3], x[4], x[5]]);
+            q[0] * g[0] + q[1] * g[1] + q[2] * g[2]
+        };
+        let grad = component_scaled_gradient(w[6], w[7], [w[0], w[1], w[2]], [w[3], w[4], w[5]], g);
+        let mut hess = [[0.0; COMPONENT_INPUTS]; COMPONENT_INPUTS];
+        for (a, b, h) in
+            component_scaled_curvature(w[6], w[7], [w[0], w[1], w[2]], [w[3], w[4], w[5]], g)
+        {
+            hess[a][b] += h;
+            if a != b {
+                hess[b][a] += h;
+            }
+        }
+        for a in 0..COMPONENT_INPUTS {
+            for b in 0..COMPONENT_INPUTS {
+                let mut x: Vec<HyperDual64> = w.iter().map(|&v| HyperDual64::from(v)).collect();
+                x[a].eps1 = 1.0;
+                x[b].eps2 = 1.0;
+                let y = f(&x);
+                assert!((y.eps1 - grad[a]).abs() < 1e-12, "gradient {a}");
+                assert!(
+                    (y.eps1eps2 - hess[a][b]).abs() < 1e-12,
+                    "curvature ({a}, {b}): {} vs {}",
+                    y.eps1eps2,
+                    hess[a][b]
                 );
             }
         }

@@ -933,9 +933,7 @@ mod tests {
             vec!["u".into()]
         }
         fn dynamics<T: Scalar>(&self, x: &[T], u: &[T], _t: T, dx: &mut [T]) {
-            for i in 0..self.n_x - 1 {
-                dx[i] = x[i + 1];
-            }
+            dx[..self.n_x - 1].copy_from_slice(&x[1..self.n_x]);
             dx[self.n_x - 1] = u[0];
         }
         fn flat_map<T: Scalar>(

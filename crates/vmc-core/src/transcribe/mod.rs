@@ -51,6 +51,7 @@ mod bvmc;
 pub mod bvmc_lemmas;
 pub mod certify;
 mod flat;
+mod flat_nlp;
 mod sequential;
 mod vmc;
 pub mod vmc_lemmas;
