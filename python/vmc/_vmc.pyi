@@ -1,6 +1,6 @@
 """Type stubs of the compiled extension (checked by mypy.stubtest)."""
 
-from typing import Any, Callable, Dict, List, Optional, Tuple, final
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -33,10 +33,30 @@ __all__ = [
 ]
 
 class InvalidInputError(ValueError):
-    """An argument was rejected by validation (a ValueError)."""
+    """An argument was rejected by validation (a ValueError).
+
+    ``field`` names the rejected input (``'initial.position'``, ``'nodes'``),
+    ``expected`` and ``got`` hold the requirement and the value given where
+    known (an int for an exact length or count, a ``(min, max)`` tuple for an
+    inclusive range with ``None`` for an open end, a str for a requirement such
+    as ``'finite'``; a pair of floats given is an interval or a bound), and
+    ``reason`` says what is wrong; each is ``None`` when unknown.
+    """
+
+    field: Optional[str]
+    expected: Union[int, float, str, Tuple[Optional[float], Optional[float]], None]
+    got: Union[int, float, str, Tuple[float, float], None]
+    reason: Optional[str]
 
 class SolverError(RuntimeError):
-    """A solve failed and the caller asked for an exception instead of a status."""
+    """A solve failed for a reason other than bad input, or the caller asked for an exception.
+
+    ``solution`` holds the best iterate and ``status`` its status name when a
+    solve returned one (``None`` otherwise).
+    """
+
+    solution: Any
+    status: Optional[str]
 
 def lgl(
     n: int, *, interval: Tuple[float, float] = (-1.0, 1.0)
@@ -143,6 +163,7 @@ def solve(
     guess: Optional[str] = None,
     options: Optional[str] = None,
     multistart: int = 0,
+    raise_on_failure: bool = False,
 ) -> Solution: ...
 def certify(problem: Problem, solution: Solution, *, settings: Optional[str] = None) -> str: ...
 def problem_from_dict(json: str) -> Problem:

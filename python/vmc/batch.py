@@ -17,6 +17,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 import numpy as np
 
 from . import _vmc
+from ._errors import invalid, invalid_at
 from .problem import Method, Problem, Solution, _dumps
 
 #: What one item of :func:`solve_many` is: its solution, or the exception that stopped it.
@@ -25,7 +26,7 @@ Result = Union[Solution, BaseException]
 
 def _positive_int(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise _vmc.InvalidInputError(f"{name} = {value!r}: expected a positive integer")
+        raise invalid(name, f"{name} = {value!r}: expected a positive integer", expected=(1, None))
     return int(value)
 
 
@@ -35,7 +36,8 @@ def _listed(name: str, value: Any, n: int, single: Callable[[Any], bool]) -> Lis
         return [value]
     values = list(value)
     if len(values) != n:
-        raise _vmc.InvalidInputError(f"{name}: {len(values)} entries for {n} problems (give one, or one per problem)")
+        raise invalid_at(name, f"{len(values)} entries for {n} problems (give one, or one per problem)",
+                         expected=f"1 or {n}", got=len(values))
     return values
 
 
@@ -111,9 +113,9 @@ def solve_many(
     problems = list(problems)
     for i, p in enumerate(problems):
         if not isinstance(p, Problem):
-            raise _vmc.InvalidInputError(f"problems[{i}]: expected a vmc.Problem, got {type(p).__name__}")
+            raise invalid_at(f"problems[{i}]", f"expected a vmc.Problem, got {type(p).__name__}")
     if errors not in ("return", "raise"):
-        raise _vmc.InvalidInputError(f"errors = {errors!r}: expected 'return' or 'raise'")
+        raise invalid("errors", f"errors = {errors!r}: expected 'return' or 'raise'", expected="'return' or 'raise'")
     n = len(problems)
     methods = _listed("method", method, n, lambda m: hasattr(m, "spec"))
     node_list = [_positive_int(f"nodes[{i}]" if not isinstance(nodes, (int, np.integer)) else "nodes", k)
@@ -121,7 +123,8 @@ def solve_many(
     guesses = _listed("guess", guess, n, lambda g: g is None or isinstance(g, dict))
     threads = 0 if workers is None else _positive_int("workers", workers)
     if isinstance(multistart, bool) or not isinstance(multistart, (int, np.integer)) or multistart < 0:
-        raise _vmc.InvalidInputError(f"multistart = {multistart!r}: expected a non-negative integer")
+        raise invalid("multistart", f"multistart = {multistart!r}: expected a non-negative integer",
+                      expected=(0, None))
     if n == 0:
         return []
 

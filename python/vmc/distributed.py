@@ -23,6 +23,7 @@ import sys
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 from . import _vmc
+from ._errors import invalid, invalid_at
 from .batch import Result, _listed, _show_progress
 from .batch import solve_many as _local_solve_many
 from .problem import Method, Problem
@@ -81,9 +82,9 @@ def solve_many(
     problems = list(problems)
     for i, p in enumerate(problems):
         if not isinstance(p, Problem):
-            raise _vmc.InvalidInputError(f"problems[{i}]: expected a vmc.Problem, got {type(p).__name__}")
+            raise invalid_at(f"problems[{i}]", f"expected a vmc.Problem, got {type(p).__name__}")
     if errors not in ("return", "raise"):
-        raise _vmc.InvalidInputError(f"errors = {errors!r}: expected 'return' or 'raise'")
+        raise invalid("errors", f"errors = {errors!r}: expected 'return' or 'raise'", expected="'return' or 'raise'")
     n = len(problems)
     if n == 0:
         return []
@@ -107,7 +108,8 @@ def solve_many(
         threads = max(1, sum(client.nthreads().values()))
         size = chunk_size if chunk_size is not None else max(1, math.ceil(n / (4 * threads)))
         if isinstance(size, bool) or not isinstance(size, int) or size < 1:
-            raise _vmc.InvalidInputError(f"chunk_size = {chunk_size!r}: expected a positive integer")
+            raise invalid("chunk_size", f"chunk_size = {chunk_size!r}: expected a positive integer",
+                          expected=(1, None))
         chunks = []
         for start in range(0, n, size):
             idx = range(start, min(n, start + size))

@@ -19,6 +19,7 @@ from typing import Any, Callable, Dict, Iterable, Mapping, Optional, Sequence, T
 import numpy as np
 
 from . import _vmc
+from ._errors import invalid
 
 
 class Status(str, enum.Enum):
@@ -86,13 +87,14 @@ def _bounds(bounds: Optional[BoundsLike], n: int) -> Tuple[Optional[list], Optio
         return lb.tolist(), ub.tolist()
     pairs = list(bounds)
     if len(pairs) != n:
-        raise _vmc.InvalidInputError(f"bounds has {len(pairs)} pairs, expected {n} (one per variable)")
+        raise invalid("bounds", f"bounds has {len(pairs)} pairs, expected {n} (one per variable)",
+                      expected=n, got=len(pairs))
     lb, ub = [], []
     for i, pair in enumerate(pairs):
         try:
             lo, hi = pair
         except (TypeError, ValueError) as exc:
-            raise _vmc.InvalidInputError(f"bounds[{i}] must be a (lo, hi) pair") from exc
+            raise invalid(f"bounds[{i}]", f"bounds[{i}] must be a (lo, hi) pair") from exc
         lb.append(-np.inf if lo is None else float(lo))
         ub.append(np.inf if hi is None else float(hi))
     return lb, ub
@@ -122,12 +124,13 @@ def _constraints(constraints: Union[Mapping, Sequence[Mapping]], x0: np.ndarray)
     groups: Dict[str, list] = {"eq": [], "ineq": []}
     for i, con in enumerate(constraints):
         if not isinstance(con, Mapping):
-            raise _vmc.InvalidInputError(f"constraints[{i}] must be a dict with 'type' and 'fun'")
+            raise invalid(f"constraints[{i}]", f"constraints[{i}] must be a dict with 'type' and 'fun'")
         kind = con.get("type")
         if kind not in groups:
-            raise _vmc.InvalidInputError(f"constraints[{i}]['type'] = {kind!r}: expected 'eq' or 'ineq'")
+            raise invalid(f"constraints[{i}].type", f"constraints[{i}]['type'] = {kind!r}: expected 'eq' or 'ineq'",
+                          expected="'eq' or 'ineq'")
         if not callable(con.get("fun")):
-            raise _vmc.InvalidInputError(f"constraints[{i}]['fun'] must be callable")
+            raise invalid(f"constraints[{i}].fun", f"constraints[{i}]['fun'] must be callable")
         args = tuple(con.get("args", ()))
         m = np.atleast_1d(np.asarray(con["fun"](x0, *args), dtype=float)).size
         groups[kind].append((con["fun"], con.get("jac"), args, m))

@@ -24,6 +24,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from . import _vmc
+from ._errors import invalid, invalid_at
 from .optimize import Status
 
 Vector = Sequence[float]
@@ -139,9 +140,9 @@ def _cost_spec(cost: CostLike, weights: Optional[Vector]) -> Dict[str, Any]:
         return {"mayer": [{"term": "final_time"}], "lagrange": []}
     if cost == "control_effort":
         if weights is None:
-            raise _vmc.InvalidInputError("cost='control_effort' needs cost_weights (one per control)")
+            raise invalid("cost_weights", "cost='control_effort' needs cost_weights (one per control)")
         return {"mayer": [], "lagrange": [{"term": "control_effort", "weights": list(map(float, weights))}]}
-    raise _vmc.InvalidInputError(f"cost = {cost!r}: expected 'minimum_time', 'control_effort' or a dict")
+    raise invalid("cost", f"cost = {cost!r}: expected 'minimum_time', 'control_effort' or a dict")
 
 
 class Problem:
@@ -257,7 +258,7 @@ class Problem:
         ``state_bounds[2]``, ``obstacles[1]``).
         """
         if not isinstance(data, dict):
-            raise _vmc.InvalidInputError(f"problem: expected a dict, got {type(data).__name__}")
+            raise invalid_at("problem", f"expected a dict, got {type(data).__name__}")
         return cls._wrap(_vmc.problem_from_dict(_dumps(_infinite_to_none(data))))
 
     @classmethod
@@ -305,13 +306,13 @@ def _read_table(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]:
             with open(name, "rb") as f:
                 data = tomllib.load(f)
         else:
-            raise _vmc.InvalidInputError(f"{name}: expected a .toml or .json file")
+            raise invalid_at(name, "expected a .toml or .json file")
     except (OSError, ValueError) as exc:
         if isinstance(exc, _vmc.InvalidInputError):
             raise
-        raise _vmc.InvalidInputError(f"{name}: {exc}") from exc
+        raise invalid_at(name, str(exc)) from exc
     if not isinstance(data, dict):
-        raise _vmc.InvalidInputError(f"{name}: expected a table (dict) at the top level")
+        raise invalid_at(name, "expected a table (dict) at the top level")
     return data
 
 
@@ -328,7 +329,7 @@ def _dumps(obj: Any) -> str:
     try:
         return json.dumps(fix(obj), allow_nan=False)
     except ValueError as exc:
-        raise _vmc.InvalidInputError(f"problem: every number must be finite ({exc})") from exc
+        raise invalid_at("problem", f"every number must be finite ({exc})", expected="finite") from exc
 
 
 # ---------------------------------------------------------------- methods
@@ -360,7 +361,7 @@ class Vmc:
     def spec(self) -> Dict[str, Any]:
         if self.reference is None:
             if self.optimize_reference:
-                raise _vmc.InvalidInputError("Vmc: optimize_reference needs a starting reference point")
+                raise invalid("reference", "Vmc: optimize_reference needs a starting reference point")
             reference: Any = "auto"
         else:
             key = "optimized" if self.optimize_reference else "fixed"
@@ -393,14 +394,15 @@ class Bvmc:
 
     def spec(self) -> Dict[str, Any]:
         if self.gauge not in ("mean", "basis", "none"):
-            raise _vmc.InvalidInputError(f"Bvmc.gauge = {self.gauge!r}: expected 'mean', 'basis' or 'none'")
+            raise invalid("gauge", f"Bvmc.gauge = {self.gauge!r}: expected 'mean', 'basis' or 'none'",
+                          expected="'mean', 'basis' or 'none'")
         for name in ("degree", "control_points"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                raise _vmc.InvalidInputError(f"Bvmc.{name} = {value!r}: expected a non-negative integer")
+                raise invalid(name, f"Bvmc.{name} = {value!r}: expected a non-negative integer", expected=(0, None))
         if self.reference is None:
             if self.optimize_reference:
-                raise _vmc.InvalidInputError("Bvmc: optimize_reference needs a starting reference point")
+                raise invalid("reference", "Bvmc: optimize_reference needs a starting reference point")
             reference: Any = "auto"
         else:
             key = "optimized" if self.optimize_reference else "fixed"
@@ -459,11 +461,14 @@ class Sequential:
     def spec(self) -> Dict[str, Any]:
         hessians = {"exact": "Exact", "bfgs": "Bfgs", "hybrid": "Hybrid"}
         if self.warm_hessian not in hessians:
-            raise _vmc.InvalidInputError(f"Sequential: warm_hessian = {self.warm_hessian!r}: expected 'exact', 'bfgs' or 'hybrid'")
+            raise invalid("warm_hessian",
+                          f"Sequential: warm_hessian = {self.warm_hessian!r}: expected 'exact', 'bfgs' or 'hybrid'",
+                          expected="'exact', 'bfgs' or 'hybrid'")
         for name in ("max_iterations", "prey_modes"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                raise _vmc.InvalidInputError(f"Sequential: {name} = {value!r}: expected a non-negative integer")
+                raise invalid(name, f"Sequential: {name} = {value!r}: expected a non-negative integer",
+                              expected=(0, None))
         inner = {k: v for k, v in self.vmc.spec().items() if k != "method"}
         return {"method": "sequential", "vmc": inner, "max_iterations": int(self.max_iterations),
                 "xi_min": float(self.xi_min), "direction_tol": float(self.direction_tol), "step": float(self.step),
@@ -718,7 +723,7 @@ def certify(solution: "Solution", settings: Optional[CertifySettings] = None) ->
     non-negative least squares. Works for the solution of any method.
     """
     if not isinstance(solution, Solution):
-        raise _vmc.InvalidInputError("certify: solution must be a vmc.Solution")
+        raise invalid("solution", "certify: solution must be a vmc.Solution")
     raw = _vmc.certify(solution.problem._inner, solution._inner,
                        settings=None if settings is None else _dumps(settings.spec()))
     d = json.loads(raw)
@@ -739,6 +744,7 @@ def solve(
     guess: Optional[Dict[str, Any]] = None,
     multistart: int = 0,
     options: Optional[Dict[str, Any]] = None,
+    raise_on_failure: bool = False,
 ) -> Solution:
     """Transcribe ``problem`` with ``method`` on ``nodes`` LGL points and solve it by SQP.
 
@@ -760,12 +766,25 @@ def solve(
     With :class:`Sequential` the guess and the detours are tried for the first
     VMC run; :attr:`Solution.history` then lists every run.
     The GIL is released while solving.
+
+    A solve that does not succeed returns its best iterate with the status;
+    with ``raise_on_failure=True`` it raises :class:`vmc.SolverError` instead,
+    whose ``solution`` is that :class:`Solution` and ``status`` its status.
+    Bad input raises :class:`vmc.InvalidInputError` either way.
     """
     if not isinstance(problem, Problem):
-        raise _vmc.InvalidInputError("problem must be a vmc.Problem")
+        raise invalid("problem", "problem must be a vmc.Problem")
     if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or nodes < 1:
-        raise _vmc.InvalidInputError(f"nodes = {nodes!r}: expected a positive integer")
-    inner = _vmc.solve(problem._inner, _dumps(method.spec()), int(nodes),
-                       guess=None if guess is None else _dumps(guess),
-                       options=None if options is None else _dumps(options), multistart=int(multistart))
+        raise invalid("nodes", f"nodes = {nodes!r}: expected a positive integer", expected=(1, None))
+    try:
+        inner = _vmc.solve(problem._inner, _dumps(method.spec()), int(nodes),
+                           guess=None if guess is None else _dumps(guess),
+                           options=None if options is None else _dumps(options), multistart=int(multistart),
+                           raise_on_failure=bool(raise_on_failure))
+    except _vmc.SolverError as exc:
+        if isinstance(exc.solution, _vmc.Solution):
+            # Hand back the solution as the caller knows it, with its problem.
+            exc.solution = Solution(exc.solution, problem)
+            exc.status = exc.solution.status
+        raise
     return Solution(inner, problem)

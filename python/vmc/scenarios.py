@@ -6,6 +6,7 @@ import json
 from typing import Any, Dict, List, Sequence, Tuple
 
 from . import _vmc
+from ._errors import invalid, invalid_at
 from .problem import Problem
 
 #: Snell's river: the reference point of BVMC in Sec. 8.1 (fixed there or optimized from it).
@@ -77,16 +78,16 @@ def random_field_corridor(seed: int, obstacles: int = 5, radius: Sequence[float]
 
 def _field(seed: int, obstacles: int, radius: Sequence[float], corridor: float) -> Tuple[Any, List[List[float]]]:
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
-        raise _vmc.InvalidInputError(f"seed = {seed!r}: expected an integer in [0, 2**64)")
+        raise invalid("seed", f"seed = {seed!r}: expected an integer in [0, 2**64)", expected=(0, 2**64 - 1))
     if isinstance(obstacles, bool) or not isinstance(obstacles, int) or obstacles < 0:
-        raise _vmc.InvalidInputError(f"obstacles = {obstacles!r}: expected a positive integer")
+        raise invalid("obstacles", f"obstacles = {obstacles!r}: expected a positive integer", expected=(1, None))
     try:
         lo, hi = (float(r) for r in radius)
     except (TypeError, ValueError) as exc:
-        raise _vmc.InvalidInputError(f"radius = {radius!r}: expected (min, max)") from exc
+        raise invalid("radius", f"radius = {radius!r}: expected (min, max)") from exc
     settings = {"obstacles": obstacles, "radius": [lo, hi], "corridor": float(corridor)}
     try:
         text = json.dumps(settings, allow_nan=False)
     except ValueError as exc:
-        raise _vmc.InvalidInputError(f"random_field: every number must be finite ({settings})") from exc
+        raise invalid_at("random_field", f"every number must be finite ({settings})", expected="finite") from exc
     return _vmc.scenario_random_field(seed, text)

@@ -45,16 +45,13 @@ import sys
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from . import _vmc, scenarios
+from ._errors import invalid_at
 from .batch import solve_many
 from .problem import Baseline, Bvmc, Method, Problem, Sequential, Solution, Vmc, _read_table
 
 GENERATORS = ("random_field", "robot", "breakwell", "file")
 COLUMNS = ["method", "nodes", "status", "success", "cost", "tf", "iterations", "wall_time", "max_penetration",
            "error"]
-
-
-def _bad(field: str, reason: str) -> _vmc.InvalidInputError:
-    return _vmc.InvalidInputError(f"{field}: {reason}")
 
 
 def method_from_spec(spec: Any, field: str = "solve.methods") -> Method:
@@ -64,26 +61,26 @@ def method_from_spec(spec: Any, field: str = "solve.methods") -> Method:
     if isinstance(spec, str):
         spec = {"method": spec}
     if not isinstance(spec, dict) or spec.get("method") not in classes:
-        raise _bad(field, f"{spec!r}: expected one of {', '.join(classes)} or a table with 'method'")
+        raise invalid_at(field, f"{spec!r}: expected one of {', '.join(classes)} or a table with 'method'")
     fields = {k: v for k, v in spec.items() if k != "method"}
     if spec["method"] == "sequential" and isinstance(fields.get("vmc"), dict):
         fields["vmc"] = Vmc(**fields["vmc"])
     try:
         return classes[spec["method"]](**fields)
     except TypeError as exc:
-        raise _bad(field, str(exc)) from exc
+        raise invalid_at(field, str(exc)) from exc
 
 
 def _seeds(value: Any) -> List[int]:
     if isinstance(value, dict):
         unknown = set(value) - {"start", "count"}
         if unknown or "count" not in value:
-            raise _bad("scenario.seeds", "expected {start = s, count = n} or a list of seeds")
+            raise invalid_at("scenario.seeds", "expected {start = s, count = n} or a list of seeds")
         start = value.get("start", 0)
         return list(range(int(start), int(start) + int(value["count"])))
     if isinstance(value, list) and all(isinstance(s, int) for s in value):
         return list(value)
-    raise _bad("scenario.seeds", f"{value!r}: expected {{start = s, count = n}} or a list of seeds")
+    raise invalid_at("scenario.seeds", f"{value!r}: expected {{start = s, count = n}} or a list of seeds")
 
 
 def problems_of(scenario: Dict[str, Any], base: str = ".") -> Tuple[List[Problem], List[Dict[str, Any]]]:
@@ -91,13 +88,13 @@ def problems_of(scenario: Dict[str, Any], base: str = ".") -> Tuple[List[Problem
     scenario = dict(scenario)
     generator = scenario.pop("generator", None)
     if generator not in GENERATORS:
-        raise _bad("scenario.generator", f"{generator!r}: expected one of {', '.join(GENERATORS)}")
+        raise invalid_at("scenario.generator", f"{generator!r}: expected one of {', '.join(GENERATORS)}")
     sweep = scenario.pop("sweep", {})
     if not isinstance(sweep, dict) or not all(isinstance(v, list) and v for v in sweep.values()):
-        raise _bad("scenario.sweep", "expected a table of non-empty lists of values")
+        raise invalid_at("scenario.sweep", "expected a table of non-empty lists of values")
     seeds = _seeds(scenario.pop("seeds")) if "seeds" in scenario else None
     if generator == "random_field" and seeds is None:
-        raise _bad("scenario.seeds", "random_field needs seeds")
+        raise invalid_at("scenario.seeds", "random_field needs seeds")
     names = list(sweep)
     problems: List[Problem] = []
     params: List[Dict[str, Any]] = []
@@ -119,9 +116,9 @@ def problems_of(scenario: Dict[str, Any], base: str = ".") -> Tuple[List[Problem
                 problem = Problem.from_file(os.path.join(base, path))
                 shown.setdefault("path", path)
         except TypeError as exc:
-            raise _bad("scenario", str(exc)) from exc
+            raise invalid_at("scenario", str(exc)) from exc
         except KeyError as exc:
-            raise _bad("scenario", f"missing {exc}") from exc
+            raise invalid_at("scenario", f"missing {exc}") from exc
         problems.append(problem)
         params.append(shown)
     return problems, params
@@ -141,9 +138,9 @@ def run(config: Dict[str, Any], base: str = ".", scheduler: Optional[str] = None
     """Solves the sweep of a parsed sweep file; one row (a dict) per solve."""
     unknown = set(config) - {"scenario", "solve", "output"}
     if unknown:
-        raise _bad(sorted(unknown)[0], "unknown table, expected scenario, solve, output")
+        raise invalid_at(sorted(unknown)[0], "unknown table, expected scenario, solve, output")
     if "scenario" not in config:
-        raise _bad("scenario", "missing")
+        raise invalid_at("scenario", "missing")
     problems, params = problems_of(config["scenario"], base)
     solve = dict(config.get("solve", {}))
     specs = solve.pop("methods", ["baseline"])
@@ -153,7 +150,7 @@ def run(config: Dict[str, Any], base: str = ".", scheduler: Optional[str] = None
     multistart = solve.pop("multistart", 0)
     workers = solve.pop("workers", 0) or None
     if solve:
-        raise _bad(f"solve.{sorted(solve)[0]}", "unknown field, expected methods, nodes, multistart, workers")
+        raise invalid_at(f"solve.{sorted(solve)[0]}", "unknown field, expected methods, nodes, multistart, workers")
     jobs = [(p, m, k) for p in range(len(problems)) for m in range(len(methods)) for k in nodes]
     args = ([problems[p] for p, _, _ in jobs], [methods[m] for _, m, _ in jobs], [k for _, _, k in jobs])
     if scheduler is None:

@@ -15,10 +15,10 @@ use vmc_core::batch::{self, BatchError, BatchSettings};
 use vmc_core::solution::Solution;
 use vmc_core::transcribe::{Guess, TranscribeError};
 
-use crate::error::{InvalidInputError, SolverError};
+use crate::error::{IntoPyErr, Rejected, Value, solver_error};
 use crate::ocp::{
-    AnyProblem, MethodSpec, PyProblem, PySolution, invalid, parse_guess, parse_method,
-    parse_options, run_method,
+    AnyProblem, MethodSpec, PyProblem, PySolution, parse_guess, parse_method, parse_options,
+    run_method,
 };
 
 /// One item: indices into the (broadcast) lists.
@@ -36,9 +36,13 @@ fn broadcast(name: &str, len: usize, n: usize) -> PyResult<()> {
     if len == 1 || len == n {
         Ok(())
     } else {
-        Err(invalid(format!(
-            "{name}: {len} entries for {n} problems (give one, or one per problem)"
-        )))
+        Err(Rejected::at(
+            name,
+            format!("{len} entries for {n} problems (give one, or one per problem)"),
+        )
+        .expected(Value::Text(format!("1 or {n}")))
+        .got(Value::count(len))
+        .into())
     }
 }
 
@@ -46,14 +50,7 @@ fn broadcast(name: &str, len: usize, n: usize) -> PyResult<()> {
 fn to_py(py: Python<'_>, outcome: Outcome) -> PyResult<Py<PyAny>> {
     match outcome {
         Ok((inner, attempts)) => Ok(Py::new(py, PySolution { inner, attempts })?.into_any()),
-        Err(e) => Ok(exception(e).into_value(py).into_any()),
-    }
-}
-
-fn exception(e: BatchError) -> PyErr {
-    match e {
-        BatchError::Transcribe(e) => InvalidInputError::new_err(e.to_string()),
-        other => SolverError::new_err(other.to_string()),
+        Err(e) => Ok(e.into_py_err().into_value(py).into_any()),
     }
 }
 
@@ -164,8 +161,8 @@ pub fn solve_many(
         return Err(e);
     }
     let results = results
-        .map_err(SolverError::new_err)?
-        .map_err(|e| SolverError::new_err(e.to_string()))?;
+        .map_err(solver_error)?
+        .map_err(IntoPyErr::into_py_err)?;
     results.into_iter().map(|r| to_py(py, r)).collect()
 }
 

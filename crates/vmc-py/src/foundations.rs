@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use vmc_core::bspline::BSplineBasis;
 use vmc_core::collocation::Lgl;
 
-use crate::error::{InvalidInputError, py_err};
+use crate::error::{Rejected, Value, py_err};
 
 /// A column-major nalgebra matrix as a C-ordered numpy array.
 pub fn matrix_to_numpy<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
@@ -28,9 +28,14 @@ pub fn lgl<'py>(
     Bound<'py, PyArray2<f64>>,
 )> {
     let n = usize::try_from(n).map_err(|_| {
-        InvalidInputError::new_err(format!(
-            "n = {n}: the LGL degree must be a positive integer"
-        ))
+        PyErr::from(
+            Rejected::message(format!(
+                "n = {n}: the LGL degree must be a positive integer"
+            ))
+            .field("n")
+            .expected(Value::at_least(1))
+            .got(Value::Int(n)),
+        )
     })?;
     let (t0, tf) = interval;
     let rule = py_err(Lgl::new(n))?;

@@ -1,5 +1,6 @@
 //! Python bindings of `vmc-core`: conversion, validation and error mapping only.
 //! The numerics are in the core; nothing here panics on user input.
+#![cfg_attr(exhaustive_check, feature(non_exhaustive_omitted_patterns_lint))]
 
 mod batch;
 mod error;

@@ -20,11 +20,9 @@ use vmc_core::transcribe::{
     Transcription, Vmc, detour_guesses, solve_multistart,
 };
 
-use crate::error::InvalidInputError;
-
-pub(crate) fn invalid(msg: impl std::fmt::Display) -> PyErr {
-    InvalidInputError::new_err(msg.to_string())
-}
+use crate::error::{
+    Rejected, Value, geometry_within, invalid_at, py_err, solve_failed, solver_error,
+};
 
 /// A problem with its concrete model type.
 #[derive(Clone)]
@@ -114,7 +112,7 @@ fn bounds(field: &str, pairs: &[(Option<f64>, Option<f64>)]) -> PyResult<Vec<Val
         .enumerate()
         .map(|(i, &(lo, hi))| {
             let (lo, hi) = (lo.unwrap_or(f64::NEG_INFINITY), hi.unwrap_or(f64::INFINITY));
-            ValueBound::new(&format!("{field}[{i}]"), lo, hi).map_err(invalid)
+            py_err(ValueBound::new(&format!("{field}[{i}]"), lo, hi))
         })
         .collect()
 }
@@ -141,7 +139,7 @@ fn build<M: Model>(mut b: ProblemBuilder<M>, spec: &ProblemSpec) -> PyResult<Pro
     match (&spec.final_position, &spec.final_drift) {
         (Some(p), Some(w)) => b = b.final_moving_target(p.clone(), w.clone()),
         (Some(p), None) => b = b.final_position(p.clone()),
-        (None, Some(_)) => return Err(invalid("final_target: a drift needs a position")),
+        (None, Some(_)) => return Err(invalid_at("final_target", "a drift needs a position")),
         (None, None) => {}
     }
     if let Some(v) = &spec.final_velocity {
@@ -158,15 +156,16 @@ fn build<M: Model>(mut b: ProblemBuilder<M>, spec: &ProblemSpec) -> PyResult<Pro
     }
     let mut obstacles = Vec::with_capacity(spec.obstacles.len());
     for (i, value) in spec.obstacles.iter().enumerate() {
-        let o: ObstacleSpec = serde_json::from_value(value.clone())
-            .map_err(|e| invalid(format!("obstacles[{i}]: {e}")))?;
-        obstacles.push(Obstacle::new(o).map_err(|e| invalid(format!("obstacles[{i}]: {e}")))?);
+        let field = format!("obstacles[{i}]");
+        let o: ObstacleSpec =
+            serde_json::from_value(value.clone()).map_err(|e| invalid_at(&field, e))?;
+        obstacles.push(Obstacle::new(o).map_err(|e| geometry_within(&field, &e))?);
     }
-    b = b.obstacles(Obstacles::new(obstacles, spec.vehicle_radius).map_err(invalid)?);
+    b = b.obstacles(py_err(Obstacles::new(obstacles, spec.vehicle_radius))?);
     if let Some(form) = spec.obstacle_form {
         b = b.obstacle_form(form);
     }
-    b.build().map_err(invalid)
+    py_err(b.build())
 }
 
 /// A validated optimal-control problem (P1, Sec. 2.4).
@@ -180,8 +179,7 @@ impl PyProblem {
     /// Builds a problem from its JSON spec (see `vmc.Problem`).
     #[new]
     fn new(spec: &str) -> PyResult<Self> {
-        let spec: ProblemSpec =
-            serde_json::from_str(spec).map_err(|e| invalid(format!("problem: {e}")))?;
+        let spec: ProblemSpec = serde_json::from_str(spec).map_err(|e| invalid_at("problem", e))?;
         let inner = match spec.model.clone() {
             AnyModel::DoubleIntegrator(m) => {
                 AnyProblem::DoubleIntegrator(build(Problem::builder(m), &spec)?)
@@ -227,7 +225,7 @@ fn model_name(p: &AnyProblem) -> &'static str {
 #[pyfunction]
 pub fn scenario_breakwell(l: f64) -> PyResult<PyProblem> {
     Ok(PyProblem {
-        inner: AnyProblem::DoubleIntegrator(scenarios::breakwell(l).map_err(invalid)?),
+        inner: AnyProblem::DoubleIntegrator(py_err(scenarios::breakwell(l))?),
     })
 }
 
@@ -240,10 +238,16 @@ pub fn breakwell_optimum(l: f64) -> f64 {
 /// The minimum-time robot of Sec. 8.2, Case 1, 2 or 3.
 #[pyfunction]
 pub fn scenario_robot(case: usize) -> PyResult<PyProblem> {
-    let case = RobotCase::from_number(case)
-        .ok_or_else(|| invalid(format!("case = {case}: expected 1, 2 or 3")))?;
+    let case = RobotCase::from_number(case).ok_or_else(|| {
+        PyErr::from(
+            Rejected::message(format!("case = {case}: expected 1, 2 or 3"))
+                .field("case")
+                .expected(Value::Range(Some(1), Some(3)))
+                .got(Value::count(case)),
+        )
+    })?;
     Ok(PyProblem {
-        inner: AnyProblem::Unicycle(scenarios::robot(case).map_err(invalid)?),
+        inner: AnyProblem::Unicycle(py_err(scenarios::robot(case))?),
     })
 }
 
@@ -258,7 +262,7 @@ pub fn scenario_snell(printed_sign: bool) -> PyResult<PyProblem> {
         SnellTarget::Corrected
     };
     Ok(PyProblem {
-        inner: AnyProblem::Boat(scenarios::snell(target).map_err(invalid)?),
+        inner: AnyProblem::Boat(py_err(scenarios::snell(target))?),
     })
 }
 
@@ -348,13 +352,13 @@ pub(crate) fn run_method(
 
 /// Parses a method spec (JSON), naming `field` in the error.
 pub(crate) fn parse_method(field: &str, json: &str) -> PyResult<MethodSpec> {
-    serde_json::from_str(json).map_err(|e| invalid(format!("{field}: {e}")))
+    serde_json::from_str(json).map_err(|e| invalid_at(field, e))
 }
 
 /// Parses a guess spec (JSON); `None` is the straight line.
 pub(crate) fn parse_guess(field: &str, json: Option<&str>) -> PyResult<Guess> {
     match json {
-        Some(g) => serde_json::from_str(g).map_err(|e| invalid(format!("{field}: {e}"))),
+        Some(g) => serde_json::from_str(g).map_err(|e| invalid_at(field, e)),
         None => Ok(Guess::StraightLine),
     }
 }
@@ -362,14 +366,17 @@ pub(crate) fn parse_guess(field: &str, json: Option<&str>) -> PyResult<Guess> {
 /// Parses the solve options (JSON); `None` is the default.
 pub(crate) fn parse_options(json: Option<&str>) -> PyResult<SolveOptions> {
     match json {
-        Some(o) => serde_json::from_str(o).map_err(|e| invalid(format!("options: {e}"))),
+        Some(o) => serde_json::from_str(o).map_err(|e| invalid_at("options", e)),
         None => Ok(SolveOptions::default()),
     }
 }
 
-/// Transcribes and solves a problem; the GIL is released while solving.
+/// Transcribes and solves a problem; the GIL is released while solving. With
+/// `raise_on_failure`, a solution that is not a success raises `SolverError`
+/// carrying it.
 #[pyfunction]
-#[pyo3(signature = (problem, method, nodes, *, guess = None, options = None, multistart = 0))]
+#[pyo3(signature = (problem, method, nodes, *, guess = None, options = None, multistart = 0, raise_on_failure = false))]
+#[allow(clippy::too_many_arguments)]
 pub fn solve(
     py: Python<'_>,
     problem: &PyProblem,
@@ -378,14 +385,27 @@ pub fn solve(
     guess: Option<&str>,
     options: Option<&str>,
     multistart: usize,
+    raise_on_failure: bool,
 ) -> PyResult<PySolution> {
     let method = parse_method("method", method)?;
     let guess = parse_guess("guess", guess)?;
     let options = parse_options(options)?;
     let inner = problem.inner.clone();
-    let (solution, attempts) = py
-        .detach(move || run_method(&method, &inner, nodes, &guess, &options, multistart))
-        .map_err(invalid)?;
+    let (solution, attempts) = py_err(
+        py.detach(move || run_method(&method, &inner, nodes, &guess, &options, multistart)),
+    )?;
+    if raise_on_failure && !solution.is_success() {
+        let status = status_name(solution.status);
+        let message = format!("{status}: {}", solution.message);
+        let solution = Py::new(
+            py,
+            PySolution {
+                inner: solution,
+                attempts,
+            },
+        )?;
+        return Err(solve_failed(py, message, status, solution.into_any()));
+    }
     Ok(PySolution {
         inner: solution,
         attempts,
@@ -404,15 +424,15 @@ pub fn certify(
     settings: Option<&str>,
 ) -> PyResult<String> {
     let settings: CertifySettings = match settings {
-        Some(s) => serde_json::from_str(s).map_err(|e| invalid(format!("settings: {e}")))?,
+        Some(s) => serde_json::from_str(s).map_err(|e| invalid_at("settings", e))?,
         None => CertifySettings::default(),
     };
     let inner = problem.inner.clone();
     let sol = solution.inner.clone();
-    let certificate = py
-        .detach(move || with_problem!(&inner, p => transcribe::certify(p, &sol, &settings)))
-        .map_err(invalid)?;
-    serde_json::to_string(&certificate).map_err(invalid)
+    let certificate = py_err(
+        py.detach(move || with_problem!(&inner, p => transcribe::certify(p, &sol, &settings))),
+    )?;
+    serde_json::to_string(&certificate).map_err(solver_error)
 }
 
 /// A solved (or not converged) trajectory: arrays at the nodes, status, statistics.
@@ -512,14 +532,14 @@ impl PySolution {
         py: Python<'py>,
         times: Vec<f64>,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
-        let samples = self.inner.sample(&times).map_err(invalid)?;
+        let samples = py_err(self.inner.sample(&times))?;
         let states: Vec<Vec<f64>> = samples.iter().map(|s| s.state.clone()).collect();
         let controls: Vec<Vec<f64>> = samples.iter().map(|s| s.control.clone()).collect();
         Ok((rows_to_numpy(py, &states), rows_to_numpy(py, &controls)))
     }
     /// The whole solution as JSON.
     fn to_json(&self) -> PyResult<String> {
-        self.inner.to_json().map_err(invalid)
+        self.inner.to_json().map_err(solver_error)
     }
     /// Pickles through the JSON form (every number round-trips exactly).
     #[allow(clippy::type_complexity)]
@@ -554,7 +574,7 @@ pub fn problem_from_dict(json: &str) -> PyResult<PyProblem> {
 #[pyfunction]
 #[pyo3(signature = (json, attempts = None))]
 pub fn solution_from_json(json: &str, attempts: Option<String>) -> PyResult<PySolution> {
-    let inner = Solution::from_json(json).map_err(|e| invalid(format!("solution: {e}")))?;
+    let inner = Solution::from_json(json).map_err(|e| invalid_at("solution", e))?;
     Ok(PySolution { inner, attempts })
 }
 
@@ -567,11 +587,11 @@ pub fn scenario_random_field(
     settings: Option<&str>,
 ) -> PyResult<(PyProblem, Vec<Vec<f64>>)> {
     let settings: scenarios::RandomField = match settings {
-        Some(s) => serde_json::from_str(s).map_err(|e| invalid(format!("random_field: {e}")))?,
+        Some(s) => serde_json::from_str(s).map_err(|e| invalid_at("random_field", e))?,
         None => scenarios::RandomField::default(),
     };
-    let problem = scenarios::random_field(seed, &settings).map_err(invalid)?;
-    let corridor = scenarios::random_field_corridor(seed, &settings).map_err(invalid)?;
+    let problem = py_err(scenarios::random_field(seed, &settings))?;
+    let corridor = py_err(scenarios::random_field_corridor(seed, &settings))?;
     Ok((
         PyProblem {
             inner: AnyProblem::Unicycle(problem),

@@ -17,7 +17,7 @@ use vmc_core::nlp::{
     DenseProblem, EvalError, HessianMode, SqpResult, SqpSettings, SqpSolver, Status,
 };
 
-use crate::error::InvalidInputError;
+use crate::error::{Rejected, Value, settings};
 
 /// The first Python exception raised inside a callback, kept for re-raising.
 #[derive(Clone, Default)]
@@ -55,11 +55,15 @@ fn call_into(
             .call_method0("ravel")?;
         let arr = arr.cast_into::<PyArray1<f64>>()?;
         if arr.len() != out.len() {
-            return Err(InvalidInputError::new_err(format!(
+            return Err(Rejected::message(format!(
                 "{what} returned {} values, expected {}",
                 arr.len(),
                 out.len()
-            )));
+            ))
+            .field(what)
+            .expected(Value::count(out.len()))
+            .got(Value::count(arr.len()))
+            .into());
         }
         out.copy_from_slice(arr.readonly().as_slice()?);
         Ok(())
@@ -75,9 +79,13 @@ fn call_scalar(f: &Py<PyAny>, x: &[f64], raised: &Raised) -> Result<f64, EvalErr
         let arr = np.call_method1("asarray", (value, "float64"))?;
         let size: usize = arr.getattr("size")?.extract()?;
         if size != 1 {
-            return Err(InvalidInputError::new_err(format!(
-                "fun must return a scalar, got {size} values"
-            )));
+            return Err(
+                Rejected::message(format!("fun must return a scalar, got {size} values"))
+                    .field("fun")
+                    .expected(Value::count(1))
+                    .got(Value::count(size))
+                    .into(),
+            );
         }
         arr.call_method0("item")?.extract()
     })
@@ -111,23 +119,30 @@ fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
                     "exact" => HessianMode::Exact,
                     "hybrid" => HessianMode::Hybrid,
                     other => {
-                        return Err(InvalidInputError::new_err(format!(
+                        return Err(Rejected::message(format!(
                             "options['hessian'] = {other:?}: expected 'auto', 'bfgs', 'exact' or 'hybrid'"
-                        )));
+                        ))
+                        .field("hessian")
+                        .expected(Value::text("'auto', 'bfgs', 'exact' or 'hybrid'"))
+                        .got(Value::text(other))
+                        .into());
                     }
                 }
             }
             other => {
-                return Err(InvalidInputError::new_err(format!(
+                return Err(Rejected::message(format!(
                     "unknown option {other:?}; known: maxiter, max_time, tol, tol_feasibility, \
                      tol_complementarity, acceptable_tol, acceptable_iter, disp, hessian, \
                      second_order_correction, working_set, qp_reuse"
-                )));
+                ))
+                .field(other)
+                .reason("unknown option")
+                .into());
             }
         }
     }
     s.validate()
-        .map_err(|e| InvalidInputError::new_err(format!("options: {e}")))?;
+        .map_err(|e| PyErr::from(settings(&e).prefixed("options")))?;
     Ok(s)
 }
 
@@ -193,31 +208,44 @@ pub fn _minimize<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = x0.len();
     if n == 0 {
-        return Err(InvalidInputError::new_err(
-            "x0 must have at least one element",
-        ));
+        return Err(Rejected::message("x0 must have at least one element")
+            .field("x0")
+            .expected(Value::at_least(1))
+            .got(Value::count(0))
+            .into());
     }
     if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
-        return Err(InvalidInputError::new_err(format!(
-            "x0[{i}] = {} is not finite",
-            x0[i]
-        )));
+        return Err(
+            Rejected::message(format!("x0[{i}] = {} is not finite", x0[i]))
+                .field(format!("x0[{i}]"))
+                .expected(Value::text("finite"))
+                .got(Value::Float(x0[i]))
+                .into(),
+        );
     }
     if m_eq > 0 && eq_fun.is_none() {
-        return Err(InvalidInputError::new_err("m_eq > 0 needs eq_fun"));
+        return Err(Rejected::message("m_eq > 0 needs eq_fun")
+            .field("eq_fun")
+            .into());
     }
     if m_ineq > 0 && ineq_fun.is_none() {
-        return Err(InvalidInputError::new_err("m_ineq > 0 needs ineq_fun"));
+        return Err(Rejected::message("m_ineq > 0 needs ineq_fun")
+            .field("ineq_fun")
+            .into());
     }
     let settings = settings_from(options.as_ref())?;
     let lb = lb.unwrap_or_else(|| vec![f64::NEG_INFINITY; n]);
     let ub = ub.unwrap_or_else(|| vec![f64::INFINITY; n]);
     for (name, b) in [("lb", &lb), ("ub", &ub)] {
         if b.len() != n {
-            return Err(InvalidInputError::new_err(format!(
+            return Err(Rejected::message(format!(
                 "bounds: {name} has {} entries, expected {n}",
                 b.len()
-            )));
+            ))
+            .field(name)
+            .expected(Value::count(n))
+            .got(Value::count(b.len()))
+            .into());
         }
     }
 
@@ -261,7 +289,8 @@ pub fn _minimize<'py>(
         return Err(err);
     }
     if result.status == Status::InvalidProblem {
-        return Err(InvalidInputError::new_err(result.message));
+        // The solver reports what it rejects as a status and a message only.
+        return Err(Rejected::message(result.message).into());
     }
     result_dict(py, &result)
 }

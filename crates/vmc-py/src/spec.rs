@@ -22,11 +22,14 @@
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
-use vmc_core::geometry::{ConstraintForm, MovingDisc, Obstacle, ObstacleSpec, Obstacles};
+use vmc_core::geometry::{
+    ConstraintForm, MovingDisc, MovingDiscSpec, Obstacle, ObstacleSpec, Obstacles,
+};
 use vmc_core::model::{AnyModel, Bound as ValueBound, Model};
 use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
 
-use crate::ocp::{AnyProblem, invalid};
+use crate::error::{geometry_within, invalid_at, py_err, solver_error};
+use crate::ocp::AnyProblem;
 use pyo3::PyResult;
 
 const FIELDS: [&str; 11] = [
@@ -45,7 +48,7 @@ const FIELDS: [&str; 11] = [
 
 /// `value` as a `T`, the error prefixed by `field`.
 fn parse<T: DeserializeOwned>(field: &str, value: &Value) -> PyResult<T> {
-    T::deserialize(value).map_err(|e| invalid(format!("{field}: {e}")))
+    T::deserialize(value).map_err(|e| invalid_at(field, e))
 }
 
 #[derive(Deserialize)]
@@ -106,7 +109,7 @@ fn bounds(field: &str, value: &Value) -> PyResult<Vec<ValueBound>> {
                 }
             };
             let (lo, hi) = (lo.unwrap_or(f64::NEG_INFINITY), hi.unwrap_or(f64::INFINITY));
-            ValueBound::new(&name, lo, hi).map_err(invalid)
+            py_err(ValueBound::new(&name, lo, hi))
         })
         .collect()
 }
@@ -123,10 +126,9 @@ fn obstacles(value: &Value) -> PyResult<Obstacles> {
     for (i, v) in dict.obstacles.iter().enumerate() {
         let field = format!("obstacles[{i}]");
         let spec: ObstacleSpec = parse(&field, v)?;
-        list.push(Obstacle::new(spec).map_err(|e| invalid(format!("{field}: {e}")))?);
+        list.push(Obstacle::new(spec).map_err(|e| geometry_within(&field, &e))?);
     }
-    Obstacles::new(list, dict.vehicle_radius)
-        .map_err(|e| invalid(format!("obstacles.vehicle_radius: {e}")))
+    Obstacles::new(list, dict.vehicle_radius).map_err(|e| geometry_within("obstacles", &e))
 }
 
 fn endpoint<M: Model>(
@@ -141,12 +143,16 @@ fn endpoint<M: Model>(
         (Some(p), None, false) => b = b.final_position(p.clone()),
         (Some(p), Some(w), false) => b = b.final_moving_target(p.clone(), w.clone()),
         (_, Some(_), true) => {
-            return Err(invalid(
-                "initial.drift: a moving target is only allowed at the final time",
+            return Err(invalid_at(
+                "initial.drift",
+                "a moving target is only allowed at the final time",
             ));
         }
         (None, Some(_), false) => {
-            return Err(invalid("final.drift: a moving target needs a position"));
+            return Err(invalid_at(
+                "final.drift",
+                "a moving target needs a position",
+            ));
         }
         (None, None, _) => {}
     }
@@ -211,28 +217,34 @@ fn build<M: Model>(model: M, fields: &Map<String, Value>) -> PyResult<Problem<M>
         let discs = items
             .iter()
             .enumerate()
-            .map(|(i, d)| parse::<MovingDisc>(&format!("moving_obstacles[{i}]"), d))
+            .map(|(i, d)| {
+                // Parsed as its spec and validated here, so that the geometry
+                // error keeps its field instead of becoming serde's text.
+                let field = format!("moving_obstacles[{i}]");
+                MovingDisc::try_from(parse::<MovingDiscSpec>(&field, d)?)
+                    .map_err(|e| geometry_within(&field, &e))
+            })
             .collect::<PyResult<Vec<_>>>()?;
         b = b.moving_obstacles(discs);
     }
-    b.build().map_err(invalid)
+    py_err(b.build())
 }
 
 /// The problem of a `Problem.to_dict()`-schema JSON text.
 pub fn problem_from_dict_json(json: &str) -> PyResult<AnyProblem> {
-    let value: Value = serde_json::from_str(json).map_err(|e| invalid(format!("problem: {e}")))?;
+    let value: Value = serde_json::from_str(json).map_err(|e| invalid_at("problem", e))?;
     let Value::Object(fields) = value else {
-        return Err(invalid("problem: expected a table (dict) of fields"));
+        return Err(invalid_at("problem", "expected a table (dict) of fields"));
     };
     if let Some(unknown) = fields.keys().find(|k| !FIELDS.contains(&k.as_str())) {
-        return Err(invalid(format!(
-            "{unknown}: unknown field, expected one of {}",
-            FIELDS.join(", ")
-        )));
+        return Err(invalid_at(
+            unknown.as_str(),
+            format!("unknown field, expected one of {}", FIELDS.join(", ")),
+        ));
     }
     let model = fields
         .get("model")
-        .ok_or_else(|| invalid("model: missing (e.g. {\"model\": \"unicycle\"})"))?;
+        .ok_or_else(|| invalid_at("model", "missing (e.g. {\"model\": \"unicycle\"})"))?;
     Ok(match parse::<AnyModel>("model", model)? {
         AnyModel::DoubleIntegrator(m) => AnyProblem::DoubleIntegrator(build(m, &fields)?),
         AnyModel::Unicycle(m) => AnyProblem::Unicycle(build(m, &fields)?),
@@ -257,9 +269,9 @@ pub fn problem_to_dict_json(problem: &AnyProblem) -> PyResult<String> {
             serde_json::to_value(AnyModel::Boat(*p.model())),
         ),
     };
-    let mut value = value.map_err(invalid)?;
+    let mut value = value.map_err(solver_error)?;
     if let Value::Object(fields) = &mut value {
-        fields.insert("model".into(), model.map_err(invalid)?);
+        fields.insert("model".into(), model.map_err(solver_error)?);
     }
-    serde_json::to_string(&value).map_err(invalid)
+    serde_json::to_string(&value).map_err(solver_error)
 }
