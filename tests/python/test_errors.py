@@ -16,7 +16,9 @@ Variants no Python input reaches, and why:
   ``BSplineError::LengthMismatch``: the bound functions size the buffers
   themselves; interpolant derivatives and control vectors are not bound.
 - ``SolutionError::Geometry``: the dense check's geometry errors need
-  non-finite or mismatched positions, which neither a solve nor JSON produces.
+  non-finite or mismatched positions, which neither a solve nor JSON produces
+  (the transcriptions skip the check of a non-finite iterate; were it to fail
+  there, it would be ``SolverError``, as it is about the solver's values).
 - ``LemmaError::TooFewNodes`` (and ``SplineLemmaError::Pcp`` of it): the
   transcriptions check the same minimum first (``TranscribeError::TooFewNodes``).
 - ``LemmaError::Singular``: a singular boundary-condition system at an iterate,

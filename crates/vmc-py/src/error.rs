@@ -11,7 +11,9 @@
 //! Every variant of every core error has its own arm below. The core's enums
 //! are `#[non_exhaustive]`, so stable Rust demands a wildcard arm; building
 //! with `RUSTFLAGS="--cfg exhaustive_check" cargo +nightly check -p vmc-py`
-//! turns a variant the wildcard would swallow into an error.
+//! turns a variant the wildcard would swallow into an error. Variants that
+//! need nothing special are named beside the wildcard all the same, so that
+//! each one is seen to be decided.
 #![cfg_attr(exhaustive_check, deny(non_exhaustive_omitted_patterns))]
 
 use std::fmt::Display;
@@ -477,6 +479,10 @@ fn solution(e: &SolutionError, samples_field: &str) -> Rejected {
                     r.field(format!("solution.times[{second}]"))
                 }
                 CollocationError::NonFinitePoint { .. } => r.field("times"),
+                CollocationError::DegreeOutOfRange { .. }
+                | CollocationError::InvalidInterval { .. }
+                | CollocationError::LengthMismatch { .. }
+                | CollocationError::DerivativeOrder { .. } => r,
                 _ => r,
             };
             Rejected { message, ..r }
@@ -550,14 +556,35 @@ fn transcribe(e: &TranscribeError) -> Mapped {
                     .expected(Value::range(min + 1, max + 1))
                     .got(Value::count(n + 1))
             },
+            CollocationError::InvalidInterval { .. }
+            | CollocationError::NoNodes
+            | CollocationError::NonFiniteNode { .. }
+            | CollocationError::DuplicateNodes { .. }
+            | CollocationError::LengthMismatch { .. }
+            | CollocationError::NonFinitePoint { .. }
+            | CollocationError::DerivativeOrder { .. } => Rejected {
+                message,
+                ..collocation(inner)
+            },
             _ => Rejected {
                 message,
                 ..collocation(inner)
             },
         },
-        TranscribeError::Solution(inner) => Rejected {
-            message,
-            ..solution(inner, "dense_samples")
+        TranscribeError::Solution(inner) => match inner {
+            // The dense check of the solve's own iterate: its geometry and
+            // interpolation errors are about the values the solver produced.
+            SolutionError::Geometry(_) | SolutionError::Interpolation(_) => {
+                return Mapped::Solver(message);
+            }
+            SolutionError::Tolerance { .. } | SolutionError::TooFewSamples { .. } => Rejected {
+                message,
+                ..solution(inner, "dense_samples")
+            },
+            _ => Rejected {
+                message,
+                ..solution(inner, "dense_samples")
+            },
         },
         TranscribeError::Settings(inner) => {
             let r = settings(inner);
