@@ -25,3 +25,6 @@ def test_dask_local_cluster_equals_solve_many():
         np.testing.assert_array_equal(a.states, b.states)
         assert b.problem.to_dict() == a.problem.to_dict()
     assert isinstance(remote[-1], vmc.InvalidInputError) and str(remote[-1]) == str(local[-1])
+    # the attributes cross the process boundary with the exception
+    assert local[-1].field == "nodes" and local[-1].got == 1
+    assert (remote[-1].field, remote[-1].expected, remote[-1].got) == (local[-1].field, local[-1].expected, 1)
