@@ -111,7 +111,7 @@ def test_collocation_invalid_interval():
 
 def test_collocation_no_nodes(breakwell_solution):
     data = json.loads(breakwell_solution.to_json())
-    data.update(times=[], states=[], controls=[])
+    data.update(times=[], states=[], controls=[], positions=[], velocities=[])
     empty = _vmc.solution_from_json(json.dumps(data))
     _rejected(lambda: empty.sample([0.5]), "solution.times", expected=(1, None), got=0)
 
@@ -125,6 +125,16 @@ def test_collocation_duplicate_nodes(breakwell_solution):
 
 def test_collocation_non_finite_point(breakwell_solution):
     _rejected(lambda: breakwell_solution.sample([0.5, float("nan")]), "times", expected="finite", got=float("nan"))
+
+
+def test_a_solution_read_back_has_one_row_per_node(breakwell_solution):
+    """The binding's own check: ragged node arrays would make the core panic."""
+    data = json.loads(breakwell_solution.to_json())
+    data["states"][3] = [0.0]
+    _rejected(lambda: _vmc.solution_from_json(json.dumps(data)), "solution.states[3]", expected=2, got=1)
+    data = json.loads(breakwell_solution.to_json())
+    data["controls"] = data["controls"][:3]
+    _rejected(lambda: _vmc.solution_from_json(json.dumps(data)), "solution.controls", expected=10, got=3)
 
 
 # BSplineError

@@ -575,7 +575,42 @@ pub fn problem_from_dict(json: &str) -> PyResult<PyProblem> {
 #[pyo3(signature = (json, attempts = None))]
 pub fn solution_from_json(json: &str, attempts: Option<String>) -> PyResult<PySolution> {
     let inner = Solution::from_json(json).map_err(|e| invalid_at("solution", e))?;
+    check_node_arrays(&inner)?;
     Ok(PySolution { inner, attempts })
+}
+
+/// The core reads a solution's node arrays by index (to sample it, and here to
+/// hand them to numpy), so one read from JSON must have one row per node time
+/// and rows of one width, or it would panic.
+fn check_node_arrays(s: &Solution) -> PyResult<()> {
+    let nodes = s.times.len();
+    for (name, rows) in [
+        ("states", &s.states),
+        ("controls", &s.controls),
+        ("positions", &s.positions),
+        ("velocities", &s.velocities),
+    ] {
+        if rows.len() != nodes {
+            return Err(Rejected::at(
+                format!("solution.{name}"),
+                format!("{} rows for {nodes} node times", rows.len()),
+            )
+            .expected(Value::count(nodes))
+            .got(Value::count(rows.len()))
+            .into());
+        }
+        let width = rows.first().map_or(0, Vec::len);
+        if let Some(i) = rows.iter().position(|r| r.len() != width) {
+            return Err(Rejected::at(
+                format!("solution.{name}[{i}]"),
+                format!("{} entries, the first row has {width}", rows[i].len()),
+            )
+            .expected(Value::count(width))
+            .got(Value::count(rows[i].len()))
+            .into());
+        }
+    }
+    Ok(())
 }
 
 /// A seeded random obstacle field for the robot of Sec. 8.2 (the core's
