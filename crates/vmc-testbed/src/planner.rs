@@ -85,8 +85,14 @@ pub struct PlannerSettings {
     /// baseline's is not robust on the robot table either).
     pub hessian: Option<HessianMode>,
     /// Keep-out radius around each obstacle's center, the dissertation's
-    /// `a_buf` (cm). Default 17.6.
+    /// `a_buf` (cm), for discs up to [`PlannerSettings::obstacle_radius`].
+    /// Default 17.6.
     pub buffer: f64,
+    /// The radius of the obstacles the buffer is for (cm). Default 6, the
+    /// scenario's discs. An obstacle seen larger by more than the vision's
+    /// 1 cm (touching discs seen as one blob) keeps the excess out as well
+    /// ([`PlannerSettings::keep_out`]).
+    pub obstacle_radius: f64,
     /// Least distance between robots, `d_r` (cm). Default 17.6.
     pub separation: f64,
     /// Planning margin added to the buffer (cm). Default 5: a plan may dip
@@ -146,6 +152,7 @@ impl Default for PlannerSettings {
             gauge: Gauge::Basis,
             hessian: None,
             buffer: 17.6,
+            obstacle_radius: 6.0,
             separation: 17.6,
             margin: 5.0,
             separation_margin: 10.0,
@@ -167,7 +174,24 @@ impl Default for PlannerSettings {
     }
 }
 
+/// The vision's bound on a disc's seen radius (cm; `vision` tests).
+const RADIUS_BOUND: f64 = 1.0;
+
 impl PlannerSettings {
+    /// The keep-out of an obstacle seen at `center` with `radius`: the
+    /// buffer, plus the excess of the radius over the obstacles the buffer
+    /// is for when it exceeds the vision's bound. A blob of touching discs
+    /// covers them within `radius` of its center, so each disc's center is
+    /// within `radius − obstacle_radius` of it, and a robot that keeps this
+    /// keep-out keeps the buffer from every disc.
+    pub fn keep_out(&self, center: [f64; 2], radius: f64) -> KeepOut {
+        let excess = radius - self.obstacle_radius;
+        KeepOut {
+            center,
+            radius: self.buffer + if excess > RADIUS_BOUND { excess } else { 0.0 },
+        }
+    }
+
     /// Checks every field.
     ///
     /// # Errors
@@ -177,6 +201,7 @@ impl PlannerSettings {
         positive("planner.v_max", self.v_max)?;
         positive("planner.omega_max", self.omega_max)?;
         positive("planner.buffer", self.buffer)?;
+        positive("planner.obstacle_radius", self.obstacle_radius)?;
         positive("planner.separation", self.separation)?;
         non_negative("planner.margin", self.margin)?;
         non_negative("planner.separation_margin", self.separation_margin)?;
@@ -230,8 +255,8 @@ pub struct PlanRequest {
     pub start: Pose,
     /// Where it must go.
     pub goal: [f64; 2],
-    /// The known obstacles' centers.
-    pub obstacles: Vec<[f64; 2]>,
+    /// The known obstacles' keep-outs ([`PlannerSettings::keep_out`]).
+    pub obstacles: Vec<KeepOut>,
     /// Higher-priority robots' plans, as discs of radius `separation +
     /// separation_margin` (see [`plan_disc`]).
     pub moving: Vec<MovingDisc>,
@@ -936,12 +961,12 @@ impl Geometry {
         let discs = req
             .obstacles
             .iter()
-            .map(|c| {
+            .map(|k| {
                 (
-                    *c,
-                    s.buffer,
+                    k.center,
+                    k.radius,
                     s.margin,
-                    format!("obstacle at {}", at_point(*c)),
+                    format!("obstacle at {}", at_point(k.center)),
                 )
             })
             .chain(req.parked.iter().map(|c| {
@@ -1387,9 +1412,9 @@ mod tests {
     fn the_ladder_gets_the_second_robot_through_a_shared_gap() {
         let s = PlannerSettings::default();
         let planner = Planner::bvmc(s.clone());
-        let wall: Vec<[f64; 2]> = [15.0, 45.0, 75.0, 135.0, 165.0, 195.0]
+        let wall: Vec<KeepOut> = [15.0, 45.0, 75.0, 135.0, 165.0, 195.0]
             .iter()
-            .map(|&y| [140.0, y])
+            .map(|&y| s.keep_out([140.0, y], s.obstacle_radius))
             .collect();
         let request = |start: [f64; 2], heading: f64, goal: [f64; 2], moving| PlanRequest {
             start: Pose::new(start[0], start[1], heading),
@@ -1428,10 +1453,10 @@ mod tests {
         let min = s.separation + 0.5 * s.separation_margin;
         assert!(gap >= min - 1e-6, "{gap} < {min} ({:?})", second.rung);
         // the keep-outs hold too, between the nodes
-        for c in &wall {
+        for k in &wall {
             let closest = (0..=2000)
-                .map(|k| p2.tf * f64::from(k) / 2000.0)
-                .map(|t| distance(c2.eval(t).0, *c))
+                .map(|i| p2.tf * f64::from(i) / 2000.0)
+                .map(|t| distance(c2.eval(t).0, k.center))
                 .fold(f64::INFINITY, f64::min);
             assert!(closest >= s.buffer + 0.5 * s.margin - 1e-6, "{closest}");
         }

@@ -53,6 +53,7 @@ use vmc_core::transcribe::{Trajectory, Transcription};
 use crate::camera::{Camera, CameraError, Frame, Scene, SimCamera};
 use crate::controller::{Controller, Kanayama, Reference, wheel_speeds};
 use crate::geom::{Pose, distance, point_segment_distance};
+use crate::guess::KeepOut;
 use crate::link::{InProcessLink, Link, LinkError};
 use crate::planner::{
     PlanCurve, PlanOutcome, PlanRequest, Planner, PlannerMethod, plan_disc, remainder, shift_disc,
@@ -750,7 +751,11 @@ fn run_loop<P: Transcription<Unicycle>, L: Link, C: Camera>(
             last_frame = frame;
         }
         let ev = tracker.update(t, detections.as_ref());
-        let known = tracker.known_obstacles();
+        let known: Vec<KeepOut> = tracker
+            .known_obstacles()
+            .iter()
+            .map(|o| ps.keep_out(o.center, o.radius))
+            .collect();
         let mut trigger: Option<Trigger> = None;
         for &k in &ev.new_obstacles {
             let center = tracker.obstacles()[k].center;
@@ -876,7 +881,7 @@ fn run_loop<P: Transcription<Unicycle>, L: Link, C: Camera>(
                             ls.deviation_tolerance,
                             ls.safety_reserve,
                             LOOK_AHEAD,
-                            |p| static_clearance(p, &known, ps.buffer),
+                            |p| static_clearance(p, &known),
                         );
                         progress[i] = Some(Progress {
                             progress: e.progress,
@@ -894,8 +899,8 @@ fn run_loop<P: Transcription<Unicycle>, L: Link, C: Camera>(
                             .iter()
                             .map(|&q| distance(q, pose.position()) - ps.separation)
                             .fold(
-                                static_clearance(pose.position(), &known, ps.buffer)
-                                    .min(static_clearance(ahead, &known, ps.buffer)),
+                                static_clearance(pose.position(), &known)
+                                    .min(static_clearance(ahead, &known)),
                                 f64::min,
                             );
                         // Unsafe only off the path: a plan that had to start
@@ -1335,7 +1340,7 @@ fn plan_all<P: Transcription<Unicycle>>(
     sc: &Scenario,
     planner: &Planner<P>,
     tracker: &Tracker,
-    known: &[[f64; 2]],
+    known: &[KeepOut],
     robots: &mut [RobotState],
     t: f64,
     trigger: &Trigger,
@@ -1446,7 +1451,7 @@ fn plan_all<P: Transcription<Unicycle>>(
 struct Round<'a, P> {
     sc: &'a Scenario,
     planner: &'a Planner<P>,
-    known: &'a [[f64; 2]],
+    known: &'a [KeepOut],
     poses: &'a [Option<Pose>],
     warm: &'a [Option<Trajectory>],
     arrived: &'a [bool],
@@ -1587,7 +1592,7 @@ fn join<P: Transcription<Unicycle>>(
     sc: &Scenario,
     planner: &Planner<P>,
     tracker: &Tracker,
-    known: &[[f64; 2]],
+    known: &[KeepOut],
     robots: &mut [RobotState],
     i: usize,
     t: f64,
@@ -1823,10 +1828,10 @@ struct Progress {
 
 /// Margin of `p` over the buffers of the obstacles at `centers` (cm;
 /// negative: inside one), infinite without obstacles.
-fn static_clearance(p: [f64; 2], centers: &[[f64; 2]], buffer: f64) -> f64 {
-    centers
+fn static_clearance(p: [f64; 2], known: &[KeepOut]) -> f64 {
+    known
         .iter()
-        .map(|c| distance(p, *c) - buffer)
+        .map(|k| distance(p, k.center) - k.radius)
         .fold(f64::INFINITY, f64::min)
 }
 

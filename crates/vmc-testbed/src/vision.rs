@@ -146,6 +146,11 @@ pub struct Blob {
     pub area: u32,
     /// Centroid of the pixel centers (px).
     pub centroid: [f64; 2],
+    /// The largest distance from the centroid to a point of the blob (px):
+    /// the radius of the smallest circle about the centroid that covers it.
+    /// Two touching discs make one blob whose equivalent-area radius misses
+    /// their far edges; this one does not.
+    pub reach: f64,
 }
 
 /// A look-up table of [`Palette::classify`] on a 64³ grid of colours (4
@@ -205,12 +210,30 @@ pub fn blobs(classes: &GrayImage, min_area: u32) -> Vec<Blob> {
         a.2 += f64::from(u) + 0.5;
         a.3 += f64::from(v) + 0.5;
     }
+    let centroids: Vec<[f64; 2]> = acc
+        .iter()
+        .map(|a| [a.2 / f64::from(a.1.max(1)), a.3 / f64::from(a.1.max(1))])
+        .collect();
+    // the farthest pixel center, plus half a pixel's diagonal for its corner
+    let mut reach2 = vec![0.0f64; acc.len()];
+    for (u, v, l) in labels.enumerate_pixels() {
+        let l = l.0[0] as usize;
+        if l == 0 {
+            continue;
+        }
+        let c = centroids[l - 1];
+        let (du, dv) = (f64::from(u) + 0.5 - c[0], f64::from(v) + 0.5 - c[1]);
+        reach2[l - 1] = reach2[l - 1].max(du * du + dv * dv);
+    }
     acc.into_iter()
-        .filter(|a| a.1 >= min_area)
-        .map(|(class, area, su, sv)| Blob {
+        .zip(centroids)
+        .zip(reach2)
+        .filter(|((a, _), _)| a.1 >= min_area)
+        .map(|(((class, area, _, _), centroid), r2)| Blob {
             class,
             area,
-            centroid: [su / f64::from(area), sv / f64::from(area)],
+            centroid,
+            reach: r2.sqrt() + std::f64::consts::FRAC_1_SQRT_2,
         })
         .collect()
 }
@@ -274,7 +297,7 @@ impl Calibration {
 pub struct ObstacleSeen {
     /// Center (cm).
     pub center: [f64; 2],
-    /// Radius from the blob's area (cm).
+    /// The radius of the circle about the center that covers the blob (cm).
     pub radius: f64,
 }
 
@@ -382,7 +405,7 @@ impl Vision {
                 let scale = cal.to_arena.area_scale(b.centroid);
                 ObstacleSeen {
                     center,
-                    radius: (f64::from(b.area) * scale / std::f64::consts::PI).sqrt(),
+                    radius: b.reach * scale.sqrt(),
                 }
             })
             .collect();
@@ -644,11 +667,14 @@ impl Tracker {
     }
 
     /// The confirmed obstacles' centers.
-    pub fn known_obstacles(&self) -> Vec<[f64; 2]> {
+    pub fn known_obstacles(&self) -> Vec<ObstacleSeen> {
         self.obstacles
             .iter()
             .filter(|o| o.confirmed)
-            .map(|o| o.center)
+            .map(|o| ObstacleSeen {
+                center: o.center,
+                radius: o.radius,
+            })
             .collect()
     }
 }
@@ -791,6 +817,51 @@ mod tests {
         assert!(worst.0 < 0.5 && worst.1 < 0.06, "{worst:?}");
     }
 
+    /// Two touching discs are one blob; the obstacle seen covers both (the
+    /// equivalent-area circle, `√2 r` about the midpoint, would miss their
+    /// far edges by `(2 − √2) r`).
+    #[test]
+    fn touching_obstacles_are_covered_by_the_circle_seen() {
+        let s = CameraSettings {
+            drop_rate: 0.0,
+            ..CameraSettings::default()
+        };
+        let (mut cam, mut vision) = setup(&s);
+        let f = cam.capture(0.0, &Scene::default()).unwrap().unwrap();
+        vision.calibrate(&f.image).unwrap();
+        let discs = [
+            ([120.0, 100.0], 6.0),
+            ([132.0, 100.0], 6.0),
+            ([126.0, 110.0], 6.0),
+        ];
+        for n in [2, 3] {
+            let scene = Scene {
+                robots: vec![Pose::new(30.0, 40.0, 0.0), Pose::new(250.0, 180.0, 0.0)],
+                obstacles: discs[..n].to_vec(),
+            };
+            let f = cam.capture(0.0, &scene).unwrap().unwrap();
+            let d = vision.detect(&f.image, 0.0).unwrap();
+            assert_eq!(
+                d.obstacles.len(),
+                1,
+                "{n} touching discs: {:?}",
+                d.obstacles
+            );
+            let o = d.obstacles[0];
+            for (c, r) in &discs[..n] {
+                let far = distance(o.center, *c) + r;
+                // within the rendering's half pixel (0.45 cm per pixel)
+                assert!(far <= o.radius + 0.25, "{n} discs: {far} > {}", o.radius);
+            }
+            // and not much more than needed
+            let need = discs[..n]
+                .iter()
+                .map(|(c, r)| distance(o.center, *c) + r)
+                .fold(0.0, f64::max);
+            assert!(o.radius < need + 1.0, "{} vs {need}", o.radius);
+        }
+    }
+
     #[test]
     fn tracker_coasts_over_gaps_and_keeps_identities() {
         let mut tr = Tracker::new(&VisionSettings::default(), 2);
@@ -858,14 +929,17 @@ mod tests {
                     .new_obstacles,
             );
         }
-        assert_eq!(tr.known_obstacles(), vec![a]);
+        let centers = |tr: &Tracker| -> Vec<[f64; 2]> {
+            tr.known_obstacles().iter().map(|o| o.center).collect()
+        };
+        assert_eq!(centers(&tr), vec![a]);
         assert_eq!(new.len(), 1);
         tr.update(3.0, Some(&frame(3.0, vec![[50.3, 49.8], b])));
         tr.update(4.0, None);
         tr.update(5.0, Some(&frame(5.0, vec![a, b])));
         let ev = tr.update(6.0, Some(&frame(6.0, vec![a, [150.2, 80.1]])));
         assert_eq!(ev.new_obstacles.len(), 1);
-        let known = tr.known_obstacles();
+        let known = centers(&tr);
         assert_eq!(known.len(), 2);
         assert!(distance(known[1], b) < 0.2 && distance(known[0], a) < 0.2);
     }

@@ -197,6 +197,39 @@ fn a_shared_gap_is_passed_by_the_planners_ladder() {
     );
 }
 
+/// Touching discs are one blob to the camera, whose center is none of
+/// theirs: a pair on Robot 1's straight path and a trio on Robot 2's, known
+/// from the start, and a pair that appears on Robot 1's way after 3 s. Both
+/// robots keep the buffer from every disc's true center, without faults and
+/// with the default ones.
+#[test]
+fn touching_obstacles_keep_the_buffer_from_every_disc() {
+    let mut text = String::from(CROSSING);
+    let column = text
+        .find("[[obstacles]]")
+        .expect("the crossing has obstacles");
+    text.truncate(column);
+    for (c, t) in [
+        ([100.0, 81.0], 0.0),
+        ([112.0, 81.0], 0.0),
+        ([190.0, 70.0], 0.0),
+        ([202.0, 70.0], 0.0),
+        ([196.0, 80.0], 0.0),
+        ([200.0, 140.0], 3.0),
+        ([212.0, 140.0], 3.0),
+    ] {
+        text.push_str(&format!(
+            "[[obstacles]]\ncenter = [{:.1}, {:.1}]\nappears_at = {t:.1}\n",
+            c[0], c[1]
+        ));
+    }
+    let sc = Scenario::from_toml(&text).unwrap();
+    for s in [Fault::Clean.apply(&sc), sc.clone()] {
+        let report = run(&s, &quiet()).expect("the loop runs");
+        check(&s, &report, "touching obstacles");
+    }
+}
+
 #[test]
 fn random_layouts_with_the_default_faults() {
     for seed in 1..=8 {
