@@ -601,11 +601,12 @@ mod tests {
     use crate::geometry::{Obstacle, Obstacles};
     use crate::model::{DoubleIntegrator, Unicycle};
     use crate::nlp::NlpProblem;
-    use crate::problem::Cost;
     use crate::problem::FinalTime;
     use crate::scenarios::{SnellTarget, snell};
     use crate::transcribe::TranscribedNlp;
-    use crate::transcribe::flat_nlp::checks::{check_derivatives, check_hessian, wiggle};
+    use crate::transcribe::flat_nlp::checks::{
+        bc3_moving, check_derivatives, check_hessian, wiggle,
+    };
 
     fn robot() -> Problem<Unicycle> {
         let obstacles =
@@ -617,18 +618,6 @@ mod tests {
             .final_position(vec![9.0, 9.0])
             .control_bounds(Unicycle::control_bounds(0.1, 2.0).unwrap().to_vec())
             .obstacles(obstacles)
-            .build()
-            .unwrap()
-    }
-
-    fn bc3_moving() -> Problem<DoubleIntegrator> {
-        Problem::builder(DoubleIntegrator::new(2).unwrap())
-            .final_time(FinalTime::free(3.0))
-            .cost(Cost::control_effort(vec![1.0, 2.0]))
-            .initial_position(vec![0.0, 0.0])
-            .initial_velocity(vec![1.0, 0.5])
-            .final_moving_target(vec![2.0, 1.0], vec![0.1, 0.2])
-            .final_velocity(vec![0.0, -1.0])
             .build()
             .unwrap()
     }

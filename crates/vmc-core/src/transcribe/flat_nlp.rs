@@ -1382,7 +1382,24 @@ impl<M: Model, P: Parameterization> TranscribedNlp for FlatNlp<M, P> {
 /// tests of every parameterization.
 #[cfg(test)]
 pub(super) mod checks {
+    use crate::model::DoubleIntegrator;
     use crate::nlp::NlpProblem;
+    use crate::problem::{Cost, FinalTime, Problem};
+
+    /// A planar double integrator with prescribed end velocities and a
+    /// moving target (BC3): the lemmas compute PCPs and prey parameters, and
+    /// they are not affine in the final time.
+    pub fn bc3_moving() -> Problem<DoubleIntegrator> {
+        Problem::builder(DoubleIntegrator::new(2).unwrap())
+            .final_time(FinalTime::free(3.0))
+            .cost(Cost::control_effort(vec![1.0, 2.0]))
+            .initial_position(vec![0.0, 0.0])
+            .initial_velocity(vec![1.0, 0.5])
+            .final_moving_target(vec![2.0, 1.0], vec![0.1, 0.2])
+            .final_velocity(vec![0.0, -1.0])
+            .build()
+            .unwrap()
+    }
 
     /// A seeded pseudo-random sequence in [-1, 1] (xorshift).
     pub struct Rng(pub u64);

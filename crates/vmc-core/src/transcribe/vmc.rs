@@ -599,7 +599,9 @@ mod tests {
     use crate::problem::Cost;
     use crate::problem::FinalTime;
     use crate::transcribe::TranscribedNlp;
-    use crate::transcribe::flat_nlp::checks::{check_derivatives, check_hessian, wiggle};
+    use crate::transcribe::flat_nlp::checks::{
+        bc3_moving, check_derivatives, check_hessian, wiggle,
+    };
 
     #[test]
     fn derivatives_match_finite_differences() {
@@ -649,15 +651,7 @@ mod tests {
         wiggle(&mut x, 0.05);
         check_derivatives(&mut nlp, &x, 1e-5, "robot");
         // 2-D double integrator, BC3 with a moving target and optimized reference
-        let p = Problem::builder(DoubleIntegrator::new(2).unwrap())
-            .final_time(FinalTime::free(3.0))
-            .cost(Cost::control_effort(vec![1.0, 2.0]))
-            .initial_position(vec![0.0, 0.0])
-            .initial_velocity(vec![1.0, 0.5])
-            .final_moving_target(vec![2.0, 1.0], vec![0.1, 0.2])
-            .final_velocity(vec![0.0, -1.0])
-            .build()
-            .unwrap();
+        let p = bc3_moving();
         let vmc = Vmc {
             reference: ReferencePoint::Optimized(vec![5.0, -4.0]),
             ..Vmc::default()
@@ -709,15 +703,7 @@ mod tests {
             check_derivatives(&mut nlp, &x, 1e-5, label);
             check_hessian(&mut nlp, &x, 4, label);
         }
-        let moving = Problem::builder(DoubleIntegrator::new(2).unwrap())
-            .final_time(FinalTime::free(3.0))
-            .cost(Cost::control_effort(vec![1.0, 2.0]))
-            .initial_position(vec![0.0, 0.0])
-            .initial_velocity(vec![1.0, 0.5])
-            .final_moving_target(vec![2.0, 1.0], vec![0.1, 0.2])
-            .final_velocity(vec![0.0, -1.0])
-            .build()
-            .unwrap();
+        let moving = bc3_moving();
         let optimized = Vmc {
             reference: ReferencePoint::Optimized(vec![5.0, -4.0]),
             ..Vmc::default()
