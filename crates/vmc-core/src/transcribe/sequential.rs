@@ -115,7 +115,7 @@ pub struct Sequential {
     /// `N − 1` are used). Default `4`.
     pub prey_modes: usize,
     /// The Hessian of the runs after the first, which start next to their
-    /// optimum: Newton steps on the (Gauss–Newton) exact Hessian finish them in
+    /// optimum: Newton steps on the exact Hessian finish them in
     /// 5–15 SQP iterations where BFGS, started from a scaled identity, needs
     /// 60–140 on the robot (a run not converged after 50 iterations continues
     /// with the other mode).
