@@ -14,6 +14,8 @@
 //! 6. [`model`] — vehicle dynamics and their flat (differential-inclusion) maps (Sec. 2.3).
 //! 7. [`problem`] — the optimal-control problem P1: cost, boundary conditions,
 //!    bounds, obstacles, fixed or free final time (Sec. 2.4).
+//!    [`fleet`] — several vehicles sharing one final time (and prey), with
+//!    separations between them.
 //! 8. [`solution`] — what every method returns: nodal values, multipliers, solver
 //!    statistics, dimensions, dense checks and interpolation; JSON.
 //! 9. [`transcribe`] — methods turning a problem into an NLP (the LGL baseline,
@@ -28,6 +30,7 @@
 pub mod batch;
 pub mod bspline;
 pub mod collocation;
+pub mod fleet;
 pub mod geometry;
 pub mod mc;
 pub mod model;

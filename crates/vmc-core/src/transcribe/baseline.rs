@@ -463,6 +463,14 @@ impl<M: Model> BaselineNlp<M> {
         self.nodes
     }
 
+    /// Where the positions are: the variables per node (node `k`'s position
+    /// is `k n_z .. k n_z + n_a`), the final time's index when it is free,
+    /// and the variables' scales (`X = scale ∘ Y`).
+    pub(super) fn position_layout(&self) -> (usize, Option<usize>, &[f64]) {
+        let tf = self.free_tf.then(|| self.n_var - 1);
+        (self.n_z, tf, &self.scale)
+    }
+
     fn tf(&self, x: &[f64]) -> f64 {
         if self.free_tf {
             x[self.n_var - 1]

@@ -449,6 +449,9 @@ pub(super) struct NodeContext {
     /// The position is fixed by the boundary conditions (the start, a fixed
     /// goal): obstacle rows and position bounds are not imposed.
     pub fixed: bool,
+    /// The end's position and velocity conditions are rows here (a fleet's
+    /// vehicles share a prey, so no parameterization builds them in).
+    pub boundary: bool,
 }
 
 /// The node functions at `q = (r, ṙ, r̈, t_f)`: writes the cost contribution,
@@ -490,6 +493,22 @@ pub(super) fn node_functions<M: Model, T: Scalar>(
         p.model()
             .flat_equalities(r, rd, rdd, t, &mut eq[me..me + dims.n_flat_eq]);
         me += dims.n_flat_eq;
+    }
+    if node.boundary {
+        let end = if node.last { p.terminal() } else { p.initial() };
+        if let Some(pos) = &end.position {
+            for c in 0..na {
+                let drift = end.drift.as_ref().map_or(T::from(0.0), |w| tf * w[c]);
+                eq[me] = r[c] - pos[c] - drift;
+                me += 1;
+            }
+        }
+        if let Some(vel) = &end.velocity {
+            for c in 0..na {
+                eq[me] = rd[c] - vel[c];
+                me += 1;
+            }
+        }
     }
     let obs = p.obstacles();
     if !obs.is_empty() && !node.fixed {
@@ -697,12 +716,14 @@ mod tests {
             last: false,
             heading: None,
             fixed: false,
+            boundary: false,
         };
         let last = NodeContext {
             tau: 1.0,
             last: true,
             heading: Some(0.3),
             fixed: true,
+            boundary: true,
             ..interior
         };
         // r, ṙ, r̈ near the obstacles of Case 3, and t_f
@@ -777,6 +798,7 @@ mod tests {
             last: false,
             heading: None,
             fixed: false,
+            boundary: false,
         };
         let q = [95.0, -60.0, 1.2, 0.5, 0.01, -0.02, 120.0];
         let (nq, cap) = (q.len(), 64);

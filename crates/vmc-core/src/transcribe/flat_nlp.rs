@@ -370,6 +370,12 @@ pub trait Parameterization {
     /// then constant and it adds no curvature to the Hessian.
     fn affine(&self) -> bool;
 
+    /// Whether the end conditions (position, velocity) are equality rows of
+    /// the end nodes rather than built in by lemmas (a fleet's vehicles).
+    fn boundary_rows(&self) -> bool {
+        false
+    }
+
     /// Linear equality rows on the PCPs, `Σ_k g_k (v_k − 1) = 0` (BVMC's gauge).
     fn pcp_rows(&self) -> &[Vec<f64>] {
         &[]
@@ -821,6 +827,7 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
                 _ => None,
             },
             fixed: k == 0 || (k == n && self.frame.drift.is_none()),
+            boundary: self.map.boundary_rows() && (k == 0 || k == n),
         }
     }
 
@@ -1420,7 +1427,8 @@ pub(super) mod checks {
         }
     }
 
-    /// The constraint Jacobians as dense row-major matrices.
+    /// The constraint Jacobians as dense row-major matrices (duplicate
+    /// entries summed, as the solver does).
     pub fn dense_jacobians(nlp: &mut impl NlpProblem, x: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let d = nlp.dims();
         let mut je = vec![0.0; d.m_eq * d.n];
@@ -1429,10 +1437,10 @@ pub(super) mod checks {
         let (mut ve, mut vi) = (vec![0.0; pe.len()], vec![0.0; pi.len()]);
         nlp.jacobian_values(x, &mut ve, &mut vi).unwrap();
         for (k, v) in ve.iter().enumerate() {
-            je[pe.rows()[k] * d.n + pe.cols()[k]] = *v;
+            je[pe.rows()[k] * d.n + pe.cols()[k]] += *v;
         }
         for (k, v) in vi.iter().enumerate() {
-            ji[pi.rows()[k] * d.n + pi.cols()[k]] = *v;
+            ji[pi.rows()[k] * d.n + pi.cols()[k]] += *v;
         }
         (je, ji)
     }

@@ -52,6 +52,7 @@ pub mod bvmc_lemmas;
 pub mod certify;
 mod flat;
 mod flat_nlp;
+mod fleet;
 mod sequential;
 mod vmc;
 pub mod vmc_lemmas;
@@ -63,6 +64,7 @@ pub use crate::solution::Dimensions;
 pub use baseline::{Baseline, BaselineNlp};
 pub use bvmc::{Bvmc, BvmcNlp, Gauge};
 pub use certify::{ActiveConstraint, ActiveKind, Certificate, CertifySettings, Verdict, certify};
+pub use fleet::{FleetMethod, FleetSolution, SeparationCheck, solve_fleet};
 pub use sequential::Sequential;
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 

@@ -1,0 +1,236 @@
+//! A fleet vehicle's view of the motion-camouflage subspace: every PCP and
+//! every prey parameter is an NLP variable, and the end conditions are rows
+//! (the prey is shared, so no lemma can build one vehicle's ends into it).
+
+use nalgebra::DMatrix;
+
+use crate::bspline::BSplineBasis;
+use crate::nlp::HessianMode;
+use crate::solution::{MethodData, Solution};
+use crate::transcribe::TranscribeError;
+use crate::transcribe::flat_nlp::{Evaluated, Frame, Parameterization, invalid};
+use crate::transcribe::vmc_lemmas::LemmaError;
+
+use crate::model::Scalar;
+
+/// The prey of a fleet: its nodal values (polynomial VMC) or a B-spline's
+/// control points (BVMC).
+#[derive(Debug, Clone)]
+pub enum PreyShape {
+    /// The prey's value at every node.
+    Nodal,
+    /// A clamped uniform B-spline on `τ ∈ [0, 1]`.
+    Spline(BSplineBasis),
+}
+
+/// [`Parameterization`] of one vehicle of a fleet (module docs).
+#[derive(Debug, Clone)]
+pub struct FleetMap {
+    shape: PreyShape,
+    na: usize,
+    /// Parameters per prey component.
+    m: usize,
+    /// `B`, `B'`, `B''` at the nodes, row-major `(N + 1) × m`.
+    basis: [Vec<f64>; 3],
+    /// Every node: all PCPs are variables.
+    nodes: Vec<usize>,
+    pcp_scale: f64,
+}
+
+impl FleetMap {
+    /// The map on `frame`'s grid for a prey of `shape`, with PCP variables
+    /// of `pcp_scale` length units (the vehicle's distance from its
+    /// reference point).
+    ///
+    /// # Errors
+    ///
+    /// [`TranscribeError::Unsupported`] naming `degree` when the spline's
+    /// basis cannot be evaluated.
+    pub fn new(shape: PreyShape, frame: &Frame, pcp_scale: f64) -> Result<Self, TranscribeError> {
+        let np = frame.np();
+        let (m, basis) = match &shape {
+            PreyShape::Nodal => (np, frame.grid.nodal.clone()),
+            PreyShape::Spline(unit) => {
+                let nc = unit.n_control();
+                let mats = unit
+                    .matrices(&frame.grid.tau, 2)
+                    .map_err(|e| invalid("degree", e.to_string()))?;
+                let row_major =
+                    |m: &DMatrix<f64>| (0..np * nc).map(|i| m[(i / nc, i % nc)]).collect();
+                (nc, std::array::from_fn(|j| row_major(&mats[j])))
+            }
+        };
+        Ok(Self {
+            shape,
+            na: frame.na,
+            m,
+            basis,
+            nodes: (0..np).collect(),
+            pcp_scale,
+        })
+    }
+
+    /// Prey parameters (component-major) whose prey is closest, in least
+    /// squares at the nodes, to `points` (one per node).
+    pub fn fit(&self, points: &[Vec<f64>]) -> Vec<f64> {
+        let np = points.len();
+        let mut out = vec![0.0; self.na * self.m];
+        match &self.shape {
+            PreyShape::Nodal => {
+                for (k, p) in points.iter().enumerate() {
+                    for c in 0..self.na {
+                        out[c * np + k] = p[c];
+                    }
+                }
+            }
+            PreyShape::Spline(_) => {
+                let b = DMatrix::from_row_slice(np, self.m, &self.basis[0]);
+                let svd = b.svd(true, true);
+                for c in 0..self.na {
+                    let rhs = DMatrix::from_iterator(np, 1, points.iter().map(|p| p[c]));
+                    if let Ok(x) = svd.solve(&rhs, 1e-12) {
+                        out[c * self.m..(c + 1) * self.m].copy_from_slice(x.as_slice());
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The prey parameters that node `k`'s prey depends on, per component
+    /// (offsets into the prey's parameters of one component).
+    pub fn support(&self, k: usize) -> Vec<usize> {
+        (0..self.m)
+            .filter(|&j| self.basis[0][k * self.m + j] != 0.0)
+            .collect()
+    }
+
+    /// `B` row-major, and the number of parameters per component.
+    pub fn values(&self) -> (&[f64], usize) {
+        (&self.basis[0], self.m)
+    }
+
+    /// The PCP variables' length scale.
+    pub fn pcp_scale(&self) -> f64 {
+        self.pcp_scale
+    }
+}
+
+impl Parameterization for FleetMap {
+    const METHOD: &'static str = "vmc";
+
+    fn free_pcps(&self) -> (&[usize], f64) {
+        (&self.nodes, self.pcp_scale)
+    }
+
+    fn variables(&self) -> (usize, usize) {
+        (self.na * self.m, 0)
+    }
+
+    fn prey_len(&self) -> usize {
+        self.m
+    }
+
+    fn prey_basis(&self) -> &[Vec<f64>; 3] {
+        &self.basis
+    }
+
+    fn prep<T: Scalar>(
+        &self,
+        _frame: &Frame,
+        z: &[T],
+        _dt: T,
+        _r_ref: &[T],
+        _v: &mut [T],
+        prey: &mut [T],
+    ) -> Result<(), LemmaError> {
+        let off = self.nodes.len();
+        prey.copy_from_slice(&z[off..off + self.na * self.m]);
+        Ok(())
+    }
+
+    fn place(&self, prey: &[f64], leading: &mut [f64], _trailing: &mut [f64]) {
+        leading.copy_from_slice(prey);
+    }
+
+    fn affine(&self) -> bool {
+        true
+    }
+
+    fn boundary_rows(&self) -> bool {
+        true
+    }
+
+    fn line_prey(&self, frame: &Frame, tf: f64) -> Vec<f64> {
+        let goal = frame.goal_at(tf);
+        let points: Vec<Vec<f64>> = frame
+            .grid
+            .tau
+            .iter()
+            .map(|&s| {
+                (0..self.na)
+                    .map(|c| frame.start[c] + s * (goal[c] - frame.start[c]))
+                    .collect()
+            })
+            .collect();
+        self.fit(&points)
+    }
+
+    fn fit_prey(&self, _frame: &Frame, positions: &[Vec<f64>], _tf: f64) -> Vec<f64> {
+        self.fit(positions)
+    }
+
+    fn method_data(&self, frame: &Frame, at: &Evaluated<'_>) -> MethodData {
+        let (np, na) = (frame.np(), self.na);
+        let prey = (0..np)
+            .map(|k| (0..na).map(|c| at.prey_nodes[c * np + k]).collect())
+            .collect();
+        match &self.shape {
+            PreyShape::Nodal => MethodData::Vmc {
+                pcps: at.pcps.to_vec(),
+                prey,
+                reference: at.reference.to_vec(),
+                free_pcps: np,
+                computed_pcps: 0,
+                computed_prey_values: 0,
+                component: None,
+            },
+            PreyShape::Spline(unit) => MethodData::Bvmc {
+                pcps: at.pcps.to_vec(),
+                prey,
+                reference: at.reference.to_vec(),
+                degree: unit.degree(),
+                knots: unit
+                    .knots()
+                    .iter()
+                    .map(|s| frame.t0 + s * (at.tf - frame.t0))
+                    .collect(),
+                control_points: (0..self.m)
+                    .map(|j| (0..na).map(|c| at.prey[c * self.m + j]).collect())
+                    .collect(),
+                free_pcps: np,
+                computed_pcps: 0,
+                free_control_values: na * self.m,
+                computed_control_values: 0,
+                gauge_rows: 0,
+                component: None,
+            },
+        }
+    }
+
+    fn warm_start(
+        &self,
+        _frame: &Frame,
+        _solution: &Solution,
+    ) -> Result<Option<(Vec<f64>, Vec<f64>, Vec<f64>)>, TranscribeError> {
+        Ok(None)
+    }
+
+    /// Newton steps: the two-vehicle fleets of `tests/fleet.rs` converge in
+    /// 4 SQP iterations with the exact Hessian and stop at the iteration
+    /// limit (200) with damped BFGS, whose updates do not capture the
+    /// coupling of the PCPs and the shared prey.
+    fn preferred_hessian(&self, _frame: &Frame, _tf_fixed: bool) -> HessianMode {
+        HessianMode::Exact
+    }
+}
