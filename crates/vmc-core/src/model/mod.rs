@@ -59,10 +59,12 @@
 //! assert!((dx[0] - rd[0]).abs() < 1e-15 && (dx[1] - rd[1]).abs() < 1e-15);
 //! ```
 
+mod aircraft;
 mod boat;
 mod double_integrator;
 mod unicycle;
 
+pub use aircraft::{Aircraft, FlightEnvelope};
 pub use boat::{Boat, CurrentField};
 pub use double_integrator::DoubleIntegrator;
 pub use unicycle::{Gear, Unicycle, unwrap_angles};

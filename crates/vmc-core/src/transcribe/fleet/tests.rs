@@ -116,3 +116,71 @@ fn vmc_fleets_start_on_the_straight_lines_with_one_prey() {
         }
     }
 }
+
+/// Constant PCPs behind a straight, level phantom at constant velocity: each
+/// aircraft flies level at `v V_p`, so its thrust is the level-flight drag
+/// `D(v V_p, 1)` and `∫ T² dt = D² t_f` at every node count (the phantom-track
+/// specification's P15: 13098.4467 N at 105 m/s). This runs the shared prey,
+/// the rule, the aircraft's flat map and the quadrature together.
+#[test]
+fn constant_pcps_behind_a_level_phantom_fly_level_at_the_scaled_speed() {
+    use crate::model::Aircraft;
+    let plane = Aircraft::default();
+    let (tf, nu, speed) = (30.0, 0.7, 150.0);
+    let heading = 10f64.to_radians();
+    let p0 = [-6709.4, -4357.1, 3600.0];
+    let pdot = [speed * heading.cos(), speed * heading.sin(), 0.0];
+    let phantom = |t: f64| -> Vec<f64> { (0..3).map(|c| p0[c] + pdot[c] * t).collect() };
+    let radars = [[1000.0, -4000.0, 10.0], [0.0, 4000.0, 60.0]];
+    let on_line = |r: &[f64; 3], p: &[f64]| -> Vec<f64> {
+        (0..3).map(|c| r[c] + nu * (p[c] - r[c])).collect()
+    };
+    let vehicles = radars
+        .iter()
+        .map(|r| Vehicle {
+            problem: Problem::builder(plane)
+                .final_time(FinalTime::Fixed(tf))
+                .cost(Cost::control_effort(vec![2.0, 0.0, 0.0]))
+                .initial_position(on_line(r, &phantom(0.0)))
+                .final_position(on_line(r, &phantom(tf)))
+                .build()
+                .unwrap(),
+            reference: r.to_vec(),
+        })
+        .collect();
+    let fleet = Fleet::new(vehicles).unwrap();
+    let thrust = plane.drag(nu * speed, 1.0);
+    assert!((thrust - 13098.4467).abs() < 1e-4, "{thrust}");
+    let want = 2.0 * thrust * thrust * tf;
+    for nodes in [6, 10, 14] {
+        let blocks = vmc_blocks(&FleetMethod::Vmc, &fleet, nodes).unwrap();
+        let mut nlp = Composite::new(blocks, fleet.separations(), nodes, 3);
+        let mut x = nlp.initial_point().to_vec();
+        for (i, radar) in radars.iter().enumerate() {
+            let block = &nlp.blocks[i].nlp;
+            let tau = block.frame.grid.tau.clone();
+            let mut prey = vec![0.0; 3 * nodes];
+            for (k, s) in tau.iter().enumerate() {
+                let p = phantom(s * tf);
+                for c in 0..3 {
+                    prey[c * nodes + k] = p[c];
+                }
+            }
+            let local = block.point_of(&vec![nu; nodes], &prey, tf, radar);
+            for (l, &(g, f)) in nlp.blocks[i].map.iter().enumerate() {
+                x[g] = local[l] / f;
+            }
+        }
+        let cost = nlp.objective(&x).unwrap();
+        assert!(
+            (cost - want).abs() < 1e-9 * want,
+            "{nodes} nodes: {cost} against {want}"
+        );
+        let d = nlp.dims();
+        let (mut ce, mut ci) = (vec![0.0; d.m_eq], vec![0.0; d.m_ineq]);
+        nlp.constraints(&x, &mut ce, &mut ci).unwrap();
+        // the ends are on the lines of sight: the boundary rows hold
+        let worst = ce.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(worst < 1e-9, "{nodes} nodes: boundary rows {worst}");
+    }
+}
