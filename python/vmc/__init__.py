@@ -15,6 +15,8 @@ Trajectories:
 - :func:`solve` with a method (:class:`Baseline`, :class:`Vmc`, :class:`Bvmc`, :class:`Sequential`)
   returning a :class:`Solution` (with :attr:`Solution.history` for sequential VMC);
 - :func:`certify` — the full-space optimality check of Lemma 3.7 of any solution;
+- :func:`solve_fleet` — several :class:`Vehicle` s sharing a final time (and a
+  prey), with separations, returning a :class:`FleetSolution`;
 - :func:`solve_many` — many solves at once on every core (in input order, each
   item isolated); :mod:`vmc.distributed` — the same over a Dask cluster;
 - :mod:`vmc.scenarios` — the dissertation's problems; :mod:`vmc.plot` — figures.
@@ -36,6 +38,7 @@ from ._vmc import (
 from . import plot, scenarios
 from .optimize import OptimizeResult, Status, minimize
 from .batch import solve_many
+from .fleet import FleetSolution, Vehicle, solve_fleet
 from .problem import (
     Baseline,
     Boat,
@@ -76,11 +79,14 @@ __all__ = [
     "Uniform",
     "Unicycle",
     "Vmc",
+    "Vehicle",
+    "FleetSolution",
     "plot",
     "scenarios",
     "certify",
     "solve",
     "solve_many",
+    "solve_fleet",
     "InvalidInputError",
     "SolverError",
     "__version__",

@@ -30,6 +30,8 @@ __all__ = [
     "solution_from_json",
     "scenario_random_field",
     "solve_many",
+    "FleetSolution",
+    "solve_fleet",
 ]
 
 class InvalidInputError(ValueError):
@@ -166,6 +168,36 @@ def solve(
     raise_on_failure: bool = False,
 ) -> Solution: ...
 def certify(problem: Problem, solution: Solution, *, settings: Optional[str] = None) -> str: ...
+
+@final
+class FleetSolution:
+    """A solved (or not) fleet: the status, the sum of the costs, each vehicle's solution."""
+
+    @property
+    def method(self) -> str: ...
+    @property
+    def status(self) -> str: ...
+    @property
+    def success(self) -> bool: ...
+    @property
+    def message(self) -> str: ...
+    @property
+    def cost(self) -> float: ...
+    @property
+    def tf(self) -> float: ...
+    @property
+    def vehicles(self) -> List[Solution]: ...
+    def separations_json(self) -> str: ...
+
+def solve_fleet(
+    problems: List[Problem],
+    references: List[List[float]],
+    method: str,
+    nodes: int,
+    *,
+    separations: List[Tuple[int, int, float]] = ...,
+    options: Optional[str] = None,
+) -> FleetSolution: ...
 def problem_from_dict(json: str) -> Problem:
     """A problem from its ``Problem.to_dict()`` form as JSON."""
 

@@ -4,6 +4,7 @@
 
 mod batch;
 mod error;
+mod fleet;
 mod foundations;
 mod ocp;
 mod optimize;
@@ -20,5 +21,6 @@ fn _vmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     optimize::register(m)?;
     ocp::register(m)?;
     batch::register(m)?;
+    fleet::register(m)?;
     Ok(())
 }
