@@ -33,6 +33,7 @@ pub mod mc;
 pub mod model;
 pub mod nlp;
 pub mod problem;
+pub mod route;
 pub mod scenarios;
 pub mod solution;
 pub mod transcribe;
