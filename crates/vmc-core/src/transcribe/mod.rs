@@ -27,11 +27,16 @@
 //! # Initial guesses and local minima
 //!
 //! Obstacle problems have one local minimum per side of each obstacle. A
-//! [`Guess`] is the starting trajectory (straight line by default, a waypoint path,
-//! a sampled trajectory, or a previous [`Solution`] for warm starts and mesh
-//! refinement); [`detour_guesses`] builds one waypoint path per combination of
-//! sides of the obstacles that block the straight line, and [`solve_multistart`]
-//! solves from each and keeps the best converged result.
+//! [`Guess`] is the starting trajectory: by default ([`Guess::Route`]) the
+//! shortest route around the obstacles ([`crate::route`]) traversed at the
+//! top speed, else the straight line, a waypoint path, a sampled trajectory,
+//! or a previous [`Solution`] for warm starts and mesh refinement.
+//! [`solve_routes`] solves from the `k` best routes (one per homotopy class)
+//! in parallel, skipping those whose lower bound cannot beat the best found,
+//! and keeps the best; [`solve_multistart`] does the same, one after the
+//! other, for any list of guesses (for instance [`detour_guesses`], one
+//! waypoint path per combination of sides of the obstacles that block the
+//! straight line).
 //!
 //! # Example
 //!
@@ -52,6 +57,8 @@ pub mod bvmc_lemmas;
 pub mod certify;
 mod flat;
 mod flat_nlp;
+mod guess;
+mod multistart;
 mod sequential;
 mod vmc;
 pub mod vmc_lemmas;
@@ -63,6 +70,10 @@ pub use crate::solution::Dimensions;
 pub use baseline::{Baseline, BaselineNlp};
 pub use bvmc::{Bvmc, BvmcNlp, Gauge};
 pub use certify::{ActiveConstraint, ActiveKind, Certificate, CertifySettings, Verdict, certify};
+pub use guess::{
+    Candidate, problem_routes, resolve_guess, route_candidates, route_guesses, route_trajectory,
+};
+pub use multistart::{solve_candidates, solve_routes};
 pub use sequential::Sequential;
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 
@@ -141,13 +152,29 @@ pub struct Trajectory {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Guess {
+    /// The default: the shortest route from the start to the goal around the
+    /// obstacles ([`crate::route`], [`route_guesses`]), traversed at the top
+    /// speed the bounds allow (so `t_f` starts at the route's length over
+    /// it), states and controls from the flat map along the route's tangent
+    /// and curvature. Where nothing blocks the straight line, or the problem
+    /// is not planar with a fixed start and goal, it is
+    /// [`Guess::StraightLine`]. [`solve`] resolves it; a transcription given
+    /// it directly samples the route over the problem's `t_f` guess.
+    #[default]
+    Route,
     /// A straight line from the start to the goal at constant speed over the
     /// final-time guess; states and controls from the flat map.
-    #[default]
     StraightLine,
-    /// A polyline start → waypoints → goal at constant speed; states and controls
-    /// from the flat map.
+    /// A polyline start → waypoints → goal at constant speed over the
+    /// problem's final-time guess, corners kept; states and controls from the
+    /// flat map (the guess of the dissertation's tables and of
+    /// [`detour_guesses`]).
     Waypoints(Vec<Vec<f64>>),
+    /// Waypoints treated as a route: start → waypoints → goal with each
+    /// corner rounded by an arc, then timed and mapped like
+    /// [`Guess::Route`] (top speed, tangent headings, turn rates from the
+    /// curvature): a user's own route starts a solve as well as ours.
+    Path(Vec<Vec<f64>>),
     /// A sampled trajectory, linearly interpolated (time scaled to the problem's
     /// interval; its last time is the final-time guess when `t_f` is free).
     Trajectory(Trajectory),
@@ -298,6 +325,7 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
 ) -> Result<Solution, TranscribeError> {
     tolerance.validate()?;
     let start = std::time::Instant::now();
+    let guess = &resolve_guess(problem, guess)?;
     let mut nlp = method.transcribe(problem, nodes, guess)?;
     let x0 = nlp.initial_point().to_vec();
     let result = solver.solve(&mut nlp, &x0);
@@ -359,7 +387,7 @@ pub struct MultiStart {
 /// 63 Clarabel iterations, 10 ms, against 2.3 ms for an 18-iteration solve
 /// without them). The others rank by their constraint violation.
 #[derive(Debug, Clone, Copy)]
-struct Standing {
+pub(super) struct Standing {
     feasible: bool,
     /// Within the dense check's tolerance between the nodes.
     valid: bool,
@@ -374,7 +402,7 @@ struct Standing {
 impl Standing {
     const TIE: f64 = 1e-9;
 
-    fn beats(&self, other: &Standing) -> bool {
+    pub(super) fn beats(&self, other: &Standing) -> bool {
         match (self.feasible, other.feasible) {
             (true, false) => true,
             (false, true) => false,
@@ -430,80 +458,13 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
     options.validate()?;
     let mut attempts = Vec::with_capacity(guesses.len());
     let mut best: Option<(usize, Solution)> = None;
-    let standing = |s: &Solution, feasible: bool| Standing {
-        feasible,
-        valid: s.is_success(),
-        cost: s.cost,
-        status: s.stats.sqp_status,
-        work: s.stats.iterations + s.stats.qp_iterations,
-        infeasibility: s.stats.kkt.feasibility_unscaled,
-    };
     for (i, g) in guesses.iter().enumerate() {
-        // A fresh solver per attempt: nothing of another local minimum's solve
-        // (BFGS matrix, QP working set) carries over.
-        let samples = options.dense_samples;
-        let mut sol = solve_with(
-            &mut SqpSolver::new(options.sqp.clone()),
-            method,
-            problem,
-            nodes,
-            g,
-            samples,
-            &options.check_tolerance,
-        )?;
-        if !sol.converged_at_nodes()
-            && sol.check.max_node_penetration() <= 1e-6
-            && sol.tf.is_finite()
-        {
-            // Restart a stalled attempt from its own iterate, first with the other
-            // Hessian mode (a BFGS run that stalls next to a minimum finishes in a
-            // few exact-Hessian Newton steps, and an exact run that crawls far from
-            // one does better with BFGS), then with the same mode.
-            let restart = Guess::Solution(Box::new(sol.clone()));
-            let mut other = options.sqp.clone();
-            let mut same = options.sqp.clone();
-            (other.hessian, same.hessian) = match sol.stats.hessian {
-                HessianMode::Exact => (HessianMode::Bfgs, HessianMode::Exact),
-                _ => (HessianMode::Exact, HessianMode::Bfgs),
-            };
-            for settings in [other, same] {
-                let mut solver = SqpSolver::new(settings);
-                let again = solve_with(
-                    &mut solver,
-                    method,
-                    problem,
-                    nodes,
-                    &restart,
-                    samples,
-                    &options.check_tolerance,
-                )?;
-                if again.converged_at_nodes() {
-                    // The statistics cover both runs.
-                    let before = sol.stats.clone();
-                    sol = again;
-                    sol.stats.iterations += before.iterations;
-                    sol.stats.qp_solves += before.qp_solves;
-                    sol.stats.qp_iterations += before.qp_iterations;
-                    sol.stats.wall_time += before.wall_time;
-                    break;
-                }
-            }
-        }
-        let feasible = sol.converged_at_nodes() && sol.check.max_node_penetration() <= 1e-6;
-        attempts.push(Attempt {
-            guess: g.clone(),
-            status: sol.status,
-            cost: sol.cost,
-            tf: sol.tf,
-            iterations: sol.stats.iterations,
-            qp_iterations: sol.stats.qp_iterations,
-            wall_time: sol.stats.wall_time,
-            sides: sol.check.sides(),
-            feasible,
-        });
+        let (sol, attempt) = attempt(method, problem, nodes, g, options)?;
+        attempts.push(attempt);
         let better = match &best {
             None => true,
-            Some((j, b)) => standing(&sol, feasible).beats(&standing(b, attempts[*j].feasible)),
+            Some((j, b)) => Standing::of(&sol, attempts[i].feasible)
+                .beats(&Standing::of(b, attempts[*j].feasible)),
         };
         if better {
             best = Some((i, sol));
@@ -515,6 +476,91 @@ pub fn solve_multistart<M: Model, T: Transcription<M>>(
         best_index,
         attempts,
     })
+}
+
+impl Standing {
+    /// The standing of a solution of a multistart.
+    pub(super) fn of(s: &Solution, feasible: bool) -> Self {
+        Standing {
+            feasible,
+            valid: s.is_success(),
+            cost: s.cost,
+            status: s.stats.sqp_status,
+            work: s.stats.iterations + s.stats.qp_iterations,
+            infeasibility: s.stats.kkt.feasibility_unscaled,
+        }
+    }
+}
+
+/// One attempt of a multistart: a solve from `g` with a fresh solver (nothing
+/// of another local minimum's solve, BFGS matrix or QP working set, carries
+/// over), restarted from its own iterate if it stalls clear of the obstacles
+/// (see [`solve_multistart`]).
+pub(super) fn attempt<M: Model, T: Transcription<M>>(
+    method: &T,
+    problem: &Problem<M>,
+    nodes: usize,
+    g: &Guess,
+    options: &SolveOptions,
+) -> Result<(Solution, Attempt), TranscribeError> {
+    let samples = options.dense_samples;
+    let mut sol = solve_with(
+        &mut SqpSolver::new(options.sqp.clone()),
+        method,
+        problem,
+        nodes,
+        g,
+        samples,
+        &options.check_tolerance,
+    )?;
+    if !sol.converged_at_nodes() && sol.check.max_node_penetration() <= 1e-6 && sol.tf.is_finite() {
+        // Restart a stalled attempt from its own iterate, first with the other
+        // Hessian mode (a BFGS run that stalls next to a minimum finishes in a
+        // few exact-Hessian Newton steps, and an exact run that crawls far from
+        // one does better with BFGS), then with the same mode.
+        let restart = Guess::Solution(Box::new(sol.clone()));
+        let mut other = options.sqp.clone();
+        let mut same = options.sqp.clone();
+        (other.hessian, same.hessian) = match sol.stats.hessian {
+            HessianMode::Exact => (HessianMode::Bfgs, HessianMode::Exact),
+            _ => (HessianMode::Exact, HessianMode::Bfgs),
+        };
+        for settings in [other, same] {
+            let mut solver = SqpSolver::new(settings);
+            let again = solve_with(
+                &mut solver,
+                method,
+                problem,
+                nodes,
+                &restart,
+                samples,
+                &options.check_tolerance,
+            )?;
+            if again.converged_at_nodes() {
+                // The statistics cover both runs.
+                let before = sol.stats.clone();
+                sol = again;
+                sol.stats.iterations += before.iterations;
+                sol.stats.qp_solves += before.qp_solves;
+                sol.stats.qp_iterations += before.qp_iterations;
+                sol.stats.wall_time += before.wall_time;
+                break;
+            }
+        }
+    }
+    let feasible = sol.converged_at_nodes() && sol.check.max_node_penetration() <= 1e-6;
+    let attempt = Attempt {
+        guess: g.clone(),
+        status: sol.status,
+        cost: sol.cost,
+        tf: sol.tf,
+        iterations: sol.stats.iterations,
+        qp_iterations: sol.stats.qp_iterations,
+        wall_time: sol.stats.wall_time,
+        sides: sol.check.sides(),
+        feasible,
+    };
+    Ok((sol, attempt))
 }
 
 /// The keep-out radius of an obstacle around its center (shape extent + buffer
@@ -635,7 +681,11 @@ pub fn guess_at<M: Model>(
     let dims = problem.dims();
     let (t0, tf) = (problem.t0(), *times.last().unwrap_or(&problem.t0()));
     let bad = |field: String, reason: String| TranscribeError::Guess { field, reason };
+    if matches!(guess, Guess::Route | Guess::Path(_)) {
+        return guess_at(problem, &resolve_guess(problem, guess)?, times);
+    }
     let (mut states, mut controls) = match guess {
+        Guess::Route | Guess::Path(_) => unreachable!("resolved above"),
         Guess::StraightLine | Guess::Waypoints(_) => {
             let n_a = dims.n_a;
             let start = problem

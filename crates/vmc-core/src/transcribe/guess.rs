@@ -1,0 +1,350 @@
+//! Initial trajectories from global routes: the default guess of every
+//! method and the candidates of a multistart.
+//!
+//! A [`Route`] (or a user's waypoints, [`Guess::Path`]) is a planar path;
+//! a guess also needs a time law, states and controls. The path is
+//! traversed at one constant speed: the largest the bounds allow along it
+//! when `t_f` is free (so the final-time guess is the route's length over
+//! the top speed, a sensible start for a minimum-time problem whatever the
+//! problem's own `t_f` guess), the length over the interval when it is
+//! fixed. States and controls come from the model's flat map with the
+//! path's tangent and curvature, `ṙ = v t`, `r̈ = v² κ n`, so headings and
+//! turn rates are those of the path (a route is tangent-continuous: its
+//! segments are tangent to its arcs; waypoints get their corners rounded
+//! first). The result is a sampled [`Guess::Trajectory`], which every
+//! transcription fits in its own way (the baseline samples it at its
+//! nodes, VMC and BVMC fit the prey and project the PCPs).
+
+use super::{Guess, Trajectory, TranscribeError};
+use crate::model::{Model, unwrap_angles};
+use crate::problem::{Mayer, Problem};
+use crate::route::{Piece, Route, RouteOptions, routes};
+
+/// Samples of a route trajectory: enough that linear interpolation between
+/// them stays within 1e-4 of the path on a quarter circle.
+const SAMPLES: usize = 201;
+
+/// A multistart candidate: a guess and, where known, a lower bound on the
+/// cost of any solution from it (for a minimum-time problem, the route's
+/// [`Route::lower_bound`] over the top speed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// The starting trajectory.
+    pub guess: Guess,
+    /// A lower bound on the cost of the local minimum it leads to.
+    pub lower_bound: Option<f64>,
+}
+
+/// The start and goal of a planar problem (the goal at the final-time
+/// guess), or `None` if either is not fixed or the positions are not 2-D.
+fn ends<M: Model>(problem: &Problem<M>) -> Option<([f64; 2], [f64; 2])> {
+    let s = problem.initial().position.clone()?;
+    let g = problem.final_position_at(problem.final_time().guess())?;
+    (s.len() == 2 && g.len() == 2).then(|| ([s[0], s[1]], [g[0], g[1]]))
+}
+
+/// The `k` best routes of `problem` from its start to its goal, shortest
+/// first (see [`crate::route`]); empty for a problem that is not planar with
+/// a fixed start and goal.
+pub fn problem_routes<M: Model>(problem: &Problem<M>, k: usize) -> Vec<Route> {
+    match ends(problem) {
+        Some((s, g)) => routes(problem.obstacles(), s, g, k, &RouteOptions::default()),
+        None => Vec::new(),
+    }
+}
+
+/// The `k` best routes of `problem` as multistart candidates, shortest
+/// first. Where nothing blocks the straight line (no obstacle in the way, or
+/// a problem that is not planar) the one candidate is
+/// [`Guess::StraightLine`].
+pub fn route_candidates<M: Model>(problem: &Problem<M>, k: usize) -> Vec<Candidate> {
+    let found = problem_routes(problem, k.max(1));
+    let straight = found.first().is_none_or(|r| r.pieces.len() == 1);
+    if straight {
+        return vec![Candidate {
+            guess: Guess::StraightLine,
+            lower_bound: None,
+        }];
+    }
+    let max_speed = top_speed(problem, None).map(|(_, hi)| hi);
+    found
+        .iter()
+        .map(|r| Candidate {
+            guess: route_trajectory(problem, r),
+            lower_bound: minimum_time(problem)
+                .then_some(max_speed)
+                .flatten()
+                .map(|v| r.lower_bound / v),
+        })
+        .collect()
+}
+
+/// The guesses of [`route_candidates`].
+pub fn route_guesses<M: Model>(problem: &Problem<M>, k: usize) -> Vec<Guess> {
+    route_candidates(problem, k)
+        .into_iter()
+        .map(|c| c.guess)
+        .collect()
+}
+
+/// Whether the cost is `t_f − t_0` alone (a route over the top speed bounds it).
+fn minimum_time<M: Model>(problem: &Problem<M>) -> bool {
+    let c = problem.cost();
+    problem.final_time().is_free()
+        && c.lagrange.is_empty()
+        && c.mayer.len() == 1
+        && matches!(c.mayer[0], Mayer::FinalTime)
+}
+
+/// Replaces [`Guess::Route`] and [`Guess::Path`] by the sampled trajectory
+/// they stand for; every other guess is returned as it is.
+///
+/// # Errors
+///
+/// [`TranscribeError::Guess`] for waypoints of the wrong dimension or not
+/// finite.
+pub fn resolve_guess<M: Model>(
+    problem: &Problem<M>,
+    guess: &Guess,
+) -> Result<Guess, TranscribeError> {
+    match guess {
+        Guess::Route => Ok(route_guesses(problem, 1)
+            .into_iter()
+            .next()
+            .unwrap_or(Guess::StraightLine)),
+        Guess::Path(w) => {
+            let n_a = problem.dims().n_a;
+            for (i, p) in w.iter().enumerate() {
+                if p.len() != n_a || p.iter().any(|v| !v.is_finite()) {
+                    return Err(TranscribeError::Guess {
+                        field: format!("path[{i}]"),
+                        reason: format!("must have {n_a} finite entries"),
+                    });
+                }
+            }
+            let Some((s, g)) = ends(problem) else {
+                return Ok(Guess::Waypoints(w.clone()));
+            };
+            let mut pts = vec![s];
+            pts.extend(w.iter().map(|p| [p[0], p[1]]));
+            pts.push(g);
+            Ok(route_trajectory(problem, &rounded(&pts)))
+        }
+        other => Ok(other.clone()),
+    }
+}
+
+/// The polyline `pts` with each interior corner rounded by a circular arc
+/// tangent to both segments, a quarter of the shorter segment from the
+/// corner (so that the arcs of neighbouring corners cannot overlap).
+pub(crate) fn rounded(pts: &[[f64; 2]]) -> Route {
+    let sub = |a: [f64; 2], b: [f64; 2]| [a[0] - b[0], a[1] - b[1]];
+    let norm = |a: [f64; 2]| a[0].hypot(a[1]);
+    // drop repeated points
+    let mut p: Vec<[f64; 2]> = Vec::with_capacity(pts.len());
+    for &q in pts {
+        if p.last().is_none_or(|&l| norm(sub(q, l)) > 0.0) {
+            p.push(q);
+        }
+    }
+    let mut pieces = Vec::new();
+    let mut at = p[0];
+    for i in 1..p.len() {
+        let (a, b) = (p[i - 1], p[i]);
+        if i + 1 == p.len() {
+            pieces.push(Piece::Line { from: at, to: b });
+            break;
+        }
+        let c = p[i + 1];
+        let (u, w) = (sub(b, a), sub(c, b));
+        let (lu, lw) = (norm(u), norm(w));
+        let (u, w) = ([u[0] / lu, u[1] / lu], [w[0] / lw, w[1] / lw]);
+        let turn = (u[0] * w[1] - u[1] * w[0]).atan2(u[0] * w[0] + u[1] * w[1]);
+        if turn.abs() < 1e-9 || turn.abs() > std::f64::consts::PI - 1e-6 {
+            // straight on, or a reversal that no arc rounds
+            pieces.push(Piece::Line { from: at, to: b });
+            at = b;
+            continue;
+        }
+        let d = 0.25 * lu.min(lw);
+        let radius = d / (0.5 * turn.abs()).tan();
+        let enter = [b[0] - d * u[0], b[1] - d * u[1]];
+        let exit = [b[0] + d * w[0], b[1] + d * w[1]];
+        pieces.push(Piece::Line {
+            from: at,
+            to: enter,
+        });
+        // the center is on the inside of the turn
+        let s = turn.signum();
+        let center = [enter[0] - s * radius * u[1], enter[1] + s * radius * u[0]];
+        let start = (enter[1] - center[1]).atan2(enter[0] - center[0]);
+        pieces.push(Piece::Arc {
+            center,
+            radius,
+            start,
+            sweep: turn,
+        });
+        at = exit;
+    }
+    let length = pieces.iter().map(Piece::length).sum();
+    Route {
+        pieces,
+        length,
+        lower_bound: 0.0,
+        signature: Vec::new(),
+    }
+}
+
+/// The route traversed at one constant speed, sampled as a
+/// [`Guess::Trajectory`]: the top speed along it when `t_f` is free (the
+/// problem's `t_f` guess where no bound limits the speed), the length over
+/// the interval when `t_f` is fixed.
+pub fn route_trajectory<M: Model>(problem: &Problem<M>, route: &Route) -> Guess {
+    let dims = problem.dims();
+    let t0 = problem.t0();
+    let length = route.length;
+    let tf = match problem.final_time() {
+        ft if ft.is_free() => {
+            let (lo, hi) = ft.bounds();
+            let tf = match top_speed(problem, Some(route)) {
+                Some((v, _)) if length > 0.0 => t0 + length / v,
+                _ => ft.guess(),
+            };
+            tf.clamp(lo.max(t0 + 1e-9 * (ft.guess() - t0).abs()), hi)
+        }
+        ft => ft.guess(),
+    };
+    let speed = if tf > t0 { length / (tf - t0) } else { 0.0 };
+    let mut times = Vec::with_capacity(SAMPLES);
+    let mut states = Vec::with_capacity(SAMPLES);
+    let mut controls = Vec::with_capacity(SAMPLES);
+    for i in 0..SAMPLES {
+        let w = i as f64 / (SAMPLES - 1) as f64;
+        let t = t0 + w * (tf - t0);
+        let (x, u) = flat(problem, route, w * length, speed, t);
+        times.push(t);
+        states.push(x);
+        controls.push(u);
+    }
+    if let Some(h) = problem.heading_state() {
+        let mut theta: Vec<f64> = states.iter().map(|x| x[h]).collect();
+        unwrap_angles(&mut theta);
+        for (x, th) in states.iter_mut().zip(theta) {
+            x[h] = th;
+        }
+    }
+    debug_assert!(states.iter().all(|x| x.len() == dims.n_x));
+    Guess::Trajectory(Trajectory {
+        times,
+        states,
+        controls,
+    })
+}
+
+/// States and controls at arc length `s` of `route` traversed at `speed`.
+fn flat<M: Model>(
+    problem: &Problem<M>,
+    route: &Route,
+    s: f64,
+    speed: f64,
+    t: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let dims = problem.dims();
+    let p = route.at(s);
+    let (tg, k) = (p.tangent, p.curvature);
+    let rd = [speed * tg[0], speed * tg[1]];
+    let a = speed * speed * k;
+    let rdd = [-a * tg[1], a * tg[0]];
+    let mut x = vec![0.0; dims.n_x];
+    let mut u = vec![0.0; dims.n_u];
+    problem
+        .model()
+        .flat_map(&p.position, &rd, &rdd, t, &mut x, &mut u);
+    (x, u)
+}
+
+/// The largest constant speed the state and control bounds allow along
+/// `route` (at a few points of it, with their curvature), and the largest
+/// along any direction of a straight line (the bound of a minimum-time
+/// lower bound); `None` if no bound limits the speed.
+fn top_speed<M: Model>(problem: &Problem<M>, route: Option<&Route>) -> Option<(f64, f64)> {
+    let start = problem.initial().position.clone()?;
+    if start.len() != 2 {
+        return None;
+    }
+    let t0 = problem.t0();
+    let within = |x: &[f64], u: &[f64]| {
+        let ok = |v: &[f64], b: &[crate::model::Bound]| {
+            v.iter()
+                .zip(b)
+                .all(|(v, b)| v.is_finite() && *v >= b.lower && *v <= b.upper)
+        };
+        ok(x, problem.state_bounds()) && ok(u, problem.control_bounds())
+    };
+    // The largest speed at which `at(speed)` stays within the bounds
+    // (bisection on a bracket found by doubling; speeds beyond 1e12 are
+    // unbounded).
+    let largest = |at: &dyn Fn(f64) -> (Vec<f64>, Vec<f64>)| -> Option<f64> {
+        let feasible = |v: f64| {
+            let (x, u) = at(v);
+            within(&x, &u)
+        };
+        let (mut lo, mut hi) = (0.0, 1e-6);
+        while feasible(hi) {
+            lo = hi;
+            hi *= 4.0;
+            if hi > 1e12 {
+                return None;
+            }
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if feasible(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-12 * hi {
+                break;
+            }
+        }
+        // not even a crawl within the bounds (a start outside them): no speed
+        (lo > 0.0).then_some(lo)
+    };
+    let line = |dir: [f64; 2]| {
+        let straight = Route {
+            pieces: vec![Piece::Line {
+                from: [start[0], start[1]],
+                to: [start[0] + dir[0], start[1] + dir[1]],
+            }],
+            length: 1.0,
+            lower_bound: 1.0,
+            signature: Vec::new(),
+        };
+        largest(&|v| flat(problem, &straight, 0.0, v, t0))
+    };
+    let dirs = 16;
+    let mut any = None::<f64>;
+    for i in 0..dirs {
+        let a = std::f64::consts::TAU * i as f64 / dirs as f64;
+        if let Some(v) = line([a.cos(), a.sin()]) {
+            any = Some(any.map_or(v, |m| m.max(v)));
+        }
+    }
+    let any = any?;
+    let along = match route {
+        None => any,
+        Some(r) => {
+            let n = 32;
+            let mut m = f64::INFINITY;
+            for i in 0..=n {
+                let s = r.length * i as f64 / n as f64;
+                if let Some(v) = largest(&|v| flat(problem, r, s, v, t0)) {
+                    m = m.min(v);
+                }
+            }
+            if m.is_finite() { m } else { any }
+        }
+    };
+    Some((along, any))
+}
