@@ -120,7 +120,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                    help="BVMC: the prey's number of control points (default: the dissertation's)")
     s.add_argument("--nodes", type=int, default=25, help="LGL points N + 1 (default 25)")
     s.add_argument("--multistart", type=int, default=4,
-                   help="geometric detour guesses tried besides the straight line (default 4; 0 for one solve)")
+                   help="best routes around the obstacles solved in parallel (default 4; 0 for one solve from the best route)")
     s.add_argument("--plot", metavar="PNG", help="write a figure of the solution")
     s.add_argument("--json", action="store_true", help="print the solution as JSON instead of a summary")
     w = sub.add_parser("sweep", help="solve a sweep described in a TOML file (see vmc.sweep)")

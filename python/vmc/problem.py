@@ -748,9 +748,18 @@ def solve(
 ) -> Solution:
     """Transcribe ``problem`` with ``method`` on ``nodes`` LGL points and solve it by SQP.
 
-    ``nodes`` counts collocation points (N + 1). ``multistart = k`` also tries
-    up to ``k`` geometric detours around the obstacles that block the straight
-    line and keeps the best feasible result (``Solution.attempts`` lists them).
+    ``nodes`` counts collocation points (N + 1). Without a ``guess`` the solve
+    starts from the shortest route around the obstacles, traversed at the top
+    speed the bounds allow (``"route"``; the straight line where nothing blocks
+    it). Other guesses: ``"straight_line"``, ``{'path': [[x, y], ...]}`` (your
+    own waypoints treated as a route: corners rounded, timed from the speed
+    bound), ``{'waypoints': [[x, y], ...]}`` (the plain polyline over the
+    problem's ``t_f`` guess), ``{'trajectory': ...}`` or a previous solution.
+    ``multistart = k`` solves from the ``k`` shortest routes in distinct
+    homotopy classes (which side of each obstacle) in parallel, after your
+    ``guess`` if you gave one, skipping a route whose length over the top speed
+    cannot beat the best minimum time found, and keeps the best result
+    (``Solution.attempts`` lists those solved).
     ``options`` is the core's ``SolveOptions`` dict, e.g.
     ``{'sqp': {'max_iter': 100, 'hessian': 'Bfgs'}, 'dense_samples': 2000,
     'check_tolerance': {'obstacle': 0.01, 'bound': 0.05}}``.
@@ -763,7 +772,7 @@ def solve(
     ``ViolatedBetweenNodes`` and ``success = False``; the message names the
     worst violation and ``stats['sqp_status']`` keeps the SQP's own status.
     More nodes reduce it.
-    With :class:`Sequential` the guess and the detours are tried for the first
+    With :class:`Sequential` the guess and the routes are tried for the first
     VMC run; :attr:`Solution.history` then lists every run.
     The GIL is released while solving.
 

@@ -51,55 +51,92 @@ fn default_solve<T: Transcription<Unicycle>>(
     (sol.expect("repeat >= 1"), median(times))
 }
 
+/// The multistart over the `k` best routes: the least cost of its attempts
+/// that converged clear of the obstacles at the nodes, the least of those
+/// also clear between the nodes, its time (ms) and the number solved.
 fn multistart<T: Transcription<Unicycle> + Sync>(
     method: &T,
     p: &Problem<Unicycle>,
     k: usize,
-) -> (Solution, f64, usize) {
+) -> (f64, f64, f64, usize) {
     let t = Instant::now();
     let ms = solve_routes(method, p, NODES, k, &SolveOptions::default()).expect("valid input");
-    (ms.best, t.elapsed().as_secs_f64() * 1e3, ms.attempts.len())
+    let ms_time = t.elapsed().as_secs_f64() * 1e3;
+    let least = |valid: bool| {
+        ms.attempts
+            .iter()
+            .filter(|a| {
+                a.feasible
+                    && (!valid
+                        || a.status == vmc_core::nlp::Status::Solved
+                        || a.status == vmc_core::nlp::Status::SolvedAcceptable)
+            })
+            .map(|a| a.cost)
+            .fold(f64::INFINITY, f64::min)
+    };
+    (least(false), least(true), ms_time, ms.attempts.len())
 }
 
-fn run<T: Transcription<Unicycle> + Sync>(name: &str, method: &T, repeat: usize, seeds: u64) {
+/// Converged and clear of the obstacles at the nodes.
+fn feasible(s: &Solution) -> bool {
+    s.converged_at_nodes() && s.check.max_node_penetration() <= 1e-6
+}
+
+fn run_cases<T: Transcription<Unicycle> + Sync>(name: &str, method: &T, repeat: usize) {
     for case in RobotCase::ALL {
         let p = robot(case).expect("robot case");
         let (sol, ms) = default_solve(method, &p, repeat);
-        let (best, ms16, tried) = multistart(method, &p, 16);
-        let gap = 100.0 * (sol.tf / best.tf - 1.0);
+        let (best, _, ms16, tried) = multistart(method, &p, 16);
+        let best = if feasible(&sol) {
+            best.min(sol.cost)
+        } else {
+            best
+        };
+        let gap = 100.0 * (sol.cost / best - 1.0);
+        let old = solve(
+            method,
+            &p,
+            NODES,
+            &Guess::StraightLine,
+            &SolveOptions::default(),
+        )
+        .expect("valid input");
         println!(
-            "| {case:?} | {name} | {:?} | {:.3} | {:+.2} % | {:.4} | {ms:.1} | {ms16:.0} ({tried} of 16 solved) |",
+            "| {} | {name} | {:?} | {:.3} | {:+.2} % | {:.4} | {ms:.1} | {ms16:.0} ({tried} of 16 solved) | {:?}, {:.3} |",
+            case.number(),
             sol.status,
             sol.tf,
             gap,
             sol.check.max_penetration(),
+            old.status,
+            old.tf,
         );
     }
-    let (mut within, mut valid, mut false_success) = (0, 0, 0);
+}
+
+fn run_fields<T: Transcription<Unicycle> + Sync>(name: &str, method: &T, seeds: u64) {
+    let (mut within, mut within_valid, mut valid, mut cut) = (0, 0, 0, 0);
     let (mut times, mut times4) = (Vec::new(), Vec::new());
     let mut at_zero = 0;
     for seed in 0..seeds {
         let p = random_field(seed, &RandomField::default()).expect("field");
         let (sol, ms) = default_solve(method, &p, 1);
         times.push(ms);
-        let (best, _, _) = multistart(method, &p, 16);
-        let (_, ms4, _) = multistart(method, &p, 4);
+        let (best, best_valid, _, _) = multistart(method, &p, 16);
+        let (_, _, ms4, _) = multistart(method, &p, 4);
         times4.push(ms4);
         let ok = sol.is_success();
         valid += ok as usize;
         at_zero += (sol.stats.iterations == 0) as usize;
-        false_success += (sol.converged_at_nodes() && !ok) as usize;
-        let reference = if best.is_success() && (!ok || best.cost < sol.cost) {
-            best.cost
-        } else {
-            sol.cost
-        };
-        within += (ok && sol.cost <= reference * 1.005) as usize;
+        cut += (feasible(&sol) && !ok) as usize;
+        let f = feasible(&sol);
+        within += (f && sol.cost <= best.min(sol.cost) * 1.005) as usize;
+        within_valid += (ok && sol.cost <= best_valid.min(sol.cost) * 1.005) as usize;
     }
     let worst = times.iter().copied().fold(0.0, f64::max);
     let worst4 = times4.iter().copied().fold(0.0, f64::max);
     println!(
-        "FIELDS | {name} | valid {valid}/{seeds} | within 0.5 % of the best of 16 routes {within}/{seeds} | converged at the nodes but not clear between them {false_success} | stopped at iteration 0 {at_zero} | median {:.1} ms, worst {worst:.1} ms | multistart 4: median {:.1} ms, worst {worst4:.1} ms |",
+        "| {name} | {within}/{seeds} | {valid}/{seeds} | {within_valid}/{seeds} | {cut} | {at_zero} | {:.1} / {worst:.1} | {:.1} / {worst4:.1} |",
         median(times),
         median(times4),
     );
@@ -109,10 +146,18 @@ fn main() {
     let repeat = arg("--repeat", 11);
     let seeds = arg("--seeds", 30) as u64;
     println!(
-        "| case | method | status | t_f | vs best of 16 routes | deepest penetration (dense) | median ms | multistart 16 ms |"
+        "| case | method | status | t_f | vs best of 16 routes | deepest penetration (dense) | median ms | multistart 16 ms | straight line (the old default) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    run_cases("Baseline", &Baseline::default(), repeat);
+    run_cases("Vmc", &Vmc::default(), repeat);
+    run_cases("Bvmc", &Bvmc::default(), repeat);
+    println!();
+    println!(
+        "| method | within 0.5 % of the best of 16 routes | valid (`Solved`) | valid and within 0.5 % of the best valid | converged at the nodes, cut between them | stopped at iteration 0 | median / worst ms | multistart 4: median / worst ms |"
     );
     println!("|---|---|---|---|---|---|---|---|");
-    run("Baseline", &Baseline::default(), repeat, seeds);
-    run("Vmc", &Vmc::default(), repeat, seeds);
-    run("Bvmc", &Bvmc::default(), repeat, seeds);
+    run_fields("Baseline", &Baseline::default(), seeds);
+    run_fields("Vmc", &Vmc::default(), seeds);
+    run_fields("Bvmc", &Bvmc::default(), seeds);
 }

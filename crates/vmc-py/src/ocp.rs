@@ -16,8 +16,8 @@ use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
 use vmc_core::scenarios::{self, RobotCase, SnellTarget};
 use vmc_core::solution::Solution;
 use vmc_core::transcribe::{
-    self, Baseline, Bvmc, CertifySettings, Guess, Sequential, SolveOptions, TranscribeError,
-    Transcription, Vmc, detour_guesses, solve_multistart,
+    self, Baseline, Bvmc, Candidate, CertifySettings, Guess, Sequential, SolveOptions,
+    TranscribeError, Transcription, Vmc, route_candidates, route_guesses, solve_candidates,
 };
 
 use crate::error::{
@@ -285,13 +285,17 @@ fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
     multistart: usize,
 ) -> Result<(Solution, Option<String>), TranscribeError> {
     if multistart > 0 {
-        let mut guesses = vec![guess.clone()];
-        guesses.extend(
-            detour_guesses(problem, multistart)
-                .into_iter()
-                .filter(|g| g != guess),
-        );
-        let ms = solve_multistart(method, problem, nodes, &guesses, options)?;
+        // The `multistart` best routes, in parallel; a guess of the user's
+        // first, where it is not the default (the best route) itself.
+        let mut candidates = Vec::new();
+        if *guess != Guess::Route {
+            candidates.push(Candidate {
+                guess: guess.clone(),
+                lower_bound: None,
+            });
+        }
+        candidates.extend(route_candidates(problem, multistart));
+        let ms = solve_candidates(method, problem, nodes, &candidates, options)?;
         // Serializing plain numbers and strings cannot fail (serde_json writes
         // non-finite numbers as null).
         let attempts = serde_json::to_string(&ms.attempts).ok();
@@ -301,7 +305,7 @@ fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
     }
 }
 
-/// Sequential VMC: the first run over the guess (and the detours, with
+/// Sequential VMC: the first run over the guess (and the best routes, with
 /// `multistart`), then the improving iterations.
 fn run_sequential<M: Model + Clone>(
     method: &Sequential,
@@ -311,13 +315,12 @@ fn run_sequential<M: Model + Clone>(
     options: &SolveOptions,
     multistart: usize,
 ) -> Result<(Solution, Option<String>), TranscribeError> {
-    let mut guesses = vec![guess.clone()];
+    let mut guesses = Vec::new();
+    if *guess != Guess::Route || multistart == 0 {
+        guesses.push(guess.clone());
+    }
     if multistart > 0 {
-        guesses.extend(
-            detour_guesses(problem, multistart)
-                .into_iter()
-                .filter(|g| g != guess),
-        );
+        guesses.extend(route_guesses(problem, multistart));
     }
     method
         .solve(problem, nodes, &guesses, options)
@@ -355,11 +358,11 @@ pub(crate) fn parse_method(field: &str, json: &str) -> PyResult<MethodSpec> {
     serde_json::from_str(json).map_err(|e| invalid_at(field, e))
 }
 
-/// Parses a guess spec (JSON); `None` is the straight line.
+/// Parses a guess spec (JSON); `None` is the default, the best route.
 pub(crate) fn parse_guess(field: &str, json: Option<&str>) -> PyResult<Guess> {
     match json {
         Some(g) => serde_json::from_str(g).map_err(|e| invalid_at(field, e)),
-        None => Ok(Guess::StraightLine),
+        None => Ok(Guess::Route),
     }
 }
 

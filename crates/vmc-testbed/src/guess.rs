@@ -285,6 +285,40 @@ mod tests {
     }
 
     #[test]
+    fn the_grid_path_is_within_its_resolution_of_the_exact_shortest_route() {
+        use vmc_core::geometry::{Obstacle, Obstacles};
+        use vmc_core::route::{RouteOptions, routes};
+        let (s, e) = ([33.6, 140.8], [248.0, 184.0]);
+        let obstacles = Obstacles::new(
+            wall()
+                .iter()
+                .map(|d| Obstacle::circle(d.center, d.radius, 0.0).unwrap())
+                .collect(),
+            0.0,
+        )
+        .unwrap();
+        let exact = RouteOptions {
+            clearance: 0.0,
+            ..RouteOptions::default()
+        };
+        let shortest = &routes(&obstacles, s, e, 1, &exact)[0];
+        let grid = length(s, &guesses(Arena::default(), s, e, &wall(), 1)[0], e);
+        // the tangent route is the true shortest: the grid's (string-pulled
+        // through grid points clear of the discs) is no shorter, and within
+        // a few cells of it
+        assert!(
+            shortest.length <= grid + 1e-9,
+            "{} > {grid}",
+            shortest.length
+        );
+        assert!(
+            grid - shortest.length < 4.0 * 2.5,
+            "{grid} vs {}",
+            shortest.length
+        );
+    }
+
+    #[test]
     fn a_walled_in_goal_has_no_path() {
         let goal = [200.0, 100.0];
         let ring: Vec<KeepOut> = (0..12)

@@ -151,7 +151,10 @@ mod tests {
 
     #[test]
     fn the_default_guess_is_the_best_route_and_the_multistart_skips_long_ones() {
-        let p = robot(RobotCase::Three).unwrap();
+        // Case 2: its best class is valid between the nodes at 25 nodes (Case
+        // 3's best, north-west of C2-C5, cuts 0.019 into C5 between them, the
+        // minimum itself; `ViolatedBetweenNodes` from every guess)
+        let p = robot(RobotCase::Two).unwrap();
         let c = route_candidates(&p, 16);
         assert!(c.len() >= 4, "{}", c.len());
         // shortest first, bounds in order and below the guessed final times
