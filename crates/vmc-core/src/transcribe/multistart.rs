@@ -26,6 +26,9 @@ use crate::solution::Solution;
 /// dense check tolerates a little between them.
 pub const BOUND_SLACK: f64 = 0.02;
 
+/// An attempt's solution and record, or the input error that stopped it.
+type Outcome = Result<(Solution, super::Attempt), TranscribeError>;
+
 /// Solves `problem` from the `k` best routes around its obstacles (one per
 /// homotopy class, [`super::route_candidates`]) in parallel and keeps the
 /// best, as [`solve_candidates`]. Where nothing blocks the straight line it
@@ -83,8 +86,7 @@ where
     options.validate()?;
     let next = AtomicUsize::new(0);
     let incumbent = Mutex::new(f64::INFINITY);
-    let results: Mutex<Vec<(usize, Result<(Solution, super::Attempt), TranscribeError>)>> =
-        Mutex::new(Vec::with_capacity(candidates.len()));
+    let results: Mutex<Vec<(usize, Outcome)>> = Mutex::new(Vec::with_capacity(candidates.len()));
     let workers = rayon::current_num_threads().min(candidates.len()).max(1);
     let work = || {
         loop {
