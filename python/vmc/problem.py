@@ -741,7 +741,7 @@ def solve(
     method: Method = Baseline(),
     nodes: int = 25,
     *,
-    guess: Optional[Dict[str, Any]] = None,
+    guess: Optional[Union[str, Dict[str, Any]]] = None,
     multistart: int = 0,
     options: Optional[Dict[str, Any]] = None,
     raise_on_failure: bool = False,

@@ -175,12 +175,29 @@ def test_a_path_through_an_obstacle_between_nodes_is_not_a_success():
     on a path through C2 between them: ``ViolatedBetweenNodes``, not a success."""
     problem = vmc.scenarios.robot(case=2)
     method = vmc.Vmc(reference=(150.0, -160.0))  # Sec. 8.2, Case 2
-    sol = vmc.solve(problem, method, nodes=25)
+    sol = vmc.solve(problem, method, nodes=25, guess="straight_line")
     assert sol.status == vmc.Status.VIOLATED_BETWEEN_NODES and not sol.success
     assert sol.stats["sqp_status"] == "Solved"
     assert "obstacle" in sol.message and sol.max_penetration > 1.0
     off = {"check_tolerance": {"obstacle": 1e9, "bound": 1e9}}  # the tests off
-    same = vmc.solve(problem, method, nodes=25, options=off)
+    same = vmc.solve(problem, method, nodes=25, guess="straight_line", options=off)
     assert same.status == vmc.Status.SOLVED and same.cost == sol.cost
     with pytest.raises(vmc.InvalidInputError, match="check_tolerance.obstacle"):
         vmc.solve(problem, method, nodes=25, options={"check_tolerance": {"obstacle": -1.0}})
+
+
+def test_the_default_guess_is_the_best_route_around_the_obstacles():
+    """Without a guess every method starts from the shortest route around the
+    obstacles: on robot Case 2 the baseline, which from the straight line through
+    the obstacle centres stops ``LocallyInfeasible`` at once, reaches the best
+    known minimum (t_f 121.26 s at 25 nodes, the tables' and the multistart's)."""
+    problem = vmc.scenarios.robot(case=2)
+    stuck = vmc.solve(problem, vmc.Baseline(), nodes=25, guess="straight_line")
+    assert not stuck.success
+    sol = vmc.solve(problem, vmc.Baseline(), nodes=25)
+    assert sol.status == vmc.Status.SOLVED
+    assert sol.tf == pytest.approx(121.2607, rel=1e-5)
+    assert sol.max_penetration < 0.01 * 2.0
+    # and the 16 best routes find nothing better
+    best = vmc.solve(problem, vmc.Baseline(), nodes=25, multistart=16)
+    assert best.tf == pytest.approx(sol.tf, rel=1e-6)

@@ -1,5 +1,10 @@
 //! Geometric initial guesses: shortest paths on a grid around the keep-outs.
 //!
+//! The library's own default guess is now the exact shortest route
+//! ([`vmc_core::route`]: a tangent graph of the keep-outs, one route per
+//! homotopy class); this grid search stays for the testbed's arena, and a
+//! test checks it against that route.
+//!
 //! The library's [`vmc_core::transcribe::detour_guesses`] places one waypoint
 //! beside each obstacle that blocks the straight line, which threads gaps that
 //! are narrower than a keep-out and ignores obstacles that only block the

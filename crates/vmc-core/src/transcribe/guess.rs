@@ -348,3 +348,83 @@ fn top_speed<M: Model>(problem: &Problem<M>, route: Option<&Route>) -> Option<(f
     };
     Some((along, any))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenarios::{ROBOT_V_MAX, RobotCase, robot};
+    use crate::transcribe::{Bvmc, SolveOptions, solve};
+
+    #[test]
+    fn a_route_is_timed_at_the_top_speed_with_tangent_headings() {
+        let p = robot(RobotCase::Three).unwrap();
+        let route = &problem_routes(&p, 1)[0];
+        let Guess::Trajectory(tr) = route_trajectory(&p, route) else {
+            panic!("a trajectory")
+        };
+        // t_f = length / v_max, every sample at the top speed
+        let tf = *tr.times.last().unwrap();
+        assert!((tf - p.t0() - route.length / ROBOT_V_MAX).abs() < 1e-6 * tf);
+        for (i, (x, u)) in tr.states.iter().zip(&tr.controls).enumerate() {
+            assert!((u[0] - ROBOT_V_MAX).abs() < 1e-9, "{u:?}");
+            let s = route.length * i as f64 / (tr.times.len() - 1) as f64;
+            let pt = route.at(s);
+            assert!((x[0] - pt.position[0]).abs() < 1e-9 && (x[1] - pt.position[1]).abs() < 1e-9);
+            // the heading is the tangent's (unwrapped), the turn rate v * curvature
+            assert!((x[2].cos() - pt.tangent[0]).abs() < 1e-9);
+            assert!((x[2].sin() - pt.tangent[1]).abs() < 1e-9);
+            assert!((u[1] - ROBOT_V_MAX * pt.curvature).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn rounded_corners_are_tangent_and_shorter_than_the_polyline() {
+        let pts = [[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [8.0, 3.0]];
+        let r = rounded(&pts);
+        assert!(r.length < 4.0 + 3.0 + 4.0);
+        assert!(r.length > 8.0f64.hypot(3.0));
+        for w in r.pieces.windows(2) {
+            let (a, b) = (w[0].at(w[0].length()), w[1].at(0.0));
+            assert!((a.position[0] - b.position[0]).abs() < 1e-12);
+            assert!((a.position[1] - b.position[1]).abs() < 1e-12);
+            assert!((a.tangent[0] - b.tangent[0]).abs() < 1e-12);
+            assert!((a.tangent[1] - b.tangent[1]).abs() < 1e-12);
+        }
+        let end = r.at(r.length).position;
+        assert!((end[0] - 8.0).abs() < 1e-12 && (end[1] - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_users_path_through_the_routes_corners_reaches_the_same_minimum() {
+        let p = robot(RobotCase::Two).unwrap();
+        let route = &problem_routes(&p, 1)[0];
+        // the route's polyline, coarsely: a user's few waypoints
+        let pts = route.polyline(0.5);
+        let waypoints: Vec<Vec<f64>> = pts[1..pts.len() - 1].iter().map(|q| q.to_vec()).collect();
+        let options = SolveOptions::default();
+        let ours = solve(&Bvmc::default(), &p, 25, &Guess::Route, &options).unwrap();
+        let theirs = solve(&Bvmc::default(), &p, 25, &Guess::Path(waypoints), &options).unwrap();
+        assert!(ours.is_success() && theirs.is_success());
+        assert!(
+            (ours.tf - theirs.tf).abs() < 1e-6 * ours.tf,
+            "{} vs {}",
+            ours.tf,
+            theirs.tf
+        );
+    }
+
+    #[test]
+    fn without_an_obstacle_in_the_way_the_default_is_the_straight_line() {
+        let p = crate::scenarios::breakwell(1.0 / 9.0).unwrap();
+        assert_eq!(
+            resolve_guess(&p, &Guess::Route).unwrap(),
+            Guess::StraightLine
+        );
+        assert_eq!(route_guesses(&p, 4), vec![Guess::StraightLine]);
+        let bad = resolve_guess(
+            &robot(RobotCase::One).unwrap(),
+            &Guess::Path(vec![vec![1.0]]),
+        );
+        assert!(matches!(bad, Err(TranscribeError::Guess { field, .. }) if field == "path[0]"));
+    }
+}
