@@ -14,7 +14,7 @@ use vmc_core::problem::Problem;
 use vmc_core::scenarios::{RandomField, RobotCase, random_field, robot};
 use vmc_core::solution::Solution;
 use vmc_core::transcribe::{
-    Baseline, Bvmc, Guess, SolveOptions, Transcription, Vmc, solve, solve_routes,
+    Baseline, Bvmc, Guess, SolveOptions, Transcription, Vmc, route_candidates, solve, solve_routes,
 };
 
 const NODES: usize = 25;
@@ -142,9 +142,31 @@ fn run_fields<T: Transcription<Unicycle> + Sync>(name: &str, method: &T, seeds: 
     );
 }
 
+/// Median time (µs) of the route search and the guesses built from it.
+fn route_time(p: &Problem<Unicycle>, k: usize) -> f64 {
+    let times = (0..51)
+        .map(|_| {
+            let t = Instant::now();
+            std::hint::black_box(route_candidates(p, k));
+            t.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    median(times)
+}
+
 fn main() {
     let repeat = arg("--repeat", 11);
     let seeds = arg("--seeds", 30) as u64;
+    let p3 = robot(RobotCase::Three).expect("robot case");
+    let field = random_field(0, &RandomField::default()).expect("field");
+    println!(
+        "route search and guesses (median µs): Case 3 k=1 {:.0}, k=16 {:.0}; field 0 k=1 {:.0}, k=16 {:.0}",
+        route_time(&p3, 1),
+        route_time(&p3, 16),
+        route_time(&field, 1),
+        route_time(&field, 16),
+    );
+    println!();
     println!(
         "| case | method | status | t_f | vs best of 16 routes | deepest penetration (dense) | median ms | multistart 16 ms | straight line (the old default) |"
     );

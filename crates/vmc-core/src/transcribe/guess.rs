@@ -66,15 +66,16 @@ pub fn route_candidates<M: Model>(problem: &Problem<M>, k: usize) -> Vec<Candida
             lower_bound: None,
         }];
     }
-    let max_speed = top_speed(problem, None).map(|(_, hi)| hi);
+    let max_speed = if minimum_time(problem) {
+        line_speed(problem)
+    } else {
+        None
+    };
     found
         .iter()
         .map(|r| Candidate {
             guess: route_trajectory(problem, r),
-            lower_bound: minimum_time(problem)
-                .then_some(max_speed)
-                .flatten()
-                .map(|v| r.lower_bound / v),
+            lower_bound: max_speed.map(|v| r.lower_bound / v),
         })
         .collect()
 }
@@ -206,8 +207,8 @@ pub fn route_trajectory<M: Model>(problem: &Problem<M>, route: &Route) -> Guess 
     let tf = match problem.final_time() {
         ft if ft.is_free() => {
             let (lo, hi) = ft.bounds();
-            let tf = match top_speed(problem, Some(route)) {
-                Some((v, _)) if length > 0.0 => t0 + length / v,
+            let tf = match route_speed(problem, route) {
+                Some(v) if length > 0.0 => t0 + length / v,
                 _ => ft.guess(),
             };
             tf.clamp(lo.max(t0 + 1e-9 * (ft.guess() - t0).abs()), hi)
@@ -263,90 +264,80 @@ fn flat<M: Model>(
     (x, u)
 }
 
-/// The largest constant speed the state and control bounds allow along
-/// `route` (at a few points of it, with their curvature), and the largest
-/// along any direction of a straight line (the bound of a minimum-time
-/// lower bound); `None` if no bound limits the speed.
-fn top_speed<M: Model>(problem: &Problem<M>, route: Option<&Route>) -> Option<(f64, f64)> {
+/// The states and controls at a speed, written into the caller's buffers.
+type FlatAt<'a> = dyn Fn(f64, &mut [f64], &mut [f64]) + 'a;
+
+/// The largest speed at which `at(speed)` (states and controls) stays
+/// within the problem's bounds: a bracket found by doubling, then bisection
+/// to 1e-9 relative; `None` if speeds beyond 1e12 are within them or not
+/// even a crawl is (a start outside them).
+fn largest_speed<M: Model>(problem: &Problem<M>, at: &FlatAt<'_>) -> Option<f64> {
+    let dims = problem.dims();
+    let (mut x, mut u) = (vec![0.0; dims.n_x], vec![0.0; dims.n_u]);
+    let within = |v: &[f64], b: &[crate::model::Bound]| {
+        v.iter()
+            .zip(b)
+            .all(|(v, b)| v.is_finite() && *v >= b.lower && *v <= b.upper)
+    };
+    let mut feasible = |v: f64| {
+        at(v, &mut x, &mut u);
+        within(&x, problem.state_bounds()) && within(&u, problem.control_bounds())
+    };
+    let (mut lo, mut hi) = (0.0, 1e-6);
+    while feasible(hi) {
+        lo = hi;
+        hi *= 8.0;
+        if hi > 1e12 {
+            return None;
+        }
+    }
+    while hi - lo > 1e-9 * hi {
+        let mid = 0.5 * (lo + hi);
+        if feasible(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (lo > 0.0).then_some(lo)
+}
+
+/// The largest speed the bounds allow on a straight line in any of 16
+/// directions from the start: the top speed of a minimum-time lower bound.
+fn line_speed<M: Model>(problem: &Problem<M>) -> Option<f64> {
     let start = problem.initial().position.clone()?;
     if start.len() != 2 {
         return None;
     }
     let t0 = problem.t0();
-    let within = |x: &[f64], u: &[f64]| {
-        let ok = |v: &[f64], b: &[crate::model::Bound]| {
-            v.iter()
-                .zip(b)
-                .all(|(v, b)| v.is_finite() && *v >= b.lower && *v <= b.upper)
-        };
-        ok(x, problem.state_bounds()) && ok(u, problem.control_bounds())
-    };
-    // The largest speed at which `at(speed)` stays within the bounds
-    // (bisection on a bracket found by doubling; speeds beyond 1e12 are
-    // unbounded).
-    let largest = |at: &dyn Fn(f64) -> (Vec<f64>, Vec<f64>)| -> Option<f64> {
-        let feasible = |v: f64| {
-            let (x, u) = at(v);
-            within(&x, &u)
-        };
-        let (mut lo, mut hi) = (0.0, 1e-6);
-        while feasible(hi) {
-            lo = hi;
-            hi *= 4.0;
-            if hi > 1e12 {
-                return None;
-            }
-        }
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if feasible(mid) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-            if hi - lo <= 1e-12 * hi {
-                break;
-            }
-        }
-        // not even a crawl within the bounds (a start outside them): no speed
-        (lo > 0.0).then_some(lo)
-    };
-    let line = |dir: [f64; 2]| {
-        let straight = Route {
-            pieces: vec![Piece::Line {
-                from: [start[0], start[1]],
-                to: [start[0] + dir[0], start[1] + dir[1]],
-            }],
-            length: 1.0,
-            lower_bound: 1.0,
-            signature: Vec::new(),
-        };
-        largest(&|v| flat(problem, &straight, 0.0, v, t0))
-    };
-    let dirs = 16;
-    let mut any = None::<f64>;
-    for i in 0..dirs {
-        let a = std::f64::consts::TAU * i as f64 / dirs as f64;
-        if let Some(v) = line([a.cos(), a.sin()]) {
-            any = Some(any.map_or(v, |m| m.max(v)));
-        }
-    }
-    let any = any?;
-    let along = match route {
-        None => any,
-        Some(r) => {
-            let n = 32;
-            let mut m = f64::INFINITY;
-            for i in 0..=n {
-                let s = r.length * i as f64 / n as f64;
-                if let Some(v) = largest(&|v| flat(problem, r, s, v, t0)) {
-                    m = m.min(v);
-                }
-            }
-            if m.is_finite() { m } else { any }
-        }
-    };
-    Some((along, any))
+    let rdd = [0.0; 2];
+    (0..16)
+        .filter_map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / 16.0;
+            let dir = [a.cos(), a.sin()];
+            largest_speed(problem, &|v, x, u| {
+                let rd = [v * dir[0], v * dir[1]];
+                problem.model().flat_map(&start, &rd, &rdd, t0, x, u);
+            })
+        })
+        .reduce(f64::max)
+}
+
+/// The largest constant speed the bounds allow along `route` (at 17 points
+/// of it, with their curvature); `None` if no bound limits it.
+fn route_speed<M: Model>(problem: &Problem<M>, route: &Route) -> Option<f64> {
+    let t0 = problem.t0();
+    (0..=16)
+        .filter_map(|i| {
+            let p = route.at(route.length * i as f64 / 16.0);
+            largest_speed(problem, &|v, x, u| {
+                let rd = [v * p.tangent[0], v * p.tangent[1]];
+                let a = v * v * p.curvature;
+                let rdd = [-a * p.tangent[1], a * p.tangent[0]];
+                problem.model().flat_map(&p.position, &rd, &rdd, t0, x, u);
+            })
+        })
+        .reduce(f64::min)
 }
 
 #[cfg(test)]
