@@ -1,5 +1,10 @@
 //! Geometric initial guesses: shortest paths on a grid around the keep-outs.
 //!
+//! The library's own default guess is now the exact shortest route
+//! ([`vmc_core::route`]: a tangent graph of the keep-outs, one route per
+//! homotopy class); this grid search stays for the testbed's arena, and a
+//! test checks it against that route.
+//!
 //! The library's [`vmc_core::transcribe::detour_guesses`] places one waypoint
 //! beside each obstacle that blocks the straight line, which threads gaps that
 //! are narrower than a keep-out and ignores obstacles that only block the
@@ -282,6 +287,40 @@ mod tests {
         // the discs (within the grid's resolution)
         let l: Vec<f64> = g.iter().map(|w| length(s, w, e)).collect();
         assert!(l[0] <= l[1] + 1e-9, "{l:?}");
+    }
+
+    #[test]
+    fn the_grid_path_is_within_its_resolution_of_the_exact_shortest_route() {
+        use vmc_core::geometry::{Obstacle, Obstacles};
+        use vmc_core::route::{RouteOptions, routes};
+        let (s, e) = ([33.6, 140.8], [248.0, 184.0]);
+        let obstacles = Obstacles::new(
+            wall()
+                .iter()
+                .map(|d| Obstacle::circle(d.center, d.radius, 0.0).unwrap())
+                .collect(),
+            0.0,
+        )
+        .unwrap();
+        let exact = RouteOptions {
+            clearance: 0.0,
+            ..RouteOptions::default()
+        };
+        let shortest = &routes(&obstacles, s, e, 1, &exact)[0];
+        let grid = length(s, &guesses(Arena::default(), s, e, &wall(), 1)[0], e);
+        // the tangent route is the true shortest: the grid's (string-pulled
+        // through grid points clear of the discs) is no shorter, and within
+        // a few cells of it
+        assert!(
+            shortest.length <= grid + 1e-9,
+            "{} > {grid}",
+            shortest.length
+        );
+        assert!(
+            grid - shortest.length < 4.0 * 2.5,
+            "{grid} vs {}",
+            shortest.length
+        );
     }
 
     #[test]
