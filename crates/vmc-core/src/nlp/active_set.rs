@@ -54,9 +54,16 @@ use faer::{Accum, MatMut, MatRef, Par, Spec};
 
 use super::dual_active_set::{DualActiveSet, DualOutcome};
 use super::qp::{HessianRef, QpData};
+use super::hessian::DENSE_LIMIT;
 use super::sqp::inf_norm;
 
-/// Above this many variables the dense factorizations stop paying off.
+/// Above this many variables the dense factorizations stop paying off
+/// against Clarabel's sparse ones, unless the QP's Hessian is dense anyway
+/// (BFGS, or the convexifier's whole triangle): then they are the cheaper
+/// up to [`DENSE_LIMIT`] variables. Clarabel factors a dense `P` with its
+/// sparse LDLᵀ: on robot Case 3's baseline at 100 nodes (506 variables,
+/// BFGS) 29 ms per interior-point iteration, 2 970 of them in 87 s, where
+/// the range-space QPs below take 15 ms per QP.
 pub(crate) const DENSE_MAX: usize = 400;
 
 /// Working-set changes tried before the QP goes to Clarabel.
@@ -348,6 +355,8 @@ pub(crate) struct ActiveSetQp {
     pub dual_solves: usize,
     /// What the last call found.
     pub outcome: QpOutcome,
+    /// Whether the QPs are for the dense factorizations (see [`DENSE_MAX`]).
+    dense: bool,
 }
 
 /// How [`ActiveSetQp::iterate`] ended.
@@ -382,7 +391,8 @@ impl ActiveSetQp {
         jac_ineq: (&[usize], &[usize]),
         hessian_csc: Option<(&[usize], &[usize])>,
     ) -> Self {
-        let dense = n <= DENSE_MAX;
+        let full = hessian_csc.is_none_or(|(col_ptr, _)| col_ptr[n] == n * (n + 1) / 2);
+        let dense = n <= DENSE_MAX || full && n <= DENSE_LIMIT;
         let nn = if dense { n * n } else { 0 };
         let scratch = faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
             if dense { n } else { 1 },
@@ -423,6 +433,7 @@ impl ActiveSetQp {
             solves: 0,
             dual_solves: 0,
             outcome: QpOutcome::NotSolved,
+            dense,
         }
     }
 
@@ -432,6 +443,12 @@ impl ActiveSetQp {
     /// the outputs, or `false` ([`ActiveSetQp::outcome`] says why) for too
     /// large a problem, a non-positive-definite `P`, a QP the dual method
     /// proves infeasible, or one neither method solves.
+    /// Whether this workspace solves its QPs (it leaves them all to
+    /// Clarabel otherwise; see [`DENSE_MAX`]).
+    pub(crate) fn is_dense(&self) -> bool {
+        self.dense
+    }
+
     pub(crate) fn solve(&mut self, inp: &QpData<'_>, start: &[usize]) -> bool {
         self.outcome = QpOutcome::NotSolved;
         self.solves = 0;
@@ -481,7 +498,7 @@ impl ActiveSetQp {
     /// of the linearized constraints; `None` if the QP is not for the dense
     /// factorizations.
     fn prepare(&mut self, inp: &QpData<'_>) -> Option<f64> {
-        if self.n > DENSE_MAX || !self.factor_hessian(&inp.hessian) {
+        if !self.dense || !self.factor_hessian(&inp.hessian) {
             return None;
         }
         let n = self.n;

@@ -53,9 +53,13 @@
 //! "Positive definite" is tested by a
 //! Cholesky factorization (faer) of `P - 1e-10 max(1, max|diag|) I`, with
 //! `J_AᵀJ_A` formed once per convexification whatever the number of trials.
-//! Beyond 200 variables the pattern stays sparse: that of
+//! Beyond 200 variables the pattern stays sparse, unless the products fill
+//! a quarter of the triangle or more (up to 2 100 variables): that of
 //! `∇²L ∪ diag ∪ J_EᵀJ_E ∪ J_IᵀJ_I`, factorized by a sparse Cholesky whose
-//! symbolic analysis is done once. Up to 200 it is the whole upper
+//! symbolic analysis is done once. The LGL baseline's defect rows each hold
+//! a row of the dense differentiation matrix, so its products fill the
+//! triangle many times over (3.4 million products for 128 000 slots at 100
+//! nodes) and its pattern stays dense at every size. Up to 200 it is the whole upper
 //! triangle, which the trajectory NLPs' dense collocation and obstacle rows
 //! nearly fill anyway, which needs no sorted list of the products, and
 //! whose factorization is dense: on robot Case 3's baseline (126 variables,
@@ -226,7 +230,7 @@ impl Bfgs {
 /// Convexification of a sparse exact Hessian (see the module docs).
 ///
 /// Owns the upper-triangle CSC pattern of `H ∪ diag ∪ J_Eᵀ J_E ∪ J_Iᵀ J_I` (the
-/// whole upper triangle up to [`DENSE_PATTERN_MAX`] variables), which is the
+/// whole upper triangle where [`dense_pattern`] says so), which is the
 /// QP's `P` block in exact mode.
 pub(crate) struct Convexifier {
     n: usize,
@@ -266,6 +270,42 @@ enum Factor {
 /// (tens of thousands for dense Jacobian rows, more than the solve's
 /// iterations cost on BVMC's 28 variables).
 pub(crate) const DENSE_PATTERN_MAX: usize = 200;
+
+/// Beyond [`DENSE_PATTERN_MAX`] the pattern is still the whole triangle when
+/// the products `J_EᵀJ_E ∪ J_IᵀJ_I`, counted with their repetitions, number
+/// at least this fraction of it: the listed pattern would then hold more
+/// pairs than the triangle has slots, and its factorization fills in anyway.
+/// The LGL baseline's defect rows carry a whole row of the dense
+/// differentiation matrix `D` each, so at 100 nodes (506 variables) its
+/// products are 3.4 million against the triangle's 128 000 slots, and at
+/// 400 nodes 96 million (3 GB as a list) against 2 million.
+const DENSE_PATTERN_FILL: f64 = 0.25;
+
+/// The dense pattern's memory cap: `n x n` doubles are 32 MB at 2 000
+/// variables, and the convexifier and the QP keep a few of them.
+pub(crate) const DENSE_LIMIT: usize = 2100;
+
+/// Whether the convexifier of a problem with `n` variables and these
+/// Jacobian rows (`je`, `ji`: each triplet's row; `m_eq`, `m_ineq` rows)
+/// uses the whole upper triangle as its pattern (see [`DENSE_PATTERN_MAX`],
+/// [`DENSE_PATTERN_FILL`] and [`DENSE_LIMIT`]).
+pub(crate) fn dense_pattern(n: usize, je: &[usize], m_eq: usize, ji: &[usize], m_ineq: usize) -> bool {
+    if n <= DENSE_PATTERN_MAX {
+        return true;
+    }
+    if n > DENSE_LIMIT {
+        return false;
+    }
+    let pairs = |rows: &[usize], m: usize| {
+        let mut count = vec![0usize; m];
+        for &r in rows {
+            count[r] += 1;
+        }
+        count.iter().map(|&k| k * (k + 1) / 2).sum::<usize>()
+    };
+    let total = pairs(je, m_eq) + pairs(ji, m_ineq);
+    total as f64 >= DENSE_PATTERN_FILL * (n * (n + 1) / 2) as f64
+}
 
 /// Where the terms of `J_AᵀJ_A` go.
 enum Products {
@@ -324,7 +364,7 @@ impl Convexifier {
         je: (&[usize], &[usize], usize),
         ji: (&[usize], &[usize], usize),
     ) -> Self {
-        if n <= DENSE_PATTERN_MAX {
+        if dense_pattern(n, je.0, je.2, ji.0, ji.2) {
             return Self::dense(n, h, je, ji);
         }
         // entries (col, row, tag) of the upper triangle; tag: 0 = Hessian k, 1 = diag, 2 = pair p
@@ -387,7 +427,7 @@ impl Convexifier {
         )
     }
 
-    /// The whole upper triangle as the pattern (see [`DENSE_PATTERN_MAX`]).
+    /// The whole upper triangle as the pattern (see [`dense_pattern`]).
     fn dense(
         n: usize,
         h: (&[usize], &[usize]),

@@ -59,9 +59,14 @@
 //!      elastic QP follows without a Clarabel solve); its active set is
 //!      confirmed by one more equality-constrained QP. Clarabel solves what
 //!      remains: elastic QPs, degenerate ones, and every QP beyond 400
-//!      variables. On the robot and Breakwell trajectory NLPs no QP but the
-//!      elastic ones reaches Clarabel (`benches/RESULTS.md`). Beyond
-//!      400 variables, where dense factorizations stop paying, the prediction
+//!      variables whose Hessian is sparse. On the robot and Breakwell
+//!      trajectory NLPs no QP but the elastic ones reaches Clarabel
+//!      (`benches/RESULTS.md`). A dense Hessian (BFGS, or the exact one
+//!      convexified in the whole triangle) keeps the dense methods up to
+//!      2 100 variables: Clarabel's sparse LDLᵀ of a dense `P` cost 29 ms per
+//!      interior-point iteration on robot Case 3's baseline at 100 nodes (87 s
+//!      in all), where a dense range-space QP takes about 15 ms. Beyond
+//!      that, or beyond 400 variables with a sparse Hessian, the prediction
 //!      is the single equality-constrained QP of the active set on Clarabel
 //!      (all rows in its zero cone).
 //!    - *Step bound*: after a step the line search shortened (`alpha < 1`), the

@@ -22,7 +22,10 @@ pub enum HessianMode {
     /// an iteration whose Newton step the line search would shorten is done
     /// again with BFGS, and an exact Hessian that needs a diagonal shift
     /// hands the next iteration back to BFGS (see the [module docs](super)).
-    /// Needs a Hessian; above 200 variables it is BFGS alone.
+    /// Needs a Hessian; above 200 variables it is BFGS alone unless the
+    /// convexifier's pattern is the whole triangle (Jacobian rows whose
+    /// products fill a quarter of it, as the LGL baseline's do, up to 2 100
+    /// variables).
     Hybrid,
 }
 

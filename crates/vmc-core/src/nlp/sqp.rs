@@ -5,8 +5,8 @@
 use std::io::Write;
 use std::time::Instant;
 
-use super::active_set::{ActiveSetQp, DENSE_MAX, QpOutcome, sparse_dot, sum4};
-use super::hessian::{Bfgs, Convexifier, DENSE_PATTERN_MAX};
+use super::active_set::{ActiveSetQp, QpOutcome, sparse_dot, sum4};
+use super::hessian::{Bfgs, Convexifier, dense_pattern};
 use super::problem::{Dims, EvalError, NlpProblem, Pattern};
 use super::qp::{HessianRef, QpData, QpInputs, QpStatus, QpWorkspace};
 use super::result::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
@@ -116,6 +116,9 @@ struct Workspace {
     jd_i: Vec<f64>,
     soc_e: Vec<f64>,
     soc_i: Vec<f64>,
+    /// `J d` of the direction a second-order correction starts from.
+    jds_e: Vec<f64>,
+    jds_i: Vec<f64>,
     d_soc: Vec<f64>,
     gl_old: Vec<f64>,
     gl_new: Vec<f64>,
@@ -140,9 +143,9 @@ struct Workspace {
     bound_side: Vec<i8>,
     g_aug: Vec<f64>,
     qp: QpWorkspace,
-    /// The QP from the predicted active set, dense (up to `DENSE_MAX` variables).
+    /// The QP from the predicted active set, dense (see `active_set::DENSE_MAX`).
     asqp: ActiveSetQp,
-    /// The same, beyond `DENSE_MAX` variables: the equality-constrained QP of
+    /// The same, where the dense methods do not apply: the equality-constrained QP of
     /// the predicted active set on Clarabel.
     eqp: QpWorkspace,
     /// Its bounds (the active ones finite) and inequalities.
@@ -374,6 +377,8 @@ impl Workspace {
             jd_i: vec![0.0; m_ineq],
             soc_e: vec![0.0; m_eq],
             soc_i: vec![0.0; m_ineq],
+            jds_e: vec![0.0; m_eq],
+            jds_i: vec![0.0; m_ineq],
             d_soc: vec![0.0; n],
             gl_old: vec![0.0; n],
             gl_new: vec![0.0; n],
@@ -499,9 +504,23 @@ const STALL_STEP: f64 = 1e-13;
 /// Consecutive such steps that end the solve (after one BFGS reset).
 const STALL_ITERATIONS: usize = 3;
 
-/// Above this many variables [`HessianMode::Hybrid`] is BFGS: its QPs have
-/// one structure for both Hessians, the convexifier's dense pattern.
-const HYBRID_MAX: usize = DENSE_PATTERN_MAX;
+/// Second-order corrections per line search of an exact-Hessian step
+/// (IPOPT's `max_soc`; BFGS steps have one): a correction that the merit
+/// function rejects is corrected again from its trial point while each cuts
+/// the violation to [`SOC_DECREASE`] of the one before. A Newton step along
+/// a flat valley of the minimum-time robot's baseline (50 nodes) left a
+/// violation of 5.7e-2 where the iterate's was 1e-3; one correction brought
+/// it to 1e-2, not enough for the ℓ1 merit, and the hybrid mode handed the
+/// iteration back to BFGS, which then crawled for over a hundred iterations
+/// (123 in all; 9 with the repeated corrections, 108 → 10 at 100 nodes).
+/// BFGS steps backtrack instead: their one correction is mostly accepted,
+/// and the tables' weakly determined BVMC reference points settle
+/// elsewhere with more.
+const MAX_SOC: usize = 4;
+
+/// IPOPT's `kappa_soc`.
+const SOC_DECREASE: f64 = 0.99;
+
 
 /// BFGS iterations in a row with a full step and the same active set after
 /// which [`HessianMode::Hybrid`] tries the exact Hessian (doubled after each
@@ -637,7 +656,11 @@ impl SqpSolver {
         };
         let mode = match mode {
             HessianMode::Auto => HessianMode::Bfgs,
-            HessianMode::Hybrid if n > HYBRID_MAX => HessianMode::Bfgs,
+            // the hybrid mode's QPs have one structure for both Hessians,
+            // the convexifier's dense pattern: without it, BFGS alone
+            HessianMode::Hybrid if !dense_pattern(n, pe.rows(), m_eq, pi.rows(), m_ineq) => {
+                HessianMode::Bfgs
+            }
             m => m,
         };
         if matches!(mode, HessianMode::Exact | HessianMode::Hybrid) {
@@ -970,10 +993,10 @@ impl SqpSolver {
             // (the dense iterations also start from nothing: the first QP's
             // active set is often a few constraints from the empty one)
             let has_set = st.active_set_prediction && active_set(ws);
-            if st.active_set_prediction && (n <= DENSE_MAX || iter > 0 && has_set) {
+            if st.active_set_prediction && (ws.asqp.is_dense() || iter > 0 && has_set) {
                 let remaining = st.max_time - t0.elapsed().as_secs_f64();
                 let t = Instant::now();
-                if n <= DENSE_MAX {
+                if ws.asqp.is_dense() {
                     predicted = solve_active_set(ws, false);
                     proved_infeasible = ws.asqp.outcome == QpOutcome::Infeasible;
                     stats.eqp_solves += ws.asqp.solves;
@@ -1340,6 +1363,9 @@ impl SqpSolver {
             let mut tried_soc = false;
             let mut use_soc = false;
             let mut newton_rejected = false;
+            // corrections tried, and the violation at the last one's base point
+            let mut socs = 0usize;
+            let mut theta_soc = f64::INFINITY;
             while alpha >= st.min_step {
                 if hybrid && ws.exact_now && alpha < 1.0 {
                     // the Newton step (and its correction) rejected in full
@@ -1395,26 +1421,45 @@ impl SqpSolver {
                         break;
                     }
                 }
-                if use_soc {
+                // a Newton step's rejected correction that cut the violation
+                // by 1 % is corrected again from its own trial point (IPOPT's
+                // `max_soc` and `kappa_soc`)
+                let again = use_soc
+                    && ws.exact_now
+                    && socs < MAX_SOC
+                    && finite
+                    && thetat <= SOC_DECREASE * theta_soc;
+                if use_soc && !again {
                     // second-order correction rejected: backtrack along d
                     use_soc = false;
                     alpha = st.backtrack;
                     continue;
                 }
-                if alpha == 1.0
-                    && finite
-                    && !tried_soc
-                    && st.second_order_correction
-                    && elastic.is_none()
-                    && (m_eq + m_ineq) > 0
+                if again
+                    || alpha == 1.0
+                        && finite
+                        && !tried_soc
+                        && st.second_order_correction
+                        && elastic.is_none()
+                        && (m_eq + m_ineq) > 0
                 {
                     tried_soc = true;
-                    // c_soc = c(x + d) - J d  (Nocedal & Wright, eq. 18.44)
+                    socs += 1;
+                    theta_soc = thetat;
+                    // c_soc = c(x + d) - J d  (Nocedal & Wright, eq. 18.44),
+                    // with d the last trial's direction
+                    if again {
+                        jac_mul(&ws.runs_eq, ws.pat_eq.cols(), &ws.je, &ws.d_soc, &mut ws.jds_e);
+                        jac_mul(&ws.runs_ineq, ws.pat_ineq.cols(), &ws.ji, &ws.d_soc, &mut ws.jds_i);
+                    } else {
+                        ws.jds_e.copy_from_slice(&ws.jd_e);
+                        ws.jds_i.copy_from_slice(&ws.jd_i);
+                    }
                     for i in 0..m_eq {
-                        ws.soc_e[i] = ws.cet[i] - ws.jd_e[i];
+                        ws.soc_e[i] = ws.cet[i] - ws.jds_e[i];
                     }
                     for i in 0..m_ineq {
-                        ws.soc_i[i] = ws.cit[i] - ws.jd_i[i];
+                        ws.soc_i[i] = ws.cit[i] - ws.jds_i[i];
                     }
                     let remaining = st.max_time - t0.elapsed().as_secs_f64();
                     if rho_aug > 0.0 {
@@ -1422,7 +1467,7 @@ impl SqpSolver {
                     }
                     let t = Instant::now();
                     // the step's active set is the correction's, or close to it
-                    let tried = st.active_set_prediction && n <= DENSE_MAX;
+                    let tried = st.active_set_prediction && ws.asqp.is_dense();
                     let answered = tried && {
                         active_set(ws);
                         solve_active_set(ws, true)
@@ -1453,6 +1498,11 @@ impl SqpSolver {
                     if s == QpStatus::Solved {
                         ws.d_soc.copy_from_slice(&ws.qp.d);
                         use_soc = true;
+                        continue;
+                    }
+                    if again {
+                        use_soc = false;
+                        alpha = st.backtrack;
                         continue;
                     }
                 }
