@@ -1217,6 +1217,41 @@ pub(super) mod tests {
         }
     }
 
+    /// Beyond [`DENSE_MAX`] variables a dense Hessian (BFGS's, or the
+    /// convexifier's whole triangle) keeps the dense methods, which reach
+    /// Clarabel's solution from the empty set; a sparse pattern leaves the
+    /// QP to Clarabel.
+    #[test]
+    fn dense_hessians_beyond_dense_max_agree_with_clarabel() {
+        let (n, m) = (DENSE_MAX + 30, 12);
+        let mut state = 11u64;
+        let v: Vec<f64> = (0..20_011)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+            })
+            .collect();
+        let qp = RandomQp::new(n, m, &v);
+        let reference = qp.clarabel().expect("a feasible draw");
+        let mut bfgs = qp.solver(None);
+        assert!(bfgs.is_dense());
+        assert!(bfgs.solve(&qp.inputs(HessianRef::Dense(&qp.p)), &[]));
+        assert_matches(&bfgs, &reference, "dense Hessian");
+        let (cp, ri, vals) = qp.csc();
+        let mut triangle = qp.solver(Some((&cp, &ri)));
+        assert!(triangle.is_dense());
+        assert!(triangle.solve(&qp.inputs(HessianRef::Csc(&vals)), &[]));
+        assert_matches(&triangle, &reference, "whole triangle");
+        let diagonal: (Vec<usize>, Vec<usize>) = ((0..=n).collect(), (0..n).collect());
+        let mut sparse = qp.solver(Some((&diagonal.0, &diagonal.1)));
+        assert!(!sparse.is_dense());
+        let diag_vals: Vec<f64> = (0..n).map(|j| qp.p[j * n + j]).collect();
+        assert!(!sparse.solve(&qp.inputs(HessianRef::Csc(&diag_vals)), &[]));
+        assert_eq!(sparse.outcome, QpOutcome::NotSolved);
+    }
+
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig {
             cases: 200,

@@ -725,6 +725,106 @@ impl Convexifier {
 mod tests {
     use super::*;
 
+    /// Seeded uniform numbers in `[-1, 1)` (a 64-bit LCG).
+    fn uniform(seed: u64, len: usize) -> Vec<f64> {
+        let mut state = seed;
+        (0..len)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+            })
+            .collect()
+    }
+
+    /// The whole triangle is the pattern up to 200 variables, beyond them
+    /// where the Jacobian rows' products fill a quarter of it, and never
+    /// beyond the memory cap.
+    #[test]
+    fn dense_pattern_follows_the_products_fill() {
+        // m rows of k consecutive columns each
+        let rows = |m: usize, k: usize| -> Vec<usize> { (0..m * k).map(|t| t / k).collect() };
+        assert!(dense_pattern(200, &rows(200, 2), 200, &[], 0));
+        // 300 variables: 45 150 slots; 150 rows of 2 give 450 products
+        assert!(!dense_pattern(300, &rows(150, 2), 150, &[], 0));
+        // 100 rows of 100: 505 000 products
+        assert!(dense_pattern(300, &rows(100, 100), 100, &[], 0));
+        // the inequalities count as much as the equalities
+        assert!(dense_pattern(300, &[], 0, &rows(100, 100), 100));
+        // just below and at a quarter: 11 287.5 products needed
+        assert!(!dense_pattern(300, &rows(1, 149), 1, &[], 0));
+        assert!(dense_pattern(300, &rows(1, 150), 1, &[], 0));
+        assert!(!dense_pattern(DENSE_LIMIT + 1, &rows(100, DENSE_LIMIT), 100, &[], 0));
+    }
+
+    /// Beyond 200 variables with dense Jacobian rows the convexifier keeps
+    /// the whole triangle: `P = H + rho J_AᵀJ_A` entry by entry against a
+    /// dense product, positive definite (its smallest eigenvalue by a dense
+    /// eigen-decomposition), where `H` alone is indefinite.
+    #[test]
+    fn dense_pattern_beyond_200_variables_convexifies_exactly() {
+        let n = 230;
+        let (m_eq, width) = (20, 60);
+        let v = uniform(7, n * n + m_eq * width);
+        // H: a diagonal with negative entries on the span of J_E's columns
+        // and a few off-diagonal couplings (lower triangle triplets)
+        let (mut hr, mut hc, mut hv) = (Vec::new(), Vec::new(), Vec::new());
+        for j in 0..n {
+            hr.push(j);
+            hc.push(j);
+            hv.push(if j < m_eq { -1.0 } else { 2.0 + v[j].abs() });
+        }
+        for j in 1..n {
+            hr.push(j);
+            hc.push(j - 1);
+            hv.push(0.1 * v[n + j]);
+        }
+        // J_E: row r over columns r, r + 1, ..., r + width - 1 (mod n)
+        let (mut er, mut ec, mut ev) = (Vec::new(), Vec::new(), Vec::new());
+        for r in 0..m_eq {
+            for t in 0..width {
+                er.push(r);
+                ec.push((r + t * 3) % n);
+                ev.push(if t == 0 { 1.0 + v[2 * n + r].abs() } else { 0.2 * v[3 * n + r * width + t] });
+            }
+        }
+        assert!(dense_pattern(n, &er, m_eq, &[], 0));
+        let mut c = Convexifier::new(n, (&hr, &hc), (&er, &ec, m_eq), (&[], &[], 0));
+        assert_eq!(c.row_idx.len(), n * (n + 1) / 2, "the whole triangle");
+        let (rho, delta) = c
+            .convexify(&hv, &ev, &[], &[], &vec![0; n], true)
+            .expect("convexified");
+        assert!(rho > 0.0 && delta == 0.0, "rho {rho}, delta {delta}");
+        // the dense truth
+        let mut p = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for k in 0..hv.len() {
+            p[(hr[k], hc[k])] += hv[k];
+            if hr[k] != hc[k] {
+                p[(hc[k], hr[k])] += hv[k];
+            }
+        }
+        let h_min = p.clone().symmetric_eigen().eigenvalues.min();
+        assert!(h_min < -0.5, "H is indefinite: {h_min}");
+        let mut jm = nalgebra::DMatrix::<f64>::zeros(m_eq, n);
+        for k in 0..ev.len() {
+            jm[(er[k], ec[k])] += ev[k];
+        }
+        p += rho * jm.transpose() * &jm;
+        for col in 0..n {
+            for (s, &row) in c.row_idx[c.col_ptr[col]..c.col_ptr[col + 1]].iter().enumerate() {
+                let got = c.vals[c.col_ptr[col] + s];
+                assert!(
+                    (got - p[(row, col)]).abs() <= 1e-12 * (1.0 + p[(row, col)].abs()),
+                    "P[{row}, {col}]: {got} against {}",
+                    p[(row, col)]
+                );
+            }
+        }
+        let p_min = p.symmetric_eigen().eigenvalues.min();
+        assert!(p_min > 0.0, "P is positive definite: {p_min}");
+    }
+
     /// `B = 100 I` (after one update along `e₂` that consumes the initial
     /// scaling), then steps along `e₁` whose curvature `sᵀy / sᵀs` is `1e-3`.
     fn flat_along_e1() -> Bfgs {
