@@ -529,6 +529,39 @@ const SOC_DECREASE: f64 = 0.99;
 /// took up to 35 iterations where one took at most 13.
 const HYBRID_SETTLED: usize = 1;
 
+/// An active set with `k` members has settled when at most
+/// `k / SETTLED_PER_CHANGE` members differ from the iteration before's. On a
+/// fine mesh a bang-bang arc's switching time moves across nodes while BFGS
+/// converges, flipping a control bound or two at every iteration: robot
+/// Case 3's baseline at 200 nodes has about 215 active bounds and
+/// inequalities of which 1–10 change per iteration for twenty iterations, and
+/// waited for an identical set until iteration 25 (27 in all, 12 once a
+/// change in 50 is allowed). Sets below 50 members (the 25-node tables) must
+/// repeat exactly, as before.
+const SETTLED_PER_CHANGE: usize = 50;
+
+/// The size of the symmetric difference of two sorted index lists.
+pub(super) fn sorted_symmetric_difference(a: &[usize], b: &[usize]) -> usize {
+    let (mut i, mut j, mut count) = (0, 0, 0);
+    while i < a.len() && j < b.len() {
+        match a[i].cmp(&b[j]) {
+            std::cmp::Ordering::Less => {
+                count += 1;
+                i += 1;
+            }
+            std::cmp::Ordering::Greater => {
+                count += 1;
+                j += 1;
+            }
+            std::cmp::Ordering::Equal => {
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    count + (a.len() - i) + (b.len() - j)
+}
+
 fn kkt_max(k: &KktResiduals) -> f64 {
     k.stationarity.max(k.feasibility).max(k.complementarity)
 }
@@ -1619,7 +1652,8 @@ impl SqpSolver {
                 } else {
                     active_set(ws);
                     let full = last_alpha < 0.0 || last_alpha == 1.0;
-                    settled = if full && predicted && ws.act == settled_set {
+                    let moved = sorted_symmetric_difference(&ws.act, &settled_set);
+                    settled = if full && predicted && moved <= ws.act.len() / SETTLED_PER_CHANGE {
                         settled + 1
                     } else {
                         0

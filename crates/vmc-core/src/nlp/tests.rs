@@ -874,3 +874,14 @@ fn auto_hessian_follows_the_problems_preference() {
         assert!((r.x[0] - 1.0).abs() < 1e-6 && (r.x[1] - 1.0).abs() < 1e-6);
     }
 }
+
+/// The hybrid mode's settling test counts the members two sorted active
+/// sets do not share.
+#[test]
+fn symmetric_difference_of_sorted_sets() {
+    use super::sqp::sorted_symmetric_difference as diff;
+    assert_eq!(diff(&[], &[]), 0);
+    assert_eq!(diff(&[1, 2, 3], &[1, 2, 3]), 0);
+    assert_eq!(diff(&[1, 2, 3], &[]), 3);
+    assert_eq!(diff(&[1, 4, 7, 9], &[2, 4, 9, 10, 11]), 5);
+}
