@@ -93,12 +93,14 @@
 //!    quadratically where BFGS crawls. So the hybrid mode starts with BFGS
 //!    (updated at every iteration, whichever Hessian the QP had) and turns
 //!    to the exact Hessian after an iteration with a full step and the
-//!    active set of the iteration before. A Newton step that the line search
+//!    active set of the iteration before (to within one member in 50: on a
+//!    fine mesh a bang-bang arc's switching node moves while BFGS
+//!    converges). A Newton step that the line search
 //!    would shorten is discarded and the iteration done again with BFGS,
 //!    and the next attempt waits for twice as many such iterations; an exact
 //!    Hessian that needs a diagonal shift hands the next iteration back to
 //!    BFGS. On robot Case 3's baseline at 25 nodes: 43 iterations with BFGS,
-//!    13 hybrid (3 of them exact), 7 with the exact Hessian alone, which
+//!    8 hybrid (4 of them exact), 7 with the exact Hessian alone, which
 //!    elsewhere in the robot table takes up to 152 iterations
 //!    (`cargo run --release --example tables -- --hessian exact`).
 //! 4. **Globalization**: the ℓ1 exact-penalty merit function
@@ -106,7 +108,9 @@
 //!    backtracking on its directional derivative
 //!    `D = ∇fᵀd - nu (theta(x) - theta_lin(d))`, and one *second-order
 //!    correction* step (N&W eq. 18.44: the QP re-solved with constants
-//!    `c(x + d) - J d`) when the full step is rejected, which avoids the Maratos
+//!    `c(x + d) - J d`; for an exact-Hessian step up to four, each from the
+//!    last one's trial point while the violation falls by 1 %, as IPOPT's
+//!    `max_soc`) when the full step is rejected, which avoids the Maratos
 //!    effect, also after a short step: on the exact-Hessian problems the
 //!    damped iterations far from the solution are those where the constraints'
 //!    curvature breaks the full step (robot Case 3's BVMC: 200 iterations
