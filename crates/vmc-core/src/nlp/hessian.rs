@@ -53,9 +53,13 @@
 //! "Positive definite" is tested by a
 //! Cholesky factorization (faer) of `P - 1e-10 max(1, max|diag|) I`, with
 //! `J_AᵀJ_A` formed once per convexification whatever the number of trials.
-//! Beyond 200 variables the pattern stays sparse: that of
+//! Beyond 200 variables the pattern stays sparse, unless the products fill
+//! a quarter of the triangle or more (up to 2 100 variables): that of
 //! `∇²L ∪ diag ∪ J_EᵀJ_E ∪ J_IᵀJ_I`, factorized by a sparse Cholesky whose
-//! symbolic analysis is done once. Up to 200 it is the whole upper
+//! symbolic analysis is done once. The LGL baseline's defect rows each hold
+//! a row of the dense differentiation matrix, so its products fill the
+//! triangle many times over (3.4 million products for 128 000 slots at 100
+//! nodes) and its pattern stays dense at every size. Up to 200 it is the whole upper
 //! triangle, which the trajectory NLPs' dense collocation and obstacle rows
 //! nearly fill anyway, which needs no sorted list of the products, and
 //! whose factorization is dense: on robot Case 3's baseline (126 variables,
@@ -226,7 +230,7 @@ impl Bfgs {
 /// Convexification of a sparse exact Hessian (see the module docs).
 ///
 /// Owns the upper-triangle CSC pattern of `H ∪ diag ∪ J_Eᵀ J_E ∪ J_Iᵀ J_I` (the
-/// whole upper triangle up to [`DENSE_PATTERN_MAX`] variables), which is the
+/// whole upper triangle where [`dense_pattern`] says so), which is the
 /// QP's `P` block in exact mode.
 pub(crate) struct Convexifier {
     n: usize,
@@ -266,6 +270,42 @@ enum Factor {
 /// (tens of thousands for dense Jacobian rows, more than the solve's
 /// iterations cost on BVMC's 28 variables).
 pub(crate) const DENSE_PATTERN_MAX: usize = 200;
+
+/// Beyond [`DENSE_PATTERN_MAX`] the pattern is still the whole triangle when
+/// the products `J_EᵀJ_E ∪ J_IᵀJ_I`, counted with their repetitions, number
+/// at least this fraction of it: the listed pattern would then hold more
+/// pairs than the triangle has slots, and its factorization fills in anyway.
+/// The LGL baseline's defect rows carry a whole row of the dense
+/// differentiation matrix `D` each, so at 100 nodes (506 variables) its
+/// products are 3.4 million against the triangle's 128 000 slots, and at
+/// 400 nodes 96 million (3 GB as a list) against 2 million.
+const DENSE_PATTERN_FILL: f64 = 0.25;
+
+/// The dense pattern's memory cap: `n x n` doubles are 32 MB at 2 000
+/// variables, and the convexifier and the QP keep a few of them.
+pub(crate) const DENSE_LIMIT: usize = 2100;
+
+/// Whether the convexifier of a problem with `n` variables and these
+/// Jacobian rows (`je`, `ji`: each triplet's row; `m_eq`, `m_ineq` rows)
+/// uses the whole upper triangle as its pattern (see [`DENSE_PATTERN_MAX`],
+/// [`DENSE_PATTERN_FILL`] and [`DENSE_LIMIT`]).
+pub(crate) fn dense_pattern(n: usize, je: &[usize], m_eq: usize, ji: &[usize], m_ineq: usize) -> bool {
+    if n <= DENSE_PATTERN_MAX {
+        return true;
+    }
+    if n > DENSE_LIMIT {
+        return false;
+    }
+    let pairs = |rows: &[usize], m: usize| {
+        let mut count = vec![0usize; m];
+        for &r in rows {
+            count[r] += 1;
+        }
+        count.iter().map(|&k| k * (k + 1) / 2).sum::<usize>()
+    };
+    let total = pairs(je, m_eq) + pairs(ji, m_ineq);
+    total as f64 >= DENSE_PATTERN_FILL * (n * (n + 1) / 2) as f64
+}
 
 /// Where the terms of `J_AᵀJ_A` go.
 enum Products {
@@ -324,7 +364,7 @@ impl Convexifier {
         je: (&[usize], &[usize], usize),
         ji: (&[usize], &[usize], usize),
     ) -> Self {
-        if n <= DENSE_PATTERN_MAX {
+        if dense_pattern(n, je.0, je.2, ji.0, ji.2) {
             return Self::dense(n, h, je, ji);
         }
         // entries (col, row, tag) of the upper triangle; tag: 0 = Hessian k, 1 = diag, 2 = pair p
@@ -387,7 +427,7 @@ impl Convexifier {
         )
     }
 
-    /// The whole upper triangle as the pattern (see [`DENSE_PATTERN_MAX`]).
+    /// The whole upper triangle as the pattern (see [`dense_pattern`]).
     fn dense(
         n: usize,
         h: (&[usize], &[usize]),
@@ -684,6 +724,106 @@ impl Convexifier {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Seeded uniform numbers in `[-1, 1)` (a 64-bit LCG).
+    fn uniform(seed: u64, len: usize) -> Vec<f64> {
+        let mut state = seed;
+        (0..len)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+            })
+            .collect()
+    }
+
+    /// The whole triangle is the pattern up to 200 variables, beyond them
+    /// where the Jacobian rows' products fill a quarter of it, and never
+    /// beyond the memory cap.
+    #[test]
+    fn dense_pattern_follows_the_products_fill() {
+        // m rows of k consecutive columns each
+        let rows = |m: usize, k: usize| -> Vec<usize> { (0..m * k).map(|t| t / k).collect() };
+        assert!(dense_pattern(200, &rows(200, 2), 200, &[], 0));
+        // 300 variables: 45 150 slots; 150 rows of 2 give 450 products
+        assert!(!dense_pattern(300, &rows(150, 2), 150, &[], 0));
+        // 100 rows of 100: 505 000 products
+        assert!(dense_pattern(300, &rows(100, 100), 100, &[], 0));
+        // the inequalities count as much as the equalities
+        assert!(dense_pattern(300, &[], 0, &rows(100, 100), 100));
+        // just below and at a quarter: 11 287.5 products needed
+        assert!(!dense_pattern(300, &rows(1, 149), 1, &[], 0));
+        assert!(dense_pattern(300, &rows(1, 150), 1, &[], 0));
+        assert!(!dense_pattern(DENSE_LIMIT + 1, &rows(100, DENSE_LIMIT), 100, &[], 0));
+    }
+
+    /// Beyond 200 variables with dense Jacobian rows the convexifier keeps
+    /// the whole triangle: `P = H + rho J_AᵀJ_A` entry by entry against a
+    /// dense product, positive definite (its smallest eigenvalue by a dense
+    /// eigen-decomposition), where `H` alone is indefinite.
+    #[test]
+    fn dense_pattern_beyond_200_variables_convexifies_exactly() {
+        let n = 230;
+        let (m_eq, width) = (20, 60);
+        let v = uniform(7, n * n + m_eq * width);
+        // H: a diagonal with negative entries on the span of J_E's columns
+        // and a few off-diagonal couplings (lower triangle triplets)
+        let (mut hr, mut hc, mut hv) = (Vec::new(), Vec::new(), Vec::new());
+        for j in 0..n {
+            hr.push(j);
+            hc.push(j);
+            hv.push(if j < m_eq { -1.0 } else { 2.0 + v[j].abs() });
+        }
+        for j in 1..n {
+            hr.push(j);
+            hc.push(j - 1);
+            hv.push(0.1 * v[n + j]);
+        }
+        // J_E: row r over columns r, r + 1, ..., r + width - 1 (mod n)
+        let (mut er, mut ec, mut ev) = (Vec::new(), Vec::new(), Vec::new());
+        for r in 0..m_eq {
+            for t in 0..width {
+                er.push(r);
+                ec.push((r + t * 3) % n);
+                ev.push(if t == 0 { 1.0 + v[2 * n + r].abs() } else { 0.2 * v[3 * n + r * width + t] });
+            }
+        }
+        assert!(dense_pattern(n, &er, m_eq, &[], 0));
+        let mut c = Convexifier::new(n, (&hr, &hc), (&er, &ec, m_eq), (&[], &[], 0));
+        assert_eq!(c.row_idx.len(), n * (n + 1) / 2, "the whole triangle");
+        let (rho, delta) = c
+            .convexify(&hv, &ev, &[], &[], &vec![0; n], true)
+            .expect("convexified");
+        assert!(rho > 0.0 && delta == 0.0, "rho {rho}, delta {delta}");
+        // the dense truth
+        let mut p = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for k in 0..hv.len() {
+            p[(hr[k], hc[k])] += hv[k];
+            if hr[k] != hc[k] {
+                p[(hc[k], hr[k])] += hv[k];
+            }
+        }
+        let h_min = p.clone().symmetric_eigen().eigenvalues.min();
+        assert!(h_min < -0.5, "H is indefinite: {h_min}");
+        let mut jm = nalgebra::DMatrix::<f64>::zeros(m_eq, n);
+        for k in 0..ev.len() {
+            jm[(er[k], ec[k])] += ev[k];
+        }
+        p += rho * jm.transpose() * &jm;
+        for col in 0..n {
+            for (s, &row) in c.row_idx[c.col_ptr[col]..c.col_ptr[col + 1]].iter().enumerate() {
+                let got = c.vals[c.col_ptr[col] + s];
+                assert!(
+                    (got - p[(row, col)]).abs() <= 1e-12 * (1.0 + p[(row, col)].abs()),
+                    "P[{row}, {col}]: {got} against {}",
+                    p[(row, col)]
+                );
+            }
+        }
+        let p_min = p.symmetric_eigen().eigenvalues.min();
+        assert!(p_min > 0.0, "P is positive definite: {p_min}");
+    }
 
     /// `B = 100 I` (after one update along `e₂` that consumes the initial
     /// scaling), then steps along `e₁` whose curvature `sᵀy / sᵀs` is `1e-3`.
