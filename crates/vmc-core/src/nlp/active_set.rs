@@ -53,8 +53,8 @@ use faer::linalg::triangular_solve::{
 use faer::{Accum, MatMut, MatRef, Par, Spec};
 
 use super::dual_active_set::{DualActiveSet, DualOutcome};
-use super::qp::{HessianRef, QpData};
 use super::hessian::DENSE_LIMIT;
+use super::qp::{HessianRef, QpData};
 use super::sqp::inf_norm;
 
 /// Above this many variables the dense factorizations stop paying off

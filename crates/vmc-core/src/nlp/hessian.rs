@@ -289,7 +289,13 @@ pub(crate) const DENSE_LIMIT: usize = 2100;
 /// Jacobian rows (`je`, `ji`: each triplet's row; `m_eq`, `m_ineq` rows)
 /// uses the whole upper triangle as its pattern (see [`DENSE_PATTERN_MAX`],
 /// [`DENSE_PATTERN_FILL`] and [`DENSE_LIMIT`]).
-pub(crate) fn dense_pattern(n: usize, je: &[usize], m_eq: usize, ji: &[usize], m_ineq: usize) -> bool {
+pub(crate) fn dense_pattern(
+    n: usize,
+    je: &[usize],
+    m_eq: usize,
+    ji: &[usize],
+    m_ineq: usize,
+) -> bool {
     if n <= DENSE_PATTERN_MAX {
         return true;
     }
@@ -755,7 +761,13 @@ mod tests {
         // just below and at a quarter: 11 287.5 products needed
         assert!(!dense_pattern(300, &rows(1, 149), 1, &[], 0));
         assert!(dense_pattern(300, &rows(1, 150), 1, &[], 0));
-        assert!(!dense_pattern(DENSE_LIMIT + 1, &rows(100, DENSE_LIMIT), 100, &[], 0));
+        assert!(!dense_pattern(
+            DENSE_LIMIT + 1,
+            &rows(100, DENSE_LIMIT),
+            100,
+            &[],
+            0
+        ));
     }
 
     /// Beyond 200 variables with dense Jacobian rows the convexifier keeps
@@ -786,7 +798,11 @@ mod tests {
             for t in 0..width {
                 er.push(r);
                 ec.push((r + t * 3) % n);
-                ev.push(if t == 0 { 1.0 + v[2 * n + r].abs() } else { 0.2 * v[3 * n + r * width + t] });
+                ev.push(if t == 0 {
+                    1.0 + v[2 * n + r].abs()
+                } else {
+                    0.2 * v[3 * n + r * width + t]
+                });
             }
         }
         assert!(dense_pattern(n, &er, m_eq, &[], 0));
@@ -812,7 +828,10 @@ mod tests {
         }
         p += rho * jm.transpose() * &jm;
         for col in 0..n {
-            for (s, &row) in c.row_idx[c.col_ptr[col]..c.col_ptr[col + 1]].iter().enumerate() {
+            for (s, &row) in c.row_idx[c.col_ptr[col]..c.col_ptr[col + 1]]
+                .iter()
+                .enumerate()
+            {
                 let got = c.vals[c.col_ptr[col] + s];
                 assert!(
                     (got - p[(row, col)]).abs() <= 1e-12 * (1.0 + p[(row, col)].abs()),

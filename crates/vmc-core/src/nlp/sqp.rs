@@ -521,7 +521,6 @@ const MAX_SOC: usize = 4;
 /// IPOPT's `kappa_soc`.
 const SOC_DECREASE: f64 = 0.99;
 
-
 /// BFGS iterations in a row with a full step and the same active set after
 /// which [`HessianMode::Hybrid`] tries the exact Hessian (doubled after each
 /// rejected Newton step). One suffices: the rejection test makes the attempt
@@ -1482,8 +1481,20 @@ impl SqpSolver {
                     // c_soc = c(x + d) - J d  (Nocedal & Wright, eq. 18.44),
                     // with d the last trial's direction
                     if again {
-                        jac_mul(&ws.runs_eq, ws.pat_eq.cols(), &ws.je, &ws.d_soc, &mut ws.jds_e);
-                        jac_mul(&ws.runs_ineq, ws.pat_ineq.cols(), &ws.ji, &ws.d_soc, &mut ws.jds_i);
+                        jac_mul(
+                            &ws.runs_eq,
+                            ws.pat_eq.cols(),
+                            &ws.je,
+                            &ws.d_soc,
+                            &mut ws.jds_e,
+                        );
+                        jac_mul(
+                            &ws.runs_ineq,
+                            ws.pat_ineq.cols(),
+                            &ws.ji,
+                            &ws.d_soc,
+                            &mut ws.jds_i,
+                        );
                     } else {
                         ws.jds_e.copy_from_slice(&ws.jd_e);
                         ws.jds_i.copy_from_slice(&ws.jd_i);
