@@ -166,6 +166,11 @@ fn finite_vec(field: &str, v: &[f64], expected: usize) -> Result<(), ProblemErro
     Ok(())
 }
 
+/// No end of any bound is finite (the default, left out of a problem's JSON).
+fn all_free(bounds: &[Bound]) -> bool {
+    bounds.iter().all(|b| *b == Bound::FREE)
+}
+
 fn invalid(field: impl Into<String>, reason: impl Into<String>) -> ProblemError {
     ProblemError::Invalid {
         field: field.into(),
@@ -455,6 +460,10 @@ pub struct Problem<M: Model = AnyModel> {
     terminal: Endpoint,
     state_bounds: Vec<Bound>,
     control_bounds: Vec<Bound>,
+    /// Bounds on the controls' time derivatives (the aircraft's `Ṫ`, `ṅ`,
+    /// `μ̇`), imposed at the nodes through the differentiation matrix.
+    #[serde(skip_serializing_if = "all_free")]
+    control_rate_bounds: Vec<Bound>,
     obstacles: Obstacles,
     obstacle_form: ConstraintForm,
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -478,6 +487,7 @@ impl<M: Model> Problem<M> {
                 terminal: Endpoint::default(),
                 state_bounds: vec![Bound::FREE; dims.n_x],
                 control_bounds: vec![Bound::FREE; dims.n_u],
+                control_rate_bounds: vec![Bound::FREE; dims.n_u],
                 obstacles: Obstacles::default(),
                 obstacle_form: ConstraintForm::default(),
                 moving_obstacles: Vec::new(),
@@ -531,6 +541,11 @@ impl<M: Model> Problem<M> {
     /// Bounds on each control.
     pub fn control_bounds(&self) -> &[Bound] {
         &self.control_bounds
+    }
+
+    /// Bounds on each control's time derivative (`Bound::FREE` where none).
+    pub fn control_rate_bounds(&self) -> &[Bound] {
+        &self.control_rate_bounds
     }
 
     /// The obstacles the position path must avoid.
@@ -717,6 +732,14 @@ impl<M: Model> ProblemBuilder<M> {
         self
     }
 
+    /// Bounds on the controls' time derivatives (one per control), imposed at
+    /// the nodes: `du/dt = (D u)_k / (t_f − t_0)` with the LGL
+    /// differentiation matrix `D` of the nodal controls (Eq. 2.4).
+    pub fn control_rate_bounds(mut self, bounds: Vec<Bound>) -> Self {
+        self.problem.control_rate_bounds = bounds;
+        self
+    }
+
     /// Obstacles (positions must be planar).
     pub fn obstacles(mut self, obstacles: Obstacles) -> Self {
         self.problem.obstacles = obstacles;
@@ -833,6 +856,7 @@ impl<M: Model> ProblemBuilder<M> {
         };
         bounds("state_bounds", &p.state_bounds, dims.n_x)?;
         bounds("control_bounds", &p.control_bounds, dims.n_u)?;
+        bounds("control_rate_bounds", &p.control_rate_bounds, dims.n_u)?;
         for (name, e) in [("initial", &p.initial), ("final", &p.terminal)] {
             if let (Some(pos), None) = (&e.position, &e.drift) {
                 for (i, &v) in pos.iter().enumerate() {

@@ -37,6 +37,7 @@
 
 use num_dual::{Dual64, HyperDual64};
 
+use super::rates::RateRows;
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::Lgl;
 use crate::geometry::moving_disc_constraints;
@@ -170,6 +171,10 @@ pub struct BaselineNlp<M: Model> {
     dm: Vec<f64>,
     bcs: Vec<Bc>,
     forward: Vec<Forward>,
+    /// The control-rate rows, after the moving discs' rows.
+    rates: RateRows,
+    /// `D_τ = 2 D` (row-major), the rates' differentiation matrix.
+    d_tau: Vec<f64>,
     m_def: usize,
     m_eq: usize,
     m_ineq: usize,
@@ -260,7 +265,8 @@ impl<M: Model + Clone> BaselineNlp<M> {
         }
         let m_def = nodes * n_x;
         let m_eq = m_def + bcs.len();
-        let m_ineq = nodes * n_obs + forward.len() + nodes * n_mov;
+        let rates = RateRows::new(problem.control_rate_bounds(), nodes);
+        let m_ineq = nodes * n_obs + forward.len() + nodes * n_mov + rates.len();
 
         // Global index of local direction `a` at node `k`.
         let g = |k: usize, a: usize| if a < n_z { k * n_z + a } else { tf_var };
@@ -320,6 +326,19 @@ impl<M: Model + Clone> BaselineNlp<M> {
                     ri.push(mov0 + k * n_mov + j);
                     ci.push(tf_var);
                 }
+            }
+        }
+        // A rate row depends on its control at every node (and on t_f).
+        let rate0 = mov0 + nodes * n_mov;
+        for (r, row) in rates.rows.iter().enumerate() {
+            let j = rates.controls[row.control];
+            for l in 0..nodes {
+                ri.push(rate0 + r);
+                ci.push(l * n_z + n_x + j);
+            }
+            if free_tf {
+                ri.push(rate0 + r);
+                ci.push(tf_var);
             }
         }
         let (mut rh, mut ch) = (Vec::new(), Vec::new());
@@ -399,6 +418,7 @@ impl<M: Model + Clone> BaselineNlp<M> {
             scale[tf_var] = (guess_tf - t0).abs().max(1.0);
         }
         let x0: Vec<f64> = x0.iter().zip(&scale).map(|(x, s)| x / s).collect();
+        let d_tau = dm.iter().map(|d| 2.0 * d).collect();
         let zero_d = Dual64::from(0.0);
         let zero_h = HyperDual64::from(0.0);
         let n_end_rows = bcs.len() + forward.len();
@@ -421,6 +441,8 @@ impl<M: Model + Clone> BaselineNlp<M> {
             dm,
             bcs,
             forward,
+            rates,
+            d_tau,
             m_def,
             m_eq,
             m_ineq,
@@ -753,7 +775,23 @@ impl<M: Model> BaselineNlp<M> {
             }
             self.s.mv = mv;
         }
+        if self.rates.len() > 0 {
+            let rate0 = self.m_ineq - self.rates.len();
+            let dt = tf - self.t0;
+            for (o, row) in c_ineq[rate0..].iter_mut().zip(&self.rates.rows) {
+                let rate = self.rate_sum(x, row.node, self.rates.controls[row.control]) / dt;
+                *o = row.sign * (rate - row.bound);
+            }
+        }
         Ok(())
+    }
+
+    /// `Σ_l D_τ[k, l] u_j,l`: the `τ`-derivative of control `j` at node `k`.
+    fn rate_sum(&self, x: &[f64], k: usize, j: usize) -> f64 {
+        let (nodes, n_z) = (self.nodes, self.n_z);
+        (0..nodes)
+            .map(|l| self.d_tau[k * nodes + l] * x[l * n_z + self.n_x + j])
+            .sum()
     }
 
     fn jacobian_values_p(
@@ -848,6 +886,21 @@ impl<M: Model> BaselineNlp<M> {
                 pi += n_mov * dirs;
             }
         }
+        if self.rates.len() > 0 {
+            let dt = self.tf(x) - self.t0;
+            for row in &self.rates.rows {
+                let k = row.node;
+                for l in 0..nodes {
+                    jac_ineq[pi] = row.sign * self.d_tau[k * nodes + l] / dt;
+                    pi += 1;
+                }
+                if self.free_tf {
+                    let j = self.rates.controls[row.control];
+                    jac_ineq[pi] = -row.sign * self.rate_sum(x, k, j) / (dt * dt);
+                    pi += 1;
+                }
+            }
+        }
         debug_assert_eq!(pos, jac_eq.len());
         debug_assert_eq!(pi, jac_ineq.len());
         self.s = s;
@@ -919,7 +972,35 @@ impl<M: Model> BaselineNlp<M> {
             }
         }
         self.s = s;
+        if self.free_tf && self.rates.len() > 0 {
+            self.add_rate_curvature(x, lambda_ineq, out);
+        }
         Ok(())
+    }
+
+    /// The rate rows' share of the Lagrangian Hessian with a free `t_f`: a
+    /// row `sign (Σ_l D_τ[k, l] u_l / Δt − bound)` is linear in the controls,
+    /// so only its `(u_l, t_f)` and `(t_f, t_f)` entries are nonzero; they
+    /// lie in node `l`'s block (and node 0's for `(t_f, t_f)`).
+    fn add_rate_curvature(&self, x: &[f64], lambda_ineq: &[f64], out: &mut [f64]) {
+        let (nodes, d, n_x) = (self.nodes, self.d, self.n_x);
+        let block = d * (d + 1) / 2;
+        // entry (a, b), b ≤ a, of node l's block; t_f is direction d − 1
+        let at = |l: usize, a: usize, b: usize| l * block + a * (a + 1) / 2 + b;
+        let tf = d - 1;
+        let dt = self.tf(x) - self.t0;
+        let rate0 = self.m_ineq - self.rates.len();
+        for (row, &lam) in self.rates.rows.iter().zip(&lambda_ineq[rate0..]) {
+            if lam == 0.0 {
+                continue;
+            }
+            let (k, j) = (row.node, self.rates.controls[row.control]);
+            let c = lam * row.sign;
+            for l in 0..nodes {
+                out[at(l, tf, n_x + j)] -= c * self.d_tau[k * nodes + l] / (dt * dt);
+            }
+            out[at(0, tf, tf)] += 2.0 * c * self.rate_sum(x, k, j) / (dt * dt * dt);
+        }
     }
 }
 

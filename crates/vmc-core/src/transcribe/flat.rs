@@ -183,19 +183,7 @@ impl LocalHessian {
         local.resize(nq * nq, 0.0);
         tq.resize(nq * nz, 0.0);
         self.eval(problem, ctx, q, weights, cap, &mut local, grad);
-        // ∇²_q ℓ (∂q/∂z), then (∂q/∂z)ᵀ times it, skipping zeros
-        chain_rows(&local, qz, nq, nz, &mut tq, false);
-        for a in 0..nq {
-            let ta = &tq[a * nz..(a + 1) * nz];
-            for (i, &qai) in qz[a * nz..(a + 1) * nz].iter().enumerate() {
-                if qai != 0.0 {
-                    let row = &mut hess[i * nz..=i * nz + i];
-                    for (h, &t) in row.iter_mut().zip(ta) {
-                        *h += qai * t;
-                    }
-                }
-            }
-        }
+        add_chained(&local, qz, nq, nz, &mut tq, hess);
         (self.local, self.times_qz) = (local, tq);
     }
 
@@ -217,6 +205,31 @@ impl LocalHessian {
             7 => second_order_pass(&mut self.h7, problem, ctx, q, weights, cap, hess, grad),
             10 => second_order_pass(&mut self.h10, problem, ctx, q, weights, cap, hess, grad),
             _ => hyper_dual_passes(&mut self.h1, problem, ctx, q, weights, cap, hess, grad),
+        }
+    }
+}
+
+/// `(∂q/∂z)ᵀ H (∂q/∂z)` added to the lower triangle of `hess` (row-major
+/// `nz x nz`) for a local Hessian `H` (row-major `nq x nq`) and `∂q/∂z`
+/// row-major in `qz`; `tq` (`nq x nz`) is scratch. Zeros of `qz` are skipped.
+pub(super) fn add_chained(
+    local: &[f64],
+    qz: &[f64],
+    nq: usize,
+    nz: usize,
+    tq: &mut [f64],
+    hess: &mut [f64],
+) {
+    chain_rows(local, qz, nq, nz, tq, false);
+    for a in 0..nq {
+        let ta = &tq[a * nz..(a + 1) * nz];
+        for (i, &qai) in qz[a * nz..(a + 1) * nz].iter().enumerate() {
+            if qai != 0.0 {
+                let row = &mut hess[i * nz..=i * nz + i];
+                for (h, &t) in row.iter_mut().zip(ta) {
+                    *h += qai * t;
+                }
+            }
         }
     }
 }

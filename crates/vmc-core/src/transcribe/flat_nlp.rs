@@ -40,6 +40,7 @@ use nalgebra::DMatrix;
 use num_dual::{Dual64, HyperDual64};
 
 use super::flat::{self, FlatParts, NodeContext, Tf};
+use super::rates::{LocalRates, RateRows};
 use super::vmc_lemmas::LemmaError;
 use super::{Dimensions, Guess, ReferencePoint, TranscribeError, TranscribedNlp, guess_at};
 use crate::collocation::Lgl;
@@ -421,6 +422,8 @@ pub struct FlatNlp<M: Model, P> {
     pub(super) reference: Result<Vec<f64>, usize>,
     eq_off: Vec<usize>,
     ineq_off: Vec<usize>,
+    /// The control-rate rows, after every node's inequalities.
+    rates: RateRows,
     m_eq: usize,
     m_ineq: usize,
     /// Structural nonzeros of the Jacobians (row-major dense indices).
@@ -490,6 +493,16 @@ pub(super) struct Work {
     grad: Vec<f64>,
     jac_eq: Vec<f64>,
     jac_ineq: Vec<f64>,
+    // control rates: the scaled controls at the nodes, their derivatives in
+    // z, and the rows' weights on them
+    rs: Vec<f64>,
+    rsz: Vec<f64>,
+    rate_local: Vec<f64>,
+    rate_w: Vec<f64>,
+    rate_hess: Vec<f64>,
+    rate_grad: Vec<f64>,
+    rate_tq: Vec<f64>,
+    local_rates: LocalRates,
 }
 
 impl Work {
@@ -586,6 +599,7 @@ impl<M: Model + Clone, P: Parameterization> FlatNlp<M, P> {
             reference,
             eq_off: vec![0; np + 1],
             ineq_off: vec![0; np + 1],
+            rates: RateRows::new(problem.control_rate_bounds(), np),
             m_eq: 0,
             m_ineq: 0,
             pat_eq: Vec::new(),
@@ -604,8 +618,16 @@ impl<M: Model + Clone, P: Parameterization> FlatNlp<M, P> {
             nlp.ineq_off[k + 1] = nlp.ineq_off[k] + mi;
         }
         nlp.m_eq = nlp.eq_off[np] + nlp.map.pcp_rows().len();
-        nlp.m_ineq = nlp.ineq_off[np];
+        nlp.m_ineq = nlp.ineq_off[np] + nlp.rates.len();
         let w = &mut nlp.w;
+        let r = nlp.rates.controls.len();
+        w.rs = vec![0.0; nlp.rates.inputs()];
+        w.rsz = vec![0.0; nlp.rates.inputs() * nz];
+        w.rate_local = vec![0.0; r * nq];
+        w.rate_w = vec![0.0; nlp.rates.inputs()];
+        w.rate_hess = vec![0.0; nq * nq];
+        w.rate_grad = vec![0.0; nq];
+        w.rate_tq = vec![0.0; nq * nz];
         w.c_eq = vec![0.0; nlp.m_eq];
         w.c_ineq = vec![0.0; nlp.m_ineq];
         w.jac_eq = vec![0.0; nlp.m_eq * nz];
@@ -917,6 +939,21 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
         for (j, row) in self.map.pcp_rows().iter().enumerate() {
             w.c_eq[g0 + j] = row.iter().zip(&w.v).map(|(g, v)| g * (v - 1.0)).sum();
         }
+        if self.rates.len() > 0 {
+            let r = self.rates.controls.len();
+            for k in 0..np {
+                super::rates::scaled_controls(
+                    &self.problem,
+                    self.frame.grid.tau[k],
+                    &w.q[k * nq..(k + 1) * nq],
+                    &self.rates.controls,
+                    &mut w.rs[k * r..(k + 1) * r],
+                );
+            }
+            let r0 = self.ineq_off[np];
+            self.rates
+                .values(&self.frame.grid.nodal[1], &w.rs, &mut w.c_ineq[r0..]);
+        }
         w.cost = total;
         self.w = w;
         Ok(())
@@ -1053,6 +1090,33 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
         for (j, coef) in self.map.pcp_rows().iter().enumerate() {
             let row = &mut w.jac_eq[(g0 + j) * nz..(g0 + j + 1) * nz];
             flat::chain_rows(coef, &w.vz, np, nz, row, true);
+        }
+        if self.rates.len() > 0 {
+            let r = self.rates.controls.len();
+            for k in 0..np {
+                w.local_rates.jacobian(
+                    &self.problem,
+                    self.frame.grid.tau[k],
+                    &w.q[k * nq..(k + 1) * nq],
+                    &self.rates.controls,
+                    &mut w.rate_local,
+                );
+                flat::chain_rows(
+                    &w.rate_local,
+                    &w.qz[k * nq * nz..(k + 1) * nq * nz],
+                    nq,
+                    nz,
+                    &mut w.rsz[k * r * nz..(k + 1) * r * nz],
+                    false,
+                );
+            }
+            let r0 = self.ineq_off[np];
+            self.rates.jacobian(
+                &self.frame.grid.nodal[1],
+                &w.rsz,
+                nz,
+                &mut w.jac_ineq[r0 * nz..],
+            );
         }
         self.w = w;
         Ok(())
@@ -1311,6 +1375,12 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
             return Ok(());
         }
         let mut sigma = 0.0;
+        let r = self.rates.controls.len();
+        if r > 0 {
+            let r0 = self.ineq_off[np];
+            self.rates
+                .input_weights(&self.frame.grid.nodal[1], &lambda_ineq[r0..], &mut w.rate_w);
+        }
         for k in 0..np {
             let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
             // (∂q/∂z)ᵀ ∇²_q ℓ_k (∂q/∂z), and ∇_q ℓ_k
@@ -1329,6 +1399,30 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
                 &mut w.hess,
                 &mut w.gloc,
             );
+            // the rate rows' share: Σ_j ω_kj s_j(q_k), linear in the s
+            let weights = &w.rate_w[k * r..(k + 1) * r];
+            if weights.iter().any(|&x| x != 0.0) {
+                w.local_rates.hessian(
+                    &self.problem,
+                    self.frame.grid.tau[k],
+                    &w.q[k * nq..(k + 1) * nq],
+                    &self.rates.controls,
+                    weights,
+                    &mut w.rate_hess,
+                    &mut w.rate_grad,
+                );
+                flat::add_chained(
+                    &w.rate_hess,
+                    &w.qz[k * nq * nz..(k + 1) * nq * nz],
+                    nq,
+                    nz,
+                    &mut w.rate_tq,
+                    &mut w.hess,
+                );
+                for (g, x) in w.gloc.iter_mut().zip(&w.rate_grad) {
+                    *g += x;
+                }
+            }
             // the curvature of q(z) itself
             self.rule_curvature(k, &mut w, &mut sigma);
         }

@@ -60,6 +60,7 @@ mod flat_nlp;
 mod fleet;
 mod guess;
 mod multistart;
+mod rates;
 mod sequential;
 mod vmc;
 pub mod vmc_lemmas;
