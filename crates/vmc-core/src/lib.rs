@@ -35,6 +35,7 @@ pub mod geometry;
 pub mod mc;
 pub mod model;
 pub mod nlp;
+pub mod phantom;
 pub mod problem;
 pub mod route;
 pub mod scenarios;

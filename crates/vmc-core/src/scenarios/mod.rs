@@ -6,15 +6,20 @@
 //!   with the dissertation's reported baseline indices (Tables 8.2–8.4).
 //! - [`snell()`]: Snell's river (Sec. 8.1), a boat in a sheared current meeting a
 //!   moving target, with Table 8.1's indices.
+//! - [`phantom()`]: the phantom track of Sec. 8.3, four ECAVs against four radars.
 //! - [`random_field()`]: the robot among seeded random circles, the straight line
 //!   blocked and a clear corridor kept, for reproducible Monte-Carlo studies.
 
 mod breakwell;
+mod phantom;
 mod random_field;
 mod robot;
 mod snell;
 
 pub use breakwell::{breakwell, breakwell_optimum, breakwell_state};
+pub use phantom::{
+    PHANTOM_END, PHANTOM_NODES, PHANTOM_PCPS, PHANTOM_RADARS, PHANTOM_START, PHANTOM_TF, phantom,
+};
 pub use random_field::{FIELD_SIZE, RandomField, random_field, random_field_corridor};
 pub use robot::{
     ROBOT_GOAL, ROBOT_OMEGA_MAX, ROBOT_START, ROBOT_THETA0, ROBOT_V_MAX, RobotCase,

@@ -60,6 +60,7 @@ mod flat_nlp;
 mod fleet;
 mod guess;
 mod multistart;
+mod phantom;
 mod rates;
 mod sequential;
 mod vmc;
@@ -77,6 +78,9 @@ pub use guess::{
     Candidate, problem_routes, resolve_guess, route_candidates, route_guesses, route_trajectory,
 };
 pub use multistart::{solve_candidates, solve_routes};
+pub use phantom::{
+    Decentralized, PHANTOM_CANDIDATES, PhantomCandidate, PhantomSolution, solve_decentralized,
+};
 pub use sequential::Sequential;
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 

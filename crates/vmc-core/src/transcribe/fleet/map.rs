@@ -1,6 +1,9 @@
 //! A fleet vehicle's view of the motion-camouflage subspace: every PCP and
 //! every prey parameter is an NLP variable, and the end conditions are rows
 //! (the prey is shared, so no lemma can build one vehicle's ends into it).
+//! With a fixed prey ([`FleetMap::with_fixed_prey`]) only the PCPs are
+//! variables: one vehicle against a given prey, its ends anywhere on the
+//! lines of sight (the decentralized phantom track of Ch. 6).
 
 use nalgebra::DMatrix;
 
@@ -35,6 +38,8 @@ pub struct FleetMap {
     /// Every node: all PCPs are variables.
     nodes: Vec<usize>,
     pcp_scale: f64,
+    /// The prey's parameters when they are not variables.
+    fixed: Option<Vec<f64>>,
 }
 
 impl FleetMap {
@@ -67,7 +72,17 @@ impl FleetMap {
             basis,
             nodes: (0..np).collect(),
             pcp_scale,
+            fixed: None,
         })
+    }
+
+    /// The same map with the prey fixed at `prey` (its parameters,
+    /// component-major, as [`Self::fit`] returns them): only the PCPs are
+    /// variables.
+    pub fn with_fixed_prey(mut self, prey: Vec<f64>) -> Self {
+        debug_assert_eq!(prey.len(), self.na * self.m, "prey parameters");
+        self.fixed = Some(prey);
+        self
     }
 
     /// Prey parameters (component-major) whose prey is closest, in least
@@ -124,7 +139,10 @@ impl Parameterization for FleetMap {
     }
 
     fn variables(&self) -> (usize, usize) {
-        (self.na * self.m, 0)
+        match self.fixed {
+            Some(_) => (0, 0),
+            None => (self.na * self.m, 0),
+        }
     }
 
     fn prey_len(&self) -> usize {
@@ -144,13 +162,23 @@ impl Parameterization for FleetMap {
         _v: &mut [T],
         prey: &mut [T],
     ) -> Result<(), LemmaError> {
-        let off = self.nodes.len();
-        prey.copy_from_slice(&z[off..off + self.na * self.m]);
+        match &self.fixed {
+            Some(fixed) => prey
+                .iter_mut()
+                .zip(fixed)
+                .for_each(|(p, &f)| *p = T::from(f)),
+            None => {
+                let off = self.nodes.len();
+                prey.copy_from_slice(&z[off..off + self.na * self.m]);
+            }
+        }
         Ok(())
     }
 
     fn place(&self, prey: &[f64], leading: &mut [f64], _trailing: &mut [f64]) {
-        leading.copy_from_slice(prey);
+        if self.fixed.is_none() {
+            leading.copy_from_slice(prey);
+        }
     }
 
     fn affine(&self) -> bool {

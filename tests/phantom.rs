@@ -1,0 +1,215 @@
+//! The phantom track of Sec. 8.3 by decentralized VMC, checked against
+//! truths that do not come from our own outputs: an independent CasADi +
+//! IPOPT run on the straight phantom (`PHANTOM_LVLH.md` 1.12), the lines of
+//! sight, the flight envelope with its rates at the nodes, and the aircraft's
+//! equations of motion integrated from the planned controls.
+
+use vmc::collocation::Lgl;
+use vmc::model::{Aircraft, Bound, FlightEnvelope, Model};
+use vmc::scenarios::phantom;
+use vmc::solution::Solution;
+use vmc::transcribe::{Decentralized, PhantomSolution, TranscribeError, solve_decentralized};
+
+fn straight(ecavs: &[usize], nodes: usize) -> PhantomSolution {
+    let settings = Decentralized {
+        candidates: vec![[1, 1, 1]],
+        ..Decentralized::default()
+    };
+    solve_decentralized(&phantom(ecavs).unwrap(), nodes, &settings).unwrap()
+}
+
+/// Single-ECAV optima with the straight phantom at 145 m/s, `t_f = 26.3135`,
+/// the Sec. 8.3 envelope and rates through `D`, from an independent CasADi +
+/// IPOPT transcription, as printed: ECAV, LGL points, `J` (N² s), its
+/// significant figures.
+const IPOPT: [(usize, usize, f64, i32); 7] = [
+    (1, 6, 7.29e7, 3),
+    (1, 8, 8.14e6, 3),
+    (1, 10, 8.64e5, 3),
+    (2, 6, 2.04e6, 3),
+    (2, 8, 7.01e4, 3),
+    (2, 10, 2.1e3, 2),
+    (3, 8, 2.4145e10, 5),
+];
+
+#[test]
+fn the_straight_phantom_matches_an_independent_solver() {
+    for (ecav, nodes, want, digits) in IPOPT {
+        let sol = straight(&[ecav], nodes);
+        let c = &sol.candidates[0];
+        assert!(c.converged(), "ECAV {ecav}, {nodes} nodes: {}", sol.message);
+        // within half a unit of the last printed digit
+        let unit = 10f64.powf(want.log10().floor() - f64::from(digits - 1));
+        assert!(
+            (c.cost - want).abs() <= 0.5 * unit,
+            "ECAV {ecav}, {nodes} nodes: {} against {want}",
+            c.cost
+        );
+    }
+}
+
+#[test]
+fn the_ecavs_separate() {
+    // with the straight phantom (no free coefficients) the phantom does not
+    // depend on the ECAV set, and J is the sum of the single-ECAV optima
+    let both = straight(&[1, 2], 8);
+    let one = straight(&[1], 8);
+    let two = straight(&[2], 8);
+    let sum = one.cost + two.cost;
+    assert!(
+        (both.cost - sum).abs() < 1e-9 * sum,
+        "{} vs {sum}",
+        both.cost
+    );
+}
+
+fn norm(a: &[f64]) -> f64 {
+    a.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+fn within(b: &Bound, v: f64, what: &str) {
+    let slack = 1e-6 * b.lower.abs().max(b.upper.abs()).max(1.0);
+    assert!(
+        v >= b.lower - slack && v <= b.upper + slack,
+        "{what} = {v} outside [{}, {}]",
+        b.lower,
+        b.upper
+    );
+}
+
+/// Every ECAV of the best candidate on its line of sight, in the envelope
+/// and within the rate bounds at the nodes.
+#[test]
+fn the_best_candidate_keeps_the_lines_of_sight_and_the_envelope() {
+    let track = phantom(&[1, 2, 3, 4]).unwrap();
+    let sol = solve_decentralized(&track, 10, &Decentralized::default()).unwrap();
+    let best = sol.best().expect("a converged candidate");
+    let env = FlightEnvelope::section_8_3();
+    let lgl = Lgl::new(9).unwrap();
+    let d = lgl.differentiation_matrix();
+    let phantom_at = |t: f64| -> Vec<f64> {
+        let s = t / track.tf();
+        best.coefficients
+            .iter()
+            .map(|k| {
+                k.iter()
+                    .enumerate()
+                    .map(|(m, x)| x * s.powi(m as i32))
+                    .sum()
+            })
+            .collect()
+    };
+    for (i, e) in best.ecavs.iter().enumerate() {
+        let radar = track.ecavs()[i].radar;
+        let [start, end] = track.ecav_ends(i);
+        for c in 0..3 {
+            assert!(
+                (e.positions[0][c] - start[c]).abs() < 1e-6,
+                "ECAV {i} start"
+            );
+            assert!((e.positions[9][c] - end[c]).abs() < 1e-6, "ECAV {i} end");
+        }
+        for (k, r) in e.positions.iter().enumerate() {
+            let a: Vec<f64> = (0..3).map(|c| r[c] - radar[c]).collect();
+            let p = phantom_at(e.times[k]);
+            let b: Vec<f64> = (0..3).map(|c| p[c] - radar[c]).collect();
+            let cross = [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ];
+            assert!(
+                norm(&cross) < 1e-9 * norm(&a) * norm(&b),
+                "ECAV {i} node {k}"
+            );
+            let nu = norm(&a) / norm(&b);
+            within(&track.pcp_bounds(), nu, "ν");
+        }
+        for k in 0..10 {
+            let (x, u) = (&e.states[k], &e.controls[k]);
+            for (j, b) in env.state_bounds().iter().enumerate() {
+                within(b, x[j], &format!("ECAV {i} node {k} state {j}"));
+            }
+            for (j, b) in env.control_bounds().iter().enumerate() {
+                within(b, u[j], &format!("ECAV {i} node {k} control {j}"));
+            }
+            for (j, b) in env.control_rate_bounds().iter().enumerate() {
+                let du: f64 = (0..10).map(|l| d[(k, l)] * e.controls[l][j]).sum();
+                let rate = 2.0 * du / (e.tf - e.t0);
+                within(b, rate, &format!("ECAV {i} node {k} rate {j}"));
+            }
+        }
+    }
+}
+
+/// Eq. 6.1 integrated by RK4 from the planned initial state with the
+/// planned controls (interpolated through the nodes): the flat map is the
+/// dynamics, so the aircraft flies the planned path.
+fn flown_end(sol: &Solution, steps: usize) -> Vec<f64> {
+    let model = Aircraft::default();
+    let n = sol.times.len();
+    let interp = Lgl::new(n - 1)
+        .unwrap()
+        .interpolator(sol.t0, sol.tf)
+        .unwrap();
+    let column = |j: usize| -> Vec<f64> { sol.controls.iter().map(|u| u[j]).collect() };
+    let cols: Vec<Vec<f64>> = (0..3).map(column).collect();
+    let u_at = |t: f64| -> Vec<f64> { cols.iter().map(|c| interp.eval(c, t).unwrap()).collect() };
+    let f = |t: f64, x: &[f64]| -> Vec<f64> {
+        let mut dx = vec![0.0; 6];
+        model.dynamics(x, &u_at(t), t, &mut dx);
+        dx
+    };
+    let h = (sol.tf - sol.t0) / steps as f64;
+    let mut x = sol.states[0].clone();
+    for s in 0..steps {
+        let t = sol.t0 + s as f64 * h;
+        let k1 = f(t, &x);
+        let y: Vec<f64> = (0..6).map(|i| x[i] + 0.5 * h * k1[i]).collect();
+        let k2 = f(t + 0.5 * h, &y);
+        let y: Vec<f64> = (0..6).map(|i| x[i] + 0.5 * h * k2[i]).collect();
+        let k3 = f(t + 0.5 * h, &y);
+        let y: Vec<f64> = (0..6).map(|i| x[i] + h * k3[i]).collect();
+        let k4 = f(t + h, &y);
+        for i in 0..6 {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+    x[..3].to_vec()
+}
+
+#[test]
+fn the_planned_controls_fly_the_planned_path() {
+    let sol = straight(&[1], 14);
+    let e = &sol.candidates[0].ecavs[0];
+    let planned = e.positions.last().unwrap();
+    let flown = flown_end(e, 4000);
+    let miss = norm(&(0..3).map(|c| flown[c] - planned[c]).collect::<Vec<_>>());
+    let chord = norm(
+        &(0..3)
+            .map(|c| planned[c] - e.positions[0][c])
+            .collect::<Vec<_>>(),
+    );
+    // the controls are polynomials through the nodes, as is the path: what
+    // is left is the integrator's error
+    assert!(miss < 1e-7 * chord, "missed the planned end by {miss} m");
+}
+
+#[test]
+fn bad_settings_name_the_field() {
+    let track = phantom(&[1]).unwrap();
+    for (candidates, field) in [
+        (vec![[1, 1, 1], [0, 1, 1]], "candidates[1]"),
+        (vec![[7, 1, 1]], "candidates[0]"),
+    ] {
+        let settings = Decentralized {
+            candidates,
+            ..Decentralized::default()
+        };
+        match solve_decentralized(&track, 6, &settings) {
+            Err(TranscribeError::Unsupported { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("{other:?}"),
+        }
+    }
+    assert!(phantom(&[5]).is_err());
+}
