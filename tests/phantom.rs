@@ -8,7 +8,9 @@ use vmc::collocation::Lgl;
 use vmc::model::{Aircraft, Bound, FlightEnvelope, Model};
 use vmc::scenarios::phantom;
 use vmc::solution::Solution;
-use vmc::transcribe::{Decentralized, PhantomSolution, TranscribeError, solve_decentralized};
+use vmc::transcribe::{
+    Decentralized, PhantomSolution, TranscribeError, solve_centralized, solve_decentralized,
+};
 
 fn straight(ecavs: &[usize], nodes: usize) -> PhantomSolution {
     let settings = Decentralized {
@@ -212,4 +214,37 @@ fn bad_settings_name_the_field() {
         }
     }
     assert!(phantom(&[5]).is_err());
+}
+
+#[test]
+fn the_centralized_phantom_is_no_worse_than_the_decentralized() {
+    let track = phantom(&[1, 2]).unwrap();
+    let cen = solve_centralized(&track, 8, &Decentralized::default()).unwrap();
+    let dec = cen.decentralized.cost;
+    assert!(
+        cen.ecavs.iter().all(Solution::converged_at_nodes),
+        "{}",
+        cen.message
+    );
+    assert!(cen.cost <= dec * (1.0 + 1e-9), "{} > {dec}", cen.cost);
+    // the phantom keeps its own bounds and end-speed windows at the nodes
+    let env = FlightEnvelope::section_8_3();
+    let p = &cen.phantom;
+    for (x, u) in p.states.iter().zip(&p.controls) {
+        within(&env.speed, x[3], "phantom speed");
+        within(&env.thrust, u[0], "phantom thrust");
+    }
+    let [w0, wf] = track.end_speed_windows();
+    within(&w0, p.states[0][3], "phantom start speed");
+    within(&wf, p.states.last().unwrap()[3], "phantom end speed");
+    // and every ECAV is on its line of sight through it
+    for (i, e) in cen.ecavs.iter().enumerate() {
+        let radar = track.ecavs()[i].radar;
+        for (r, q) in e.positions.iter().zip(&p.positions) {
+            let a: Vec<f64> = (0..3).map(|c| r[c] - radar[c]).collect();
+            let b: Vec<f64> = (0..3).map(|c| q[c] - radar[c]).collect();
+            let dot: f64 = (0..3).map(|c| a[c] * b[c]).sum();
+            assert!((dot / (norm(&a) * norm(&b)) - 1.0).abs() < 1e-9, "ECAV {i}");
+        }
+    }
 }

@@ -14,8 +14,10 @@
 //! [`Aircraft`] (Eq. 6.1); the ECAVs keep the whole [`FlightEnvelope`]
 //! (with the rates of `T`, `n`, `μ`), the phantom its speed and thrust
 //! bounds (Sec. 8.3). The cost is `J = Σ_i ∫ T_i² dt` over the ECAVs
-//! (Eq. 6.3). The phantom's end speeds are soft targets ("around 150 and
-//! 140 m/s").
+//! (Eq. 6.3). The phantom's end speeds are soft ("around 150 and 140 m/s,
+//! although they are not necessarily to be tightly controlled"): targets of
+//! the decentralized phantom's fit, and windows of ± 5 m/s about them for
+//! the centralized phantom (the width is ours; [`PhantomTrack::with_end_speeds`]).
 //!
 //! The dissertation leaves the mission time, the phantom's shape and `ν`'s
 //! bounds out; the defaults here are stated where they are set
@@ -45,6 +47,7 @@ pub struct PhantomTrack {
     start: [f64; 3],
     end: [f64; 3],
     end_speeds: [f64; 2],
+    end_speed_tolerance: f64,
     tf: f64,
     pcp_bounds: Bound,
 }
@@ -74,6 +77,7 @@ impl PhantomTrack {
             start,
             end,
             end_speeds: [150.0, 140.0],
+            end_speed_tolerance: 5.0,
             tf,
             pcp_bounds: Bound {
                 lower: 0.0,
@@ -90,17 +94,29 @@ impl PhantomTrack {
         self
     }
 
-    /// The same track with other soft end speeds of the phantom (m/s).
+    /// The same track with other soft end speeds of the phantom and the
+    /// half-width of their windows (m/s).
     ///
     /// # Errors
     ///
-    /// [`ProblemError::Invalid`] naming `end_speeds` unless both are finite
-    /// and non-negative.
-    pub fn with_end_speeds(mut self, speeds: [f64; 2]) -> Result<Self, ProblemError> {
+    /// [`ProblemError::Invalid`] naming `end_speeds` or `end_speed_tolerance`
+    /// unless they are finite and non-negative.
+    pub fn with_end_speeds(
+        mut self,
+        speeds: [f64; 2],
+        tolerance: f64,
+    ) -> Result<Self, ProblemError> {
         if speeds.iter().any(|v| !v.is_finite() || *v < 0.0) {
             return Err(invalid("end_speeds", "must be finite and non-negative"));
         }
+        if !(tolerance.is_finite() && tolerance >= 0.0) {
+            return Err(invalid(
+                "end_speed_tolerance",
+                "must be finite and non-negative",
+            ));
+        }
         self.end_speeds = speeds;
+        self.end_speed_tolerance = tolerance;
         Ok(self)
     }
 
@@ -187,6 +203,14 @@ impl PhantomTrack {
         self.end_speeds
     }
 
+    /// The windows about the end speeds (m/s).
+    pub fn end_speed_windows(&self) -> [Bound; 2] {
+        self.end_speeds.map(|v| Bound {
+            lower: (v - self.end_speed_tolerance).max(0.0),
+            upper: v + self.end_speed_tolerance,
+        })
+    }
+
     /// The mission time `t_f` (from `t_0 = 0`).
     pub fn tf(&self) -> f64 {
         self.tf
@@ -230,19 +254,22 @@ impl PhantomTrack {
             .expect("a validated phantom track makes valid ECAV problems")
     }
 
-    /// The phantom as an aircraft of its own: its ends, and only the speed
-    /// and thrust bounds of Sec. 8.3 ("the same bounds as those of the
-    /// ECAVs"); its cost is not part of `J`.
+    /// The phantom as an aircraft of its own: its ends with their speed
+    /// windows, and only the speed and thrust bounds of Sec. 8.3 ("the same
+    /// bounds as those of the ECAVs"); no cost (it is not part of `J`).
     pub fn phantom_problem(&self) -> Problem<Aircraft> {
         let mut states = vec![Bound::FREE; self.aircraft.dims().n_x];
         states[3] = self.envelope.speed;
         let mut controls = vec![Bound::FREE; self.aircraft.dims().n_u];
         controls[0] = self.envelope.thrust;
+        let [v0, vf] = self.end_speed_windows();
         Problem::builder(self.aircraft)
             .final_time(FinalTime::Fixed(self.tf))
-            .cost(thrust_squared())
+            .cost(Cost::control_effort(vec![0.0; 3]))
             .initial_position(self.start.to_vec())
             .final_position(self.end.to_vec())
+            .initial_speed(v0)
+            .final_speed(vf)
             .state_bounds(states)
             .control_bounds(controls)
             .build()
@@ -342,6 +369,13 @@ mod tests {
             field(track.clone().with_pcp_bounds(tight)),
             "ecavs[0].pcp[0]"
         );
-        assert_eq!(field(track.with_end_speeds([f64::NAN, 1.0])), "end_speeds");
+        assert_eq!(
+            field(track.clone().with_end_speeds([f64::NAN, 1.0], 5.0)),
+            "end_speeds"
+        );
+        assert_eq!(
+            field(track.with_end_speeds([150.0, 140.0], -1.0)),
+            "end_speed_tolerance"
+        );
     }
 }

@@ -394,6 +394,10 @@ pub struct Endpoint {
     /// Heading `θ` (rad) of a planar path: the direction of `ṙ`, or the model's
     /// `theta` state. Exclusive with [`Endpoint::velocity`].
     pub heading: Option<f64>,
+    /// A window on the speed `‖ṙ‖` (the phantom's soft end speeds of
+    /// Sec. 8.3). Exclusive with [`Endpoint::velocity`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<Bound>,
 }
 
 impl Endpoint {
@@ -438,6 +442,21 @@ impl Endpoint {
                 return Err(invalid(
                     format!("{name}.heading"),
                     "give either a velocity or a heading, not both",
+                ));
+            }
+        }
+        if let Some(b) = self.speed {
+            if b.lower.is_nan() || b.upper.is_nan() || b.lower > b.upper || b.upper < 0.0 {
+                return Err(ProblemError::EmptyBound {
+                    field: format!("{name}.speed"),
+                    lower: b.lower,
+                    upper: b.upper,
+                });
+            }
+            if self.velocity.is_some() {
+                return Err(invalid(
+                    format!("{name}.speed"),
+                    "give either a velocity or a speed window, not both",
                 ));
             }
         }
@@ -670,6 +689,18 @@ impl<M: Model> ProblemBuilder<M> {
     /// `ṙ(t_0) = v`.
     pub fn initial_velocity(mut self, v: Vec<f64>) -> Self {
         self.problem.initial.velocity = Some(v);
+        self
+    }
+
+    /// `‖ṙ(t_0)‖` within `window`.
+    pub fn initial_speed(mut self, window: Bound) -> Self {
+        self.problem.initial.speed = Some(window);
+        self
+    }
+
+    /// `‖ṙ(t_f)‖` within `window`.
+    pub fn final_speed(mut self, window: Bound) -> Self {
+        self.problem.terminal.speed = Some(window);
         self
     }
 

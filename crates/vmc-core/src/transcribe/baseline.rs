@@ -205,6 +205,17 @@ impl<M: Model + Clone> BaselineNlp<M> {
                 reason: " for the boundary conditions",
             });
         }
+        for (name, end) in [
+            ("initial", problem.initial()),
+            ("final", problem.terminal()),
+        ] {
+            if end.speed.is_some() {
+                return Err(TranscribeError::Unsupported {
+                    field: format!("{name}.speed"),
+                    reason: "the baseline imposes no speed window; solve with a VMC method".into(),
+                });
+            }
+        }
         let lgl = Lgl::new(nodes - 1)?;
         let dims = problem.dims();
         let (n_x, n_u, n_a) = (dims.n_x, dims.n_u, dims.n_a);

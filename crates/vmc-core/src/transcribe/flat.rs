@@ -22,7 +22,7 @@ use num_dual::{Dual2SVec64, Dual64, DualSVec64, HyperDual64};
 use super::{Dimensions, TranscribeError};
 use crate::collocation::Lgl;
 use crate::geometry::moving_disc_constraints;
-use crate::model::{MAX_CONTROLS, MAX_STATES, Model, Scalar};
+use crate::model::{Bound, MAX_CONTROLS, MAX_STATES, Model, Scalar};
 use crate::nlp::SqpResult;
 use crate::problem::{FinalTime, Problem};
 use crate::solution::{MethodData, Multipliers, Solution, SolveStats};
@@ -465,6 +465,8 @@ pub(super) struct NodeContext {
     /// The end's position and velocity conditions are rows here (a fleet's
     /// vehicles share a prey, so no parameterization builds them in).
     pub boundary: bool,
+    /// A speed window at this end node.
+    pub speed: Option<Bound>,
 }
 
 /// The node functions at `q = (r, ṙ, r̈, t_f)`: writes the cost contribution,
@@ -520,6 +522,17 @@ pub(super) fn node_functions<M: Model, T: Scalar>(
             for c in 0..na {
                 eq[me] = rd[c] - vel[c];
                 me += 1;
+            }
+        }
+    }
+    if let Some(b) = node.speed {
+        // scaled by the window's size, so a row is of order one
+        let v = (rd.iter().map(|&x| x * x).fold(T::from(0.0), |a, b| a + b)).sqrt();
+        let unit = b.lower.abs().max(b.upper.abs()).max(1e-12);
+        for (sign, end) in [(-1.0, b.lower), (1.0, b.upper)] {
+            if end.is_finite() {
+                ineq[mi] = (v - end) * (sign / unit);
+                mi += 1;
             }
         }
     }
@@ -730,6 +743,7 @@ mod tests {
             heading: None,
             fixed: false,
             boundary: false,
+            speed: None,
         };
         let last = NodeContext {
             tau: 1.0,
@@ -812,6 +826,7 @@ mod tests {
             heading: None,
             fixed: false,
             boundary: false,
+            speed: None,
         };
         let q = [95.0, -60.0, 1.2, 0.5, 0.01, -0.02, 120.0];
         let (nq, cap) = (q.len(), 64);

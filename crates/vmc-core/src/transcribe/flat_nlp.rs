@@ -850,6 +850,11 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
             },
             fixed: k == 0 || (k == n && self.frame.drift.is_none()),
             boundary: self.map.boundary_rows() && (k == 0 || k == n),
+            speed: match k {
+                0 => self.problem.initial().speed,
+                k if k == n => self.problem.terminal().speed,
+                _ => None,
+            },
         }
     }
 

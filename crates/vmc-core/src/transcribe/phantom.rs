@@ -21,17 +21,23 @@
 //! is the answer. The text says neither how the free coefficients are
 //! chosen nor what `ν_b` is; these are the readings of `PHANTOM_LVLH.md`
 //! 1.9–1.10.
+//!
+//! **Centralized** ([`solve_centralized`]): the phantom's value at every
+//! node and every ECAV's PCPs in one NLP (the phantom a block of its own,
+//! with its speed and thrust bounds and its end-speed windows, shared by the
+//! ECAVs' blocks as their prey), started from the best decentralized
+//! solution, which is feasible for it: a local solver then ends no worse.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::flat_nlp::{FlatNlp, Frame};
-use super::fleet::{FleetMap, PreyShape};
+use super::fleet::{FleetMap, FleetSolution, PreyShape, solve_stacked};
 use super::{Guess, ReferencePoint, SolveOptions, TranscribeError, TranscribedNlp};
 use crate::model::{Aircraft, MAX_CONTROLS, MAX_STATES, Model, Scalar};
 use crate::nlp::{DenseProblem, EvalError, SqpSettings, SqpSolver, Status};
 use crate::phantom::PhantomTrack;
-use crate::solution::Solution;
+use crate::solution::{MethodData, Solution};
 
 /// The six phantom candidates of Sec. 8.3, degrees `(E, N, U)`.
 pub const PHANTOM_CANDIDATES: [[usize; 3]; 6] = [
@@ -179,6 +185,116 @@ pub fn solve_decentralized(
         candidates,
         cost,
         wall_time: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// The centralized phantom track and the decentralized one it started from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CentralizedPhantom {
+    /// How the joint solve ended (the SQP's status, or
+    /// [`Status::ViolatedBetweenNodes`] from a dense check).
+    pub status: Status,
+    /// The solver's message, or the failed check.
+    pub message: String,
+    /// The phantom (a [`Solution`] of the aircraft through the prey's
+    /// nodes) and the ECAVs, in the track's order.
+    pub phantom: Solution,
+    /// Each ECAV's solution.
+    pub ecavs: Vec<Solution>,
+    /// `J = Σ_i ∫ T_i² dt`.
+    pub cost: f64,
+    /// Wall time of the joint solve alone (s).
+    pub wall_time: f64,
+    /// The decentralized solve of the warm start.
+    pub decentralized: PhantomSolution,
+}
+
+/// Solves `track` by centralized VMC on `nodes` LGL points, from the best
+/// decentralized candidate of `settings` (module docs).
+///
+/// # Errors
+///
+/// As [`solve_decentralized`]; [`TranscribeError::Unsupported`] naming
+/// `candidates` when no candidate converged (there is no warm start).
+pub fn solve_centralized(
+    track: &PhantomTrack,
+    nodes: usize,
+    settings: &Decentralized,
+) -> Result<CentralizedPhantom, TranscribeError> {
+    let decentralized = solve_decentralized(track, nodes, settings)?;
+    let Some(best) = decentralized.best() else {
+        return Err(TranscribeError::Unsupported {
+            field: "candidates".into(),
+            reason: format!(
+                "no decentralized candidate converged to start from: {}",
+                decentralized.message
+            ),
+        });
+    };
+    let phantom_problem = track.phantom_problem();
+    let ecav_problems: Vec<_> = (0..track.ecavs().len())
+        .map(|i| track.ecav_problem(i))
+        .collect();
+    let first_radar = track.ecavs()[0].radar.to_vec();
+    let frame = Frame::new(
+        &phantom_problem,
+        nodes,
+        &ReferencePoint::Fixed(first_radar.clone()),
+        "the phantom track",
+    )?;
+    let tau = frame.grid.tau.clone();
+    let np = frame.np();
+    // the best candidate's phantom at the nodes
+    let prey_points: Vec<Vec<f64>> = tau
+        .iter()
+        .map(|&s| {
+            best.coefficients
+                .iter()
+                .map(|k| k.iter().rev().fold(0.0, |acc, x| acc * s + x))
+                .collect()
+        })
+        .collect();
+    let map = FleetMap::new(PreyShape::Nodal, &frame, 1.0)?.prey_itself();
+    let prey = map.fit(&prey_points);
+    let mut blocks = Vec::with_capacity(1 + ecav_problems.len());
+    let mut phantom = FlatNlp::assemble(&phantom_problem, frame, map, &Guess::StraightLine)?;
+    let x0 = phantom.point_of(&vec![1.0; np], &prey, track.tf(), &first_radar);
+    phantom.set_initial_point(x0);
+    blocks.push(phantom);
+    for (i, problem) in ecav_problems.iter().enumerate() {
+        let radar = track.ecavs()[i].radar.to_vec();
+        let frame = Frame::new(
+            problem,
+            nodes,
+            &ReferencePoint::Fixed(radar.clone()),
+            "the phantom track",
+        )?;
+        let scale = frame.mean_distance(|k| prey_points[k].clone());
+        let map = FleetMap::new(PreyShape::Nodal, &frame, scale)?;
+        let mut nlp = FlatNlp::assemble(problem, frame, map, &Guess::StraightLine)?;
+        let v = match &best.ecavs[i].extras {
+            MethodData::Vmc { pcps, .. } => pcps.clone(),
+            _ => unreachable!("decentralized ECAVs are solved by polynomial VMC"),
+        };
+        let x0 = nlp.point_of(&v, &prey, track.tf(), &radar);
+        nlp.set_initial_point(x0);
+        blocks.push(nlp);
+    }
+    let problems: Vec<_> = std::iter::once(&phantom_problem)
+        .chain(ecav_problems.iter())
+        .collect();
+    let sol: FleetSolution = solve_stacked(blocks, &problems, &[], "vmc", &settings.options)?;
+    let mut vehicles = sol.vehicles.into_iter();
+    let phantom = vehicles.next().expect("the phantom's block");
+    let ecavs: Vec<Solution> = vehicles.collect();
+    Ok(CentralizedPhantom {
+        status: sol.status,
+        message: sol.message,
+        cost: ecavs.iter().map(|e| e.cost).sum(),
+        wall_time: phantom.stats.wall_time,
+        phantom,
+        ecavs,
+        decentralized,
     })
 }
 

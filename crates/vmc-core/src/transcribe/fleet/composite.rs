@@ -15,7 +15,7 @@ use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern};
 use crate::transcribe::TranscribedNlp;
 
 /// What the composite needs of a vehicle's NLP beyond [`TranscribedNlp`].
-pub(super) trait FleetBlock: TranscribedNlp {
+pub(in crate::transcribe) trait FleetBlock: TranscribedNlp {
     /// The local variables every block of the fleet shares, in one order for
     /// all blocks, with the physical value of one local unit.
     fn shared(&self) -> Vec<(usize, f64)>;

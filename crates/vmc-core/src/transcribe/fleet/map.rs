@@ -76,6 +76,13 @@ impl FleetMap {
         })
     }
 
+    /// The same map for the prey itself (`v ≡ 1`, no PCP variables): a
+    /// block whose rows are the prey's own (the phantom's speed and thrust).
+    pub fn prey_itself(mut self) -> Self {
+        self.nodes.clear();
+        self
+    }
+
     /// The same map with the prey fixed at `prey` (its parameters,
     /// component-major, as [`Self::fit`] returns them): only the PCPs are
     /// variables.
@@ -159,9 +166,12 @@ impl Parameterization for FleetMap {
         z: &[T],
         _dt: T,
         _r_ref: &[T],
-        _v: &mut [T],
+        v: &mut [T],
         prey: &mut [T],
     ) -> Result<(), LemmaError> {
+        if self.nodes.is_empty() {
+            v.fill(T::from(1.0));
+        }
         match &self.fixed {
             Some(fixed) => prey
                 .iter_mut()

@@ -13,7 +13,7 @@
 //! through it, and the PCPs project the lines onto the rays through that
 //! prey ([`crate::mc::pcp_projection`]).
 
-mod composite;
+pub(super) mod composite;
 mod map;
 
 use serde::{Deserialize, Serialize};
@@ -24,13 +24,14 @@ use composite::{Composite, FleetBlock};
 
 use super::baseline::BaselineNlp;
 use super::flat::Tf;
-use super::flat_nlp::{FlatNlp, Frame, invalid};
+use super::flat_nlp::{FlatNlp, Frame, Parameterization, invalid};
 use super::{Guess, ReferencePoint, SolveOptions, TranscribeError};
 use crate::bspline::BSplineBasis;
 use crate::fleet::{Fleet, Separation};
 use crate::mc;
 use crate::model::{Model, Scalar};
 use crate::nlp::{SqpResult, SqpSolver, Status};
+use crate::problem::Problem;
 use crate::solution::Solution;
 
 /// The method a [`Fleet`] is solved by.
@@ -122,6 +123,7 @@ pub fn solve_fleet<M: Model + Clone>(
     let start = std::time::Instant::now();
     let na = fleet.vehicles()[0].problem.dims().n_a;
     let mut solver = SqpSolver::new(options.sqp.clone());
+    let problems: Vec<&Problem<M>> = fleet.vehicles().iter().map(|v| &v.problem).collect();
     let mut sol = match method {
         FleetMethod::Baseline => {
             let nlps = fleet
@@ -130,12 +132,26 @@ pub fn solve_fleet<M: Model + Clone>(
                 .map(|v| BaselineNlp::new(&v.problem, nodes, &Guess::StraightLine))
                 .collect::<Result<Vec<_>, _>>()?;
             let mut nlp = Composite::new(nlps, fleet.separations(), nodes, na);
-            run(&mut solver, &mut nlp, fleet, method, options)?
+            run(
+                &mut solver,
+                &mut nlp,
+                &problems,
+                fleet.separations(),
+                method.name(),
+                options,
+            )?
         }
         FleetMethod::Vmc | FleetMethod::Bvmc { .. } => {
             let nlps = vmc_blocks(method, fleet, nodes)?;
             let mut nlp = Composite::new(nlps, fleet.separations(), nodes, na);
-            run(&mut solver, &mut nlp, fleet, method, options)?
+            run(
+                &mut solver,
+                &mut nlp,
+                &problems,
+                fleet.separations(),
+                method.name(),
+                options,
+            )?
         }
     };
     let wall = start.elapsed().as_secs_f64();
@@ -283,13 +299,45 @@ fn prefix(e: TranscribeError, at: &str) -> TranscribeError {
     }
 }
 
+/// Stacks `blocks` (from their initial points; block `i` transcribes
+/// `problems[i]`) with the rows of `separations`, solves them together and
+/// splits the result into the blocks' solutions, named `method`.
+pub(in crate::transcribe) fn solve_stacked<M: Model, B: FleetBlock>(
+    blocks: Vec<B>,
+    problems: &[&Problem<M>],
+    separations: &[Separation],
+    method: &str,
+    options: &SolveOptions,
+) -> Result<FleetSolution, TranscribeError> {
+    options.validate()?;
+    let start = std::time::Instant::now();
+    let nodes = blocks[0].dimensions().nodes;
+    let na = problems[0].dims().n_a;
+    let mut solver = SqpSolver::new(options.sqp.clone());
+    let mut nlp = Composite::new(blocks, separations, nodes, na);
+    let mut sol = run(
+        &mut solver,
+        &mut nlp,
+        problems,
+        separations,
+        method,
+        options,
+    )?;
+    let wall = start.elapsed().as_secs_f64();
+    for v in &mut sol.vehicles {
+        v.stats.wall_time = wall;
+    }
+    Ok(sol)
+}
+
 /// Solves the stacked NLP and splits the result into the vehicles'
 /// solutions, with the separations' checks.
 fn run<M: Model, B: FleetBlock>(
     solver: &mut SqpSolver,
     nlp: &mut Composite<B>,
-    fleet: &Fleet<M>,
-    method: &FleetMethod,
+    problems: &[&Problem<M>],
+    separations: &[Separation],
+    method: &str,
     options: &SolveOptions,
 ) -> Result<FleetSolution, TranscribeError> {
     let x0 = nlp.initial_point().to_vec();
@@ -327,8 +375,8 @@ fn run<M: Model, B: FleetBlock>(
             ..result.clone()
         };
         let mut sol = nlp.blocks[i].nlp.solution(&part, options.dense_samples)?;
-        sol.method = method.name().into();
-        sol.judge(&fleet.vehicles()[i].problem, &options.check_tolerance);
+        sol.method = method.into();
+        sol.judge(problems[i], &options.check_tolerance);
         vehicles.push(sol);
     }
     let mut status = result.status;
@@ -342,8 +390,8 @@ fn run<M: Model, B: FleetBlock>(
         message = format!("vehicles[{i}]: {}", v.message);
     }
     let nodes = vehicles[0].nodes();
-    let mut separations = Vec::new();
-    for (j, s) in fleet.separations().iter().enumerate() {
+    let mut checks = Vec::new();
+    for (j, s) in separations.iter().enumerate() {
         let [a, b] = s.vehicles;
         let distance = |p: &[f64], q: &[f64]| -> f64 {
             p.iter()
@@ -352,7 +400,7 @@ fn run<M: Model, B: FleetBlock>(
                 .sum::<f64>()
                 .sqrt()
         };
-        let na = fleet.vehicles()[a].problem.dims().n_a;
+        let na = problems[a].dims().n_a;
         let at_nodes = (0..nodes)
             .map(|k| distance(&vehicles[a].states[k][..na], &vehicles[b].states[k][..na]))
             .fold(f64::INFINITY, f64::min);
@@ -382,7 +430,7 @@ fn run<M: Model, B: FleetBlock>(
                 s.distance
             );
         }
-        separations.push(SeparationCheck {
+        checks.push(SeparationCheck {
             separation: *s,
             at_nodes,
             between_nodes: between,
@@ -392,13 +440,13 @@ fn run<M: Model, B: FleetBlock>(
     let cost = vehicles.iter().map(|v| v.cost).sum();
     let tf = vehicles[0].tf;
     Ok(FleetSolution {
-        method: method.name().into(),
+        method: method.into(),
         status,
         message,
         cost,
         tf,
         vehicles,
-        separations,
+        separations: checks,
     })
 }
 
@@ -424,7 +472,7 @@ impl<M: Model> FleetBlock for BaselineNlp<M> {
 
 impl<M: Model> FleetBlock for FlatNlp<M, FleetMap> {
     fn shared(&self) -> Vec<(usize, f64)> {
-        let np = self.frame.np();
+        let np = self.map.free_pcps().0.len();
         let mut out: Vec<(usize, f64)> = (np..np + self.frame.na * self.map.values().1)
             .map(|i| (i, 1.0))
             .collect();
@@ -435,19 +483,25 @@ impl<M: Model> FleetBlock for FlatNlp<M, FleetMap> {
     }
 
     fn position_support(&self, k: usize) -> Vec<usize> {
-        let np = self.frame.np();
+        let np = self.map.free_pcps().0.len();
         let (_, m) = self.map.values();
         let sup = self.map.support(k);
         std::iter::once(k)
+            .filter(|_| np > 0)
             .chain((0..self.frame.na).flat_map(|c| sup.iter().map(move |&j| np + c * m + j)))
             .collect()
     }
 
     fn position<T: Scalar>(&self, z: &[T], k: usize, out: &mut [T]) {
-        let np = self.frame.np();
+        let np = self.map.free_pcps().0.len();
         let (b, m) = self.map.values();
         let r = &self.frame.ref_guess;
-        let v = z[k] / self.map.pcp_scale() + 1.0;
+        // a block without PCPs is the prey itself
+        let v = if np == 0 {
+            T::from(1.0)
+        } else {
+            z[k] / self.map.pcp_scale() + 1.0
+        };
         for (c, o) in out.iter_mut().enumerate() {
             let mut p = T::from(0.0);
             for j in 0..m {
