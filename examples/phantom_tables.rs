@@ -1,16 +1,18 @@
-//! Table 8.10 (decentralized phantom track) in the dissertation's layout:
-//! ECAV sets {1} … {1,2,3,4} × 6 … 14 nodes, CPU time and index, ours beside
-//! the dissertation's.
+//! Tables 8.9–8.12 (the phantom track) in the dissertation's layout: ECAV
+//! sets {1} … {1,2,3,4} × 6 … 14 nodes, the decentralized and centralized
+//! CPU times and indices, ours beside the dissertation's, then the two ratio
+//! tables with the conventions `PHANTOM_LVLH.md` found: Table 8.11 is
+//! `CPU_dec / CPU_cen`, Table 8.12 `(J_dec − J_cen) / J_dec`.
 //!
 //! "n-node" is read as n LGL points (N = n − 1). The absolute indices are not
 //! reproducible from the printed data (the mission time, the phantom's shape
 //! and ν's bounds are not given; `PHANTOM_LVLH.md` 1.12): compare the
 //! structure, not the values.
 //!
-//! `cargo run --release --example phantom_tables [-- --nodes 6,8]`
+//! `cargo run --release --example phantom_tables [-- --nodes 6,8] [--candidates]`
 
 use vmc::scenarios::{PHANTOM_NODES, phantom};
-use vmc::transcribe::{Decentralized, solve_decentralized};
+use vmc::transcribe::{Centralized, solve_centralized};
 
 /// Table 8.10: (CPU time s, index) per ECAV set and node count.
 const TABLE_8_10: [[(f64, f64); 5]; 4] = [
@@ -44,6 +46,38 @@ const TABLE_8_10: [[(f64, f64); 5]; 4] = [
     ],
 ];
 
+/// Table 8.9: (CPU time s, index) per ECAV set and node count.
+const TABLE_8_9: [[(f64, f64); 5]; 4] = [
+    [
+        (2.22, 241272.7),
+        (3.34, 236322.3),
+        (11.23, 236493.4),
+        (17.96, 236384.6),
+        (36.05, 235474.9),
+    ],
+    [
+        (3.15, 501820.1),
+        (5.11, 488822.2),
+        (15.13, 489491.4),
+        (28.40, 488751.5),
+        (71.04, 487030.8),
+    ],
+    [
+        (4.35, 1125091.0),
+        (8.88, 1107232.0),
+        (19.64, 1099076.0),
+        (53.34, 1095805.0),
+        (111.39, 1095169.0),
+    ],
+    [
+        (7.77, 1476896.0),
+        (13.32, 1457767.0),
+        (34.76, 1447756.0),
+        (89.24, 1440355.0),
+        (123.85, 1440015.0),
+    ],
+];
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let nodes: Vec<usize> = match args.iter().position(|a| a == "--nodes") {
@@ -60,8 +94,10 @@ fn main() {
         let track = phantom(&ecavs).unwrap();
         for &n in &nodes {
             let col = PHANTOM_NODES.iter().position(|&x| x == n);
-            let sol = solve_decentralized(&track, n, &Decentralized::default()).unwrap();
+            let cen = solve_centralized(&track, n, &Centralized::default()).unwrap();
+            let sol = &cen.decentralized;
             let (cpu, index) = col.map_or((f64::NAN, f64::NAN), |c| TABLE_8_10[set - 1][c]);
+            let (cpu_c, index_c) = col.map_or((f64::NAN, f64::NAN), |c| TABLE_8_9[set - 1][c]);
             let best = sol
                 .best()
                 .map_or("none".to_string(), |c| format!("{:?}", c.degrees));
@@ -75,13 +111,43 @@ fn main() {
                 index,
                 sol.status
             );
+            println!(
+                "{:<10} {:>6} {:>10.2} {:>10.2} {:>14.6e} {:>14.1}  centralized {:?}",
+                "",
+                "",
+                1e3 * cen.wall_time,
+                cpu_c,
+                cen.cost,
+                index_c,
+                cen.status
+            );
+            let time_ratio = 100.0 * sol.wall_time / cen.wall_time;
+            let index_rise = 100.0 * (sol.cost - cen.cost) / sol.cost;
+            let (t811, t812) = col.map_or((f64::NAN, f64::NAN), |c| {
+                let (d, cc) = (TABLE_8_10[set - 1][c], TABLE_8_9[set - 1][c]);
+                (100.0 * d.0 / cc.0, 100.0 * (d.1 - cc.1) / d.1)
+            });
+            println!(
+                "{:<17} Table 8.11 CPU_dec/CPU_cen {time_ratio:.2} % ({t811:.2} %), Table 8.12 (J_dec - J_cen)/J_dec {index_rise:.2} % ({t812:.2} %)",
+                ""
+            );
+            if !args.iter().any(|a| a == "--candidates") {
+                continue;
+            }
             for c in &sol.candidates {
                 let what = match &c.rejected {
                     Some(r) => format!("rejected: {r}"),
                     None => format!(
-                        "J {:.6e}, ECAVs {:?}",
+                        "J {:.6e}, ECAVs (status, SQP iterations, ms) {:?}",
                         c.cost,
-                        c.ecavs.iter().map(|s| s.status).collect::<Vec<_>>()
+                        c.ecavs
+                            .iter()
+                            .map(|s| (
+                                s.status,
+                                s.stats.iterations,
+                                (1e3 * s.stats.wall_time).round()
+                            ))
+                            .collect::<Vec<_>>()
                     ),
                 };
                 println!(

@@ -32,6 +32,7 @@ __all__ = [
     "solve_many",
     "FleetSolution",
     "solve_fleet",
+    "solve_phantom",
 ]
 
 class InvalidInputError(ValueError):
@@ -198,6 +199,17 @@ def solve_fleet(
     separations: List[Tuple[int, int, float]] = ...,
     options: Optional[str] = None,
 ) -> FleetSolution: ...
+def solve_phantom(
+    ecavs: List[int],
+    approach: str,
+    nodes: int,
+    *,
+    candidates: Optional[List[Tuple[int, int, int]]] = None,
+    phantom: Optional[str] = None,
+    options: Optional[str] = None,
+) -> str:
+    """The phantom track of Sec. 8.3 solved by ``approach``, as JSON."""
+
 def problem_from_dict(json: str) -> Problem:
     """A problem from its ``Problem.to_dict()`` form as JSON."""
 

@@ -5,6 +5,7 @@
     vmc solve robot --case 3 --method bvmc
     vmc solve snell --method bvmc --plot snell.png
     vmc solve breakwell --l 0.1111 --nodes 60 --json
+    vmc solve phantom --ecavs 4 --method centralized --nodes 10 --plot phantom.png
     vmc solve my_problem.toml --method bvmc          (a problem file, see Problem.from_dict)
     vmc sweep sweep.toml [--scheduler tcp://host:8786]  (see vmc.sweep)
 """
@@ -43,7 +44,7 @@ def _method(args: argparse.Namespace):
     return vmc
 
 
-SCENARIOS = ("robot", "breakwell", "snell")
+SCENARIOS = ("robot", "breakwell", "snell", "phantom")
 
 
 def _problem(args: argparse.Namespace) -> Problem:
@@ -104,12 +105,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     s = sub.add_parser("solve", help="solve one of the dissertation's scenarios or a problem file")
     s.add_argument("scenario", metavar="SCENARIO|FILE",
-                   help="robot, breakwell, snell, or a .toml/.json problem file (the schema of Problem.from_dict)")
+                   help="robot, breakwell, snell, phantom, or a .toml/.json problem file (the schema of Problem.from_dict)")
     s.add_argument("--case", type=int, default=1, help="robot case 1, 2 or 3 (default 1)")
     s.add_argument("--l", type=float, default=1.0 / 9.0, help="Breakwell's state bound (default 1/9)")
     s.add_argument("--printed-sign", action="store_true",
                    help="Snell's river: the target's sign as printed in Sec. 8.1 (default: corrected)")
-    s.add_argument("--method", choices=["baseline", "vmc", "bvmc", "sequential"], default="baseline")
+    s.add_argument("--method", choices=["baseline", "vmc", "bvmc", "sequential", "decentralized", "centralized"],
+                   default=None, help="default: baseline (phantom: decentralized)")
+    s.add_argument("--ecavs", type=int, default=4,
+                   help="phantom: the ECAVs 1..n of Sec. 8.3 (default 4)")
     s.add_argument("--iterations", type=int, default=20,
                    help="sequential VMC: runs after the first (default 20)")
     s.add_argument("--reference", type=float, nargs=2, metavar=("X", "Y"),
@@ -134,6 +138,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         from .sweep import main as sweep_main
 
         return sweep_main(args)
+    if args.scenario == "phantom":
+        return _phantom(args)
+    if args.method is None:
+        args.method = "baseline"
+    if args.method in ("decentralized", "centralized"):
+        print(f"vmc: error: --method {args.method} is for the phantom track", file=sys.stderr)
+        return 2
     try:
         problem = _problem(args)
         # Snell's river: the straight line runs against the current; start from the loop south of the start
@@ -153,6 +164,38 @@ def main(argv: Optional[List[str]] = None) -> int:
         if not args.json:
             print(f"plot        {args.plot}")
     return exit_code(sol)
+
+
+def _phantom(args: argparse.Namespace) -> int:
+    from . import phantom
+
+    approach = args.method or "decentralized"
+    if approach not in ("decentralized", "centralized"):
+        print(f"vmc: error: the phantom track is solved by --method decentralized or centralized, not {approach}",
+              file=sys.stderr)
+        return 2
+    nodes = args.nodes if args.nodes != 25 else 14  # the phantom's default is Table 8.10's largest
+    try:
+        sol = phantom.solve(ecavs=range(1, args.ecavs + 1), approach=approach, nodes=nodes)
+    except _vmc.InvalidInputError as exc:
+        print(f"vmc: error: {exc}", file=sys.stderr)
+        return 2
+    lines = [
+        f"approach    {sol.approach}",
+        f"status      {sol.status.value} ({sol.message})",
+        f"ECAVs       {', '.join(map(str, sol.ecav_numbers))}",
+        f"nodes       {nodes}",
+        f"index J     {sol.cost:.6e} N^2 s (decentralized {sol.decentralized_cost:.6e})",
+        f"phantom     degrees {sol.best_degrees} (best decentralized candidate)",
+        f"solve time  {sol.wall_time * 1e3:.2f} ms",
+    ]
+    for n, e in zip(sol.ecav_numbers, sol.ecavs):
+        lines.append(f"ECAV {n}      {e['status'].value}, J {e['cost']:.6e}, {e['iterations']} SQP iterations")
+    print("\n".join(lines))
+    if args.plot:
+        sol.plot(args.plot)
+        print(f"plot        {args.plot}")
+    return 0 if sol.success else 1
 
 
 if __name__ == "__main__":  # pragma: no cover

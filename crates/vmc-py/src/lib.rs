@@ -8,6 +8,7 @@ mod fleet;
 mod foundations;
 mod ocp;
 mod optimize;
+mod phantom;
 mod spec;
 
 use pyo3::prelude::*;
@@ -22,5 +23,6 @@ fn _vmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     ocp::register(m)?;
     batch::register(m)?;
     fleet::register(m)?;
+    phantom::register(m)?;
     Ok(())
 }

@@ -79,8 +79,8 @@ pub use guess::{
 };
 pub use multistart::{solve_candidates, solve_routes};
 pub use phantom::{
-    CentralizedPhantom, Decentralized, PHANTOM_CANDIDATES, PhantomCandidate, PhantomSolution,
-    solve_centralized, solve_decentralized,
+    CentralPhantom, Centralized, CentralizedPhantom, Decentralized, PHANTOM_CANDIDATES,
+    PhantomCandidate, PhantomSolution, solve_centralized, solve_decentralized,
 };
 pub use sequential::Sequential;
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};

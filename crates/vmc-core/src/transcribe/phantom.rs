@@ -22,11 +22,15 @@
 //! chosen nor what `ν_b` is; these are the readings of `PHANTOM_LVLH.md`
 //! 1.9–1.10.
 //!
-//! **Centralized** ([`solve_centralized`]): the phantom's value at every
-//! node and every ECAV's PCPs in one NLP (the phantom a block of its own,
-//! with its speed and thrust bounds and its end-speed windows, shared by the
-//! ECAVs' blocks as their prey), started from the best decentralized
-//! solution, which is feasible for it: a local solver then ends no worse.
+//! **Centralized** ([`solve_centralized`]): the phantom and every ECAV's
+//! PCPs in one NLP (the phantom a block of its own, with its speed and
+//! thrust bounds and its end-speed windows, shared by the ECAVs' blocks as
+//! their prey), started from the best decentralized solution, which is
+//! feasible for it: a local solver then ends no worse. The text does not
+//! say how its phantom is parameterized ([`CentralPhantom`]): by default a
+//! cubic B-spline with 4 control points per component, i.e. any cubic
+//! polynomial, which holds every candidate of the decentralized loop; the
+//! phantom's value at every node is far freer (its ECAVs glide, `J → 0`).
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -34,6 +38,7 @@ use serde::{Deserialize, Serialize};
 use super::flat_nlp::{FlatNlp, Frame};
 use super::fleet::{FleetMap, FleetSolution, PreyShape, solve_stacked};
 use super::{Guess, ReferencePoint, SolveOptions, TranscribeError, TranscribedNlp};
+use crate::bspline::BSplineBasis;
 use crate::model::{Aircraft, MAX_CONTROLS, MAX_STATES, Model, Scalar};
 use crate::nlp::{DenseProblem, EvalError, SqpSettings, SqpSolver, Status};
 use crate::phantom::PhantomTrack;
@@ -188,6 +193,40 @@ pub fn solve_decentralized(
     })
 }
 
+/// How the centralized NLP parameterizes the phantom.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "shape", rename_all = "snake_case")]
+pub enum CentralPhantom {
+    /// A clamped uniform B-spline in `τ` (its control points the variables).
+    Spline {
+        /// Degree, at least the largest candidate degree (so the warm start
+        /// is held exactly).
+        degree: usize,
+        /// Control points per component.
+        control_points: usize,
+    },
+    /// The phantom's value at every node.
+    Nodal,
+}
+
+impl Default for CentralPhantom {
+    fn default() -> Self {
+        CentralPhantom::Spline {
+            degree: 3,
+            control_points: 4,
+        }
+    }
+}
+
+/// Settings of [`solve_centralized`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Centralized {
+    /// The phantom's parameterization.
+    pub phantom: CentralPhantom,
+    /// The decentralized solve of the warm start (and every solve's options).
+    pub decentralized: Decentralized,
+}
+
 /// The centralized phantom track and the decentralized one it started from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CentralizedPhantom {
@@ -210,18 +249,53 @@ pub struct CentralizedPhantom {
 }
 
 /// Solves `track` by centralized VMC on `nodes` LGL points, from the best
-/// decentralized candidate of `settings` (module docs).
+/// decentralized candidate of `settings.decentralized` (module docs).
 ///
 /// # Errors
 ///
 /// As [`solve_decentralized`]; [`TranscribeError::Unsupported`] naming
-/// `candidates` when no candidate converged (there is no warm start).
+/// `candidates` when no candidate converged (there is no warm start), or
+/// `phantom.degree` / `phantom.control_points` for a spline that cannot
+/// hold the candidates.
 pub fn solve_centralized(
     track: &PhantomTrack,
     nodes: usize,
-    settings: &Decentralized,
+    settings: &Centralized,
 ) -> Result<CentralizedPhantom, TranscribeError> {
-    let decentralized = solve_decentralized(track, nodes, settings)?;
+    let shape = match settings.phantom {
+        CentralPhantom::Nodal => PreyShape::Nodal,
+        CentralPhantom::Spline {
+            degree,
+            control_points,
+        } => {
+            let top = settings
+                .decentralized
+                .candidates
+                .iter()
+                .flatten()
+                .copied()
+                .max()
+                .unwrap_or(1);
+            if degree < top {
+                return Err(TranscribeError::Unsupported {
+                    field: "phantom.degree".into(),
+                    reason: format!(
+                        "{degree} cannot hold the candidates' degree {top}: the warm start would move"
+                    ),
+                });
+            }
+            PreyShape::Spline(
+                BSplineBasis::uniform(degree, control_points, 0.0, 1.0).map_err(|e| {
+                    TranscribeError::Unsupported {
+                        field: "phantom.control_points".into(),
+                        reason: e.to_string(),
+                    }
+                })?,
+            )
+        }
+    };
+    let settings_dec = &settings.decentralized;
+    let decentralized = solve_decentralized(track, nodes, settings_dec)?;
     let Some(best) = decentralized.best() else {
         return Err(TranscribeError::Unsupported {
             field: "candidates".into(),
@@ -254,7 +328,7 @@ pub fn solve_centralized(
                 .collect()
         })
         .collect();
-    let map = FleetMap::new(PreyShape::Nodal, &frame, 1.0)?.prey_itself();
+    let map = FleetMap::new(shape.clone(), &frame, 1.0)?.prey_itself();
     let prey = map.fit(&prey_points);
     let mut blocks = Vec::with_capacity(1 + ecav_problems.len());
     let mut phantom = FlatNlp::assemble(&phantom_problem, frame, map, &Guess::StraightLine)?;
@@ -270,7 +344,7 @@ pub fn solve_centralized(
             "the phantom track",
         )?;
         let scale = frame.mean_distance(|k| prey_points[k].clone());
-        let map = FleetMap::new(PreyShape::Nodal, &frame, scale)?;
+        let map = FleetMap::new(shape.clone(), &frame, scale)?;
         let mut nlp = FlatNlp::assemble(problem, frame, map, &Guess::StraightLine)?;
         let v = match &best.ecavs[i].extras {
             MethodData::Vmc { pcps, .. } => pcps.clone(),
@@ -283,7 +357,11 @@ pub fn solve_centralized(
     let problems: Vec<_> = std::iter::once(&phantom_problem)
         .chain(ecav_problems.iter())
         .collect();
-    let sol: FleetSolution = solve_stacked(blocks, &problems, &[], "vmc", &settings.options)?;
+    let method = match settings.phantom {
+        CentralPhantom::Nodal => "vmc",
+        CentralPhantom::Spline { .. } => "bvmc",
+    };
+    let sol: FleetSolution = solve_stacked(blocks, &problems, &[], method, &settings_dec.options)?;
     let mut vehicles = sol.vehicles.into_iter();
     let phantom = vehicles.next().expect("the phantom's block");
     let ecavs: Vec<Solution> = vehicles.collect();
