@@ -109,6 +109,34 @@ def solve_many(
     raises ``KeyboardInterrupt``. Arguments that cannot describe any batch
     (a wrong type, mismatched lengths) raise :class:`vmc.InvalidInputError`
     before anything is solved.
+
+    Parameters
+    ----------
+    problems : sequence of Problem
+        The problems.
+    method : method or sequence of methods
+        One for every problem, or one per problem.
+    nodes : int or sequence of int, optional
+        Collocation points N + 1, one value or one per problem (default 25).
+    guess : dict or sequence of dict, optional
+        As for :func:`vmc.solve`, one value or one per problem.
+    multistart : int, optional
+        As for :func:`vmc.solve` (default 0).
+    options : dict, optional
+        The core's ``SolveOptions``, as for :func:`vmc.solve`.
+    workers : int, optional
+        Threads (``None``: one per core).
+    progress : bool, optional
+        Draw a progress bar on stderr when it is a terminal (default True).
+    callback : callable, optional
+        ``callback(index, solution)``, called on this thread as each item finishes.
+    errors : {'return', 'raise'}, optional
+        Return each item's exception as its entry (default), or raise the first.
+
+    Returns
+    -------
+    list of Solution or BaseException
+        One entry per problem, in input order.
     """
     problems = list(problems)
     for i, p in enumerate(problems):

@@ -93,13 +93,35 @@ EXIT_VIOLATED_BETWEEN_NODES = 3
 
 
 def exit_code(sol: Solution) -> int:
-    """0 for a success, 3 for ``ViolatedBetweenNodes``, 1 for any other status."""
+    """0 for a success, 3 for ``ViolatedBetweenNodes``, 1 for any other status.
+
+    Parameters
+    ----------
+    sol : Solution
+
+    Returns
+    -------
+    int
+    """
     if sol.success:
         return 0
     return EXIT_VIOLATED_BETWEEN_NODES if sol.converged_at_nodes else 1
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    """The ``vmc`` command: ``vmc solve ...`` or ``vmc sweep ...`` (see the module docs).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after the program's name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0 for a success, 3 for ``ViolatedBetweenNodes``, 1 for
+        another status, 2 for bad input.
+    """
     parser = argparse.ArgumentParser(prog="vmc", description="Trajectory optimization by Virtual Motion Camouflage.")
     sub = parser.add_subparsers(dest="command", required=True)
     s = sub.add_parser("solve", help="solve one of the dissertation's scenarios or a problem file")

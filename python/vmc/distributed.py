@@ -51,7 +51,20 @@ def _solve_chunk(chunk: Tuple[List[Problem], List[Method], List[int], List[Optio
 
 
 def local_cluster(workers: Optional[int] = None, threads: int = 1) -> Any:
-    """A ``LocalCluster`` of ``workers`` processes (default: one per core) of ``threads`` threads, no dashboard."""
+    """A ``LocalCluster`` of ``workers`` processes (default: one per core) of ``threads`` threads, no dashboard.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes (default: one per core).
+    threads : int, optional
+        Threads per worker (default 1).
+
+    Returns
+    -------
+    distributed.LocalCluster
+        The cluster; close it when done (or use it as a context manager).
+    """
     distributed = _require_distributed()
     return distributed.LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=threads,
                                     processes=True, dashboard_address=None)
@@ -77,6 +90,23 @@ def solve_many(
     this call and closed after it. ``chunk_size``: problems per task (default:
     about four tasks per worker thread, so that fast workers take more).
     ``progress``: a bar of the finished chunks on stderr when it is a terminal.
+
+    Parameters
+    ----------
+    problems, method, nodes, guess, multistart, options, errors
+        As for :func:`vmc.solve_many`.
+    client : dask.distributed.Client or str, optional
+        A client, a scheduler address, or ``None`` for a :func:`local_cluster`
+        started for this call and closed after it.
+    chunk_size : int, optional
+        Problems per task (default: about four tasks per worker thread).
+    progress : bool, optional
+        A bar of the finished chunks on stderr when it is a terminal (default True).
+
+    Returns
+    -------
+    list of Solution or BaseException
+        One entry per problem, in input order, equal to :func:`vmc.solve_many`'s.
     """
     distributed = _require_distributed()
     problems = list(problems)

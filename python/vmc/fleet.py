@@ -43,6 +43,25 @@ class FleetSolution:
     (``{'vehicles': [a, b], 'distance': d}``), ``at_nodes`` and
     ``between_nodes`` (the smallest distance at the nodes and on the dense
     check's samples) and ``multipliers`` (one per node).
+
+    Attributes
+    ----------
+    vehicles : list of Solution
+        Each vehicle's solution, in the order given.
+    separations : list of dict
+        One per separation, as above.
+    method : str
+        The fleet's method.
+    status : Status
+        How the solve ended.
+    success : bool
+        ``Solved`` or ``SolvedAcceptable``.
+    message : str
+        Detail of the status.
+    cost : float
+        The sum of the vehicles' costs.
+    tf : float
+        The shared final time.
     """
 
     def __init__(self, inner: Any, problems: Sequence[Problem]) -> None:
@@ -91,6 +110,25 @@ def solve_fleet(
     :class:`vmc.InvalidInputError` naming the field (``vehicles[1].problem.model``,
     ``separations[0].distance``, ...); a solve that does not succeed returns its
     best iterate with its status. The GIL is released while solving.
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        The vehicles, each with its problem (one model for all) and reference point.
+    method : Baseline, Vmc or Bvmc, optional
+        The transcription (default :class:`Vmc`); without reference points of its own.
+    nodes : int, optional
+        Collocation points N + 1 (default 16).
+    separations : sequence of (int, int, float), optional
+        ``(a, b, distance)``: vehicles ``a`` and ``b`` keep at least ``distance`` apart.
+    options : dict, optional
+        The core's ``SolveOptions`` as for :func:`vmc.solve`.
+
+    Returns
+    -------
+    FleetSolution
+        The fleet's status and cost, each vehicle's :class:`Solution` and the
+        separations' distances at and between the nodes.
     """
     vehicles = list(vehicles)
     for i, v in enumerate(vehicles):

@@ -66,7 +66,23 @@ def _outline(obstacle: Dict[str, Any], grow: float, n: int = 200) -> np.ndarray:
 
 
 def trajectory(solution: Solution, ax: Any = None, *, samples: int = 400, title: Optional[str] = None) -> Any:
-    """The planar path of ``solution`` with its problem's obstacles; returns the figure."""
+    """The planar path of ``solution`` with its problem's obstacles; returns the figure.
+
+    Parameters
+    ----------
+    solution : Solution
+        A solution with at least two position components.
+    ax : matplotlib.axes.Axes, optional
+        Where to draw (default: a new figure).
+    samples : int, optional
+        Points of the interpolated path (default 400).
+    title : str, optional
+        The axes' title (default: method, status, cost and t_f).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _pyplot()
     if ax is None:
         fig, ax = plt.subplots(figsize=(6, 6))
@@ -125,7 +141,20 @@ def trajectory(solution: Solution, ax: Any = None, *, samples: int = 400, title:
 
 
 def time_histories(solution: Solution, axes: Optional[Sequence[Any]] = None, *, samples: int = 400) -> Any:
-    """Every state and control of ``solution`` against time; returns the figure."""
+    """Every state and control of ``solution`` against time; returns the figure.
+
+    Parameters
+    ----------
+    solution : Solution
+    axes : sequence of matplotlib.axes.Axes, optional
+        One per state and control (default: a new figure).
+    samples : int, optional
+        Points of the interpolated curves (default 400).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _pyplot()
     names = list(solution.state_names) + list(solution.control_names)
     if axes is None:
@@ -148,7 +177,18 @@ def time_histories(solution: Solution, axes: Optional[Sequence[Any]] = None, *, 
 
 
 def plot(solution: Solution, *, samples: int = 400) -> Any:
-    """The trajectory (planar problems) next to the time histories; returns the figure."""
+    """The trajectory (planar problems) next to the time histories; returns the figure.
+
+    Parameters
+    ----------
+    solution : Solution
+    samples : int, optional
+        Points of the interpolated curves (default 400).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _pyplot()
     names = list(solution.state_names) + list(solution.control_names)
     planar = np.asarray(solution.positions).shape[1] >= 2
@@ -169,6 +209,22 @@ def history(solution: Solution, axes: Optional[Sequence[Any]] = None) -> Any:
 
     Rejected steps (runs that ended worse, Sec. 9.2) are marked with ``x`` next
     to the run they tried to improve. Returns the figure.
+
+    Parameters
+    ----------
+    solution : Solution
+        A solution of :class:`vmc.Sequential`.
+    axes : pair of matplotlib.axes.Axes, optional
+        The cost's and the times' axes (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        If ``solution`` has no sequential history.
     """
     h = solution.history
     if h is None:

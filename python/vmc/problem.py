@@ -39,6 +39,7 @@ class DoubleIntegrator:
     dim: int = 1
 
     def spec(self) -> Dict[str, Any]:
+        """The model in the schema of :meth:`Problem.from_dict` (a JSON-compatible dict)."""
         return {"model": "double_integrator", "dim": self.dim}
 
 
@@ -49,6 +50,7 @@ class Unicycle:
     gear: str = "forward"
 
     def spec(self) -> Dict[str, Any]:
+        """The model in the schema of :meth:`Problem.from_dict` (a JSON-compatible dict)."""
         return {"model": "unicycle", "gear": self.gear}
 
 
@@ -60,6 +62,7 @@ class Shear:
     depth: float = 1.0
 
     def spec(self) -> Dict[str, Any]:
+        """The current in the schema of :meth:`Problem.from_dict` (a JSON-compatible dict)."""
         return {"kind": "shear", "speed": self.speed, "depth": self.depth}
 
 
@@ -70,6 +73,7 @@ class Uniform:
     velocity: Tuple[float, float] = (0.0, 0.0)
 
     def spec(self) -> Dict[str, Any]:
+        """The current in the schema of :meth:`Problem.from_dict` (a JSON-compatible dict)."""
         return {"kind": "uniform", "velocity": list(self.velocity)}
 
 
@@ -81,6 +85,7 @@ class Boat:
     current: Union[Shear, Uniform] = field(default_factory=Shear)
 
     def spec(self) -> Dict[str, Any]:
+        """The model in the schema of :meth:`Problem.from_dict` (a JSON-compatible dict)."""
         return {"model": "boat", "speed": self.speed, "current": self.current.spec()}
 
 
@@ -98,6 +103,7 @@ class Circle:
     buffer: float = 0.0
 
     def spec(self) -> Dict[str, Any]:
+        """The obstacle in the schema of :meth:`Problem.from_dict` (a JSON-compatible dict)."""
         return {"shape": "circle", "center": list(self.center), "radius": self.radius, "buffer": self.buffer}
 
 
@@ -109,6 +115,7 @@ class Polygon:
     buffer: float = 0.0
 
     def spec(self) -> Dict[str, Any]:
+        """The obstacle in the schema of :meth:`Problem.from_dict` (a JSON-compatible dict)."""
         return {"shape": "polygon", "vertices": [list(v) for v in self.vertices], "buffer": self.buffer}
 
 
@@ -122,6 +129,7 @@ class Capsule:
     buffer: float = 0.0
 
     def spec(self) -> Dict[str, Any]:
+        """The obstacle in the schema of :meth:`Problem.from_dict` (a JSON-compatible dict)."""
         return {"shape": "capsule", "a": list(self.a), "b": list(self.b), "radius": self.radius,
                 "buffer": self.buffer}
 
@@ -273,6 +281,7 @@ class Problem:
 
     @property
     def vehicle_radius(self) -> float:
+        """The radius added to every obstacle's buffer (0 for a point vehicle)."""
         return float(self.to_dict()["obstacles"].get("vehicle_radius", 0.0))
 
     def __repr__(self) -> str:
@@ -340,6 +349,7 @@ class Baseline:
     """Full-space LGL collocation of states and controls (Sec. 3.4, Table 3.1)."""
 
     def spec(self) -> Dict[str, Any]:
+        """The method as the core reads it (a JSON-compatible dict); bad fields raise InvalidInputError."""
         return {"method": "baseline"}
 
 
@@ -359,6 +369,7 @@ class Vmc:
     prey_coefficients: Optional[Sequence[Sequence[float]]] = None
 
     def spec(self) -> Dict[str, Any]:
+        """The method as the core reads it (a JSON-compatible dict); bad fields raise InvalidInputError."""
         if self.reference is None:
             if self.optimize_reference:
                 raise invalid("reference", "Vmc: optimize_reference needs a starting reference point")
@@ -393,6 +404,7 @@ class Bvmc:
     gauge: str = "mean"
 
     def spec(self) -> Dict[str, Any]:
+        """The method as the core reads it (a JSON-compatible dict); bad fields raise InvalidInputError."""
         if self.gauge not in ("mean", "basis", "none"):
             raise invalid("gauge", f"Bvmc.gauge = {self.gauge!r}: expected 'mean', 'basis' or 'none'",
                           expected="'mean', 'basis' or 'none'")
@@ -428,6 +440,7 @@ class CertifySettings:
     rcond: float = 1e-10
 
     def spec(self) -> Dict[str, Any]:
+        """The settings as the core reads them (a JSON-compatible dict)."""
         return {"active_tol": float(self.active_tol), "stationarity_tol": float(self.stationarity_tol),
                 "feasibility_tol": float(self.feasibility_tol), "rcond": float(self.rcond)}
 
@@ -459,6 +472,7 @@ class Sequential:
     certify: Optional[CertifySettings] = field(default_factory=CertifySettings)
 
     def spec(self) -> Dict[str, Any]:
+        """The method as the core reads it (a JSON-compatible dict); bad fields raise InvalidInputError."""
         hessians = {"exact": "Exact", "bfgs": "Bfgs", "hybrid": "Hybrid"}
         if self.warm_hessian not in hessians:
             raise invalid("warm_hessian",
@@ -490,6 +504,50 @@ class Solution:
     interpolates states and controls at any times. ``check`` holds the dense
     (≥ 1000 samples) collision and bound check, ``stats`` the SQP statistics
     and timing, ``dimensions`` the NLP's size (Table 3.1).
+
+    Attributes
+    ----------
+    problem : Problem
+        The problem solved.
+    method : str
+        ``'baseline'``, ``'vmc'``, ``'bvmc'`` or ``'sequential'``.
+    status : Status
+        How the solve ended (check it first).
+    success : bool
+        ``Solved`` or ``SolvedAcceptable``.
+    converged_at_nodes : bool
+        The SQP converged at the nodes: a success, or ``ViolatedBetweenNodes``.
+    message : str
+        Detail of the status (the worst violation between the nodes, ...).
+    cost : float
+        The objective J.
+    tf : float
+        The final time.
+    times : numpy.ndarray
+        The node times, shape (nodes,).
+    states : numpy.ndarray
+        The states at the nodes, shape (nodes, n_x).
+    controls : numpy.ndarray
+        The controls at the nodes, shape (nodes, n_u).
+    positions : numpy.ndarray
+        The position states at the nodes, shape (nodes, n_a).
+    velocities : numpy.ndarray
+        Their rates at the nodes, shape (nodes, n_a).
+    state_names : list of str
+        Names of the columns of ``states``.
+    control_names : list of str
+        Names of the columns of ``controls``.
+    stats : dict
+        SQP statistics: ``iterations``, ``qp_solves``, ``wall_time`` (s),
+        ``sqp_status``, ...
+    check : dict
+        The dense check: ``samples``, per obstacle its depth and side, the worst.
+    dimensions : dict
+        The NLP's size: ``parameters``, ``equalities``, ``inequalities``.
+    multipliers : dict
+        The NLP's multipliers at the solution.
+    extras : dict or None
+        The method's own data (PCPs, prey, reference point, B-spline, history).
     """
 
     def __init__(self, inner: Any, problem: Problem) -> None:
@@ -607,6 +665,7 @@ class Solution:
         return self._inner.sample([float(x) for x in np.atleast_1d(np.asarray(t, dtype=float))])
 
     def to_json(self) -> str:
+        """The whole solution as JSON (read back by ``{'solution': json.loads(...)}`` guesses)."""
         return self._inner.to_json()
 
     def __getstate__(self) -> Dict[str, Any]:
@@ -712,6 +771,7 @@ class Certificate:
 
     @property
     def optimal(self) -> bool:
+        """``True`` when the verdict is ``'optimal'``."""
         return self.verdict == "optimal"
 
 
@@ -721,6 +781,24 @@ def certify(solution: "Solution", settings: Optional[CertifySettings] = None) ->
     The LGL baseline's NLP is evaluated at the solution's states, controls and
     t_f; multipliers are estimated on the active set by least squares and by
     non-negative least squares. Works for the solution of any method.
+
+    Parameters
+    ----------
+    solution : Solution
+        A solution of :func:`solve` (its problem is the one checked against).
+    settings : CertifySettings, optional
+        The tolerances (default :class:`CertifySettings`'s).
+
+    Returns
+    -------
+    Certificate
+        The verdict (``'optimal'``, ``'not_stationary'`` or ``'infeasible'``),
+        the residuals, the active set and the multipliers.
+
+    Raises
+    ------
+    vmc.InvalidInputError
+        If ``solution`` is not a :class:`Solution` or the settings are invalid.
     """
     if not isinstance(solution, Solution):
         raise invalid("solution", "certify: solution must be a vmc.Solution")
@@ -748,22 +826,54 @@ def solve(
 ) -> Solution:
     """Transcribe ``problem`` with ``method`` on ``nodes`` LGL points and solve it by SQP.
 
-    ``nodes`` counts collocation points (N + 1). Without a ``guess`` the solve
-    starts from the shortest route around the obstacles, traversed at the top
-    speed the bounds allow (``"route"``; the straight line where nothing blocks
-    it). Other guesses: ``"straight_line"``, ``{'path': [[x, y], ...]}`` (your
-    own waypoints treated as a route: corners rounded, timed from the speed
-    bound), ``{'waypoints': [[x, y], ...]}`` (the plain polyline over the
-    problem's ``t_f`` guess), ``{'trajectory': ...}`` or a previous solution.
-    ``multistart = k`` solves from the ``k`` shortest routes in distinct
-    homotopy classes (which side of each obstacle) in parallel, after your
-    ``guess`` if you gave one, skipping a route whose length over the top speed
-    cannot beat the best minimum time found, and keeps the best result
-    (``Solution.attempts`` lists those solved).
-    ``options`` is the core's ``SolveOptions`` dict, e.g.
-    ``{'sqp': {'max_iter': 100, 'hessian': 'Bfgs'}, 'dense_samples': 2000,
-    'check_tolerance': {'obstacle': 0.01, 'bound': 0.05}}``.
+    Parameters
+    ----------
+    problem : Problem
+        The optimal-control problem P1.
+    method : Baseline, Vmc, Bvmc or Sequential, optional
+        The transcription (default the LGL baseline).
+    nodes : int, optional
+        Collocation points N + 1 (default 25).
+    guess : str or dict, optional
+        Where the SQP starts. Without one the solve starts from the shortest
+        route around the obstacles, traversed at the top speed the bounds
+        allow (``"route"``; the straight line where nothing blocks it).
+        Others: ``"straight_line"``; ``{'path': [[x, y], ...]}`` (your own
+        waypoints treated as a route: corners rounded, timed from the speed
+        bound); ``{'waypoints': [[x, y], ...]}`` (the plain polyline over the
+        problem's ``t_f`` guess); ``{'trajectory': ...}``; or a previous
+        solution, ``{'solution': json.loads(sol.to_json())}``.
+    multistart : int, optional
+        ``k`` solves from the ``k`` shortest routes in distinct homotopy
+        classes (which side of each obstacle) in parallel, after ``guess``
+        if one is given, skipping a route whose length over the top speed
+        cannot beat the best minimum time found, and keeps the best result
+        (:attr:`Solution.attempts` lists those solved). Default 0: one solve.
+    options : dict, optional
+        The core's ``SolveOptions``, e.g. ``{'sqp': {'max_iter': 100,
+        'hessian': 'Bfgs'}, 'dense_samples': 2000, 'check_tolerance':
+        {'obstacle': 0.01, 'bound': 0.05}}``.
+    raise_on_failure : bool, optional
+        Raise :class:`vmc.SolverError` instead of returning a solve that did
+        not succeed (default False).
 
+    Returns
+    -------
+    Solution
+        The solution, or the best iterate with its status when the solve did
+        not succeed.
+
+    Raises
+    ------
+    vmc.InvalidInputError
+        For bad input (a ``ValueError`` naming the field), whatever
+        ``raise_on_failure`` says.
+    vmc.SolverError
+        With ``raise_on_failure=True``, for a solve that did not succeed; its
+        ``solution`` is that :class:`Solution` and ``status`` its status.
+
+    Notes
+    -----
     The constraints hold at the nodes; between them a dense check samples the
     interpolant. A solve that converged at the nodes but cuts into an obstacle
     deeper than ``check_tolerance['obstacle']`` of its depth (radius, buffer and
@@ -772,14 +882,17 @@ def solve(
     ``ViolatedBetweenNodes`` and ``success = False``; the message names the
     worst violation and ``stats['sqp_status']`` keeps the SQP's own status.
     More nodes reduce it.
+
     With :class:`Sequential` the guess and the routes are tried for the first
     VMC run; :attr:`Solution.history` then lists every run.
     The GIL is released while solving.
 
-    A solve that does not succeed returns its best iterate with the status;
-    with ``raise_on_failure=True`` it raises :class:`vmc.SolverError` instead,
-    whose ``solution`` is that :class:`Solution` and ``status`` its status.
-    Bad input raises :class:`vmc.InvalidInputError` either way.
+    Examples
+    --------
+    >>> import vmc
+    >>> sol = vmc.solve(vmc.scenarios.breakwell(), vmc.Baseline(), nodes=25)
+    >>> sol.status
+    <Status.SOLVED: 'Solved'>
     """
     if not isinstance(problem, Problem):
         raise invalid("problem", "problem must be a vmc.Problem")

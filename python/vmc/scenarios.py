@@ -19,17 +19,50 @@ ROBOT_BVMC = (3, 4)
 
 
 def breakwell(l: float = 1.0 / 9.0) -> Problem:
-    """Breakwell's problem: min ½∫u², x'' = u, x(0)=0, x'(0)=1, x(1)=0, x'(1)=-1, x ≤ l."""
+    """Breakwell's problem: min ½∫u², x'' = u, x(0)=0, x'(0)=1, x(1)=0, x'(1)=-1, x ≤ l.
+
+    Parameters
+    ----------
+    l : float, optional
+        The bound on x (default 1/9, where the optimum is J* = 4).
+
+    Returns
+    -------
+    Problem
+    """
     return Problem._wrap(_vmc.scenario_breakwell(float(l)))
 
 
 def breakwell_optimum(l: float) -> float:
-    """The analytic optimal cost J*(l) of :func:`breakwell` (all three regimes)."""
+    """The analytic optimal cost J*(l) of :func:`breakwell` (all three regimes).
+
+    Parameters
+    ----------
+    l : float
+        The bound on x.
+
+    Returns
+    -------
+    float
+        2 for l ≥ 1/4, 2 + 6(1 − 4l)² for 1/6 ≤ l ≤ 1/4, 4/(9l) for l ≤ 1/6.
+    """
     return _vmc.breakwell_optimum(float(l))
 
 
 def robot(case: int = 1) -> Problem:
-    """The minimum-time unicycle robot among circular obstacles (Sec. 8.2), Case 1, 2 or 3."""
+    """The minimum-time unicycle robot among circular obstacles (Sec. 8.2), Case 1, 2 or 3.
+
+    Parameters
+    ----------
+    case : int, optional
+        1 (obstacle C1), 2 (C2, C3, C4) or 3 (C2, C3, C4, C5); default 1.
+
+    Returns
+    -------
+    Problem
+        From [1, 1] at heading 45° to [9, 9], |v| ≤ 0.1 m/s, |omega| ≤ 135°/s,
+        minimum time.
+    """
     return Problem._wrap(_vmc.scenario_robot(int(case)))
 
 
@@ -39,6 +72,15 @@ def snell(printed_sign: bool = False) -> Problem:
     The target is ``[0.11 t_f, 0.07 t_f]`` — the sign corrected as SCENARIOS.md
     describes (it reproduces Table 8.1's 6.32–6.34 s); ``printed_sign=True``
     uses the printed ``[-0.11 t_f, -0.07 t_f]`` (about 5.01 s).
+
+    Parameters
+    ----------
+    printed_sign : bool, optional
+        Use the target's sign as printed in Sec. 8.1 (default False).
+
+    Returns
+    -------
+    Problem
     """
     return Problem._wrap(_vmc.scenario_snell(bool(printed_sign)))
 
@@ -48,6 +90,11 @@ def snell_guess() -> Dict[str, Any]:
 
     At the start the current is faster than the boat, so the straight line
     toward the target has no feasible time parameterization.
+
+    Returns
+    -------
+    dict
+        ``{"waypoints": [[x, y], ...]}``, a ``guess`` for :func:`vmc.solve`.
     """
     return {"waypoints": [list(p) for p in _vmc.SNELL_LOOP_WAYPOINTS]}
 
@@ -63,6 +110,21 @@ def random_field(seed: int, obstacles: int = 5, radius: Sequence[float] = (0.5, 
     (see :func:`random_field_corridor`) is kept clear by ``corridor`` on either
     side, so every field is feasible and the start and goal are clear.
     Bad settings raise :class:`vmc.InvalidInputError` naming the field.
+
+    Parameters
+    ----------
+    seed : int
+        The field's seed, in [0, 2**64).
+    obstacles : int, optional
+        Number of circles (default 5).
+    radius : (float, float), optional
+        Smallest and largest radius (default (0.5, 1.5)).
+    corridor : float, optional
+        Half-width of the clear corridor (default 0.3).
+
+    Returns
+    -------
+    Problem
     """
     return Problem._wrap(_field(seed, obstacles, radius, corridor)[0])
 
@@ -72,6 +134,16 @@ def random_field_corridor(seed: int, obstacles: int = 5, radius: Sequence[float]
     """The clear corridor of :func:`random_field`'s field: start, waypoint, goal.
 
     ``{"waypoints": [corridor[1]]}`` is a guess that avoids every circle.
+
+    Parameters
+    ----------
+    seed, obstacles, radius, corridor
+        As for :func:`random_field`.
+
+    Returns
+    -------
+    list of (float, float)
+        The start, the waypoint and the goal.
     """
     return [(float(x), float(y)) for x, y in _field(seed, obstacles, radius, corridor)[1]]
 

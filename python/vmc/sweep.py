@@ -55,7 +55,20 @@ COLUMNS = ["method", "nodes", "status", "success", "cost", "tf", "iterations", "
 
 
 def method_from_spec(spec: Any, field: str = "solve.methods") -> Method:
-    """A method from its name or a table ``{method = name, ...fields}``."""
+    """A method from its name or a table ``{method = name, ...fields}``.
+
+    Parameters
+    ----------
+    spec : str or dict
+        ``'baseline'``, ``'vmc'``, ``'bvmc'``, ``'sequential'``, or a dict with
+        ``method`` and the method's fields.
+    field : str, optional
+        The name used in errors (default ``'solve.methods'``).
+
+    Returns
+    -------
+    Baseline, Vmc, Bvmc or Sequential
+    """
     classes: Dict[str, Callable[..., Method]] = {"baseline": Baseline, "vmc": Vmc, "bvmc": Bvmc,
                                                  "sequential": Sequential}
     if isinstance(spec, str):
@@ -84,7 +97,21 @@ def _seeds(value: Any) -> List[int]:
 
 
 def problems_of(scenario: Dict[str, Any], base: str = ".") -> Tuple[List[Problem], List[Dict[str, Any]]]:
-    """The problems of a ``[scenario]`` table and the parameters of each (the table's columns)."""
+    """The problems of a ``[scenario]`` table and the parameters of each (the table's columns).
+
+    Parameters
+    ----------
+    scenario : dict
+        The ``[scenario]`` table.
+    base : str, optional
+        The directory relative paths are relative to (default ``'.'``).
+
+    Returns
+    -------
+    problems : list of Problem
+    params : list of dict
+        The swept parameters (and ``seed``) of each problem.
+    """
     scenario = dict(scenario)
     generator = scenario.pop("generator", None)
     if generator not in GENERATORS:
@@ -135,7 +162,24 @@ def _row(item: Any) -> Dict[str, Any]:
 
 def run(config: Dict[str, Any], base: str = ".", scheduler: Optional[str] = None,
         progress: bool = True) -> List[Dict[str, Any]]:
-    """Solves the sweep of a parsed sweep file; one row (a dict) per solve."""
+    """Solves the sweep of a parsed sweep file; one row (a dict) per solve.
+
+    Parameters
+    ----------
+    config : dict
+        The parsed file: ``scenario``, ``solve`` and ``output`` tables.
+    base : str, optional
+        The directory relative paths are relative to (default ``'.'``).
+    scheduler : str, optional
+        A Dask scheduler address; ``None`` solves on this machine's cores.
+    progress : bool, optional
+        Draw a progress bar (default True).
+
+    Returns
+    -------
+    list of dict
+        One row per solve, with the columns of the module docs.
+    """
     unknown = set(config) - {"scenario", "solve", "output"}
     if unknown:
         raise invalid_at(sorted(unknown)[0], "unknown table, expected scenario, solve, output")
@@ -167,7 +211,15 @@ def run(config: Dict[str, Any], base: str = ".", scheduler: Optional[str] = None
 
 
 def write_table(rows: List[Dict[str, Any]], path: str) -> None:
-    """The rows as CSV, or as Parquet for a ``.parquet`` path (pandas and pyarrow)."""
+    """The rows as CSV, or as Parquet for a ``.parquet`` path (pandas and pyarrow).
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows of :func:`run`.
+    path : str
+        A ``.csv`` or ``.parquet`` file.
+    """
     columns = list(dict.fromkeys(k for r in rows for k in r))
     if path.endswith(".parquet"):
         import pandas as pd
@@ -181,7 +233,20 @@ def write_table(rows: List[Dict[str, Any]], path: str) -> None:
 
 
 def write_figures(rows: List[Dict[str, Any]], directory: str) -> List[str]:
-    """Success rate, cost and solve-time distributions per method and node count (matplotlib)."""
+    """Success rate, cost and solve-time distributions per method and node count (matplotlib).
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows of :func:`run`.
+    directory : str
+        Where to write the figures (created if missing).
+
+    Returns
+    -------
+    list of str
+        The files written.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -215,7 +280,18 @@ def write_figures(rows: List[Dict[str, Any]], directory: str) -> List[str]:
 
 
 def main(args: argparse.Namespace) -> int:
-    """``vmc sweep``: 0 when every solve succeeded, 1 when some did not, 2 for a bad sweep file."""
+    """``vmc sweep``: 0 when every solve succeeded, 1 when some did not, 2 for a bad sweep file.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``file``, ``scheduler``, ``out`` and ``figures`` of the command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     try:
         config = _read_table(args.file)
         base = os.path.dirname(os.path.abspath(args.file))
