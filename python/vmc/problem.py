@@ -158,18 +158,39 @@ class Problem:
 
     Parameters
     ----------
-    model : DoubleIntegrator | Unicycle | Boat
+    model : DoubleIntegrator, Unicycle or Boat
+        The vehicle's dynamics.
+    t0 : float, optional
+        The initial time (default 0).
     tf : float, optional
         A fixed final time. Without it the final time is free, from ``tf_guess``
         within ``tf_bounds``.
-    cost : ``'minimum_time'`` (default), ``'control_effort'`` (½ Σ w u², with
+    tf_guess : float, optional
+        The free final time's starting value (default 1).
+    tf_bounds : (float or None, float or None), optional
+        Bounds on the free final time (default unbounded).
+    cost : str or dict, optional
+        ``'minimum_time'`` (default), ``'control_effort'`` (½ Σ w u², with
         ``cost_weights``), or the core's dict form ``{'mayer': [...], 'lagrange': [...]}``.
-    initial_position, initial_velocity, initial_heading, final_position,
-    final_velocity, final_heading : boundary conditions (headings in radians).
-    final_drift : the target moves: ``r(t_f) = final_position + final_drift * t_f``.
-    state_bounds, control_bounds : one ``(lo, hi)`` per state / control
-        (``None`` or ``±inf`` for free).
-    obstacles : Circle, Polygon, Capsule; ``vehicle_radius`` adds to every buffer.
+    cost_weights : sequence of float, optional
+        One weight per control for ``'control_effort'``.
+    initial_position, initial_velocity, final_position, final_velocity : sequence of float, optional
+        Boundary conditions (``None``: free).
+    initial_heading, final_heading : float, optional
+        Boundary headings in radians (unicycle, boat).
+    final_drift : sequence of float, optional
+        A moving target: ``r(t_f) = final_position + final_drift * t_f``.
+    state_bounds, control_bounds : sequence of (lo, hi), optional
+        One pair per state / control (``None`` or ``±inf`` for free).
+    obstacles : sequence of Circle, Polygon or Capsule, optional
+        The obstacles, each with its keep-out buffer.
+    vehicle_radius : float, optional
+        Added to every obstacle's buffer (default 0).
+
+    Raises
+    ------
+    vmc.InvalidInputError
+        Naming the field of the first invalid input.
     """
 
     def __init__(
@@ -515,8 +536,6 @@ class Solution:
         How the solve ended (check it first).
     success : bool
         ``Solved`` or ``SolvedAcceptable``.
-    converged_at_nodes : bool
-        The SQP converged at the nodes: a success, or ``ViolatedBetweenNodes``.
     message : str
         Detail of the status (the worst violation between the nodes, ...).
     cost : float

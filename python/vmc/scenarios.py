@@ -60,8 +60,8 @@ def robot(case: int = 1) -> Problem:
     Returns
     -------
     Problem
-        From [1, 1] at heading 45° to [9, 9], |v| ≤ 0.1 m/s, |omega| ≤ 135°/s,
-        minimum time.
+        From [1, 1] at heading 45° to [9, 9], ``|v| <= 0.1`` m/s,
+        ``|omega| <= 135`` °/s, minimum time.
     """
     return Problem._wrap(_vmc.scenario_robot(int(case)))
 
