@@ -10,7 +10,7 @@
 //!
 //! Every item is isolated: invalid input is that item's
 //! [`BatchError::Transcribe`], and a panic inside its solve (a user
-//! [`Model`](crate::model::Model) that panics, a bug) is caught and becomes
+//! [`Model`] that panics, a bug) is caught and becomes
 //! that item's [`BatchError::Panicked`]; the other items go on. A progress
 //! callback hears of every finished item, and a cancel flag stops the items
 //! that have not started ([`BatchError::Cancelled`]).

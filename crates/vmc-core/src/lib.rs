@@ -25,7 +25,7 @@
 //! 10. [`scenarios`] — the dissertation's problems with their numbers (Breakwell,
 //!     the minimum-time robot of Sec. 8.2) and seeded random obstacle fields.
 //! 11. [`batch`] — many solves at once on every core, each isolated, in input order.
-#![warn(missing_docs)]
+#![deny(missing_docs)]
 
 pub mod batch;
 pub mod bspline;

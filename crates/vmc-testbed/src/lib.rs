@@ -13,7 +13,7 @@
 //! | stage | trait | simulated | other |
 //! |---|---|---|---|
 //! | [`camera`] | [`camera::Camera`] | [`camera::SimCamera`] (renders RGB frames) | [`camera::FolderCamera`] (replays images) |
-//! | [`vision`] | — | segmentation, components, [`vision::Homography`], [`vision::Tracker`] | |
+//! | [`vision`] | — | segmentation, components, [`geom::Homography`], [`vision::Tracker`] | |
 //! | [`planner`] | [`planner::Planner`] over any `Transcription` | BVMC, LGL baseline fallback | polynomial VMC by one setting |
 //! | [`controller`] | [`controller::Controller`] | Kanayama tracking law → wheel speeds | |
 //! | [`link`] | [`link::Link`] | [`link::InProcessLink`] | [`udp::UdpLink`] to `vmc-testbed robot-sim` |
@@ -28,7 +28,7 @@
 //!
 //! Units: centimetres, seconds, radians, arena coordinates with `x` to the right
 //! and `y` up as seen by the camera.
-#![warn(missing_docs)]
+#![deny(missing_docs)]
 
 pub mod camera;
 pub mod controller;

@@ -59,7 +59,7 @@ where
 
 /// Solves from each candidate on rayon's threads and keeps the best, ranked
 /// as [`super::solve_multistart`] ranks its attempts. Candidates are taken
-/// in order; one whose [`Candidate::lower_bound`] (less [`BOUND_SLACK`])
+/// in order; one whose [`Candidate::lower_bound`] (less `BOUND_SLACK`)
 /// cannot beat the least cost of a valid solution found so far is skipped
 /// and appears in no attempt. Each attempt has a fresh solver.
 ///

@@ -95,7 +95,8 @@ pub enum Prey {
         coefficients: Vec<Vec<f64>>,
     },
     /// Positions at the LGL points: `values[k]` is the prey at the `k`-th of
-    /// `values.len()` points (node-major, like [`Solution::positions`]), the
+    /// `values.len()` points (node-major, like
+    /// [`Solution::positions`](crate::solution::Solution::positions)), the
     /// polynomial through them evaluated at the NLP's nodes (exact when the counts
     /// agree). Shifted like [`Prey::Polynomial`] to run from the start to the goal;
     /// sequential VMC (Algorithm 4.1) moves the prey this way.
