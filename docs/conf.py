@@ -109,8 +109,6 @@ _STUBS = _stub_entries()
 
 
 def _from_stub(obj: Any) -> Optional[Tuple[Optional[str], Optional[str]]]:
-    if getattr(obj, "__module__", None) not in ("vmc._vmc", "builtins"):
-        return None
     name = getattr(obj, "__name__", None)
     if name is None or name not in _STUBS:
         return None
