@@ -8,18 +8,31 @@ as ``scipy.optimize.Bounds``.
 
 Missing derivatives (``jac=None``, a constraint without ``'jac'``) are replaced
 by central differences with step ``eps**(1/3) * max(1, |x_j|)``, accurate to
-about ``1e-10`` relative for smooth functions — two evaluations per variable.
+about ``1e-10`` relative for smooth functions — two evaluations per variable;
+next to a bound they are one-sided differences of the same order, so no
+function is evaluated outside the bounds.
+
+``multistart=k`` solves from ``x0`` and ``k - 1`` seeded random points in the
+bounds on ``min(k, os.cpu_count())`` threads and returns the best result with
+every attempt in ``result.attempts``. The solver releases the GIL between
+callbacks, so the SQP's own work (QPs, factorizations) runs in parallel while
+the Python callbacks take turns: the speed-up is that of the solver's share of
+the time.
 """
 
 from __future__ import annotations
 
 import enum
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Callable, Dict, Iterable, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from . import _vmc
 from ._errors import invalid
+
+_InvalidInput = _vmc.InvalidInputError
 
 
 class Status(str, enum.Enum):
@@ -155,6 +168,8 @@ def minimize(
     bounds: Optional[BoundsLike] = None,
     constraints: Union[Mapping, Sequence[Mapping]] = (),
     options: Optional[Mapping[str, Any]] = None,
+    multistart: Optional[int] = None,
+    seed: Optional[int] = None,
 ) -> OptimizeResult:
     """Minimize ``fun(x, *args)`` subject to constraints and bounds by SQP.
 
@@ -167,14 +182,99 @@ def minimize(
     or ``'bfgs'``: callbacks give no Hessian, so both mean damped BFGS),
     ``second_order_correction``, ``working_set``, ``qp_reuse``.
 
+    ``multistart=k`` (``k >= 1``) also solves from ``k - 1`` random points
+    (``numpy.random.default_rng(seed)``): uniform in ``[lb_j, ub_j]`` where
+    both bounds are finite, else in ``x0_j ± 2 max(1, |x0_j|)`` cut at the
+    finite bound. The result is the best attempt's (a success with the least
+    objective; without one, the least violation), with ``attempts``: one dict
+    per start (``x0``, ``x``, ``fun``, ``status``, ``success``, ``nit``,
+    ``max_violation``, ``message``) and ``best_attempt``, its index.
+
     A solve that does not converge is not an exception: check ``result.success``
     and ``result.status``. Invalid input raises :class:`vmc.InvalidInputError`
-    (a ``ValueError``); an exception raised inside a callback propagates
+    (a ``ValueError``). A callback that raises a domain error
+    (``ZeroDivisionError``, ``OverflowError``, ``FloatingPointError``, the
+    ``ValueError`` of ``math``'s domain checks) or returns a complex or
+    non-finite value makes the solver shorten its step (``result.ndomain``
+    counts the domain errors); one at ``x0`` and any other exception propagate
     unchanged.
     """
     x0 = np.atleast_1d(np.asarray(x0, dtype=float)).ravel()
     n = x0.size
     args = tuple(args)
+    lb, ub = _bounds(bounds, n)
+    cons = _constraints(constraints, x0)
+    opts = dict(options or {})
+    if multistart is None:
+        return _solve_once(fun, jac, args, x0, lb, ub, cons, opts)
+    if isinstance(multistart, bool) or not isinstance(multistart, (int, np.integer)) or multistart < 1:
+        raise invalid("multistart", f"multistart = {multistart!r}: expected an integer >= 1", expected=">= 1",
+                      got=repr(multistart))
+    starts = [x0] + list(_random_starts(x0, lb, ub, int(multistart) - 1, seed))
+
+    def attempt(k: int) -> Union[OptimizeResult, BaseException]:
+        try:
+            return _solve_once(fun, jac, args, starts[k], lb, ub, cons, dict(opts))
+        except (ArithmeticError, ValueError) as exc:
+            # a random start outside the functions' domain is a failed attempt,
+            # not the end of the multistart (the user's own x0 still raises)
+            if k == 0 or isinstance(exc, _InvalidInput):
+                raise
+            return exc
+
+    workers = max(1, min(len(starts), os.cpu_count() or 1))
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        outcomes = list(pool.map(attempt, range(len(starts))))
+    attempts = []
+    for k, out in enumerate(outcomes):
+        if isinstance(out, BaseException):
+            attempts.append(dict(x0=starts[k], x=starts[k], fun=float("nan"), status=Status.NUMERICAL_ERROR,
+                                 success=False, nit=0, max_violation=float("inf"),
+                                 message=f"not defined at the start: {type(out).__name__}: {out}"))
+        else:
+            attempts.append(dict(x0=starts[k], x=out["x"], fun=out["fun"], status=out["status"],
+                                 success=out["success"], nit=out["nit"], max_violation=out["max_violation"],
+                                 message=out["message"]))
+    best = min(range(len(starts)), key=lambda k: _rank(attempts[k]))
+    result = outcomes[best]
+    assert isinstance(result, OptimizeResult)
+    result["attempts"] = attempts
+    result["best_attempt"] = best
+    return result
+
+
+def _rank(a: Mapping[str, Any]) -> Tuple[int, float]:
+    """Successes first (least objective), then the rest by violation."""
+    if a["success"] and np.isfinite(a["fun"]):
+        return (0, float(a["fun"]))
+    v = float(a["max_violation"])
+    return (1, v if np.isfinite(v) else float("inf"))
+
+
+def _random_starts(x0: np.ndarray, lb: Optional[list], ub: Optional[list], count: int,
+                   seed: Optional[int]) -> Iterable[np.ndarray]:
+    """Uniform in the box where it is finite, else in a window of width 4 max(1, |x0_j|) around x0_j."""
+    rng = np.random.default_rng(seed)
+    s = 2.0 * np.maximum(1.0, np.abs(x0))
+    lbv = np.full(x0.size, -np.inf) if lb is None else np.asarray(lb, dtype=float)
+    ubv = np.full(x0.size, np.inf) if ub is None else np.asarray(ub, dtype=float)
+    lo, hi = x0 - s, x0 + s
+    only_lb = np.isfinite(lbv) & ~np.isfinite(ubv)
+    only_ub = ~np.isfinite(lbv) & np.isfinite(ubv)
+    lo = np.where(only_lb, np.maximum(lbv, lo), lo)
+    hi = np.where(only_lb, lo + 2.0 * s, hi)
+    hi = np.where(only_ub, np.minimum(ubv, hi), hi)
+    lo = np.where(only_ub, hi - 2.0 * s, lo)
+    both = np.isfinite(lbv) & np.isfinite(ubv)
+    lo = np.where(both, lbv, lo)
+    hi = np.where(both, ubv, hi)
+    for _ in range(count):
+        yield rng.uniform(lo, hi)
+
+
+def _solve_once(fun: Callable[..., Any], jac: Union[None, bool, Callable[..., Any]], args: Tuple, x0: np.ndarray,
+                lb: Optional[list], ub: Optional[list], cons: Dict[str, Any],
+                options: Dict[str, Any]) -> OptimizeResult:
     if jac is True:
         cache: Dict[str, Any] = {}
 
@@ -189,27 +289,43 @@ def minimize(
     else:
         objective = lambda x: fun(x, *args)  # noqa: E731
         gradient = (lambda x: jac(x, *args)) if callable(jac) else None  # noqa: E731
-    lb, ub = _bounds(bounds, n)
-    cons = _constraints(constraints, x0)
-    raw = _vmc._minimize(objective, x0.tolist(), jac=gradient, lb=lb, ub=ub, options=dict(options or {}), **cons)
+    raw = _vmc._minimize(objective, x0.tolist(), jac=gradient, lb=lb, ub=ub, options=options, **cons)
     result = OptimizeResult(raw)
     result["status"] = Status(raw["status"])
     # The solver's Lagrangian is f + lambda^T c_eq + mu^T c_ineq with c_ineq = -g for
     # SciPy's g(x) >= 0; flipping lambda gives grad f = J_eq^T lambda + J_g^T mu + z_lower - z_upper.
     result["lambda_eq"] = -np.asarray(raw["lambda_eq"])
     x = result["x"]
-    result["jac"] = np.asarray(gradient(x), dtype=float) if gradient is not None else _central_gradient(objective, x)
+    result["jac"] = (np.asarray(gradient(x), dtype=float) if gradient is not None
+                     else _difference_gradient(objective, x, lb, ub))
     if not result["message"]:
         result["message"] = str(result["status"])
     return result
 
 
-def _central_gradient(f: Callable[[np.ndarray], float], x: np.ndarray) -> np.ndarray:
-    g = np.empty_like(x)
+def _difference_gradient(f: Callable[[np.ndarray], float], x: np.ndarray, lb: Optional[list],
+                         ub: Optional[list]) -> np.ndarray:
+    """Central differences, one-sided next to a bound (points stay in the bounds)."""
+    lo = np.full(x.size, -np.inf) if lb is None else np.asarray(lb, dtype=float)
+    hi = np.full(x.size, np.inf) if ub is None else np.asarray(ub, dtype=float)
+    g = np.zeros_like(x)
+    f0 = None
     for j in range(x.size):
-        h = np.finfo(float).eps ** (1.0 / 3.0) * max(1.0, abs(x[j]))
+        width = hi[j] - lo[j]
+        if width <= 0:
+            continue
+        h = min(np.finfo(float).eps ** (1.0 / 3.0) * max(1.0, abs(x[j])), 0.25 * width)
         xp, xm = x.copy(), x.copy()
+        if x[j] - h >= lo[j] and x[j] + h <= hi[j]:
+            xp[j] += h
+            xm[j] -= h
+            g[j] = (f(xp) - f(xm)) / (2.0 * h)
+            continue
+        if x[j] + 2 * h > hi[j]:
+            h = -h
+        if f0 is None:
+            f0 = f(x)
         xp[j] += h
-        xm[j] -= h
-        g[j] = (f(xp) - f(xm)) / (2.0 * h)
+        xm[j] += 2 * h
+        g[j] = (-3.0 * f0 + 4.0 * f(xp) - f(xm)) / (2.0 * h)
     return g

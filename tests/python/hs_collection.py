@@ -399,7 +399,8 @@ def _hs95_98(b, fstar, number):
 _hs95_98([4.97, -1.88, -29.08, -78.02], 0.015619514, 95)
 _hs95_98([4.97, -1.88, -69.08, -118.02], 0.015619514, 96)
 _hs95_98([32.97, 25.12, -29.08, -78.02], 3.135809, 97)
-_hs95_98([32.97, 25.12, -124.08, -173.02], 4.071248, 98)
+# looser than HS097 (b3, b4 lower), so its optimum is no higher; 4.0712 is a local minimum
+_hs95_98([32.97, 25.12, -124.08, -173.02], 3.135809, 98)
 _add(100, lambda x: (x[0] - 10) ** 2 + 5 * (x[1] - 12) ** 2 + x[2] ** 4 + 3 * (x[3] - 11) ** 2 + 10 * x[4] ** 6
      + 7 * x[5] ** 2 + x[6] ** 4 - 4 * x[5] * x[6] - 10 * x[5] - 8 * x[6], [1, 2, 0, 4, 0, 1, 1], 680.6300573,
      ineq=lambda x: [127 - 2 * x[0] ** 2 - 3 * x[1] ** 4 - x[2] - 4 * x[3] ** 2 - 5 * x[4],
@@ -544,8 +545,8 @@ def names() -> Sequence[str]:
     return sorted(PROBLEMS)
 
 
-#: A result reaches the optimum when its objective is within this relative
-#: distance of `fstar` (relative to max(1, |fstar|)) ...
+#: A result reaches the optimum when its objective is at most this relative
+#: distance above `fstar` (relative to max(1, |fstar|)) ...
 F_TOL = 1e-5
 #: ... and no constraint or bound is violated by more than this.
 VIOLATION_TOL = 1e-6
@@ -567,7 +568,7 @@ def violation(p: Problem, x) -> float:
 
 
 def reached(p: Problem, x, f: float) -> bool:
-    """Whether `(x, f)` is the published optimum of `p` (feasible, objective close)."""
+    """Whether `(x, f)` reaches the published optimum of `p` (feasible, objective at most F_TOL above)."""
     if f is None or not math.isfinite(f):
         return False
     try:
@@ -575,5 +576,7 @@ def reached(p: Problem, x, f: float) -> bool:
         f_at_x = p.fun(x)
     except (ValueError, OverflowError, ZeroDivisionError):
         return False
-    close = abs(f - p.fstar) <= F_TOL * max(1.0, abs(p.fstar)) and abs(f_at_x - f) <= F_TOL * max(1.0, abs(f))
+    # a feasible point below the published optimum counts (HS002's published
+    # point is a local minimum; a lower one exists)
+    close = f - p.fstar <= F_TOL * max(1.0, abs(p.fstar)) and abs(f_at_x - f) <= F_TOL * max(1.0, abs(f))
     return feasible and close

@@ -3,12 +3,17 @@
 //! The Python layer (`python/vmc/optimize.py`) parses SciPy-style arguments
 //! into plain callables and arrays; this module wraps them as an
 //! [`NlpProblem`], solves with the GIL released between callbacks, and hands
-//! back a dict. An exception raised by a callback aborts the solve and is
-//! re-raised unchanged.
+//! back a dict. A domain error inside a callback (`ZeroDivisionError`,
+//! `OverflowError`, `FloatingPointError`, or the `ValueError` of `math`'s
+//! domain checks) and a complex result count as non-finite values: the solver
+//! shortens the step, as IPOPT and SNOPT do. Any other exception aborts the
+//! solve and is re-raised unchanged, and so is a domain error at the start,
+//! where there is no step to shorten.
 
 use std::sync::{Arc, Mutex};
 
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyFloatingPointError, PyOverflowError, PyValueError, PyZeroDivisionError};
 use pyo3::prelude::*;
 
 use crate::ocp::status_name;
@@ -19,23 +24,71 @@ use vmc_core::nlp::{
 
 use crate::error::{Rejected, Value, settings};
 
-/// The first Python exception raised inside a callback, kept for re-raising.
+/// What the callbacks raised: the first exception that aborts the solve, and
+/// the first domain error (kept for re-raising when the start is outside the
+/// domain) with the number of evaluations they made non-finite.
 #[derive(Clone, Default)]
-struct Raised(Arc<Mutex<Option<PyErr>>>);
+struct Raised(Arc<Mutex<RaisedSlots>>);
+
+#[derive(Default)]
+struct RaisedSlots {
+    abort: Option<PyErr>,
+    domain: Option<PyErr>,
+    domain_count: usize,
+}
+
+/// `math`'s messages for arguments outside a function's domain (Python 3.9–3.14).
+const DOMAIN_MESSAGES: [&str; 3] = [
+    "math domain error",
+    "expected a positive input",
+    "expected a nonnegative input",
+];
+
+/// Whether `err` says the function is not defined at the point (not a bug in it).
+fn is_domain_error(py: Python<'_>, err: &PyErr) -> bool {
+    if err.is_instance_of::<PyZeroDivisionError>(py)
+        || err.is_instance_of::<PyOverflowError>(py)
+        || err.is_instance_of::<PyFloatingPointError>(py)
+    {
+        return true;
+    }
+    if err.get_type(py).is(py.get_type::<PyValueError>()) {
+        let text = err.value(py).to_string();
+        return DOMAIN_MESSAGES.iter().any(|m| text.contains(m));
+    }
+    false
+}
 
 impl Raised {
-    fn store(&self, err: PyErr) -> EvalError {
-        let message = err.to_string();
+    /// A callback's exception: a domain error becomes `Ok(())` (the caller
+    /// writes NaN), anything else an abort.
+    fn store(&self, py: Python<'_>, err: PyErr) -> Result<(), EvalError> {
         let mut slot = self.0.lock().unwrap_or_else(|p| p.into_inner());
-        if slot.is_none() {
-            *slot = Some(err);
+        if is_domain_error(py, &err) {
+            slot.domain_count += 1;
+            if slot.domain.is_none() {
+                slot.domain = Some(err);
+            }
+            return Ok(());
         }
-        EvalError::Abort(message)
+        let message = err.to_string();
+        if slot.abort.is_none() {
+            slot.abort = Some(err);
+        }
+        Err(EvalError::Abort(message))
     }
 
-    fn take(&self) -> Option<PyErr> {
-        self.0.lock().unwrap_or_else(|p| p.into_inner()).take()
+    fn take(&self) -> RaisedSlots {
+        std::mem::take(&mut *self.0.lock().unwrap_or_else(|p| p.into_inner()))
     }
+}
+
+/// Whether a callback's return value is complex (a real power of a negative
+/// number in Python): no real value exists there.
+fn is_complex(py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<bool> {
+    py.import("numpy")?
+        .call_method1("iscomplexobj", (value,))?
+        .extract()
 }
 
 /// Calls `f(x)` and copies the result (any array-like of `out.len()` numbers) into `out`.
@@ -46,50 +99,65 @@ fn call_into(
     out: &mut [f64],
     raised: &Raised,
 ) -> Result<(), EvalError> {
-    Python::attach(|py| -> PyResult<()> {
-        let arg = PyArray1::from_slice(py, x);
-        let value = f.call1(py, (arg,))?;
-        let np = py.import("numpy")?;
-        let arr = np
-            .call_method1("asarray", (value, "float64"))?
-            .call_method0("ravel")?;
-        let arr = arr.cast_into::<PyArray1<f64>>()?;
-        if arr.len() != out.len() {
-            return Err(Rejected::message(format!(
-                "{what} returned {} values, expected {}",
-                arr.len(),
-                out.len()
-            ))
-            .field(what)
-            .expected(Value::count(out.len()))
-            .got(Value::count(arr.len()))
-            .into());
-        }
-        out.copy_from_slice(arr.readonly().as_slice()?);
-        Ok(())
+    Python::attach(|py| {
+        let r = (|| -> PyResult<()> {
+            let arg = PyArray1::from_slice(py, x);
+            let value = f.call1(py, (arg,))?.into_bound(py);
+            if is_complex(py, &value)? {
+                out.fill(f64::NAN);
+                return Ok(());
+            }
+            let np = py.import("numpy")?;
+            let arr = np
+                .call_method1("asarray", (value, "float64"))?
+                .call_method0("ravel")?;
+            let arr = arr.cast_into::<PyArray1<f64>>()?;
+            if arr.len() != out.len() {
+                return Err(Rejected::message(format!(
+                    "{what} returned {} values, expected {}",
+                    arr.len(),
+                    out.len()
+                ))
+                .field(what)
+                .expected(Value::count(out.len()))
+                .got(Value::count(arr.len()))
+                .into());
+            }
+            out.copy_from_slice(arr.readonly().as_slice()?);
+            Ok(())
+        })();
+        r.or_else(|e| {
+            raised.store(py, e)?;
+            out.fill(f64::NAN);
+            Ok(())
+        })
     })
-    .map_err(|e| raised.store(e))
 }
 
 fn call_scalar(f: &Py<PyAny>, x: &[f64], raised: &Raised) -> Result<f64, EvalError> {
-    Python::attach(|py| -> PyResult<f64> {
-        let arg = PyArray1::from_slice(py, x);
-        let value = f.call1(py, (arg,))?;
-        let np = py.import("numpy")?;
-        let arr = np.call_method1("asarray", (value, "float64"))?;
-        let size: usize = arr.getattr("size")?.extract()?;
-        if size != 1 {
-            return Err(
-                Rejected::message(format!("fun must return a scalar, got {size} values"))
-                    .field("fun")
-                    .expected(Value::count(1))
-                    .got(Value::count(size))
-                    .into(),
-            );
-        }
-        arr.call_method0("item")?.extract()
+    Python::attach(|py| {
+        let r = (|| -> PyResult<f64> {
+            let arg = PyArray1::from_slice(py, x);
+            let value = f.call1(py, (arg,))?.into_bound(py);
+            if is_complex(py, &value)? {
+                return Ok(f64::NAN);
+            }
+            let np = py.import("numpy")?;
+            let arr = np.call_method1("asarray", (value, "float64"))?;
+            let size: usize = arr.getattr("size")?.extract()?;
+            if size != 1 {
+                return Err(Rejected::message(format!(
+                    "fun must return a scalar, got {size} values"
+                ))
+                .field("fun")
+                .expected(Value::count(1))
+                .got(Value::count(size))
+                .into());
+            }
+            arr.call_method0("item")?.extract()
+        })();
+        r.or_else(|e| raised.store(py, e).map(|()| f64::NAN))
     })
-    .map_err(|e| raised.store(e))
 }
 
 fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
@@ -285,14 +353,23 @@ pub fn _minimize<'py>(
         }
         SqpSolver::new(settings).solve(&mut problem, &x0)
     });
-    if let Some(err) = raised.take() {
+    let raised = raised.take();
+    if let Some(err) = raised.abort {
         return Err(err);
+    }
+    if result.status == Status::NumericalError && result.iterations == 0 {
+        // not defined at the start: the user's exception says why
+        if let Some(err) = raised.domain {
+            return Err(err);
+        }
     }
     if result.status == Status::InvalidProblem {
         // The solver reports what it rejects as a status and a message only.
         return Err(Rejected::message(result.message).into());
     }
-    result_dict(py, &result)
+    let d = result_dict(py, &result)?;
+    d.set_item("ndomain", raised.domain_count)?;
+    Ok(d)
 }
 
 /// Registers the functions on the module.

@@ -263,7 +263,11 @@ type HessFn<'a> =
 /// lower triangle row by row ([`Pattern::dense_lower`]). Missing derivatives are
 /// approximated by central differences with step `h_j = eps^(1/3) max(1, |x_j|)`
 /// (error `O(h^2)`, about 1e-10 relative for smooth functions of unit scale),
-/// costing `2n` function evaluations per gradient or Jacobian.
+/// costing `2n` function evaluations per gradient or Jacobian. Every
+/// difference point lies within the bounds: next to a bound the formula is the
+/// one-sided `(∓3 f(x) ± 4 f(x ± h) ∓ f(x ± 2h)) / 2h` of the same order (and
+/// `h` at most a quarter of the interval), so a function defined only on the
+/// box is never evaluated outside it.
 ///
 /// # Example
 /// ```
@@ -292,6 +296,9 @@ pub struct DenseProblem<'a> {
     work_x: Vec<f64>,
     work_c: Vec<f64>,
     work_c2: Vec<f64>,
+    work_c0: Vec<f64>,
+    /// The last objective value and its point (the base of one-sided differences).
+    last_f: Option<(Vec<f64>, f64)>,
 }
 
 impl<'a> DenseProblem<'a> {
@@ -313,6 +320,8 @@ impl<'a> DenseProblem<'a> {
             work_x: vec![0.0; n],
             work_c: Vec::new(),
             work_c2: Vec::new(),
+            work_c0: Vec::new(),
+            last_f: None,
         }
     }
 
@@ -388,6 +397,7 @@ impl<'a> DenseProblem<'a> {
         let m = self.m_eq.max(self.m_ineq);
         self.work_c.resize(m, 0.0);
         self.work_c2.resize(m, 0.0);
+        self.work_c0.resize(m, 0.0);
     }
 }
 
@@ -395,27 +405,102 @@ fn fd_step(x: f64) -> f64 {
     f64::EPSILON.cbrt() * x.abs().max(1.0)
 }
 
-/// Central-difference Jacobian (row-major `m x n`) of `c` at `x`.
-fn central_jacobian(
+/// Where the difference points of one variable go, with the step `h`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stencil {
+    /// `x ± h`, both within the bounds.
+    Central(f64),
+    /// `x + h, x + 2h` (next to the lower bound) or, with `h < 0`, `x - |h|, x - 2|h|`.
+    OneSided(f64),
+    /// `lb = ub`: the variable cannot move, its derivative is not needed.
+    Fixed,
+}
+
+/// The stencil for `x` in `[lb, ub]`: central where it fits, else one-sided
+/// away from the nearer bound; `h` is at most a quarter of the interval, so
+/// one of the two always fits.
+fn stencil(x: f64, lb: f64, ub: f64) -> Stencil {
+    let width = ub - lb;
+    if width <= 0.0 {
+        return Stencil::Fixed;
+    }
+    let h = fd_step(x).min(0.25 * width);
+    if x - h >= lb && x + h <= ub {
+        Stencil::Central(h)
+    } else if x + 2.0 * h <= ub {
+        Stencil::OneSided(h)
+    } else {
+        Stencil::OneSided(-h)
+    }
+}
+
+/// Bound `j` of a list that may be too short (the solver reports that; no panic here).
+fn side(b: &[f64], j: usize, none: f64) -> f64 {
+    b.get(j).copied().unwrap_or(none)
+}
+
+/// The derivative from the values at the stencil's points (`f0` at `x`,
+/// needed by one-sided stencils only).
+fn difference(st: Stencil, f0: f64, f1: f64, f2: f64) -> f64 {
+    match st {
+        // f1 = f(x + h), f2 = f(x - h)
+        Stencil::Central(h) => (f1 - f2) / (2.0 * h),
+        // f1 = f(x + h), f2 = f(x + 2h), h of either sign
+        Stencil::OneSided(h) => (-3.0 * f0 + 4.0 * f1 - f2) / (2.0 * h),
+        Stencil::Fixed => 0.0,
+    }
+}
+
+/// The two difference points of a stencil (the second is unused when fixed).
+fn points(st: Stencil, x: f64) -> (f64, f64) {
+    match st {
+        Stencil::Central(h) => (x + h, x - h),
+        Stencil::OneSided(h) => (x + h, x + 2.0 * h),
+        Stencil::Fixed => (x, x),
+    }
+}
+
+/// Difference Jacobian (row-major `m x n`) of `c` at `x` within `[lb, ub]`;
+/// `c0` holds `c(x)` when `c0_known`, else it is evaluated if a stencil needs it.
+#[allow(clippy::too_many_arguments)]
+fn difference_jacobian(
     c: &mut VectorFn<'_>,
     x: &[f64],
+    (lb, ub): (&[f64], &[f64]),
     m: usize,
     work_x: &mut [f64],
+    (c0, c0_known): (&mut [f64], bool),
     cp: &mut [f64],
     cm: &mut [f64],
     out: &mut [f64],
 ) -> Result<(), EvalError> {
     let n = x.len();
+    let mut have_c0 = c0_known;
     work_x.copy_from_slice(x);
     for j in 0..n {
-        let h = fd_step(x[j]);
-        work_x[j] = x[j] + h;
+        let st = stencil(
+            x[j],
+            side(lb, j, f64::NEG_INFINITY),
+            side(ub, j, f64::INFINITY),
+        );
+        if st == Stencil::Fixed {
+            for i in 0..m {
+                out[i * n + j] = 0.0;
+            }
+            continue;
+        }
+        if matches!(st, Stencil::OneSided(_)) && !have_c0 {
+            c(x, &mut c0[..m])?;
+            have_c0 = true;
+        }
+        let (p1, p2) = points(st, x[j]);
+        work_x[j] = p1;
         c(work_x, &mut cp[..m])?;
-        work_x[j] = x[j] - h;
+        work_x[j] = p2;
         c(work_x, &mut cm[..m])?;
         work_x[j] = x[j];
         for i in 0..m {
-            out[i * n + j] = (cp[i] - cm[i]) / (2.0 * h);
+            out[i * n + j] = difference(st, c0[i], cp[i], cm[i]);
         }
     }
     Ok(())
@@ -443,22 +528,53 @@ impl NlpProblem for DenseProblem<'_> {
     }
 
     fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
-        (self.f)(x)
+        let v = (self.f)(x)?;
+        if self.grad.is_none() {
+            match self.last_f.as_mut() {
+                Some((lx, lf)) if lx.len() == x.len() => {
+                    lx.copy_from_slice(x);
+                    *lf = v;
+                }
+                _ => self.last_f = Some((x.to_vec(), v)),
+            }
+        }
+        Ok(v)
     }
 
     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
         if let Some(grad) = self.grad.as_mut() {
             return grad(x, g);
         }
+        let mut f0 = match &self.last_f {
+            Some((lx, lf)) if lx.as_slice() == x => Some(*lf),
+            _ => None,
+        };
         self.work_x.copy_from_slice(x);
         for j in 0..self.n {
-            let h = fd_step(x[j]);
-            self.work_x[j] = x[j] + h;
-            let fp = (self.f)(&self.work_x)?;
-            self.work_x[j] = x[j] - h;
-            let fm = (self.f)(&self.work_x)?;
+            let st = stencil(
+                x[j],
+                side(&self.lb, j, f64::NEG_INFINITY),
+                side(&self.ub, j, f64::INFINITY),
+            );
+            if st == Stencil::Fixed {
+                g[j] = 0.0;
+                continue;
+            }
+            let base = match (st, f0) {
+                (Stencil::OneSided(_), None) => {
+                    let v = (self.f)(x)?;
+                    f0 = Some(v);
+                    v
+                }
+                (_, v) => v.unwrap_or(f64::NAN),
+            };
+            let (p1, p2) = points(st, x[j]);
+            self.work_x[j] = p1;
+            let f1 = (self.f)(&self.work_x)?;
+            self.work_x[j] = p2;
+            let f2 = (self.f)(&self.work_x)?;
             self.work_x[j] = x[j];
-            g[j] = (fp - fm) / (2.0 * h);
+            g[j] = difference(st, base, f1, f2);
         }
         Ok(())
     }
@@ -484,15 +600,18 @@ impl NlpProblem for DenseProblem<'_> {
         jac_eq: &mut [f64],
         jac_ineq: &mut [f64],
     ) -> Result<(), EvalError> {
+        let bounds = (self.lb.as_slice(), self.ub.as_slice());
         if self.m_eq > 0 {
             if let Some(j) = self.jac_eq.as_mut() {
                 j(x, jac_eq)?;
             } else if let Some(c) = self.c_eq.as_mut() {
-                central_jacobian(
+                difference_jacobian(
                     c,
                     x,
+                    bounds,
                     self.m_eq,
                     &mut self.work_x,
+                    (&mut self.work_c0, false),
                     &mut self.work_c,
                     &mut self.work_c2,
                     jac_eq,
@@ -503,11 +622,13 @@ impl NlpProblem for DenseProblem<'_> {
             if let Some(j) = self.jac_ineq.as_mut() {
                 j(x, jac_ineq)?;
             } else if let Some(c) = self.c_ineq.as_mut() {
-                central_jacobian(
+                difference_jacobian(
                     c,
                     x,
+                    bounds,
                     self.m_ineq,
                     &mut self.work_x,
+                    (&mut self.work_c0, false),
                     &mut self.work_c,
                     &mut self.work_c2,
                     jac_ineq,
@@ -532,6 +653,120 @@ impl NlpProblem for DenseProblem<'_> {
         match self.hess.as_mut() {
             Some(h) => h(x, obj_factor, lambda_eq, lambda_ineq, out),
             None => Err(EvalError::Unsupported("hessian_values")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::{Arc, Mutex};
+
+    /// `f = exp(x0) + x0 x1^3` and its gradient; the closure records the
+    /// largest distance outside `[lb, ub]` of any point it was called at.
+    fn recorded(lb: [f64; 2], ub: [f64; 2]) -> (DenseProblem<'static>, Arc<Mutex<f64>>) {
+        let outside = Arc::new(Mutex::new(0.0f64));
+        let o = outside.clone();
+        let f = move |x: &[f64]| {
+            let mut w = o.lock().unwrap();
+            for j in 0..2 {
+                *w = w.max(lb[j] - x[j]).max(x[j] - ub[j]);
+            }
+            Ok(x[0].exp() + x[0] * x[1].powi(3))
+        };
+        let p = DenseProblem::new(2, f).with_bounds(lb.to_vec(), ub.to_vec());
+        (p, outside)
+    }
+
+    fn exact(x: &[f64]) -> [f64; 2] {
+        [x[0].exp() + x[1].powi(3), 3.0 * x[0] * x[1] * x[1]]
+    }
+
+    #[test]
+    fn differences_stay_in_the_box_and_keep_their_order() {
+        // at each bound, next to it, inside, and in an interval narrower than the step
+        let cases: [([f64; 2], [f64; 2], [f64; 2]); 5] = [
+            ([0.0, 1.0], [2.0, 3.0], [0.0, 1.0]),
+            ([0.0, 1.0], [2.0, 3.0], [2.0, 3.0]),
+            ([0.0, 1.0], [2.0, 3.0], [1e-7, 3.0 - 1e-7]),
+            ([0.0, 1.0], [2.0, 3.0], [1.0, 2.0]),
+            ([0.5, 1.0], [0.5 + 1e-7, 3.0], [0.5, 1.5]),
+        ];
+        for (lb, ub, x) in cases {
+            let (mut p, outside) = recorded(lb, ub);
+            let _ = p.objective(&x).unwrap();
+            let mut g = [0.0; 2];
+            p.gradient(&x, &mut g).unwrap();
+            assert_eq!(
+                *outside.lock().unwrap(),
+                0.0,
+                "evaluated outside at x = {x:?}"
+            );
+            let e = exact(&x);
+            let f = x[0].exp() + x[0] * x[1].powi(3);
+            for j in 0..2 {
+                // truncation O(h^2) (about 1e-10 at h = eps^(1/3)) plus the
+                // rounding error of the values, 8 eps |f| / h where h is cut
+                // to a quarter of a narrow interval
+                let h = (f64::EPSILON.cbrt() * x[j].abs().max(1.0)).min(0.25 * (ub[j] - lb[j]));
+                let tol = 1e-8 * e[j].abs().max(1.0) + 8.0 * f64::EPSILON * f.abs().max(1.0) / h;
+                assert!(
+                    (g[j] - e[j]).abs() <= tol,
+                    "x = {x:?}: g[{j}] = {} vs {}",
+                    g[j],
+                    e[j]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn one_sided_differences_evaluate_the_base_point_when_not_cached() {
+        let (mut p, outside) = recorded([0.0, 1.0], [2.0, 3.0]);
+        let x = [0.0, 3.0];
+        let mut g = [0.0; 2];
+        p.gradient(&x, &mut g).unwrap();
+        assert_eq!(*outside.lock().unwrap(), 0.0);
+        let e = exact(&x);
+        assert!((g[0] - e[0]).abs() <= 1e-8 * e[0].abs());
+        assert!((g[1] - e[1]).abs() <= 1e-8 * e[1].abs().max(1.0));
+    }
+
+    #[test]
+    fn fixed_variables_have_no_derivative_and_no_evaluation_outside() {
+        let (mut p, outside) = recorded([1.0, 1.0], [1.0, 3.0]);
+        let x = [1.0, 2.0];
+        let mut g = [f64::NAN; 2];
+        p.gradient(&x, &mut g).unwrap();
+        assert_eq!(*outside.lock().unwrap(), 0.0);
+        assert_eq!(g[0], 0.0);
+        assert!((g[1] - exact(&x)[1]).abs() <= 1e-8 * exact(&x)[1]);
+    }
+
+    #[test]
+    fn constraint_jacobians_stay_in_the_box() {
+        // c(x) = [sqrt(x0) + x1, ln(x1)], defined on x0 >= 0, x1 > 0 only
+        let c = |x: &[f64], out: &mut [f64]| {
+            assert!(x[0] >= 0.0 && x[1] >= 0.5, "evaluated outside at {x:?}");
+            out[0] = x[0].sqrt() + x[1];
+            out[1] = x[1].ln();
+            Ok(())
+        };
+        let mut p = DenseProblem::new(2, |x: &[f64]| Ok(x[0] + x[1]))
+            .with_bounds(vec![0.0, 0.5], vec![4.0, 2.0])
+            .with_ineq(2, c);
+        let x = [4.0, 0.5];
+        let mut je: [f64; 0] = [];
+        let mut ji = [0.0; 4];
+        p.jacobian_values(&x, &mut je, &mut ji).unwrap();
+        let expected = [0.25, 1.0, 0.0, 2.0];
+        for k in 0..4 {
+            assert!(
+                (ji[k] - expected[k]).abs() <= 1e-8,
+                "entry {k}: {} vs {}",
+                ji[k],
+                expected[k]
+            );
         }
     }
 }
