@@ -3,7 +3,7 @@
 Run from the repository root after `pip install .` (or `maturin develop`):
 
     pip install scipy casadi      # bench-only dependencies
-    python benches/compare_hs_collection.py [--solvers vmc,slsqp,ipopt] [--only hs013,hs054]
+    python benches/compare_hs_collection.py [--solvers vmc,slsqp,ipopt] [--only hs013,hs054] [--multistart 8]
 
 Every solver starts from the standard point of Hock & Schittkowski (1981).
 vmc and SLSQP get the functions only (finite-difference derivatives, as a
@@ -31,10 +31,14 @@ import hs_collection  # noqa: E402
 from hs_collection import PROBLEMS, reached, violation  # noqa: E402
 
 
+MULTISTART = None
+
+
 def run_vmc(p, options):
     import vmc
 
-    r = vmc.minimize(p.fun, p.x0, bounds=p.bounds, constraints=p.constraints(), options=options)
+    r = vmc.minimize(p.fun, p.x0, bounds=p.bounds, constraints=p.constraints(), options=options,
+                     multistart=MULTISTART, seed=0 if MULTISTART else None)
     return dict(ok=bool(r.success), x=np.asarray(r.x), f=float(r.fun), it=r.nit, status=str(r.status))
 
 
@@ -112,7 +116,10 @@ def main():
     ap.add_argument("--solvers", default="vmc,slsqp,ipopt", help="comma-separated: vmc, slsqp, ipopt")
     ap.add_argument("--only", default="", help="comma-separated problem names (default: all)")
     ap.add_argument("--details", action="store_true", help="one line per problem and solver")
+    ap.add_argument("--multistart", type=int, default=None, help="vmc: multistart=K (seed 0)")
     args = ap.parse_args()
+    global MULTISTART
+    MULTISTART = args.multistart
     names = [s for s in args.only.split(",") if s] or sorted(PROBLEMS)
     solvers = [s for s in args.solvers.split(",") if s]
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()}; "
