@@ -91,7 +91,63 @@ fn is_complex(py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<bool> {
         .extract()
 }
 
-/// Calls `f(x)` and copies the result (any array-like of `out.len()` numbers) into `out`.
+/// `f(x)` copied into `out` (any array-like of `out.len()` numbers; NaN where complex).
+fn read_into(
+    py: Python<'_>,
+    f: &Py<PyAny>,
+    what: &str,
+    x: &[f64],
+    out: &mut [f64],
+) -> PyResult<()> {
+    let arg = PyArray1::from_slice(py, x);
+    let value = f.call1(py, (arg,))?.into_bound(py);
+    if is_complex(py, &value)? {
+        out.fill(f64::NAN);
+        return Ok(());
+    }
+    let np = py.import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (value, "float64"))?
+        .call_method0("ravel")?;
+    let arr = arr.cast_into::<PyArray1<f64>>()?;
+    if arr.len() != out.len() {
+        return Err(Rejected::message(format!(
+            "{what} returned {} values, expected {}",
+            arr.len(),
+            out.len()
+        ))
+        .field(what)
+        .expected(Value::count(out.len()))
+        .got(Value::count(arr.len()))
+        .into());
+    }
+    out.copy_from_slice(arr.readonly().as_slice()?);
+    Ok(())
+}
+
+/// `f(x)` as a scalar (NaN where complex).
+fn read_scalar(py: Python<'_>, f: &Py<PyAny>, x: &[f64]) -> PyResult<f64> {
+    let arg = PyArray1::from_slice(py, x);
+    let value = f.call1(py, (arg,))?.into_bound(py);
+    if is_complex(py, &value)? {
+        return Ok(f64::NAN);
+    }
+    let np = py.import("numpy")?;
+    let arr = np.call_method1("asarray", (value, "float64"))?;
+    let size: usize = arr.getattr("size")?.extract()?;
+    if size != 1 {
+        return Err(
+            Rejected::message(format!("fun must return a scalar, got {size} values"))
+                .field("fun")
+                .expected(Value::count(1))
+                .got(Value::count(size))
+                .into(),
+        );
+    }
+    arr.call_method0("item")?.extract()
+}
+
+/// Calls `f(x)` into `out`; a domain error leaves NaN there.
 fn call_into(
     f: &Py<PyAny>,
     what: &str,
@@ -100,33 +156,7 @@ fn call_into(
     raised: &Raised,
 ) -> Result<(), EvalError> {
     Python::attach(|py| {
-        let r = (|| -> PyResult<()> {
-            let arg = PyArray1::from_slice(py, x);
-            let value = f.call1(py, (arg,))?.into_bound(py);
-            if is_complex(py, &value)? {
-                out.fill(f64::NAN);
-                return Ok(());
-            }
-            let np = py.import("numpy")?;
-            let arr = np
-                .call_method1("asarray", (value, "float64"))?
-                .call_method0("ravel")?;
-            let arr = arr.cast_into::<PyArray1<f64>>()?;
-            if arr.len() != out.len() {
-                return Err(Rejected::message(format!(
-                    "{what} returned {} values, expected {}",
-                    arr.len(),
-                    out.len()
-                ))
-                .field(what)
-                .expected(Value::count(out.len()))
-                .got(Value::count(arr.len()))
-                .into());
-            }
-            out.copy_from_slice(arr.readonly().as_slice()?);
-            Ok(())
-        })();
-        r.or_else(|e| {
+        read_into(py, f, what, x, out).or_else(|e| {
             raised.store(py, e)?;
             out.fill(f64::NAN);
             Ok(())
@@ -134,30 +164,9 @@ fn call_into(
     })
 }
 
+/// Calls the objective; a domain error gives NaN.
 fn call_scalar(f: &Py<PyAny>, x: &[f64], raised: &Raised) -> Result<f64, EvalError> {
-    Python::attach(|py| {
-        let r = (|| -> PyResult<f64> {
-            let arg = PyArray1::from_slice(py, x);
-            let value = f.call1(py, (arg,))?.into_bound(py);
-            if is_complex(py, &value)? {
-                return Ok(f64::NAN);
-            }
-            let np = py.import("numpy")?;
-            let arr = np.call_method1("asarray", (value, "float64"))?;
-            let size: usize = arr.getattr("size")?.extract()?;
-            if size != 1 {
-                return Err(Rejected::message(format!(
-                    "fun must return a scalar, got {size} values"
-                ))
-                .field("fun")
-                .expected(Value::count(1))
-                .got(Value::count(size))
-                .into());
-            }
-            arr.call_method0("item")?.extract()
-        })();
-        r.or_else(|e| raised.store(py, e).map(|()| f64::NAN))
-    })
+    Python::attach(|py| read_scalar(py, f, x).or_else(|e| raised.store(py, e).map(|()| f64::NAN)))
 }
 
 fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {

@@ -704,18 +704,13 @@ mod tests {
             );
             let e = exact(&x);
             let f = x[0].exp() + x[0] * x[1].powi(3);
-            for j in 0..2 {
+            for (j, (&gj, &ej)) in g.iter().zip(&e).enumerate() {
                 // truncation O(h^2) (about 1e-10 at h = eps^(1/3)) plus the
                 // rounding error of the values, 8 eps |f| / h where h is cut
                 // to a quarter of a narrow interval
                 let h = (f64::EPSILON.cbrt() * x[j].abs().max(1.0)).min(0.25 * (ub[j] - lb[j]));
-                let tol = 1e-8 * e[j].abs().max(1.0) + 8.0 * f64::EPSILON * f.abs().max(1.0) / h;
-                assert!(
-                    (g[j] - e[j]).abs() <= tol,
-                    "x = {x:?}: g[{j}] = {} vs {}",
-                    g[j],
-                    e[j]
-                );
+                let tol = 1e-8 * ej.abs().max(1.0) + 8.0 * f64::EPSILON * f.abs().max(1.0) / h;
+                assert!((gj - ej).abs() <= tol, "x = {x:?}: g[{j}] = {gj} vs {ej}");
             }
         }
     }
@@ -760,13 +755,8 @@ mod tests {
         let mut ji = [0.0; 4];
         p.jacobian_values(&x, &mut je, &mut ji).unwrap();
         let expected = [0.25, 1.0, 0.0, 2.0];
-        for k in 0..4 {
-            assert!(
-                (ji[k] - expected[k]).abs() <= 1e-8,
-                "entry {k}: {} vs {}",
-                ji[k],
-                expected[k]
-            );
+        for (k, (a, b)) in ji.iter().zip(expected).enumerate() {
+            assert!((a - b).abs() <= 1e-8, "entry {k}: {a} vs {b}");
         }
     }
 }
