@@ -86,8 +86,8 @@ fn main() {
     };
     println!("Table 8.10, decentralized: ours (dissertation); n-node = n LGL points");
     println!(
-        "{:<10} {:>6} {:>10} {:>10} {:>14} {:>14}  {}",
-        "ECAVs", "nodes", "ms", "(s)", "index", "(index)", "best candidate / status"
+        "{:<10} {:>6} {:>10} {:>10} {:>14} {:>14}  best candidate / status",
+        "ECAVs", "nodes", "ms", "(s)", "index", "(index)"
     );
     for set in 1..=4 {
         let ecavs: Vec<usize> = (1..=set).collect();

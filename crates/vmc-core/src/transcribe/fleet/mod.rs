@@ -343,7 +343,7 @@ fn run<M: Model, B: FleetBlock>(
     let x0 = nlp.initial_point().to_vec();
     let result = solver.solve(nlp, &x0);
     let mut vehicles = Vec::with_capacity(nlp.blocks.len());
-    for i in 0..nlp.blocks.len() {
+    for (i, problem) in problems.iter().enumerate().take(nlp.blocks.len()) {
         let [e0, me, i0, mi] = nlp.rows(i);
         let local = nlp.local_point(i, &result.x);
         let map = nlp.blocks[i].map.clone();
@@ -376,7 +376,7 @@ fn run<M: Model, B: FleetBlock>(
         };
         let mut sol = nlp.blocks[i].nlp.solution(&part, options.dense_samples)?;
         sol.method = method.into();
-        sol.judge(problems[i], &options.check_tolerance);
+        sol.judge(problem, &options.check_tolerance);
         vehicles.push(sol);
     }
     let mut status = result.status;
