@@ -61,11 +61,13 @@
 
 mod aircraft;
 mod boat;
+mod clohessy_wiltshire;
 mod double_integrator;
 mod unicycle;
 
 pub use aircraft::{Aircraft, FlightEnvelope};
 pub use boat::{Boat, CurrentField};
+pub use clohessy_wiltshire::ClohessyWiltshire;
 pub use double_integrator::DoubleIntegrator;
 pub use unicycle::{Gear, Unicycle, unwrap_angles};
 
