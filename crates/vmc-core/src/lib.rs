@@ -32,6 +32,7 @@ pub mod bspline;
 pub mod collocation;
 pub mod fleet;
 pub mod geometry;
+pub mod lvlh;
 pub mod mc;
 pub mod model;
 pub mod nlp;
