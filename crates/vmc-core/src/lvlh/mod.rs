@@ -9,6 +9,9 @@
 //! - [`motion_camouflage`]: the thrust such a path needs, in the compact form
 //!   `a = A(t) [ν̈, ν̇, ν]ᵀ − b + ν a_p` (Eqs. 7.2–7.4, 7.10 corrected), its
 //!   determinant, and Lemma 7.1 part (1), the only free-flying closed form.
+//! - [`algorithm`]: Algorithm 7.1, the least-squares PCP for a given
+//!   `(r_ref, t_f)` and the outer minimization over both, with the Δv the path
+//!   still needs.
 //!
 //! Two findings of the specification shape the module. Lemma 7.1 part (2)
 //! (free in-plane MC along a line through the shadowee) is false: it is kept
@@ -21,8 +24,10 @@
 //! noise levels). Every scenario in this module's tests and benches is the
 //! project's own choice and is labelled so.
 
+pub mod algorithm;
 pub mod motion_camouflage;
 
+pub use algorithm::{FreeFlyingFit, FreeFlyingMc, FreeFlyingSolution, RowWeights, SearchBounds};
 pub use motion_camouflage::{CrossTrackFree, compact_form, determinant, required_thrust};
 
 use crate::collocation::CollocationError;
@@ -108,4 +113,11 @@ pub(crate) fn finite(field: impl Into<String>, value: f64) -> Result<(), LvlhErr
             value,
         })
     }
+}
+
+pub(crate) fn finite_all(field: &str, values: &[f64]) -> Result<(), LvlhError> {
+    for (i, &v) in values.iter().enumerate() {
+        finite(format!("{field}[{i}]"), v)?;
+    }
+    Ok(())
 }
