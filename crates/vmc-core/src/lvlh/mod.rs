@@ -12,6 +12,8 @@
 //! - [`algorithm`]: Algorithm 7.1, the least-squares PCP for a given
 //!   `(r_ref, t_f)` and the outer minimization over both, with the Δv the path
 //!   still needs.
+//! - [`ekf`]: the continuous–discrete extended Kalman filter of Sec. 7.4 and a
+//!   windowed χ² rule that tells whether the shadower flies MC.
 //!
 //! Two findings of the specification shape the module. Lemma 7.1 part (2)
 //! (free in-plane MC along a line through the shadowee) is false: it is kept
@@ -25,9 +27,11 @@
 //! project's own choice and is labelled so.
 
 pub mod algorithm;
+pub mod ekf;
 pub mod motion_camouflage;
 
 pub use algorithm::{FreeFlyingFit, FreeFlyingMc, FreeFlyingSolution, RowWeights, SearchBounds};
+pub use ekf::{Detector, DetectorVerdict, Ekf, EkfCase, Innovation, MeasurementModel, NoiseModel};
 pub use motion_camouflage::{CrossTrackFree, compact_form, determinant, required_thrust};
 
 use crate::collocation::CollocationError;
