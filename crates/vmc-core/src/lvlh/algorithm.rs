@@ -137,7 +137,8 @@ pub struct FreeFlyingSolution {
 /// let mc = FreeFlyingMc::new(cw, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], 0.0, 2e-4, 8.131436e-4, 14,
 ///                            RowWeights::UNIT)?;
 /// let fit = mc.fit([0.0, 0.0, 3.0], 1233.720)?;
-/// assert!(fit.f < 1e-20 && fit.delta_v_req < 1e-6);
+/// // an exact free-flying MC up to the rounding of t_f and of the end rate
+/// assert!(fit.f < 1e-16 && fit.delta_v_req < 1e-8);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug, Clone)]
@@ -260,7 +261,7 @@ impl FreeFlyingMc {
                     let mut v = a[i][0] * sigma2 * self.d2[k * np + j]
                         + a[i][1] * sigma * self.d1[k * np + j];
                     if j == k {
-                        v = v + a[i][2];
+                        v += a[i][2];
                     }
                     v
                 };
@@ -549,8 +550,8 @@ impl<'a> Outer<'a> {
         self.f = ls.f;
         let (rows, p) = (self.mc.rows(), self.mc.degree() - 1);
         let rank = ls.u.ncols();
-        let mut jac = vec![[0.0; 4]; rows];
-        for dir in 0..4 {
+        let mut grad = [0.0; 4];
+        let jac: [Vec<f64>; 4] = std::array::from_fn(|dir| {
             let seed = |i: usize| Dual64::new(x[i], if i == dir { 1.0 } else { 0.0 });
             let r: [Dual64; 3] = std::array::from_fn(|i| seed(i) * self.length);
             let tf = seed(3) / self.mc.cw.mean_motion + self.mc.t0;
@@ -564,23 +565,18 @@ impl<'a> Outer<'a> {
                         - self.d[i].eps
                 })
                 .collect();
-            let mut proj = vec![0.0; rank];
-            for (c, pc) in proj.iter_mut().enumerate() {
-                *pc = (0..rows).map(|i| ls.u[(i, c)] * g[i]).sum();
-            }
-            let col: Vec<f64> = (0..rows)
-                .map(|i| -(g[i] - (0..rank).map(|c| ls.u[(i, c)] * proj[c]).sum::<f64>()))
+            let proj: Vec<f64> = (0..rank)
+                .map(|c| (0..rows).map(|i| ls.u[(i, c)] * g[i]).sum())
                 .collect();
-            self.grad[dir] = -2.0 * (0..rows).map(|i| ls.e[i] * g[i]).sum::<f64>();
-            for i in 0..rows {
-                jac[i][dir] = col[i];
-            }
-        }
-        for a in 0..4 {
-            for b in 0..4 {
-                self.jtj[a][b] = (0..rows).map(|i| jac[i][a] * jac[i][b]).sum();
-            }
-        }
+            grad[dir] = -2.0 * (0..rows).map(|i| ls.e[i] * g[i]).sum::<f64>();
+            (0..rows)
+                .map(|i| -(g[i] - (0..rank).map(|c| ls.u[(i, c)] * proj[c]).sum::<f64>()))
+                .collect()
+        });
+        self.grad = grad;
+        self.jtj = std::array::from_fn(|a| {
+            std::array::from_fn(|b| (0..rows).map(|i| jac[a][i] * jac[b][i]).sum())
+        });
     }
 }
 

@@ -104,17 +104,21 @@ fn the_measurement_jacobians_match_central_differences() {
         let (x, t) = (general_state(), 900.0);
         let h = ekf.measurement_jacobian(&x, t);
         assert_eq!(h.len(), model.rows());
-        for j in 0..10 {
-            let col = central(
-                |x| {
-                    let m = ekf.measurement(x, t);
-                    std::array::from_fn::<f64, 6, _>(|i| m.get(i).copied().unwrap_or(0.0))
-                },
-                &x,
-                j,
-            );
-            for i in 0..model.rows() {
-                assert!((h[i][j] - col[i]).abs() < 1e-9, "{model:?} H[{i},{j}]");
+        let columns: Vec<[f64; 6]> = (0..10)
+            .map(|j| {
+                central(
+                    |x| {
+                        let m = ekf.measurement(x, t);
+                        std::array::from_fn::<f64, 6, _>(|i| m.get(i).copied().unwrap_or(0.0))
+                    },
+                    &x,
+                    j,
+                )
+            })
+            .collect();
+        for (i, row) in h.iter().enumerate() {
+            for (j, (value, column)) in row.iter().zip(&columns).enumerate() {
+                assert!((value - column[i]).abs() < 1e-9, "{model:?} H[{i},{j}]");
             }
         }
     }
