@@ -38,7 +38,10 @@
 //! of the specification: the position measures `r_a` itself, and a
 //! pseudo-measurement `r_a − (r_ref + ν(r_p − r_ref)) = 0` of variance
 //! [`NoiseModel::line`] ties the state to the MC line. Tests check only
-//! observable quantities.
+//! observable quantities: the full 10-state NEES is not a consistency measure
+//! in Case 1, because the linearization sees the `(ν, ‖r_ref‖)` ambiguity as
+//! observable (its direction turns as `ν` grows), so `P` shrinks where the
+//! error cannot.
 //!
 //! Detection ([`Detector`]): under "the shadower flies MC" the normalized
 //! innovation squared (NIS) of a consistent filter is χ²(m) at every update,
