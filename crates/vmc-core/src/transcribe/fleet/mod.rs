@@ -120,45 +120,22 @@ pub fn solve_fleet<M: Model + Clone>(
     options: &SolveOptions,
 ) -> Result<FleetSolution, TranscribeError> {
     options.validate()?;
-    let start = std::time::Instant::now();
-    let na = fleet.vehicles()[0].problem.dims().n_a;
-    let mut solver = SqpSolver::new(options.sqp.clone());
     let problems: Vec<&Problem<M>> = fleet.vehicles().iter().map(|v| &v.problem).collect();
-    let mut sol = match method {
+    let (separations, name) = (fleet.separations(), method.name());
+    match method {
         FleetMethod::Baseline => {
             let nlps = fleet
                 .vehicles()
                 .iter()
                 .map(|v| BaselineNlp::new(&v.problem, nodes, &Guess::StraightLine))
                 .collect::<Result<Vec<_>, _>>()?;
-            let mut nlp = Composite::new(nlps, fleet.separations(), nodes, na);
-            run(
-                &mut solver,
-                &mut nlp,
-                &problems,
-                fleet.separations(),
-                method.name(),
-                options,
-            )?
+            solve_stacked(nlps, &problems, separations, name, options)
         }
         FleetMethod::Vmc | FleetMethod::Bvmc { .. } => {
             let nlps = vmc_blocks(method, fleet, nodes)?;
-            let mut nlp = Composite::new(nlps, fleet.separations(), nodes, na);
-            run(
-                &mut solver,
-                &mut nlp,
-                &problems,
-                fleet.separations(),
-                method.name(),
-                options,
-            )?
+            solve_stacked(nlps, &problems, separations, name, options)
         }
-    };
-    let wall = start.elapsed().as_secs_f64();
-    for v in &mut sol.vehicles {
-        v.stats.wall_time = wall;
     }
-    Ok(sol)
 }
 
 /// Every vehicle's VMC-family NLP on one shared prey, at the module docs'
