@@ -48,6 +48,8 @@ class Status(str, enum.Enum):
     DIVERGING = "Diverging"
     INVALID_PROBLEM = "InvalidProblem"
     USER_ABORT = "UserAbort"
+    #: Stopped from outside: Ctrl-C, or a multistart attempt that could not win.
+    INTERRUPTED = "Interrupted"
     #: Trajectory solves only: converged at the nodes, but between them the path
     #: cuts into an obstacle or overshoots a bound beyond the dense check's tolerance.
     VIOLATED_BETWEEN_NODES = "ViolatedBetweenNodes"

@@ -53,14 +53,25 @@ fn default_solve<T: Transcription<Unicycle>>(
 
 /// The multistart over the `k` best routes: the least cost of its attempts
 /// that converged clear of the obstacles at the nodes, the least of those
-/// also clear between the nodes, its time (ms) and the number solved.
+/// also clear between the nodes, its time (ms) and the number solved. An
+/// `exhaustive` multistart lets every attempt finish (the reference "best
+/// of 16 routes"); otherwise the defaults stop the tail.
 fn multistart<T: Transcription<Unicycle> + Sync>(
     method: &T,
     p: &Problem<Unicycle>,
     k: usize,
+    exhaustive: bool,
 ) -> (f64, f64, f64, usize) {
+    let options = SolveOptions {
+        multistart_tail: if exhaustive {
+            f64::INFINITY
+        } else {
+            SolveOptions::default().multistart_tail
+        },
+        ..SolveOptions::default()
+    };
     let t = Instant::now();
-    let ms = solve_routes(method, p, NODES, k, &SolveOptions::default()).expect("valid input");
+    let ms = solve_routes(method, p, NODES, k, &options).expect("valid input");
     let ms_time = t.elapsed().as_secs_f64() * 1e3;
     let least = |valid: bool| {
         ms.attempts
@@ -86,7 +97,8 @@ fn run_cases<T: Transcription<Unicycle> + Sync>(name: &str, method: &T, repeat: 
     for case in RobotCase::ALL {
         let p = robot(case).expect("robot case");
         let (sol, ms) = default_solve(method, &p, repeat);
-        let (best, _, ms16, tried) = multistart(method, &p, 16);
+        let (best, _, _, _) = multistart(method, &p, 16, true);
+        let (_, _, ms16, tried) = multistart(method, &p, 16, false);
         let best = if feasible(&sol) {
             best.min(sol.cost)
         } else {
@@ -102,7 +114,7 @@ fn run_cases<T: Transcription<Unicycle> + Sync>(name: &str, method: &T, repeat: 
         )
         .expect("valid input");
         println!(
-            "| {} | {name} | {:?} | {:.3} | {:+.2} % | {:.4} | {ms:.1} | {ms16:.0} ({tried} of 16 solved) | {:?}, {:.3} |",
+            "| {} | {name} | {:?} | {:.3} | {:+.2} % | {:.4} | {ms:.1} | {ms16:.0} ({tried} of 16 tried) | {:?}, {:.3} |",
             case.number(),
             sol.status,
             sol.tf,
@@ -122,8 +134,8 @@ fn run_fields<T: Transcription<Unicycle> + Sync>(name: &str, method: &T, seeds: 
         let p = random_field(seed, &RandomField::default()).expect("field");
         let (sol, ms) = default_solve(method, &p, 1);
         times.push(ms);
-        let (best, best_valid, _, _) = multistart(method, &p, 16);
-        let (_, _, ms4, _) = multistart(method, &p, 4);
+        let (best, best_valid, _, _) = multistart(method, &p, 16, true);
+        let (_, _, ms4, _) = multistart(method, &p, 4, false);
         times4.push(ms4);
         let ok = sol.is_success();
         valid += ok as usize;

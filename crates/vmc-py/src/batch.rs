@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use pyo3::prelude::*;
 use vmc_core::batch::{self, BatchError, BatchSettings};
+use vmc_core::nlp::Interrupt;
 use vmc_core::solution::Solution;
 use vmc_core::transcribe::{Guess, TranscribeError};
 
@@ -87,7 +88,10 @@ pub fn solve_many(
         .enumerate()
         .map(|(i, g)| parse_guess(&format!("guesses[{i}]"), g.as_deref()))
         .collect::<PyResult<_>>()?;
-    let options = parse_options(options)?;
+    let mut options = parse_options(options)?;
+    // Ctrl-C stops the running items too, at their next SQP iteration.
+    let interrupt = Interrupt::new();
+    options.sqp.interrupt = interrupt.clone();
     let owned: Vec<AnyProblem> = problems.iter().map(|p| p.inner.clone()).collect();
     drop(problems);
     let pick = |len: usize, i: usize| if len == 1 { 0 } else { i };
@@ -148,6 +152,7 @@ pub fn solve_many(
                 });
                 if let Err(e) = status {
                     cancel.store(true, Ordering::Relaxed);
+                    interrupt.cancel();
                     raised = Some(e);
                 }
             }

@@ -4,12 +4,14 @@
 use pyo3::prelude::*;
 use vmc_core::fleet::{Fleet, Vehicle};
 use vmc_core::model::Model;
+use vmc_core::nlp::Interrupt;
 use vmc_core::problem::Problem;
 use vmc_core::transcribe::{
     FleetMethod, FleetSolution, SolveOptions, TranscribeError, solve_fleet as core_solve,
 };
 
 use crate::error::{invalid_at, py_err, solver_error};
+use crate::interrupt::detach_interruptible;
 use crate::ocp::{AnyProblem, PyProblem, PySolution, parse_options, status_name};
 
 /// A solved (or not) fleet: the status, the sum of the costs, each vehicle's
@@ -120,9 +122,13 @@ fn run<M: Model + Clone>(
     method: FleetMethod,
     fleet: Fleet<M>,
     nodes: usize,
-    options: SolveOptions,
+    mut options: SolveOptions,
 ) -> PyResult<FleetSolution> {
-    py_err::<_, TranscribeError>(py.detach(move || core_solve(&method, &fleet, nodes, &options)))
+    let interrupt = Interrupt::new();
+    options.sqp.interrupt = interrupt.clone();
+    py_err::<_, TranscribeError>(detach_interruptible(py, &interrupt, move || {
+        core_solve(&method, &fleet, nodes, &options)
+    })?)
 }
 
 /// Solves a fleet: `problems[i]` with reference point `references[i]`,

@@ -6,6 +6,7 @@ mod batch;
 mod error;
 mod fleet;
 mod foundations;
+mod interrupt;
 mod ocp;
 mod optimize;
 mod phantom;

@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use serde::Deserialize;
 use vmc_core::geometry::{ConstraintForm, Obstacle, ObstacleSpec, Obstacles};
 use vmc_core::model::{AnyModel, Boat, Bound as ValueBound, DoubleIntegrator, Model, Unicycle};
-use vmc_core::nlp::Status;
+use vmc_core::nlp::{Interrupt, Status};
 use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
 use vmc_core::scenarios::{self, RobotCase, SnellTarget};
 use vmc_core::solution::Solution;
@@ -23,6 +23,7 @@ use vmc_core::transcribe::{
 use crate::error::{
     Rejected, Value, geometry_within, invalid_at, py_err, solve_failed, solver_error,
 };
+use crate::interrupt::detach_interruptible;
 
 /// A problem with its concrete model type.
 #[derive(Clone)]
@@ -392,11 +393,13 @@ pub fn solve(
 ) -> PyResult<PySolution> {
     let method = parse_method("method", method)?;
     let guess = parse_guess("guess", guess)?;
-    let options = parse_options(options)?;
+    let mut options = parse_options(options)?;
+    let interrupt = Interrupt::new();
+    options.sqp.interrupt = interrupt.clone();
     let inner = problem.inner.clone();
-    let (solution, attempts) = py_err(
-        py.detach(move || run_method(&method, &inner, nodes, &guess, &options, multistart)),
-    )?;
+    let (solution, attempts) = py_err(detach_interruptible(py, &interrupt, move || {
+        run_method(&method, &inner, nodes, &guess, &options, multistart)
+    })?)?;
     if raise_on_failure && !solution.is_success() {
         let status = status_name(solution.status);
         let message = format!("{status}: {}", solution.message);

@@ -16,10 +16,11 @@ use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyFloatingPointError, PyOverflowError, PyValueError, PyZeroDivisionError};
 use pyo3::prelude::*;
 
+use crate::interrupt::detach_interruptible;
 use crate::ocp::status_name;
 use pyo3::types::PyDict;
 use vmc_core::nlp::{
-    DenseProblem, EvalError, HessianMode, SqpResult, SqpSettings, SqpSolver, Status,
+    DenseProblem, EvalError, HessianMode, Interrupt, SqpResult, SqpSettings, SqpSolver, Status,
 };
 
 use crate::error::{Rejected, Value, settings};
@@ -310,7 +311,9 @@ pub fn _minimize<'py>(
             .field("ineq_fun")
             .into());
     }
-    let settings = settings_from(options.as_ref())?;
+    let mut settings = settings_from(options.as_ref())?;
+    let interrupt = Interrupt::new();
+    settings.interrupt = interrupt.clone();
     let lb = lb.unwrap_or_else(|| vec![f64::NEG_INFINITY; n]);
     let ub = ub.unwrap_or_else(|| vec![f64::INFINITY; n]);
     for (name, b) in [("lb", &lb), ("ub", &ub)] {
@@ -327,7 +330,7 @@ pub fn _minimize<'py>(
     }
 
     let raised = Raised::default();
-    let result = py.detach(|| {
+    let result = detach_interruptible(py, &interrupt, || {
         let r = raised.clone();
         let mut problem =
             DenseProblem::new(n, move |x: &[f64]| call_scalar(&fun, x, &r)).with_bounds(lb, ub);
@@ -361,7 +364,7 @@ pub fn _minimize<'py>(
             }
         }
         SqpSolver::new(settings).solve(&mut problem, &x0)
-    });
+    })?;
     let raised = raised.take();
     if let Some(err) = raised.abort {
         return Err(err);

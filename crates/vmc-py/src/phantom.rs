@@ -2,12 +2,14 @@
 //! decentralized or centralized VMC, returned as JSON for the Python layer.
 
 use pyo3::prelude::*;
+use vmc_core::nlp::Interrupt;
 use vmc_core::scenarios;
 use vmc_core::transcribe::{
     CentralPhantom, Centralized, Decentralized, solve_centralized, solve_decentralized,
 };
 
 use crate::error::{invalid_at, py_err, solver_error};
+use crate::interrupt::detach_interruptible;
 use crate::ocp::parse_options;
 
 /// Solves the phantom track of Sec. 8.3 with the ECAVs `ecavs` (numbered
@@ -32,16 +34,20 @@ pub fn solve_phantom(
         None => CentralPhantom::default(),
     };
     let track = py_err(scenarios::phantom(&ecavs))?;
+    let interrupt = Interrupt::new();
     let mut settings = Decentralized {
         options: parse_options(options)?,
         ..Decentralized::default()
     };
+    settings.options.sqp.interrupt = interrupt.clone();
     if let Some(c) = candidates {
         settings.candidates = c;
     }
     let json = match approach {
         "decentralized" => {
-            let sol = py_err(py.detach(|| solve_decentralized(&track, nodes, &settings)))?;
+            let sol = py_err(detach_interruptible(py, &interrupt, || {
+                solve_decentralized(&track, nodes, &settings)
+            })?)?;
             serde_json::to_string(&sol)
         }
         "centralized" => {
@@ -49,7 +55,9 @@ pub fn solve_phantom(
                 phantom: central,
                 decentralized: settings,
             };
-            let sol = py_err(py.detach(|| solve_centralized(&track, nodes, &settings)))?;
+            let sol = py_err(detach_interruptible(py, &interrupt, || {
+                solve_centralized(&track, nodes, &settings)
+            })?)?;
             serde_json::to_string(&sol)
         }
         other => {

@@ -169,6 +169,7 @@ mod active_set;
 mod dual_active_set;
 mod hessian;
 pub mod hock_schittkowski;
+mod interrupt;
 mod lp;
 mod nnls;
 mod problem;
@@ -177,10 +178,12 @@ mod result;
 mod settings;
 mod sqp;
 
+pub use interrupt::{Interrupt, Poll};
 pub use lp::{LinprogResult, LinprogStatus, linprog};
 pub use nnls::{NnlsResult, nnls};
 pub use problem::{DenseProblem, Dims, EvalError, NlpProblem, Pattern};
 pub use result::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
+pub(crate) use settings::inf_as_null;
 pub use settings::{HessianMode, SettingsError, SqpSettings, SqpSettingsBuilder};
 pub use sqp::{SqpSolver, WarmStart};
 

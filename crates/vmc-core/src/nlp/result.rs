@@ -30,6 +30,9 @@ pub enum Status {
     InvalidProblem,
     /// A callback returned [`super::EvalError::Abort`].
     UserAbort,
+    /// The solve's [`super::Interrupt`] was raised (a multistart stopping an
+    /// attempt that cannot win, Ctrl-C in Python); the best iterate so far.
+    Interrupted,
     /// Never returned by the SQP: a trajectory solve whose SQP converged at
     /// the nodes (`Solved` or `SolvedAcceptable`, kept in
     /// `SolveStats::sqp_status`) but whose dense check finds an obstacle
@@ -52,7 +55,7 @@ impl Status {
     }
 
     /// Every status, in declaration order (for bindings that mirror the enum).
-    pub const ALL: [Status; 11] = [
+    pub const ALL: [Status; 12] = [
         Status::Solved,
         Status::SolvedAcceptable,
         Status::MaxIterations,
@@ -63,6 +66,7 @@ impl Status {
         Status::Diverging,
         Status::InvalidProblem,
         Status::UserAbort,
+        Status::Interrupted,
         Status::ViolatedBetweenNodes,
     ];
 }

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::interrupt::Interrupt;
+
 /// How the QP Hessian `B ≈ ∇²L` is obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 pub enum HessianMode {
@@ -125,6 +127,10 @@ pub struct SqpSettings {
     /// Keep the BFGS matrix of the previous solve for a warm start of the same
     /// problem structure. Default `true`.
     pub warm_start_hessian: bool,
+    /// Polled once per iteration; when raised the solve ends with
+    /// [`super::Status::Interrupted`]. Default: never (not serialized).
+    #[serde(skip)]
+    pub interrupt: Interrupt,
 }
 
 impl Default for SqpSettings {
@@ -157,6 +163,7 @@ impl Default for SqpSettings {
             qp_equilibrate: true,
             verbose: false,
             warm_start_hessian: true,
+            interrupt: Interrupt::default(),
         }
     }
 }
@@ -278,6 +285,7 @@ impl SqpSettingsBuilder {
         qp_equilibrate: bool,
         verbose: bool,
         warm_start_hessian: bool,
+        interrupt: Interrupt,
     );
 
     /// Validates and returns the settings.
@@ -291,7 +299,7 @@ impl SqpSettingsBuilder {
 }
 
 /// JSON has no infinity: `+inf` is written as `null` and read back.
-mod inf_as_null {
+pub(crate) mod inf_as_null {
     use serde::{Deserialize, Deserializer, Serializer};
 
     pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {

@@ -909,6 +909,12 @@ impl SqpSolver {
             if iter >= st.max_iter {
                 bail!(Status::MaxIterations, format!("{iter} iterations"));
             }
+            if st.interrupt.is_raised() {
+                bail!(
+                    Status::Interrupted,
+                    format!("interrupted after {iter} iterations")
+                );
+            }
 
             // ---- Hessian for this QP
             let mut shift = 0.0;

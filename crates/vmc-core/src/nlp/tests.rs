@@ -408,6 +408,51 @@ fn user_abort_stops_at_once_with_the_best_iterate() {
     assert!(r.evals.objective == 6, "{:?}", r.evals);
 }
 
+/// `(x0 - 1)^4 + (x0 - x1)^2` from (-1, 2): a quartic valley that takes
+/// the SQP a few dozen iterations, so an interrupt lands mid-solve.
+fn quartic_valley() -> DenseProblem<'static> {
+    DenseProblem::new(2, |x: &[f64]| {
+        Ok((x[0] - 1.0).powi(4) + (x[0] - x[1]).powi(2))
+    })
+    .with_gradient(|x: &[f64], g: &mut [f64]| {
+        g[0] = 4.0 * (x[0] - 1.0).powi(3) + 2.0 * (x[0] - x[1]);
+        g[1] = -2.0 * (x[0] - x[1]);
+        Ok(())
+    })
+}
+
+#[test]
+fn an_interrupt_stops_the_solve_with_its_best_iterate() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let f0 = 16.0 + 9.0;
+    let full = SqpSolver::default().solve(&mut quartic_valley(), &[-1.0, 2.0]);
+    assert!(full.status.is_success() && full.iterations > 6, "{full:?}");
+    // raised by its poll at the fourth iteration
+    let polls = std::sync::Arc::new(AtomicUsize::new(0));
+    let counted = std::sync::Arc::clone(&polls);
+    let settings = SqpSettings::builder()
+        .interrupt(Interrupt::with_poll(move || {
+            counted.fetch_add(1, Ordering::SeqCst) >= 3
+        }))
+        .build()
+        .unwrap();
+    let r = SqpSolver::new(settings).solve(&mut quartic_valley(), &[-1.0, 2.0]);
+    assert_eq!(r.status, Status::Interrupted, "{}", r.message);
+    assert_eq!(r.iterations, 3);
+    assert_eq!(polls.load(Ordering::SeqCst), 4, "one poll per iteration");
+    assert!(r.x.iter().all(|v| v.is_finite()) && r.f < f0, "{r:?}");
+    // cancelled from another thread before the solve starts: no iteration
+    let token = Interrupt::new();
+    let settings = SqpSettings {
+        interrupt: token.clone(),
+        ..SqpSettings::default()
+    };
+    std::thread::spawn(move || token.cancel()).join().unwrap();
+    let r = SqpSolver::new(settings).solve(&mut quartic_valley(), &[-1.0, 2.0]);
+    assert_eq!((r.status, r.iterations), (Status::Interrupted, 0));
+    assert_eq!(r.x, vec![-1.0, 2.0]);
+}
+
 #[test]
 fn qp_reuse_and_working_set_do_not_change_the_solution() {
     for (reuse, ws) in [(false, false), (true, false), (false, true), (true, true)] {

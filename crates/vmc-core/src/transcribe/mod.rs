@@ -77,7 +77,7 @@ pub use fleet::{FleetMethod, FleetSolution, SeparationCheck, solve_fleet};
 pub use guess::{
     Candidate, problem_routes, resolve_guess, route_candidates, route_guesses, route_trajectory,
 };
-pub use multistart::{solve_candidates, solve_routes};
+pub use multistart::{TAIL_FACTOR, TAIL_MIN_ITERATIONS, solve_candidates, solve_routes};
 pub use phantom::{
     CentralPhantom, Centralized, CentralizedPhantom, Decentralized, PHANTOM_CANDIDATES,
     PhantomCandidate, PhantomSolution, solve_centralized, solve_decentralized,
@@ -260,6 +260,13 @@ pub struct SolveOptions {
     /// [`CheckTolerance::default`]: 1 % of an obstacle's depth, 5 % of a
     /// bound's range.
     pub check_tolerance: CheckTolerance,
+    /// How many times the SQP iterations or the wall time of the best valid
+    /// attempt so far a multistart attempt may take before it is stopped
+    /// ([`Status::Interrupted`]; [`solve_candidates`]). At least
+    /// 1; `f64::INFINITY` (`null` in JSON) lets every attempt finish.
+    /// Default [`TAIL_FACTOR`].
+    #[serde(with = "crate::nlp::inf_as_null")]
+    pub multistart_tail: f64,
 }
 
 impl Default for SolveOptions {
@@ -268,6 +275,7 @@ impl Default for SolveOptions {
             sqp: SqpSettings::default(),
             dense_samples: crate::geometry::MIN_DENSE_SAMPLES,
             check_tolerance: CheckTolerance::default(),
+            multistart_tail: multistart::TAIL_FACTOR,
         }
     }
 }
@@ -282,6 +290,14 @@ impl SolveOptions {
     pub fn validate(&self) -> Result<(), TranscribeError> {
         self.sqp.validate()?;
         self.check_tolerance.validate()?;
+        if self.multistart_tail.is_nan() || self.multistart_tail < 1.0 {
+            return Err(TranscribeError::Settings(
+                crate::nlp::SettingsError::Invalid {
+                    field: "multistart_tail",
+                    reason: format!("must be at least 1, got {}", self.multistart_tail),
+                },
+            ));
+        }
         Ok(())
     }
 }
@@ -521,7 +537,11 @@ pub(super) fn attempt<M: Model, T: Transcription<M>>(
         samples,
         &options.check_tolerance,
     )?;
-    if !sol.converged_at_nodes() && sol.check.max_node_penetration() <= 1e-6 && sol.tf.is_finite() {
+    if !sol.converged_at_nodes()
+        && sol.status != Status::Interrupted
+        && sol.check.max_node_penetration() <= 1e-6
+        && sol.tf.is_finite()
+    {
         // Restart a stalled attempt from its own iterate, first with the other
         // Hessian mode (a BFGS run that stalls next to a minimum finishes in a
         // few exact-Hessian Newton steps, and an exact run that crawls far from

@@ -8,9 +8,17 @@
 //! candidate whose bound, less [`BOUND_SLACK`], is above the cost of the
 //! best valid solution so far. The first routes are usually the best, so
 //! the long detours, which are also the slow solves, are the ones skipped.
+//!
+//! A running attempt is stopped ([`crate::nlp::Status::Interrupted`]) once
+//! another attempt has converged clear of the obstacles at the nodes and
+//! the running one has taken [`TAIL_FACTOR`] times that attempt's SQP
+//! iterations or wall time: attempts that crawl for hundreds of iterations
+//! toward a detour are what made the multistart's tail, and one that needs
+//! four times the winner's effort is rarely the better minimum.
 
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
 use super::{
     Candidate, MultiStart, SolveOptions, Standing, TranscribeError, Transcription, attempt,
@@ -25,6 +33,79 @@ use crate::solution::Solution;
 /// while the transcription keeps the obstacles out at the nodes and the
 /// dense check tolerates a little between them.
 pub const BOUND_SLACK: f64 = 0.02;
+
+/// How many times the iterations or the wall time of the best valid
+/// attempt so far a running attempt may take before it is stopped: the
+/// default of [`SolveOptions::multistart_tail`].
+pub const TAIL_FACTOR: f64 = 4.0;
+
+/// Iterations every attempt may take whatever the best valid one took
+/// (a winner that converged in three iterations must not stop the others
+/// at twelve).
+pub const TAIL_MIN_ITERATIONS: usize = 20;
+
+/// What the running attempts are compared with: the least cost of a valid
+/// solution so far (the bound test), and the effort of the least-cost
+/// attempt that converged clear of the obstacles at the nodes, valid
+/// between them or not (the tail rule: a minimum that cuts a little between
+/// the nodes still shows what converging costs).
+#[derive(Debug, Clone, Copy)]
+struct Incumbent {
+    cost: f64,
+    /// Cost of the attempt whose effort is kept.
+    effort_cost: f64,
+    iterations: usize,
+    seconds: f64,
+}
+
+impl Incumbent {
+    const NONE: Self = Self {
+        cost: f64::INFINITY,
+        effort_cost: f64::INFINITY,
+        iterations: usize::MAX,
+        seconds: f64::INFINITY,
+    };
+
+    /// Takes in a finished attempt.
+    fn record(&mut self, sol: &Solution, attempt: &super::Attempt) {
+        if sol.is_success() {
+            self.cost = self.cost.min(sol.cost);
+        }
+        if attempt.feasible && sol.cost < self.effort_cost {
+            self.effort_cost = sol.cost;
+            self.iterations = attempt.iterations;
+            self.seconds = attempt.wall_time;
+        }
+    }
+
+    /// Whether an attempt that has run `iterations` SQP iterations in
+    /// `seconds` has taken too long next to this incumbent.
+    /// `factor` is [`SolveOptions::multistart_tail`].
+    fn outlasted_by(&self, factor: f64, iterations: usize, seconds: f64) -> bool {
+        if !self.effort_cost.is_finite() || factor == f64::INFINITY {
+            return false;
+        }
+        let it_limit = (factor * self.iterations as f64).max(TAIL_MIN_ITERATIONS as f64);
+        iterations as f64 > it_limit || seconds > factor * self.seconds.max(1e-3)
+    }
+}
+
+/// The interrupt of one attempt: the user's, or the tail rule against the
+/// shared incumbent. The poll is asked once per SQP iteration, so its count
+/// of calls is the attempt's iteration count (restarts included).
+fn attempt_interrupt(options: &SolveOptions, incumbent: &Arc<Mutex<Incumbent>>) -> SolveOptions {
+    let incumbent = Arc::clone(incumbent);
+    let polls = AtomicUsize::new(0);
+    let factor = options.multistart_tail;
+    let start = Instant::now();
+    let mut options = options.clone();
+    options.sqp.interrupt = options.sqp.interrupt.or_poll(move || {
+        let iterations = polls.fetch_add(1, Ordering::Relaxed);
+        let best = *incumbent.lock().unwrap_or_else(|e| e.into_inner());
+        best.outlasted_by(factor, iterations, start.elapsed().as_secs_f64())
+    });
+    options
+}
 
 /// An attempt's solution and record, or the input error that stopped it.
 type Outcome = Result<(Solution, super::Attempt), TranscribeError>;
@@ -61,7 +142,9 @@ where
 /// as [`super::solve_multistart`] ranks its attempts. Candidates are taken
 /// in order; one whose [`Candidate::lower_bound`] (less `BOUND_SLACK`)
 /// cannot beat the least cost of a valid solution found so far is skipped
-/// and appears in no attempt. Each attempt has a fresh solver.
+/// and appears in no attempt; a running attempt that outlasts the least-cost
+/// converged one by [`SolveOptions::multistart_tail`] is stopped ([`crate::nlp::Status::Interrupted`], kept
+/// in the attempts). Each attempt has a fresh solver.
 ///
 /// # Errors
 ///
@@ -85,25 +168,26 @@ where
     }
     options.validate()?;
     let next = AtomicUsize::new(0);
-    let incumbent = Mutex::new(f64::INFINITY);
+    let incumbent = Arc::new(Mutex::new(Incumbent::NONE));
     let results: Mutex<Vec<(usize, Outcome)>> = Mutex::new(Vec::with_capacity(candidates.len()));
     let workers = rayon::current_num_threads().min(candidates.len()).max(1);
     let work = || {
         loop {
             let i = next.fetch_add(1, Ordering::SeqCst);
             let Some(c) = candidates.get(i) else { break };
-            let best = *incumbent.lock().unwrap_or_else(|e| e.into_inner());
+            let best = incumbent.lock().unwrap_or_else(|e| e.into_inner()).cost;
             if let Some(lb) = c.lower_bound
                 && lb * (1.0 - BOUND_SLACK) >= best
             {
                 continue;
             }
-            let r = attempt(method, problem, nodes, &c.guess, options);
-            if let Ok((sol, _)) = &r
-                && sol.is_success()
-            {
-                let mut b = incumbent.lock().unwrap_or_else(|e| e.into_inner());
-                *b = b.min(sol.cost);
+            let own = attempt_interrupt(options, &incumbent);
+            let r = attempt(method, problem, nodes, &c.guess, &own);
+            if let Ok((sol, a)) = &r {
+                incumbent
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .record(sol, a);
             }
             results
                 .lock()
@@ -148,6 +232,29 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_tail_rule_waits_for_a_valid_solution_and_then_bounds_effort() {
+        // nothing valid yet: never stop
+        assert!(!Incumbent::NONE.outlasted_by(4.0, 10_000, 1e6));
+        let best = Incumbent {
+            cost: 120.0,
+            effort_cost: 120.0,
+            iterations: 10,
+            seconds: 0.01,
+        };
+        assert!(!best.outlasted_by(4.0, 40, 0.039));
+        assert!(best.outlasted_by(4.0, 41, 0.0), "4 x 10 iterations");
+        assert!(best.outlasted_by(4.0, 5, 0.041), "4 x 10 ms");
+        assert!(!best.outlasted_by(f64::INFINITY, 10_000, 1e6), "off");
+        // a quick winner still leaves every attempt its first iterations
+        let quick = Incumbent {
+            iterations: 2,
+            ..best
+        };
+        assert!(!quick.outlasted_by(4.0, TAIL_MIN_ITERATIONS, 0.0));
+        assert!(quick.outlasted_by(4.0, TAIL_MIN_ITERATIONS + 1, 0.0));
+    }
     use crate::scenarios::{RobotCase, robot};
     use crate::transcribe::{Bvmc, Guess, solve};
 

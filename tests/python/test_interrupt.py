@@ -1,0 +1,46 @@
+"""Ctrl-C during a solve stops it at its next SQP iteration and raises
+``KeyboardInterrupt``, instead of running to the end with the GIL released."""
+
+import _thread
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import vmc
+
+
+def slow_rosenbrock(x):
+    """Rosenbrock in 8 dimensions, 2 ms per evaluation: with central
+    differences and ``tol`` out of reach the solve would run for minutes."""
+    time.sleep(0.002)
+    return float(np.sum(100.0 * (x[1:] - x[:-1] ** 2) ** 2 + (1.0 - x[:-1]) ** 2))
+
+
+def test_ctrl_c_interrupts_minimize_promptly():
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    start = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            vmc.minimize(
+                slow_rosenbrock,
+                np.full(8, -1.2),
+                options={"maxiter": 1_000_000, "tol": 1e-300, "max_time": 600.0},
+            )
+    finally:
+        timer.cancel()
+    elapsed = time.perf_counter() - start
+    # one SQP iteration is 17 evaluations of 2 ms here; the poll is 50 ms
+    assert elapsed < 5.0, elapsed
+
+
+def test_a_solve_without_a_signal_is_unchanged():
+    r = vmc.minimize(lambda x: float((x[0] - 1.0) ** 2 + (x[1] + 2.0) ** 2), [0.0, 0.0])
+    assert r.success and np.allclose(r.x, [1.0, -2.0], atol=1e-6)
+
+
+def test_interrupted_is_a_status():
+    assert vmc.Status.INTERRUPTED == "Interrupted"
+    assert "Interrupted" in vmc._vmc.STATUS_NAMES
