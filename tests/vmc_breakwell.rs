@@ -11,7 +11,7 @@ use vmc::scenarios::{breakwell, breakwell_optimum};
 use vmc::solution::{MethodData, Solution, VariableKind};
 use vmc::transcribe::vmc_lemmas::LemmaError;
 use vmc::transcribe::{
-    Baseline, Guess, Prey, ReferencePoint, SolveOptions, TranscribeError, TranscribedNlp,
+    Baseline, Bvmc, Guess, Prey, ReferencePoint, SolveOptions, TranscribeError, TranscribedNlp,
     Transcription, Vmc, solve,
 };
 
@@ -85,7 +85,52 @@ fn agrees_with_the_baseline() {
             "l = {l:.4}, {nodes} nodes: VMC {:.8}, baseline {:.8}, rel. difference {e:.2e}",
             v.cost, b.cost
         );
-        assert!(e < 1e-3, "l = {l}, {nodes} nodes: {} vs {}", v.cost, b.cost);
+        // the same NLP in other coordinates: only the SQP's tolerance apart
+        // (measured 6.9e-13 at most)
+        assert!(e < 1e-8, "l = {l}, {nodes} nodes: {} vs {}", v.cost, b.cost);
+    }
+}
+
+/// BVMC on Breakwell: with one position component its nodal PCPs span
+/// every nodal path whatever the B-spline prey, so it must reach the
+/// baseline's optimum at the same nodes on every regime. Not to round-off:
+/// BVMC differentiates `v (p − r_ref)` by the product rule with the
+/// prey's exact derivatives where the baseline applies `D` to the nodal
+/// path, and the two differ by the collocation's error (largest on the
+/// boundary arc of `l = 1/9`, whose kinks no polynomial follows). Both are
+/// solved to a tight tolerance, so that what is left is that difference.
+#[test]
+fn bvmc_agrees_with_the_baseline() {
+    let mut tight = exact();
+    tight.sqp.tol = 1e-12;
+    tight.sqp.tol_feasibility = 1e-12;
+    // l = 1/3: the bound is inactive and the optimum a cubic, which both
+    // differentiate exactly (measured 2.4e-12); with a touch point or an
+    // arc, 1.5e-8 to 7e-8
+    for (l, nodes, tol) in [
+        (1.0 / 9.0, 25, 1e-6),
+        (0.2, 25, 1e-6),
+        (1.0 / 3.0, 25, 1e-10),
+        (1.0 / 9.0, 40, 1e-6),
+    ] {
+        let p = breakwell(l).unwrap();
+        let s = solve(&Bvmc::default(), &p, nodes, &Guess::StraightLine, &tight).unwrap();
+        let b = solve(&Baseline::new(), &p, nodes, &Guess::StraightLine, &tight).unwrap();
+        for sol in [&s, &b] {
+            assert!(
+                sol.stats.sqp_status.is_success(),
+                "{} l = {l}, {nodes} nodes: {:?} {}",
+                sol.method,
+                sol.status,
+                sol.message
+            );
+        }
+        let e = rel(s.cost, b.cost);
+        eprintln!(
+            "l = {l:.4}, {nodes} nodes: BVMC {:.10}, baseline {:.10}, rel. difference {e:.2e}",
+            s.cost, b.cost
+        );
+        assert!(e < tol, "l = {l}, {nodes} nodes: {} vs {}", s.cost, b.cost);
     }
 }
 

@@ -138,13 +138,15 @@ def test_command_line_summary_json_and_plot(tmp_path, capsys):
 
 
 def test_vmc_agrees_with_the_baseline_on_breakwell():
-    """One position state: the VMC subspace is the full space (Sec. 3.4)."""
+    """One position state: the VMC subspace is the full space (Sec. 3.4), the
+    same NLP as the baseline in other coordinates, so the two agree to the
+    SQP's tolerance (6.9e-13 measured in the Rust test)."""
     problem = vmc.scenarios.breakwell(1 / 9)
     exact = {"sqp": {"hessian": "Exact"}}
     ours = vmc.solve(problem, vmc.Vmc(), nodes=25, options=exact)
     base = vmc.solve(problem, vmc.Baseline(), nodes=25)
     assert ours.success and base.success
-    assert ours.cost == pytest.approx(base.cost, rel=1e-3)
+    assert ours.cost == pytest.approx(base.cost, rel=1e-8)
     assert ours.cost == pytest.approx(4.0, rel=1e-3)
     assert ours.pcps.shape == (25,) and ours.prey.shape == (25, 1)
     assert base.pcps is None

@@ -190,7 +190,9 @@ fn unbounded_objective_ends_without_hanging() {
         ),
         "{r:?}"
     );
-    assert!(r.timings.total < 2.5);
+    // bounded by the iteration limit, not by a wall clock (a loaded machine
+    // must not fail the test)
+    assert!(r.iterations <= SqpSettings::default().max_iter, "{r:?}");
 }
 
 #[test]
