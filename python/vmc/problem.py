@@ -866,12 +866,18 @@ def solve(
         ``k`` solves from the ``k`` shortest routes in distinct homotopy
         classes (which side of each obstacle) in parallel, after ``guess``
         if one is given, skipping a route whose length over the top speed
-        cannot beat the best minimum time found, and keeps the best result
-        (:attr:`Solution.attempts` lists those solved). Default 0: one solve.
+        cannot beat the best minimum time found, stopping an attempt that
+        takes ``multistart_tail`` times the iterations or the time of the
+        best converged one (status ``Interrupted``), and keeps the best
+        result (:attr:`Solution.attempts` lists those solved). Default 0:
+        one solve.
     options : dict, optional
         The core's ``SolveOptions``, e.g. ``{'sqp': {'max_iter': 100,
         'hessian': 'Bfgs'}, 'dense_samples': 2000, 'check_tolerance':
-        {'obstacle': 0.01, 'bound': 0.05}}``.
+        {'obstacle': 0.01, 'bound': 0.05}, 'multistart_tail': 4.0}``
+        (``None`` for ``multistart_tail`` lets every attempt finish).
+        Ctrl-C stops the solve at its next SQP iteration and raises
+        ``KeyboardInterrupt``.
     raise_on_failure : bool, optional
         Raise :class:`vmc.SolverError` instead of returning a solve that did
         not succeed (default False).
