@@ -44,3 +44,12 @@ def test_a_solve_without_a_signal_is_unchanged():
 def test_interrupted_is_a_status():
     assert vmc.Status.INTERRUPTED == "Interrupted"
     assert "Interrupted" in vmc._vmc.STATUS_NAMES
+
+
+def test_the_multistart_tail_is_an_option_with_a_named_error():
+    problem = vmc.scenarios.robot(1)
+    off = vmc.solve(problem, vmc.Bvmc(), nodes=15, multistart=4, options={"multistart_tail": None})
+    assert all(a["status"] != "Interrupted" for a in off.attempts)
+    with pytest.raises(vmc.InvalidInputError) as err:
+        vmc.solve(problem, vmc.Bvmc(), nodes=15, options={"multistart_tail": 0.5})
+    assert err.value.field == "multistart_tail"

@@ -285,18 +285,16 @@ impl SolveOptions {
     ///
     /// # Errors
     ///
-    /// [`TranscribeError::Settings`] or [`TranscribeError::Solution`] naming
-    /// the field.
+    /// [`TranscribeError::Settings`], [`TranscribeError::Solution`] or
+    /// [`TranscribeError::Unsupported`] (`multistart_tail`) naming the field.
     pub fn validate(&self) -> Result<(), TranscribeError> {
         self.sqp.validate()?;
         self.check_tolerance.validate()?;
         if self.multistart_tail.is_nan() || self.multistart_tail < 1.0 {
-            return Err(TranscribeError::Settings(
-                crate::nlp::SettingsError::Invalid {
-                    field: "multistart_tail",
-                    reason: format!("must be at least 1, got {}", self.multistart_tail),
-                },
-            ));
+            return Err(TranscribeError::Unsupported {
+                field: "multistart_tail".into(),
+                reason: format!("must be at least 1, got {}", self.multistart_tail),
+            });
         }
         Ok(())
     }
