@@ -12,6 +12,9 @@
 //! - [`algorithm`]: Algorithm 7.1, the least-squares PCP for a given
 //!   `(r_ref, t_f)` and the outer minimization over both, with the Δv the path
 //!   still needs.
+//! - [`rendezvous`]: the energy-optimal MC rendezvous toward a moving
+//!   shadowee by VMC, BVMC and a full-space baseline, and the Gramian
+//!   minimum that no MC path can beat.
 //! - [`ekf`]: the continuous–discrete extended Kalman filter of Sec. 7.4 and a
 //!   windowed χ² rule that tells whether the shadower flies MC.
 //!
@@ -29,10 +32,12 @@
 pub mod algorithm;
 pub mod ekf;
 pub mod motion_camouflage;
+pub mod rendezvous;
 
 pub use algorithm::{FreeFlyingFit, FreeFlyingMc, FreeFlyingSolution, RowWeights, SearchBounds};
 pub use ekf::{Detector, DetectorVerdict, Ekf, EkfCase, Innovation, MeasurementModel, NoiseModel};
 pub use motion_camouflage::{CrossTrackFree, compact_form, determinant, required_thrust};
+pub use rendezvous::{GramianRendezvous, McRendezvous, RendezvousMethod, RendezvousPlan};
 
 use crate::collocation::CollocationError;
 use crate::model::ModelError;
