@@ -9,14 +9,21 @@
 //! The SQP's stationarity tolerance is 1e-10. Each row is the median and the
 //! best of `REPEATS` timed runs.
 //!
+//! The energy-optimal MC rendezvous (also the project's scenario: the
+//! shadowee (0.5, −1, 0.3) km, (5, −11, 2)e−4 km/s, reference (3, 2, 1.5) km,
+//! ν̇₀ = 2e−4 1/s, ν̇_f = 0, t_f = 1500 s) by VMC, BVMC, the full-space
+//! baseline and the Gramian closed form; and the 200-seed Monte Carlo of the
+//! EKF detector (`lvlh::simulation`, default settings, rayon), timed 5 times.
+//!
 //! Run: `cargo bench --bench lvlh`.
 
 use std::hint::black_box;
 use std::time::Instant;
 
 use vmc::lvlh::{
-    CrossTrackFree, Ekf, EkfCase, FreeFlyingMc, MeasurementModel, NoiseModel, RowWeights,
-    SearchBounds, ekf::Covariance, ekf::State,
+    CrossTrackFree, Ekf, EkfCase, FreeFlyingMc, McRendezvous, MeasurementModel, NoiseModel,
+    RendezvousMethod, RowWeights, Scenario, SearchBounds, SimulationConfig, ekf::Covariance,
+    ekf::State,
 };
 use vmc::model::{Bound, ClohessyWiltshire};
 use vmc::nlp::SqpSettings;
@@ -161,4 +168,83 @@ fn main() {
             1e6 * best
         );
     }
+
+    let problem = McRendezvous::new(
+        cw,
+        [0.5, -1.0, 0.3, 5e-4, -1.1e-3, 2e-4],
+        0.0,
+        1500.0,
+        [3.0, 2.0, 1.5],
+        2e-4,
+        0.0,
+    )
+    .expect("rendezvous");
+    let qp = SqpSettings::default();
+    for (label, method) in [
+        ("VMC, 16 nodes", RendezvousMethod::Vmc { nodes: 16 }),
+        (
+            "BVMC, 10 control points, degree 4, 8 nodes per span",
+            RendezvousMethod::Bvmc {
+                n_control: 10,
+                degree: 4,
+                nodes_per_span: 8,
+            },
+        ),
+        (
+            "full-space baseline, 24 nodes",
+            RendezvousMethod::Baseline { nodes: 24 },
+        ),
+    ] {
+        let plan = problem.solve(method, &qp).expect("plan");
+        let (med, best) = timed(
+            || {
+                black_box(problem.solve(method, &qp).ok());
+            },
+            1,
+        );
+        println!(
+            "| MC rendezvous, {label} | {:.3} ms | {:.3} ms | {:?}, {} SQP iterations, J = {:.6e} km²/s³ |",
+            1e3 * med,
+            1e3 * best,
+            plan.sqp.status,
+            plan.sqp.iterations,
+            plan.cost
+        );
+    }
+    let gram = problem.gramian_minimum().expect("gramian");
+    let (med, best) = timed(
+        || {
+            black_box(problem.gramian_minimum().ok());
+        },
+        10,
+    );
+    println!(
+        "| unconstrained CW minimum (Gramian closed form) | {:.1} µs | {:.1} µs | J* = {:.6e} km²/s³ |",
+        1e6 * med,
+        1e6 * best,
+        gram.cost
+    );
+    let scenario = Scenario::new(SimulationConfig::default()).expect("scenario");
+    let mut walls: Vec<f64> = (0..5)
+        .map(|_| {
+            let clock = Instant::now();
+            black_box(scenario.monte_carlo(200, 0).ok());
+            clock.elapsed().as_secs_f64()
+        })
+        .collect();
+    walls.sort_by(f64::total_cmp);
+    let s = scenario.monte_carlo(200, 0).expect("monte carlo");
+    println!(
+        "| Monte Carlo, 200 seeds × 2 truths, {} updates each ({} threads) | {:.1} ms | {:.1} ms | detection {:.3}, false alarms {:.4} per decision, NIS mean {:.3}, position NEES mean {:.3}, inside 95% bounds {:.2} / {:.2} |",
+        s.times.len(),
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        1e3 * walls[2],
+        1e3 * walls[0],
+        s.detection_rate,
+        s.false_alarm_rate,
+        s.nis_grand_mean,
+        s.nees_grand_mean,
+        s.nis_inside,
+        s.nees_inside
+    );
 }

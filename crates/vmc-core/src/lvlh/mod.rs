@@ -17,6 +17,8 @@
 //!   minimum that no MC path can beat.
 //! - [`ekf`]: the continuous–discrete extended Kalman filter of Sec. 7.4 and a
 //!   windowed χ² rule that tells whether the shadower flies MC.
+//! - [`simulation`]: truths, noisy measurements, the filter and the detector,
+//!   and a seeded Monte Carlo of detection, false alarms and consistency.
 //!
 //! Two findings of the specification shape the module. Lemma 7.1 part (2)
 //! (free in-plane MC along a line through the shadowee) is false: it is kept
@@ -33,11 +35,13 @@ pub mod algorithm;
 pub mod ekf;
 pub mod motion_camouflage;
 pub mod rendezvous;
+pub mod simulation;
 
 pub use algorithm::{FreeFlyingFit, FreeFlyingMc, FreeFlyingSolution, RowWeights, SearchBounds};
 pub use ekf::{Detector, DetectorVerdict, Ekf, EkfCase, Innovation, MeasurementModel, NoiseModel};
 pub use motion_camouflage::{CrossTrackFree, compact_form, determinant, required_thrust};
 pub use rendezvous::{GramianRendezvous, McRendezvous, RendezvousMethod, RendezvousPlan};
+pub use simulation::{MonteCarloSummary, Run, Scenario, SimulationConfig, TruthKind};
 
 use crate::collocation::CollocationError;
 use crate::model::ModelError;
