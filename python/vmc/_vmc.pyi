@@ -33,6 +33,9 @@ __all__ = [
     "FleetSolution",
     "solve_fleet",
     "solve_phantom",
+    "lvlh_simulate",
+    "lvlh_monte_carlo",
+    "lvlh_rendezvous",
 ]
 
 class InvalidInputError(ValueError):
@@ -231,3 +234,24 @@ def solve_many(
     on_item: Optional[Callable[[int, Any], Any]] = None,
 ) -> List[Any]:
     """Solves every problem on ``workers`` threads (0: one per core), GIL released; a Solution or an exception per item."""
+
+def lvlh_simulate(truth: str, seed: int, *, config: Optional[str] = None) -> str:
+    """One seeded LVLH run of the truth ``'mc'`` or ``'non_mc'``, as JSON."""
+
+def lvlh_monte_carlo(seeds: int, *, first_seed: int = 0, config: Optional[str] = None) -> str:
+    """The LVLH Monte Carlo over ``seeds`` seeds (both truths), as JSON."""
+
+def lvlh_rendezvous(
+    shadowee0: List[float],
+    r_ref: List[float],
+    t_f: float,
+    *,
+    method: str = "vmc",
+    nodes: int = 16,
+    n_control: int = 10,
+    degree: int = 4,
+    nu_dot0: float = 2e-4,
+    nu_dot_f: float = 0.0,
+    mean_motion: Optional[float] = None,
+) -> str:
+    """The energy-optimal MC rendezvous and its Gramian bound, as JSON."""

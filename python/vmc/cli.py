@@ -8,6 +8,8 @@
     vmc solve phantom --ecavs 4 --method centralized --nodes 10 --plot phantom.png
     vmc solve my_problem.toml --method bvmc          (a problem file, see Problem.from_dict)
     vmc sweep sweep.toml [--scheduler tcp://host:8786]  (see vmc.sweep)
+    vmc lvlh simulate [--truth non_mc] [--seed 1] [--plot lvlh.png]   (the project's LVLH scenario)
+    vmc lvlh montecarlo [--seeds 200] [--plot nis.png]
 """
 
 from __future__ import annotations
@@ -155,7 +157,16 @@ def main(argv: Optional[List[str]] = None) -> int:
                    help="a Dask scheduler (tcp://host:8786) to solve on; default: this machine's cores")
     w.add_argument("--out", metavar="PATH", help="the table (.csv or .parquet); default: the file's [output] table")
     w.add_argument("--figures", metavar="DIR", help="where to write the figures; default: the file's [output]")
+    v = sub.add_parser("lvlh", help="the LVLH EKF detector of Ch. 7 on the project's own scenario")
+    v.add_argument("action", choices=["simulate", "montecarlo"])
+    v.add_argument("--truth", choices=["mc", "non_mc", "both"], default="both",
+                   help="simulate: the truth flown (default both)")
+    v.add_argument("--seed", type=int, default=0, help="simulate: the seed (default 0)")
+    v.add_argument("--seeds", type=int, default=200, help="montecarlo: number of seeds (default 200)")
+    v.add_argument("--plot", metavar="PNG", help="write a figure")
     args = parser.parse_args(argv)
+    if args.command == "lvlh":
+        return _lvlh(args)
     if args.command == "sweep":
         from .sweep import main as sweep_main
 
@@ -218,6 +229,60 @@ def _phantom(args: argparse.Namespace) -> int:
         sol.plot(args.plot)
         print(f"plot        {args.plot}")
     return 0 if sol.success else 1
+
+
+def _lvlh(args: argparse.Namespace) -> int:
+    from . import lvlh
+
+    print("scenario    the project's own (the dissertation gives no LVLH numbers)")
+    try:
+        if args.action == "simulate":
+            kinds = ["mc", "non_mc"] if args.truth == "both" else [args.truth]
+            runs = [lvlh.simulate(k, seed=args.seed) for k in kinds]
+            for run in runs:
+                det = "none" if run.first_detection is None else f"{run.first_detection:.0f} s"
+                alarms = sum(v == "NotMc" for v in run.verdicts)
+                print(f"{run.truth_kind:<11} {len(run.times)} updates, mean NIS {run.nis.mean():.3f}, "
+                      f"NotMc verdicts {alarms}, first detection {det}")
+            if args.plot:
+                import matplotlib
+
+                matplotlib.use("Agg")
+                lvlh.plot(runs, args.plot)
+                print(f"plot        {args.plot}")
+            return 0
+        mc = lvlh.monte_carlo(seeds=args.seeds)
+    except _vmc.InvalidInputError as exc:
+        print(f"vmc: error: {exc}", file=sys.stderr)
+        return 2
+    lines = [
+        f"seeds       {mc.seeds} per truth",
+        f"detection   {mc.detection_rate:.3f} of non-MC runs (mean first detection {mc.mean_detection_time:.0f} s)",
+        f"false alarm {mc.false_alarm_rate:.4f} per decision, {mc.false_alarm_runs:.3f} of MC runs",
+        f"NIS         mean {mc.nis_grand_mean:.3f} (3 if consistent), {mc.nis_inside:.2f} of updates in "
+        f"[{mc.bounds[0]:.3f}, {mc.bounds[1]:.3f}]",
+        f"NEES        observable position: mean {mc.nees_grand_mean:.3f}, {mc.nees_inside:.2f} of updates in bounds",
+        f"wall time   {mc.wall_time * 1e3:.1f} ms",
+    ]
+    print("\n".join(lines))
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ax.plot(mc.times, mc.nis_mean, label="run-averaged NIS")
+        ax.plot(mc.times, mc.nees_mean, label="run-averaged position NEES")
+        for b in mc.bounds:
+            ax.axhline(b, color="k", ls="--", lw=0.8)
+        ax.set_xlabel("t (s)")
+        ax.set_title(f"LVLH EKF consistency, {mc.seeds} seeds (project scenario)")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(args.plot, dpi=110)
+        print(f"plot        {args.plot}")
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -25,6 +25,7 @@ use vmc_core::batch::{BatchError, BatchSetupError};
 use vmc_core::bspline::BSplineError;
 use vmc_core::collocation::CollocationError;
 use vmc_core::geometry::GeometryError;
+use vmc_core::lvlh::LvlhError;
 use vmc_core::mc::McError;
 use vmc_core::model::ModelError;
 use vmc_core::nlp::{EvalError, SettingsError};
@@ -637,6 +638,35 @@ fn mc(e: &McError) -> Rejected {
             .got(Value::count(index)),
         McError::Degenerate { .. } => Rejected::core(message, "reference_point"),
         _ => Rejected::message(message),
+    }
+}
+
+fn lvlh(e: &LvlhError) -> Mapped {
+    let message = e.to_string();
+    Mapped::Invalid(match e {
+        LvlhError::NonFinite { field, value } => non_finite(message, field.clone(), *value),
+        LvlhError::OutOfRange {
+            field,
+            requirement,
+            value,
+        } => out_of_range(message, field.clone(), requirement, *value),
+        LvlhError::ReferenceOnShadowee { .. } => Rejected::core(message, "r_ref"),
+        LvlhError::NonPositiveDuration { t_f, t0 } => Rejected::core(message, "t_f")
+            .expected(Value::text("after t0"))
+            .got(Value::Pair(*t0, *t_f)),
+        LvlhError::SingularGeometry { .. } => return Mapped::Solver(message),
+        LvlhError::BadBound { field, .. } => Rejected::core(message, field.clone()),
+        LvlhError::NotPositive { field, .. } if *field == "p0" => Rejected::core(message, "p0"),
+        LvlhError::NotPositive { .. } => return Mapped::Solver(message),
+        LvlhError::Model(m) => model(m),
+        LvlhError::Collocation(c) => collocation(c),
+        _ => Rejected::message(message),
+    })
+}
+
+impl IntoPyErr for LvlhError {
+    fn into_py_err(self) -> PyErr {
+        lvlh(&self).into()
     }
 }
 

@@ -6,6 +6,7 @@ mod batch;
 mod error;
 mod fleet;
 mod foundations;
+mod lvlh;
 mod ocp;
 mod optimize;
 mod phantom;
@@ -24,5 +25,6 @@ fn _vmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     batch::register(m)?;
     fleet::register(m)?;
     phantom::register(m)?;
+    lvlh::register(m)?;
     Ok(())
 }
