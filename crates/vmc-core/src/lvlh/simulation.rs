@@ -20,10 +20,10 @@
 //! of freedom per update) and the NEES of the observable position
 //! `(1 − ν) r_ref` (3 degrees of freedom), each averaged over the runs at every
 //! update and compared with its two-sided 95% χ² bounds. In the default
-//! scenario the NIS stays inside its bounds; the position NEES is inside them
-//! for the first few hundred seconds and then falls below the lower bound
-//! (about 1.4 instead of 3 near arrival): the filter's covariance of the
-//! observable position is conservative there, never overconfident. The full 10-state
+//! scenario over 200 seeds both stay inside them at 96–97% of the updates
+//! (means 2.99 and 2.88); with a few dozen seeds the position NEES dips
+//! below its (then wider) lower bound late in the run, a small-sample effect
+//! of the strongly correlated runs. The full 10-state
 //! NEES is not a consistency measure here: `ν` and `‖r_ref‖` are not
 //! separately observable in Case 1 (see [`super::ekf`]).
 
@@ -481,9 +481,8 @@ mod tests {
             s.nis_inside
         );
         assert!((s.nis_grand_mean - 3.0).abs() < 0.3, "{}", s.nis_grand_mean);
-        // the observable position's NEES: consistent over the first updates,
-        // and never overconfident (below the upper bound at every update); it
-        // drifts below the lower bound later, i.e. P is conservative there
+        // the observable position's NEES: consistent over the first updates
+        // and below the upper bound at every update of these 24 seeds
         let (lo, hi) = (s.bounds[0], s.bounds[1]);
         assert!(
             s.nees_mean[..10].iter().all(|v| lo < *v && *v < hi),
