@@ -7,6 +7,7 @@ mod error;
 mod fleet;
 mod foundations;
 mod interrupt;
+mod lvlh;
 mod ocp;
 mod optimize;
 mod phantom;
@@ -25,5 +26,6 @@ fn _vmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     batch::register(m)?;
     fleet::register(m)?;
     phantom::register(m)?;
+    lvlh::register(m)?;
     Ok(())
 }
