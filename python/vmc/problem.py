@@ -538,6 +538,22 @@ class Solution:
         return SequentialHistory._from_dict(extras["history"])
 
     @property
+    def intervals(self) -> List[int]:
+        """Nodes per mesh interval (empty for one interval through every node)."""
+        return list(self._json().get("intervals", []))
+
+    @property
+    def refinement(self) -> List[Dict[str, Any]]:
+        """The passes of mesh refinement, first to last (empty without ``refine``).
+
+        Each pass is a dict: ``method``, ``mesh`` (``boundaries`` in normalized
+        time and ``degrees``), ``status``, ``cost``, ``tf``, ``violation``
+        (worst between the nodes relative to its tolerance; at most 1 is
+        clear), ``penetration``, ``residual``, ``iterations``, ``wall_time``.
+        """
+        return list(self._json().get("refinement", []))
+
+    @property
     def pcps(self) -> Optional[np.ndarray]:
         """VMC and BVMC: the path control parameters at the nodes (``None`` for other methods)."""
         data = self._method_data("vmc", "bvmc")
@@ -745,6 +761,7 @@ def solve(
     multistart: int = 0,
     options: Optional[Dict[str, Any]] = None,
     raise_on_failure: bool = False,
+    refine: Union[bool, Dict[str, Any], None] = None,
 ) -> Solution:
     """Transcribe ``problem`` with ``method`` on ``nodes`` LGL points and solve it by SQP.
 
@@ -771,7 +788,16 @@ def solve(
     ``check_tolerance['bound']`` of its range (default 5 %), has the status
     ``ViolatedBetweenNodes`` and ``success = False``; the message names the
     worst violation and ``stats['sqp_status']`` keeps the SQP's own status.
-    More nodes reduce it.
+    More nodes reduce it, and so does mesh refinement: ``refine=True`` (or a
+    dict of the core's ``Refine`` settings, e.g. ``{'tolerance': 1e-6,
+    'max_passes': 8}``) solves the baseline again on meshes of several LGL
+    intervals, split where the path cuts an obstacle or overshoots a bound
+    and raised in degree where the dynamics residual between the nodes is
+    large, warm-started each time, until the path is clear between the nodes
+    to ``tolerance`` of each obstacle's depth (default 1e-6) or a budget is
+    spent; VMC and BVMC solutions are refined through the baseline started
+    from their path (the message says so). :attr:`Solution.refinement` lists
+    every pass.
     With :class:`Sequential` the guess and the routes are tried for the first
     VMC run; :attr:`Solution.history` then lists every run.
     The GIL is released while solving.
@@ -783,6 +809,15 @@ def solve(
     """
     if not isinstance(problem, Problem):
         raise invalid("problem", "problem must be a vmc.Problem")
+    if refine is not None and refine is not False:
+        if refine is True:
+            settings: Dict[str, Any] = {}
+        elif isinstance(refine, dict):
+            settings = dict(refine)
+        else:
+            raise invalid("refine", f"refine = {refine!r}: expected True, False, None or a dict of settings")
+        options = dict(options or {})
+        options["refine"] = settings
     if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or nodes < 1:
         raise invalid("nodes", f"nodes = {nodes!r}: expected a positive integer", expected=(1, None))
     try:

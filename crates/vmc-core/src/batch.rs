@@ -213,7 +213,7 @@ pub fn solve_many<M, T, P>(
     progress: P,
 ) -> Result<Vec<Result<Solution, BatchError>>, BatchSetupError>
 where
-    M: Model + Sync,
+    M: Model + Clone + Sync,
     T: Transcription<M> + Sync,
     P: Fn(Progress<'_, Solution>) + Sync,
 {

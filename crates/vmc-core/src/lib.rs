@@ -7,6 +7,7 @@
 //!
 //! 1. [`collocation`] — Legendre–Gauss–Lobatto nodes, weights, the
 //!    differentiation matrix and barycentric interpolation (Sec. 2.2).
+//!    [`mesh`] — intervals of LGL rules and the piecewise interpolant on them.
 //! 2. [`bspline`] — clamped uniform B-spline bases and their derivatives (Sec. 5.2).
 //! 3. [`mc`] — the motion-camouflage rule and its time derivatives (Eqs. 2.1, 3.1–3.4).
 //! 4. [`nlp`] — the nonlinear program and the SQP solver on Clarabel (Sec. 2.4).
@@ -33,6 +34,7 @@ pub mod collocation;
 pub mod fleet;
 pub mod geometry;
 pub mod mc;
+pub mod mesh;
 pub mod model;
 pub mod nlp;
 pub mod problem;

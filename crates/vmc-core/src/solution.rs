@@ -10,7 +10,10 @@
 //!
 //! Between the nodes the trajectory is the Lagrange polynomial through the nodal
 //! values (barycentric form, [`Solution::interpolate`]); that is the interpolant
-//! of every LGL-based method (Sec. 2.2). Method-specific data (VMC's path control
+//! of every LGL-based method (Sec. 2.2). A solution on a mesh of several
+//! intervals ([`crate::mesh`]) is the Lagrange polynomial of each interval
+//! ([`Solution::intervals`]), and a refined one carries its mesh history
+//! ([`Solution::refinement`]). Method-specific data (VMC's path control
 //! parameters, prey and reference point) goes in [`MethodData`].
 
 use serde::{Deserialize, Serialize};
@@ -19,11 +22,12 @@ use thiserror::Error;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 
-use crate::collocation::{Barycentric, CollocationError};
+use crate::collocation::CollocationError;
 pub use crate::geometry::MIN_DENSE_SAMPLES;
 use crate::geometry::{
     GeometryError, MovingClearance, PassSide, PathCheck, check_moving_nodes, check_moving_path,
 };
+use crate::mesh::{Mesh, Piecewise};
 use crate::model::{Bound, Model};
 use crate::nlp::{EvalCounts, HessianMode, KktResiduals, SqpResult, Status, Timings};
 use crate::problem::Problem;
@@ -467,6 +471,37 @@ impl SequentialHistory {
     }
 }
 
+/// One pass of mesh refinement: the mesh solved on and what the solve found
+/// (see `transcribe::Refine`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeshPass {
+    /// The method solved in this pass (the first pass is the method asked
+    /// for; every refined pass is the baseline).
+    pub method: String,
+    /// The mesh (for the first pass of VMC or BVMC, one interval of its nodes).
+    pub mesh: Mesh,
+    /// How the pass's solve ended (at the nodes and, judged by the solve's
+    /// own check tolerance, between them).
+    pub status: Status,
+    /// Its cost.
+    pub cost: f64,
+    /// Its final time.
+    pub tf: f64,
+    /// The worst violation between the nodes (obstacle cut or bound
+    /// overshoot), relative to the refinement's tolerance of it: at most 1 is
+    /// clear.
+    pub violation: f64,
+    /// Deepest obstacle penetration on the dense check, in the problem's units.
+    pub penetration: f64,
+    /// The largest dynamics residual between the nodes, as an estimated
+    /// state error relative to the state's magnitude.
+    pub residual: f64,
+    /// SQP iterations of the pass.
+    pub iterations: usize,
+    /// Wall time of the pass (transcription, solve, checks), seconds.
+    pub wall_time: f64,
+}
+
 /// States and controls at one time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
@@ -493,8 +528,14 @@ pub struct Solution {
     pub t0: f64,
     /// Final time.
     pub tf: f64,
-    /// Node times, ascending, `times[0] = t0`, last `= tf`.
+    /// Node times, ascending, `times[0] = t0`, last `= tf`; on a mesh of
+    /// several intervals each inner boundary appears twice (the last node of
+    /// one interval, the first of the next).
     pub times: Vec<f64>,
+    /// Nodes per mesh interval, in order (empty: one interval through every
+    /// node). The state is continuous at a boundary, the control may jump.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub intervals: Vec<usize>,
     /// Names of the states.
     pub state_names: Vec<String>,
     /// Names of the controls.
@@ -518,6 +559,10 @@ pub struct Solution {
     /// Method-specific data.
     #[serde(default)]
     pub extras: MethodData,
+    /// The passes of mesh refinement that led to this solution, first to
+    /// last (empty without refinement).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub refinement: Vec<MeshPass>,
 }
 
 impl Solution {
@@ -654,13 +699,15 @@ impl Solution {
         self.times.len()
     }
 
-    /// The barycentric interpolant through the node times.
+    /// The interpolant through the node times: the barycentric Lagrange
+    /// polynomial of each mesh interval.
     ///
     /// # Errors
     ///
-    /// [`SolutionError::Interpolation`] for non-finite or repeated node times.
-    pub fn interpolator(&self) -> Result<Barycentric, SolutionError> {
-        Ok(Barycentric::new(&self.times)?)
+    /// [`SolutionError::Interpolation`] for non-finite or repeated node times
+    /// within an interval, or intervals that do not add up to the nodes.
+    pub fn interpolator(&self) -> Result<Piecewise, SolutionError> {
+        Ok(Piecewise::new(&self.times, &self.intervals)?)
     }
 
     /// States and controls at time `t` (the Lagrange polynomial through the nodes;
@@ -684,7 +731,7 @@ impl Solution {
         times.iter().map(|&t| self.sample_with(&b, t)).collect()
     }
 
-    fn sample_with(&self, b: &Barycentric, t: f64) -> Result<Sample, SolutionError> {
+    fn sample_with(&self, b: &Piecewise, t: f64) -> Result<Sample, SolutionError> {
         let mut column = vec![0.0; self.nodes()];
         let mut eval = |rows: &[Vec<f64>], i: usize| -> Result<f64, SolutionError> {
             for (c, r) in column.iter_mut().zip(rows) {

@@ -299,7 +299,12 @@ fn run<M: Model + Clone + Send + Sync, T: Transcription<M> + Sync>(
         // Serializing plain numbers and strings cannot fail (serde_json writes
         // non-finite numbers as null).
         let attempts = serde_json::to_string(&ms.attempts).ok();
-        Ok((ms.best, attempts))
+        // The best attempt is refined, not every one.
+        let best = match &options.refine {
+            Some(r) => transcribe::refine_solution(problem, ms.best, options, r)?,
+            None => ms.best,
+        };
+        Ok((best, attempts))
     } else {
         transcribe::solve(method, problem, nodes, guess, options).map(|s| (s, None))
     }

@@ -41,8 +41,8 @@
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use vmc_core::collocation::Barycentric;
 use vmc_core::geometry::{MovingDisc, Obstacle, Obstacles};
+use vmc_core::mesh::Piecewise;
 use vmc_core::model::{Bound, Unicycle};
 use vmc_core::nlp::HessianMode;
 use vmc_core::problem::{FinalTime, Problem};
@@ -1165,7 +1165,7 @@ enum Verdict {
 /// (clamped to the plan's interval).
 #[derive(Debug, Clone)]
 pub struct PlanCurve {
-    interp: Barycentric,
+    interp: Piecewise,
     xs: Vec<f64>,
     ys: Vec<f64>,
     t0: f64,
@@ -1192,7 +1192,7 @@ impl PlanCurve {
         if times.len() < 2 || times.len() != points.len() {
             return None;
         }
-        let interp = Barycentric::new(times).ok()?;
+        let interp = Piecewise::new(times, &[]).ok()?;
         Some(Self {
             interp,
             xs: points.iter().map(|p| p[0]).collect(),

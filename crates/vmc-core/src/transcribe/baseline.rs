@@ -34,12 +34,27 @@
 //! (for the exact Lagrangian Hessian) from one [`HyperDual64`] pass per pair of
 //! local directions of the node's Lagrangian part; the `D` entries are constant.
 //! All scratch space is allocated when the NLP is built.
+//!
+//! # Meshes
+//!
+//! On a [`Mesh`] of `K` intervals `[s_i, s_{i+1}]` of normalized time, each
+//! interval has its own LGL rule: its nodes map to
+//! `t = t_0 + (t_f − t_0)(s_i + Δs_i (τ + 1)/2)`, its defects use its own `D`
+//! and `h Δs_i`, its quadrature is `h Δs_i Σ_k w_k L_k`. Every interval has a
+//! node at each of its ends, so an inner boundary carries two nodes with
+//! their own variables: the continuity rows `x_last(i) − x_first(i+1) = 0`
+//! (after the defects) tie the states, the controls may jump. The obstacle
+//! and moving-disc rows skip the second node of a boundary (the same point,
+//! by continuity: a repeated row would only make the active constraints
+//! linearly dependent). The one-interval mesh is the global rule above,
+//! evaluated in the same order to the bit.
 
 use num_dual::{Dual64, HyperDual64};
 
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::Lgl;
 use crate::geometry::moving_disc_constraints;
+use crate::mesh::Mesh;
 use crate::model::{Model, Scalar};
 use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
 use crate::problem::Problem;
@@ -164,10 +179,25 @@ pub struct BaselineNlp<M: Model> {
     tf_fixed: f64,
     t0: f64,
     n_var: usize,
-    tau: Vec<f64>,
+    mesh: Mesh,
+    /// First node of each interval, then the node count.
+    offsets: Vec<usize>,
+    /// Per node: its interval.
+    interval: Vec<usize>,
+    /// Per node: `t_k = h c_k + t_0` with `h = (t_f − t_0)/2`.
+    c: Vec<f64>,
+    /// Per node: its interval's `Δs_i` (the defect's `h Δs_i f`).
+    ds: Vec<f64>,
+    /// Per node: its rule's quadrature weight `w_k` (times `h Δs_i` in the cost).
     w: Vec<f64>,
-    /// Differentiation matrix, row-major.
-    dm: Vec<f64>,
+    /// Each interval's differentiation matrix, row-major.
+    dm: Vec<Vec<f64>>,
+    /// The nodes that carry obstacle and moving-disc rows, in order.
+    path_nodes: Vec<usize>,
+    /// Per node: its index in `path_nodes`.
+    path_row: Vec<Option<usize>>,
+    /// Continuity rows (after the defects): `(K − 1) n_x`.
+    m_cont: usize,
     bcs: Vec<Bc>,
     forward: Vec<Forward>,
     m_def: usize,
@@ -200,7 +230,81 @@ impl<M: Model + Clone> BaselineNlp<M> {
                 reason: " for the boundary conditions",
             });
         }
-        let lgl = Lgl::new(nodes - 1)?;
+        // The degree is checked by the LGL rule, with its own error.
+        Lgl::new(nodes.saturating_sub(1))?;
+        let mesh = Mesh::single(nodes)?;
+        Self::on_mesh(problem, &mesh, guess)
+    }
+
+    /// Builds the NLP of `problem` on `mesh` (see the module docs) started
+    /// from `guess`.
+    ///
+    /// # Errors
+    ///
+    /// [`TranscribeError::Mesh`] for an invalid mesh,
+    /// [`TranscribeError::TooFewNodes`] when its distinct nodes are fewer than
+    /// [`Problem::min_nodes`], else as [`Transcription::transcribe`].
+    pub fn on_mesh(
+        problem: &Problem<M>,
+        mesh: &Mesh,
+        guess: &Guess,
+    ) -> Result<Self, TranscribeError> {
+        mesh.validate()?;
+        let min = problem.min_nodes();
+        if mesh.distinct_nodes() < min {
+            return Err(TranscribeError::TooFewNodes {
+                nodes: mesh.distinct_nodes(),
+                min,
+                reason: " for the boundary conditions",
+            });
+        }
+        let nodes = mesh.nodes();
+        let k_int = mesh.intervals();
+        let mut rules: Vec<(usize, Lgl)> = Vec::new();
+        let mut offsets = vec![0];
+        let (mut interval, mut c, mut ds, mut w) = (vec![], vec![], vec![], vec![]);
+        let mut dm = Vec::with_capacity(k_int);
+        for (i, &deg) in mesh.degrees().iter().enumerate() {
+            let lgl = match rules.iter().position(|(d, _)| *d == deg) {
+                Some(p) => &rules[p].1,
+                None => {
+                    rules.push((deg, Lgl::new(deg)?));
+                    &rules[rules.len() - 1].1
+                }
+            };
+            let (s_i, s_j) = (mesh.boundaries()[i], mesh.boundaries()[i + 1]);
+            let span = s_j - s_i;
+            for (k, (&tau, &wk)) in lgl.nodes().iter().zip(lgl.weights()).enumerate() {
+                interval.push(i);
+                // the ends exactly at the boundaries, so that a boundary's
+                // two nodes have the same time
+                c.push(if k == deg {
+                    2.0 * s_j
+                } else {
+                    span * (tau + 1.0) + 2.0 * s_i
+                });
+                ds.push(span);
+                // `h Δs_i` (from `time`) times `w_k`: the interval's quadrature
+                w.push(wk);
+            }
+            let d = lgl.differentiation_matrix();
+            let n = deg + 1;
+            dm.push(
+                (0..n)
+                    .flat_map(|a| (0..n).map(move |b| d[(a, b)]))
+                    .collect(),
+            );
+            offsets.push(offsets[i] + n);
+        }
+        // The second node of an inner boundary repeats the first's position.
+        let path_nodes: Vec<usize> = (0..nodes)
+            .filter(|&k| k == 0 || interval[k] == interval[k - 1])
+            .collect();
+        let mut path_row = vec![None; nodes];
+        for (p, &k) in path_nodes.iter().enumerate() {
+            path_row[k] = Some(p);
+        }
+        let n_path = path_nodes.len();
         let dims = problem.dims();
         let (n_x, n_u, n_a) = (dims.n_x, dims.n_u, dims.n_a);
         let n_z = n_x + n_u;
@@ -211,12 +315,6 @@ impl<M: Model + Clone> BaselineNlp<M> {
         let n_var = nodes * n_z + usize::from(free_tf);
         let tf_var = n_var.wrapping_sub(1);
         let last = nodes - 1;
-        let dm: Vec<f64> = {
-            let d = lgl.differentiation_matrix();
-            (0..nodes)
-                .flat_map(|i| (0..nodes).map(move |j| d[(i, j)]))
-                .collect()
-        };
 
         // Boundary conditions, in a fixed documented order: initial position,
         // velocity, heading; final position, velocity, heading.
@@ -259,16 +357,18 @@ impl<M: Model + Clone> BaselineNlp<M> {
             }
         }
         let m_def = nodes * n_x;
-        let m_eq = m_def + bcs.len();
-        let m_ineq = nodes * n_obs + forward.len() + nodes * n_mov;
+        let m_cont = (k_int - 1) * n_x;
+        let m_eq = m_def + m_cont + bcs.len();
+        let m_ineq = n_path * n_obs + forward.len() + n_path * n_mov;
 
         // Global index of local direction `a` at node `k`.
         let g = |k: usize, a: usize| if a < n_z { k * n_z + a } else { tf_var };
         let (mut re, mut ce) = (Vec::new(), Vec::new());
         for k in 0..nodes {
+            let iv = offsets[interval[k]]..offsets[interval[k] + 1];
             for i in 0..n_x {
                 let row = k * n_x + i;
-                for j in 0..nodes {
+                for j in iv.clone() {
                     re.push(row);
                     ce.push(j * n_z + i);
                 }
@@ -278,8 +378,14 @@ impl<M: Model + Clone> BaselineNlp<M> {
                 }
             }
         }
+        for (b, &first) in offsets[1..k_int].iter().enumerate() {
+            for i in 0..n_x {
+                re.extend([m_def + b * n_x + i; 2]);
+                ce.extend([(first - 1) * n_z + i, first * n_z + i]);
+            }
+        }
         for (r, bc) in bcs.iter().enumerate() {
-            let row = m_def + r;
+            let row = m_def + m_cont + r;
             match *bc {
                 Bc::Fix { var, .. } => {
                     re.push(row);
@@ -298,26 +404,26 @@ impl<M: Model + Clone> BaselineNlp<M> {
             }
         }
         let (mut ri, mut ci) = (Vec::new(), Vec::new());
-        for k in 0..nodes {
+        for (p, &k) in path_nodes.iter().enumerate() {
             for j in 0..n_obs {
-                ri.extend([k * n_obs + j; 2]);
+                ri.extend([p * n_obs + j; 2]);
                 ci.extend([k * n_z, k * n_z + 1]);
             }
         }
         for (r, fw) in forward.iter().enumerate() {
             for a in 0..d {
-                ri.push(nodes * n_obs + r);
+                ri.push(n_path * n_obs + r);
                 ci.push(g(fw.node, a));
             }
         }
         // A moving disc's row at node k depends on r_k and, through t_k, on t_f.
-        let mov0 = nodes * n_obs + forward.len();
-        for k in 0..nodes {
+        let mov0 = n_path * n_obs + forward.len();
+        for (p, &k) in path_nodes.iter().enumerate() {
             for j in 0..n_mov {
-                ri.extend([mov0 + k * n_mov + j; 2]);
+                ri.extend([mov0 + p * n_mov + j; 2]);
                 ci.extend([k * n_z, k * n_z + 1]);
                 if free_tf {
-                    ri.push(mov0 + k * n_mov + j);
+                    ri.push(mov0 + p * n_mov + j);
                     ci.push(tf_var);
                 }
             }
@@ -364,7 +470,17 @@ impl<M: Model + Clone> BaselineNlp<M> {
         } else {
             tf_guess
         };
-        let times = lgl.times(t0, guess_tf)?;
+        // Each interval's times from its rule, as the one-interval rule gives them.
+        let mut times = Vec::with_capacity(nodes);
+        let at = |i: usize| match i {
+            0 => t0,
+            i if i == k_int => guess_tf,
+            i => t0 + (guess_tf - t0) * mesh.boundaries()[i],
+        };
+        for (i, &deg) in mesh.degrees().iter().enumerate() {
+            let rule = &rules[rules.iter().position(|(d, _)| *d == deg).unwrap_or(0)].1;
+            times.extend(rule.times(at(i), at(i + 1))?);
+        }
         let (xs, us) = guess_at(problem, guess, &times)?;
         let mut x0 = vec![0.0; n_var];
         for k in 0..nodes {
@@ -416,9 +532,16 @@ impl<M: Model + Clone> BaselineNlp<M> {
             tf_fixed: tf_guess,
             t0,
             n_var,
-            tau: lgl.nodes().to_vec(),
-            w: lgl.weights().to_vec(),
+            mesh: mesh.clone(),
+            offsets,
+            interval,
+            c,
+            ds,
+            w,
             dm,
+            path_nodes,
+            path_row,
+            m_cont,
             bcs,
             forward,
             m_def,
@@ -439,9 +562,9 @@ impl<M: Model + Clone> BaselineNlp<M> {
                 z_h: vec![zero_h; n_z],
                 f_h: vec![zero_h; n_x],
                 g_h: vec![zero_h; n_obs],
-                points: vec![[0.0; 2]; if n_obs > 0 { nodes } else { 0 }],
-                g: vec![0.0; nodes * n_obs],
-                grad: vec![[0.0; 2]; nodes * n_obs],
+                points: vec![[0.0; 2]; if n_obs > 0 { n_path } else { 0 }],
+                g: vec![0.0; n_path * n_obs],
+                grad: vec![[0.0; 2]; n_path * n_obs],
                 jq: vec![0.0; n_x * d],
                 jb: vec![0.0; n_end_rows * d],
                 mv: vec![0.0; n_mov],
@@ -463,6 +586,11 @@ impl<M: Model> BaselineNlp<M> {
         self.nodes
     }
 
+    /// The mesh it is built on.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
     /// Where the positions are: the variables per node (node `k`'s position
     /// is `k n_z .. k n_z + n_a`), the final time's index when it is free,
     /// and the variables' scales (`X = scale ∘ Y`).
@@ -479,10 +607,11 @@ impl<M: Model> BaselineNlp<M> {
         }
     }
 
-    /// `h = (t_f − t_0)/2` and `t_k`, generic.
+    /// `h Δs_i` (the half-length of node `k`'s interval, `h = (t_f − t_0)/2`)
+    /// and `t_k`, generic.
     fn time<T: Scalar>(&self, k: usize, tf: T) -> (T, T) {
         let h = (tf - self.t0) * 0.5;
-        (h, h * (self.tau[k] + 1.0) + self.t0)
+        (h * self.ds[k], h * self.c[k] + self.t0)
     }
 
     /// The local objective part at node `k`: `h w_k L_k` (+ Mayer at the last node).
@@ -538,9 +667,9 @@ impl<M: Model> BaselineNlp<M> {
         );
     }
 
-    /// Fills `s.points` with the node positions.
+    /// Fills `s.points` with the positions of the path nodes.
     fn positions(&self, x: &[f64], points: &mut [[f64; 2]]) {
-        for (k, p) in points.iter_mut().enumerate() {
+        for (p, &k) in points.iter_mut().zip(&self.path_nodes) {
             *p = [x[k * self.n_z], x[k * self.n_z + 1]];
         }
     }
@@ -582,15 +711,7 @@ impl<M: Model> BaselineNlp<M> {
         let cost = self.objective_p(x).unwrap_or(result.f);
         let model = self.problem.model();
         let t0 = self.t0;
-        let times: Vec<f64> = (0..self.nodes)
-            .map(|k| {
-                if k + 1 == self.nodes {
-                    tf
-                } else {
-                    t0 + (tf - t0) * 0.5 * (self.tau[k] + 1.0)
-                }
-            })
-            .collect();
+        let times = mesh_times(&self.c, t0, tf);
         let (mut states, mut controls, mut positions, mut velocities) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut f = vec![0.0; self.n_x];
@@ -609,12 +730,18 @@ impl<M: Model> BaselineNlp<M> {
             }
             v[..per * count].chunks(per).map(<[f64]>::to_vec).collect()
         };
+        // The second node of a boundary has no obstacle rows: zero multipliers.
+        let path_rows = split(&result.mu_ineq, self.n_obs, self.path_nodes.len());
         let multipliers = Multipliers {
             dynamics: split(&result.lambda_eq, self.n_x, self.nodes),
-            path: split(&result.mu_ineq, self.n_obs, self.nodes),
+            path: self
+                .path_row
+                .iter()
+                .map(|p| p.map_or_else(|| vec![0.0; self.n_obs], |p| path_rows[p].clone()))
+                .collect(),
             boundary: result
                 .lambda_eq
-                .get(self.m_def..)
+                .get(self.m_def + self.m_cont..)
                 .map_or_else(Vec::new, <[f64]>::to_vec),
         };
         let mut sol = Solution {
@@ -636,6 +763,12 @@ impl<M: Model> BaselineNlp<M> {
             dimensions: self.dimensions(),
             check: Default::default(),
             extras: MethodData::None,
+            intervals: if self.mesh.intervals() > 1 {
+                self.mesh.interval_nodes()
+            } else {
+                Vec::new()
+            },
+            refinement: Vec::new(),
         };
         if x.iter().all(|v| v.is_finite()) && tf > t0 {
             sol.run_check(&self.problem, samples)?;
@@ -695,6 +828,7 @@ impl<M: Model> BaselineNlp<M> {
     ) -> Result<(), EvalError> {
         let tf = self.tf(x);
         let (n_x, n_z, nodes) = (self.n_x, self.n_z, self.nodes);
+        let (n_path, bc0) = (self.path_nodes.len(), self.m_def + self.m_cont);
         let mut f = std::mem::take(&mut self.s.f);
         for k in 0..nodes {
             let (h, t) = self.time(k, tf);
@@ -702,30 +836,36 @@ impl<M: Model> BaselineNlp<M> {
             self.problem
                 .model()
                 .dynamics(&z[..n_x], &z[n_x..], t, &mut f);
+            let (iv, off) = (self.interval[k], self.offsets[self.interval[k]]);
+            let n = self.offsets[iv + 1] - off;
+            let row_k = k - off;
             for i in 0..n_x {
-                let row = &self.dm[k * nodes..(k + 1) * nodes];
+                let row = &self.dm[iv][row_k * n..(row_k + 1) * n];
                 let dx: f64 = row
                     .iter()
                     .enumerate()
-                    .map(|(j, d)| d * x[j * n_z + i])
+                    .map(|(j, d)| d * x[(off + j) * n_z + i])
                     .sum();
                 c_eq[k * n_x + i] = dx - h * f[i];
             }
             for r in self.end_rows(k) {
                 let v = self.end_value(r, &f);
                 if r < self.bcs.len() {
-                    c_eq[self.m_def + r] = v;
+                    c_eq[bc0 + r] = v;
                 } else {
-                    c_ineq[nodes * self.n_obs + r - self.bcs.len()] = v;
+                    c_ineq[n_path * self.n_obs + r - self.bcs.len()] = v;
                 }
+            }
+        }
+        for (b, &first) in self.offsets[1..self.mesh.intervals()].iter().enumerate() {
+            for i in 0..n_x {
+                c_eq[self.m_def + b * n_x + i] = x[(first - 1) * n_z + i] - x[first * n_z + i];
             }
         }
         for (r, bc) in self.bcs.iter().enumerate() {
             match *bc {
-                Bc::Fix { var, value } => c_eq[self.m_def + r] = x[var] - value,
-                Bc::Target { var, value, drift } => {
-                    c_eq[self.m_def + r] = x[var] - value - drift * tf
-                }
+                Bc::Fix { var, value } => c_eq[bc0 + r] = x[var] - value,
+                Bc::Target { var, value, drift } => c_eq[bc0 + r] = x[var] - value - drift * tf,
                 _ => {}
             }
         }
@@ -733,7 +873,7 @@ impl<M: Model> BaselineNlp<M> {
         if self.n_obs > 0 {
             let mut pts = std::mem::take(&mut self.s.points);
             self.positions(x, &mut pts);
-            let m = nodes * self.n_obs;
+            let m = n_path * self.n_obs;
             self.problem.obstacles().constraints(
                 &pts,
                 self.problem.obstacle_form(),
@@ -743,13 +883,13 @@ impl<M: Model> BaselineNlp<M> {
             self.s.points = pts;
         }
         if self.n_mov > 0 {
-            let mov0 = nodes * self.n_obs + self.forward.len();
+            let mov0 = n_path * self.n_obs + self.forward.len();
             let mut mv = std::mem::take(&mut self.s.mv);
-            for k in 0..nodes {
+            for (p, &k) in self.path_nodes.iter().enumerate() {
                 let (_, t) = self.time(k, tf);
                 let r = [x[k * n_z], x[k * n_z + 1]];
                 self.moving_rows(r, t, &mut mv);
-                c_ineq[mov0 + k * self.n_mov..mov0 + (k + 1) * self.n_mov].copy_from_slice(&mv);
+                c_ineq[mov0 + p * self.n_mov..mov0 + (p + 1) * self.n_mov].copy_from_slice(&mv);
             }
             self.s.mv = mv;
         }
@@ -782,13 +922,21 @@ impl<M: Model> BaselineNlp<M> {
                     }
                 }
             }
+            let (iv, off) = (self.interval[k], self.offsets[self.interval[k]]);
+            let n = self.offsets[iv + 1] - off;
+            let row_k = k - off;
             for i in 0..n_x {
-                let row = &self.dm[k * nodes..(k + 1) * nodes];
-                jac_eq[pos..pos + nodes].copy_from_slice(row);
-                pos += nodes;
+                let row = &self.dm[iv][row_k * n..(row_k + 1) * n];
+                jac_eq[pos..pos + n].copy_from_slice(row);
+                pos += n;
                 jac_eq[pos..pos + d].copy_from_slice(&s.jq[i * d..(i + 1) * d]);
                 pos += d;
             }
+        }
+        for _ in 0..self.m_cont {
+            jac_eq[pos] = 1.0;
+            jac_eq[pos + 1] = -1.0;
+            pos += 2;
         }
         for (r, bc) in self.bcs.iter().enumerate() {
             match *bc {
@@ -832,7 +980,7 @@ impl<M: Model> BaselineNlp<M> {
             let tf = self.tf(x);
             // Directions x_k, y_k and (if free) t_f; entries in pattern order.
             let dirs = if self.free_tf { 3 } else { 2 };
-            for k in 0..nodes {
+            for &k in &self.path_nodes {
                 for a in 0..dirs {
                     let e = |i: usize| if i == a { 1.0 } else { 0.0 };
                     let r = [
@@ -866,10 +1014,12 @@ impl<M: Model> BaselineNlp<M> {
         let mut s = std::mem::take(&mut self.s);
         let form = self.problem.obstacle_form();
         let nb = self.bcs.len();
+        let (n_path, bc0) = (self.path_nodes.len(), self.m_def + self.m_cont);
         let mut pos = 0;
         for k in 0..nodes {
             let obj = self.has_lagrange || k + 1 == nodes;
             let end = k == 0 || k + 1 == nodes;
+            let path = self.path_row[k];
             for a in 0..d {
                 for b in 0..=a {
                     let tf = self.seed_hyper(k, x, a, b, &mut s.z_h);
@@ -884,31 +1034,31 @@ impl<M: Model> BaselineNlp<M> {
                     for i in 0..n_x {
                         phi -= h * s.f_h[i] * lambda_eq[k * n_x + i];
                     }
-                    if n_obs > 0 && a < 2 {
+                    if let (true, true, Some(p)) = (n_obs > 0, a < 2, path) {
                         self.problem.obstacles().constraints_generic(
                             [s.z_h[0], s.z_h[1]],
                             form,
                             &mut s.g_h,
                         );
                         for (j, g) in s.g_h.iter().enumerate() {
-                            phi += *g * lambda_ineq[k * n_obs + j];
+                            phi += *g * lambda_ineq[p * n_obs + j];
                         }
                     }
                     if end {
                         for r in self.end_rows(k) {
                             let m = if r < nb {
-                                lambda_eq[self.m_def + r]
+                                lambda_eq[bc0 + r]
                             } else {
-                                lambda_ineq[nodes * n_obs + r - nb]
+                                lambda_ineq[n_path * n_obs + r - nb]
                             };
                             phi += self.end_value(r, &s.f_h) * m;
                         }
                     }
                     // Moving discs depend on x_k, y_k and t_f only.
                     let local = |i: usize| i < 2 || i == self.n_z;
-                    if self.n_mov > 0 && local(a) && local(b) {
+                    if let (true, true, Some(p)) = (self.n_mov > 0, local(a) && local(b), path) {
                         self.moving_rows([s.z_h[0], s.z_h[1]], t, &mut s.mv_h);
-                        let mov0 = nodes * n_obs + self.forward.len() + k * self.n_mov;
+                        let mov0 = n_path * n_obs + self.forward.len() + p * self.n_mov;
                         for (j, g) in s.mv_h.iter().enumerate() {
                             phi += *g * lambda_ineq[mov0 + j];
                         }
@@ -1054,3 +1204,17 @@ impl<M: Model> TranscribedNlp for BaselineNlp<M> {
 
 #[cfg(test)]
 mod tests;
+
+/// Node times `t_0 + (t_f − t_0) c_k / 2`, the last exactly `t_f`.
+fn mesh_times(c: &[f64], t0: f64, tf: f64) -> Vec<f64> {
+    let n = c.len();
+    (0..n)
+        .map(|k| {
+            if k + 1 == n {
+                tf
+            } else {
+                t0 + (tf - t0) * 0.5 * c[k]
+            }
+        })
+        .collect()
+}

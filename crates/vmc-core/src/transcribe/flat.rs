@@ -692,6 +692,8 @@ pub(super) fn solution<M: Model>(
         dimensions: parts.dimensions,
         check: Default::default(),
         extras: parts.extras,
+        intervals: Vec::new(),
+        refinement: Vec::new(),
     };
     if parts.finite && tf > t0 {
         sol.run_check(problem, samples)?;

@@ -60,6 +60,7 @@ mod flat_nlp;
 mod fleet;
 mod guess;
 mod multistart;
+mod refine;
 mod sequential;
 mod vmc;
 pub mod vmc_lemmas;
@@ -76,13 +77,14 @@ pub use guess::{
     Candidate, problem_routes, resolve_guess, route_candidates, route_guesses, route_trajectory,
 };
 pub use multistart::{solve_candidates, solve_routes};
+pub use refine::{Refine, refine_solution, solve_on_mesh};
 pub use sequential::Sequential;
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::collocation::{Barycentric, CollocationError};
+use crate::collocation::CollocationError;
 use crate::geometry::{PassSide, Shape};
 use crate::model::{Model, unwrap_angles};
 use crate::nlp::{HessianMode, NlpProblem, SqpResult, SqpSettings, SqpSolver, Status};
@@ -137,6 +139,9 @@ pub enum TranscribeError {
     /// The boundary-condition lemmas of BVMC cannot be applied (Lemmas 5.1–5.3).
     #[error(transparent)]
     SplineLemma(#[from] bvmc_lemmas::SplineLemmaError),
+    /// An invalid mesh (its message names the field).
+    #[error(transparent)]
+    Mesh(#[from] crate::mesh::MeshError),
 }
 
 /// A trajectory sampled at increasing times (interpolated linearly).
@@ -254,6 +259,12 @@ pub struct SolveOptions {
     /// [`CheckTolerance::default`]: 1 % of an obstacle's depth, 5 % of a
     /// bound's range.
     pub check_tolerance: CheckTolerance,
+    /// Mesh refinement after the solve ([`refine_solution`]): the baseline
+    /// on refined meshes until the path is clear between the nodes; for VMC
+    /// and BVMC the refined passes are the baseline started from their path.
+    /// Default `None` (no refinement). [`solve`] applies it; the multistart
+    /// functions do not (refine their best with [`refine_solution`]).
+    pub refine: Option<Refine>,
 }
 
 impl Default for SolveOptions {
@@ -262,6 +273,7 @@ impl Default for SolveOptions {
             sqp: SqpSettings::default(),
             dense_samples: crate::geometry::MIN_DENSE_SAMPLES,
             check_tolerance: CheckTolerance::default(),
+            refine: None,
         }
     }
 }
@@ -276,6 +288,9 @@ impl SolveOptions {
     pub fn validate(&self) -> Result<(), TranscribeError> {
         self.sqp.validate()?;
         self.check_tolerance.validate()?;
+        if let Some(r) = &self.refine {
+            r.validate()?;
+        }
         Ok(())
     }
 }
@@ -290,7 +305,7 @@ impl SolveOptions {
 ///
 /// A [`TranscribeError`] for invalid input (too few nodes, a guess that does not
 /// fit, invalid settings); never for a solve that does not converge.
-pub fn solve<M: Model, T: Transcription<M>>(
+pub fn solve<M: Model + Clone, T: Transcription<M>>(
     method: &T,
     problem: &Problem<M>,
     nodes: usize,
@@ -299,7 +314,7 @@ pub fn solve<M: Model, T: Transcription<M>>(
 ) -> Result<Solution, TranscribeError> {
     options.validate()?;
     let mut solver = SqpSolver::new(options.sqp.clone());
-    solve_with(
+    let sol = solve_with(
         &mut solver,
         method,
         problem,
@@ -307,7 +322,11 @@ pub fn solve<M: Model, T: Transcription<M>>(
         guess,
         options.dense_samples,
         &options.check_tolerance,
-    )
+    )?;
+    match &options.refine {
+        Some(r) => refine_solution(problem, sol, options, r),
+        None => Ok(sol),
+    }
 }
 
 /// [`solve`] with a caller-owned solver (its workspace is reused), the dense
@@ -760,7 +779,8 @@ pub fn guess_at<M: Model>(
                     format!("needs {} states and {} controls", dims.n_x, dims.n_u),
                 ));
             }
-            let b = Barycentric::new(&sol.times)
+            let b = sol
+                .interpolator()
                 .map_err(|e| bad("solution.times".into(), e.to_string()))?;
             let mut xs = Vec::with_capacity(times.len());
             let mut us = Vec::with_capacity(times.len());

@@ -1,6 +1,7 @@
 //! Derivatives of the baseline NLP against central differences.
 
 use super::*;
+use crate::mesh::Mesh;
 use crate::scenarios::{RobotCase, breakwell, robot};
 use crate::transcribe::Guess;
 
@@ -138,4 +139,81 @@ fn dimensions_follow_table_3_1() {
             ..
         }
     ));
+}
+
+/// The one-interval mesh evaluates the global rule's formulas to the bit:
+/// `h = (t_f − t_0)/2`, `t_k = h (τ_k + 1) + t_0`, defects `D x − h f`, cost
+/// `h Σ w_k L_k + Φ`, computed here directly from the LGL rule.
+#[test]
+fn one_interval_mesh_is_the_global_rule_to_the_bit() {
+    global_rule_to_the_bit(robot(RobotCase::Three).unwrap(), 9);
+    global_rule_to_the_bit(breakwell(1.0 / 9.0).unwrap(), 11);
+}
+
+fn global_rule_to_the_bit<M: Model + Clone>(p: Problem<M>, nodes: usize) {
+    let mut nlp =
+        BaselineNlp::on_mesh(&p, &Mesh::single(nodes).unwrap(), &Guess::StraightLine).unwrap();
+    let y = perturbed(nlp.initial_point());
+    let x: Vec<f64> = y.iter().zip(&nlp.scale).map(|(y, s)| y * s).collect();
+    let Dims { m_eq, m_ineq, .. } = nlp.dims();
+    let (mut ce, mut ci) = (vec![0.0; m_eq], vec![0.0; m_ineq]);
+    nlp.constraints(&y, &mut ce, &mut ci).unwrap();
+    let f_nlp = nlp.objective(&y).unwrap();
+
+    let lgl = Lgl::new(nodes - 1).unwrap();
+    let dm = lgl.differentiation_matrix();
+    let (n_x, n_z) = (nlp.n_x, nlp.n_z);
+    let (t0, tf) = (
+        p.t0(),
+        if nlp.free_tf {
+            x[x.len() - 1]
+        } else {
+            nlp.tf_fixed
+        },
+    );
+    let h = (tf - t0) * 0.5;
+    let mut f = vec![0.0; n_x];
+    let mut cost = 0.0;
+    for k in 0..nodes {
+        let t = h * (lgl.nodes()[k] + 1.0) + t0;
+        let z = &x[k * n_z..(k + 1) * n_z];
+        p.model().dynamics(&z[..n_x], &z[n_x..], t, &mut f);
+        for i in 0..n_x {
+            let dx: f64 = (0..nodes).map(|j| dm[(k, j)] * x[j * n_z + i]).sum();
+            assert_eq!(ce[k * n_x + i], dx - h * f[i], "defect {k}, {i}");
+        }
+        if nlp.has_lagrange {
+            cost += h * lgl.weights()[k] * p.cost().lagrange_value(&z[..n_x], &z[n_x..], t);
+        }
+        if k + 1 == nodes {
+            cost += p.cost().mayer_value(&z[..n_x], tf, t0);
+        }
+    }
+    assert_eq!(f_nlp, cost);
+    // the guess's node times, as the rule gives them
+    let times = lgl.times(t0, p.final_time().guess()).unwrap();
+    let (xs, _) = crate::transcribe::guess_at(&p, &Guess::StraightLine, &times).unwrap();
+    for (k, xk) in xs.iter().enumerate() {
+        for (i, v) in xk.iter().enumerate() {
+            assert_eq!(nlp.x0[k * n_z + i], v / nlp.scale[k * n_z + i]);
+        }
+    }
+}
+
+#[test]
+fn multi_interval_derivatives_match_finite_differences() {
+    let mesh = Mesh::new(vec![0.0, 0.4, 0.7, 1.0], vec![3, 2, 3]).unwrap();
+    let p = robot(RobotCase::Three).unwrap();
+    let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+    // 3 intervals: 11 nodes, 2 boundaries of 3 continuity rows, the two
+    // repeated boundary nodes without obstacle rows
+    let d = nlp.dimensions();
+    assert_eq!(d.nodes, 11);
+    assert_eq!((d.equalities, d.inequalities), (3 * 11 + 2 * 3 + 5, 4 * 9));
+    let x = perturbed(nlp.initial_point());
+    check(&mut nlp, &x);
+    let p = breakwell(1.0 / 9.0).unwrap();
+    let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+    let x = perturbed(nlp.initial_point());
+    check(&mut nlp, &x);
 }
