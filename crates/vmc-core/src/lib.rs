@@ -26,17 +26,19 @@
 //! 10. [`scenarios`] — the dissertation's problems with their numbers (Breakwell,
 //!     the minimum-time robot of Sec. 8.2) and seeded random obstacle fields.
 //! 11. [`batch`] — many solves at once on every core, each isolated, in input order.
-#![warn(missing_docs)]
+#![deny(missing_docs)]
 
 pub mod batch;
 pub mod bspline;
 pub mod collocation;
 pub mod fleet;
 pub mod geometry;
+pub mod lvlh;
 pub mod mc;
 pub mod mesh;
 pub mod model;
 pub mod nlp;
+pub mod phantom;
 pub mod problem;
 pub mod route;
 pub mod scenarios;

@@ -51,6 +51,7 @@
 
 use num_dual::{Dual64, HyperDual64};
 
+use super::rates::RateRows;
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::Lgl;
 use crate::geometry::moving_disc_constraints;
@@ -200,6 +201,17 @@ pub struct BaselineNlp<M: Model> {
     m_cont: usize,
     bcs: Vec<Bc>,
     forward: Vec<Forward>,
+    /// The control-rate rows, after the moving discs' rows.
+    rates: RateRows,
+    /// Each interval's `D_τ = 2 D_i / Δs_i` (row-major): the rates'
+    /// differentiation matrix in `τ ∈ [0, 1]` of the whole horizon.
+    ///
+    /// Every node carries its own interval's rows, so an inner boundary
+    /// bounds the rate from both sides: the left interval's derivative at
+    /// its last node and the right one's at its first. Both one-sided
+    /// derivatives of a rate-bounded control are bounded, and a row from one
+    /// side only would leave the other interval's end free to steepen.
+    d_tau: Vec<Vec<f64>>,
     m_def: usize,
     m_eq: usize,
     m_ineq: usize,
@@ -250,6 +262,17 @@ impl<M: Model + Clone> BaselineNlp<M> {
         guess: &Guess,
     ) -> Result<Self, TranscribeError> {
         mesh.validate()?;
+        for (name, end) in [
+            ("initial", problem.initial()),
+            ("final", problem.terminal()),
+        ] {
+            if end.speed.is_some() {
+                return Err(TranscribeError::Unsupported {
+                    field: format!("{name}.speed"),
+                    reason: "the baseline imposes no speed window; solve with a VMC method".into(),
+                });
+            }
+        }
         let min = problem.min_nodes();
         if mesh.distinct_nodes() < min {
             return Err(TranscribeError::TooFewNodes {
@@ -263,7 +286,7 @@ impl<M: Model + Clone> BaselineNlp<M> {
         let mut rules: Vec<(usize, Lgl)> = Vec::new();
         let mut offsets = vec![0];
         let (mut interval, mut c, mut ds, mut w) = (vec![], vec![], vec![], vec![]);
-        let mut dm = Vec::with_capacity(k_int);
+        let mut dm: Vec<Vec<f64>> = Vec::with_capacity(k_int);
         for (i, &deg) in mesh.degrees().iter().enumerate() {
             let lgl = match rules.iter().position(|(d, _)| *d == deg) {
                 Some(p) => &rules[p].1,
@@ -357,9 +380,13 @@ impl<M: Model + Clone> BaselineNlp<M> {
             }
         }
         let m_def = nodes * n_x;
-        let m_cont = (k_int - 1) * n_x;
+        let rates = RateRows::new(problem.control_rate_bounds(), nodes);
+        // A bounded rate makes the control continuous: without these rows
+        // an interval boundary would let it jump, a rate no row sees.
+        let n_cu = rates.controls.len();
+        let m_cont = (k_int - 1) * (n_x + n_cu);
         let m_eq = m_def + m_cont + bcs.len();
-        let m_ineq = n_path * n_obs + forward.len() + n_path * n_mov;
+        let m_ineq = n_path * n_obs + forward.len() + n_path * n_mov + rates.len();
 
         // Global index of local direction `a` at node `k`.
         let g = |k: usize, a: usize| if a < n_z { k * n_z + a } else { tf_var };
@@ -378,10 +405,13 @@ impl<M: Model + Clone> BaselineNlp<M> {
                 }
             }
         }
+        let cont_vars: Vec<usize> = (0..n_x)
+            .chain(rates.controls.iter().map(|&j| n_x + j))
+            .collect();
         for (b, &first) in offsets[1..k_int].iter().enumerate() {
-            for i in 0..n_x {
-                re.extend([m_def + b * n_x + i; 2]);
-                ce.extend([(first - 1) * n_z + i, first * n_z + i]);
+            for (i, &a) in cont_vars.iter().enumerate() {
+                re.extend([m_def + b * cont_vars.len() + i; 2]);
+                ce.extend([(first - 1) * n_z + a, first * n_z + a]);
             }
         }
         for (r, bc) in bcs.iter().enumerate() {
@@ -426,6 +456,20 @@ impl<M: Model + Clone> BaselineNlp<M> {
                     ri.push(mov0 + p * n_mov + j);
                     ci.push(tf_var);
                 }
+            }
+        }
+        // A rate row depends on its control at every node of its interval
+        // (and on t_f).
+        let rate0 = mov0 + n_path * n_mov;
+        for (r, row) in rates.rows.iter().enumerate() {
+            let j = rates.controls[row.control];
+            for l in offsets[interval[row.node]]..offsets[interval[row.node] + 1] {
+                ri.push(rate0 + r);
+                ci.push(l * n_z + n_x + j);
+            }
+            if free_tf {
+                ri.push(rate0 + r);
+                ci.push(tf_var);
             }
         }
         let (mut rh, mut ch) = (Vec::new(), Vec::new());
@@ -515,6 +559,12 @@ impl<M: Model + Clone> BaselineNlp<M> {
             scale[tf_var] = (guess_tf - t0).abs().max(1.0);
         }
         let x0: Vec<f64> = x0.iter().zip(&scale).map(|(x, s)| x / s).collect();
+        // du/dt = (2 / Δs_i) Σ_l D_i[k, l] u_l / (t_f − t_0) on interval i.
+        let d_tau = dm
+            .iter()
+            .zip(mesh.boundaries().windows(2))
+            .map(|(d, s)| d.iter().map(|v| 2.0 * v / (s[1] - s[0])).collect())
+            .collect();
         let zero_d = Dual64::from(0.0);
         let zero_h = HyperDual64::from(0.0);
         let n_end_rows = bcs.len() + forward.len();
@@ -544,6 +594,8 @@ impl<M: Model + Clone> BaselineNlp<M> {
             m_cont,
             bcs,
             forward,
+            rates,
+            d_tau,
             m_def,
             m_eq,
             m_ineq,
@@ -857,9 +909,11 @@ impl<M: Model> BaselineNlp<M> {
                 }
             }
         }
+        let n_c = n_x + self.rates.controls.len();
         for (b, &first) in self.offsets[1..self.mesh.intervals()].iter().enumerate() {
-            for i in 0..n_x {
-                c_eq[self.m_def + b * n_x + i] = x[(first - 1) * n_z + i] - x[first * n_z + i];
+            let vars = (0..n_x).chain(self.rates.controls.iter().map(|&j| n_x + j));
+            for (i, a) in vars.enumerate() {
+                c_eq[self.m_def + b * n_c + i] = x[(first - 1) * n_z + a] - x[first * n_z + a];
             }
         }
         for (r, bc) in self.bcs.iter().enumerate() {
@@ -893,7 +947,32 @@ impl<M: Model> BaselineNlp<M> {
             }
             self.s.mv = mv;
         }
+        if self.rates.len() > 0 {
+            let rate0 = self.m_ineq - self.rates.len();
+            let dt = tf - self.t0;
+            for (o, row) in c_ineq[rate0..].iter_mut().zip(&self.rates.rows) {
+                let rate = self.rate_sum(x, row.node, self.rates.controls[row.control]) / dt;
+                *o = row.sign * (rate - row.bound);
+            }
+        }
         Ok(())
+    }
+
+    /// Node `k`'s row of its interval's `D_τ` and the interval's first node.
+    fn d_tau_row(&self, k: usize) -> (&[f64], usize) {
+        let (iv, off) = (self.interval[k], self.offsets[self.interval[k]]);
+        let n = self.offsets[iv + 1] - off;
+        (&self.d_tau[iv][(k - off) * n..(k - off + 1) * n], off)
+    }
+
+    /// `Σ_l D_τ[k, l] u_j,l`: the `τ`-derivative of control `j` at node `k`.
+    fn rate_sum(&self, x: &[f64], k: usize, j: usize) -> f64 {
+        let n_z = self.n_z;
+        let (row, off) = self.d_tau_row(k);
+        row.iter()
+            .enumerate()
+            .map(|(l, d)| d * x[(off + l) * n_z + self.n_x + j])
+            .sum()
     }
 
     fn jacobian_values_p(
@@ -996,6 +1075,21 @@ impl<M: Model> BaselineNlp<M> {
                 pi += n_mov * dirs;
             }
         }
+        if self.rates.len() > 0 {
+            let dt = self.tf(x) - self.t0;
+            for row in &self.rates.rows {
+                let k = row.node;
+                for d in self.d_tau_row(k).0 {
+                    jac_ineq[pi] = row.sign * d / dt;
+                    pi += 1;
+                }
+                if self.free_tf {
+                    let j = self.rates.controls[row.control];
+                    jac_ineq[pi] = -row.sign * self.rate_sum(x, k, j) / (dt * dt);
+                    pi += 1;
+                }
+            }
+        }
         debug_assert_eq!(pos, jac_eq.len());
         debug_assert_eq!(pi, jac_ineq.len());
         self.s = s;
@@ -1069,7 +1163,36 @@ impl<M: Model> BaselineNlp<M> {
             }
         }
         self.s = s;
+        if self.free_tf && self.rates.len() > 0 {
+            self.add_rate_curvature(x, lambda_ineq, out);
+        }
         Ok(())
+    }
+
+    /// The rate rows' share of the Lagrangian Hessian with a free `t_f`: a
+    /// row `sign (Σ_l D_τ[k, l] u_l / Δt − bound)` is linear in the controls,
+    /// so only its `(u_l, t_f)` and `(t_f, t_f)` entries are nonzero; they
+    /// lie in node `l`'s block (and node 0's for `(t_f, t_f)`).
+    fn add_rate_curvature(&self, x: &[f64], lambda_ineq: &[f64], out: &mut [f64]) {
+        let (d, n_x) = (self.d, self.n_x);
+        let block = d * (d + 1) / 2;
+        // entry (a, b), b ≤ a, of node l's block; t_f is direction d − 1
+        let at = |l: usize, a: usize, b: usize| l * block + a * (a + 1) / 2 + b;
+        let tf = d - 1;
+        let dt = self.tf(x) - self.t0;
+        let rate0 = self.m_ineq - self.rates.len();
+        for (row, &lam) in self.rates.rows.iter().zip(&lambda_ineq[rate0..]) {
+            if lam == 0.0 {
+                continue;
+            }
+            let (k, j) = (row.node, self.rates.controls[row.control]);
+            let c = lam * row.sign;
+            let (drow, off) = self.d_tau_row(k);
+            for (l, dv) in drow.iter().enumerate() {
+                out[at(off + l, tf, n_x + j)] -= c * dv / (dt * dt);
+            }
+            out[at(0, tf, tf)] += 2.0 * c * self.rate_sum(x, k, j) / (dt * dt * dt);
+        }
     }
 }
 

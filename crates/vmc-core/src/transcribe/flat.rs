@@ -22,7 +22,7 @@ use num_dual::{Dual2SVec64, Dual64, DualSVec64, HyperDual64};
 use super::{Dimensions, TranscribeError};
 use crate::collocation::Lgl;
 use crate::geometry::moving_disc_constraints;
-use crate::model::{MAX_CONTROLS, MAX_STATES, Model, Scalar};
+use crate::model::{Bound, MAX_CONTROLS, MAX_STATES, Model, Scalar};
 use crate::nlp::SqpResult;
 use crate::problem::{FinalTime, Problem};
 use crate::solution::{MethodData, Multipliers, Solution, SolveStats};
@@ -183,19 +183,7 @@ impl LocalHessian {
         local.resize(nq * nq, 0.0);
         tq.resize(nq * nz, 0.0);
         self.eval(problem, ctx, q, weights, cap, &mut local, grad);
-        // ∇²_q ℓ (∂q/∂z), then (∂q/∂z)ᵀ times it, skipping zeros
-        chain_rows(&local, qz, nq, nz, &mut tq, false);
-        for a in 0..nq {
-            let ta = &tq[a * nz..(a + 1) * nz];
-            for (i, &qai) in qz[a * nz..(a + 1) * nz].iter().enumerate() {
-                if qai != 0.0 {
-                    let row = &mut hess[i * nz..=i * nz + i];
-                    for (h, &t) in row.iter_mut().zip(ta) {
-                        *h += qai * t;
-                    }
-                }
-            }
-        }
+        add_chained(&local, qz, nq, nz, &mut tq, hess);
         (self.local, self.times_qz) = (local, tq);
     }
 
@@ -217,6 +205,31 @@ impl LocalHessian {
             7 => second_order_pass(&mut self.h7, problem, ctx, q, weights, cap, hess, grad),
             10 => second_order_pass(&mut self.h10, problem, ctx, q, weights, cap, hess, grad),
             _ => hyper_dual_passes(&mut self.h1, problem, ctx, q, weights, cap, hess, grad),
+        }
+    }
+}
+
+/// `(∂q/∂z)ᵀ H (∂q/∂z)` added to the lower triangle of `hess` (row-major
+/// `nz x nz`) for a local Hessian `H` (row-major `nq x nq`) and `∂q/∂z`
+/// row-major in `qz`; `tq` (`nq x nz`) is scratch. Zeros of `qz` are skipped.
+pub(super) fn add_chained(
+    local: &[f64],
+    qz: &[f64],
+    nq: usize,
+    nz: usize,
+    tq: &mut [f64],
+    hess: &mut [f64],
+) {
+    chain_rows(local, qz, nq, nz, tq, false);
+    for a in 0..nq {
+        let ta = &tq[a * nz..(a + 1) * nz];
+        for (i, &qai) in qz[a * nz..(a + 1) * nz].iter().enumerate() {
+            if qai != 0.0 {
+                let row = &mut hess[i * nz..=i * nz + i];
+                for (h, &t) in row.iter_mut().zip(ta) {
+                    *h += qai * t;
+                }
+            }
         }
     }
 }
@@ -452,6 +465,8 @@ pub(super) struct NodeContext {
     /// The end's position and velocity conditions are rows here (a fleet's
     /// vehicles share a prey, so no parameterization builds them in).
     pub boundary: bool,
+    /// A speed window at this end node.
+    pub speed: Option<Bound>,
 }
 
 /// The node functions at `q = (r, ṙ, r̈, t_f)`: writes the cost contribution,
@@ -507,6 +522,17 @@ pub(super) fn node_functions<M: Model, T: Scalar>(
             for c in 0..na {
                 eq[me] = rd[c] - vel[c];
                 me += 1;
+            }
+        }
+    }
+    if let Some(b) = node.speed {
+        // scaled by the window's size, so a row is of order one
+        let v = (rd.iter().map(|&x| x * x).fold(T::from(0.0), |a, b| a + b)).sqrt();
+        let unit = b.lower.abs().max(b.upper.abs()).max(1e-12);
+        for (sign, end) in [(-1.0, b.lower), (1.0, b.upper)] {
+            if end.is_finite() {
+                ineq[mi] = (v - end) * (sign / unit);
+                mi += 1;
             }
         }
     }
@@ -719,6 +745,7 @@ mod tests {
             heading: None,
             fixed: false,
             boundary: false,
+            speed: None,
         };
         let last = NodeContext {
             tau: 1.0,
@@ -801,6 +828,7 @@ mod tests {
             heading: None,
             fixed: false,
             boundary: false,
+            speed: None,
         };
         let q = [95.0, -60.0, 1.2, 0.5, 0.01, -0.02, 120.0];
         let (nq, cap) = (q.len(), 64);

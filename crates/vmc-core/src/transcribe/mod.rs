@@ -60,6 +60,8 @@ mod flat_nlp;
 mod fleet;
 mod guess;
 mod multistart;
+mod phantom;
+mod rates;
 mod refine;
 mod sequential;
 mod vmc;
@@ -77,6 +79,10 @@ pub use guess::{
     Candidate, problem_routes, resolve_guess, route_candidates, route_guesses, route_trajectory,
 };
 pub use multistart::{solve_candidates, solve_routes};
+pub use phantom::{
+    CentralPhantom, Centralized, CentralizedPhantom, Decentralized, PHANTOM_CANDIDATES,
+    PhantomCandidate, PhantomSolution, solve_centralized, solve_decentralized,
+};
 pub use refine::{Refine, refine_solution, solve_on_mesh};
 pub use sequential::Sequential;
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
