@@ -64,7 +64,8 @@ pub struct Refine {
     pub max_passes: usize,
     /// Nodes of a mesh at most (each inner boundary counted twice). Default `400`.
     pub max_nodes: usize,
-    /// Wall time after which no further pass starts, seconds. Default `60`.
+    /// Wall time of the whole refinement, seconds: no pass starts after it,
+    /// and each pass's SQP gets what is left as its `max_time`. Default `60`.
     pub max_time: f64,
     /// Largest degree a residual may raise an interval to; beyond it the
     /// interval is halved. Default `16`.
@@ -298,9 +299,35 @@ fn next_mesh(
             s.clamp(s_a + margin, s_b - margin)
         };
         if geometric {
-            let s = (asm.worst_time - t0) / (tf - t0);
-            boundaries.push(split_at(s));
-            degrees.extend([clamp(n), clamp(n)]);
+            // Only the part of the interval around the cut is refined: an
+            // interval of `min_degree` two node gaps wide at the worst point,
+            // the rest keeping its node density (splitting the whole
+            // interval in two of its degree doubled robot Case 3's nodes on
+            // every pass, 25 to 136 in three).
+            let len = s_b - s_a;
+            let gap = len / n as f64;
+            let s = ((asm.worst_time - t0) / (tf - t0)).clamp(s_a, s_b);
+            // no sliver beside the cut: an end closer than half a gap joins it
+            let lo = if s - gap < s_a + 0.5 * gap {
+                s_a
+            } else {
+                s - gap
+            };
+            let hi = if s + gap > s_b - 0.5 * gap {
+                s_b
+            } else {
+                s + gap
+            };
+            let share = |part: f64| clamp((n as f64 * part / len).round() as usize);
+            if lo > s_a {
+                degrees.push(share(lo - s_a));
+                boundaries.push(lo);
+            }
+            degrees.push(refine.min_degree);
+            if hi < s_b {
+                boundaries.push(hi);
+                degrees.push(share(s_b - hi));
+            }
             changed = true;
         } else if dynamic {
             let p = (asm.residual / refine.residual_tolerance)
@@ -311,8 +338,10 @@ fn next_mesh(
             if raised <= refine.max_degree {
                 degrees.push(raised);
             } else {
+                // halves sharing the raised degree
+                let half = clamp(raised.div_ceil(2));
                 boundaries.push(split_at(0.5 * (s_a + s_b)));
-                degrees.extend([clamp(n), clamp(n)]);
+                degrees.extend([half, half]);
             }
             changed = true;
         } else {
@@ -455,7 +484,11 @@ pub fn refine_solution<M: Model + Clone>(
         }
         passes += 1;
         let guess = Guess::Solution(Box::new(best.clone()));
-        let sol = solve_on_mesh(problem, &next, &guess, options)?;
+        // The pass gets what is left of the budget, so that one slow solve
+        // cannot overrun `max_time`.
+        let mut pass_options = options.clone();
+        pass_options.sqp.max_time = options.sqp.max_time.min(refine.max_time - elapsed());
+        let sol = solve_on_mesh(problem, &next, &guess, &pass_options)?;
         iterations += sol.stats.iterations;
         qp_solves += sol.stats.qp_solves;
         qp_iterations += sol.stats.qp_iterations;
@@ -547,8 +580,20 @@ mod tests {
             ..Default::default()
         };
         let next = next_mesh(&mesh, &[cut], 0.0, 120.0, &r).unwrap().unwrap();
-        assert_eq!(next.boundaries(), &[0.0, 0.25, 1.0]);
-        assert_eq!(next.degrees(), &[16, 16]);
+        // an interval of degree 4 two node gaps (1/24 each) wide at the
+        // cut, the rest at the same density (5 and 17 at most 16)
+        let b = next.boundaries();
+        assert_eq!(b.len(), 4);
+        assert!((b[1] - (0.25 - 1.0 / 24.0)).abs() < 1e-12, "{b:?}");
+        assert!((b[2] - (0.25 + 1.0 / 24.0)).abs() < 1e-12, "{b:?}");
+        assert_eq!(next.degrees(), &[5, 4, 16]);
+        // a cut near an end carves it without a sliver
+        let near = Assessment {
+            worst_time: 1.0,
+            ..cut
+        };
+        let next = next_mesh(&mesh, &[near], 0.0, 120.0, &r).unwrap().unwrap();
+        assert_eq!(next.degrees(), &[4, 16]);
         // a residual 100 times the tolerance raises a degree-8 interval by 2
         let mesh = Mesh::uniform(2, 8).unwrap();
         let smooth = Assessment {
@@ -559,12 +604,13 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(next.degrees(), &[11, 8]);
-        // beyond the largest degree it is halved instead
+        // beyond the largest degree it is halved instead, the halves
+        // sharing the raised degree 17
         let mesh = Mesh::uniform(1, 15).unwrap();
         let next = next_mesh(&mesh, &[smooth], 0.0, 1.0, &r).unwrap().unwrap();
         assert_eq!(
             (next.boundaries(), next.degrees()),
-            (&[0.0, 0.5, 1.0][..], &[15, 15][..])
+            (&[0.0, 0.5, 1.0][..], &[9, 9][..])
         );
         // clear everywhere: no new mesh
         assert!(
