@@ -299,35 +299,14 @@ fn next_mesh(
             s.clamp(s_a + margin, s_b - margin)
         };
         if geometric {
-            // Only the part of the interval around the cut is refined: an
-            // interval of `min_degree` two node gaps wide at the worst point,
-            // the rest keeping its node density (splitting the whole
-            // interval in two of its degree doubled robot Case 3's nodes on
-            // every pass, 25 to 136 in three).
-            let len = s_b - s_a;
-            let gap = len / n as f64;
-            let s = ((asm.worst_time - t0) / (tf - t0)).clamp(s_a, s_b);
-            // no sliver beside the cut: an end closer than half a gap joins it
-            let lo = if s - gap < s_a + 0.5 * gap {
-                s_a
-            } else {
-                s - gap
-            };
-            let hi = if s + gap > s_b - 0.5 * gap {
-                s_b
-            } else {
-                s + gap
-            };
-            let share = |part: f64| clamp((n as f64 * part / len).round() as usize);
-            if lo > s_a {
-                degrees.push(share(lo - s_a));
-                boundaries.push(lo);
-            }
-            degrees.push(refine.min_degree);
-            if hi < s_b {
-                boundaries.push(hi);
-                degrees.push(share(s_b - hi));
-            }
+            // Halving at the worst point, each half of the old degree: a
+            // narrower carve-out around the cut (one interval of the lowest
+            // degree two node gaps wide) left robot Case 3 at 46 nodes with
+            // 2.3e-3 of penetration and its next pass failing, where halving
+            // reached 68 nodes and 4.4e-4.
+            let s = (asm.worst_time - t0) / (tf - t0);
+            boundaries.push(split_at(s));
+            degrees.extend([clamp(n), clamp(n)]);
             changed = true;
         } else if dynamic {
             let p = (asm.residual / refine.residual_tolerance)
@@ -338,10 +317,8 @@ fn next_mesh(
             if raised <= refine.max_degree {
                 degrees.push(raised);
             } else {
-                // halves sharing the raised degree
-                let half = clamp(raised.div_ceil(2));
                 boundaries.push(split_at(0.5 * (s_a + s_b)));
-                degrees.extend([half, half]);
+                degrees.extend([clamp(n), clamp(n)]);
             }
             changed = true;
         } else {
@@ -580,20 +557,8 @@ mod tests {
             ..Default::default()
         };
         let next = next_mesh(&mesh, &[cut], 0.0, 120.0, &r).unwrap().unwrap();
-        // an interval of degree 4 two node gaps (1/24 each) wide at the
-        // cut, the rest at the same density (5 and 17 at most 16)
-        let b = next.boundaries();
-        assert_eq!(b.len(), 4);
-        assert!((b[1] - (0.25 - 1.0 / 24.0)).abs() < 1e-12, "{b:?}");
-        assert!((b[2] - (0.25 + 1.0 / 24.0)).abs() < 1e-12, "{b:?}");
-        assert_eq!(next.degrees(), &[5, 4, 16]);
-        // a cut near an end carves it without a sliver
-        let near = Assessment {
-            worst_time: 1.0,
-            ..cut
-        };
-        let next = next_mesh(&mesh, &[near], 0.0, 120.0, &r).unwrap().unwrap();
-        assert_eq!(next.degrees(), &[4, 16]);
+        assert_eq!(next.boundaries(), &[0.0, 0.25, 1.0]);
+        assert_eq!(next.degrees(), &[16, 16]);
         // a residual 100 times the tolerance raises a degree-8 interval by 2
         let mesh = Mesh::uniform(2, 8).unwrap();
         let smooth = Assessment {
@@ -604,13 +569,12 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(next.degrees(), &[11, 8]);
-        // beyond the largest degree it is halved instead, the halves
-        // sharing the raised degree 17
+        // beyond the largest degree it is halved instead
         let mesh = Mesh::uniform(1, 15).unwrap();
         let next = next_mesh(&mesh, &[smooth], 0.0, 1.0, &r).unwrap().unwrap();
         assert_eq!(
             (next.boundaries(), next.degrees()),
-            (&[0.0, 0.5, 1.0][..], &[9, 9][..])
+            (&[0.0, 0.5, 1.0][..], &[15, 15][..])
         );
         // clear everywhere: no new mesh
         assert!(
