@@ -48,7 +48,7 @@ fn options(mode: HessianMode) -> SolveOptions {
 
 /// The row of an optimized reference point: its solve starts from the fixed
 /// reference point's best solution (found once, before timing).
-fn optimized_row<M: Model, T: Transcription<M>, F: Transcription<M>>(
+fn optimized_row<M: Model + Clone, T: Transcription<M>, F: Transcription<M>>(
     c: &mut Criterion,
     name: &str,
     (method, fixed): (&T, &F),
@@ -82,7 +82,7 @@ fn optimized_row<M: Model, T: Transcription<M>, F: Transcription<M>>(
 }
 
 /// One row: finds the winning guess on first use, then times single solves.
-fn row<M: Model, T: Transcription<M>>(
+fn row<M: Model + Clone, T: Transcription<M>>(
     c: &mut Criterion,
     name: &str,
     method: &T,

@@ -10,13 +10,18 @@
 //! `λ = 10/3`). Both optima are polynomials of low degree, so the
 //! collocation holds them exactly at any node count. Polynomial VMC spans
 //! every nodal path in one dimension (`x_k = r_ref + v_k (p_k − r_ref)` with
-//! the `v_k` free), so it must find them too.
+//! the `v_k` free), so it must find them too. So must the baseline on a mesh
+//! of several intervals, where the controls could jump at a boundary unless
+//! a bounded rate keeps them continuous.
 
 use vmc::collocation::Lgl;
+use vmc::mesh::Mesh;
 use vmc::model::{Bound, DoubleIntegrator};
 use vmc::problem::{Cost, FinalTime, Problem};
 use vmc::solution::Solution;
-use vmc::transcribe::{Baseline, Bvmc, Guess, SolveOptions, Transcription, Vmc, solve};
+use vmc::transcribe::{
+    Baseline, Bvmc, Guess, SolveOptions, Transcription, Vmc, solve, solve_on_mesh,
+};
 
 fn problem(rate: f64) -> Problem<DoubleIntegrator> {
     Problem::builder(DoubleIntegrator::new(1).unwrap())
@@ -111,4 +116,57 @@ fn bvmc_keeps_the_rate_bound_at_the_nodes() {
     assert!(r < 2.0 * (1.0 + 1e-6), "rate {r}");
     // the optimum is a cubic path, which BVMC's cubic spline holds
     assert!((sol.cost - 14.0 / 9.0).abs() < 1e-6, "{}", sol.cost);
+}
+
+/// The largest `|du/dt|` at the nodes of each interval of a mesh solution,
+/// through each interval's own differentiation matrix, and the largest jump
+/// of the control at an interval boundary.
+fn max_rate_on_mesh(sol: &Solution) -> (f64, f64) {
+    let (mut rate, mut jump, mut off) = (0.0_f64, 0.0_f64, 0);
+    for &n in &sol.intervals {
+        let d = Lgl::new(n - 1).unwrap().differentiation_matrix().clone();
+        let scale = 2.0 / (sol.times[off + n - 1] - sol.times[off]);
+        for k in 0..n {
+            let du: f64 = (0..n).map(|l| d[(k, l)] * sol.controls[off + l][0]).sum();
+            rate = rate.max((scale * du).abs());
+        }
+        if off > 0 {
+            jump = jump.max((sol.controls[off][0] - sol.controls[off - 1][0]).abs());
+        }
+        off += n;
+    }
+    (rate, jump)
+}
+
+#[test]
+fn a_mesh_of_intervals_reaches_the_same_optima() {
+    for mesh in [
+        Mesh::new(vec![0.0, 0.45, 1.0], vec![4, 5]).unwrap(),
+        Mesh::new(vec![0.0, 0.2, 0.7, 1.0], vec![3, 5, 4]).unwrap(),
+    ] {
+        for (rate, optimum, active) in [(5.0, 1.5, 3.0), (2.0, 14.0 / 9.0, 2.0)] {
+            let sol = solve_on_mesh(
+                &problem(rate),
+                &mesh,
+                &Guess::default(),
+                &SolveOptions::default(),
+            )
+            .unwrap();
+            let label = format!("{:?} nodes, |u̇| ≤ {rate}", mesh.interval_nodes());
+            assert!(
+                sol.stats.sqp_status.is_success(),
+                "{label}: {}",
+                sol.message
+            );
+            assert_eq!(sol.intervals, mesh.interval_nodes(), "{label}");
+            assert!(
+                (sol.cost - optimum).abs() < 1e-6,
+                "{label}: J = {}",
+                sol.cost
+            );
+            let (r, jump) = max_rate_on_mesh(&sol);
+            assert!((r - active).abs() < 1e-4, "{label}: rate {r}");
+            assert!(jump < 1e-8, "{label}: jump {jump}");
+        }
+    }
 }

@@ -62,6 +62,7 @@ mod guess;
 mod multistart;
 mod phantom;
 mod rates;
+mod refine;
 mod sequential;
 mod vmc;
 pub mod vmc_lemmas;
@@ -82,13 +83,14 @@ pub use phantom::{
     CentralPhantom, Centralized, CentralizedPhantom, Decentralized, PHANTOM_CANDIDATES,
     PhantomCandidate, PhantomSolution, solve_centralized, solve_decentralized,
 };
+pub use refine::{Refine, refine_solution, solve_on_mesh};
 pub use sequential::Sequential;
 pub use vmc::{Prey, ReferencePoint, Vmc, VmcNlp};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::collocation::{Barycentric, CollocationError};
+use crate::collocation::CollocationError;
 use crate::geometry::{PassSide, Shape};
 use crate::model::{Model, unwrap_angles};
 use crate::nlp::{HessianMode, NlpProblem, SqpResult, SqpSettings, SqpSolver, Status};
@@ -143,6 +145,9 @@ pub enum TranscribeError {
     /// The boundary-condition lemmas of BVMC cannot be applied (Lemmas 5.1–5.3).
     #[error(transparent)]
     SplineLemma(#[from] bvmc_lemmas::SplineLemmaError),
+    /// An invalid mesh (its message names the field).
+    #[error(transparent)]
+    Mesh(#[from] crate::mesh::MeshError),
 }
 
 /// A trajectory sampled at increasing times (interpolated linearly).
@@ -267,6 +272,12 @@ pub struct SolveOptions {
     /// Default [`TAIL_FACTOR`].
     #[serde(with = "crate::nlp::inf_as_null")]
     pub multistart_tail: f64,
+    /// Mesh refinement after the solve ([`refine_solution`]): the baseline
+    /// on refined meshes until the path is clear between the nodes; for VMC
+    /// and BVMC the refined passes are the baseline started from their path.
+    /// Default `None` (no refinement). [`solve`] applies it; the multistart
+    /// functions do not (refine their best with [`refine_solution`]).
+    pub refine: Option<Refine>,
 }
 
 impl Default for SolveOptions {
@@ -276,6 +287,7 @@ impl Default for SolveOptions {
             dense_samples: crate::geometry::MIN_DENSE_SAMPLES,
             check_tolerance: CheckTolerance::default(),
             multistart_tail: multistart::TAIL_FACTOR,
+            refine: None,
         }
     }
 }
@@ -296,6 +308,9 @@ impl SolveOptions {
                 reason: format!("must be at least 1, got {}", self.multistart_tail),
             });
         }
+        if let Some(r) = &self.refine {
+            r.validate()?;
+        }
         Ok(())
     }
 }
@@ -310,7 +325,7 @@ impl SolveOptions {
 ///
 /// A [`TranscribeError`] for invalid input (too few nodes, a guess that does not
 /// fit, invalid settings); never for a solve that does not converge.
-pub fn solve<M: Model, T: Transcription<M>>(
+pub fn solve<M: Model + Clone, T: Transcription<M>>(
     method: &T,
     problem: &Problem<M>,
     nodes: usize,
@@ -319,7 +334,7 @@ pub fn solve<M: Model, T: Transcription<M>>(
 ) -> Result<Solution, TranscribeError> {
     options.validate()?;
     let mut solver = SqpSolver::new(options.sqp.clone());
-    solve_with(
+    let sol = solve_with(
         &mut solver,
         method,
         problem,
@@ -327,7 +342,11 @@ pub fn solve<M: Model, T: Transcription<M>>(
         guess,
         options.dense_samples,
         &options.check_tolerance,
-    )
+    )?;
+    match &options.refine {
+        Some(r) => refine_solution(problem, sol, options, r),
+        None => Ok(sol),
+    }
 }
 
 /// [`solve`] with a caller-owned solver (its workspace is reused), the dense
@@ -784,7 +803,8 @@ pub fn guess_at<M: Model>(
                     format!("needs {} states and {} controls", dims.n_x, dims.n_u),
                 ));
             }
-            let b = Barycentric::new(&sol.times)
+            let b = sol
+                .interpolator()
                 .map_err(|e| bad("solution.times".into(), e.to_string()))?;
             let mut xs = Vec::with_capacity(times.len());
             let mut us = Vec::with_capacity(times.len());

@@ -1,6 +1,7 @@
 //! Derivatives of the baseline NLP against central differences.
 
 use super::*;
+use crate::mesh::Mesh;
 use crate::scenarios::{RobotCase, breakwell, robot};
 use crate::transcribe::Guess;
 
@@ -138,4 +139,162 @@ fn dimensions_follow_table_3_1() {
             ..
         }
     ));
+}
+
+/// The one-interval mesh evaluates the global rule's formulas to the bit:
+/// `h = (t_f − t_0)/2`, `t_k = h (τ_k + 1) + t_0`, defects `D x − h f`, cost
+/// `h Σ w_k L_k + Φ`, computed here directly from the LGL rule.
+#[test]
+fn one_interval_mesh_is_the_global_rule_to_the_bit() {
+    global_rule_to_the_bit(robot(RobotCase::Three).unwrap(), 9);
+    global_rule_to_the_bit(breakwell(1.0 / 9.0).unwrap(), 11);
+}
+
+fn global_rule_to_the_bit<M: Model + Clone>(p: Problem<M>, nodes: usize) {
+    let mut nlp =
+        BaselineNlp::on_mesh(&p, &Mesh::single(nodes).unwrap(), &Guess::StraightLine).unwrap();
+    let y = perturbed(nlp.initial_point());
+    let x: Vec<f64> = y.iter().zip(&nlp.scale).map(|(y, s)| y * s).collect();
+    let Dims { m_eq, m_ineq, .. } = nlp.dims();
+    let (mut ce, mut ci) = (vec![0.0; m_eq], vec![0.0; m_ineq]);
+    nlp.constraints(&y, &mut ce, &mut ci).unwrap();
+    let f_nlp = nlp.objective(&y).unwrap();
+
+    let lgl = Lgl::new(nodes - 1).unwrap();
+    let dm = lgl.differentiation_matrix();
+    let (n_x, n_z) = (nlp.n_x, nlp.n_z);
+    let (t0, tf) = (
+        p.t0(),
+        if nlp.free_tf {
+            x[x.len() - 1]
+        } else {
+            nlp.tf_fixed
+        },
+    );
+    let h = (tf - t0) * 0.5;
+    let mut f = vec![0.0; n_x];
+    let mut cost = 0.0;
+    for k in 0..nodes {
+        let t = h * (lgl.nodes()[k] + 1.0) + t0;
+        let z = &x[k * n_z..(k + 1) * n_z];
+        p.model().dynamics(&z[..n_x], &z[n_x..], t, &mut f);
+        for i in 0..n_x {
+            let dx: f64 = (0..nodes).map(|j| dm[(k, j)] * x[j * n_z + i]).sum();
+            assert_eq!(ce[k * n_x + i], dx - h * f[i], "defect {k}, {i}");
+        }
+        if nlp.has_lagrange {
+            cost += h * lgl.weights()[k] * p.cost().lagrange_value(&z[..n_x], &z[n_x..], t);
+        }
+        if k + 1 == nodes {
+            cost += p.cost().mayer_value(&z[..n_x], tf, t0);
+        }
+    }
+    assert_eq!(f_nlp, cost);
+    // the guess's node times, as the rule gives them
+    let times = lgl.times(t0, p.final_time().guess()).unwrap();
+    let (xs, _) = crate::transcribe::guess_at(&p, &Guess::StraightLine, &times).unwrap();
+    for (k, xk) in xs.iter().enumerate() {
+        for (i, v) in xk.iter().enumerate() {
+            assert_eq!(nlp.x0[k * n_z + i], v / nlp.scale[k * n_z + i]);
+        }
+    }
+}
+
+#[test]
+fn multi_interval_derivatives_match_finite_differences() {
+    let mesh = Mesh::new(vec![0.0, 0.4, 0.7, 1.0], vec![3, 2, 3]).unwrap();
+    let p = robot(RobotCase::Three).unwrap();
+    let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+    // 3 intervals: 11 nodes, 2 boundaries of 3 continuity rows, the two
+    // repeated boundary nodes without obstacle rows
+    let d = nlp.dimensions();
+    assert_eq!(d.nodes, 11);
+    assert_eq!((d.equalities, d.inequalities), (3 * 11 + 2 * 3 + 5, 4 * 9));
+    let x = perturbed(nlp.initial_point());
+    check(&mut nlp, &x);
+    let p = breakwell(1.0 / 9.0).unwrap();
+    let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+    let x = perturbed(nlp.initial_point());
+    check(&mut nlp, &x);
+}
+
+/// Robot Case 3's unicycle with bounded rates of both controls.
+fn rate_robot(tf: crate::problem::FinalTime) -> Problem<crate::model::Unicycle> {
+    use crate::model::{Bound, Unicycle};
+    Problem::builder(Unicycle::default())
+        .final_time(tf)
+        .initial_position(vec![1.0, 1.0])
+        .initial_heading(0.7)
+        .final_position(vec![9.0, 9.0])
+        .control_bounds(Unicycle::control_bounds(0.1, 2.0).unwrap().to_vec())
+        .control_rate_bounds(vec![
+            Bound::new("v_dot", -0.01, 0.01).unwrap(),
+            Bound::new("omega_dot", -0.5, 0.5).unwrap(),
+        ])
+        .build()
+        .unwrap()
+}
+
+#[test]
+fn multi_interval_rate_rows_match_finite_differences() {
+    use crate::problem::FinalTime;
+    let mesh = Mesh::new(vec![0.0, 0.35, 0.6, 1.0], vec![3, 4, 3]).unwrap();
+    for tf in [FinalTime::Fixed(130.0), FinalTime::free(130.0)] {
+        let p = rate_robot(tf);
+        let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+        // 13 nodes with a row per bound end and control at each (both nodes
+        // of a boundary), continuity of 3 states and 2 controls at 2
+        // boundaries, 2 + 1 + 2 boundary conditions
+        let d = nlp.dimensions();
+        assert_eq!(d.nodes, 13);
+        assert_eq!(
+            (d.equalities, d.inequalities),
+            (3 * 13 + 2 * (3 + 2) + 5, 2 * 2 * 13)
+        );
+        let x = perturbed(nlp.initial_point());
+        check(&mut nlp, &x);
+    }
+}
+
+#[test]
+fn rate_rows_use_their_own_interval() {
+    // u(t) = t² on [0, 10] split at t = 4: each interval's rows give 2t at
+    // its nodes, the boundary's two nodes both 8 (a global D could not).
+    use crate::model::{Bound, DoubleIntegrator};
+    use crate::problem::{Cost, FinalTime};
+    let p = Problem::builder(DoubleIntegrator::new(1).unwrap())
+        .final_time(FinalTime::Fixed(10.0))
+        .cost(Cost::control_effort(vec![1.0]))
+        .initial_position(vec![0.0])
+        .final_position(vec![1.0])
+        .control_rate_bounds(vec![Bound::new("u_dot", -100.0, 100.0).unwrap()])
+        .build()
+        .unwrap();
+    let mesh = Mesh::new(vec![0.0, 0.4, 1.0], vec![3, 4]).unwrap();
+    let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+    let times = mesh_times(&nlp.c, 0.0, 10.0);
+    let mut y = nlp.initial_point().to_vec();
+    for (k, t) in times.iter().enumerate() {
+        y[k * nlp.n_z + nlp.n_x] = t * t / nlp.scale[k * nlp.n_z + nlp.n_x];
+    }
+    let Dims { m_eq, m_ineq, .. } = nlp.dims();
+    let (mut ce, mut ci) = (vec![0.0; m_eq], vec![0.0; m_ineq]);
+    nlp.constraints(&y, &mut ce, &mut ci).unwrap();
+    // rows: lower then upper end at each node, after nothing else
+    assert_eq!(m_ineq, 2 * times.len());
+    for (k, t) in times.iter().enumerate() {
+        let rate = ci[2 * k + 1] + 100.0;
+        assert!(
+            (rate - 2.0 * t).abs() < 1e-10,
+            "node {k}: {rate} vs {}",
+            2.0 * t
+        );
+    }
+    assert_eq!((times[3], times[4]), (4.0, 4.0));
+    // the control's continuity row at the boundary, after the states'
+    let (m_def, u4) = (times.len() * nlp.n_x, 4 * nlp.n_z + nlp.n_x);
+    assert_eq!(ce[m_def + nlp.n_x], 0.0);
+    y[u4] += 1.0 / nlp.scale[u4];
+    nlp.constraints(&y, &mut ce, &mut ci).unwrap();
+    assert!((ce[m_def + nlp.n_x] + 1.0).abs() < 1e-12);
 }
