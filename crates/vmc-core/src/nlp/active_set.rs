@@ -11,7 +11,8 @@
 //!
 //! is one linear solve. `P` is positive definite, so the QP is convex and its
 //! solution is this one if every other linearized inequality and bound holds
-//! at `d` (to `1e-9 (1 + ||c||_inf)`) and the multipliers of `W` are
+//! at `d` (to `1e-9 (1 + max(||c_E||_inf, max_i c_I,i))`, relative to the
+//! violations only) and the multipliers of `W` are
 //! nonnegative (to `1e-8 ||y||_inf`). Otherwise `W` loses its negative
 //! multipliers and gains the violated constraints, most violated first
 //! (distance to the constraint's boundary) and at most `n` rows in all: the
@@ -30,8 +31,11 @@
 //! and `u = L⁻¹g`, the multipliers solve `(VᵀV) y = -(r + Vᵀu)` and
 //! `d = -L⁻ᵀ(u + V y)`, followed by one step of iterative refinement on the
 //! residual of the whole KKT system. A working set with (numerically)
-//! dependent gradients makes `VᵀV` singular and ends the iterations: degenerate
-//! QPs are the dual method's. The factorizations are kept with the values they were
+//! dependent gradients makes `VᵀV` singular: its dependent inequalities and
+//! bounds leave the working set, and its dependent equalities (the three
+//! end-position rows of a vehicle on a fixed line of sight have rank one)
+//! leave every working set of that Jacobian, the step then checked against
+//! them; what stays degenerate is the dual method's. The factorizations are kept with the values they were
 //! computed from and reused when a QP brings the same ones (the second-order
 //! correction's QP has its step's Hessian, Jacobians and, mostly, active
 //! set: robot Case 3's baseline with BFGS, 28 → 22 ms). Dense suits the trajectory NLPs (tens to a few hundred
@@ -74,7 +78,8 @@ const MAX_ITER: usize = 8;
 const RANK_TOL: f64 = 1e-12;
 
 /// Linearized constraints outside the working set hold to this (relative to
-/// `1 + ||c||_inf`). The solution is exact, so there is no interior-point
+/// `1 + ||c_E||_inf` or the largest violated inequality, not to the
+/// inactive rows). The solution is exact, so there is no interior-point
 /// tolerance to allow for, and a looser test lets through steps whose
 /// linearized violation spoils the merit function's descent.
 const PRIMAL_TOL: f64 = 1e-9;
@@ -340,6 +345,12 @@ pub(crate) struct ActiveSetQp {
     jd: Vec<f64>,
     stack: MemBuffer,
     cache: Factored,
+    /// Equalities that depend on the ones before them (for the equality
+    /// Jacobian `dropped_for`): they are left out of every working set's
+    /// rows, and the step must satisfy them all the same.
+    eq_dropped: Vec<bool>,
+    n_eq_dropped: usize,
+    dropped_for: Vec<f64>,
     /// The dual method, for QPs the iterations do not solve, and its active set.
     dual: DualActiveSet,
     dual_set: Vec<usize>,
@@ -423,6 +434,9 @@ impl ActiveSetQp {
             jd: vec![0.0; m_ineq],
             stack: MemBuffer::new(scratch),
             cache: Factored::default(),
+            eq_dropped: vec![false; m_eq],
+            n_eq_dropped: 0,
+            dropped_for: Vec::new(),
             dual: DualActiveSet::new(if dense { n } else { 0 }, m_eq, m_ineq),
             dual_set: Vec::with_capacity(m_ineq + n),
             d: vec![0.0; n],
@@ -457,6 +471,14 @@ impl ActiveSetQp {
             return false;
         };
         self.jac.load(inp);
+        if self.dropped_for != inp.jac_eq {
+            // the dependent equalities are found again (by `factor_rows`)
+            self.eq_dropped.fill(false);
+            self.n_eq_dropped = 0;
+            self.dropped_for.clear();
+            self.dropped_for.extend_from_slice(inp.jac_eq);
+            self.cache.rows_ok = false;
+        }
         let mut ended = self.iterate(inp, start, primal_tol, usize::MAX);
         if ended == Iterated::HugeMultipliers && !start.is_empty() {
             // The violated constraints that joined at once made the working
@@ -508,7 +530,12 @@ impl ActiveSetQp {
             MatMut::from_column_major_slice_mut(&mut self.u, n, 1),
             Par::Seq,
         );
-        Some(PRIMAL_TOL * (1.0 + inf_norm(inp.c_ineq).max(inf_norm(inp.c_eq))))
+        // relative to the violations, not to the inactive rows: an
+        // inequality far from its bound (c_i = -1e4 after scaling) would
+        // otherwise let through a step that leaves the violated ones violated
+        // by far more than the SQP's feasibility tolerance
+        let violated = inp.c_ineq.iter().fold(0.0f64, |a, &c| a.max(c));
+        Some(PRIMAL_TOL * (1.0 + violated.max(inf_norm(inp.c_eq))))
     }
 
     /// The primal–dual active-set iterations from the working set `start`
@@ -530,6 +557,10 @@ impl ActiveSetQp {
                 return Iterated::Failed;
             }
             self.solves += 1;
+            if !self.dropped_equalities_hold(inp, primal_tol) {
+                // dependent equalities that disagree: no step satisfies them
+                return Iterated::Failed;
+            }
             self.unpack_multipliers();
             let ymax = inf_norm(&self.lambda)
                 .max(inf_norm(&self.mu))
@@ -579,7 +610,9 @@ impl ActiveSetQp {
             optimal &= self.cand.is_empty();
             // as many as the working set has room for (independent rows: at most n)
             self.cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
-            let room = n.saturating_sub(self.m_eq + self.next.len()).min(max_add);
+            let room = n
+                .saturating_sub(self.m_eq - self.n_eq_dropped + self.next.len())
+                .min(max_add);
             self.next
                 .extend(self.cand.iter().take(room).map(|&(_, a)| a));
             if optimal {
@@ -682,8 +715,10 @@ impl ActiveSetQp {
         self.rows.clear();
         self.r.clear();
         for i in 0..self.m_eq {
-            self.rows.push(Row::Eq(i));
-            self.r.push(-inp.c_eq[i]);
+            if !self.eq_dropped[i] {
+                self.rows.push(Row::Eq(i));
+                self.r.push(-inp.c_eq[i]);
+            }
         }
         for &a in &self.set {
             if a < self.m_ineq {
@@ -704,6 +739,15 @@ impl ActiveSetQp {
             }
         }
         self.rows.len() <= self.n
+    }
+
+    /// Every dropped equality holds at `d` to `tol`.
+    fn dropped_equalities_hold(&self, inp: &QpData<'_>, tol: f64) -> bool {
+        self.n_eq_dropped == 0
+            || (0..self.m_eq).all(|i| {
+                !self.eq_dropped[i]
+                    || (inp.c_eq[i] + self.row_dot(inp, Row::Eq(i), &self.d)).abs() <= tol
+            })
     }
 
     /// `A_row v`.
@@ -746,10 +790,12 @@ impl ActiveSetQp {
         false
     }
 
-    /// `V = L⁻¹A_Wᵀ` and the Cholesky factor of `VᵀV`. Rows (other than
-    /// equalities) that depend on the rows before them are dropped from the
-    /// working set, and `Some(false)` asks for another pass; `None` if an
-    /// equality is dependent.
+    /// `V = L⁻¹A_Wᵀ` and the Cholesky factor of `VᵀV`. Rows that depend on
+    /// the rows before them are dropped (an inequality or bound from the
+    /// working set, an equality from every working set of this Jacobian:
+    /// the equalities come first, so it depends on equalities alone), and
+    /// `Some(false)` asks for another pass; `None` if nothing was dropped
+    /// and the factorization still failed.
     fn factor_rows(&mut self, inp: &QpData<'_>) -> Option<bool> {
         let (n, mw) = (self.n, self.rows.len());
         if mw == 0 {
@@ -797,14 +843,21 @@ impl ActiveSetQp {
                 pivot -= m[j * mw + k] * m[j * mw + k];
             }
             if !(pivot > RANK_TOL * self.mdiag[k]) {
-                if matches!(self.rows[k], Row::Eq(_)) {
-                    return None;
-                }
                 let a = match self.rows[k] {
                     Row::Ineq(i) => i,
                     Row::Lower(j) => self.m_ineq + 2 * j,
                     Row::Upper(j) => self.m_ineq + 2 * j + 1,
-                    Row::Eq(_) => unreachable!("returned above"),
+                    Row::Eq(i) => {
+                        // e.g. the three end-position rows of a vehicle on a
+                        // fixed line of sight: rank one
+                        self.eq_dropped[i] = true;
+                        self.n_eq_dropped += 1;
+                        dropped = true;
+                        for i in k..mw {
+                            m[k * mw + i] = 0.0;
+                        }
+                        continue;
+                    }
                 };
                 self.set.retain(|&b| b != a);
                 dropped = true;
@@ -943,6 +996,9 @@ impl ActiveSetQp {
     /// Multipliers in the SQP's convention from `y` (`z_L = -y` on a lower
     /// bound's row `d_j = lb_j - x_j`).
     fn unpack_multipliers(&mut self) {
+        // a dropped equality's multiplier is zero (its row's share is
+        // carried by the rows it depends on)
+        self.lambda.fill(0.0);
         self.mu.fill(0.0);
         self.z_lower.fill(0.0);
         self.z_upper.fill(0.0);
@@ -1158,6 +1214,60 @@ pub(super) mod tests {
                 csc,
             )
         }
+    }
+
+    /// `min ½|d - (2, 2, 2)|²` subject to `d₁ + d₂ = 1` written three times
+    /// (once doubled, once negated: rank one, as a vehicle's end position on
+    /// a fixed line of sight) and `d₃ ≤ 1`: the solution `(½, ½, 1)`, by hand,
+    /// with multipliers that make the Lagrangian stationary. With the doubled
+    /// row asking for 2.5 the equalities disagree and there is no solution.
+    #[test]
+    fn drops_dependent_equalities_that_agree() {
+        let n = 3;
+        let pat = |m: usize| -> (Vec<usize>, Vec<usize>) {
+            (
+                (0..m * n).map(|k| k / n).collect(),
+                (0..m * n).map(|k| k % n).collect(),
+            )
+        };
+        let (pe, pi) = (pat(3), pat(1));
+        let p = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let g = [-2.0; 3];
+        let je = [1.0, 1.0, 0.0, 2.0, 2.0, 0.0, -1.0, -1.0, 0.0];
+        let ji = [0.0, 0.0, 1.0];
+        let (x, lb, ub) = ([0.0; 3], [f64::NEG_INFINITY; 3], [f64::INFINITY; 3]);
+        let solve = |ce: &[f64]| {
+            let inp = QpData {
+                x: &x,
+                lb: &lb,
+                ub: &ub,
+                g: &g,
+                c_eq: ce,
+                c_ineq: &[-1.0],
+                jac_eq: &je,
+                jac_ineq: &ji,
+                hessian: HessianRef::Dense(&p),
+            };
+            let mut a = ActiveSetQp::new(n, 3, 1, (&pe.0, &pe.1), (&pi.0, &pi.1), None);
+            let ok = a.solve(&inp, &[]);
+            (ok, a)
+        };
+        let (ok, a) = solve(&[-1.0, -2.0, 1.0]);
+        assert!(ok, "{:?}", a.outcome);
+        for (dj, want) in a.d.iter().zip([0.5, 0.5, 1.0]) {
+            assert!((dj - want).abs() < 1e-12, "{:?}", a.d);
+        }
+        // P d + g + J_Eᵀλ + J_Iᵀμ = 0
+        for j in 0..n {
+            let r = a.d[j]
+                + g[j]
+                + (0..3).map(|i| je[i * n + j] * a.lambda[i]).sum::<f64>()
+                + ji[j] * a.mu[0];
+            assert!(r.abs() < 1e-12, "stationarity [{j}]: {r}");
+        }
+        assert!((a.mu[0] - 1.0).abs() < 1e-12);
+        let (ok, a) = solve(&[-1.0, -2.5, 1.0]);
+        assert!(!ok, "inconsistent equalities solved: {:?}", a.d);
     }
 
     /// The active set of Clarabel's solution in the SQP encoding, without the
