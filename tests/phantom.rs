@@ -6,10 +6,12 @@
 
 use vmc::collocation::Lgl;
 use vmc::model::{Aircraft, Bound, FlightEnvelope, Model};
+use vmc::nlp::{SqpSettings, Status};
+use vmc::phantom::PhantomTrack;
 use vmc::scenarios::phantom;
 use vmc::solution::Solution;
 use vmc::transcribe::{
-    CentralPhantom, Centralized, Decentralized, PhantomSolution, TranscribeError,
+    CentralPhantom, Centralized, Decentralized, PhantomSolution, SolveOptions, TranscribeError,
     solve_centralized, solve_decentralized,
 };
 
@@ -86,6 +88,31 @@ fn within(b: &Bound, v: f64, what: &str) {
 fn the_best_candidate_keeps_the_lines_of_sight_and_the_envelope() {
     let track = phantom(&[1, 2, 3, 4]).unwrap();
     let sol = solve_decentralized(&track, 10, &Decentralized::default()).unwrap();
+    on_the_lines_of_sight(&track, &sol);
+}
+
+/// At a fine mesh the optimal ECAV 2 glides (its thrust at the lower bound
+/// at most nodes) and every ECAV's three end-position rows have rank one:
+/// the 4-ECAV solve is still `Solved`, on the lines of sight and in the
+/// envelope, with every candidate's ECAVs converged.
+#[test]
+fn the_four_ecavs_solve_at_a_fine_mesh() {
+    let track = phantom(&[1, 2, 3, 4]).unwrap();
+    let nodes = 40;
+    let sol = solve_decentralized(&track, nodes, &Decentralized::default()).unwrap();
+    assert_eq!(sol.status, Status::Solved, "{}", sol.message);
+    for c in &sol.candidates {
+        assert!(
+            c.rejected.is_some() || c.converged(),
+            "{:?}: {:?}",
+            c.degrees,
+            c.ecavs.iter().map(|e| e.status).collect::<Vec<_>>()
+        );
+    }
+    on_the_lines_of_sight(&track, &sol);
+}
+
+fn on_the_lines_of_sight(track: &PhantomTrack, sol: &PhantomSolution) {
     let best = sol.best().expect("a converged candidate");
     let phantom_at = |t: f64| -> Vec<f64> {
         let s = t / track.tf();
@@ -107,7 +134,8 @@ fn the_best_candidate_keeps_the_lines_of_sight_and_the_envelope() {
                 (e.positions[0][c] - start[c]).abs() < 1e-6,
                 "ECAV {i} start"
             );
-            assert!((e.positions[9][c] - end[c]).abs() < 1e-6, "ECAV {i} end");
+            let last = e.positions.last().unwrap();
+            assert!((last[c] - end[c]).abs() < 1e-6, "ECAV {i} end");
         }
         for (k, r) in e.positions.iter().enumerate() {
             let a: Vec<f64> = (0..3).map(|c| r[c] - radar[c]).collect();
@@ -262,5 +290,47 @@ fn the_centralized_phantom_is_no_worse_than_the_decentralized() {
             let dot: f64 = (0..3).map(|c| a[c] * b[c]).sum();
             assert!((dot / (norm(&a) * norm(&b)) - 1.0).abs() < 1e-9, "ECAV {i}");
         }
+    }
+}
+
+/// A joint solve cut short (a few SQP iterations from the feasible warm
+/// start) reports that it did not converge, and returns a feasible point
+/// no worse than the decentralized one: on the lines of sight through its
+/// phantom, in the envelope, within the phantom's bounds.
+#[test]
+fn a_centralized_solve_cut_short_keeps_the_best_feasible_point() {
+    let track = phantom(&[1, 2]).unwrap();
+    for max_iter in [1, 2, 4] {
+        let settings = Centralized {
+            phantom: CentralPhantom::Nodal,
+            joint: Some(SolveOptions {
+                sqp: SqpSettings {
+                    max_iter,
+                    ..SqpSettings::default()
+                },
+                ..SolveOptions::default()
+            }),
+            ..Centralized::default()
+        };
+        let cen = solve_centralized(&track, 8, &settings).unwrap();
+        assert!(!cen.status.is_success(), "{max_iter}: {:?}", cen.status);
+        let dec = cen.decentralized.cost;
+        assert!(cen.cost <= dec, "{max_iter}: {} > {dec}", cen.cost);
+        for (i, e) in cen.ecavs.iter().enumerate() {
+            in_envelope(e, &format!("{max_iter}: ECAV {i}"));
+            let radar = track.ecavs()[i].radar;
+            for (r, q) in e.positions.iter().zip(&cen.phantom.positions) {
+                let a: Vec<f64> = (0..3).map(|c| r[c] - radar[c]).collect();
+                let b: Vec<f64> = (0..3).map(|c| q[c] - radar[c]).collect();
+                let dot: f64 = (0..3).map(|c| a[c] * b[c]).sum();
+                assert!((dot / (norm(&a) * norm(&b)) - 1.0).abs() < 1e-9);
+            }
+        }
+        let env = FlightEnvelope::section_8_3();
+        for (x, u) in cen.phantom.states.iter().zip(&cen.phantom.controls) {
+            within(&env.speed, x[3], "phantom speed");
+            within(&env.thrust, u[0], "phantom thrust");
+        }
+        eprintln!("{max_iter}: {:?} {}", cen.status, cen.message);
     }
 }

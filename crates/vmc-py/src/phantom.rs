@@ -48,6 +48,7 @@ pub fn solve_phantom(
             let settings = Centralized {
                 phantom: central,
                 decentralized: settings,
+                joint: None,
             };
             let sol = py_err(py.detach(|| solve_centralized(&track, nodes, &settings)))?;
             serde_json::to_string(&sol)

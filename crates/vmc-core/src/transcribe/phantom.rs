@@ -26,7 +26,9 @@
 //! PCPs in one NLP (the phantom a block of its own, with its speed and
 //! thrust bounds and its end-speed windows, shared by the ECAVs' blocks as
 //! their prey), started from the best decentralized solution, which is
-//! feasible for it: a local solver then ends no worse. The text does not
+//! feasible for it: a local solver then ends no worse, and a solve that
+//! does not converge returns the best feasible point it evaluated (at worst
+//! the warm start) with its own status. The text does not
 //! say how its phantom is parameterized ([`CentralPhantom`]): by default a
 //! cubic B-spline with 4 control points per component, i.e. any cubic
 //! polynomial, which holds every candidate of the decentralized loop; the
@@ -225,13 +227,20 @@ pub struct Centralized {
     pub phantom: CentralPhantom,
     /// The decentralized solve of the warm start (and every solve's options).
     pub decentralized: Decentralized,
+    /// The joint solve's options, if not those of `decentralized`.
+    /// Default `None`.
+    #[serde(default)]
+    pub joint: Option<SolveOptions>,
 }
 
 /// The centralized phantom track and the decentralized one it started from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CentralizedPhantom {
     /// How the joint solve ended (the SQP's status, or
-    /// [`Status::ViolatedBetweenNodes`] from a dense check).
+    /// [`Status::ViolatedBetweenNodes`] from a dense check). A solve that
+    /// does not converge keeps its status but returns the best feasible
+    /// point it evaluated (at worst the warm start), and says so in
+    /// `message`: the centralized cost is never above the decentralized.
     pub status: Status,
     /// The solver's message, or the failed check.
     pub message: String,
@@ -361,7 +370,10 @@ pub fn solve_centralized(
         CentralPhantom::Nodal => "vmc",
         CentralPhantom::Spline { .. } => "bvmc",
     };
-    let sol: FleetSolution = solve_stacked(blocks, &problems, &[], method, &settings_dec.options)?;
+    // started feasible: a solve that does not converge returns the best
+    // feasible point it evaluated, at worst the warm start
+    let options = settings.joint.as_ref().unwrap_or(&settings_dec.options);
+    let sol: FleetSolution = solve_stacked(blocks, &problems, &[], method, options, true)?;
     let mut vehicles = sol.vehicles.into_iter();
     let phantom = vehicles.next().expect("the phantom's block");
     let ecavs: Vec<Solution> = vehicles.collect();

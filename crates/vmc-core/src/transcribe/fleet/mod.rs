@@ -30,7 +30,7 @@ use crate::bspline::BSplineBasis;
 use crate::fleet::{Fleet, Separation};
 use crate::mc;
 use crate::model::{Model, Scalar};
-use crate::nlp::{SqpResult, SqpSolver, Status};
+use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult, SqpSolver, Status};
 use crate::problem::Problem;
 use crate::solution::Solution;
 
@@ -129,11 +129,11 @@ pub fn solve_fleet<M: Model + Clone>(
                 .iter()
                 .map(|v| BaselineNlp::new(&v.problem, nodes, &Guess::StraightLine))
                 .collect::<Result<Vec<_>, _>>()?;
-            solve_stacked(nlps, &problems, separations, name, options)
+            solve_stacked(nlps, &problems, separations, name, options, false)
         }
         FleetMethod::Vmc | FleetMethod::Bvmc { .. } => {
             let nlps = vmc_blocks(method, fleet, nodes)?;
-            solve_stacked(nlps, &problems, separations, name, options)
+            solve_stacked(nlps, &problems, separations, name, options, false)
         }
     }
 }
@@ -285,6 +285,7 @@ pub(in crate::transcribe) fn solve_stacked<M: Model, B: FleetBlock>(
     separations: &[Separation],
     method: &str,
     options: &SolveOptions,
+    keep_best: bool,
 ) -> Result<FleetSolution, TranscribeError> {
     options.validate()?;
     let start = std::time::Instant::now();
@@ -299,12 +300,187 @@ pub(in crate::transcribe) fn solve_stacked<M: Model, B: FleetBlock>(
         separations,
         method,
         options,
+        keep_best,
     )?;
     let wall = start.elapsed().as_secs_f64();
     for v in &mut sol.vehicles {
         v.stats.wall_time = wall;
     }
     Ok(sol)
+}
+
+/// An NLP that remembers the point of least objective among the feasible
+/// points it was evaluated at (objective and constraints at the same `x`:
+/// the start, every iterate and every line-search trial). A feasible start
+/// is such a point, so a solve that ends without converging can hand back
+/// the best of them rather than its last, maybe infeasible, iterate.
+struct BestFeasible<'a, P: NlpProblem> {
+    inner: &'a mut P,
+    /// Largest violation (unscaled, `max(|c_E|, c_I⁺)`) of a feasible point:
+    /// the start's, and at least `1e-6`.
+    tol: f64,
+    last: Option<(Vec<f64>, f64)>,
+    best: Option<SqpResult>,
+}
+
+impl<'a, P: NlpProblem> BestFeasible<'a, P> {
+    fn new(inner: &'a mut P, x0: &[f64]) -> Self {
+        let d = inner.dims();
+        let (mut ce, mut ci) = (vec![0.0; d.m_eq], vec![0.0; d.m_ineq]);
+        let start = inner
+            .objective(x0)
+            .and_then(|f| inner.constraints(x0, &mut ce, &mut ci).map(|()| f));
+        let tol = match start {
+            Ok(_) => violation(&ce, &ci).max(1e-6),
+            Err(_) => 1e-6,
+        };
+        let mut out = Self {
+            inner,
+            tol,
+            last: None,
+            best: None,
+        };
+        if let Ok(f) = start {
+            out.offer(x0, f, &ce, &ci);
+        }
+        out
+    }
+
+    fn offer(&mut self, x: &[f64], f: f64, ce: &[f64], ci: &[f64]) {
+        let v = violation(ce, ci);
+        if f.is_finite() && v <= self.tol && self.best.as_ref().is_none_or(|b| f < b.f) {
+            self.best = Some(SqpResult {
+                x: x.to_vec(),
+                f,
+                c_eq: ce.to_vec(),
+                c_ineq: ci.to_vec(),
+                ..SqpResult::default()
+            });
+        }
+    }
+
+    /// `result`, unless it did not converge and the best feasible point
+    /// seen is better (`result` infeasible, or of a larger objective): then
+    /// that point, with `result`'s status and a message saying so.
+    fn unless_better(self, result: SqpResult) -> SqpResult {
+        let Some(best) = self.best else {
+            return result;
+        };
+        let v = violation(&result.c_eq, &result.c_ineq);
+        let infeasible = v.is_nan() || v > self.tol;
+        if result.status.is_success() || !(infeasible || best.f < result.f) {
+            return result;
+        }
+        let n = best.x.len();
+        SqpResult {
+            message: format!(
+                "{} ({:?}); returned the best feasible point evaluated, objective {:.6e} (the last iterate's {:.6e}{})",
+                result.message,
+                result.status,
+                best.f,
+                result.f,
+                if infeasible { ", infeasible" } else { "" }
+            ),
+            lambda_eq: vec![0.0; best.c_eq.len()],
+            mu_ineq: vec![0.0; best.c_ineq.len()],
+            z_lower: vec![0.0; n],
+            z_upper: vec![0.0; n],
+            // not computed at this point (its multipliers are not known)
+            kkt: crate::nlp::KktResiduals {
+                stationarity: f64::NAN,
+                feasibility: f64::NAN,
+                complementarity: f64::NAN,
+                feasibility_unscaled: violation(&best.c_eq, &best.c_ineq),
+            },
+            x: best.x,
+            f: best.f,
+            c_eq: best.c_eq,
+            c_ineq: best.c_ineq,
+            ..result
+        }
+    }
+}
+
+/// `max(|c_E|_inf, max c_I⁺)`.
+fn violation(ce: &[f64], ci: &[f64]) -> f64 {
+    let e = ce.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    ci.iter().fold(e, |a, &v| a.max(v))
+}
+
+impl<P: NlpProblem> NlpProblem for BestFeasible<'_, P> {
+    fn dims(&self) -> Dims {
+        self.inner.dims()
+    }
+
+    fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+        self.inner.bounds(lb, ub);
+    }
+
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        let f = self.inner.objective(x)?;
+        match self.last.as_mut() {
+            Some((lx, lf)) => {
+                lx.clear();
+                lx.extend_from_slice(x);
+                *lf = f;
+            }
+            None => self.last = Some((x.to_vec(), f)),
+        }
+        Ok(f)
+    }
+
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        self.inner.gradient(x, g)
+    }
+
+    fn constraints(
+        &mut self,
+        x: &[f64],
+        c_eq: &mut [f64],
+        c_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.inner.constraints(x, c_eq, c_ineq)?;
+        if let Some((lx, f)) = self.last.take() {
+            if lx == x {
+                self.offer(x, f, c_eq, c_ineq);
+            }
+            self.last = Some((lx, f));
+        }
+        Ok(())
+    }
+
+    fn jacobian_pattern(&self) -> (Pattern, Pattern) {
+        self.inner.jacobian_pattern()
+    }
+
+    fn jacobian_values(
+        &mut self,
+        x: &[f64],
+        jac_eq: &mut [f64],
+        jac_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.inner.jacobian_values(x, jac_eq, jac_ineq)
+    }
+
+    fn hessian_pattern(&self) -> Option<Pattern> {
+        self.inner.hessian_pattern()
+    }
+
+    fn preferred_hessian(&self) -> crate::nlp::HessianMode {
+        self.inner.preferred_hessian()
+    }
+
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        obj_factor: f64,
+        lambda_eq: &[f64],
+        lambda_ineq: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.inner
+            .hessian_values(x, obj_factor, lambda_eq, lambda_ineq, out)
+    }
 }
 
 /// Solves the stacked NLP and splits the result into the vehicles'
@@ -316,9 +492,16 @@ fn run<M: Model, B: FleetBlock>(
     separations: &[Separation],
     method: &str,
     options: &SolveOptions,
+    keep_best: bool,
 ) -> Result<FleetSolution, TranscribeError> {
     let x0 = nlp.initial_point().to_vec();
-    let result = solver.solve(nlp, &x0);
+    let result = if keep_best {
+        let mut watched = BestFeasible::new(nlp, &x0);
+        let result = solver.solve(&mut watched, &x0);
+        watched.unless_better(result)
+    } else {
+        solver.solve(nlp, &x0)
+    };
     let mut vehicles = Vec::with_capacity(nlp.blocks.len());
     for (i, problem) in problems.iter().enumerate().take(nlp.blocks.len()) {
         let [e0, me, i0, mi] = nlp.rows(i);
