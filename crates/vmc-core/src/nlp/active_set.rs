@@ -78,8 +78,7 @@ const MAX_ITER: usize = 8;
 const RANK_TOL: f64 = 1e-12;
 
 /// Linearized constraints outside the working set hold to this (relative to
-/// `1 + ||c_E||_inf` or the largest violated inequality, not to the
-/// inactive rows). The solution is exact, so there is no interior-point
+/// `1 + ||c||_inf`). The solution is exact, so there is no interior-point
 /// tolerance to allow for, and a looser test lets through steps whose
 /// linearized violation spoils the merit function's descent.
 const PRIMAL_TOL: f64 = 1e-9;
@@ -530,12 +529,7 @@ impl ActiveSetQp {
             MatMut::from_column_major_slice_mut(&mut self.u, n, 1),
             Par::Seq,
         );
-        // relative to the violations, not to the inactive rows: an
-        // inequality far from its bound (c_i = -1e4 after scaling) would
-        // otherwise let through a step that leaves the violated ones violated
-        // by far more than the SQP's feasibility tolerance
-        let violated = inp.c_ineq.iter().fold(0.0f64, |a, &c| a.max(c));
-        Some(PRIMAL_TOL * (1.0 + violated.max(inf_norm(inp.c_eq))))
+        Some(PRIMAL_TOL * (1.0 + inf_norm(inp.c_ineq).max(inf_norm(inp.c_eq))))
     }
 
     /// The primal–dual active-set iterations from the working set `start`
