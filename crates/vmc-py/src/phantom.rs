@@ -54,6 +54,7 @@ pub fn solve_phantom(
             let settings = Centralized {
                 phantom: central,
                 decentralized: settings,
+                joint: None,
             };
             let sol = py_err(detach_interruptible(py, &interrupt, || {
                 solve_centralized(&track, nodes, &settings)
