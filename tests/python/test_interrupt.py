@@ -2,6 +2,7 @@
 ``KeyboardInterrupt``, instead of running to the end with the GIL released."""
 
 import _thread
+import signal
 import threading
 import time
 
@@ -12,13 +13,17 @@ import vmc
 
 
 def slow_rosenbrock(x):
-    """Rosenbrock in 8 dimensions, 2 ms per evaluation: with central
-    differences and ``tol`` out of reach the solve would run for minutes."""
-    time.sleep(0.002)
+    """Rosenbrock in 8 dimensions, 20 ms per evaluation: with central
+    differences one iteration takes a third of a second, and the solve
+    (49 iterations) far longer than the 0.3 s before the signal."""
+    time.sleep(0.02)
     return float(np.sum(100.0 * (x[1:] - x[:-1] ** 2) ** 2 + (1.0 - x[:-1]) ** 2))
 
 
 def test_ctrl_c_interrupts_minimize_promptly():
+    # Python's own Ctrl-C handler, whatever an earlier test (a Dask cluster)
+    # left installed
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, _thread.interrupt_main)
     start = time.perf_counter()
     timer.start()
@@ -31,8 +36,9 @@ def test_ctrl_c_interrupts_minimize_promptly():
             )
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     elapsed = time.perf_counter() - start
-    # one SQP iteration is 17 evaluations of 2 ms here; the poll is 50 ms
+    # the iteration running at the signal finishes first (0.34 s); the poll is 50 ms
     assert elapsed < 5.0, elapsed
 
 

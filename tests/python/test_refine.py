@@ -18,10 +18,10 @@ def test_refine_clears_breakwell_and_reports_every_pass():
     assert sum(sol.intervals) == len(sol.times)
     # the analytic optimum is 4 / (9 l) = 4
     assert abs(sol.cost - 4.0) < 0.1 * abs(plain.cost - 4.0)
-    # settings as a dict: one pass at most
-    once = vmc.solve(problem, vmc.Baseline(), 15, guess="straight_line",
-                     refine={"max_passes": 1})
-    assert len(once.refinement) == 2 and "max_passes" in once.message
+    # settings as a dict: no pass allowed, the first mesh still violated
+    none = vmc.solve(problem, vmc.Baseline(), 15, guess="straight_line",
+                     refine={"max_passes": 0})
+    assert len(none.refinement) == 1 and "max_passes" in none.message
 
 
 def test_refine_rejects_bad_settings_by_field():
