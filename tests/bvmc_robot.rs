@@ -204,18 +204,26 @@ fn polygonal_obstacles() {
 
 /// A previous BVMC solution as the guess restores its control points, PCPs
 /// and final time: the starting point has the solution's cost, and a solve
-/// from it takes at most a couple of iterations.
+/// from it takes at most a couple of iterations. (Without obstacle rows
+/// between the nodes: a warm start does not carry them, so a solve from a
+/// solution that had them adds them again.)
 #[test]
 fn warm_start_from_a_solution() {
     let p = robot(RobotCase::Two).unwrap();
-    let s = best(&bvmc(), &p, 15);
+    let nodal = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
+    let s = solve_multistart(&bvmc(), &p, 15, &guesses(&p), &nodal)
+        .unwrap()
+        .best;
     assert!(s.converged_at_nodes());
     let warm = Guess::Solution(Box::new(s.clone()));
     let mut nlp = bvmc().transcribe(&p, 15, &warm).unwrap();
     let x0 = nlp.initial_point().to_vec();
     let j0 = nlp.objective(&x0).unwrap();
     assert!((j0 - s.cost).abs() < 1e-9 * s.cost, "{j0} vs {}", s.cost);
-    let again = vmc::transcribe::solve(&bvmc(), &p, 15, &warm, &SolveOptions::default()).unwrap();
+    let again = vmc::transcribe::solve(&bvmc(), &p, 15, &warm, &nodal).unwrap();
     assert!(
         again.converged_at_nodes() && again.stats.iterations <= 3,
         "{:?} {}",

@@ -108,12 +108,18 @@ fn robot_vmc_worse_than_the_baseline_fails_the_check() {
     let (case, nodes) = (RobotCase::Two, 10);
     let p = robot(case).unwrap();
     let v = robot_vmc(case, nodes);
+    // certify checks the nodal NLP: no obstacle rows between the nodes,
+    // whose multipliers it would miss
+    let nodal = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
     let b = solve(
         &Baseline::new(),
         &p,
         nodes,
         &Guess::Solution(Box::new(v.clone())),
-        &SolveOptions::default(),
+        &nodal,
     )
     .unwrap();
     assert!(b.converged_at_nodes(), "{:?}", b.status);

@@ -6,8 +6,8 @@ use vmc::nlp::Status;
 use vmc::scenarios::{RobotCase, breakwell, robot};
 use vmc::solution::CheckTolerance;
 use vmc::transcribe::{
-    Baseline, Guess, ReferencePoint, SolveOptions, TranscribeError, Vmc, detour_guesses, solve,
-    solve_multistart,
+    Baseline, Bvmc, Guess, ReferencePoint, SolveOptions, TranscribeError, Transcription, Vmc,
+    detour_guesses, solve, solve_multistart,
 };
 
 fn vmc(case: RobotCase) -> Vmc {
@@ -20,11 +20,15 @@ fn vmc(case: RobotCase) -> Vmc {
 /// Polynomial VMC on robot Case 2 from the straight line converges at the
 /// nodes on a path that zig-zags through C2 between them: not a success, and
 /// the message names the obstacle. With the tests off the same point is
-/// `Solved`, bit for bit.
+/// `Solved`, bit for bit. (No obstacle rows between the nodes here: the
+/// status is what this test is about.)
 #[test]
 fn a_path_through_an_obstacle_between_nodes_is_not_solved() {
     let p = robot(RobotCase::Two).unwrap();
-    let o = SolveOptions::default();
+    let o = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
     let s = solve(&vmc(RobotCase::Two), &p, 25, &Guess::StraightLine, &o).unwrap();
     assert!(s.converged_at_nodes(), "{:?}", s.stats.sqp_status);
     assert_eq!(s.status, Status::ViolatedBetweenNodes);
@@ -49,7 +53,7 @@ fn a_path_through_an_obstacle_between_nodes_is_not_solved() {
             obstacle: f64::INFINITY,
             bound: f64::INFINITY,
         },
-        ..SolveOptions::default()
+        ..o.clone()
     };
     let same = solve(&vmc(RobotCase::Two), &p, 25, &Guess::StraightLine, &lax).unwrap();
     assert_eq!(same.status, s.stats.sqp_status);
@@ -111,4 +115,74 @@ fn a_negative_tolerance_is_a_named_error() {
     let e = solve(&Baseline::default(), &p, 10, &Guess::StraightLine, &o).unwrap_err();
     assert!(matches!(e, TranscribeError::Solution(_)), "{e:?}");
     assert!(e.to_string().contains("check_tolerance.obstacle"), "{e}");
+}
+
+/// Robot Case 3's minimum at 25 nodes cuts into the obstacles between the
+/// nodes for every method (1–4 % of an obstacle's depth). With the defaults
+/// the solve adds obstacle rows at the cuts and solves again: clear on the
+/// dense check, at a cost no lower than the cut path's (the rows only
+/// constrain it) and, for the baseline, within 5e-4 of the 100-node optimum
+/// (an independent, finer transcription whose own cuts are below 1e-4 of
+/// an obstacle's depth; measured 3.2e-4 above it: a degree-24 path that is
+/// clear everywhere costs that much more than one clear at its nodes).
+#[test]
+fn obstacle_rows_between_the_nodes_clear_robot_case_3() {
+    let p = robot(RobotCase::Three).unwrap();
+    let defaults = SolveOptions::default();
+    let without = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
+    fn check<T: Transcription<vmc::model::Unicycle>>(
+        method: &T,
+        p: &vmc::problem::Problem<vmc::model::Unicycle>,
+        defaults: &SolveOptions,
+        without: &SolveOptions,
+    ) -> f64 {
+        let name = method.name();
+        let cut = solve(method, p, 25, &Guess::Route, without).unwrap();
+        assert_eq!(
+            cut.status,
+            Status::ViolatedBetweenNodes,
+            "{name}: {}",
+            cut.message
+        );
+        assert_eq!(cut.stats.clearance_rows, 0);
+        let s = solve(method, p, 25, &Guess::Route, defaults).unwrap();
+        assert_eq!(s.status, Status::Solved, "{name}: {}", s.message);
+        assert!(s.stats.clearance_rows > 0, "{name}");
+        assert!(s.check.max_node_penetration() < 1e-6, "{name}");
+        assert!(
+            s.violation(p, &defaults.check_tolerance).is_none(),
+            "{name}"
+        );
+        // the rows constrain the same minimum: not cheaper, barely dearer
+        assert!(
+            s.cost >= cut.cost - 1e-6 * cut.cost,
+            "{name}: {} < {}",
+            s.cost,
+            cut.cost
+        );
+        assert!(
+            s.cost <= cut.cost * 1.01,
+            "{name}: {} vs {}",
+            s.cost,
+            cut.cost
+        );
+        assert!(
+            s.stats.iterations > cut.stats.iterations,
+            "{name}: both solves counted"
+        );
+        s.cost
+    }
+    let base = check(&Baseline::default(), &p, &defaults, &without);
+    check(&Vmc::default(), &p, &defaults, &without);
+    check(&Bvmc::default(), &p, &defaults, &without);
+    let fine = solve(&Baseline::default(), &p, 100, &Guess::Route, &without).unwrap();
+    assert!(fine.converged_at_nodes(), "{}", fine.message);
+    assert!(
+        (base - fine.cost).abs() < 5e-4 * fine.cost,
+        "25 nodes with rows {base} against 100 nodes {}",
+        fine.cost
+    );
 }

@@ -22,7 +22,12 @@ fn vmc(case: RobotCase) -> Vmc {
 fn best(case: RobotCase, nodes: usize) -> Solution {
     let p = robot(case).unwrap();
     let guesses = detour_guesses(&p, 4);
-    let ms = solve_multistart(&vmc(case), &p, nodes, &guesses, &SolveOptions::default()).unwrap();
+    // the dissertation's NLP: the obstacles kept out at the nodes only
+    let o = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
+    let ms = solve_multistart(&vmc(case), &p, nodes, &guesses, &o).unwrap();
     for a in &ms.attempts {
         eprintln!(
             "  case {} {nodes}: {:?} tf {:.4} it {} sides {:?}",

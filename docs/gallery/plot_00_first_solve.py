@@ -18,8 +18,10 @@ print(sol)
 # nodes *and* the dense check found the path clear between them;
 # ``ViolatedBetweenNodes`` means it converged at the nodes but the path cuts
 # into an obstacle between two of them by more than 1 % of the obstacle's
-# depth, and ``success`` is false (:doc:`/concepts/statuses`). The message
-# names the worst violation.
+# depth, and ``success`` is false (:doc:`/concepts/statuses`). This minimum
+# hugs the obstacles, and at 25 nodes its first solve cuts them between the
+# nodes; the solve then added obstacle rows at the cuts and solved again
+# (``stats["clearance_rows"]`` counts them), so the path is clear.
 print("status   ", sol.status.value, "| success:", sol.success,
       "| converged at the nodes:", sol.converged_at_nodes)
 print("message  ", sol.message)
@@ -35,13 +37,15 @@ print("state names  ", sol.state_names, "control names", sol.control_names)
 states, controls = sol.sample([0.0, 60.0, sol.tf])
 print("state at t = 60 s:", states[1].round(3))
 print("NLP size:", sol.dimensions)
-print("SQP iterations:", sol.stats["iterations"])
+print("SQP iterations:", sol.stats["iterations"], "| obstacle rows between the nodes:", sol.stats["clearance_rows"])
 
 # %%
-# More nodes bring the chords between the nodes closer to the obstacles'
-# boundaries, so the penetration between them shrinks; here the same problem
-# on 40 nodes.
-finer = vmc.solve(problem, vmc.Baseline(), nodes=40)
+# Without those rows (``clearance_rounds = 0``) the first solve is what comes
+# back; more nodes bring the chords between the nodes closer to the
+# obstacles' boundaries, so its cuts shrink: here on 40 nodes.
+cut = vmc.solve(problem, vmc.Baseline(), nodes=25, options={"clearance_rounds": 0})
+print(cut.status.value, round(cut.tf, 4), "s, deepest penetration", round(cut.max_penetration, 4))
+finer = vmc.solve(problem, vmc.Baseline(), nodes=40, options={"clearance_rounds": 0})
 print(finer.status.value, round(finer.tf, 4), "s, deepest penetration", round(finer.max_penetration, 4))
 
 # %%

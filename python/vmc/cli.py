@@ -73,7 +73,8 @@ def _summary(sol: Solution) -> str:
         f"nodes       {len(sol.times)}",
         f"NLP         {dims['parameters']} parameters, {dims['equalities']} equalities, "
         f"{dims['inequalities']} inequalities",
-        f"iterations  {stats['iterations']} SQP, {stats['qp_solves']} QPs",
+        f"iterations  {stats['iterations']} SQP, {stats['qp_solves']} QPs"
+        + (f", {stats['clearance_rows']} obstacle rows between the nodes" if stats.get("clearance_rows") else ""),
         f"solve time  {stats['wall_time'] * 1e3:.2f} ms",
     ]
     if sol.problem.obstacles:
@@ -149,6 +150,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     s.add_argument("--nodes", type=int, default=25, help="LGL points N + 1 (default 25)")
     s.add_argument("--multistart", type=int, default=4,
                    help="best routes around the obstacles solved in parallel (default 4; 0 for one solve from the best route)")
+    s.add_argument("--clearance-rounds", type=int, default=3, metavar="N",
+                   help="solve again up to N times with obstacle rows where the path cuts between the nodes "
+                        "(default 3; 0 for none)")
     s.add_argument("--plot", metavar="PNG", help="write a figure of the solution")
     s.add_argument("--json", action="store_true", help="print the solution as JSON instead of a summary")
     w = sub.add_parser("sweep", help="solve a sweep described in a TOML file (see vmc.sweep)")
@@ -182,7 +186,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         problem = _problem(args)
         # Snell's river: the straight line runs against the current; start from the loop south of the start
         guess = scenarios.snell_guess() if args.scenario == "snell" else None
-        sol = solve(problem, _method(args), args.nodes, guess=guess, multistart=args.multistart)
+        options = {"clearance_rounds": args.clearance_rounds}
+        sol = solve(problem, _method(args), args.nodes, guess=guess, multistart=args.multistart, options=options)
     except _vmc.InvalidInputError as exc:
         print(f"vmc: error: {exc}", file=sys.stderr)
         return 2

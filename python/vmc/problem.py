@@ -891,8 +891,11 @@ def solve(
     options : dict, optional
         The core's ``SolveOptions``, e.g. ``{'sqp': {'max_iter': 100,
         'hessian': 'Bfgs'}, 'dense_samples': 2000, 'check_tolerance':
-        {'obstacle': 0.01, 'bound': 0.05}, 'multistart_tail': 4.0}``
-        (``None`` for ``multistart_tail`` lets every attempt finish).
+        {'obstacle': 0.01, 'bound': 0.05}, 'clearance_rounds': 3,
+        'multistart_tail': 4.0}`` (``None`` for ``multistart_tail`` lets
+        every attempt finish; ``clearance_rounds`` is how many times a
+        path that cuts an obstacle between the nodes is solved again with
+        obstacle rows at the cuts, ``0`` for none).
         Ctrl-C stops the solve at its next SQP iteration and raises
         ``KeyboardInterrupt``.
     raise_on_failure : bool, optional

@@ -98,8 +98,15 @@ def test_command_line_bvmc(tmp_path, capsys):
     assert "method      bvmc" in out and "status      Solved" in out
     assert png.stat().st_size > 10_000
     # 15 nodes cut into the obstacles between them: exit status 3, ViolatedBetweenNodes
-    assert vmc.cli.main(["solve", "robot", "--case", "3", "--method", "bvmc", "--nodes", "15", "--json"]) == 3
+    cut = ["solve", "robot", "--case", "3", "--method", "bvmc", "--nodes", "15", "--json", "--clearance-rounds", "0"]
+    assert vmc.cli.main(cut) == 3
     data = json.loads(capsys.readouterr().out)
     assert data["method"] == "bvmc" and data["status"] == "ViolatedBetweenNodes"
+    assert data["stats"]["clearance_rows"] == 0
+    # by default the solve adds obstacle rows at the cuts and clears them
+    assert vmc.cli.main(cut[:-2]) == 0
+    cleared = json.loads(capsys.readouterr().out)
+    assert cleared["status"] == "Solved" and cleared["stats"]["clearance_rows"] > 0
+    assert cleared["tf"] >= data["tf"] - 1e-9
     assert data["extras"]["kind"] == "bvmc" and data["extras"]["reference"] == [130.0, -120.0]
     assert vmc.cli.main(["solve", "snell", "--method", "bvmc", "--degree", "0"]) == 2

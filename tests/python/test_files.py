@@ -72,7 +72,8 @@ def test_cli_solves_a_problem_file(tmp_path, capsys):
     path = tmp_path / "robot.toml"
     path.write_text(ROBOT_TOML)
     # 10 nodes converge but cut into the obstacle between them: exit status 3
-    assert vmc.cli.main(["solve", str(path), "--method", "baseline", "--nodes", "10", "--multistart", "0"]) == 3
+    cut = ["solve", str(path), "--method", "baseline", "--nodes", "10", "--multistart", "0", "--clearance-rounds", "0"]
+    assert vmc.cli.main(cut) == 3
     assert "ViolatedBetweenNodes (converged at the nodes (Solved)" in capsys.readouterr().out
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"model": {"model": "unicycle"}, "initial": {"speed": 1}}))

@@ -177,7 +177,8 @@ def test_a_path_through_an_obstacle_between_nodes_is_not_a_success():
     on a path through C2 between them: ``ViolatedBetweenNodes``, not a success."""
     problem = vmc.scenarios.robot(case=2)
     method = vmc.Vmc(reference=(150.0, -160.0))  # Sec. 8.2, Case 2
-    sol = vmc.solve(problem, method, nodes=25, guess="straight_line")
+    nodal = {"clearance_rounds": 0}  # no obstacle rows between the nodes: the status is the subject
+    sol = vmc.solve(problem, method, nodes=25, guess="straight_line", options=nodal)
     assert sol.status == vmc.Status.VIOLATED_BETWEEN_NODES and not sol.success
     assert sol.stats["sqp_status"] == "Solved"
     assert "obstacle" in sol.message and sol.max_penetration > 1.0

@@ -119,6 +119,11 @@ pub struct SolveStats {
     /// [`Status::ViolatedBetweenNodes`].
     #[serde(default)]
     pub sqp_status: Status,
+    /// Obstacle rows added between the nodes where the path cut
+    /// ([`crate::transcribe::SolveOptions::clearance_rounds`]); the other
+    /// counts cover every solve.
+    #[serde(default)]
+    pub clearance_rows: usize,
 }
 
 impl SolveStats {
@@ -135,6 +140,7 @@ impl SolveStats {
             hessian: r.hessian,
             exact_hessian_iterations: r.exact_hessian_iterations,
             sqp_status: r.status,
+            clearance_rows: 0,
         }
     }
 }

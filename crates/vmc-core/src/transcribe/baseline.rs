@@ -1323,6 +1323,36 @@ impl<M: Model> TranscribedNlp for BaselineNlp<M> {
     ) -> Result<Solution, TranscribeError> {
         self.build_solution(result, samples)
     }
+
+    /// Node `k`'s position is its first two (scaled) variables.
+    fn node_position_support(&self) -> Option<Vec<Vec<usize>>> {
+        (self.n_a == 2).then(|| {
+            (0..self.nodes)
+                .map(|k| vec![k * self.n_z, k * self.n_z + 1])
+                .collect()
+        })
+    }
+
+    fn node_positions(&mut self, y: &[f64], out: &mut [[f64; 2]]) -> Result<(), EvalError> {
+        for (k, p) in out.iter_mut().enumerate() {
+            let i = k * self.n_z;
+            *p = [y[i] * self.scale[i], y[i + 1] * self.scale[i + 1]];
+        }
+        Ok(())
+    }
+
+    fn node_position_jacobian(
+        &mut self,
+        _: &[f64],
+        out: &mut [Vec<[f64; 2]>],
+    ) -> Result<(), EvalError> {
+        for (k, d) in out.iter_mut().enumerate() {
+            let i = k * self.n_z;
+            d[0] = [self.scale[i], 0.0];
+            d[1] = [0.0, self.scale[i + 1]];
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

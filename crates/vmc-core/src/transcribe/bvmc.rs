@@ -104,11 +104,10 @@
 //! let sol = solve(&bvmc, &problem, 15, &guess, &SolveOptions::default())?;
 //! assert!(sol.converged_at_nodes());
 //! assert!(sol.tf > 119.0 && sol.tf < 122.0);
-//! // Between the 15 nodes the path cuts into C1 by more than 1 % of its
-//! // radius: the status says so, and more nodes bring it within.
-//! assert_eq!(sol.status, vmc_core::nlp::Status::ViolatedBetweenNodes);
-//! let finer = solve(&bvmc, &problem, 25, &Guess::Solution(Box::new(sol)), &SolveOptions::default())?;
-//! assert!(finer.is_success());
+//! // Between the 15 nodes the first minimum cut into C1 by more than 1 % of
+//! // its radius; the solve added obstacle rows at the cuts and solved again.
+//! assert!(sol.is_success());
+//! assert!(sol.stats.clearance_rows > 0);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

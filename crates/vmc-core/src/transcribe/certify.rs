@@ -215,6 +215,14 @@ impl Certificate {
 /// Checks `solution` against the full-space problem P1 at its node count
 /// (Lemma 3.7); see the module docs.
 ///
+/// P1 keeps the obstacles out at the nodes only. A solution that was solved
+/// again with obstacle rows between the nodes
+/// ([`super::SolveOptions::clearance_rounds`],
+/// [`crate::solution::SolveStats::clearance_rows`] above zero) is a KKT point
+/// of P1 with those rows, whose multipliers this check does not have: where
+/// a row is active it is not stationary for P1 alone. Certify the nodal
+/// minimum by solving with `clearance_rounds = 0`.
+///
 /// # Errors
 ///
 /// [`TranscribeError::Unsupported`] for invalid settings;

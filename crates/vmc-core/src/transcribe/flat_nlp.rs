@@ -1482,6 +1482,48 @@ impl<M: Model, P: Parameterization> TranscribedNlp for FlatNlp<M, P> {
     ) -> Result<Solution, TranscribeError> {
         self.build_solution(result, samples)
     }
+
+    /// Every variable may move a node's position (the prey's control points
+    /// and the final time move them all); planar problems only.
+    fn node_position_support(&self) -> Option<Vec<Vec<usize>>> {
+        (self.frame.na == 2).then(|| vec![(0..self.nz).collect(); self.frame.np()])
+    }
+
+    fn node_positions(&mut self, z: &[f64], out: &mut [[f64; 2]]) -> Result<(), EvalError> {
+        self.ensure_values(z)?;
+        let nq = self.nq;
+        let failed = self.w.cost.is_nan();
+        for (k, p) in out.iter_mut().enumerate() {
+            *p = if failed {
+                [f64::NAN; 2]
+            } else {
+                [self.w.q[k * nq], self.w.q[k * nq + 1]]
+            };
+        }
+        Ok(())
+    }
+
+    fn node_position_jacobian(
+        &mut self,
+        z: &[f64],
+        out: &mut [Vec<[f64; 2]>],
+    ) -> Result<(), EvalError> {
+        self.ensure_derivatives(z)?;
+        let (nq, nz) = (self.nq, self.nz);
+        // NaN where the lemmas failed at `z` (the gradient says so)
+        let failed = self.w.grad.iter().any(|g| g.is_nan());
+        for (k, d) in out.iter_mut().enumerate() {
+            let rows = &self.w.qz[k * nq * nz..];
+            for (j, e) in d.iter_mut().enumerate() {
+                *e = if failed {
+                    [f64::NAN; 2]
+                } else {
+                    [rows[j], rows[nz + j]]
+                };
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Derivative checks of an NLP against central differences, shared by the

@@ -55,6 +55,7 @@ mod baseline;
 mod bvmc;
 pub mod bvmc_lemmas;
 pub mod certify;
+mod clearance;
 mod flat;
 mod flat_nlp;
 mod fleet;
@@ -93,7 +94,9 @@ use thiserror::Error;
 use crate::collocation::CollocationError;
 use crate::geometry::{PassSide, Shape};
 use crate::model::{Model, unwrap_angles};
-use crate::nlp::{HessianMode, NlpProblem, SqpResult, SqpSettings, SqpSolver, Status};
+use crate::nlp::{
+    EvalError, HessianMode, NlpProblem, SqpResult, SqpSettings, SqpSolver, Status, WarmStart,
+};
 use crate::problem::Problem;
 use crate::solution::{CheckTolerance, Solution, SolutionError};
 
@@ -237,6 +240,40 @@ pub trait TranscribedNlp: NlpProblem {
     /// non-finite values).
     fn solution(&mut self, result: &SqpResult, samples: usize)
     -> Result<Solution, TranscribeError>;
+
+    /// The variables the planar position at each node depends on, for
+    /// obstacle rows between the nodes ([`SolveOptions::clearance_rounds`]); `None` (the
+    /// default) where the method has no planar positions to give.
+    fn node_position_support(&self) -> Option<Vec<Vec<usize>>> {
+        None
+    }
+
+    /// The planar position at every node at `x`, into `out` (one per node).
+    ///
+    /// # Errors
+    ///
+    /// [`EvalError::Unsupported`] where [`TranscribedNlp::node_position_support`]
+    /// is `None`.
+    fn node_positions(&mut self, x: &[f64], out: &mut [[f64; 2]]) -> Result<(), EvalError> {
+        let _ = (x, out);
+        Err(EvalError::Unsupported("node_positions"))
+    }
+
+    /// The derivatives of every node's position at `x` on its
+    /// [`TranscribedNlp::node_position_support`], into `out` (`out[k][i]` is
+    /// `∂p_k/∂x_j` for the `i`-th variable `j` of node `k`'s support).
+    ///
+    /// # Errors
+    ///
+    /// As [`TranscribedNlp::node_positions`].
+    fn node_position_jacobian(
+        &mut self,
+        x: &[f64],
+        out: &mut [Vec<[f64; 2]>],
+    ) -> Result<(), EvalError> {
+        let _ = (x, out);
+        Err(EvalError::Unsupported("node_position_jacobian"))
+    }
 }
 
 /// Options of [`solve`]: the SQP settings and the dense check.
@@ -265,6 +302,15 @@ pub struct SolveOptions {
     /// [`CheckTolerance::default`]: 1 % of an obstacle's depth, 5 % of a
     /// bound's range.
     pub check_tolerance: CheckTolerance,
+    /// How many times a solve that converged at the nodes but cuts into a
+    /// static obstacle between them beyond the check's tolerance is solved
+    /// again with obstacle rows at the cuts (at each local maximum of the
+    /// penetration on the dense samples), from its last iterate; rows from
+    /// earlier rounds stay. The rows hold on the same interpolant the dense
+    /// check samples, and add no variable: VMC and BVMC keep their
+    /// parameterization. `0` leaves such a solve
+    /// [`Status::ViolatedBetweenNodes`]. Default [`CLEARANCE_ROUNDS`].
+    pub clearance_rounds: usize,
     /// How many times the SQP iterations or the wall time of the best valid
     /// attempt so far a multistart attempt may take before it is stopped
     /// ([`Status::Interrupted`]; [`solve_candidates`]). At least
@@ -280,12 +326,19 @@ pub struct SolveOptions {
     pub refine: Option<Refine>,
 }
 
+/// The default of [`SolveOptions::clearance_rounds`]: robot Case 3's cuts
+/// between the nodes (1–4 % of an obstacle's depth at 25 nodes) are gone
+/// after one round for every method; a second and third catch the cuts a
+/// first round moves.
+pub const CLEARANCE_ROUNDS: usize = 3;
+
 impl Default for SolveOptions {
     fn default() -> Self {
         Self {
             sqp: SqpSettings::default(),
             dense_samples: crate::geometry::MIN_DENSE_SAMPLES,
             check_tolerance: CheckTolerance::default(),
+            clearance_rounds: CLEARANCE_ROUNDS,
             multistart_tail: multistart::TAIL_FACTOR,
             refine: None,
         }
@@ -334,23 +387,18 @@ pub fn solve<M: Model + Clone, T: Transcription<M>>(
 ) -> Result<Solution, TranscribeError> {
     options.validate()?;
     let mut solver = SqpSolver::new(options.sqp.clone());
-    let sol = solve_with(
-        &mut solver,
-        method,
-        problem,
-        nodes,
-        guess,
-        options.dense_samples,
-        &options.check_tolerance,
-    )?;
+    let sol = solve_with(&mut solver, method, problem, nodes, guess, options)?;
     match &options.refine {
         Some(r) => refine_solution(problem, sol, options, r),
         None => Ok(sol),
     }
 }
 
-/// [`solve`] with a caller-owned solver (its workspace is reused), the dense
-/// check on `dense_samples` samples judged by `tolerance`.
+/// [`solve`] with a caller-owned solver (its workspace is reused; the
+/// settings are the solver's, not `options.sqp`): the dense check on
+/// `options.dense_samples` samples judged by `options.check_tolerance`, and
+/// up to `options.clearance_rounds` solves again with obstacle rows where
+/// the path cuts between the nodes.
 ///
 /// # Errors
 ///
@@ -361,17 +409,71 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
     problem: &Problem<M>,
     nodes: usize,
     guess: &Guess,
-    dense_samples: usize,
-    tolerance: &CheckTolerance,
+    options: &SolveOptions,
 ) -> Result<Solution, TranscribeError> {
+    let tolerance = &options.check_tolerance;
     tolerance.validate()?;
     let start = std::time::Instant::now();
     let guess = &resolve_guess(problem, guess)?;
     let mut nlp = method.transcribe(problem, nodes, guess)?;
     let x0 = nlp.initial_point().to_vec();
-    let result = solver.solve(&mut nlp, &x0);
-    let mut sol = nlp.solution(&result, dense_samples)?;
+    let mut result = solver.solve(&mut nlp, &x0);
+    let mut sol = nlp.solution(&result, options.dense_samples)?;
     sol.judge(problem, tolerance);
+    let mut rows = Vec::new();
+    let mut effort = sol.stats.clone();
+    for _ in 0..options.clearance_rounds {
+        if sol.status != Status::ViolatedBetweenNodes {
+            break;
+        }
+        let new = clearance::cuts(
+            problem,
+            &sol,
+            tolerance.obstacle,
+            options.dense_samples,
+            &rows,
+        )?;
+        if new.is_empty() {
+            break;
+        }
+        rows.extend(new);
+        let Some(mut with) = clearance::WithClearance::new(&mut nlp, problem, rows.clone()) else {
+            break;
+        };
+        // The previous multipliers, none yet for the new rows.
+        let mut mu = result.mu_ineq.clone();
+        mu.resize(with.dims().m_ineq, 0.0);
+        let again = solver.solve_warm(
+            &mut with,
+            WarmStart {
+                x: &result.x,
+                lambda_eq: &result.lambda_eq,
+                mu_ineq: &mu,
+            },
+        );
+        let mut next = with.solution(&again, options.dense_samples)?;
+        next.dimensions = with.dimensions();
+        next.judge(problem, tolerance);
+        effort.iterations += next.stats.iterations;
+        effort.qp_solves += next.stats.qp_solves;
+        effort.qp_iterations += next.stats.qp_iterations;
+        if !next.converged_at_nodes() {
+            // Keep the converged path that cuts a little; say what failed.
+            sol.message = format!(
+                "{}; solved again with {} obstacle rows between the nodes, it ended {:?}",
+                sol.message,
+                rows.len(),
+                next.stats.sqp_status
+            );
+            break;
+        }
+        next.stats.clearance_rows = rows.len();
+        sol = next;
+        result = with.strip(&again);
+    }
+    sol.stats.iterations = effort.iterations;
+    sol.stats.qp_solves = effort.qp_solves;
+    sol.stats.qp_iterations = effort.qp_iterations;
     sol.stats.wall_time = start.elapsed().as_secs_f64();
     Ok(sol)
 }
@@ -544,15 +646,13 @@ pub(super) fn attempt<M: Model, T: Transcription<M>>(
     g: &Guess,
     options: &SolveOptions,
 ) -> Result<(Solution, Attempt), TranscribeError> {
-    let samples = options.dense_samples;
     let mut sol = solve_with(
         &mut SqpSolver::new(options.sqp.clone()),
         method,
         problem,
         nodes,
         g,
-        samples,
-        &options.check_tolerance,
+        options,
     )?;
     if !sol.converged_at_nodes()
         && sol.status != Status::Interrupted
@@ -572,15 +672,7 @@ pub(super) fn attempt<M: Model, T: Transcription<M>>(
         };
         for settings in [other, same] {
             let mut solver = SqpSolver::new(settings);
-            let again = solve_with(
-                &mut solver,
-                method,
-                problem,
-                nodes,
-                &restart,
-                samples,
-                &options.check_tolerance,
-            )?;
+            let again = solve_with(&mut solver, method, problem, nodes, &restart, options)?;
             if again.converged_at_nodes() {
                 // The statistics cover both runs.
                 let before = sol.stats.clone();

@@ -186,7 +186,11 @@ fn a_disc_that_sits_still_is_the_static_circle() {
         .build()
         .unwrap();
     let guess = Guess::Waypoints(vec![vec![2.6, 7.4]]);
-    let o = SolveOptions::default();
+    // the node rows compared: moving discs get no rows between the nodes
+    let o = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
     for (name, a, b) in [
         (
             "vmc",

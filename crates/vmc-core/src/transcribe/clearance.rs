@@ -1,0 +1,522 @@
+//! Obstacle rows between the nodes.
+//!
+//! Every transcription keeps the obstacles out at its nodes only. Between
+//! them the path is the Lagrange interpolant of the nodes
+//! ([`Solution::interpolate`]), the path the dense check samples, and it may
+//! cut into an obstacle there. A row
+//!
+//! ```text
+//! g_j( Σ_k ℓ_k(s) p_k ) ≤ 0
+//! ```
+//!
+//! at the normalized time `s` of a cut keeps obstacle `j` out at `s` too.
+//! The cardinal functions `ℓ_k(s)` of the interval owning `s` do not depend
+//! on `t_f` (every method's nodes are fixed fractions of `[t_0, t_f]`), so
+//! the row is a smooth function of the node positions `p_k`, whose
+//! derivatives in the NLP variables each method gives
+//! ([`TranscribedNlp::node_position_support`]). No variable is added: VMC and
+//! BVMC keep their parameterization, and for the baseline it is the cheap
+//! remedy where only obstacles are violated (mesh refinement,
+//! [`super::refine_solution`], also cures the dynamics between the nodes).
+//!
+//! [`super::solve_with`] adds a row at every local maximum of each static
+//! obstacle's penetration that the dense samples find, solves again from the
+//! last iterate and its multipliers, and repeats up to
+//! [`super::SolveOptions::clearance_rounds`] times while the solution is
+//! [`crate::nlp::Status::ViolatedBetweenNodes`].
+//!
+//! The rows' curvature is `μ Jᵀ ∇²g J` with `J = Σ_k ℓ_k ∂p_k/∂z`: exact
+//! where the positions are linear in the variables (the baseline), without
+//! the positions' own second derivatives for VMC and BVMC (whose default
+//! Hessian is damped BFGS on planar problems).
+
+use std::collections::HashMap;
+
+use num_dual::HyperDual64;
+
+use super::{TranscribeError, TranscribedNlp};
+use crate::geometry::{ConstraintForm, Obstacles};
+use crate::model::Model;
+use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
+use crate::problem::Problem;
+use crate::solution::{Dimensions, Solution};
+
+/// A row at normalized time `s` of `[t_0, t_f]` on obstacle `obstacle`.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct ClearanceRow {
+    pub obstacle: usize,
+    pub s: f64,
+    /// The nodes of the interval owning `s` and their cardinal functions at `s`.
+    nodes: Vec<usize>,
+    weights: Vec<f64>,
+}
+
+/// Penetrations below this share of the tolerated depth get no row: they
+/// pass the check, and rows at every ripple of a contact would crowd the
+/// active set with nearly dependent rows.
+const MIN_SHARE: f64 = 0.25;
+
+/// Rows at the local maxima of each static obstacle's penetration on
+/// `samples` uniform samples of `sol`'s interpolant, deeper than
+/// [`MIN_SHARE`] of the tolerance `tolerance` (relative to the obstacle's
+/// depth); none within `1e-9` of a row in `existing` on the same obstacle.
+///
+/// # Errors
+///
+/// [`TranscribeError::Solution`] for a solution whose interpolant cannot
+/// be built (non-finite times).
+pub(super) fn cuts<M: Model>(
+    problem: &Problem<M>,
+    sol: &Solution,
+    tolerance: f64,
+    samples: usize,
+    existing: &[ClearanceRow],
+) -> Result<Vec<ClearanceRow>, TranscribeError> {
+    let obstacles = problem.obstacles();
+    if obstacles.is_empty() || sol.positions.first().is_none_or(|p| p.len() != 2) {
+        return Ok(Vec::new());
+    }
+    let interp = sol.interpolator()?;
+    let (t0, tf) = (sol.t0, sol.tf);
+    let n = samples.max(3);
+    let xs: Vec<f64> = sol.positions.iter().map(|p| p[0]).collect();
+    let ys: Vec<f64> = sol.positions.iter().map(|p| p[1]).collect();
+    let points: Vec<(f64, [f64; 2])> = (0..n)
+        .map(|i| {
+            let s = i as f64 / (n - 1) as f64;
+            let t = t0 + (tf - t0) * s;
+            let mut p = [f64::NAN; 2];
+            if interp.eval_columns(&[&xs, &ys], t, &mut p).is_err() {
+                p = [f64::NAN; 2];
+            }
+            (s, p)
+        })
+        .collect();
+    let rho = obstacles.vehicle_radius();
+    let mut rows = Vec::new();
+    let mut basis = vec![0.0; sol.nodes()];
+    for (j, o) in obstacles.as_slice().iter().enumerate() {
+        let floor = MIN_SHARE * tolerance * o.depth(rho);
+        let pen: Vec<f64> = points
+            .iter()
+            .map(|(_, p)| -obstacles.clearance(j, *p))
+            .collect();
+        for i in 1..n - 1 {
+            let (s, _) = points[i];
+            let peak = pen[i] > floor && pen[i] >= pen[i - 1] && pen[i] > pen[i + 1];
+            let known = existing
+                .iter()
+                .chain(&rows)
+                .any(|r| r.obstacle == j && (r.s - s).abs() < 1e-9);
+            if !peak || known {
+                continue;
+            }
+            interp.basis_into(t0 + (tf - t0) * s, &mut basis)?;
+            let (nodes, weights) = basis
+                .iter()
+                .enumerate()
+                .filter(|(_, w)| **w != 0.0)
+                .map(|(k, w)| (k, *w))
+                .unzip();
+            rows.push(ClearanceRow {
+                obstacle: j,
+                s,
+                nodes,
+                weights,
+            });
+        }
+    }
+    Ok(rows)
+}
+
+/// Value, gradient and Hessian (`[xx, xy, yy]`) of obstacle `j`'s
+/// constraint at `p`.
+fn constraint_curvature(
+    obstacles: &Obstacles,
+    form: ConstraintForm,
+    j: usize,
+    p: [f64; 2],
+) -> (f64, [f64; 2], [f64; 3]) {
+    let o = &obstacles.as_slice()[j];
+    let rho = obstacles.vehicle_radius();
+    let at = |a: [f64; 2], b: [f64; 2]| {
+        let r = [
+            HyperDual64::new(p[0], a[0], b[0], 0.0),
+            HyperDual64::new(p[1], a[1], b[1], 0.0),
+        ];
+        o.constraint(r, rho, form)
+    };
+    let xx = at([1.0, 0.0], [1.0, 0.0]);
+    let yy = at([0.0, 1.0], [0.0, 1.0]);
+    let xy = at([1.0, 0.0], [0.0, 1.0]);
+    (
+        xx.re,
+        [xx.eps1, yy.eps1],
+        [xx.eps1eps2, xy.eps1eps2, yy.eps1eps2],
+    )
+}
+
+/// `inner` with [`ClearanceRow`]s appended to its inequalities.
+pub(super) struct WithClearance<'a, N> {
+    inner: &'a mut N,
+    obstacles: Obstacles,
+    form: ConstraintForm,
+    rows: Vec<ClearanceRow>,
+    inner_dims: Dims,
+    /// Per row, the variables it depends on, and for each of its nodes where
+    /// each support entry of that node lands in it.
+    row_vars: Vec<Vec<usize>>,
+    row_slots: Vec<Vec<Vec<usize>>>,
+    inner_pattern: (Pattern, Pattern),
+    inner_hessian: Option<Pattern>,
+    /// Per row, the Hessian entries of the pairs of `row_vars` (lower
+    /// triangle, `a ≥ b` in `row_vars` order), indices after the inner ones.
+    hess_slots: Vec<Vec<usize>>,
+    hess_extra: Pattern,
+    // scratch
+    positions: Vec<[f64; 2]>,
+    position_jacobian: Vec<Vec<[f64; 2]>>,
+    row_jacobian: Vec<[f64; 2]>,
+}
+
+impl<'a, N: TranscribedNlp> WithClearance<'a, N> {
+    /// `inner` with `rows`, `None` where the method gives no planar
+    /// positions at its nodes.
+    pub(super) fn new<M: Model>(
+        inner: &'a mut N,
+        problem: &Problem<M>,
+        rows: Vec<ClearanceRow>,
+    ) -> Option<Self> {
+        let support = inner.node_position_support()?;
+        let inner_dims = inner.dims();
+        let mut row_vars = Vec::with_capacity(rows.len());
+        let mut row_slots = Vec::with_capacity(rows.len());
+        for r in &rows {
+            let mut vars: Vec<usize> = r
+                .nodes
+                .iter()
+                .flat_map(|&k| support[k].iter().copied())
+                .collect();
+            vars.sort_unstable();
+            vars.dedup();
+            let slots = r
+                .nodes
+                .iter()
+                .map(|&k| {
+                    support[k]
+                        .iter()
+                        .map(|v| vars.binary_search(v).unwrap_or(0))
+                        .collect()
+                })
+                .collect();
+            row_vars.push(vars);
+            row_slots.push(slots);
+        }
+        let inner_hessian = inner.hessian_pattern();
+        let (mut hess_slots, mut hr, mut hc) = (Vec::new(), Vec::new(), Vec::new());
+        if let Some(h) = &inner_hessian {
+            let mut index: HashMap<(usize, usize), usize> = HashMap::new();
+            for vars in &row_vars {
+                let mut slots = Vec::with_capacity(vars.len() * (vars.len() + 1) / 2);
+                for (a, &va) in vars.iter().enumerate() {
+                    for &vb in &vars[..=a] {
+                        let key = (va.max(vb), va.min(vb));
+                        let next = h.len() + hr.len();
+                        let slot = *index.entry(key).or_insert_with(|| {
+                            hr.push(key.0);
+                            hc.push(key.1);
+                            next
+                        });
+                        slots.push(slot);
+                    }
+                }
+                hess_slots.push(slots);
+            }
+        }
+        let max_vars = row_vars.iter().map(Vec::len).max().unwrap_or(0);
+        let position_jacobian = support.iter().map(|s| vec![[0.0; 2]; s.len()]).collect();
+        Some(Self {
+            inner_pattern: inner.jacobian_pattern(),
+            positions: vec![[0.0; 2]; support.len()],
+            position_jacobian,
+            row_jacobian: vec![[0.0; 2]; max_vars],
+            inner,
+            obstacles: problem.obstacles().clone(),
+            form: problem.obstacle_form(),
+            rows,
+            inner_dims,
+            row_vars,
+            row_slots,
+            inner_hessian,
+            hess_slots,
+            hess_extra: Pattern::new(hr, hc),
+        })
+    }
+
+    /// The point of row `r` at the positions in `self.positions`.
+    fn row_point(&self, r: usize) -> [f64; 2] {
+        let row = &self.rows[r];
+        let mut p = [0.0; 2];
+        for (&k, &w) in row.nodes.iter().zip(&row.weights) {
+            p[0] += w * self.positions[k][0];
+            p[1] += w * self.positions[k][1];
+        }
+        p
+    }
+
+    /// `J = Σ_k ℓ_k ∂p_k/∂z` of row `r` on its variables, into `row_jacobian`.
+    fn fill_row_jacobian(&mut self, r: usize) {
+        let row = &self.rows[r];
+        let n = self.row_vars[r].len();
+        self.row_jacobian[..n].fill([0.0; 2]);
+        for ((&k, &w), slots) in row.nodes.iter().zip(&row.weights).zip(&self.row_slots[r]) {
+            for (d, &slot) in self.position_jacobian[k].iter().zip(slots) {
+                self.row_jacobian[slot][0] += w * d[0];
+                self.row_jacobian[slot][1] += w * d[1];
+            }
+        }
+    }
+
+    /// The inner NLP's multipliers and values of `result`, without the rows.
+    pub(super) fn strip(&self, result: &SqpResult) -> SqpResult {
+        let m = self.inner_dims.m_ineq;
+        let mut r = result.clone();
+        r.mu_ineq.truncate(m);
+        r.c_ineq.truncate(m);
+        r
+    }
+
+    /// The solution of the inner NLP at `result` (its rows dropped).
+    ///
+    /// # Errors
+    ///
+    /// As [`TranscribedNlp::solution`].
+    pub(super) fn solution(
+        &mut self,
+        result: &SqpResult,
+        samples: usize,
+    ) -> Result<Solution, TranscribeError> {
+        let stripped = self.strip(result);
+        self.inner.solution(&stripped, samples)
+    }
+
+    /// The NLP's dimensions with the rows counted as inequalities.
+    pub(super) fn dimensions(&self) -> Dimensions {
+        let mut d = self.inner.dimensions();
+        d.inequalities += self.rows.len();
+        d
+    }
+}
+
+impl<N: TranscribedNlp> NlpProblem for WithClearance<'_, N> {
+    fn dims(&self) -> Dims {
+        let d = self.inner_dims;
+        Dims::new(d.n, d.m_eq, d.m_ineq + self.rows.len())
+    }
+
+    fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+        self.inner.bounds(lb, ub);
+    }
+
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        self.inner.objective(x)
+    }
+
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        self.inner.gradient(x, g)
+    }
+
+    fn constraints(
+        &mut self,
+        x: &[f64],
+        c_eq: &mut [f64],
+        c_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let m = self.inner_dims.m_ineq;
+        self.inner.constraints(x, c_eq, &mut c_ineq[..m])?;
+        self.inner.node_positions(x, &mut self.positions)?;
+        for r in 0..self.rows.len() {
+            let p = self.row_point(r);
+            let o = &self.obstacles.as_slice()[self.rows[r].obstacle];
+            c_ineq[m + r] = o.constraint(p, self.obstacles.vehicle_radius(), self.form);
+        }
+        Ok(())
+    }
+
+    fn jacobian_pattern(&self) -> (Pattern, Pattern) {
+        let (eq, ineq) = &self.inner_pattern;
+        let m = self.inner_dims.m_ineq;
+        let mut rows = ineq.rows().to_vec();
+        let mut cols = ineq.cols().to_vec();
+        for (r, vars) in self.row_vars.iter().enumerate() {
+            rows.extend(std::iter::repeat_n(m + r, vars.len()));
+            cols.extend_from_slice(vars);
+        }
+        (eq.clone(), Pattern::new(rows, cols))
+    }
+
+    fn jacobian_values(
+        &mut self,
+        x: &[f64],
+        jac_eq: &mut [f64],
+        jac_ineq: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let inner_len = self.inner_pattern.1.len();
+        self.inner
+            .jacobian_values(x, jac_eq, &mut jac_ineq[..inner_len])?;
+        self.inner.node_positions(x, &mut self.positions)?;
+        self.inner
+            .node_position_jacobian(x, &mut self.position_jacobian)?;
+        let mut at = inner_len;
+        for r in 0..self.rows.len() {
+            let p = self.row_point(r);
+            let (_, grad, _) =
+                constraint_curvature(&self.obstacles, self.form, self.rows[r].obstacle, p);
+            self.fill_row_jacobian(r);
+            for d in &self.row_jacobian[..self.row_vars[r].len()] {
+                jac_ineq[at] = grad[0] * d[0] + grad[1] * d[1];
+                at += 1;
+            }
+        }
+        Ok(())
+    }
+
+    fn hessian_pattern(&self) -> Option<Pattern> {
+        let h = self.inner_hessian.as_ref()?;
+        let mut rows = h.rows().to_vec();
+        let mut cols = h.cols().to_vec();
+        rows.extend_from_slice(self.hess_extra.rows());
+        cols.extend_from_slice(self.hess_extra.cols());
+        Some(Pattern::new(rows, cols))
+    }
+
+    fn preferred_hessian(&self) -> HessianMode {
+        self.inner.preferred_hessian()
+    }
+
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        obj_factor: f64,
+        lambda_eq: &[f64],
+        lambda_ineq: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let Some(h) = &self.inner_hessian else {
+            return Err(EvalError::Unsupported("hessian_values"));
+        };
+        let (n_inner, m) = (h.len(), self.inner_dims.m_ineq);
+        self.inner.hessian_values(
+            x,
+            obj_factor,
+            lambda_eq,
+            &lambda_ineq[..m],
+            &mut out[..n_inner],
+        )?;
+        out[n_inner..].fill(0.0);
+        self.inner.node_positions(x, &mut self.positions)?;
+        self.inner
+            .node_position_jacobian(x, &mut self.position_jacobian)?;
+        for r in 0..self.rows.len() {
+            let mu = lambda_ineq[m + r];
+            if mu == 0.0 {
+                continue;
+            }
+            let p = self.row_point(r);
+            let (_, _, [hxx, hxy, hyy]) =
+                constraint_curvature(&self.obstacles, self.form, self.rows[r].obstacle, p);
+            self.fill_row_jacobian(r);
+            let n = self.row_vars[r].len();
+            let mut e = 0;
+            for a in 0..n {
+                let ja = self.row_jacobian[a];
+                // (H J)_a, then its product with each J_b
+                let ha = [hxx * ja[0] + hxy * ja[1], hxy * ja[0] + hyy * ja[1]];
+                for jb in &self.row_jacobian[..=a] {
+                    out[self.hess_slots[r][e]] += mu * (ha[0] * jb[0] + ha[1] * jb[1]);
+                    e += 1;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::flat_nlp::checks::{check_derivatives, check_hessian, wiggle};
+    use super::*;
+    use crate::nlp::Status;
+    use crate::scenarios::{RobotCase, robot};
+    use crate::transcribe::{Baseline, Bvmc, Guess, SolveOptions, Transcription, Vmc, solve};
+
+    /// The rows where robot Case 3's 25-node minimum of `method` cuts.
+    fn case_3_cuts<T: Transcription<crate::model::Unicycle>>(
+        method: &T,
+    ) -> (Problem<crate::model::Unicycle>, Vec<ClearanceRow>) {
+        let p = robot(RobotCase::Three).unwrap();
+        let o = SolveOptions {
+            clearance_rounds: 0,
+            ..SolveOptions::default()
+        };
+        let sol = solve(method, &p, 25, &Guess::Route, &o).unwrap();
+        assert_eq!(sol.status, Status::ViolatedBetweenNodes);
+        let rows = cuts(&p, &sol, o.check_tolerance.obstacle, 1000, &[]).unwrap();
+        (p, rows)
+    }
+
+    #[test]
+    fn cuts_sit_at_the_deepest_points_and_are_not_repeated() {
+        let (p, rows) = case_3_cuts(&Baseline::default());
+        assert!(!rows.is_empty());
+        for r in &rows {
+            // strictly between two nodes, weights a partition of unity
+            assert!(r.s > 0.0 && r.s < 1.0);
+            let sum: f64 = r.weights.iter().sum();
+            assert!((sum - 1.0).abs() < 1e-12, "{sum}");
+            assert!(
+                r.weights.iter().all(|w| (w - 1.0).abs() > 1e-9),
+                "not at a node"
+            );
+        }
+        let o = SolveOptions {
+            clearance_rounds: 0,
+            ..SolveOptions::default()
+        };
+        let sol = solve(&Baseline::default(), &p, 25, &Guess::Route, &o).unwrap();
+        let again = cuts(&p, &sol, o.check_tolerance.obstacle, 1000, &rows).unwrap();
+        assert!(again.is_empty(), "{again:?}");
+    }
+
+    #[test]
+    fn baseline_rows_have_exact_derivatives() {
+        let method = Baseline::default();
+        let (p, rows) = case_3_cuts(&method);
+        let mut nlp = method.transcribe(&p, 25, &Guess::Route).unwrap();
+        let mut x = nlp.initial_point().to_vec();
+        wiggle(&mut x, 1e-3);
+        let mut with = WithClearance::new(&mut nlp, &p, rows.clone()).unwrap();
+        assert_eq!(with.dims().m_ineq, with.inner_dims.m_ineq + rows.len());
+        check_derivatives(&mut with, &x, 1e-6, "baseline with rows");
+        check_hessian(&mut with, &x, 7, "baseline with rows");
+    }
+
+    #[test]
+    fn vmc_and_bvmc_rows_have_exact_first_derivatives() {
+        let vmc = Vmc::default();
+        let (p, rows) = case_3_cuts(&vmc);
+        let mut nlp = vmc.transcribe(&p, 25, &Guess::Route).unwrap();
+        let mut x = nlp.initial_point().to_vec();
+        wiggle(&mut x, 1e-4);
+        let mut with = WithClearance::new(&mut nlp, &p, rows).unwrap();
+        check_derivatives(&mut with, &x, 1e-5, "vmc with rows");
+
+        let bvmc = Bvmc::default();
+        let (p, rows) = case_3_cuts(&bvmc);
+        let mut nlp = bvmc.transcribe(&p, 25, &Guess::Route).unwrap();
+        let mut x = nlp.initial_point().to_vec();
+        wiggle(&mut x, 1e-4);
+        let mut with = WithClearance::new(&mut nlp, &p, rows).unwrap();
+        check_derivatives(&mut with, &x, 1e-5, "bvmc with rows");
+    }
+}
