@@ -1341,6 +1341,18 @@ impl<M: Model> TranscribedNlp for BaselineNlp<M> {
         Ok(())
     }
 
+    fn final_time(&mut self, y: &[f64]) -> Result<f64, EvalError> {
+        Ok(match self.final_time_variable() {
+            Some((i, scale)) => y[i] * scale,
+            None => self.tf_fixed,
+        })
+    }
+
+    fn final_time_variable(&self) -> Option<(usize, f64)> {
+        let (_, tf, scale) = self.position_layout();
+        tf.map(|i| (i, scale[i]))
+    }
+
     fn node_position_jacobian(
         &mut self,
         _: &[f64],

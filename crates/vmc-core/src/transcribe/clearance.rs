@@ -9,7 +9,9 @@
 //! g_j( Σ_k ℓ_k(s) p_k ) ≤ 0
 //! ```
 //!
-//! at the normalized time `s` of a cut keeps obstacle `j` out at `s` too.
+//! at the normalized time `s` of a cut keeps obstacle `j` out at `s` too; for
+//! a moving disc, `g_j` is taken at the disc's position at
+//! `t = t_0 + s (t_f − t_0)`, which moves with a free final time.
 //! The cardinal functions `ℓ_k(s)` of the interval owning `s` do not depend
 //! on `t_f` (every method's nodes are fixed fractions of `[t_0, t_f]`), so
 //! the row is a smooth function of the node positions `p_k`, whose
@@ -19,8 +21,8 @@
 //! remedy where only obstacles are violated (mesh refinement,
 //! [`super::refine_solution`], also cures the dynamics between the nodes).
 //!
-//! [`super::solve_with`] adds a row at every local maximum of each static
-//! obstacle's penetration that the dense samples find, solves again from the
+//! [`super::solve_with`] adds a row at every local maximum of each
+//! obstacle's and moving disc's penetration that the dense samples find, solves again from the
 //! last iterate and its multipliers, and repeats up to
 //! [`super::SolveOptions::clearance_rounds`] times while the solution is
 //! [`crate::nlp::Status::ViolatedBetweenNodes`].
@@ -32,23 +34,59 @@
 
 use std::collections::HashMap;
 
-use num_dual::HyperDual64;
+use num_dual::{DualNum, HyperDual64};
 
 use super::{TranscribeError, TranscribedNlp};
-use crate::geometry::{ConstraintForm, Obstacles};
+
+use crate::geometry::{ConstraintForm, MovingDisc, Obstacles};
 use crate::model::Model;
 use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
 use crate::problem::Problem;
 use crate::solution::{Dimensions, Solution};
 
-/// A row at normalized time `s` of `[t_0, t_f]` on obstacle `obstacle`.
+/// What a row keeps the path out of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Keep {
+    /// A static obstacle, by index.
+    Obstacle(usize),
+    /// A moving disc, by index: its position at `t = t_0 + s (t_f − t_0)`
+    /// moves with the final time.
+    Moving(usize),
+}
+
+/// A row at normalized time `s` of `[t_0, t_f]`.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct ClearanceRow {
-    pub obstacle: usize,
+    pub keep: Keep,
     pub s: f64,
     /// The nodes of the interval owning `s` and their cardinal functions at `s`.
     nodes: Vec<usize>,
     weights: Vec<f64>,
+}
+
+impl ClearanceRow {
+    /// A row on `keep` at normalized time `s` of `sol`'s interpolant.
+    ///
+    /// # Errors
+    ///
+    /// As [`cuts`].
+    pub(super) fn at(sol: &Solution, keep: Keep, s: f64) -> Result<Self, TranscribeError> {
+        let interp = sol.interpolator()?;
+        let mut basis = vec![0.0; sol.nodes()];
+        interp.basis_into(sol.t0 + (sol.tf - sol.t0) * s, &mut basis)?;
+        let (nodes, weights) = basis
+            .iter()
+            .enumerate()
+            .filter(|(_, w)| **w != 0.0)
+            .map(|(k, w)| (k, *w))
+            .unzip();
+        Ok(Self {
+            keep,
+            s,
+            nodes,
+            weights,
+        })
+    }
 }
 
 /// Penetrations below this share of the tolerated depth get no row: they
@@ -56,10 +94,10 @@ pub(super) struct ClearanceRow {
 /// active set with nearly dependent rows.
 const MIN_SHARE: f64 = 0.25;
 
-/// Rows at the local maxima of each static obstacle's penetration on
-/// `samples` uniform samples of `sol`'s interpolant, deeper than
-/// [`MIN_SHARE`] of the tolerance `tolerance` (relative to the obstacle's
-/// depth); none within `1e-9` of a row in `existing` on the same obstacle.
+/// Rows at the local maxima of each obstacle's and moving disc's
+/// penetration on `samples` uniform samples of `sol`'s interpolant, deeper
+/// than [`MIN_SHARE`] of the tolerance `tolerance` (relative to its depth);
+/// none within `1e-9` of a row in `existing` on the same one.
 ///
 /// # Errors
 ///
@@ -73,7 +111,8 @@ pub(super) fn cuts<M: Model>(
     existing: &[ClearanceRow],
 ) -> Result<Vec<ClearanceRow>, TranscribeError> {
     let obstacles = problem.obstacles();
-    if obstacles.is_empty() || sol.positions.first().is_none_or(|p| p.len() != 2) {
+    let none = obstacles.is_empty() && problem.moving_obstacles().is_empty();
+    if none || sol.positions.first().is_none_or(|p| p.len() != 2) {
         return Ok(Vec::new());
     }
     let interp = sol.interpolator()?;
@@ -93,80 +132,100 @@ pub(super) fn cuts<M: Model>(
         })
         .collect();
     let rho = obstacles.vehicle_radius();
+    let moving = problem.moving_obstacles();
     let mut rows = Vec::new();
-    let mut basis = vec![0.0; sol.nodes()];
-    for (j, o) in obstacles.as_slice().iter().enumerate() {
-        let floor = MIN_SHARE * tolerance * o.depth(rho);
-        let pen: Vec<f64> = points
-            .iter()
-            .map(|(_, p)| -obstacles.clearance(j, *p))
-            .collect();
+    let keeps = (0..obstacles.len())
+        .map(Keep::Obstacle)
+        .chain((0..moving.len()).map(Keep::Moving));
+    for keep in keeps {
+        let (depth, pen): (f64, Vec<f64>) = match keep {
+            Keep::Obstacle(j) => (
+                obstacles.as_slice()[j].depth(rho),
+                points
+                    .iter()
+                    .map(|(_, p)| -obstacles.clearance(j, *p))
+                    .collect(),
+            ),
+            Keep::Moving(j) => (
+                moving[j].radius() + rho,
+                points
+                    .iter()
+                    .map(|(s, p)| -moving[j].clearance(*p, t0 + (tf - t0) * s, rho))
+                    .collect(),
+            ),
+        };
+        let floor = MIN_SHARE * tolerance * depth;
         for i in 1..n - 1 {
             let (s, _) = points[i];
             let peak = pen[i] > floor && pen[i] >= pen[i - 1] && pen[i] > pen[i + 1];
             let known = existing
                 .iter()
                 .chain(&rows)
-                .any(|r| r.obstacle == j && (r.s - s).abs() < 1e-9);
+                .any(|r| r.keep == keep && (r.s - s).abs() < 1e-9);
             if !peak || known {
                 continue;
             }
-            interp.basis_into(t0 + (tf - t0) * s, &mut basis)?;
-            let (nodes, weights) = basis
-                .iter()
-                .enumerate()
-                .filter(|(_, w)| **w != 0.0)
-                .map(|(k, w)| (k, *w))
-                .unzip();
-            rows.push(ClearanceRow {
-                obstacle: j,
-                s,
-                nodes,
-                weights,
-            });
+            rows.push(ClearanceRow::at(sol, keep, s)?);
         }
     }
     Ok(rows)
 }
 
-/// Value, gradient and Hessian (`[xx, xy, yy]`) of obstacle `j`'s
-/// constraint at `p`.
-fn constraint_curvature(
+/// The constraint of `keep` at the point `p` and time `t`, generic.
+fn keep_constraint<T: DualNum<Primitive = f64> + Copy>(
     obstacles: &Obstacles,
+    moving: &[MovingDisc],
     form: ConstraintForm,
-    j: usize,
-    p: [f64; 2],
-) -> (f64, [f64; 2], [f64; 3]) {
-    let o = &obstacles.as_slice()[j];
+    keep: Keep,
+    p: [T; 2],
+    t: T,
+) -> T {
     let rho = obstacles.vehicle_radius();
-    let at = |a: [f64; 2], b: [f64; 2]| {
-        let r = [
-            HyperDual64::new(p[0], a[0], b[0], 0.0),
-            HyperDual64::new(p[1], a[1], b[1], 0.0),
-        ];
-        o.constraint(r, rho, form)
+    match keep {
+        Keep::Obstacle(j) => obstacles.as_slice()[j].constraint(p, rho, form),
+        Keep::Moving(j) => moving[j].constraint(p, t, rho, form),
+    }
+}
+
+/// Value, gradient and Hessian in `(x, y, t)` of the constraint of `keep`
+/// at `q = (x, y, t)`; the Hessian as a symmetric 3 × 3 matrix.
+fn keep_curvature(
+    obstacles: &Obstacles,
+    moving: &[MovingDisc],
+    form: ConstraintForm,
+    keep: Keep,
+    q: [f64; 3],
+) -> (f64, [f64; 3], [[f64; 3]; 3]) {
+    let unit = |i: usize| std::array::from_fn::<f64, 3, _>(|k| f64::from(u8::from(k == i)));
+    let at = |a: usize, b: usize| {
+        let (ea, eb) = (unit(a), unit(b));
+        let v = |k: usize| HyperDual64::new(q[k], ea[k], eb[k], 0.0);
+        keep_constraint(obstacles, moving, form, keep, [v(0), v(1)], v(2))
     };
-    let xx = at([1.0, 0.0], [1.0, 0.0]);
-    let yy = at([0.0, 1.0], [0.0, 1.0]);
-    let xy = at([1.0, 0.0], [0.0, 1.0]);
-    (
-        xx.re,
-        [xx.eps1, yy.eps1],
-        [xx.eps1eps2, xy.eps1eps2, yy.eps1eps2],
-    )
+    // the six pairs of the symmetric Hessian; the diagonal ones give the gradient
+    let pairs: [[HyperDual64; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|b| at(a, b)));
+    let grad = std::array::from_fn(|a| pairs[a][a].eps1);
+    let hess = std::array::from_fn(|a| std::array::from_fn(|b| pairs[a.max(b)][a.min(b)].eps1eps2));
+    (pairs[0][0].re, grad, hess)
 }
 
 /// `inner` with [`ClearanceRow`]s appended to its inequalities.
 pub(super) struct WithClearance<'a, N> {
     inner: &'a mut N,
     obstacles: Obstacles,
+    moving: Vec<MovingDisc>,
     form: ConstraintForm,
     rows: Vec<ClearanceRow>,
     inner_dims: Dims,
-    /// Per row, the variables it depends on, and for each of its nodes where
-    /// each support entry of that node lands in it.
+    /// `t_0`, and the final time's variable with `∂t_f/∂x` where it is free.
+    t0: f64,
+    tf_variable: Option<(usize, f64)>,
+    /// Per row, the variables it depends on, for each of its nodes where
+    /// each support entry of that node lands in them, and where the final
+    /// time lands (moving discs with a free final time).
     row_vars: Vec<Vec<usize>>,
     row_slots: Vec<Vec<Vec<usize>>>,
+    row_tf: Vec<Option<usize>>,
     inner_pattern: (Pattern, Pattern),
     inner_hessian: Option<Pattern>,
     /// Per row, the Hessian entries of the pairs of `row_vars` (lower
@@ -176,7 +235,8 @@ pub(super) struct WithClearance<'a, N> {
     // scratch
     positions: Vec<[f64; 2]>,
     position_jacobian: Vec<Vec<[f64; 2]>>,
-    row_jacobian: Vec<[f64; 2]>,
+    /// `∂(x, y, t)/∂z` of the current row on its variables.
+    row_jacobian: Vec<[f64; 3]>,
 }
 
 impl<'a, N: TranscribedNlp> WithClearance<'a, N> {
@@ -188,29 +248,30 @@ impl<'a, N: TranscribedNlp> WithClearance<'a, N> {
         rows: Vec<ClearanceRow>,
     ) -> Option<Self> {
         let support = inner.node_position_support()?;
+        let tf_variable = inner.final_time_variable();
         let inner_dims = inner.dims();
         let mut row_vars = Vec::with_capacity(rows.len());
         let mut row_slots = Vec::with_capacity(rows.len());
+        let mut row_tf = Vec::with_capacity(rows.len());
         for r in &rows {
             let mut vars: Vec<usize> = r
                 .nodes
                 .iter()
                 .flat_map(|&k| support[k].iter().copied())
                 .collect();
+            let tf = tf_variable.filter(|_| matches!(r.keep, Keep::Moving(_)));
+            vars.extend(tf.map(|(i, _)| i));
             vars.sort_unstable();
             vars.dedup();
-            let slots = r
-                .nodes
-                .iter()
-                .map(|&k| {
-                    support[k]
-                        .iter()
-                        .map(|v| vars.binary_search(v).unwrap_or(0))
-                        .collect()
-                })
-                .collect();
+            let slot = |v: &usize| vars.binary_search(v).unwrap_or(0);
+            row_slots.push(
+                r.nodes
+                    .iter()
+                    .map(|&k| support[k].iter().map(slot).collect())
+                    .collect(),
+            );
+            row_tf.push(tf.map(|(i, _)| slot(&i)));
             row_vars.push(vars);
-            row_slots.push(slots);
         }
         let inner_hessian = inner.hessian_pattern();
         let (mut hess_slots, mut hr, mut hc) = (Vec::new(), Vec::new(), Vec::new());
@@ -239,42 +300,55 @@ impl<'a, N: TranscribedNlp> WithClearance<'a, N> {
             inner_pattern: inner.jacobian_pattern(),
             positions: vec![[0.0; 2]; support.len()],
             position_jacobian,
-            row_jacobian: vec![[0.0; 2]; max_vars],
+            row_jacobian: vec![[0.0; 3]; max_vars],
             inner,
             obstacles: problem.obstacles().clone(),
+            moving: problem.moving_obstacles().to_vec(),
             form: problem.obstacle_form(),
             rows,
             inner_dims,
+            t0: problem.t0(),
+            tf_variable,
             row_vars,
             row_slots,
+            row_tf,
             inner_hessian,
             hess_slots,
             hess_extra: Pattern::new(hr, hc),
         })
     }
 
-    /// The point of row `r` at the positions in `self.positions`.
-    fn row_point(&self, r: usize) -> [f64; 2] {
+    /// The point and time `(x, y, t)` of row `r` at the positions in
+    /// `self.positions` and the final time `tf`.
+    fn row_point(&self, r: usize, tf: f64) -> [f64; 3] {
         let row = &self.rows[r];
-        let mut p = [0.0; 2];
+        let mut q = [0.0, 0.0, self.t0 + row.s * (tf - self.t0)];
         for (&k, &w) in row.nodes.iter().zip(&row.weights) {
-            p[0] += w * self.positions[k][0];
-            p[1] += w * self.positions[k][1];
+            q[0] += w * self.positions[k][0];
+            q[1] += w * self.positions[k][1];
         }
-        p
+        q
     }
 
-    /// `J = Σ_k ℓ_k ∂p_k/∂z` of row `r` on its variables, into `row_jacobian`.
+    /// `∂(x, y, t)/∂z` of row `r` on its variables, into `row_jacobian`.
     fn fill_row_jacobian(&mut self, r: usize) {
         let row = &self.rows[r];
         let n = self.row_vars[r].len();
-        self.row_jacobian[..n].fill([0.0; 2]);
+        self.row_jacobian[..n].fill([0.0; 3]);
         for ((&k, &w), slots) in row.nodes.iter().zip(&row.weights).zip(&self.row_slots[r]) {
             for (d, &slot) in self.position_jacobian[k].iter().zip(slots) {
                 self.row_jacobian[slot][0] += w * d[0];
                 self.row_jacobian[slot][1] += w * d[1];
             }
         }
+        if let (Some(slot), Some((_, dtf))) = (self.row_tf[r], self.tf_variable) {
+            self.row_jacobian[slot][2] = row.s * dtf;
+        }
+    }
+
+    /// The final time at `x`.
+    fn tf(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        self.inner.final_time(x)
     }
 
     /// The inner NLP's multipliers and values of `result`, without the rows.
@@ -335,10 +409,17 @@ impl<N: TranscribedNlp> NlpProblem for WithClearance<'_, N> {
         let m = self.inner_dims.m_ineq;
         self.inner.constraints(x, c_eq, &mut c_ineq[..m])?;
         self.inner.node_positions(x, &mut self.positions)?;
+        let tf = self.tf(x)?;
         for r in 0..self.rows.len() {
-            let p = self.row_point(r);
-            let o = &self.obstacles.as_slice()[self.rows[r].obstacle];
-            c_ineq[m + r] = o.constraint(p, self.obstacles.vehicle_radius(), self.form);
+            let q = self.row_point(r, tf);
+            c_ineq[m + r] = keep_constraint(
+                &self.obstacles,
+                &self.moving,
+                self.form,
+                self.rows[r].keep,
+                [q[0], q[1]],
+                q[2],
+            );
         }
         Ok(())
     }
@@ -367,14 +448,20 @@ impl<N: TranscribedNlp> NlpProblem for WithClearance<'_, N> {
         self.inner.node_positions(x, &mut self.positions)?;
         self.inner
             .node_position_jacobian(x, &mut self.position_jacobian)?;
+        let tf = self.tf(x)?;
         let mut at = inner_len;
         for r in 0..self.rows.len() {
-            let p = self.row_point(r);
-            let (_, grad, _) =
-                constraint_curvature(&self.obstacles, self.form, self.rows[r].obstacle, p);
+            let q = self.row_point(r, tf);
+            let (_, g, _) = keep_curvature(
+                &self.obstacles,
+                &self.moving,
+                self.form,
+                self.rows[r].keep,
+                q,
+            );
             self.fill_row_jacobian(r);
             for d in &self.row_jacobian[..self.row_vars[r].len()] {
-                jac_ineq[at] = grad[0] * d[0] + grad[1] * d[1];
+                jac_ineq[at] = g[0] * d[0] + g[1] * d[1] + g[2] * d[2];
                 at += 1;
             }
         }
@@ -417,23 +504,30 @@ impl<N: TranscribedNlp> NlpProblem for WithClearance<'_, N> {
         self.inner.node_positions(x, &mut self.positions)?;
         self.inner
             .node_position_jacobian(x, &mut self.position_jacobian)?;
+        let tf = self.tf(x)?;
         for r in 0..self.rows.len() {
             let mu = lambda_ineq[m + r];
             if mu == 0.0 {
                 continue;
             }
-            let p = self.row_point(r);
-            let (_, _, [hxx, hxy, hyy]) =
-                constraint_curvature(&self.obstacles, self.form, self.rows[r].obstacle, p);
+            let q = self.row_point(r, tf);
+            let (_, _, hq) = keep_curvature(
+                &self.obstacles,
+                &self.moving,
+                self.form,
+                self.rows[r].keep,
+                q,
+            );
             self.fill_row_jacobian(r);
             let n = self.row_vars[r].len();
             let mut e = 0;
             for a in 0..n {
                 let ja = self.row_jacobian[a];
                 // (H J)_a, then its product with each J_b
-                let ha = [hxx * ja[0] + hxy * ja[1], hxy * ja[0] + hyy * ja[1]];
+                let ha: [f64; 3] = std::array::from_fn(|i| (0..3).map(|k| hq[i][k] * ja[k]).sum());
                 for jb in &self.row_jacobian[..=a] {
-                    out[self.hess_slots[r][e]] += mu * (ha[0] * jb[0] + ha[1] * jb[1]);
+                    out[self.hess_slots[r][e]] +=
+                        mu * (ha[0] * jb[0] + ha[1] * jb[1] + ha[2] * jb[2]);
                     e += 1;
                 }
             }

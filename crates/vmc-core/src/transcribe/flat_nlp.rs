@@ -1503,6 +1503,17 @@ impl<M: Model, P: Parameterization> TranscribedNlp for FlatNlp<M, P> {
         Ok(())
     }
 
+    fn final_time(&mut self, z: &[f64]) -> Result<f64, EvalError> {
+        Ok(self.tf_of(z))
+    }
+
+    fn final_time_variable(&self) -> Option<(usize, f64)> {
+        match self.tf {
+            Tf::Free { index, scale } => Some((index, scale)),
+            Tf::Fixed(_) => None,
+        }
+    }
+
     fn node_position_jacobian(
         &mut self,
         z: &[f64],

@@ -274,6 +274,23 @@ pub trait TranscribedNlp: NlpProblem {
         let _ = (x, out);
         Err(EvalError::Unsupported("node_position_jacobian"))
     }
+
+    /// The final time at `x` (rows on moving discs, whose positions move
+    /// with it).
+    ///
+    /// # Errors
+    ///
+    /// As [`TranscribedNlp::node_positions`].
+    fn final_time(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        let _ = x;
+        Err(EvalError::Unsupported("final_time"))
+    }
+
+    /// The variable of a free final time and `∂t_f/∂x` of it; `None` for a
+    /// fixed one (the default).
+    fn final_time_variable(&self) -> Option<(usize, f64)> {
+        None
+    }
 }
 
 /// Options of [`solve`]: the SQP settings and the dense check.
@@ -302,8 +319,8 @@ pub struct SolveOptions {
     /// [`CheckTolerance::default`]: 1 % of an obstacle's depth, 5 % of a
     /// bound's range.
     pub check_tolerance: CheckTolerance,
-    /// How many times a solve that converged at the nodes but cuts into a
-    /// static obstacle between them beyond the check's tolerance is solved
+    /// How many times a solve that converged at the nodes but cuts into an
+    /// obstacle or a moving disc between them beyond the check's tolerance is solved
     /// again with obstacle rows at the cuts (at each local maximum of the
     /// penetration on the dense samples), from its last iterate; rows from
     /// earlier rounds stay. The rows hold on the same interpolant the dense

@@ -126,6 +126,38 @@ fn wiggled(x0: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// Rows between the nodes on a moving disc depend on `t_f` through the
+/// disc's position at `t_0 + s (t_f − t_0)`: their Jacobian (both methods)
+/// and the baseline's exact Hessian against differences.
+#[test]
+fn rows_between_the_nodes_on_a_moving_disc_differentiate_through_the_final_time() {
+    use super::clearance::{ClearanceRow, Keep, WithClearance};
+    let p = robot_builder(Obstacles::default())
+        .moving_obstacles(vec![crossing()])
+        .build()
+        .unwrap();
+    let guess = Guess::Waypoints(vec![vec![6.0, 3.0]]);
+    let o = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
+    for nodes in [7, 9] {
+        let sol = solve(&Baseline::new(), &p, nodes, &guess, &o).unwrap();
+        let rows: Vec<ClearanceRow> = [0.31, 0.55, 0.8]
+            .iter()
+            .map(|&s| ClearanceRow::at(&sol, Keep::Moving(0), s).unwrap())
+            .collect();
+        let mut nlp = Baseline::new().transcribe(&p, nodes, &guess).unwrap();
+        let x = wiggled(nlp.initial_point());
+        let mut with = WithClearance::new(&mut nlp, &p, rows.clone()).unwrap();
+        check_against_differences(&mut with, &x, true);
+        let mut nlp = vmc().transcribe(&p, nodes, &guess).unwrap();
+        let x = wiggled(nlp.initial_point());
+        let mut with = WithClearance::new(&mut nlp, &p, rows).unwrap();
+        check_against_differences(&mut with, &x, false);
+    }
+}
+
 #[test]
 fn moving_rows_differentiate_through_the_final_time() {
     let p = robot_builder(c1_static())
@@ -186,21 +218,32 @@ fn a_disc_that_sits_still_is_the_static_circle() {
         .build()
         .unwrap();
     let guess = Guess::Waypoints(vec![vec![2.6, 7.4]]);
-    // the node rows compared: moving discs get no rows between the nodes
-    let o = SolveOptions {
+    // the node rows alone, then with the rows between the nodes too
+    let nodal = SolveOptions {
         clearance_rounds: 0,
         ..SolveOptions::default()
     };
+    for o in [nodal, SolveOptions::default()] {
+        a_disc_that_sits_still_is_the_static_circle_with(&fixed, &moving, &guess, &o);
+    }
+}
+
+fn a_disc_that_sits_still_is_the_static_circle_with(
+    fixed: &Problem<Unicycle>,
+    moving: &Problem<Unicycle>,
+    guess: &Guess,
+    o: &SolveOptions,
+) {
     for (name, a, b) in [
         (
             "vmc",
-            solve(&vmc(), &fixed, 15, &guess, &o).unwrap(),
-            solve(&vmc(), &moving, 15, &guess, &o).unwrap(),
+            solve(&vmc(), fixed, 15, guess, o).unwrap(),
+            solve(&vmc(), moving, 15, guess, o).unwrap(),
         ),
         (
             "baseline",
-            solve(&Baseline::new(), &fixed, 12, &guess, &o).unwrap(),
-            solve(&Baseline::new(), &moving, 12, &guess, &o).unwrap(),
+            solve(&Baseline::new(), fixed, 12, guess, o).unwrap(),
+            solve(&Baseline::new(), moving, 12, guess, o).unwrap(),
         ),
     ] {
         assert!(
@@ -209,6 +252,8 @@ fn a_disc_that_sits_still_is_the_static_circle() {
             a.status,
             b.status
         );
+        assert_eq!(a.stats.clearance_rows, b.stats.clearance_rows, "{name}");
+        assert_eq!(a.status, b.status, "{name}");
         assert!(
             (a.tf - b.tf).abs() < 1e-6 * a.tf,
             "{name}: {} vs {}",
@@ -241,7 +286,11 @@ fn both_methods_avoid_a_crossing_disc() {
         .moving_obstacles(vec![crossing()])
         .build()
         .unwrap();
-    let o = SolveOptions::default();
+    // the node rows alone: the contact is at a node
+    let o = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
     let straight = solve(&vmc(), &free, 12, &Guess::StraightLine, &o).unwrap();
     assert!(straight.is_success());
     // Without the disc the straight line meets it (at about 57 s).
@@ -297,6 +346,37 @@ fn both_methods_avoid_a_crossing_disc() {
             m.clearance.abs() < 1e-4,
             "{name}: touches the disc at a node: {m:?}"
         );
+    }
+    // With the defaults, rows between the nodes where a path cut the disc:
+    // clear on the dense check, and no faster than the nodal minimum.
+    let d0 = SolveOptions::default();
+    for (name, nodal, s) in [
+        (
+            "vmc",
+            solve(&vmc(), &p, 15, &guess, &o).unwrap(),
+            solve(&vmc(), &p, 15, &guess, &d0).unwrap(),
+        ),
+        (
+            "baseline",
+            solve(&Baseline::new(), &p, 12, &guess, &o).unwrap(),
+            solve(&Baseline::new(), &p, 12, &guess, &d0).unwrap(),
+        ),
+    ] {
+        eprintln!(
+            "{name}: {:?} -> {:?} with {} rows, tf {:.4} -> {:.4}, dense clearance {:.4} -> {:.4}",
+            nodal.status,
+            s.status,
+            s.stats.clearance_rows,
+            nodal.tf,
+            s.tf,
+            nodal.check.moving_dense[0].clearance,
+            s.check.moving_dense[0].clearance
+        );
+        assert!(s.is_success(), "{name}: {:?} {}", s.status, s.message);
+        if nodal.status == crate::nlp::Status::ViolatedBetweenNodes {
+            assert!(s.stats.clearance_rows > 0, "{name}");
+            assert!(s.tf >= nodal.tf - 1e-6 * nodal.tf, "{name}");
+        }
     }
 }
 
