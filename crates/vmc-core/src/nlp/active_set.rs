@@ -832,10 +832,20 @@ impl ActiveSetQp {
         let m = &mut self.m[..mw * mw];
         let mut dropped = false;
         for k in 0..mw {
-            let mut pivot = m[k * mw + k];
+            // left-looking, by contiguous columns: rows k.. of column k lose
+            // L[k, j] times column j (a dropped row's column is zero)
+            let (done, rest) = m.split_at_mut(k * mw);
+            let col = &mut rest[k..mw];
             for j in 0..k {
-                pivot -= m[j * mw + k] * m[j * mw + k];
+                let cj = &done[j * mw + k..(j + 1) * mw];
+                let lkj = cj[0];
+                if lkj != 0.0 {
+                    for (a, b) in col.iter_mut().zip(cj) {
+                        *a -= b * lkj;
+                    }
+                }
             }
+            let pivot = col[0];
             if !(pivot > RANK_TOL * self.mdiag[k]) {
                 let a = match self.rows[k] {
                     Row::Ineq(i) => i,
@@ -862,13 +872,10 @@ impl ActiveSetQp {
                 continue;
             }
             let lkk = pivot.sqrt();
-            m[k * mw + k] = lkk;
-            for i in k + 1..mw {
-                let mut v = m[k * mw + i];
-                for j in 0..k {
-                    v -= m[j * mw + i] * m[j * mw + k];
-                }
-                m[k * mw + i] = v / lkk;
+            let col = &mut m[k * mw + k..(k + 1) * mw];
+            col[0] = lkk;
+            for v in &mut col[1..] {
+                *v /= lkk;
             }
         }
         if dropped { Some(false) } else { None }

@@ -16,14 +16,32 @@
 //! `O(n³/3)` inverse of `L`. The step towards constraint `p` (normal `n_p`) is
 //! `z = J₂J₂ᵀn_p` in the primal space and `r = R⁻¹J₁ᵀn_p` in the dual space.
 //! Equalities join first, with the orientation that makes them violated, and
-//! never leave.
+//! never leave. They join together: one blocked Householder QR of `L⁻¹N_E`
+//! gives `Q` and `R`, `J = L⁻ᵀQ`, and the minimizer on the equalities is
+//! `d = -J₂J₂ᵀg + J₁R⁻ᵀb_E`, in `O(n² m_E)` matrix products, where one
+//! equality at a time costs `O(n²)` in rotations each. The LGL baseline's
+//! defects are most of its rows (603 for 1 006 variables at 200 nodes),
+//! and at 400 nodes the dual method took 60 % of robot Case 3's solve;
+//! at 200 nodes the solve went from 4.2–5.4 s to 3.4 s. Equalities that depend
+//! on those before them (a diagonal of `R` below [`DEPENDENT`]) join one at
+//! a time as before, where the dependent ones are recognized.
 //!
 //! ## Reference
 //! D. Goldfarb, A. Idnani, "A numerically stable dual method for solving
 //! strictly convex quadratic programs", Math. Program. 27 (1983) 1–33.
 
-use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
-use faer::{MatMut, MatRef, Par};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::householder::{
+    apply_block_householder_sequence_on_the_right_in_place_scratch,
+    apply_block_householder_sequence_on_the_right_in_place_with_conj,
+};
+use faer::linalg::qr::no_pivoting::factor::{
+    qr_in_place, qr_in_place_scratch, recommended_block_size,
+};
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::{Conj, MatMut, MatRef, Par, Spec};
 
 use super::active_set::{Jacobians, Row, sum4};
 use super::qp::QpData;
@@ -71,12 +89,27 @@ pub(crate) struct DualActiveSet {
     norm: Vec<f64>,
     jd: Vec<f64>,
     steps: usize,
+    /// `L⁻¹N_E` and then its QR factors (column-major `n x m_eq`), the
+    /// Householder block factors, and the scratch of both.
+    qr: Vec<f64>,
+    qr_coeff: Vec<f64>,
+    qr_block: usize,
+    qr_stack: MemBuffer,
+    /// Whether the equalities join together (else one at a time).
+    pub(crate) block_equalities: bool,
     /// The solution.
     pub d: Vec<f64>,
 }
 
 impl DualActiveSet {
     pub(crate) fn new(n: usize, m_eq: usize, m_ineq: usize) -> Self {
+        // the block path needs independent equalities: at most n of them
+        let m_block = if m_eq <= n && n > 0 { m_eq } else { 0 };
+        let qr_block = recommended_block_size::<f64>(n.max(1), m_block.max(1));
+        let scratch = StackReq::any_of(&[
+            qr_in_place_scratch::<f64>(n, m_block, qr_block, Par::Seq, Spec::default()),
+            apply_block_householder_sequence_on_the_right_in_place_scratch::<f64>(n, qr_block, n),
+        ]);
         Self {
             n,
             m_eq,
@@ -94,6 +127,11 @@ impl DualActiveSet {
             norm: vec![0.0; m_ineq],
             jd: vec![0.0; m_ineq],
             steps: 0,
+            qr: vec![0.0; n * m_block],
+            qr_coeff: vec![0.0; qr_block * m_block],
+            qr_block,
+            qr_stack: MemBuffer::new(scratch),
+            block_equalities: m_block > 0,
             d: vec![0.0; n],
         }
     }
@@ -136,27 +174,7 @@ impl DualActiveSet {
         primal_tol: f64,
     ) -> DualOutcome {
         let n = self.n;
-        // J = L⁻ᵀ and the unconstrained minimizer d = -J Jᵀ g
-        self.j.fill(0.0);
-        for i in 0..n {
-            self.j[i * n + i] = 1.0;
-        }
-        solve_upper_triangular_in_place(
-            MatRef::from_column_major_slice(l, n, n).transpose(),
-            MatMut::from_column_major_slice_mut(&mut self.j, n, n),
-            Par::Seq,
-        );
-        for c in 0..n {
-            let col = &self.j[c * n..(c + 1) * n];
-            self.jn[c] = col.iter().zip(inp.g).map(|(a, b)| a * b).sum();
-        }
-        self.d.fill(0.0);
-        for c in 0..n {
-            let w = -self.jn[c];
-            for (a, b) in self.d.iter_mut().zip(&self.j[c * n..(c + 1) * n]) {
-                *a += w * b;
-            }
-        }
+        self.unconstrained(l, inp);
         self.members.clear();
         self.signs.clear();
         self.u.clear();
@@ -169,8 +187,11 @@ impl DualActiveSet {
             self.norm[i] = s.sqrt().max(1e-300);
         }
 
-        // the equalities, each oriented to be violated
-        for k in 0..self.m_eq {
+        // the equalities, together, or (dependent ones among them) each
+        // oriented to be violated
+        let joined = self.block_equalities && self.m_eq > 0 && self.join_equalities(l, jac, inp);
+        let one_at_a_time = if joined { 0 } else { self.m_eq };
+        for k in 0..one_at_a_time {
             let res = self.residual(jac, inp, k);
             let sign = if res > 0.0 { -1.0 } else { 1.0 };
             match self.add(jac, inp, k, sign, max_steps) {
@@ -213,6 +234,135 @@ impl DualActiveSet {
                 Added::Limit => return DualOutcome::Failed,
             }
         }
+    }
+
+    /// `J = L⁻ᵀ` and the unconstrained minimizer `d = -J Jᵀ g`.
+    fn unconstrained(&mut self, l: &[f64], inp: &QpData<'_>) {
+        let n = self.n;
+        self.j.fill(0.0);
+        for i in 0..n {
+            self.j[i * n + i] = 1.0;
+        }
+        solve_upper_triangular_in_place(
+            MatRef::from_column_major_slice(l, n, n).transpose(),
+            MatMut::from_column_major_slice_mut(&mut self.j, n, n),
+            Par::Seq,
+        );
+        for c in 0..n {
+            let col = &self.j[c * n..(c + 1) * n];
+            self.jn[c] = col.iter().zip(inp.g).map(|(a, b)| a * b).sum();
+        }
+        self.d.fill(0.0);
+        for c in 0..n {
+            let w = -self.jn[c];
+            for (a, b) in self.d.iter_mut().zip(&self.j[c * n..(c + 1) * n]) {
+                *a += w * b;
+            }
+        }
+    }
+
+    /// All equalities join at once (`J = L⁻ᵀ` and the unconstrained `d` in
+    /// place; see the module docs): `JᵀN_E = Q [R; 0]` by Householder QR,
+    /// `J ← J Q`, and `d`, `u` the minimizer on the equalities and its
+    /// multipliers (`P d + g = N_E u`). `false`, with `J` and `d` as they
+    /// were, if an equality depends on those before it.
+    fn join_equalities(&mut self, l: &[f64], jac: &Jacobians, inp: &QpData<'_>) -> bool {
+        let (n, me) = (self.n, self.m_eq);
+        // the orientation that makes each violated at the unconstrained d
+        self.signs.clear();
+        for k in 0..me {
+            let res = self.residual(jac, inp, k);
+            self.signs.push(if res > 0.0 { -1.0 } else { 1.0 });
+        }
+        // W = Jᵀ N_E = L⁻¹ N_E
+        self.qr.fill(0.0);
+        for k in 0..me {
+            let sign = self.signs[k];
+            let col = &mut self.qr[k * n..(k + 1) * n];
+            for (i, a) in jac.entries(inp, Row::Eq(k)) {
+                col[i] += sign * a;
+            }
+        }
+        solve_lower_triangular_in_place(
+            MatRef::from_column_major_slice(l, n, n),
+            MatMut::from_column_major_slice_mut(&mut self.qr, n, me),
+            Par::Seq,
+        );
+        // column norms before the factorization, for the dependence test
+        for k in 0..me {
+            self.rz[k] = self.qr[k * n..(k + 1) * n].iter().map(|v| v * v).sum();
+        }
+        let stack = MemStack::new(&mut self.qr_stack);
+        qr_in_place(
+            MatMut::from_column_major_slice_mut(&mut self.qr, n, me),
+            MatMut::from_column_major_slice_mut(&mut self.qr_coeff, self.qr_block, me),
+            Par::Seq,
+            stack,
+            Spec::default(),
+        );
+        for k in 0..me {
+            let rkk = self.qr[k * n + k];
+            if !(rkk * rkk > DEPENDENT * self.rz[k]) {
+                self.signs.clear();
+                return false;
+            }
+        }
+        // J ← J Q
+        let stack = MemStack::new(&mut self.qr_stack);
+        apply_block_householder_sequence_on_the_right_in_place_with_conj(
+            MatRef::from_column_major_slice(&self.qr, n, me),
+            MatRef::from_column_major_slice(&self.qr_coeff, self.qr_block, me),
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut self.j, n, n),
+            Par::Seq,
+            stack,
+        );
+        // R, with a positive diagonal (column k of J and row k of R negated)
+        for c in 0..me {
+            self.r[c * n..c * n + c + 1].copy_from_slice(&self.qr[c * n..c * n + c + 1]);
+        }
+        for k in 0..me {
+            if self.r[k * n + k] < 0.0 {
+                for c in k..me {
+                    self.r[c * n + k] = -self.r[c * n + k];
+                }
+                for v in &mut self.j[k * n..(k + 1) * n] {
+                    *v = -*v;
+                }
+            }
+        }
+        // rz = R⁻ᵀ b with b_k = sign_k (-c_k), the right-hand side of n_kᵀd = b_k
+        for k in 0..me {
+            self.rz[k] = -self.signs[k] * inp.c_eq[k];
+        }
+        let r = MatRef::from_column_major_slice(&self.r[..n * me], n, me).subrows(0, me);
+        solve_lower_triangular_in_place(
+            r.transpose(),
+            MatMut::from_column_major_slice_mut(&mut self.rz[..me], me, 1),
+            Par::Seq,
+        );
+        // d = -J₂ J₂ᵀ g + J₁ rz
+        for c in 0..n {
+            let col = &self.j[c * n..(c + 1) * n];
+            self.jn[c] = sum4(n, |i| col[i] * inp.g[i]);
+        }
+        self.d.fill(0.0);
+        for c in 0..n {
+            let w = if c < me { self.rz[c] } else { -self.jn[c] };
+            for (a, b) in self.d.iter_mut().zip(&self.j[c * n..(c + 1) * n]) {
+                *a += w * b;
+            }
+        }
+        // u = R⁻¹ (rz + J₁ᵀ g)
+        self.u.clear();
+        self.u.extend((0..me).map(|k| self.rz[k] + self.jn[k]));
+        let mut u = MatMut::from_column_major_slice_mut(&mut self.u[..], me, 1);
+        solve_upper_triangular_in_place(r, u.as_mut(), Par::Seq);
+        self.members.clear();
+        self.members.extend(0..me);
+        self.in_set[..me].fill(true);
+        self.steps += me;
+        true
     }
 
     /// The active inequalities and bounds of the solution, in the SQP's
@@ -596,6 +746,63 @@ mod tests {
             solved >= 100 && infeasible >= 100,
             "{solved} solved, {infeasible} infeasible"
         );
+    }
+
+    /// With several equalities (random rows, and in every third draw one
+    /// that is the sum of two others, consistently), the equalities joined
+    /// together end where joining them one at a time does: the same
+    /// outcome, the same step, and multipliers that satisfy the QP's
+    /// stationarity.
+    #[test]
+    fn equalities_joined_together_agree_with_one_at_a_time() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let (n, m, me) = (20, 12, 6);
+        let mut solved = 0;
+        for draw in 0..60 {
+            let v = random_numbers(&mut state, 97);
+            let qp = RandomQp::new(n, m, &v);
+            let mut je = random_numbers(&mut state, me * n);
+            let mut ce: Vec<f64> = random_numbers(&mut state, me)
+                .iter()
+                .map(|c| 0.05 * c)
+                .collect();
+            if draw % 3 == 0 {
+                for j in 0..n {
+                    je[5 * n + j] = je[j] + je[n + j];
+                }
+                ce[5] = ce[0] + ce[1];
+            }
+            let pat_e: (Vec<usize>, Vec<usize>) = (
+                (0..me * n).map(|k| k / n).collect(),
+                (0..me * n).map(|k| k % n).collect(),
+            );
+            let pat_i: (Vec<usize>, Vec<usize>) = (
+                (0..m * n).map(|k| k / n).collect(),
+                (0..m * n).map(|k| k % n).collect(),
+            );
+            let mut jac = Jacobians::new(n, (&pat_e.0, &pat_e.1), (&pat_i.0, &pat_i.1), me, m);
+            let inp = QpData {
+                c_eq: &ce,
+                jac_eq: &je,
+                ..qp.inputs(HessianRef::Dense(&qp.p))
+            };
+            jac.load(&inp);
+            let l = cholesky(&qp.p, n);
+            let mut together = DualActiveSet::new(n, me, m);
+            let mut single = DualActiveSet::new(n, me, m);
+            single.block_equalities = false;
+            let out = together.solve(&l, &jac, &inp, 1e-10);
+            assert_eq!(out, single.solve(&l, &jac, &inp, 1e-10), "draw {draw}");
+            if out == DualOutcome::Solved {
+                for j in 0..n {
+                    let (a, b) = (together.d[j], single.d[j]);
+                    assert!((a - b).abs() <= 1e-9, "draw {draw}: d[{j}] {a} vs {b}");
+                }
+                check_kkt(&together, &qp, &jac, &inp);
+                solved += 1;
+            }
+        }
+        assert!(solved >= 10, "{solved} solved");
     }
 
     /// `P d + g = Σ u_p n_p` over the members, `u ≥ 0` for inequalities and
