@@ -5,8 +5,13 @@
 //! line and the geometric detours), so that every node count starts from the
 //! same waypoints.
 //!
+//! `--chain` starts BVMC at each node count from its solution at the one
+//! before (a warm start that separates the guess from the local
+//! convergence); `--gauge` picks BVMC's gauge rows (default `mean`).
+//!
 //! Run: `cargo run --release --example robot_nodes [-- --nodes 25 50 100 200 400]
-//! [--hessian exact|bfgs|hybrid] [--max-time 120] [--verbose] [--only baseline|bvmc]`
+//! [--hessian exact|bfgs|hybrid] [--max-time 120] [--verbose] [--only baseline|bvmc]
+//! [--chain] [--gauge mean|basis|none]`
 
 use std::time::Instant;
 
@@ -14,7 +19,8 @@ use vmc::nlp::HessianMode;
 use vmc::scenarios::{RobotCase, robot};
 use vmc::solution::Solution;
 use vmc::transcribe::{
-    Baseline, Bvmc, Guess, ReferencePoint, SolveOptions, detour_guesses, solve, solve_multistart,
+    Baseline, Bvmc, Gauge, Guess, ReferencePoint, SolveOptions, detour_guesses, solve,
+    solve_multistart,
 };
 
 fn line(method: &str, nodes: usize, s: &Solution, wall: f64) {
@@ -40,6 +46,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut nodes = vec![25, 50, 100, 200, 400];
     let mut options = SolveOptions::default();
     let mut only: Option<String> = None;
+    let mut chain = false;
+    let mut gauge = Gauge::Mean;
     let mut i = 1;
     while i < args.len() {
         match args[i].as_str() {
@@ -64,6 +72,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 options.sqp.max_time = args[i].parse()?;
             }
             "--verbose" => options.sqp.verbose = true,
+            "--chain" => chain = true,
+            "--gauge" => {
+                i += 1;
+                gauge = match args[i].as_str() {
+                    "none" => Gauge::None,
+                    "mean" => Gauge::Mean,
+                    "basis" => Gauge::Basis,
+                    g => return Err(format!("unknown gauge {g}").into()),
+                };
+            }
             "--only" => {
                 i += 1;
                 only = Some(args[i].clone());
@@ -90,12 +108,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         degree: 3,
         control_points: 4,
         reference: ReferencePoint::Fixed(vec![130.0, -120.0]),
-        ..Bvmc::default()
+        gauge,
     };
     println!(
         "| method | nodes | t_f | status | SQP it | QPs | Clarabel it | Hessian (exact it) | ms | eval ms | QP ms | other ms |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut previous: Option<Solution> = None;
     for &n in &nodes {
         if only.as_deref() != Some("bvmc") {
             let start = Instant::now();
@@ -104,8 +123,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         if only.as_deref() != Some("baseline") {
             let start = Instant::now();
-            let s = solve(&bvmc, &p, n, &route, &options)?;
+            let guess = match (&previous, chain) {
+                (Some(prev), true) => Guess::Solution(Box::new(prev.clone())),
+                _ => route.clone(),
+            };
+            let s = solve(&bvmc, &p, n, &guess, &options)?;
             line("bvmc", n, &s, start.elapsed().as_secs_f64());
+            previous = Some(s);
         }
     }
     Ok(())
