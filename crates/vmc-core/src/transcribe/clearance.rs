@@ -351,6 +351,14 @@ impl<'a, N: TranscribedNlp> WithClearance<'a, N> {
         self.inner.final_time(x)
     }
 
+    /// The node positions and their derivatives at `x`; returns the final time.
+    fn refresh_derivatives(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        self.inner.node_positions(x, &mut self.positions)?;
+        self.inner
+            .node_position_jacobian(x, &mut self.position_jacobian)?;
+        self.tf(x)
+    }
+
     /// The inner NLP's multipliers and values of `result`, without the rows.
     pub(super) fn strip(&self, result: &SqpResult) -> SqpResult {
         let m = self.inner_dims.m_ineq;
@@ -445,10 +453,7 @@ impl<N: TranscribedNlp> NlpProblem for WithClearance<'_, N> {
         let inner_len = self.inner_pattern.1.len();
         self.inner
             .jacobian_values(x, jac_eq, &mut jac_ineq[..inner_len])?;
-        self.inner.node_positions(x, &mut self.positions)?;
-        self.inner
-            .node_position_jacobian(x, &mut self.position_jacobian)?;
-        let tf = self.tf(x)?;
+        let tf = self.refresh_derivatives(x)?;
         let mut at = inner_len;
         for r in 0..self.rows.len() {
             let q = self.row_point(r, tf);
@@ -501,10 +506,7 @@ impl<N: TranscribedNlp> NlpProblem for WithClearance<'_, N> {
             &mut out[..n_inner],
         )?;
         out[n_inner..].fill(0.0);
-        self.inner.node_positions(x, &mut self.positions)?;
-        self.inner
-            .node_position_jacobian(x, &mut self.position_jacobian)?;
-        let tf = self.tf(x)?;
+        let tf = self.refresh_derivatives(x)?;
         for r in 0..self.rows.len() {
             let mu = lambda_ineq[m + r];
             if mu == 0.0 {
