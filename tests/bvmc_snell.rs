@@ -9,15 +9,16 @@
 
 use vmc::collocation::Barycentric;
 use vmc::model::{Model, unwrap_angles};
+use vmc::nlp::Status;
 use vmc::problem::Problem;
 use vmc::scenarios::{
     SNELL_BASELINE_INDICES, SNELL_BVMC_CONTROL_POINTS, SNELL_BVMC_DEGREE, SNELL_LOOP_WAYPOINTS,
-    SNELL_REFERENCE, SnellTarget, snell,
+    SNELL_REFERENCE, SnellTarget, snell, zermelo, zermelo_optimum,
 };
 use vmc::solution::{MethodData, Solution};
 use vmc::transcribe::{
-    Baseline, Bvmc, Guess, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc,
-    solve_multistart,
+    Baseline, Bvmc, Guess, Prey, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc,
+    solve, solve_multistart,
 };
 
 fn guesses() -> Vec<Guess> {
@@ -274,4 +275,125 @@ fn dimensions_table_5_1() {
         (base.parameters, base.equalities, base.inequalities),
         (76, 54, 25)
     );
+}
+
+/// Polynomial VMC with its defaults (the straight-line prey): one PCP per
+/// node against Eq. 7.34 at every node is one equation too many (25 rows on
+/// 24 variables at 25 nodes), and no path of the subspace meets them. The
+/// solve says so within a few iterations, quicker than the baseline's solve
+/// of the same problem, and names the reason; `t_f` stays finite.
+#[test]
+fn vmc_straight_line_prey_fails_fast_and_names_the_reason() {
+    let p = snell(SnellTarget::Corrected).unwrap();
+    let options = SolveOptions::default();
+    let base = solve(&Baseline::default(), &p, 25, &Guess::Route, &options).unwrap();
+    assert!(base.is_success(), "{:?} {}", base.status, base.message);
+    for reference in [
+        ReferencePoint::Auto,
+        ReferencePoint::Fixed(SNELL_REFERENCE.to_vec()),
+    ] {
+        let vmc = Vmc {
+            reference,
+            ..Vmc::default()
+        };
+        let s = solve(&vmc, &p, 25, &Guess::Route, &options).unwrap();
+        eprintln!(
+            "vmc {:?}: {:?} tf {:.4} in {} it, {:.4} s (baseline {} it, {:.4} s): {}",
+            vmc.reference,
+            s.status,
+            s.tf,
+            s.stats.iterations,
+            s.stats.wall_time,
+            base.stats.iterations,
+            base.stats.wall_time,
+            s.message
+        );
+        assert_eq!(s.status, Status::LocallyInfeasible);
+        assert!(s.message.contains("over-determined"), "{}", s.message);
+        assert!(
+            s.message.contains("25 equality constraints"),
+            "{}",
+            s.message
+        );
+        assert!(s.stats.iterations <= base.stats.iterations.max(20));
+        assert!(s.tf.is_finite() && s.tf < 10.0 * base.tf, "tf {}", s.tf);
+    }
+}
+
+/// A free-polynomial prey (six displacements across the rays from Sec. 8.1's
+/// reference point) gives the subspace the freedom the boat's equality
+/// takes: solved, within 1 % of the baseline's minimum time at the same
+/// node count, Eq. 7.34 at every node, clear of the obstacle.
+#[test]
+fn vmc_free_polynomial_prey_within_one_percent_of_the_baseline() {
+    let p = snell(SnellTarget::Corrected).unwrap();
+    let options = SolveOptions::default();
+    let vmc = Vmc {
+        prey: Prey::FreePolynomial { modes: 6 },
+        reference: ReferencePoint::Fixed(SNELL_REFERENCE.to_vec()),
+    };
+    for nodes in [20, 25] {
+        let base = solve(&Baseline::default(), &p, nodes, &Guess::Route, &options).unwrap();
+        let s = solve(&vmc, &p, nodes, &Guess::Route, &options).unwrap();
+        eprintln!(
+            "vmc free prey {nodes}: {:?} tf {:.5}, baseline {:.5}, {:+.3} %, {} it",
+            s.status,
+            s.tf,
+            base.tf,
+            100.0 * (s.tf - base.tf) / base.tf,
+            s.stats.iterations
+        );
+        assert!(base.is_success());
+        assert!(
+            s.is_success(),
+            "{nodes} nodes: {:?} {}",
+            s.status,
+            s.message
+        );
+        assert!(rel(s.tf, base.tf) <= 0.01, "{nodes} nodes: tf {}", s.tf);
+        assert!(speed_error(&p, &s) < 1e-6);
+        assert!(s.check.max_node_penetration() < 1e-6);
+    }
+}
+
+/// Zermelo's problem in the same current (no obstacle, fixed goal): the
+/// baseline reaches the closed-form minimum time; polynomial VMC with its
+/// defaults either comes within 2 % of the baseline or ends with the
+/// over-determined subspace named in its status, well inside the SQP's
+/// iteration limit.
+#[test]
+fn zermelo_closed_form_and_vmc() {
+    let p = zermelo().unwrap();
+    let opt = zermelo_optimum();
+    let options = SolveOptions::default();
+    let base = solve(&Baseline::default(), &p, 25, &Guess::Route, &options).unwrap();
+    eprintln!(
+        "zermelo baseline: {:?} tf {:.6} (closed form {:.6}), {} it",
+        base.status, base.tf, opt.tf, base.stats.iterations
+    );
+    assert!(base.is_success(), "{:?} {}", base.status, base.message);
+    assert!(rel(base.tf, opt.tf) < 1e-4, "tf {}", base.tf);
+    for (t, r) in base.times.iter().zip(&base.positions) {
+        let q = opt.position(*t);
+        assert!(
+            (r[0] - q[0]).hypot(r[1] - q[1]) < 1e-3,
+            "t {t}: {r:?} vs {q:?}"
+        );
+    }
+    let s = solve(&Vmc::default(), &p, 25, &Guess::Route, &options).unwrap();
+    eprintln!(
+        "zermelo vmc: {:?} tf {:.6}, {} it, {:.4} s: {}",
+        s.status, s.tf, s.stats.iterations, s.stats.wall_time, s.message
+    );
+    if s.is_success() {
+        assert!(rel(s.tf, base.tf) <= 0.02, "tf {}", s.tf);
+    } else {
+        assert_eq!(s.status, Status::LocallyInfeasible, "{}", s.message);
+        assert!(s.message.contains("over-determined"), "{}", s.message);
+        assert!(
+            s.stats.iterations <= 60,
+            "{} iterations",
+            s.stats.iterations
+        );
+    }
 }

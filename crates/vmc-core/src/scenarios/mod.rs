@@ -6,6 +6,8 @@
 //!   with the dissertation's reported baseline indices (Tables 8.2–8.4).
 //! - [`snell()`]: Snell's river (Sec. 8.1), a boat in a sheared current meeting a
 //!   moving target, with Table 8.1's indices.
+//! - [`zermelo()`]: Zermelo's navigation problem in Snell's current without the
+//!   obstacle, with its closed-form optimum ([`zermelo_optimum`]).
 //! - [`phantom()`]: the phantom track of Sec. 8.3, four ECAVs against four radars.
 //! - [`random_field()`]: the robot among seeded random circles, the straight line
 //!   blocked and a clear corridor kept, for reproducible Monte-Carlo studies.
@@ -15,6 +17,7 @@ mod phantom;
 mod random_field;
 mod robot;
 mod snell;
+mod zermelo;
 
 pub use breakwell::{breakwell, breakwell_optimum, breakwell_state};
 pub use phantom::{
@@ -30,3 +33,4 @@ pub use snell::{
     SNELL_LOOP_WAYPOINTS, SNELL_OBSTACLE, SNELL_REFERENCE, SNELL_START, SNELL_TARGET_DRIFT,
     SnellTarget, snell,
 };
+pub use zermelo::{ZERMELO_START, ZermeloOptimum, zermelo, zermelo_optimum};

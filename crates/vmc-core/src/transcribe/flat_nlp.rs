@@ -46,7 +46,7 @@ use super::{Dimensions, Guess, ReferencePoint, TranscribeError, TranscribedNlp, 
 use crate::collocation::Lgl;
 use crate::mc;
 use crate::model::{MAX_POSITIONS, Model, Scalar};
-use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
+use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult, Status};
 use crate::problem::{FinalTime, Problem};
 use crate::solution::{MethodData, Solution};
 
@@ -1254,7 +1254,42 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
             extras: self.map.method_data(&self.frame, &at),
             finite: x.iter().all(|v| v.is_finite()),
         };
-        flat::solution(&self.problem, result, parts, samples)
+        let mut sol = flat::solution(&self.problem, result, parts, samples)?;
+        self.explain_overdetermined(result, &mut sol);
+        Ok(sol)
+    }
+
+    /// Names the reason of an infeasible end in a subspace with more
+    /// equality rows than variables: a fixed prey leaves one PCP per node,
+    /// and a model with a flat equality at every node (the boat's
+    /// `|ṙ − c| = V`) asks one equation of it, plus the end conditions. Such
+    /// a subspace holds a feasible path only where the equations happen to
+    /// agree (a uniform current on the straight line); otherwise the SQP's
+    /// QPs are inconsistent from the first iteration and its penalty grows
+    /// until it gives up. The end is then the subspace's, not the solver's:
+    /// [`Status::LocallyInfeasible`] with the counts.
+    fn explain_overdetermined(&self, result: &SqpResult, sol: &mut Solution) {
+        let stalled = matches!(
+            result.status,
+            Status::LocallyInfeasible | Status::NumericalError | Status::MaxIterations
+        );
+        if !stalled || self.m_eq <= self.nz || result.kkt.feasibility_unscaled <= 1e-6 {
+            return;
+        }
+        if result.status != Status::MaxIterations {
+            sol.status = Status::LocallyInfeasible;
+        }
+        sol.message = format!(
+            "the {} subspace is over-determined: {} equality constraints (the model's flat \
+             equalities and the end conditions at the nodes) on {} variables, and no path of \
+             it meets them (largest violation {:.3e}); give the prey free parameters (a \
+             free-polynomial prey, BVMC) ({})",
+            P::METHOD,
+            self.m_eq,
+            self.nz,
+            result.kkt.feasibility_unscaled,
+            result.message
+        );
     }
 }
 

@@ -32,6 +32,19 @@
 //! (`flat::LocalJacobian`). All scratch is allocated when the NLP is built or
 //! on the first evaluation; later callbacks do not allocate.
 //!
+//! # Over-determined subspaces
+//!
+//! With a fixed prey each node has one PCP, the end ones computed by the
+//! lemmas, while a model with a flat equality at every node (the boat,
+//! `|ṙ − c| = V`) asks one equation of each node: `N + 1` equations on `N − 1`
+//! PCPs and `t_f`. Such a subspace holds a feasible path only where the
+//! equations happen to agree (a uniform current and the straight line);
+//! in Snell's river the SQP's QPs are inconsistent from the first
+//! iteration, its penalty grows tenfold per iteration and it gives up. The
+//! solution then says so: [`Status::LocallyInfeasible`](crate::nlp::Status)
+//! with the counts in its message. [`Prey::FreePolynomial`] gives the prey
+//! the missing freedom (as BVMC's control points do).
+//!
 //! # Nodes
 //!
 //! `nodes` is the number of LGL points `N + 1`.
@@ -103,6 +116,18 @@ pub enum Prey {
     Nodes {
         /// `values[k][c]`: component `c` at point `k`.
         values: Vec<Vec<f64>>,
+    },
+    /// The straight line plus `modes` smooth displacements across the rays
+    /// from the reference point, `4τ(1 − τ) P_j(2τ − 1)` for `j < modes`
+    /// (`P_j` Legendre, zero at the ends) times each of the `n_a − 1` unit
+    /// normals of the node's ray, whose coefficients are NLP variables: a
+    /// prey that the optimizer shapes, started at the straight line. Along a
+    /// ray the node's PCP already moves the path, so the displacements add
+    /// only what the PCPs cannot reach. Needs `n_a ≥ 2` and
+    /// `modes ≤ nodes − 2`; see the module docs, "Over-determined subspaces".
+    FreePolynomial {
+        /// Displacements per component.
+        modes: usize,
     },
 }
 
@@ -204,6 +229,15 @@ pub struct VmcMap {
     /// (`k m + j`), coefficients last among the variables (component-major).
     prey_modes: usize,
     mode_values: Vec<f64>,
+    /// With a [`Prey::FreePolynomial`], the displacements move the prey
+    /// across the rays from the reference point only: `n_a − 1` unit normals
+    /// of the guessed ray at each node (`(k (n_a − 1) + l) n_a + c`), one set
+    /// of coefficients per normal. Along its ray a prey displacement does what
+    /// the node's PCP does; left free it makes the subspace's parameters
+    /// nearly redundant where the rays are nearly parallel (a far reference
+    /// point), and the SQP crawls along that valley. Empty: one set per
+    /// component (sequential VMC's displacements).
+    normals: Vec<f64>,
     na: usize,
     /// The grid's nodal maps ([`super::flat_nlp::Grid::nodal`]).
     nodal: [Vec<f64>; 3],
@@ -215,7 +249,12 @@ pub struct VmcMap {
 }
 
 impl VmcMap {
-    fn new(vmc: &Vmc, frame: &Frame, prey_modes: usize) -> Result<Self, TranscribeError> {
+    fn new(
+        vmc: &Vmc,
+        frame: &Frame,
+        prey_modes: usize,
+        across_rays: bool,
+    ) -> Result<Self, TranscribeError> {
         let (na, np) = (frame.na, frame.np());
         let tau = &frame.grid.tau;
         let (start, goal) = (&frame.start, &frame.goal);
@@ -235,6 +274,7 @@ impl VmcMap {
             Prey::Polynomial { coefficients } => {
                 polynomial_prey(coefficients, na, tau, start, goal, &mut prey_base)?;
             }
+            Prey::FreePolynomial { .. } => {}
         }
         let (d0, dn) = frame.end_offsets();
         let [vel0, veln] = &frame.velocity;
@@ -263,6 +303,15 @@ impl VmcMap {
                 (p0, p1) = (p1, p2);
             }
         }
+        let normals = if across_rays {
+            ray_normals(frame, |k| {
+                (0..na)
+                    .map(|c| prey_base[c * np + k] + drift(c, k))
+                    .collect()
+            })
+        } else {
+            Vec::new()
+        };
         let affine = !frame.optimized_reference
             && (plan.computed_pcps().is_empty() || frame.drift.is_none());
         Ok(Self {
@@ -272,10 +321,21 @@ impl VmcMap {
             pcp_scale,
             prey_modes,
             mode_values,
+            normals,
             na,
             nodal: frame.grid.nodal.clone(),
             affine,
         })
+    }
+
+    /// The sets of displacement coefficients: one per normal across the
+    /// rays, else one per component.
+    fn sets(&self) -> usize {
+        if self.normals.is_empty() {
+            self.na
+        } else {
+            self.na - 1
+        }
     }
 
     /// The prey at the nodes with final time `tf` (component-major).
@@ -299,7 +359,7 @@ impl Parameterization for VmcMap {
     }
 
     fn variables(&self) -> (usize, usize) {
-        (0, self.na * self.prey_modes)
+        (0, self.sets() * self.prey_modes)
     }
 
     fn prey_len(&self) -> usize {
@@ -330,7 +390,24 @@ impl Parameterization for VmcMap {
             }
         }
         let m = self.prey_modes;
-        if m > 0 {
+        if m > 0 && !self.normals.is_empty() {
+            let sets = na - 1;
+            let off = z.len() - sets * m;
+            for l in 0..sets {
+                let coef = &z[off + l * m..off + (l + 1) * m];
+                for k in 1..n {
+                    let b = &self.mode_values[k * m..(k + 1) * m];
+                    let s = b
+                        .iter()
+                        .zip(coef)
+                        .fold(T::from(0.0), |acc, (&bj, &cj)| acc + cj * bj);
+                    let normal = &self.normals[(k * sets + l) * na..(k * sets + l + 1) * na];
+                    for (c, &nc) in normal.iter().enumerate() {
+                        prey[c * np + k] += s * nc;
+                    }
+                }
+            }
+        } else if m > 0 {
             let off = z.len() - na * m;
             for c in 0..na {
                 let coef = &z[off + c * m..off + (c + 1) * m];
@@ -448,7 +525,29 @@ impl<M: Model + Clone> FlatNlp<M, VmcMap> {
         prey_modes: usize,
     ) -> Result<Self, TranscribeError> {
         let frame = Frame::new(problem, nodes, &vmc.reference, "polynomial VMC")?;
-        let map = VmcMap::new(vmc, &frame, prey_modes)?;
+        // Sequential VMC's displacements (`prey_modes > 0`) move the prey in
+        // every component; a free-polynomial prey's move it across the rays.
+        let own = match vmc.prey {
+            Prey::FreePolynomial { modes } if prey_modes == 0 => modes,
+            _ => 0,
+        };
+        if own > 0 && frame.na < 2 {
+            return Err(invalid(
+                "prey.modes",
+                "a free-polynomial prey needs at least two position components \
+                 (with one, the PCPs already place every node)",
+            ));
+        }
+        if own + 1 > frame.grid.n.max(1) {
+            return Err(invalid(
+                "prey.modes",
+                format!(
+                    "at most {} with {nodes} nodes (one per interior node)",
+                    frame.grid.n.saturating_sub(1)
+                ),
+            ));
+        }
+        let map = VmcMap::new(vmc, &frame, prey_modes.max(own), own > 0)?;
         Self::assemble(problem, frame, map, guess)
     }
 }
@@ -503,6 +602,46 @@ impl<M: Model> FlatNlp<M, VmcMap> {
                 .collect(),
         })
     }
+}
+
+/// `n_a − 1` orthonormal normals of the ray from the reference point's guess
+/// through `prey(k)` at every node (`(k (n_a − 1) + l) n_a + c`): Gram–Schmidt
+/// on the unit vectors, the ray's least aligned first.
+fn ray_normals(frame: &Frame, prey: impl Fn(usize) -> Vec<f64>) -> Vec<f64> {
+    let na = frame.na;
+    let mut out = Vec::with_capacity(frame.np() * na.saturating_sub(1) * na);
+    for k in 0..frame.np() {
+        let p = prey(k);
+        let mut d: Vec<f64> = p.iter().zip(&frame.ref_guess).map(|(p, r)| p - r).collect();
+        let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if len > 0.0 {
+            d.iter_mut().for_each(|x| *x /= len);
+        } else {
+            d = (0..na).map(|c| if c == 0 { 1.0 } else { 0.0 }).collect();
+        }
+        let mut order: Vec<usize> = (0..na).collect();
+        order.sort_by(|&a, &b| d[a].abs().total_cmp(&d[b].abs()));
+        let mut basis = vec![d];
+        for &i in &order {
+            if basis.len() == na {
+                break;
+            }
+            let mut e: Vec<f64> = (0..na).map(|c| if c == i { 1.0 } else { 0.0 }).collect();
+            for b in &basis {
+                let dot: f64 = e.iter().zip(b).map(|(x, y)| x * y).sum();
+                e.iter_mut().zip(b).for_each(|(x, y)| *x -= dot * y);
+            }
+            let norm = e.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm > 1e-8 {
+                e.iter_mut().for_each(|x| *x /= norm);
+                basis.push(e);
+            }
+        }
+        for b in &basis[1..] {
+            out.extend_from_slice(b);
+        }
+    }
+    out
 }
 
 /// The prey of [`Prey::Polynomial`] at the normalized node times `tau`
@@ -730,6 +869,74 @@ mod tests {
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x, 0.05);
         check_hessian(&mut nlp, &x, 6, "free prey");
+    }
+
+    /// A free-polynomial prey's displacements across the rays: exact
+    /// derivatives and Hessian, one set of coefficients per normal, the
+    /// prey moved across its ray only; the settings it cannot use are named.
+    #[test]
+    fn free_polynomial_prey_moves_across_the_rays() {
+        let p = bc3_moving();
+        let vmc = Vmc {
+            prey: Prey::FreePolynomial { modes: 2 },
+            reference: ReferencePoint::Fixed(vec![5.0, -4.0]),
+        };
+        let mut nlp = vmc.transcribe(&p, 7, &Guess::StraightLine).unwrap();
+        let layout = nlp.layout();
+        assert_eq!(layout.prey.len(), 2);
+        let mut x = nlp.initial_point().to_vec();
+        wiggle(&mut x, 0.05);
+        check_derivatives(&mut nlp, &x, 1e-5, "free polynomial");
+        check_hessian(&mut nlp, &x, 7, "free polynomial");
+        // without prescribed velocities the lemmas compute no prey value
+        let plain = Problem::builder(DoubleIntegrator::new(2).unwrap())
+            .final_time(FinalTime::free(3.0))
+            .cost(Cost::control_effort(vec![1.0, 2.0]))
+            .initial_position(vec![0.0, 0.0])
+            .final_position(vec![2.0, 1.0])
+            .build()
+            .unwrap();
+        let nlp = vmc.transcribe(&plain, 7, &Guess::StraightLine).unwrap();
+        let layout = nlp.layout();
+        let mut x = nlp.initial_point().to_vec();
+        let s = nlp.decode(&x).unwrap();
+        x[layout.prey.start + 1] += 0.25;
+        let moved = nlp.decode(&x).unwrap();
+        for (k, (a, b)) in s.prey.iter().zip(&moved.prey).enumerate() {
+            let step = [b[0] - a[0], b[1] - a[1]];
+            let ray = [a[0] - 5.0, a[1] + 4.0];
+            let along = (step[0] * ray[0] + step[1] * ray[1]) / ray[0].hypot(ray[1]);
+            assert!(along.abs() < 1e-12, "node {k}: {along}");
+            let t = nlp.frame.grid.tau[k];
+            let expect = 0.25 * 4.0 * t * (1.0 - t) * (2.0 * t - 1.0);
+            assert!(
+                (step[0].hypot(step[1]) - expect.abs()).abs() < 1e-12,
+                "node {k}"
+            );
+        }
+        let too_many = Vmc {
+            prey: Prey::FreePolynomial { modes: 6 },
+            ..Vmc::default()
+        };
+        match too_many.transcribe(&p, 7, &Guess::StraightLine) {
+            Err(TranscribeError::Unsupported { field, .. }) => assert_eq!(field, "prey.modes"),
+            other => panic!("{:?}", other.err()),
+        }
+        let line = Problem::builder(DoubleIntegrator::new(1).unwrap())
+            .final_time(FinalTime::Fixed(1.0))
+            .cost(Cost::control_effort(vec![1.0]))
+            .initial_position(vec![0.0])
+            .final_position(vec![1.0])
+            .build()
+            .unwrap();
+        let one = Vmc {
+            prey: Prey::FreePolynomial { modes: 1 },
+            ..Vmc::default()
+        };
+        match one.transcribe(&line, 7, &Guess::StraightLine) {
+            Err(TranscribeError::Unsupported { field, .. }) => assert_eq!(field, "prey.modes"),
+            other => panic!("{:?}", other.err()),
+        }
     }
 
     fn robot_problem() -> Problem<Unicycle> {
