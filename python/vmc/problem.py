@@ -817,6 +817,11 @@ def certify(solution: "Solution", settings: Optional[CertifySettings] = None) ->
     t_f; multipliers are estimated on the active set by least squares and by
     non-negative least squares. Works for the solution of any method.
 
+    P1 keeps the obstacles out at the nodes only: a solution solved again with
+    obstacle rows between the nodes (``stats["clearance_rows"] > 0``) is not
+    stationary for P1 alone where a row is active. To certify the nodal
+    minimum, solve with ``options={"clearance_rounds": 0}``.
+
     Parameters
     ----------
     solution : Solution

@@ -55,7 +55,9 @@ def test_certify_breakwell_robot_and_baseline():
     worse = vmc.solve(robot, vmc.Vmc(reference=(150.0, -160.0)), nodes=10, multistart=4)
     c = vmc.certify(worse)
     assert not c.optimal and c.residual_nnls > 1e-2
-    base = vmc.solve(robot, vmc.Baseline(), nodes=10, guess={"solution": json.loads(worse.to_json())})
+    # certify checks the nodal NLP: no obstacle rows between the nodes, whose multipliers it would miss
+    nodal = {"clearance_rounds": 0}
+    base = vmc.solve(robot, vmc.Baseline(), nodes=10, guess={"solution": json.loads(worse.to_json())}, options=nodal)
     assert base.converged_at_nodes and base.tf < worse.tf
     c = vmc.certify(base, vmc.CertifySettings(stationarity_tol=1e-6))
     assert c.optimal and c.settings.stationarity_tol == 1e-6
