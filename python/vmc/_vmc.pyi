@@ -69,15 +69,69 @@ def lgl(
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Legendre–Gauss–Lobatto nodes, quadrature weights and differentiation matrix.
 
-    ``n`` is the polynomial degree N (N + 1 nodes). On ``interval = (t0, tf)``
-    the nodes are the physical times, the weights are scaled by (tf − t0)/2 and
-    D by 2/(tf − t0) (Eq. 2.4), so ``D @ f(t)`` approximates f'(t).
+    On ``interval = (t0, tf)`` the nodes are the physical times, the weights
+    are scaled by (tf − t0)/2 and D by 2/(tf − t0) (Eq. 2.4), so ``D @ f(t)``
+    approximates f'(t), exactly for polynomials of degree ``n`` or less.
+
+    Parameters
+    ----------
+    n : int
+        The polynomial degree N (N + 1 nodes), at least 1.
+    interval : tuple of float, optional
+        ``(t0, tf)``, default ``(-1, 1)``.
+
+    Returns
+    -------
+    nodes : numpy.ndarray, shape (n + 1,)
+        The nodes in increasing order, ``t0`` and ``tf`` included.
+    weights : numpy.ndarray, shape (n + 1,)
+        The quadrature weights (exact for degree 2n − 1).
+    D : numpy.ndarray, shape (n + 1, n + 1)
+        The differentiation matrix.
+
+    Raises
+    ------
+    InvalidInputError
+        For ``n < 1`` or an empty interval (``field`` names it).
+
+    Examples
+    --------
+    >>> import numpy as np, vmc
+    >>> t, w, D = vmc.lgl(4, interval=(0.0, 2.0))
+    >>> bool(np.allclose(D @ t**3, 3 * t**2)), round(float(w @ t**2), 12)
+    (True, 2.666666666667)
     """
 
 def bspline_knots(
     degree: int, n_control: int, *, interval: Tuple[float, float] = (0.0, 1.0)
 ) -> npt.NDArray[np.float64]:
-    """The clamped uniform knot vector (Eqs. 5.2, 5.6) for ``n_control`` (= n_cp + 1) control points."""
+    """The clamped uniform knot vector of a B-spline (Eqs. 5.2, 5.6).
+
+    Parameters
+    ----------
+    degree : int
+        The spline's degree d.
+    n_control : int
+        Control points (n_cp + 1 in the dissertation's notation), more than ``degree``.
+    interval : tuple of float, optional
+        ``(t0, tf)``, default ``(0, 1)``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_control + degree + 1,)
+        The knots: ``t0`` and ``tf`` repeated ``degree + 1`` times, uniform between.
+
+    Raises
+    ------
+    InvalidInputError
+        For too few control points or an empty interval.
+
+    Examples
+    --------
+    >>> import vmc
+    >>> vmc.bspline_knots(2, 4).tolist()
+    [0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0]
+    """
 
 def bspline_basis(
     degree: int,
@@ -87,7 +141,43 @@ def bspline_basis(
     interval: Tuple[float, float] = (0.0, 1.0),
     derivative: int = 0,
 ) -> npt.NDArray[np.float64]:
-    """Basis matrix ``B[k, i]`` = the ``derivative``-th derivative of B_i at ``t[k]``."""
+    """The basis matrix of a clamped uniform B-spline at the times ``t``.
+
+    ``B[k, i]`` is the ``derivative``-th derivative of the basis function B_i
+    at ``t[k]``, so ``B @ c`` evaluates the spline with control points ``c``.
+
+    Parameters
+    ----------
+    degree : int
+        The spline's degree d.
+    n_control : int
+        Control points, more than ``degree``.
+    t : array_like, shape (K,)
+        Times in ``interval``.
+    interval : tuple of float, optional
+        ``(t0, tf)``, default ``(0, 1)``.
+    derivative : int, optional
+        The derivative order (default 0, the values).
+
+    Returns
+    -------
+    numpy.ndarray, shape (K, n_control)
+        The basis matrix.
+
+    Raises
+    ------
+    InvalidInputError
+        For too few control points, an empty interval or a time outside it.
+
+    Examples
+    --------
+    The values are a partition of unity:
+
+    >>> import numpy as np, vmc
+    >>> B = vmc.bspline_basis(3, 6, np.linspace(0.0, 1.0, 5))
+    >>> B.shape, bool(np.allclose(B.sum(axis=1), 1.0))
+    ((5, 6), True)
+    """
 
 def _minimize(
     fun: Callable[[npt.NDArray[np.float64]], Any],

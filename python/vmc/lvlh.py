@@ -152,6 +152,22 @@ class Run:
 def simulate(truth: str = "mc", seed: int = 0, config: Optional[Config] = None) -> Run:
     """One seeded run of the truth ``'mc'`` or ``'non_mc'``.
 
+    Parameters
+    ----------
+    truth : {'mc', 'non_mc'}, optional
+        The shadower flies motion camouflage (Lemma 7.1(1)) or a Gramian
+        transfer pushed sideways (default ``'mc'``).
+    seed : int, optional
+        The measurement noise's seed (default 0).
+    config : Config, optional
+        The simulation's settings (default: the core's).
+
+    Returns
+    -------
+    Run
+        The truth, the measurements, the filter's estimates and the detector's
+        verdicts at each update.
+
     Raises
     ------
     vmc.InvalidInputError
@@ -215,6 +231,20 @@ class MonteCarlo:
 
 def monte_carlo(seeds: int = 200, first_seed: int = 0, config: Optional[Config] = None) -> MonteCarlo:
     """Both truths for ``seeds`` seeds, in parallel in the core (GIL released).
+
+    Parameters
+    ----------
+    seeds : int, optional
+        Runs of each truth (default 200).
+    first_seed : int, optional
+        The first seed; run ``k`` uses ``first_seed + k`` (default 0).
+    config : Config, optional
+        The simulation's settings (default: the core's).
+
+    Returns
+    -------
+    MonteCarlo
+        Detection and false-alarm rates and the filter's consistency.
 
     Raises
     ------
@@ -288,10 +318,41 @@ def rendezvous(
     nu_dot_f: float = 0.0,
     mean_motion: Optional[float] = None,
 ) -> Rendezvous:
-    """The energy-optimal MC rendezvous (``method`` ``'vmc'``, ``'bvmc'`` or
-    ``'baseline'``) toward the free shadowee ``shadowee0`` (km, km/s at
-    ``t = 0``) behind the fixed reference ``r_ref``; the defaults are the
-    project's scenario. For BVMC ``nodes`` is the LGL points per knot span.
+    """The energy-optimal MC rendezvous toward a free shadowee behind a fixed reference.
+
+    Minimizes ``int |a|^2 dt`` subject to the Clohessy–Wiltshire dynamics and
+    the motion-camouflage constraint; the defaults are the project's scenario.
+
+    Parameters
+    ----------
+    shadowee0 : sequence of 6 floats, optional
+        The shadowee's ``[x, y, z, vx, vy, vz]`` at ``t = 0`` (km, km/s).
+    r_ref : sequence of 3 floats, optional
+        The fixed reference point (km).
+    t_f : float, optional
+        The final time (s).
+    method : {'vmc', 'bvmc', 'baseline'}, optional
+        The PCP at LGL nodes, a clamped B-spline PCP, or the full-space
+        baseline with the line of sight as rows (default ``'vmc'``).
+    nodes : int, optional
+        LGL points (for BVMC: per knot span); default 16.
+    n_control, degree : int, optional
+        BVMC's control points and degree (defaults 10 and 4).
+    nu_dot0, nu_dot_f : float, optional
+        The PCP's rate at ``t = 0`` and ``t_f`` (1/s).
+    mean_motion : float, optional
+        The orbit's mean motion (rad/s; default the core's).
+
+    Returns
+    -------
+    Rendezvous
+        The plan at its nodes, its cost and the Gramian lower bound.
+
+    Raises
+    ------
+    vmc.InvalidInputError
+        For a bad argument (a reference on the shadowee, ``t_f <= 0``, an
+        unknown method); ``field`` names it.
     """
     d = json.loads(_vmc.lvlh_rendezvous(
         [float(x) for x in shadowee0], [float(x) for x in r_ref], float(t_f), method=method, nodes=nodes,
@@ -305,10 +366,21 @@ def rendezvous(
 
 
 def plot(runs: Any, path: Optional[str] = None) -> Any:
-    """A figure of one run or a sequence of runs (e.g. an MC and a non-MC run):
-    the 3-D LVLH geometry, the PCP, the observable-position errors with
-    +-3 sigma, and the NIS with the detector's per-update 95% bounds. Written
-    to ``path`` if given; returns the matplotlib figure.
+    """A figure of one run or of several (for example an MC and a non-MC run).
+
+    Four panels: the 3-D LVLH geometry, the PCP, the observable-position errors
+    with ±3σ, and the NIS with the detector's per-update 95 % bounds.
+
+    Parameters
+    ----------
+    runs : Run or sequence of Run
+        What to draw.
+    path : str, optional
+        Where to write the figure (not written when ``None``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     import matplotlib.pyplot as plt
 

@@ -61,15 +61,43 @@ class Status(str, enum.Enum):
 class OptimizeResult(dict):
     """The result of :func:`minimize`, a dict with attribute access like SciPy's.
 
-    Fields: ``x``, ``fun``, ``jac`` (objective gradient at ``x``), ``success``,
-    ``status`` (:class:`Status`), ``message``, ``nit``, ``nfev``, ``njev``,
-    ``ngev``, ``ncev``, ``nhev``; the multipliers ``lambda_eq`` and ``mu_ineq``
-    (one per constraint component, in the order given) with
+    The multipliers satisfy
     ``grad f = sum lambda_i grad h_i + sum mu_i grad g_i + z_lower - z_upper``
-    for equalities ``h(x) = 0`` and inequalities ``g(x) >= 0``, ``mu >= 0``, and the bound multipliers
-    ``z_lower``, ``z_upper``; the scaled KKT residuals ``stationarity``,
-    ``feasibility``, ``complementarity``, the unscaled ``max_violation``;
-    ``qp_solves``, ``qp_iterations`` and ``timings`` (seconds).
+    for equalities ``h(x) = 0`` and inequalities ``g(x) >= 0`` (``mu >= 0``).
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        The solution (the best iterate when the solve failed).
+    fun : float
+        The objective at ``x``.
+    jac : numpy.ndarray
+        The objective's gradient at ``x``.
+    success : bool
+        Whether the solve converged (``Solved`` or ``SolvedAcceptable``).
+    status : Status
+        How the solve ended.
+    message : str
+        Why it ended, in words.
+    nit : int
+        SQP iterations.
+    nfev, njev, ngev, ncev, nhev : int
+        Evaluations of the objective, its gradient, the constraints, their
+        Jacobians and the Hessian.
+    lambda_eq : numpy.ndarray
+        One multiplier per equality component, in the order given.
+    mu_ineq : numpy.ndarray
+        One multiplier per inequality component, in the order given.
+    z_lower, z_upper : numpy.ndarray
+        The bound multipliers.
+    stationarity, feasibility, complementarity : float
+        The scaled KKT residuals.
+    max_violation : float
+        The largest unscaled constraint or bound violation.
+    qp_solves, qp_iterations : int
+        The QP subproblems solved and their iterations.
+    timings : dict
+        Seconds spent, by part of the solver.
     """
 
     def __getattr__(self, name: str) -> Any:
@@ -175,31 +203,76 @@ def minimize(
 ) -> OptimizeResult:
     """Minimize ``fun(x, *args)`` subject to constraints and bounds by SQP.
 
-    Parameters follow :func:`scipy.optimize.minimize`: ``jac`` is a callable
-    returning the gradient, ``True`` if ``fun`` returns ``(f, grad)``, or
-    ``None`` for central differences. ``options`` keys: ``maxiter``,
-    ``max_time`` (seconds), ``tol``, ``tol_feasibility``,
-    ``tol_complementarity``, ``acceptable_tol``, ``acceptable_iter``,
-    ``disp`` (print the iteration log), ``hessian`` (``'auto'``, the default,
-    or ``'bfgs'``: callbacks give no Hessian, so both mean damped BFGS),
-    ``second_order_correction``, ``working_set``, ``qp_reuse``.
-
-    ``multistart=k`` (``k >= 1``) also solves from ``k - 1`` random points
-    (``numpy.random.default_rng(seed)``): uniform in ``[lb_j, ub_j]`` where
-    both bounds are finite, else in ``x0_j ± 2 max(1, |x0_j|)`` cut at the
-    finite bound. The result is the best attempt's (a success with the least
-    objective; without one, the least violation), with ``attempts``: one dict
-    per start (``x0``, ``x``, ``fun``, ``status``, ``success``, ``nit``,
-    ``max_violation``, ``message``) and ``best_attempt``, its index.
-
-    A solve that does not converge is not an exception: check ``result.success``
-    and ``result.status``. Invalid input raises :class:`vmc.InvalidInputError`
-    (a ``ValueError``). A callback that raises a domain error
+    The arguments follow :func:`scipy.optimize.minimize`. A solve that does
+    not converge is not an exception: check ``result.success`` and
+    ``result.status``. A callback that raises a domain error
     (``ZeroDivisionError``, ``OverflowError``, ``FloatingPointError``, the
     ``ValueError`` of ``math``'s domain checks) or returns a complex or
     non-finite value makes the solver shorten its step (``result.ndomain``
     counts the domain errors); one at ``x0`` and any other exception propagate
     unchanged.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(x, *args) -> float``, or ``(float, gradient)`` with ``jac=True``.
+    x0 : array_like
+        The starting point (flattened to 1-D).
+    args : tuple, optional
+        Extra arguments passed to ``fun``, ``jac`` and the constraints' callables.
+    jac : callable, True or None, optional
+        ``jac(x, *args)`` returning the gradient, ``True`` if ``fun`` returns
+        ``(f, grad)``, or ``None`` (default) for central differences.
+    bounds : sequence of (lo, hi) or Bounds, optional
+        One pair per variable with ``None`` for an infinite side, or any object
+        with ``lb`` and ``ub`` arrays such as :class:`scipy.optimize.Bounds`.
+    constraints : dict or sequence of dict, optional
+        ``{'type': 'eq' | 'ineq', 'fun': f, 'jac': J, 'args': ()}``; ``'ineq'``
+        means ``f(x) >= 0``.
+    options : dict, optional
+        ``maxiter``, ``max_time`` (seconds), ``tol``, ``tol_feasibility``,
+        ``tol_complementarity``, ``acceptable_tol``, ``acceptable_iter``,
+        ``disp`` (print the iteration log), ``hessian`` (``'auto'``, the
+        default, or ``'bfgs'``: callbacks give no Hessian, so both mean damped
+        BFGS), ``second_order_correction``, ``working_set``, ``qp_reuse``.
+    multistart : int, optional
+        ``k >= 1`` also solves from ``k - 1`` random points
+        (``numpy.random.default_rng(seed)``): uniform in ``[lb_j, ub_j]`` where
+        both bounds are finite, else in ``x0_j ± 2 max(1, |x0_j|)`` cut at the
+        finite bound. The result is the best attempt's (a success with the
+        least objective; without one, the least violation).
+    seed : int, optional
+        The seed of the multistart's random points.
+
+    Returns
+    -------
+    OptimizeResult
+        The solution, its multipliers and statistics; with ``multistart``
+        also ``attempts`` (one dict per start: ``x0``, ``x``, ``fun``,
+        ``status``, ``success``, ``nit``, ``max_violation``, ``message``) and
+        ``best_attempt``, its index.
+
+    Raises
+    ------
+    InvalidInputError
+        Invalid input (a ``ValueError`` naming the field).
+
+    Examples
+    --------
+    Hock–Schittkowski problem 71:
+
+    >>> import vmc
+    >>> res = vmc.minimize(
+    ...     lambda x: x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2],
+    ...     [1.0, 5.0, 5.0, 1.0],
+    ...     bounds=[(1, 5)] * 4,
+    ...     constraints=[
+    ...         {"type": "ineq", "fun": lambda x: x[0] * x[1] * x[2] * x[3] - 25.0},
+    ...         {"type": "eq", "fun": lambda x: x @ x - 40.0},
+    ...     ],
+    ... )
+    >>> res.success, round(res.fun, 6)
+    (True, 17.014017)
     """
     x0 = np.atleast_1d(np.asarray(x0, dtype=float)).ravel()
     n = x0.size
