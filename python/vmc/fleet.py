@@ -89,6 +89,8 @@ def _fleet_method(method: Union[Baseline, Vmc, Bvmc]) -> Dict[str, Any]:
         if isinstance(method, Vmc):
             if method.prey_coefficients is not None:
                 raise invalid("method.prey_coefficients", "a fleet's prey is optimized at every node")
+            if method.prey_modes is not None:
+                raise invalid("method.prey_modes", "a fleet's prey is optimized at every node")
             return {"method": "vmc"}
         spec = method.spec()
         return {"method": "bvmc", "degree": spec["degree"], "control_points": spec["control_points"]}

@@ -382,12 +382,18 @@ class Vmc:
     the path. ``optimize_reference``: optimize it too, starting from
     ``reference``. ``prey_coefficients``: one list per position component of
     coefficients in ascending powers of the normalized time (shifted so the prey
-    runs from start to goal); ``None`` is the straight line.
+    runs from start to goal); ``None`` is the straight line. ``prey_modes``: a
+    free prey instead, the straight line plus ``prey_modes`` smooth
+    displacements across the rays from the reference point whose coefficients
+    the optimizer shapes with the PCPs (needs a 2-D or 3-D position and at most
+    ``nodes - 2`` modes): the cure when the straight-line prey leaves the
+    subspace over-determined, as in a strong current (Snell's river).
     """
 
     reference: Optional[Sequence[float]] = None
     optimize_reference: bool = False
     prey_coefficients: Optional[Sequence[Sequence[float]]] = None
+    prey_modes: Optional[int] = None
 
     def spec(self) -> Dict[str, Any]:
         """The method as the core reads it (a JSON-compatible dict); bad fields raise InvalidInputError."""
@@ -399,8 +405,16 @@ class Vmc:
             key = "optimized" if self.optimize_reference else "fixed"
             reference = {key: [float(v) for v in self.reference]}
         prey: Dict[str, Any] = {"prey": "straight_line"}
+        if self.prey_coefficients is not None and self.prey_modes is not None:
+            raise invalid("prey_modes", "Vmc: give prey_coefficients or prey_modes, not both")
         if self.prey_coefficients is not None:
             prey = {"prey": "polynomial", "coefficients": [[float(c) for c in row] for row in self.prey_coefficients]}
+        if self.prey_modes is not None:
+            modes = self.prey_modes
+            if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)) or modes < 1:
+                raise invalid("prey_modes", f"Vmc.prey_modes = {modes!r}: expected a positive integer",
+                              expected=(1, None))
+            prey = {"prey": "free_polynomial", "modes": int(modes)}
         return {"method": "vmc", "prey": prey, "reference": reference}
 
 

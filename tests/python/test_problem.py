@@ -204,3 +204,27 @@ def test_the_default_guess_is_the_best_route_around_the_obstacles():
     # and the 16 best routes find nothing better
     best = vmc.solve(problem, vmc.Baseline(), nodes=25, multistart=16)
     assert best.tf == pytest.approx(sol.tf, rel=1e-6)
+
+
+def test_free_prey_solves_snells_river_where_the_straight_line_prey_cannot():
+    """In the strong current the straight-line prey leaves more equality rows than
+    variables, named in the status; a free prey (six displacements) solves it
+    within 1 % of the baseline at the same nodes."""
+    problem = vmc.scenarios.snell()
+    reference = vmc.scenarios.SNELL_REFERENCE
+    base = vmc.solve(problem, vmc.Baseline(), nodes=20)
+    assert base.success
+    line = vmc.solve(problem, vmc.Vmc(reference=reference), nodes=20)
+    assert line.status == "LocallyInfeasible" and "over-determined" in line.message, line.message
+    free = vmc.solve(problem, vmc.Vmc(reference=reference, prey_modes=6), nodes=20)
+    assert free.success, free.message
+    assert abs(free.tf - base.tf) <= 0.01 * base.tf
+    assert free.max_penetration < 1e-6
+
+
+@pytest.mark.parametrize("kwargs", [dict(prey_modes=0), dict(prey_modes=True), dict(prey_modes=2.5),
+                                    dict(prey_modes=2, prey_coefficients=[[0.0], [0.0]])])
+def test_free_prey_rejects_bad_modes(kwargs):
+    with pytest.raises(vmc.InvalidInputError) as exc:
+        vmc.Vmc(**kwargs).spec()
+    assert exc.value.field == "prey_modes"
