@@ -12,8 +12,10 @@
 //! The energy-optimal MC rendezvous (also the project's scenario: the
 //! shadowee (0.5, −1, 0.3) km, (5, −11, 2)e−4 km/s, reference (3, 2, 1.5) km,
 //! ν̇₀ = 2e−4 1/s, ν̇_f = 0, t_f = 1500 s) by VMC, BVMC, the full-space
-//! baseline and the Gramian closed form; and the 200-seed Monte Carlo of the
-//! EKF detector (`lvlh::simulation`, default settings, rayon), timed 5 times.
+//! baseline and the Gramian closed form, VMC and BVMC with the reference
+//! point optimized in a box around the shadowee's start; and the 200-seed
+//! Monte Carlo of the EKF detector (`lvlh::simulation`, default settings,
+//! rayon), timed 5 times.
 //!
 //! Run: `cargo bench --bench lvlh`.
 
@@ -209,6 +211,48 @@ fn main() {
             plan.sqp.status,
             plan.sqp.iterations,
             plan.cost
+        );
+    }
+    // the reference point optimized in a box around the shadowee's start
+    let reference_bounds = [
+        Bound::new("x", -2.0, 3.5).unwrap(),
+        Bound::new("y", -3.5, 2.5).unwrap(),
+        Bound::new("z", -2.0, 2.5).unwrap(),
+    ];
+    for (label, method) in [
+        ("VMC, 16 nodes", RendezvousMethod::Vmc { nodes: 16 }),
+        (
+            "BVMC, 10 control points, degree 4, 8 nodes per span",
+            RendezvousMethod::Bvmc {
+                n_control: 10,
+                degree: 4,
+                nodes_per_span: 8,
+            },
+        ),
+    ] {
+        let plan = problem
+            .solve_free_reference(method, &reference_bounds, &qp)
+            .expect("plan");
+        let (med, best) = timed(
+            || {
+                black_box(
+                    problem
+                        .solve_free_reference(method, &reference_bounds, &qp)
+                        .ok(),
+                );
+            },
+            1,
+        );
+        println!(
+            "| MC rendezvous, reference optimized, {label} | {:.3} ms | {:.3} ms | {:?}, {} SQP iterations, J = {:.6e} km²/s³ at r_ref = ({:.4}, {:.4}, {:.4}) km |",
+            1e3 * med,
+            1e3 * best,
+            plan.sqp.status,
+            plan.sqp.iterations,
+            plan.cost,
+            plan.r_ref[0],
+            plan.r_ref[1],
+            plan.r_ref[2]
         );
     }
     let gram = problem.gramian_minimum().expect("gramian");

@@ -42,3 +42,14 @@ print(f"NIS mean {s.nis_grand_mean:.3f}, position NEES mean {s.nees_grand_mean:.
 
 plan = vmc.lvlh.rendezvous(method="vmc", nodes=16)
 print(f"MC rendezvous J = {plan.cost:.4e} km^2/s^3, Gramian minimum {plan.gramian_cost:.4e}")
+
+# %%
+# With the reference point free in a box around the shadowee's start, VMC
+# chooses it together with the PCP. The shadower starts at the reference
+# (:math:`\nu(0) = 0`), so the choice is also where it starts: the energy
+# falls by almost two orders of magnitude, and the Gramian bound between the
+# new end states still lies below it.
+
+free = vmc.lvlh.rendezvous(method="vmc", nodes=16, reference_bounds=[(-2.0, 3.5), (-3.5, 2.5), (-2.0, 2.5)])
+print(f"reference {plan.r_ref} -> {free.r_ref.round(4)} km: J = {free.cost:.4e} km^2/s^3, "
+      f"Gramian minimum {free.gramian_cost:.4e}")

@@ -343,5 +343,6 @@ def lvlh_rendezvous(
     nu_dot0: float = 2e-4,
     nu_dot_f: float = 0.0,
     mean_motion: Optional[float] = None,
+    reference_bounds: Optional[List[Tuple[float, float]]] = None,
 ) -> str:
     """The energy-optimal MC rendezvous and its Gramian bound, as JSON."""

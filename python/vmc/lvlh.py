@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Sequence
+from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -317,6 +317,7 @@ def rendezvous(
     nu_dot0: float = 2e-4,
     nu_dot_f: float = 0.0,
     mean_motion: Optional[float] = None,
+    reference_bounds: Optional[Sequence[Tuple[float, float]]] = None,
 ) -> Rendezvous:
     """The energy-optimal MC rendezvous toward a free shadowee behind a fixed reference.
 
@@ -342,11 +343,17 @@ def rendezvous(
         The PCP's rate at ``t = 0`` and ``t_f`` (1/s).
     mean_motion : float, optional
         The orbit's mean motion (rad/s; default the core's).
+    reference_bounds : sequence of 3 (lower, upper) pairs, optional
+        VMC and BVMC only: optimize the reference point within this box (km),
+        started from ``r_ref``. The shadower starts at the reference
+        (``nu(0) = 0``), so this also chooses where it starts; the plan's
+        ``r_ref`` is the optimized point.
 
     Returns
     -------
     Rendezvous
-        The plan at its nodes, its cost and the Gramian lower bound.
+        The plan at its nodes, its cost and the Gramian lower bound between
+        its end states.
 
     Raises
     ------
@@ -356,7 +363,8 @@ def rendezvous(
     """
     d = json.loads(_vmc.lvlh_rendezvous(
         [float(x) for x in shadowee0], [float(x) for x in r_ref], float(t_f), method=method, nodes=nodes,
-        n_control=n_control, degree=degree, nu_dot0=nu_dot0, nu_dot_f=nu_dot_f, mean_motion=mean_motion))
+        n_control=n_control, degree=degree, nu_dot0=nu_dot0, nu_dot_f=nu_dot_f, mean_motion=mean_motion,
+        reference_bounds=None if reference_bounds is None else [(float(lo), float(hi)) for lo, hi in reference_bounds]))
     return Rendezvous(
         method=d["method"], status=d["status"], iterations=d["iterations"],
         r_ref=np.asarray(d["r_ref"], dtype=float), times=np.asarray(d["times"], dtype=float),

@@ -85,3 +85,36 @@ def test_bad_input_is_named(capsys):
     assert e.value.field == "r_ref"
     assert cli.main(["lvlh", "montecarlo", "--seeds", "0"]) == 2
     assert "seeds" in capsys.readouterr().err
+
+
+def test_an_optimized_reference_point_lowers_the_energy():
+    """Inside a box around the shadowee's start the reference point has an
+    interior optimum (the Rust tests check its stationarity): far below the
+    fixed reference's cost, still above the Gramian bound of its own end
+    states, and the path on the line of sight from the new reference."""
+    box = [(-2.0, 3.5), (-3.5, 2.5), (-2.0, 2.5)]
+    fixed = vmc.lvlh.rendezvous(method="vmc")
+    for method in ("vmc", "bvmc"):
+        free = vmc.lvlh.rendezvous(method=method, reference_bounds=box)
+        assert free.status == "Solved"
+        assert np.all(np.abs(free.r_ref - fixed.r_ref) > 0.1)
+        assert free.cost < 0.5 * fixed.cost and free.cost > free.gramian_cost
+        a = free.states[:, :3] - free.r_ref
+        b = free.shadowee - free.r_ref
+        assert np.allclose(np.cross(a, b), 0.0, atol=1e-12)
+        np.testing.assert_allclose(free.states[0, :3], free.r_ref, atol=1e-12)
+
+
+def test_reference_bounds_are_checked():
+    with pytest.raises(vmc.InvalidInputError) as e:
+        vmc.lvlh.rendezvous(reference_bounds=[(0.0, 5.0)] * 2)
+    assert e.value.field == "reference_bounds"
+    with pytest.raises(vmc.InvalidInputError) as e:
+        vmc.lvlh.rendezvous(reference_bounds=[(0.0, 5.0), (0.0, 5.0), (2.0, 3.0)])
+    assert e.value.field == "reference_bounds[2]"
+    with pytest.raises(vmc.InvalidInputError) as e:
+        vmc.lvlh.rendezvous(reference_bounds=[(0.0, 5.0), (0.0, 5.0), (3.0, 2.0)])
+    assert e.value.field == "reference_bounds[2]"
+    with pytest.raises(vmc.InvalidInputError) as e:
+        vmc.lvlh.rendezvous(method="baseline", nodes=24, reference_bounds=[(0.0, 5.0)] * 3)
+    assert e.value.field == "method"

@@ -69,10 +69,12 @@ pub fn lvlh_monte_carlo(
 /// time `t_f`, PCP rates `nu_dot0` and `nu_dot_f`, on the orbit of mean
 /// motion `mean_motion`, by `method` (`vmc`, `bvmc` or `baseline`) on
 /// `nodes` points (BVMC: `n_control` control points of degree `degree`,
-/// `nodes` per knot span). Returns JSON with the plan at its nodes, its cost
-/// and the Gramian minimum.
+/// `nodes` per knot span). With `reference_bounds` (three `(lower, upper)`
+/// pairs, km) VMC and BVMC optimize the reference point within them,
+/// started from `r_ref`. Returns JSON with the plan at its nodes, its cost
+/// and the Gramian minimum between its end states.
 #[pyfunction]
-#[pyo3(signature = (shadowee0, r_ref, t_f, *, method = "vmc", nodes = 16, n_control = 10, degree = 4, nu_dot0 = 2e-4, nu_dot_f = 0.0, mean_motion = None))]
+#[pyo3(signature = (shadowee0, r_ref, t_f, *, method = "vmc", nodes = 16, n_control = 10, degree = 4, nu_dot0 = 2e-4, nu_dot_f = 0.0, mean_motion = None, reference_bounds = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn lvlh_rendezvous(
     py: Python<'_>,
@@ -86,7 +88,28 @@ pub fn lvlh_rendezvous(
     nu_dot0: f64,
     nu_dot_f: f64,
     mean_motion: Option<f64>,
+    reference_bounds: Option<Vec<(f64, f64)>>,
 ) -> PyResult<String> {
+    let bounds = match reference_bounds {
+        None => None,
+        Some(pairs) if pairs.len() == 3 => {
+            let mut out = [vmc_core::model::Bound::FREE; 3];
+            for (i, (lo, hi)) in pairs.into_iter().enumerate() {
+                out[i] = py_err(vmc_core::model::Bound::new(
+                    &format!("reference_bounds[{i}]"),
+                    lo,
+                    hi,
+                ))?;
+            }
+            Some(out)
+        }
+        Some(pairs) => {
+            return Err(invalid_at(
+                "reference_bounds",
+                format!("expected three (lower, upper) pairs, got {}", pairs.len()),
+            ));
+        }
+    };
     let cw = match mean_motion {
         Some(n) => py_err(ClohessyWiltshire::new(n))?,
         None => SimulationConfig::default().cw,
@@ -111,8 +134,12 @@ pub fn lvlh_rendezvous(
     ))?;
     let (plan, gram) = py
         .detach(|| {
-            let plan = problem.solve(method, &SqpSettings::default())?;
-            let gram = problem.gramian_minimum()?;
+            let settings = SqpSettings::default();
+            let plan = match &bounds {
+                None => problem.solve(method, &settings)?,
+                Some(b) => problem.solve_free_reference(method, b, &settings)?,
+            };
+            let gram = plan.problem().gramian_minimum()?;
             Ok::<_, vmc_core::lvlh::LvlhError>((plan, gram))
         })
         .map_err(crate::error::IntoPyErr::into_py_err)?;

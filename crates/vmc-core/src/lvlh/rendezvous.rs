@@ -50,6 +50,8 @@ use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpResult, SqpSettings, S
 use super::motion_camouflage::{compact_form, required_thrust};
 use super::{LvlhError, finite, finite_all};
 
+mod free_reference;
+
 /// The energy-optimal MC rendezvous problem (see the [module docs](self)).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct McRendezvous {
@@ -126,6 +128,31 @@ enum Curve {
     States {
         interp: Barycentric,
     },
+}
+
+/// The PCP's representation without its coefficients.
+#[derive(Debug, Clone)]
+enum CurveKind {
+    Polynomial(Barycentric),
+    Spline(BSplineBasis),
+}
+
+impl CurveKind {
+    fn with(self, c: Vec<f64>) -> Curve {
+        match self {
+            Self::Polynomial(interp) => Curve::Polynomial { interp, nu: c },
+            Self::Spline(basis) => Curve::Spline { basis, control: c },
+        }
+    }
+}
+
+/// VMC's and BVMC's PCP at their quadrature nodes: `ν = b[0] c`,
+/// `ν̇ = b[1] c`, `ν̈ = b[2] c` (physical time).
+struct PcpBasis {
+    times: Vec<f64>,
+    weights: Vec<f64>,
+    b: [DMatrix<f64>; 3],
+    curve: CurveKind,
 }
 
 impl McRendezvous {
@@ -264,6 +291,18 @@ impl McRendezvous {
         method: RendezvousMethod,
         settings: &SqpSettings,
     ) -> Result<RendezvousPlan, LvlhError> {
+        if let RendezvousMethod::Baseline { nodes } = method {
+            at_least("nodes", nodes, 3)?;
+            return self.solve_baseline(nodes, settings);
+        }
+        let basis = self.pcp_basis(method)?;
+        let (c, sqp) = self.solve_pcp(&basis.times, &basis.weights, &basis.b, settings)?;
+        Ok(self.pcp_plan(method, basis.times, basis.weights, basis.curve.with(c), sqp))
+    }
+
+    /// VMC's and BVMC's PCP representation: its quadrature nodes and weights,
+    /// and the matrices of `ν`, `ν̇`, `ν̈` at the nodes in its coefficients.
+    fn pcp_basis(&self, method: RendezvousMethod) -> Result<PcpBasis, LvlhError> {
         match method {
             RendezvousMethod::Vmc { nodes } => {
                 at_least("nodes", nodes, 5)?;
@@ -276,13 +315,12 @@ impl McRendezvous {
                     .iter()
                     .map(|w| 0.5 * (self.t_f - self.t0) * w)
                     .collect();
-                let b = [DMatrix::identity(nodes, nodes), d, dd];
-                let (c, sqp) = self.solve_pcp(&times, &weights, &b, settings)?;
-                let curve = Curve::Polynomial {
-                    interp: lgl.interpolator(self.t0, self.t_f)?,
-                    nu: c,
-                };
-                Ok(self.pcp_plan(method, times, weights, curve, sqp))
+                Ok(PcpBasis {
+                    times,
+                    weights,
+                    b: [DMatrix::identity(nodes, nodes), d, dd],
+                    curve: CurveKind::Polynomial(lgl.interpolator(self.t0, self.t_f)?),
+                })
             }
             RendezvousMethod::Bvmc {
                 n_control,
@@ -298,33 +336,29 @@ impl McRendezvous {
                 }
                 at_least("n_control", n_control, (degree + 1).max(5))?;
                 at_least("nodes_per_span", nodes_per_span, 3)?;
-                let basis =
-                    BSplineBasis::uniform(degree, n_control, self.t0, self.t_f).map_err(|_| {
-                        LvlhError::NonPositiveDuration {
-                            t_f: self.t_f,
-                            t0: self.t0,
-                        }
-                    })?;
+                let duration = LvlhError::NonPositiveDuration {
+                    t_f: self.t_f,
+                    t0: self.t0,
+                };
+                let basis = BSplineBasis::uniform(degree, n_control, self.t0, self.t_f)
+                    .map_err(|_| duration.clone())?;
                 let (times, weights) = composite_lgl(
                     &basis.knots()[degree..=n_control],
                     &Lgl::new(nodes_per_span - 1)?,
                 );
-                let mats =
-                    basis
-                        .matrices(&times, 2)
-                        .map_err(|_| LvlhError::NonPositiveDuration {
-                            t_f: self.t_f,
-                            t0: self.t0,
-                        })?;
-                let b = [mats[0].clone(), mats[1].clone(), mats[2].clone()];
-                let (c, sqp) = self.solve_pcp(&times, &weights, &b, settings)?;
-                let curve = Curve::Spline { basis, control: c };
-                Ok(self.pcp_plan(method, times, weights, curve, sqp))
+                let mats = basis.matrices(&times, 2).map_err(|_| duration)?;
+                Ok(PcpBasis {
+                    times,
+                    weights,
+                    b: [mats[0].clone(), mats[1].clone(), mats[2].clone()],
+                    curve: CurveKind::Spline(basis),
+                })
             }
-            RendezvousMethod::Baseline { nodes } => {
-                at_least("nodes", nodes, 3)?;
-                self.solve_baseline(nodes, settings)
-            }
+            RendezvousMethod::Baseline { .. } => Err(LvlhError::OutOfRange {
+                field: "method".into(),
+                requirement: "VMC or BVMC (the baseline has no PCP)",
+                value: f64::NAN,
+            }),
         }
     }
 
@@ -404,20 +438,24 @@ impl McRendezvous {
             scratch: Vec::new(),
         };
         nlp.pattern_eq = nlp.rows.transpose().as_slice().to_vec();
-        // the guess ν = (t − t0)/(t_f − t0) through the basis: a least-squares fit
+        let x0 = self.pcp_guess(times, &b[0]);
+        let mut solver = SqpSolver::new(settings.clone());
+        let sqp = solver.solve(&mut nlp, &x0);
+        Ok((sqp.x.clone(), sqp))
+    }
+
+    /// The guess `ν = (t − t0)/(t_f − t0)` through the basis `b0`: a
+    /// least-squares fit.
+    fn pcp_guess(&self, times: &[f64], b0: &DMatrix<f64>) -> Vec<f64> {
         let tau: Vec<f64> = times
             .iter()
             .map(|t| (t - self.t0) / (self.t_f - self.t0))
             .collect();
-        let x0 = b[0]
-            .clone()
+        b0.clone()
             .svd(true, true)
             .solve(&DVector::from_vec(tau), 1e-14)
             .map(|v| v.as_slice().to_vec())
-            .unwrap_or_else(|_| vec![0.5; nc]);
-        let mut solver = SqpSolver::new(settings.clone());
-        let sqp = solver.solve(&mut nlp, &x0);
-        Ok((sqp.x.clone(), sqp))
+            .unwrap_or_else(|_| vec![0.5; b0.ncols()])
     }
 
     fn pcp_plan(
