@@ -287,7 +287,10 @@ fn dimensions_table_5_1() {
 /// within 1e-9 relative), the best took the least work: SQP iterations plus
 /// Clarabel's. On Case 2 at 25 nodes the straight line through the obstacles
 /// reaches that minimum in fewer SQP iterations than the right detour, but
-/// through elastic QPs that Clarabel solves in dozens of iterations.
+/// through elastic QPs that Clarabel solves in dozens of iterations. The
+/// ranking rule is the requirement; the last assertion (the winner needed no
+/// elastic QP) is a regression sentinel of today's solver on this case, and
+/// a solver change that legitimately alters it should update it.
 #[test]
 fn multistart_ties_rank_by_sqp_and_clarabel_iterations() {
     let p = robot(RobotCase::Two).unwrap();
@@ -304,5 +307,8 @@ fn multistart_ties_rank_by_sqp_and_clarabel_iterations() {
             assert!(work(best) <= work(a), "{best:?} ranked over {a:?}");
         }
     }
-    assert_eq!(best.qp_iterations, 0, "no elastic QPs in the winner");
+    assert_eq!(
+        best.qp_iterations, 0,
+        "regression sentinel: no elastic QPs in the winner"
+    );
 }

@@ -135,20 +135,49 @@ fn bvmc_agrees_with_the_baseline() {
 }
 
 /// The bound holds at the nodes only: the dense check reports the overshoot of
-/// the interpolant between them on the boundary arc.
+/// the interpolant between them, on the boundary arc `[3l, 1 − 3l]`, and it
+/// is the baseline's overshoot at the same nodes (the same interpolant of
+/// the same nodal optimum), at the same time or its mirror.
 #[test]
 fn dense_check_reports_the_state_bound_between_nodes() {
     let l = 1.0 / 9.0;
     let s = solve_vmc(l, 25);
-    let v = s
-        .check
-        .bounds
-        .iter()
-        .find(|b| b.kind == VariableKind::State && b.index == 0)
-        .expect("x exceeds l between the nodes");
-    eprintln!("25 nodes: x - l = {:.3e} at t = {:.4}", v.amount, v.time);
-    assert!(v.amount > 0.0 && v.amount < 1e-2, "{}", v.amount);
-    assert!(v.value > l);
+    let b = solve_baseline(l, 25);
+    let overshoot = |sol: &Solution| {
+        sol.check
+            .bounds
+            .iter()
+            .find(|b| b.kind == VariableKind::State && b.index == 0)
+            .cloned()
+            .expect("x exceeds l between the nodes")
+    };
+    let (v, vb) = (overshoot(&s), overshoot(&b));
+    eprintln!(
+        "25 nodes: x - l = {:.6e} at t = {:.4} (baseline {:.6e} at {:.4})",
+        v.amount, v.time, vb.amount, vb.time
+    );
+    let nodal = s.states.iter().map(|x| x[0] - l).fold(f64::MIN, f64::max);
+    assert!(nodal < 1e-7, "{nodal}");
+    assert!(v.amount > 1e-7 && v.value > l, "{}", v.amount);
+    assert!(
+        v.time > 3.0 * l && v.time < 1.0 - 3.0 * l,
+        "on the arc: t = {}",
+        v.time
+    );
+    assert!(
+        (v.amount - vb.amount).abs() <= 1e-4 * vb.amount,
+        "{} vs {}",
+        v.amount,
+        vb.amount
+    );
+    // the optimum is symmetric about t = 1/2, so the two largest overshoots
+    // tie and either method may report the mirror one
+    assert!(
+        (v.time - vb.time).abs() < 1e-9 || (v.time - (1.0 - vb.time)).abs() < 1e-9,
+        "{} vs {}",
+        v.time,
+        vb.time
+    );
 }
 
 /// The solution carries the VMC data; Table 3.1's counts come from the NLP.

@@ -3,7 +3,8 @@
 //! geometric detour guesses.
 //!
 //! Only Case 1 is asserted against the dissertation: Cases 2 and 3 converge but
-//! land above Tables 8.3–8.4's VMC indices (open work, see the project's notes).
+//! land above Tables 8.3–8.4's VMC indices (the ignored
+//! `cases_2_and_3_reach_the_dissertations_vmc_indices` holds that target).
 
 use vmc::scenarios::{RobotCase, robot};
 use vmc::solution::{MethodData, Solution};
@@ -72,6 +73,31 @@ fn case_1_within_the_dissertations_gap() {
             s.tf
         );
         assert!(matches!(s.extras, MethodData::Vmc { .. }));
+    }
+}
+
+/// The known gap: Tables 8.3–8.4's VMC indices for Cases 2 and 3, with the
+/// dissertation's reference points and detours. Our best minima land above
+/// them; this test holds the target until they do not.
+#[test]
+#[ignore = "open gap: Cases 2 and 3 land above Tables 8.3-8.4's VMC indices"]
+fn cases_2_and_3_reach_the_dissertations_vmc_indices() {
+    for case in [RobotCase::Two, RobotCase::Three] {
+        for (nodes, reported) in case.vmc_indices() {
+            let s = best(case, nodes);
+            eprintln!(
+                "case {} {nodes} nodes: tf {:.4} (dissertation VMC {reported})",
+                case.number(),
+                s.tf
+            );
+            assert!(s.converged_at_nodes(), "{:?}", s.status);
+            assert!(
+                s.tf <= reported * (1.0 + 1e-4),
+                "case {} {nodes} nodes: tf {} above {reported}",
+                case.number(),
+                s.tf
+            );
+        }
     }
 }
 
