@@ -10,14 +10,12 @@ use vmc::transcribe::{Baseline, SolveOptions, detour_guesses, solve, solve_multi
 fn best(case: RobotCase, nodes: usize) -> (Solution, usize) {
     let p = robot(case).unwrap();
     let guesses = detour_guesses(&p, 4);
-    let ms = solve_multistart(
-        &Baseline::new(),
-        &p,
-        nodes,
-        &guesses,
-        &SolveOptions::default(),
-    )
-    .unwrap();
+    // the dissertation's NLP: the obstacles kept out at the nodes only
+    let nodal = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
+    let ms = solve_multistart(&Baseline::new(), &p, nodes, &guesses, &nodal).unwrap();
     for a in &ms.attempts {
         eprintln!(
             "  case {} {nodes}: {:?} tf {:.4} it {} sides {:?}",
@@ -57,6 +55,12 @@ fn check_case(case: RobotCase, sides: &[PassSide]) {
             sol.check.sides()
         );
         assert!(sol.check.max_node_penetration() < 1e-6);
+        // 1 % is the tables' own consistency, not our accuracy: Tables 8.3 and
+        // 8.4 print the same baseline indices at 10, 15 and 25 nodes for Case 2
+        // and Case 3 (121.9482, 121.9222, 121.8265), though Case 3 has one more
+        // obstacle on the route, so one of them is a copy. Measured (nodal
+        // NLP, detours): Case 1 −0.86 % at 10 nodes, within 0.21 % from 15;
+        // Case 2 −0.46 to −0.67 %; Case 3 −0.20 to +0.29 %.
         assert!(
             diff.abs() < 0.01,
             "case {} {nodes}: tf {}",
