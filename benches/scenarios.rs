@@ -207,7 +207,7 @@ fn snell_rows(c: &mut Criterion) {
     let p = snell(SnellTarget::Corrected).expect("snell");
     // the loop south of the start (the optimum's shape), then the straight line
     let guesses = [
-        Guess::Waypoints(SNELL_LOOP_WAYPOINTS.iter().map(|w| w.to_vec()).collect()),
+        Guess::Polyline(SNELL_LOOP_WAYPOINTS.iter().map(|w| w.to_vec()).collect()),
         Guess::StraightLine,
     ];
     let bvmc = Bvmc {

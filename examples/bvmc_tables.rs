@@ -126,7 +126,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // Snell's river
     let p = snell(SnellTarget::Corrected)?;
-    let loop_guess = Guess::Waypoints(SNELL_LOOP_WAYPOINTS.iter().map(|p| p.to_vec()).collect());
+    let loop_guess = Guess::Polyline(SNELL_LOOP_WAYPOINTS.iter().map(|p| p.to_vec()).collect());
     let guesses = [loop_guess, Guess::StraightLine];
     let fixed = Bvmc {
         degree: SNELL_BVMC_DEGREE,

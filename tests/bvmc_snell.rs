@@ -23,7 +23,7 @@ use vmc::transcribe::{
 
 fn guesses() -> Vec<Guess> {
     vec![
-        Guess::Waypoints(SNELL_LOOP_WAYPOINTS.iter().map(|p| p.to_vec()).collect()),
+        Guess::Polyline(SNELL_LOOP_WAYPOINTS.iter().map(|p| p.to_vec()).collect()),
         Guess::StraightLine,
     ]
 }

@@ -223,7 +223,7 @@ fn invalid_input_names_the_field() {
         matches!(&e, TranscribeError::Unsupported { field, .. } if field == "prey.coefficients"),
         "{e:?}"
     );
-    let guess = Guess::Waypoints(vec![vec![0.1, 0.2]]);
+    let guess = Guess::Polyline(vec![vec![0.1, 0.2]]);
     let e = Vmc::default().transcribe(&p, 25, &guess).err().unwrap();
     assert!(
         matches!(&e, TranscribeError::Guess { field, .. } if field == "waypoints[0]"),

@@ -879,11 +879,13 @@ def solve(
         Where the SQP starts. Without one the solve starts from the shortest
         route around the obstacles, traversed at the top speed the bounds
         allow (``"route"``; the straight line where nothing blocks it).
-        Others: ``"straight_line"``; ``{'path': [[x, y], ...]}`` (your own
-        waypoints treated as a route: corners rounded, timed from the speed
-        bound); ``{'waypoints': [[x, y], ...]}`` (the plain polyline over the
-        problem's ``t_f`` guess); ``{'trajectory': ...}``; or a previous
-        solution, ``{'solution': json.loads(sol.to_json())}``.
+        Others: ``"straight_line"``; ``{'waypoints': [[x, y], ...]}`` (your
+        own route: corners rounded, timed from the speed bound, as the
+        default route is; ``'path'`` is the same); ``{'polyline': [[x, y],
+        ...]}`` (the plain polyline over the problem's ``t_f`` guess);
+        ``{'trajectory': ...}``; or a previous solution, ``{'solution':
+        json.loads(sol.to_json())}``, which also brings its obstacle rows
+        between the nodes (same method and node count).
     multistart : int, optional
         ``k`` solves from the ``k`` shortest routes in distinct homotopy
         classes (which side of each obstacle) in parallel, after ``guess``

@@ -94,9 +94,9 @@ def snell_guess() -> Dict[str, Any]:
     Returns
     -------
     dict
-        ``{"waypoints": [[x, y], ...]}``, a ``guess`` for :func:`vmc.solve`.
+        ``{"polyline": [[x, y], ...]}``, a ``guess`` for :func:`vmc.solve`.
     """
-    return {"waypoints": [list(p) for p in _vmc.SNELL_LOOP_WAYPOINTS]}
+    return {"polyline": [list(p) for p in _vmc.SNELL_LOOP_WAYPOINTS]}
 
 
 def random_field(seed: int, obstacles: int = 5, radius: Sequence[float] = (0.5, 1.5),
@@ -133,7 +133,7 @@ def random_field_corridor(seed: int, obstacles: int = 5, radius: Sequence[float]
                           corridor: float = 0.3) -> List[Tuple[float, float]]:
     """The clear corridor of :func:`random_field`'s field: start, waypoint, goal.
 
-    ``{"waypoints": [corridor[1]]}`` is a guess that avoids every circle.
+    ``{"polyline": [corridor[1]]}`` is a guess that avoids every circle.
 
     Parameters
     ----------

@@ -204,3 +204,28 @@ def test_the_default_guess_is_the_best_route_around_the_obstacles():
     # and the 16 best routes find nothing better
     best = vmc.solve(problem, vmc.Baseline(), nodes=25, multistart=16)
     assert best.tf == pytest.approx(sol.tf, rel=1e-6)
+
+
+def test_a_users_waypoints_are_a_route_and_a_warm_start_keeps_the_obstacle_rows():
+    """``{'waypoints': ...}`` goes through the default route's smoothing and
+    timing: BVMC on robot Case 3 from the best route's corners reaches the
+    default's minimum in comparable iterations. A warm start from that
+    solution brings its obstacle rows between the nodes: without clearance
+    rounds it is still ``Solved``, on the same path."""
+    problem = vmc.scenarios.robot(case=3)
+    route = vmc.solve(problem, vmc.Bvmc(), nodes=25)
+    assert route.status == vmc.Status.SOLVED
+    assert route.stats["clearance_rows"] > 0
+    # a user's few waypoints along that route
+    corners = [[float(v) for v in p] for p in route.positions[4:24:5]]
+    theirs = vmc.solve(problem, vmc.Bvmc(), nodes=25, guess={"waypoints": corners})
+    assert theirs.status == vmc.Status.SOLVED
+    assert theirs.tf == pytest.approx(route.tf, rel=1e-4)
+    ours, its = route.stats["iterations"], theirs.stats["iterations"]
+    assert its <= ours + ours // 2 + 3
+    warm = vmc.solve(problem, vmc.Bvmc(), nodes=25,
+                     guess={"solution": json.loads(route.to_json())},
+                     options={"clearance_rounds": 0})
+    assert warm.status == vmc.Status.SOLVED
+    assert warm.stats["clearance"] == route.stats["clearance"]
+    assert warm.tf == pytest.approx(route.tf, rel=1e-6)

@@ -124,6 +124,35 @@ pub struct SolveStats {
     /// counts cover every solve.
     #[serde(default)]
     pub clearance_rows: usize,
+    /// The obstacle rows themselves: what each keeps out and where. A warm
+    /// start from this solution ([`crate::transcribe::Guess::Solution`] with
+    /// the same method and node count) starts with them, so that a
+    /// replanning solve does not find its cuts again.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub clearance: Vec<ClearanceSite>,
+}
+
+/// What an obstacle row between the nodes keeps the path out of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KeepOut {
+    /// A static obstacle, by its index in the problem's obstacles.
+    Obstacle(usize),
+    /// A moving disc, by its index in the problem's moving obstacles: its
+    /// position at `t = t_0 + s (t_f − t_0)` moves with the final time.
+    Moving(usize),
+}
+
+/// An obstacle row between the nodes
+/// ([`crate::transcribe::SolveOptions::clearance_rounds`]): `keep` kept out
+/// at the normalized time `s` of `[t_0, t_f]`, on the interpolant of the
+/// node positions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ClearanceSite {
+    /// What the row keeps out.
+    pub keep: KeepOut,
+    /// Normalized time in `[0, 1]`.
+    pub s: f64,
 }
 
 impl SolveStats {
@@ -141,6 +170,7 @@ impl SolveStats {
             exact_hessian_iterations: r.exact_hessian_iterations,
             sqp_status: r.status,
             clearance_rows: 0,
+            clearance: Vec::new(),
         }
     }
 }

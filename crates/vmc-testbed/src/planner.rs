@@ -648,7 +648,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             let g = if w.is_empty() {
                 Guess::StraightLine
             } else {
-                Guess::Waypoints(w.into_iter().map(|p| p.to_vec()).collect())
+                Guess::Polyline(w.into_iter().map(|p| p.to_vec()).collect())
             };
             guesses.push((format!("path {}", k + 1), g));
         }

@@ -36,7 +36,7 @@ pub const SNELL_BVMC_CONTROL_POINTS: usize = 5;
 /// faster than the boat, so the straight line toward the target runs against
 /// it and no time parameterization of it is feasible; south of `y = 0` the
 /// current turns and carries the boat east. A guess for any method
-/// (`Guess::Waypoints`).
+/// (`Guess::Polyline`).
 pub const SNELL_LOOP_WAYPOINTS: [[f64; 2]; 2] = [[-5.0, 0.0], [-3.0, -1.0]];
 
 /// The sign of the moving target.

@@ -100,7 +100,7 @@
 //!     reference: ReferencePoint::Fixed(vec![130.0, -120.0]),
 //!     gauge: Gauge::Basis,
 //! };
-//! let guess = Guess::Waypoints(vec![vec![2.5, 7.0]]);
+//! let guess = Guess::Polyline(vec![vec![2.5, 7.0]]);
 //! let sol = solve(&bvmc, &problem, 15, &guess, &SolveOptions::default())?;
 //! assert!(sol.converged_at_nodes());
 //! assert!(sol.tf > 119.0 && sol.tf < 122.0);
@@ -641,7 +641,7 @@ mod tests {
             ..Bvmc::default()
         };
         let mut nlp = b
-            .transcribe(&robot(), 8, &Guess::Waypoints(vec![vec![2.5, 7.5]]))
+            .transcribe(&robot(), 8, &Guess::Polyline(vec![vec![2.5, 7.5]]))
             .unwrap();
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x, 0.05);
@@ -653,7 +653,7 @@ mod tests {
             ..Bvmc::default()
         };
         let mut nlp = b
-            .transcribe(&robot(), 8, &Guess::Waypoints(vec![vec![2.5, 7.5]]))
+            .transcribe(&robot(), 8, &Guess::Polyline(vec![vec![2.5, 7.5]]))
             .unwrap();
         assert!(nlp.map.affine());
         let mut x = nlp.initial_point().to_vec();
@@ -704,7 +704,7 @@ mod tests {
             ..Bvmc::default()
         };
         let mut nlp = b
-            .transcribe(&robot(), 7, &Guess::Waypoints(vec![vec![2.5, 7.5]]))
+            .transcribe(&robot(), 7, &Guess::Polyline(vec![vec![2.5, 7.5]]))
             .unwrap();
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x, 0.05);

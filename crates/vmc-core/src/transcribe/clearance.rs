@@ -42,17 +42,10 @@ use crate::geometry::{ConstraintForm, MovingDisc, Obstacles};
 use crate::model::Model;
 use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
 use crate::problem::Problem;
-use crate::solution::{Dimensions, Solution};
+use crate::solution::{ClearanceSite, Dimensions, KeepOut, Solution};
 
 /// What a row keeps the path out of.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Keep {
-    /// A static obstacle, by index.
-    Obstacle(usize),
-    /// A moving disc, by index: its position at `t = t_0 + s (t_f − t_0)`
-    /// moves with the final time.
-    Moving(usize),
-}
+pub(super) type Keep = KeepOut;
 
 /// A row at normalized time `s` of `[t_0, t_f]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,6 +80,55 @@ impl ClearanceRow {
             weights,
         })
     }
+
+    /// Where the row is and what it keeps out.
+    pub(super) fn site(&self) -> ClearanceSite {
+        ClearanceSite {
+            keep: self.keep,
+            s: self.s,
+        }
+    }
+}
+
+/// The rows `prev` held ([`crate::solution::SolveStats::clearance`]), for a
+/// solve warm started from it of `problem` by `method` on `nodes` points
+/// with `parameters` variables: the same NLP solved again, as in
+/// replanning. Rows sit on the interpolant of the node positions, so they
+/// carry over only where the nodes are the same (the same method and node
+/// count on one interval); a solve in another parameterization (BVMC with
+/// its reference point optimized after a fixed one) finds its own. Rows on
+/// an obstacle `problem` does not have are dropped. Every row is a
+/// constraint of the problem (its obstacle kept out at one time), so a
+/// carried row never cuts off a valid path.
+///
+/// # Errors
+///
+/// As [`cuts`].
+pub(super) fn carried<M: Model>(
+    problem: &Problem<M>,
+    prev: &Solution,
+    method: &str,
+    nodes: usize,
+    parameters: usize,
+) -> Result<Vec<ClearanceRow>, TranscribeError> {
+    let same_nlp = prev.method == method
+        && prev.nodes() == nodes
+        && prev.intervals.is_empty()
+        && prev.dimensions.parameters == parameters;
+    if !same_nlp || prev.stats.clearance.is_empty() {
+        return Ok(Vec::new());
+    }
+    let (n_obstacles, n_moving) = (problem.obstacles().len(), problem.moving_obstacles().len());
+    prev.stats
+        .clearance
+        .iter()
+        .filter(|c| match c.keep {
+            Keep::Obstacle(j) => j < n_obstacles,
+            Keep::Moving(j) => j < n_moving,
+        })
+        .filter(|c| c.s > 0.0 && c.s < 1.0)
+        .map(|c| ClearanceRow::at(prev, c.keep, c.s))
+        .collect()
 }
 
 /// Penetrations below this share of the tolerated depth get no row: they
@@ -582,6 +624,58 @@ mod tests {
         let sol = solve(&Baseline::default(), &p, 25, &Guess::Route, &o).unwrap();
         let again = cuts(&p, &sol, o.check_tolerance.obstacle, 1000, &rows).unwrap();
         assert!(again.is_empty(), "{again:?}");
+    }
+
+    /// A warm start of `method` from its robot Case 3 minimum with rows.
+    fn warm_start_carries_rows<T: Transcription<crate::model::Unicycle>>(method: &T) {
+        let name = method.name();
+        let p = robot(RobotCase::Three).unwrap();
+        let cold = solve(method, &p, 25, &Guess::Route, &SolveOptions::default()).unwrap();
+        assert!(cold.is_success(), "{name}: {:?}", cold.status);
+        assert!(!cold.stats.clearance.is_empty(), "{name}: the minimum cuts");
+        assert_eq!(cold.stats.clearance.len(), cold.stats.clearance_rows);
+        // without rounds: a success only because the rows came along
+        let none = SolveOptions {
+            clearance_rounds: 0,
+            ..SolveOptions::default()
+        };
+        let from = Guess::Solution(Box::new(cold.clone()));
+        let again = solve(method, &p, 25, &from, &none).unwrap();
+        assert!(
+            again.is_success(),
+            "{name}: {:?} {}",
+            again.status,
+            again.message
+        );
+        assert_eq!(again.stats.clearance, cold.stats.clearance, "{name}");
+        let tf = cold.tf;
+        assert!(
+            (again.tf - tf).abs() < 1e-6 * tf,
+            "{name}: {} vs {tf}",
+            again.tf
+        );
+        assert!(
+            again.stats.iterations <= 5,
+            "{name}: {}",
+            again.stats.iterations
+        );
+        // the rows survive JSON, the Python layer's warm start
+        let json = serde_json::to_string(&cold).unwrap();
+        let back: Solution = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.stats.clearance, cold.stats.clearance);
+        // on other nodes, another method's or other parameters the rows do not fit
+        let n = cold.dimensions.parameters;
+        assert!(carried(&p, &cold, name, 30, n).unwrap().is_empty());
+        assert!(carried(&p, &cold, "vmc", 25, n).unwrap().is_empty());
+        assert!(carried(&p, &cold, name, 25, n + 2).unwrap().is_empty());
+        let rows = carried(&p, &cold, name, 25, n).unwrap();
+        assert_eq!(rows.len(), cold.stats.clearance.len());
+    }
+
+    #[test]
+    fn a_warm_start_carries_the_rows_and_needs_no_round() {
+        warm_start_carries_rows(&Baseline::default());
+        warm_start_carries_rows(&Bvmc::default());
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Initial trajectories from global routes: the default guess of every
 //! method and the candidates of a multistart.
 //!
-//! A [`Route`] (or a user's waypoints, [`Guess::Path`]) is a planar path;
+//! A [`Route`] (or a user's waypoints, [`Guess::Waypoints`]) is a planar path;
 //! a guess also needs a time law, states and controls. The path is
 //! traversed at one constant speed: the largest the bounds allow along it
 //! when `t_f` is free (so the final-time guess is the route's length over
@@ -97,7 +97,7 @@ fn minimum_time<M: Model>(problem: &Problem<M>) -> bool {
         && matches!(c.mayer[0], Mayer::FinalTime)
 }
 
-/// Replaces [`Guess::Route`] and [`Guess::Path`] by the sampled trajectory
+/// Replaces [`Guess::Route`] and [`Guess::Waypoints`] by the sampled trajectory
 /// they stand for; every other guess is returned as it is.
 ///
 /// # Errors
@@ -113,18 +113,18 @@ pub fn resolve_guess<M: Model>(
             .into_iter()
             .next()
             .unwrap_or(Guess::StraightLine)),
-        Guess::Path(w) => {
+        Guess::Waypoints(w) => {
             let n_a = problem.dims().n_a;
             for (i, p) in w.iter().enumerate() {
                 if p.len() != n_a || p.iter().any(|v| !v.is_finite()) {
                     return Err(TranscribeError::Guess {
-                        field: format!("path[{i}]"),
+                        field: format!("waypoints[{i}]"),
                         reason: format!("must have {n_a} finite entries"),
                     });
                 }
             }
             let Some((s, g)) = ends(problem) else {
-                return Ok(Guess::Waypoints(w.clone()));
+                return Ok(Guess::Polyline(w.clone()));
             };
             let mut pts = vec![s];
             pts.extend(w.iter().map(|p| [p[0], p[1]]));
@@ -394,13 +394,52 @@ mod tests {
         let waypoints: Vec<Vec<f64>> = pts[1..pts.len() - 1].iter().map(|q| q.to_vec()).collect();
         let options = SolveOptions::default();
         let ours = solve(&Bvmc::default(), &p, 25, &Guess::Route, &options).unwrap();
-        let theirs = solve(&Bvmc::default(), &p, 25, &Guess::Path(waypoints), &options).unwrap();
+        let theirs = solve(
+            &Bvmc::default(),
+            &p,
+            25,
+            &Guess::Waypoints(waypoints),
+            &options,
+        )
+        .unwrap();
         assert!(ours.is_success() && theirs.is_success());
         assert!(
             (ours.tf - theirs.tf).abs() < 1e-6 * ours.tf,
             "{} vs {}",
             ours.tf,
             theirs.tf
+        );
+        // in comparable iterations (the polyline of the same corners, timed
+        // over the problem's t_f guess, is what `waypoints` used to be)
+        let (a, b) = (ours.stats.iterations, theirs.stats.iterations);
+        assert!(
+            b <= a + a / 2 + 3,
+            "{b} iterations from the waypoints, {a} from the route"
+        );
+    }
+
+    #[test]
+    fn waypoints_in_json_are_a_route_and_a_polyline_keeps_its_corners() {
+        let w = vec![vec![2.5, 7.5]];
+        let g: Guess = serde_json::from_str(r#"{"waypoints": [[2.5, 7.5]]}"#).unwrap();
+        assert_eq!(g, Guess::Waypoints(w.clone()));
+        let g: Guess = serde_json::from_str(r#"{"path": [[2.5, 7.5]]}"#).unwrap();
+        assert_eq!(g, Guess::Waypoints(w.clone()));
+        let g: Guess = serde_json::from_str(r#"{"polyline": [[2.5, 7.5]]}"#).unwrap();
+        assert_eq!(g, Guess::Polyline(w.clone()));
+        let p = robot(RobotCase::One).unwrap();
+        // waypoints are rounded and timed at the top speed, a polyline not
+        let Guess::Trajectory(tr) = resolve_guess(&p, &Guess::Waypoints(w.clone())).unwrap() else {
+            panic!("a trajectory")
+        };
+        assert!(
+            tr.controls
+                .iter()
+                .all(|u| (u[0] - ROBOT_V_MAX).abs() < 1e-9)
+        );
+        assert_eq!(
+            resolve_guess(&p, &Guess::Polyline(w.clone())).unwrap(),
+            Guess::Polyline(w)
         );
     }
 
@@ -414,8 +453,10 @@ mod tests {
         assert_eq!(route_guesses(&p, 4), vec![Guess::StraightLine]);
         let bad = resolve_guess(
             &robot(RobotCase::One).unwrap(),
-            &Guess::Path(vec![vec![1.0]]),
+            &Guess::Waypoints(vec![vec![1.0]]),
         );
-        assert!(matches!(bad, Err(TranscribeError::Guess { field, .. }) if field == "path[0]"));
+        assert!(
+            matches!(bad, Err(TranscribeError::Guess { field, .. }) if field == "waypoints[0]")
+        );
     }
 }

@@ -181,16 +181,19 @@ pub enum Guess {
     /// A straight line from the start to the goal at constant speed over the
     /// final-time guess; states and controls from the flat map.
     StraightLine,
+    /// A user's route: start → waypoints → goal with each corner rounded by
+    /// an arc, then timed and mapped like [`Guess::Route`] (top speed,
+    /// tangent headings, turn rates from the curvature), so that a solve
+    /// from a user's route is as quick as one from ours. `path` is accepted
+    /// for it when deserializing. Where the problem is not planar with a
+    /// fixed start and goal it is [`Guess::Polyline`].
+    #[serde(alias = "path")]
+    Waypoints(Vec<Vec<f64>>),
     /// A polyline start → waypoints → goal at constant speed over the
     /// problem's final-time guess, corners kept; states and controls from the
     /// flat map (the guess of the dissertation's tables and of
     /// [`detour_guesses`]).
-    Waypoints(Vec<Vec<f64>>),
-    /// Waypoints treated as a route: start → waypoints → goal with each
-    /// corner rounded by an arc, then timed and mapped like
-    /// [`Guess::Route`] (top speed, tangent headings, turn rates from the
-    /// curvature): a user's own route starts a solve as well as ours.
-    Path(Vec<Vec<f64>>),
+    Polyline(Vec<Vec<f64>>),
     /// A sampled trajectory, linearly interpolated (time scaled to the problem's
     /// interval; its last time is the final-time guess when `t_f` is free).
     Trajectory(Trajectory),
@@ -415,7 +418,10 @@ pub fn solve<M: Model + Clone, T: Transcription<M>>(
 /// settings are the solver's, not `options.sqp`): the dense check on
 /// `options.dense_samples` samples judged by `options.check_tolerance`, and
 /// up to `options.clearance_rounds` solves again with obstacle rows where
-/// the path cuts between the nodes.
+/// the path cuts between the nodes. A warm start from a solution of the same
+/// NLP ([`Guess::Solution`]: the same method, nodes and parameters, as in
+/// replanning) starts with that solution's rows
+/// ([`crate::solution::SolveStats::clearance`]).
 ///
 /// # Errors
 ///
@@ -428,36 +434,86 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
     guess: &Guess,
     options: &SolveOptions,
 ) -> Result<Solution, TranscribeError> {
-    let tolerance = &options.check_tolerance;
-    tolerance.validate()?;
+    options.check_tolerance.validate()?;
     let start = std::time::Instant::now();
     let guess = &resolve_guess(problem, guess)?;
     let mut nlp = method.transcribe(problem, nodes, guess)?;
+    let rows = match guess {
+        Guess::Solution(prev) => {
+            let parameters = nlp.dimensions().parameters;
+            clearance::carried(problem, prev, method.name(), nodes, parameters)?
+        }
+        _ => Vec::new(),
+    };
     let x0 = nlp.initial_point().to_vec();
-    let mut result = solver.solve(&mut nlp, &x0);
-    let mut sol = nlp.solution(&result, options.dense_samples)?;
-    sol.judge(problem, tolerance);
-    let mut rows = Vec::new();
-    let mut effort = sol.stats.clone();
+    let (mut sol, _) = solve_clear(solver, &mut nlp, problem, &x0, rows, options)?;
+    sol.stats.wall_time = start.elapsed().as_secs_f64();
+    Ok(sol)
+}
+
+/// Solves `nlp` from `x0` with the obstacle rows `rows` (none, or those a
+/// warm start carries), judges the solution by the dense check and solves
+/// again with rows at its cuts up to `options.clearance_rounds` times (see
+/// [`solve_with`]). Returns the solution, its statistics covering every
+/// solve, and the last iterate of the solve it comes from (the rows add no
+/// variable). Carried rows that keep the solve from converging are dropped
+/// and the solve repeated without them.
+fn solve_clear<M: Model, N: TranscribedNlp>(
+    solver: &mut SqpSolver,
+    nlp: &mut N,
+    problem: &Problem<M>,
+    x0: &[f64],
+    mut rows: Vec<clearance::ClearanceRow>,
+    options: &SolveOptions,
+) -> Result<(Solution, Vec<f64>), TranscribeError> {
+    let tolerance = &options.check_tolerance;
+    let samples = options.dense_samples;
+    let mut effort = crate::solution::SolveStats::default();
+    let add = |effort: &mut crate::solution::SolveStats, s: &Solution| {
+        effort.iterations += s.stats.iterations;
+        effort.qp_solves += s.stats.qp_solves;
+        effort.qp_iterations += s.stats.qp_iterations;
+    };
+    // The first solve, with the carried rows if there are any.
+    let mut first = None;
+    if !rows.is_empty()
+        && let Some(mut with) = clearance::WithClearance::new(nlp, problem, rows.clone())
+    {
+        let result = solver.solve(&mut with, x0);
+        let mut sol = with.solution(&result, samples)?;
+        sol.dimensions = with.dimensions();
+        sol.judge(problem, tolerance);
+        add(&mut effort, &sol);
+        if sol.converged_at_nodes() {
+            first = Some((sol, with.strip(&result)));
+        }
+    }
+    let (mut sol, mut result) = match first {
+        Some(f) => f,
+        None => {
+            rows.clear();
+            let result = solver.solve(nlp, x0);
+            let mut sol = nlp.solution(&result, samples)?;
+            sol.judge(problem, tolerance);
+            add(&mut effort, &sol);
+            (sol, result)
+        }
+    };
+    // The rows `sol` was solved with.
+    let mut held = rows.len();
     for _ in 0..options.clearance_rounds {
         if sol.status != Status::ViolatedBetweenNodes {
             break;
         }
-        let new = clearance::cuts(
-            problem,
-            &sol,
-            tolerance.obstacle,
-            options.dense_samples,
-            &rows,
-        )?;
+        let new = clearance::cuts(problem, &sol, tolerance.obstacle, samples, &rows)?;
         if new.is_empty() {
             break;
         }
         rows.extend(new);
-        let Some(mut with) = clearance::WithClearance::new(&mut nlp, problem, rows.clone()) else {
+        let Some(mut with) = clearance::WithClearance::new(nlp, problem, rows.clone()) else {
             break;
         };
-        // The previous multipliers, none yet for the new rows.
+        // The previous multipliers of the inner NLP, none yet for the rows.
         let mut mu = result.mu_ineq.clone();
         mu.resize(with.dims().m_ineq, 0.0);
         let again = solver.solve_warm(
@@ -468,12 +524,10 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
                 mu_ineq: &mu,
             },
         );
-        let mut next = with.solution(&again, options.dense_samples)?;
+        let mut next = with.solution(&again, samples)?;
         next.dimensions = with.dimensions();
         next.judge(problem, tolerance);
-        effort.iterations += next.stats.iterations;
-        effort.qp_solves += next.stats.qp_solves;
-        effort.qp_iterations += next.stats.qp_iterations;
+        add(&mut effort, &next);
         if !next.converged_at_nodes() {
             // Keep the converged path that cuts a little; say what failed.
             sol.message = format!(
@@ -484,15 +538,19 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
             );
             break;
         }
-        next.stats.clearance_rows = rows.len();
         sol = next;
         result = with.strip(&again);
+        held = rows.len();
     }
+    sol.stats.clearance_rows = held;
+    sol.stats.clearance = rows[..held]
+        .iter()
+        .map(clearance::ClearanceRow::site)
+        .collect();
     sol.stats.iterations = effort.iterations;
     sol.stats.qp_solves = effort.qp_solves;
     sol.stats.qp_iterations = effort.qp_iterations;
-    sol.stats.wall_time = start.elapsed().as_secs_f64();
-    Ok(sol)
+    Ok((sol, result.x))
 }
 
 /// One attempt of [`solve_multistart`].
@@ -809,7 +867,7 @@ pub fn detour_guesses<M: Model>(problem: &Problem<M>, max_guesses: usize) -> Vec
     let guesses: Vec<Guess> = paths
         .into_iter()
         .take(max_guesses.max(1))
-        .map(|(_, p)| Guess::Waypoints(p))
+        .map(|(_, p)| Guess::Polyline(p))
         .collect();
     if guesses.is_empty() {
         vec![Guess::StraightLine]
@@ -835,12 +893,12 @@ pub fn guess_at<M: Model>(
     let dims = problem.dims();
     let (t0, tf) = (problem.t0(), *times.last().unwrap_or(&problem.t0()));
     let bad = |field: String, reason: String| TranscribeError::Guess { field, reason };
-    if matches!(guess, Guess::Route | Guess::Path(_)) {
+    if matches!(guess, Guess::Route | Guess::Waypoints(_)) {
         return guess_at(problem, &resolve_guess(problem, guess)?, times);
     }
     let (mut states, mut controls) = match guess {
-        Guess::Route | Guess::Path(_) => unreachable!("resolved above"),
-        Guess::StraightLine | Guess::Waypoints(_) => {
+        Guess::Route | Guess::Waypoints(_) => unreachable!("resolved above"),
+        Guess::StraightLine | Guess::Polyline(_) => {
             let n_a = dims.n_a;
             let start = problem
                 .initial()
@@ -851,7 +909,7 @@ pub fn guess_at<M: Model>(
                 .final_position_at(tf)
                 .unwrap_or_else(|| start.clone());
             let mut pts = vec![start];
-            if let Guess::Waypoints(w) = guess {
+            if let Guess::Polyline(w) = guess {
                 for (i, p) in w.iter().enumerate() {
                     if p.len() != n_a || p.iter().any(|v| !v.is_finite()) {
                         return Err(bad(

@@ -136,7 +136,7 @@ fn rows_between_the_nodes_on_a_moving_disc_differentiate_through_the_final_time(
         .moving_obstacles(vec![crossing()])
         .build()
         .unwrap();
-    let guess = Guess::Waypoints(vec![vec![6.0, 3.0]]);
+    let guess = Guess::Polyline(vec![vec![6.0, 3.0]]);
     let o = SolveOptions {
         clearance_rounds: 0,
         ..SolveOptions::default()
@@ -164,7 +164,7 @@ fn moving_rows_differentiate_through_the_final_time() {
         .moving_obstacles(vec![crossing()])
         .build()
         .unwrap();
-    let guess = Guess::Waypoints(vec![vec![6.0, 3.0]]);
+    let guess = Guess::Polyline(vec![vec![6.0, 3.0]]);
     let mut nlp = Baseline::new().transcribe(&p, 7, &guess).unwrap();
     let x = wiggled(nlp.initial_point());
     check_against_differences(&mut nlp, &x, true);
@@ -217,7 +217,7 @@ fn a_disc_that_sits_still_is_the_static_circle() {
         .moving_obstacles(vec![c1_moving()])
         .build()
         .unwrap();
-    let guess = Guess::Waypoints(vec![vec![2.6, 7.4]]);
+    let guess = Guess::Polyline(vec![vec![2.6, 7.4]]);
     // the node rows alone, then with the rows between the nodes too
     let nodal = SolveOptions {
         clearance_rounds: 0,
@@ -303,7 +303,7 @@ fn both_methods_avoid_a_crossing_disc() {
         })
         .fold(f64::INFINITY, f64::min);
     assert!(hit < -0.5, "{hit}");
-    let guess = Guess::Waypoints(vec![vec![3.0, 6.5]]);
+    let guess = Guess::Polyline(vec![vec![3.0, 6.5]]);
     for (name, s) in [
         ("vmc", solve(&vmc(), &p, 15, &guess, &o).unwrap()),
         (

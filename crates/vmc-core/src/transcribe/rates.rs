@@ -251,7 +251,7 @@ mod tests {
 
     #[test]
     fn rate_rows_derivatives_match_finite_differences() {
-        let guess = Guess::Waypoints(vec![vec![2.5, 7.5]]);
+        let guess = Guess::Polyline(vec![vec![2.5, 7.5]]);
         for (tf, label) in [
             (FinalTime::Fixed(130.0), "fixed t_f"),
             (FinalTime::free(130.0), "free t_f"),

@@ -49,6 +49,14 @@
 //!   converge) is rejected and `ξ` halved, down to `ξ_min` (Sec. 9.2 reports
 //!   such fluctuations); each rejection is recorded in
 //!   [`SequentialIteration::rejected`].
+//! - *Obstacle rows between the nodes.* The first run adds them where it
+//!   cuts, as [`super::solve`] does ([`SolveOptions::clearance_rounds`]);
+//!   every later run starts with the rows of the run it moves from and adds
+//!   its own. P5 and P6 see the obstacles at the nodes only, so a moved run
+//!   may still cut: it is judged by the dense check like any solve, and a
+//!   run clear between the nodes is never replaced by a cheaper one that
+//!   cuts ([`crate::nlp::Status::ViolatedBetweenNodes`] is then the result
+//!   only when the first run already was).
 //! - *Warm starts.* Each run starts from the moved PCPs and `t_f`, next to its
 //!   optimum, where Newton steps on the exact Hessian finish it quickly
 //!   ([`Sequential::warm_hessian`]).
@@ -81,7 +89,7 @@ use serde::{Deserialize, Serialize};
 use super::vmc::{SubspaceLayout, SubspacePoint, VmcNlp};
 use super::{
     CertifySettings, Guess, Prey, ReferencePoint, SolveOptions, TranscribeError, TranscribedNlp,
-    Vmc, certify, solve_multistart,
+    Transcription, Vmc, certify, clearance, solve_clear, solve_multistart,
 };
 use crate::collocation::Lgl;
 use crate::model::Model;
@@ -445,17 +453,28 @@ impl Sequential {
                 // A moved subspace the lemmas reject, or a run that cannot be
                 // read back, is a failed step like a worse run.
                 let run = xs.decode(&z).ok().and_then(|moved| {
-                    self.run(step.solver, step.problem, nodes, &moved, step.options)
-                        .ok()
+                    self.run(
+                        step.solver,
+                        step.problem,
+                        step.current,
+                        &moved,
+                        step.options,
+                    )
+                    .ok()
                 });
                 let nlp_time = clock.elapsed().as_secs_f64();
                 if let Some(run) = &run {
                     step.totals.add(run);
                 }
                 // Algorithm 4.1 judges runs at the nodes; the last run's
-                // status says what the dense check found between them.
-                let acceptable =
-                    |run: &Solution| run.converged_at_nodes() && run.cost <= step.current.cost;
+                // status says what the dense check found between them, and a
+                // run clear between the nodes is not traded for a cheaper
+                // one that cuts.
+                let acceptable = |run: &Solution| {
+                    run.converged_at_nodes()
+                        && run.cost <= step.current.cost
+                        && (run.is_success() || !step.current.is_success())
+                };
                 match run {
                     Some(run) if acceptable(&run) => {
                         // The next box grows when P6 took (nearly) the whole step
@@ -569,18 +588,21 @@ impl Sequential {
         self.xi_min
     }
 
-    /// One VMC run in the subspace `s`, started from its PCPs and `t_f`; a run
-    /// that stalls clear of the obstacles is restarted from its iterate with the
-    /// other Hessian mode (as in [`solve_multistart`]).
+    /// One VMC run in the subspace `s`, started from its PCPs and `t_f` with
+    /// the obstacle rows between the nodes of the run `from` it moves from,
+    /// adding rows where it cuts as [`super::solve`] does; a run that stalls
+    /// clear of the obstacles is restarted from its iterate with the other
+    /// Hessian mode (as in [`solve_multistart`]).
     fn run<M: Model + Clone>(
         &self,
         solver: &mut SqpSolver,
         problem: &Problem<M>,
-        nodes: usize,
+        from: &Solution,
         s: &SubspacePoint,
         options: &SolveOptions,
     ) -> Result<Solution, TranscribeError> {
         let start = Instant::now();
+        let nodes = from.nodes();
         let vmc = Vmc {
             prey: Prey::Nodes {
                 values: s.prey.clone(),
@@ -593,23 +615,32 @@ impl Sequential {
         let mut nlp = VmcNlp::new(&vmc, problem, nodes, &Guess::StraightLine)?;
         let x0 = nlp.point(&s.pcps, s.tf);
         nlp.set_initial_point(x0.clone());
+        let name = Transcription::<M>::name(&self.vmc);
+        let parameters = nlp.dimensions().parameters;
+        let rows = clearance::carried(problem, from, name, nodes, parameters)?;
         // A warm run converges in a few iterations or stalls: cap it, and let
         // the other Hessian mode finish a stalled one from where it stopped.
         let full = solver.settings().clone();
         let mut capped = full.clone();
         capped.max_iter = capped.max_iter.min(WARM_MAX_ITER);
         solver.set_settings(capped);
-        let result = solver.solve(&mut nlp, &x0);
+        let first = solve_clear(solver, &mut nlp, problem, &x0, rows.clone(), options);
         solver.set_settings(full);
-        let mut sol = nlp.solution(&result, options.dense_samples)?;
+        let (mut sol, x) = first?;
         if !sol.converged_at_nodes() && sol.check.max_node_penetration() <= 1e-6 {
             let mut other = solver.settings().clone();
-            other.hessian = match result.hessian {
+            other.hessian = match sol.stats.hessian {
                 HessianMode::Exact => HessianMode::Bfgs,
                 _ => HessianMode::Exact,
             };
-            let again = SqpSolver::new(other).solve(&mut nlp, &result.x);
-            let retry = nlp.solution(&again, options.dense_samples)?;
+            let (retry, _) = solve_clear(
+                &mut SqpSolver::new(other),
+                &mut nlp,
+                problem,
+                &x,
+                rows,
+                options,
+            )?;
             if retry.converged_at_nodes() {
                 let before = sol.stats.clone();
                 sol = retry;
@@ -618,7 +649,6 @@ impl Sequential {
                 sol.stats.qp_iterations += before.qp_iterations;
             }
         }
-        sol.judge(problem, &options.check_tolerance);
         sol.stats.wall_time = start.elapsed().as_secs_f64();
         Ok(sol)
     }
@@ -787,4 +817,31 @@ fn p5<M: Model>(
         size: delta.iter().fold(0.0f64, |m, x| m.max(x.abs())),
         z: r.x[n].min(0.0),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenarios::{RobotCase, robot};
+
+    #[test]
+    fn later_runs_keep_the_rows_and_stay_clear_between_the_nodes() {
+        // robot Case 3's 25-node VMC minimum cuts between the nodes: the
+        // first run adds rows, the moved runs start with them
+        let p = robot(RobotCase::Three).unwrap();
+        let method = Sequential {
+            max_iterations: 3,
+            certify: None,
+            ..Sequential::default()
+        };
+        let sol = method
+            .solve(&p, 25, &[Guess::Route], &SolveOptions::default())
+            .unwrap();
+        let MethodData::Sequential { history, .. } = &sol.extras else {
+            panic!("sequential data")
+        };
+        assert!(sol.is_success(), "{:?} {}", sol.status, sol.message);
+        assert!(!sol.stats.clearance.is_empty());
+        assert!(history.iterations.len() > 1, "{:?}", history.stop);
+    }
 }

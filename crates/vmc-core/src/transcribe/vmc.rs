@@ -785,7 +785,7 @@ mod tests {
             ..Vmc::default()
         };
         let mut nlp = vmc
-            .transcribe(&p, 8, &Guess::Waypoints(vec![vec![2.5, 7.5]]))
+            .transcribe(&p, 8, &Guess::Polyline(vec![vec![2.5, 7.5]]))
             .unwrap();
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x, 0.05);
