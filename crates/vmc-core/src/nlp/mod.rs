@@ -69,6 +69,18 @@
 //!      that, or beyond 400 variables with a sparse Hessian, the prediction
 //!      is the single equality-constrained QP of the active set on Clarabel
 //!      (all rows in its zero cone).
+//!    - *Sparse KKT system*: on a problem beyond 400 variables whose exact
+//!      Hessian is sparse (at most 5 % of the triangle: the LGL baseline
+//!      from 81 nodes), an exact-Hessian QP is first solved from the last
+//!      QP's active set by active-set iterations on the sparse KKT matrix
+//!      of `H`, `J_E` and the working set's rows (module `sparse_kkt`):
+//!      faer's supernodal `LDLᵀ`, analysed once for the whole solve, with
+//!      the inertia correction `H + delta_w I` of IPOPT instead of the
+//!      convexification `rho J_AᵀJ_A`, which fills `P` (the defect rows
+//!      carry rows of the dense differentiation matrix). Its second-order
+//!      corrections reuse the factorization. Where the iterations do not
+//!      reach the QP's solution the convexification and the dense methods
+//!      follow as before.
 //!    - *Step bound*: after a step the line search shortened (`alpha < 1`), the
 //!      next QP carries the box `|d_j| <= beta max(1, |x_j|)` with `beta` the
 //!      accepted step's length in that norm; `beta` doubles while the steps
@@ -176,6 +188,7 @@ mod problem;
 mod qp;
 mod result;
 mod settings;
+mod sparse_kkt;
 mod sqp;
 
 pub use interrupt::{Interrupt, Poll};

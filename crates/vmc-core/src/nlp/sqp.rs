@@ -11,6 +11,7 @@ use super::problem::{Dims, EvalError, NlpProblem, Pattern};
 use super::qp::{HessianRef, QpData, QpInputs, QpStatus, QpWorkspace};
 use super::result::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
 use super::settings::{HessianMode, SqpSettings};
+use super::sparse_kkt::{self, SparseQp, SparseQpData};
 
 /// The QP's data at the iterate with the constraint constants `ce`, `ci`
 /// (a macro, not a function, so that it borrows only the fields it names
@@ -148,6 +149,11 @@ struct Workspace {
     /// The same, where the dense methods do not apply: the equality-constrained QP of
     /// the predicted active set on Clarabel.
     eqp: QpWorkspace,
+    /// Large problems with a sparse exact Hessian: the exact-Hessian QP from
+    /// the last QP's active set by active-set iterations on the sparse,
+    /// inertia-corrected KKT system (module `sparse_kkt`), tried before the
+    /// convexification and the dense methods.
+    sparse: Option<SparseQp>,
     /// Its bounds (the active ones finite) and inequalities.
     eqp_lb: Vec<f64>,
     eqp_ub: Vec<f64>,
@@ -324,9 +330,19 @@ impl Workspace {
         pat_ineq: Pattern,
         pat_h: Option<Pattern>,
         mode: HessianMode,
+        sparse_kkt: bool,
     ) -> Self {
         let Dims { n, m_eq, m_ineq } = dims;
         let (ne, ni) = (pat_eq.len(), pat_ineq.len());
+        let sparse = match &pat_h {
+            Some(h) if sparse_kkt => Some(SparseQp::new(
+                n,
+                (h.rows(), h.cols()),
+                (pat_eq.rows(), pat_eq.cols(), m_eq),
+                (pat_ineq.rows(), pat_ineq.cols(), m_ineq),
+            )),
+            _ => None,
+        };
         let convex = match (mode, &pat_h) {
             (HessianMode::Exact | HessianMode::Hybrid, Some(h)) => Some(Convexifier::new(
                 n,
@@ -405,6 +421,7 @@ impl Workspace {
             qp,
             asqp,
             eqp,
+            sparse,
             eqp_lb: vec![0.0; n],
             eqp_ub: vec![0.0; n],
             eqp_set: Vec::with_capacity(m_ineq),
@@ -709,12 +726,17 @@ impl SqpSolver {
                 }
             }
         }
+        // a large problem with a sparse exact Hessian: its exact-Hessian QPs
+        // first on the sparse KKT system
+        let sparse_kkt = self.settings.active_set_prediction
+            && matches!(mode, HessianMode::Exact | HessianMode::Hybrid)
+            && ph.as_ref().is_some_and(|h| sparse_kkt::applies(n, h.len()));
         let reuse = self
             .ws
             .as_ref()
             .is_some_and(|w| w.matches(dims, &pe, &pi, &ph, mode));
         if !reuse {
-            self.ws = Some(Workspace::new(dims, pe, pi, ph, mode));
+            self.ws = Some(Workspace::new(dims, pe, pi, ph, mode, sparse_kkt));
         }
         let mut ws = self.ws.take().expect("workspace");
         let r = self.iterate(problem, &mut ws, x0, warm, t0, reuse);
@@ -919,6 +941,7 @@ impl SqpSolver {
             // ---- Hessian for this QP
             let mut shift = 0.0;
             let mut rho_aug = 0.0;
+            let mut sparse_step = false;
             if hybrid {
                 ws.exact_now = settled >= settle_required;
                 st.hessian = if ws.exact_now {
@@ -968,6 +991,22 @@ impl SqpSolver {
                         0
                     };
                 }
+                // the sparse KKT system from the last QP's active set first:
+                // with the right inertia its step is the Newton step, and
+                // nothing is convexified
+                if ws.sparse.is_some() && iter > 0 && active_set(ws) {
+                    let t = Instant::now();
+                    sparse_step = solve_sparse(ws, false, false);
+                    let sp = ws.sparse.as_ref().expect("sparse QP");
+                    stats.eqp_solves += sp.iterations;
+                    stats.t_qp += t.elapsed().as_secs_f64();
+                    stats.qp_solves += 1;
+                    if sparse_step {
+                        shift = sp.delta_w;
+                    }
+                }
+            }
+            if st.hessian == HessianMode::Exact && !sparse_step {
                 let conv = ws.convex.as_mut().expect("convexifier in exact mode");
                 let mut res = conv.convexify(
                     &ws.hvals,
@@ -1031,7 +1070,10 @@ impl SqpSolver {
             // (the dense iterations also start from nothing: the first QP's
             // active set is often a few constraints from the empty one)
             let has_set = st.active_set_prediction && active_set(ws);
-            if st.active_set_prediction && (ws.asqp.is_dense() || iter > 0 && has_set) {
+            if sparse_step {
+                predicted = true;
+                stats.predicted += 1;
+            } else if st.active_set_prediction && (ws.asqp.is_dense() || iter > 0 && has_set) {
                 let remaining = st.max_time - t0.elapsed().as_secs_f64();
                 let t = Instant::now();
                 if ws.asqp.is_dense() {
@@ -1518,17 +1560,27 @@ impl SqpSolver {
                     let t = Instant::now();
                     // the step's active set is the correction's, or close to it
                     let tried = st.active_set_prediction && ws.asqp.is_dense();
-                    let answered = tried && {
+                    let answered = if sparse_step {
                         active_set(ws);
-                        solve_active_set(ws, true)
+                        let ok = solve_sparse(ws, true, true);
+                        stats.eqp_solves += ws.sparse.as_ref().map_or(0, |s| s.iterations);
+                        ok
+                    } else {
+                        tried && {
+                            active_set(ws);
+                            solve_active_set(ws, true)
+                        }
                     };
-                    if tried {
+                    if tried && ws.sparse.is_none() {
                         stats.eqp_solves += ws.asqp.solves;
                         stats.dual_solves += ws.asqp.dual_solves;
                     }
                     let s = if answered {
                         stats.predicted += 1;
                         QpStatus::Solved
+                    } else if sparse_step {
+                        // no convexified Hessian for the other QP solvers
+                        QpStatus::Failed
                     } else if tried && ws.asqp.outcome == QpOutcome::Infeasible {
                         QpStatus::Infeasible
                     } else {
@@ -2056,6 +2108,41 @@ fn solve_active_set(ws: &mut Workspace, soc: bool) -> bool {
     q.mu.copy_from_slice(&a.mu);
     q.z_lower.copy_from_slice(&a.z_lower);
     q.z_upper.copy_from_slice(&a.z_upper);
+    q.slack_eq.fill(0.0);
+    q.slack_ineq.fill(0.0);
+    q.iterations = 0;
+    true
+}
+
+/// Solves the QP (with the second-order correction's constants if `soc`) on
+/// the sparse KKT system from the last QP's active set `ws.act` (`same_matrix`:
+/// with the Hessian and Jacobians of the last call) and, if the
+/// active-set iterations reach its solution, moves it into `ws.qp`'s
+/// outputs. Returns `false` (leaving `ws.qp` untouched) otherwise.
+fn solve_sparse(ws: &mut Workspace, soc: bool, same_matrix: bool) -> bool {
+    let Some(sp) = ws.sparse.as_mut() else {
+        return false;
+    };
+    let inp = SparseQpData {
+        x: &ws.x,
+        lb: &ws.lbq,
+        ub: &ws.ubq,
+        g: &ws.g,
+        c_eq: if soc { &ws.soc_e } else { &ws.ce },
+        c_ineq: if soc { &ws.soc_i } else { &ws.ci },
+        jac_eq: &ws.je,
+        jac_ineq: &ws.ji,
+        hessian: &ws.hvals,
+    };
+    if !sp.solve(&inp, &ws.act, same_matrix) {
+        return false;
+    }
+    let q = &mut ws.qp;
+    q.d.copy_from_slice(&sp.d);
+    q.lambda.copy_from_slice(&sp.lambda);
+    q.mu.copy_from_slice(&sp.mu);
+    q.z_lower.copy_from_slice(&sp.z_lower);
+    q.z_upper.copy_from_slice(&sp.z_upper);
     q.slack_eq.fill(0.0);
     q.slack_ineq.fill(0.0);
     q.iterations = 0;
