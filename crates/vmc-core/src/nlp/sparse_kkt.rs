@@ -864,7 +864,7 @@ mod tests {
                 (&je.0, &je.1, m_eq),
                 (&ji.0, &ji.1, m_ineq),
             );
-            let active: Vec<bool> = (0..m_ineq).map(|i| (i + draw) % 2 == 0).collect();
+            let active: Vec<bool> = (0..m_ineq).map(|i| (i + draw).is_multiple_of(2)).collect();
             let fixed: Vec<bool> = (0..n).map(|j| j == draw % n).collect();
             let shift = [0.0, 0.5, 3.0][draw % 3];
             k.assemble(&h.2, &je.2, &ji.2, &active, &fixed, shift, 1e-3);
@@ -918,7 +918,13 @@ mod tests {
             );
             let x = vec![0.0; n];
             let lb: Vec<f64> = (0..n)
-                .map(|j| if j % 3 == 0 { -0.5 } else { f64::NEG_INFINITY })
+                .map(|j| {
+                    if j.is_multiple_of(3) {
+                        -0.5
+                    } else {
+                        f64::NEG_INFINITY
+                    }
+                })
                 .collect();
             let ub: Vec<f64> = (0..n)
                 .map(|j| if j % 4 == 1 { 0.5 } else { f64::INFINITY })
