@@ -146,8 +146,9 @@ class CasadiBaseline:
         obs = d["obstacles"]
         self.obstacles = []
         for o in obs["obstacles"]:
-            if o["shape"] != "circle" or d["obstacle_form"] != "squared":
-                raise SystemExit(f"compare_casadi.py: obstacle {o} ({d['obstacle_form']}) not written out here")
+            # vmc writes circles squared by default (options' obstacle_form), as here
+            if o["shape"] != "circle":
+                raise SystemExit(f"compare_casadi.py: obstacle {o} not written out here")
             (cx, cy), r = o["center"], o["radius"] + o.get("buffer", 0.0) + obs.get("vehicle_radius", 0.0)
             self.obstacles.append((cx, cy))
             for k in range(nodes):

@@ -279,7 +279,6 @@ class Problem:
             control_bounds   the same per control
             obstacles        {"obstacles": [{"shape": "circle", "center": [x, y], "radius": r,
                              "buffer": b}, ...], "vehicle_radius": r}, or just the list
-            obstacle_form    "squared" (default) or "signed_distance"
             moving_obstacles [{"times": [...], "points": [[x, y], ...], "radius": r}]
 
         ``None`` and ``±inf`` are a missing value (TOML has no null). Errors raise
@@ -900,7 +899,9 @@ def solve(
         'multistart_tail': 4.0}`` (``None`` for ``multistart_tail`` lets
         every attempt finish; ``clearance_rounds`` is how many times a
         path that cuts an obstacle between the nodes is solved again with
-        obstacle rows at the cuts, ``0`` for none).
+        obstacle rows at the cuts, ``0`` for none; ``obstacle_form``,
+        ``'squared'`` by default or ``'signed_distance'``, is how the
+        obstacles are written in the NLP).
         Ctrl-C stops the solve at its next SQP iteration and raises
         ``KeyboardInterrupt``.
     raise_on_failure : bool, optional

@@ -24,16 +24,19 @@
 //! reference point come out exactly.
 //!
 //! The inverse, v from r_a, r_p and r_ref, is what the boundary-condition
-//! lemmas of Sec. 3.2 need. It is taken from one component i,
-//! v = (r_a,i − r_ref,i) / (r_p,i − r_ref,i), which requires r_p,i ≠ r_ref,i
-//! (Remark 3.3); [`best_component`] picks the component where the prey is
-//! farthest from the reference point.
+//! lemmas of Secs. 3.2 and 5.3 need. It is taken from one component i,
+//! v = (r_a,i − r_ref,i) / (r_p,i − r_ref,i) ([`pcp`], and [`pcp_motion`]
+//! for v' and v''), which requires r_p,i ≠ r_ref,i (Remark 3.3); a
+//! [`ComponentPolicy`] names how i is chosen, by default the component where
+//! the prey is farthest from the reference point. A point off the ray, such
+//! as an initial guess, has no exact PCP; [`pcp_projection`] is the
+//! least-squares inverse over all components.
 //!
 //! Positions are `[T; NA]` with NA = n_a, the dimension of the "position"
 //! state (1, 2 or 3 in the dissertation).
 //!
 //! ```
-//! use vmc_core::mc::{aggressor_fixed_reference, pcp, Motion, Pcp};
+//! use vmc_core::mc::{aggressor_fixed_reference, pcp, ComponentPolicy, Motion, Pcp};
 //!
 //! let r_ref = [0.0, 0.0];
 //! let prey = Motion { r: [2.0, 4.0], r_dot: [1.0, 0.0], r_ddot: [0.0, 0.0] };
@@ -42,7 +45,7 @@
 //! assert_eq!(a.r, [1.0, 2.0]);
 //! assert_eq!(a.r_dot, [0.1 * 2.0 + 0.5 * 1.0, 0.1 * 4.0]);
 //! // Back from the aggressor's position to the PCP, on the best component.
-//! assert_eq!(pcp(&r_ref, &a.r, &prey.r)?, (1, 0.5));
+//! assert_eq!(pcp(&r_ref, &a.r, &prey.r, ComponentPolicy::LargestSeparation)?, (1, 0.5));
 //! # Ok::<(), vmc_core::mc::McError>(())
 //! ```
 
@@ -343,61 +346,108 @@ where
     }
 }
 
-/// The component i maximizing |r_p,i − r_ref,i|, the best-conditioned choice
-/// for [`pcp_component`] and for the lemmas of Sec. 3.2.
+/// How the inverse of Eq. 2.1 chooses the component i it divides by.
 ///
-/// # Errors
-///
-/// [`McError::Degenerate`] if the prey and the reference point coincide in
-/// every component; [`McError::ComponentOutOfRange`] if `NA == 0`.
-pub fn best_component<T, const NA: usize>(r_ref: &[T; NA], r_p: &[T; NA]) -> Result<usize, McError>
-where
-    T: DualNum<Primitive = f64> + Copy,
-{
-    let gap = |k: usize| (r_p[k].re() - r_ref[k].re()).abs();
-    // Ties go to the lowest index, so the choice is predictable.
-    let best = (0..NA)
-        .reduce(|best, k| if gap(k) > gap(best) { k } else { best })
-        .ok_or(McError::ComponentOutOfRange { index: 0, na: 0 })?;
-    separation(r_ref, r_p, best).map(|_| best)
+/// v = (r_a,i − r_ref,i) / (r_p,i − r_ref,i) needs r_p,i ≠ r_ref,i
+/// (Remark 3.3), and its round-off grows as the prey nears the reference
+/// point's coordinate, so the component is chosen by its separation
+/// d_i = r_p,i − r_ref,i at the points where the rule is inverted (one point
+/// for [`pcp`], the ends with a prescribed velocity for the lemmas of
+/// Secs. 3.2 and 5.3).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ComponentPolicy {
+    /// The component whose smallest |d_i| over the points is largest (at one
+    /// point: the component where the prey is farthest from the reference
+    /// point), the best-conditioned choice. Ties go to the lowest index, so
+    /// the choice is predictable; with no points it is component 0.
+    #[default]
+    LargestSeparation,
+    /// This component, whatever its conditioning.
+    Fixed(usize),
 }
 
-/// The PCP v = (r_a,i − r_ref,i) / (r_p,i − r_ref,i) from component `index`
-/// (the inverse of Eq. 2.1).
-///
-/// # Errors
-///
-/// [`McError::ComponentOutOfRange`] if `index >= NA`; [`McError::Degenerate`]
-/// if r_p,i = r_ref,i (Remark 3.3).
-pub fn pcp_component<T, const NA: usize>(
-    r_ref: &[T; NA],
-    r_a: &[T; NA],
-    r_p: &[T; NA],
-    index: usize,
-) -> Result<T, McError>
-where
-    T: DualNum<Primitive = f64> + Copy,
-{
-    let d = separation(r_ref, r_p, index)?;
-    Ok((r_a[index] - r_ref[index]) / d)
+impl ComponentPolicy {
+    /// The component for inverting the rule at the points whose separations
+    /// d = r_p − r_ref are `separations` (each of length `na`), with the
+    /// point (an index into `separations`) where its separation is smallest,
+    /// the first on ties; `None` without points. Whether that separation is
+    /// large enough to divide by is the caller's test ([`pcp`] takes it
+    /// relative to the coordinates, the lemmas relative to the problem's
+    /// scale).
+    ///
+    /// # Errors
+    ///
+    /// [`McError::ComponentOutOfRange`] for `Fixed(i)` with `i >= na`, or
+    /// `na == 0`.
+    ///
+    /// # Panics
+    ///
+    /// If a separation has fewer than `na` entries (a programmer error).
+    #[track_caller]
+    pub fn choose(
+        self,
+        na: usize,
+        separations: &[&[f64]],
+    ) -> Result<(usize, Option<usize>), McError> {
+        let smallest = |i: usize| {
+            separations
+                .iter()
+                .enumerate()
+                .fold((f64::INFINITY, None), |best, (e, d)| {
+                    if d[i].abs() < best.0 {
+                        (d[i].abs(), Some(e))
+                    } else {
+                        best
+                    }
+                })
+        };
+        let index = match self {
+            Self::LargestSeparation => (0..na)
+                .reduce(|b, i| if smallest(i).0 > smallest(b).0 { i } else { b })
+                .ok_or(McError::ComponentOutOfRange { index: 0, na })?,
+            Self::Fixed(i) if i < na => i,
+            Self::Fixed(index) => return Err(McError::ComponentOutOfRange { index, na }),
+        };
+        // A NaN or infinite separation is never below the fold's start; the
+        // first point is then the one to name (the caller's test rejects it).
+        let worst = smallest(index).1.or((!separations.is_empty()).then_some(0));
+        Ok((index, worst))
+    }
 }
 
-/// The PCP from the best-conditioned component ([`best_component`]), with
-/// that component's index.
+/// The PCP v = (r_a,i − r_ref,i) / (r_p,i − r_ref,i) (the inverse of
+/// Eq. 2.1) from the component `policy` chooses, with that component's index.
 ///
 /// # Errors
 ///
-/// As for [`best_component`].
+/// [`McError::ComponentOutOfRange`] (see [`ComponentPolicy::choose`]);
+/// [`McError::Degenerate`] if r_p,i = r_ref,i to round-off (Remark 3.3).
 pub fn pcp<T, const NA: usize>(
     r_ref: &[T; NA],
     r_a: &[T; NA],
     r_p: &[T; NA],
+    policy: ComponentPolicy,
 ) -> Result<(usize, T), McError>
 where
     T: DualNum<Primitive = f64> + Copy,
 {
-    let index = best_component(r_ref, r_p)?;
-    Ok((index, pcp_component(r_ref, r_a, r_p, index)?))
+    let index = choose(r_ref, r_p, policy)?;
+    let d = separation(r_ref, r_p, index)?;
+    Ok((index, (r_a[index] - r_ref[index]) / d))
+}
+
+/// The component `policy` chooses at one point.
+fn choose<T, const NA: usize>(
+    r_ref: &[T; NA],
+    r_p: &[T; NA],
+    policy: ComponentPolicy,
+) -> Result<usize, McError>
+where
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let d: [f64; NA] = from_fn(|k| r_p[k].re() - r_ref[k].re());
+    Ok(policy.choose(NA, &[&d])?.0)
 }
 
 /// The PCP whose point on the ray from `r_ref` through `r_p` is closest to
@@ -414,31 +464,31 @@ pub fn pcp_projection(r_ref: &[f64], r_a: &[f64], r_p: &[f64]) -> Option<f64> {
     (den > 0.0).then(|| num / den)
 }
 
-/// The PCP and its first two derivatives from component `index` of the
-/// aggressor's, prey's and reference point's motions: Eqs. 2.1, 3.1 and 3.2
-/// solved in turn for v, v' and v''.
+/// The PCP and its first two derivatives from the component `policy`
+/// chooses at the positions: Eqs. 2.1, 3.1 and 3.2 solved in turn for v, v'
+/// and v'', with that component's index.
 ///
 /// # Errors
 ///
-/// As for [`pcp_component`].
+/// As for [`pcp`].
 pub fn pcp_motion<T, const NA: usize>(
     reference: &Motion<T, NA>,
     aggressor: &Motion<T, NA>,
     prey: &Motion<T, NA>,
-    index: usize,
-) -> Result<Pcp<T>, McError>
+    policy: ComponentPolicy,
+) -> Result<(usize, Pcp<T>), McError>
 where
     T: DualNum<Primitive = f64> + Copy,
 {
-    let d = separation(&reference.r, &prey.r, index)?;
-    let k = index;
+    let k = choose(&reference.r, &prey.r, policy)?;
+    let d = separation(&reference.r, &prey.r, k)?;
     let d_dot = prey.r_dot[k] - reference.r_dot[k];
     let d_ddot = prey.r_ddot[k] - reference.r_ddot[k];
     let v = (aggressor.r[k] - reference.r[k]) / d;
     let v_dot = (aggressor.r_dot[k] - reference.r_dot[k] - v * d_dot) / d;
     let v_ddot =
         (aggressor.r_ddot[k] - reference.r_ddot[k] - (v_dot + v_dot) * d_dot - v * d_ddot) / d;
-    Ok(Pcp { v, v_dot, v_ddot })
+    Ok((k, Pcp { v, v_dot, v_ddot }))
 }
 
 #[cfg(test)]
@@ -600,15 +650,21 @@ mod tests {
             let (rr, rp, p) = (reference_motion(t), prey_motion(t), pcp_at(t));
             let a = aggressor(&rr, &p, &rp);
             for i in 0..3 {
-                let v = pcp_component(&rr.r, &a.r, &rp.r, i).unwrap();
+                let fixed = ComponentPolicy::Fixed(i);
+                let (j, v) = pcp(&rr.r, &a.r, &rp.r, fixed).unwrap();
+                assert_eq!(j, i);
                 assert_relative_eq!(v, p.v, epsilon = 1e-13);
-                let q = pcp_motion(&rr, &a, &rp, i).unwrap();
+                let (_, q) = pcp_motion(&rr, &a, &rp, fixed).unwrap();
                 assert_relative_eq!(q.v, p.v, epsilon = 1e-13);
                 assert_relative_eq!(q.v_dot, p.v_dot, epsilon = 1e-12);
                 assert_relative_eq!(q.v_ddot, p.v_ddot, epsilon = 1e-11);
             }
-            let (i, v) = pcp(&rr.r, &a.r, &rp.r).unwrap();
-            assert_eq!(i, best_component(&rr.r, &rp.r).unwrap());
+            let (i, v) = pcp(&rr.r, &a.r, &rp.r, ComponentPolicy::default()).unwrap();
+            let gap = |k: usize| (rp.r[k] - rr.r[k]).abs();
+            assert!(
+                (0..3).all(|k| gap(i) >= gap(k)),
+                "component {i} is not the farthest"
+            );
             assert_relative_eq!(v, p.v, epsilon = 1e-14);
         }
     }
@@ -711,13 +767,61 @@ mod tests {
         }
     }
 
+    /// The forward rule composed with the inverse gives back v, on every
+    /// component the policy may choose.
     #[test]
-    fn best_component_avoids_remark_3_3() {
+    fn inverse_of_the_forward_rule_is_the_identity() {
+        let r_ref = [0.4, -1.3, 2.2];
+        for (r_p, v) in [([3.0, 1.0, -0.5], 0.37), ([-2.0, 5.5, 2.3], 1.8)] {
+            let r_a = aggressor_position(&r_ref, v, &r_p);
+            for policy in [
+                ComponentPolicy::LargestSeparation,
+                ComponentPolicy::Fixed(0),
+                ComponentPolicy::Fixed(1),
+                ComponentPolicy::Fixed(2),
+            ] {
+                let (_, w) = pcp(&r_ref, &r_a, &r_p, policy).unwrap();
+                assert_relative_eq!(w, v, max_relative = 1e-14);
+            }
+        }
+    }
+
+    /// The policy's documented choice: the largest of the smallest
+    /// separations over the points, ties to the lowest index, the point of
+    /// that smallest separation.
+    #[test]
+    fn largest_separation_takes_the_best_worst_case() {
+        let p = ComponentPolicy::LargestSeparation;
+        // one point: the farthest component
+        assert_eq!(p.choose(3, &[&[0.0, -1.0, 3.0]]), Ok((2, Some(0))));
+        // two points: component 1's worst (2) beats component 0's (0.5)
+        let (a, b) = ([0.5, 4.0], [9.0, -2.0]);
+        assert_eq!(p.choose(2, &[&a, &b]), Ok((1, Some(1))));
+        // ties go to the lowest index; no points: component 0
+        assert_eq!(p.choose(2, &[&[1.0, -1.0]]), Ok((0, Some(0))));
+        assert_eq!(p.choose(3, &[]), Ok((0, None)));
+        assert_eq!(
+            ComponentPolicy::Fixed(1).choose(2, &[&a, &b]),
+            Ok((1, Some(1)))
+        );
+        assert_eq!(
+            ComponentPolicy::Fixed(2).choose(2, &[&a]),
+            Err(McError::ComponentOutOfRange { index: 2, na: 2 })
+        );
+        assert_eq!(
+            p.choose(0, &[]),
+            Err(McError::ComponentOutOfRange { index: 0, na: 0 })
+        );
+    }
+
+    #[test]
+    fn inverse_avoids_remark_3_3() {
         let r_ref = [1.0, 5.0, -2.0];
         let r_p = [1.0, 4.0, 1.0];
-        assert_eq!(best_component(&r_ref, &r_p).unwrap(), 2);
+        let best = ComponentPolicy::LargestSeparation;
+        assert_eq!(pcp(&r_ref, &[1.0, 4.5, 0.5], &r_p, best).unwrap(), (2, 0.5));
         assert_eq!(
-            pcp_component(&r_ref, &[1.0, 4.5, 0.0], &r_p, 0).unwrap_err(),
+            pcp(&r_ref, &[1.0, 4.5, 0.0], &r_p, ComponentPolicy::Fixed(0)).unwrap_err(),
             McError::Degenerate {
                 index: 0,
                 r_p: 1.0,
@@ -725,15 +829,16 @@ mod tests {
             }
         );
         assert_eq!(
-            pcp_component(&r_ref, &[1.0, 4.5, 0.0], &r_p, 1).unwrap(),
-            0.5
+            pcp(&r_ref, &[1.0, 4.5, 0.0], &r_p, ComponentPolicy::Fixed(1)).unwrap(),
+            (1, 0.5)
         );
         assert_eq!(
-            pcp_component(&r_ref, &r_p, &r_p, 3).unwrap_err(),
+            pcp(&r_ref, &r_p, &r_p, ComponentPolicy::Fixed(3)).unwrap_err(),
             McError::ComponentOutOfRange { index: 3, na: 3 }
         );
+        // the prey on the reference point: a named error, not NaN
         assert_eq!(
-            pcp(&[2.0, 3.0], &[0.0, 0.0], &[2.0, 3.0]).unwrap_err(),
+            pcp(&[2.0, 3.0], &[0.0, 0.0], &[2.0, 3.0], best).unwrap_err(),
             McError::Degenerate {
                 index: 0,
                 r_p: 2.0,
@@ -742,17 +847,17 @@ mod tests {
         );
         // Round-off-level separations count as coincident.
         assert!(matches!(
-            best_component(&[1.0], &[1.0 + f64::EPSILON]),
+            pcp(&[1.0], &[1.0], &[1.0 + f64::EPSILON], best),
             Err(McError::Degenerate { index: 0, .. })
         ));
         let none: [f64; 0] = [];
         assert_eq!(
-            best_component(&none, &none).unwrap_err(),
+            pcp(&none, &none, &none, best).unwrap_err(),
             McError::ComponentOutOfRange { index: 0, na: 0 }
         );
         let rr = Motion::fixed([0.0, 0.0]);
         assert!(matches!(
-            pcp_motion(&rr, &rr, &rr, 1),
+            pcp_motion(&rr, &rr, &rr, ComponentPolicy::Fixed(1)),
             Err(McError::Degenerate { index: 1, .. })
         ));
     }

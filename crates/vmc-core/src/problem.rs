@@ -49,7 +49,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::geometry::{ConstraintForm, MovingDisc, Obstacles};
+use crate::geometry::{MovingDisc, Obstacles};
 use crate::model::{AnyModel, Bound, Model, ModelDims, ModelError, Scalar};
 
 /// Errors from building a [`Problem`]; each names the field, e.g.
@@ -484,7 +484,6 @@ pub struct Problem<M: Model = AnyModel> {
     #[serde(skip_serializing_if = "all_free")]
     control_rate_bounds: Vec<Bound>,
     obstacles: Obstacles,
-    obstacle_form: ConstraintForm,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     moving_obstacles: Vec<MovingDisc>,
     #[serde(skip)]
@@ -508,7 +507,6 @@ impl<M: Model> Problem<M> {
                 control_bounds: vec![Bound::FREE; dims.n_u],
                 control_rate_bounds: vec![Bound::FREE; dims.n_u],
                 obstacles: Obstacles::default(),
-                obstacle_form: ConstraintForm::default(),
                 moving_obstacles: Vec::new(),
                 heading_state: None,
             },
@@ -570,12 +568,6 @@ impl<M: Model> Problem<M> {
     /// The obstacles the position path must avoid.
     pub fn obstacles(&self) -> &Obstacles {
         &self.obstacles
-    }
-
-    /// The form of the obstacle constraints (squared by default, see
-    /// [`ConstraintForm`]).
-    pub fn obstacle_form(&self) -> ConstraintForm {
-        self.obstacle_form
     }
 
     /// The time-varying keep-out discs (e.g. another robot's planned
@@ -777,14 +769,9 @@ impl<M: Model> ProblemBuilder<M> {
         self
     }
 
-    /// Form of the obstacle constraints (default [`ConstraintForm::Squared`]).
-    pub fn obstacle_form(mut self, form: ConstraintForm) -> Self {
-        self.problem.obstacle_form = form;
-        self
-    }
-
-    /// Time-varying keep-out discs (positions must be planar), in the same
-    /// [`ConstraintForm`] as the static obstacles.
+    /// Time-varying keep-out discs (positions must be planar), written in the
+    /// same [`crate::geometry::ConstraintForm`] as the static obstacles (a transcription
+    /// choice: [`crate::transcribe::SolveOptions::obstacle_form`]).
     pub fn moving_obstacles(mut self, discs: Vec<MovingDisc>) -> Self {
         self.problem.moving_obstacles = discs;
         self

@@ -9,7 +9,7 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use serde::Deserialize;
-use vmc_core::geometry::{ConstraintForm, Obstacle, ObstacleSpec, Obstacles};
+use vmc_core::geometry::{Obstacle, ObstacleSpec, Obstacles};
 use vmc_core::model::{AnyModel, Boat, Bound as ValueBound, DoubleIntegrator, Model, Unicycle};
 use vmc_core::nlp::{Interrupt, Status};
 use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
@@ -79,8 +79,6 @@ struct ProblemSpec {
     obstacles: Vec<serde_json::Value>,
     #[serde(default)]
     vehicle_radius: f64,
-    #[serde(default)]
-    obstacle_form: Option<ConstraintForm>,
 }
 
 /// The final time: `fixed`, or free from `guess` within `[lower, upper]`
@@ -163,9 +161,6 @@ fn build<M: Model>(mut b: ProblemBuilder<M>, spec: &ProblemSpec) -> PyResult<Pro
         obstacles.push(Obstacle::new(o).map_err(|e| geometry_within(&field, &e))?);
     }
     b = b.obstacles(py_err(Obstacles::new(obstacles, spec.vehicle_radius))?);
-    if let Some(form) = spec.obstacle_form {
-        b = b.obstacle_form(form);
-    }
     py_err(b.build())
 }
 

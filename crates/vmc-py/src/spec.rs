@@ -15,16 +15,16 @@
 //! state_bounds     one {"lower": lo, "upper": hi} (or [lo, hi]) per state, a missing end free
 //! control_bounds   the same per control
 //! obstacles        {"obstacles": [{"shape": "circle", ...}], "vehicle_radius": r} or a list
-//! obstacle_form    "squared" | "signed_distance"
 //! moving_obstacles [{"times": [...], "points": [[x, y]], "radius": r}]
 //! ```
+//!
+//! How the obstacles are written in the NLP is a solve option
+//! (`options={"obstacle_form": "signed_distance"}`), not part of the problem.
 
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
-use vmc_core::geometry::{
-    ConstraintForm, MovingDisc, MovingDiscSpec, Obstacle, ObstacleSpec, Obstacles,
-};
+use vmc_core::geometry::{MovingDisc, MovingDiscSpec, Obstacle, ObstacleSpec, Obstacles};
 use vmc_core::model::{AnyModel, Bound as ValueBound, Model};
 use vmc_core::problem::{Cost, FinalTime, Problem, ProblemBuilder};
 
@@ -32,7 +32,7 @@ use crate::error::{geometry_within, invalid_at, py_err, solver_error};
 use crate::ocp::AnyProblem;
 use pyo3::PyResult;
 
-const FIELDS: [&str; 11] = [
+const FIELDS: [&str; 10] = [
     "model",
     "t0",
     "final_time",
@@ -42,7 +42,6 @@ const FIELDS: [&str; 11] = [
     "state_bounds",
     "control_bounds",
     "obstacles",
-    "obstacle_form",
     "moving_obstacles",
 ];
 
@@ -208,9 +207,6 @@ fn build<M: Model>(model: M, fields: &Map<String, Value>) -> PyResult<Problem<M>
     }
     if let Some(v) = fields.get("obstacles") {
         b = b.obstacles(obstacles(v)?);
-    }
-    if let Some(v) = fields.get("obstacle_form") {
-        b = b.obstacle_form(parse::<ConstraintForm>("obstacle_form", v)?);
     }
     if let Some(v) = fields.get("moving_obstacles") {
         let items: Vec<Value> = parse("moving_obstacles", v)?;

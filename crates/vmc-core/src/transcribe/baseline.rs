@@ -54,7 +54,7 @@ use num_dual::{Dual64, HyperDual64};
 use super::rates::RateRows;
 use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
 use crate::collocation::Lgl;
-use crate::geometry::moving_disc_constraints;
+use crate::geometry::{ConstraintForm, moving_disc_constraints};
 use crate::mesh::Mesh;
 use crate::model::{Model, Scalar};
 use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult};
@@ -79,13 +79,14 @@ impl<M: Model + Clone> Transcription<M> for Baseline {
         "baseline"
     }
 
-    fn transcribe(
+    fn transcribe_with(
         &self,
         problem: &Problem<M>,
         nodes: usize,
         guess: &Guess,
+        form: ConstraintForm,
     ) -> Result<BaselineNlp<M>, TranscribeError> {
-        BaselineNlp::new(problem, nodes, guess)
+        BaselineNlp::new(problem, nodes, guess, form)
     }
 }
 
@@ -167,6 +168,8 @@ struct Scratch {
 #[derive(Debug)]
 pub struct BaselineNlp<M: Model> {
     problem: Problem<M>,
+    /// How the obstacle rows are written.
+    form: ConstraintForm,
     nodes: usize,
     n_x: usize,
     n_z: usize,
@@ -228,12 +231,18 @@ pub struct BaselineNlp<M: Model> {
 }
 
 impl<M: Model + Clone> BaselineNlp<M> {
-    /// Builds the NLP of `problem` on `nodes` LGL points started from `guess`.
+    /// Builds the NLP of `problem` on `nodes` LGL points started from `guess`,
+    /// with the obstacle rows in `form`.
     ///
     /// # Errors
     ///
     /// As [`Transcription::transcribe`].
-    pub fn new(problem: &Problem<M>, nodes: usize, guess: &Guess) -> Result<Self, TranscribeError> {
+    pub fn new(
+        problem: &Problem<M>,
+        nodes: usize,
+        guess: &Guess,
+        form: ConstraintForm,
+    ) -> Result<Self, TranscribeError> {
         let min = problem.min_nodes();
         if nodes < min {
             return Err(TranscribeError::TooFewNodes {
@@ -245,11 +254,11 @@ impl<M: Model + Clone> BaselineNlp<M> {
         // The degree is checked by the LGL rule, with its own error.
         Lgl::new(nodes.saturating_sub(1))?;
         let mesh = Mesh::single(nodes)?;
-        Self::on_mesh(problem, &mesh, guess)
+        Self::on_mesh(problem, &mesh, guess, form)
     }
 
     /// Builds the NLP of `problem` on `mesh` (see the module docs) started
-    /// from `guess`.
+    /// from `guess`, with the obstacle rows in `form`.
     ///
     /// # Errors
     ///
@@ -260,6 +269,7 @@ impl<M: Model + Clone> BaselineNlp<M> {
         problem: &Problem<M>,
         mesh: &Mesh,
         guess: &Guess,
+        form: ConstraintForm,
     ) -> Result<Self, TranscribeError> {
         mesh.validate()?;
         for (name, end) in [
@@ -571,6 +581,7 @@ impl<M: Model + Clone> BaselineNlp<M> {
         Ok(Self {
             has_lagrange: !problem.cost().lagrange.is_empty(),
             problem: problem.clone(),
+            form,
             nodes,
             n_x,
             n_z,
@@ -714,7 +725,7 @@ impl<M: Model> BaselineNlp<M> {
             r,
             t,
             self.problem.obstacles().vehicle_radius(),
-            self.problem.obstacle_form(),
+            self.form,
             out,
         );
     }
@@ -928,12 +939,9 @@ impl<M: Model> BaselineNlp<M> {
             let mut pts = std::mem::take(&mut self.s.points);
             self.positions(x, &mut pts);
             let m = n_path * self.n_obs;
-            self.problem.obstacles().constraints(
-                &pts,
-                self.problem.obstacle_form(),
-                &mut c_ineq[..m],
-                None,
-            );
+            self.problem
+                .obstacles()
+                .constraints(&pts, self.form, &mut c_ineq[..m], None);
             self.s.points = pts;
         }
         if self.n_mov > 0 {
@@ -1037,12 +1045,9 @@ impl<M: Model> BaselineNlp<M> {
         let mut pi = 0;
         if self.n_obs > 0 {
             self.positions(x, &mut s.points);
-            self.problem.obstacles().constraints(
-                &s.points,
-                self.problem.obstacle_form(),
-                &mut s.g,
-                Some(&mut s.grad),
-            );
+            self.problem
+                .obstacles()
+                .constraints(&s.points, self.form, &mut s.g, Some(&mut s.grad));
             for gr in &s.grad {
                 jac_ineq[pi] = gr[0];
                 jac_ineq[pi + 1] = gr[1];
@@ -1106,7 +1111,7 @@ impl<M: Model> BaselineNlp<M> {
     ) -> Result<(), EvalError> {
         let (n_x, nodes, d, n_obs) = (self.n_x, self.nodes, self.d, self.n_obs);
         let mut s = std::mem::take(&mut self.s);
-        let form = self.problem.obstacle_form();
+        let form = self.form;
         let nb = self.bcs.len();
         let (n_path, bc0) = (self.path_nodes.len(), self.m_def + self.m_cont);
         let mut pos = 0;

@@ -120,6 +120,8 @@ use super::vmc_lemmas::LemmaError;
 use super::{Guess, ReferencePoint, TranscribeError, Transcription};
 use crate::bspline::{BSplineBasis, BSplineError};
 use crate::collocation::Barycentric;
+use crate::geometry::ConstraintForm;
+use crate::mc::ComponentPolicy;
 use crate::model::{MAX_POSITIONS, Model, Scalar};
 use crate::nlp::HessianMode;
 use crate::problem::Problem;
@@ -196,13 +198,14 @@ impl<M: Model + Clone> Transcription<M> for Bvmc {
     /// no component satisfies Remark 3.3 or the control points cannot carry the
     /// prescribed velocities; [`TranscribeError::Guess`] for a guess that does
     /// not fit the problem.
-    fn transcribe(
+    fn transcribe_with(
         &self,
         problem: &Problem<M>,
         nodes: usize,
         guess: &Guess,
+        form: ConstraintForm,
     ) -> Result<BvmcNlp<M>, TranscribeError> {
-        BvmcNlp::new(self, problem, nodes, guess)
+        BvmcNlp::new(self, problem, nodes, guess, form)
     }
 }
 
@@ -272,7 +275,9 @@ impl BvmcMap {
         ];
         let (d0, dn) = frame.end_offsets();
         let [vel0, veln] = &frame.velocity;
-        let plan = SplineLemmaPlan::new(grid.n, &unit, vel0.is_some(), veln.is_some(), &d0, &dn)?;
+        let (v0, vn) = (vel0.is_some(), veln.is_some());
+        let policy = ComponentPolicy::LargestSeparation;
+        let plan = SplineLemmaPlan::new(grid.n, &unit, v0, vn, &d0, &dn, policy)?;
         let free_v: Vec<usize> = (0..np).filter(|&k| !plan.is_computed_pcp(k)).collect();
         let free_cp: Vec<usize> = (0..na * nc)
             .filter(|&i| !plan.is_computed_control(i / nc, i % nc))
@@ -579,8 +584,10 @@ impl<M: Model + Clone> FlatNlp<M, BvmcMap> {
         problem: &Problem<M>,
         nodes: usize,
         guess: &Guess,
+        form: ConstraintForm,
     ) -> Result<Self, TranscribeError> {
-        let frame = Frame::new(problem, nodes, &bvmc.reference, "BVMC")?;
+        let mut frame = Frame::new(problem, nodes, &bvmc.reference, "BVMC")?;
+        frame.obstacle_form = form;
         let map = BvmcMap::new(bvmc, &frame)?;
         Self::assemble(problem, frame, map, guess)
     }

@@ -27,9 +27,10 @@
 //! - A prescribed final velocity alone is the mirror image of BC2.
 //!
 //! As in [`super::vmc_lemmas`], Lemma 3.4's product form is used in the direct
-//! form that does not divide by `ṙ_p,i,0`. Component `i` is chosen by
-//! [`LemmaPlan::new`]: the best-conditioned one (largest `min_e |d_e,i|`), so a
-//! reference point level with the start in `x` selects `y` (Remark 3.3).
+//! form that does not divide by `ṙ_p,i,0`. Component `i` is chosen by a
+//! [`ComponentPolicy`]; BVMC's is the best-conditioned one (largest
+//! `min_e |d_e,i|`), so a reference point level with the start in `x` selects
+//! `y` (Remark 3.3).
 //!
 //! The control-point system of Eq. 5.15 is `[B'_1(0) B'_{L−1}(0); B'_1(1) B'_{L−1}(1)]`
 //! with `L = n_control − 1`; for `n_control ≥ 4` only its diagonal is nonzero
@@ -47,6 +48,7 @@ use thiserror::Error;
 
 use super::vmc_lemmas::{LemmaError, LemmaPlan, solve};
 use crate::bspline::BSplineBasis;
+use crate::mc::ComponentPolicy;
 use crate::model::Scalar;
 
 /// Why the boundary-condition lemmas of BVMC cannot be applied.
@@ -93,7 +95,7 @@ impl SplineLemmaPlan {
     /// Plans the computation for `n + 1` LGL nodes, the B-spline `basis` on
     /// `τ ∈ [0, 1]` and `na = d0.len()` position components, with a prescribed
     /// initial and/or final velocity. `d0`, `dn` are `r_a − r_ref` at the two
-    /// ends (they choose the component, see [`LemmaPlan::new`]).
+    /// ends; `policy` chooses the component from them (see [`LemmaPlan::new`]).
     ///
     /// # Errors
     ///
@@ -106,8 +108,9 @@ impl SplineLemmaPlan {
         final_velocity: bool,
         d0: &[f64],
         dn: &[f64],
+        policy: ComponentPolicy,
     ) -> Result<Self, SplineLemmaError> {
-        let pcp = LemmaPlan::new(n, initial_velocity, final_velocity, d0, dn)?;
+        let pcp = LemmaPlan::new(n, initial_velocity, final_velocity, d0, dn, policy)?;
         let na = d0.len();
         let n_control = basis.n_control();
         let last = n_control - 1;
@@ -302,6 +305,9 @@ mod tests {
     use crate::collocation::Lgl;
     use num_dual::Dual64;
 
+    /// The policy VMC and BVMC use.
+    const BEST: ComponentPolicy = ComponentPolicy::LargestSeparation;
+
     /// A seeded pseudo-random sequence in [-1, 1] (xorshift).
     struct Rng(u64);
     impl Rng {
@@ -376,7 +382,7 @@ mod tests {
         let r_ref: Vec<f64> = (0..na).map(|_| 6.0 + rng.next()).collect();
         let d0: Vec<f64> = (0..na).map(|c| start[c] - r_ref[c]).collect();
         let dn: Vec<f64> = (0..na).map(|c| goal[c] - r_ref[c]).collect();
-        let plan = SplineLemmaPlan::new(np - 1, &s.unit, initial, fin, &d0, &dn).unwrap();
+        let plan = SplineLemmaPlan::new(np - 1, &s.unit, initial, fin, &d0, &dn, BEST).unwrap();
         let mut v: Vec<f64> = (0..np).map(|_| 1.0 + 0.1 * rng.next()).collect();
         let mut control: Vec<f64> = (0..na * n_control).map(|_| 3.0 * rng.next()).collect();
         let before = control.clone();
@@ -474,7 +480,8 @@ mod tests {
     #[test]
     fn too_few_control_points_is_an_error() {
         let unit = BSplineBasis::uniform(2, 3, 0.0, 1.0).unwrap();
-        let e = SplineLemmaPlan::new(6, &unit, true, true, &[1.0, 2.0], &[1.0, 2.0]).unwrap_err();
+        let e =
+            SplineLemmaPlan::new(6, &unit, true, true, &[1.0, 2.0], &[1.0, 2.0], BEST).unwrap_err();
         assert_eq!(
             e,
             SplineLemmaError::TooFewControlPoints {
@@ -484,11 +491,11 @@ mod tests {
         );
         assert!(e.to_string().starts_with("control_points"));
         // one position component computes no control point beyond the ends
-        assert!(SplineLemmaPlan::new(6, &unit, true, true, &[1.0], &[1.0]).is_ok());
+        assert!(SplineLemmaPlan::new(6, &unit, true, true, &[1.0], &[1.0], BEST).is_ok());
         // the node count is checked by the PCP part
         let unit = BSplineBasis::uniform(3, 5, 0.0, 1.0).unwrap();
         assert_eq!(
-            SplineLemmaPlan::new(2, &unit, true, true, &[1.0, 1.0], &[1.0, 1.0]).unwrap_err(),
+            SplineLemmaPlan::new(2, &unit, true, true, &[1.0, 1.0], &[1.0, 1.0], BEST).unwrap_err(),
             SplineLemmaError::Pcp(LemmaError::TooFewNodes { nodes: 3, min: 4 })
         );
     }
@@ -500,7 +507,7 @@ mod tests {
         let s = setup(9, 3, 5, 0.0, 4.0);
         let (start, goal, r_ref) = ([2.0, 1.0], [5.0, 6.0], [2.0, -20.0]);
         let plan =
-            SplineLemmaPlan::new(8, &s.unit, true, true, &[0.0, 21.0], &[3.0, 26.0]).unwrap();
+            SplineLemmaPlan::new(8, &s.unit, true, true, &[0.0, 21.0], &[3.0, 26.0], BEST).unwrap();
         assert_eq!(plan.component(), 1);
         assert!(plan.is_computed_control(0, 1) && plan.is_computed_control(0, 3));
         assert!(!plan.is_computed_control(1, 1));
@@ -524,8 +531,8 @@ mod tests {
             assert!((got0[c] - w0[c]).abs() < 1e-10 && (gotn[c] - wn[c]).abs() < 1e-10);
         }
         // in every component level with the reference point: no component works
-        let e =
-            SplineLemmaPlan::new(8, &s.unit, true, false, &[0.0, 0.0], &[1.0, 1.0]).unwrap_err();
+        let e = SplineLemmaPlan::new(8, &s.unit, true, false, &[0.0, 0.0], &[1.0, 1.0], BEST)
+            .unwrap_err();
         assert!(
             matches!(e, SplineLemmaError::Pcp(LemmaError::Degenerate { .. })),
             "{e:?}"
@@ -536,7 +543,7 @@ mod tests {
     fn bc1_sets_the_end_control_points_and_unit_end_pcps() {
         let s = setup(6, 3, 4, 0.0, 1.0);
         let plan =
-            SplineLemmaPlan::new(5, &s.unit, false, false, &[1.0, 1.0], &[1.0, 1.0]).unwrap();
+            SplineLemmaPlan::new(5, &s.unit, false, false, &[1.0, 1.0], &[1.0, 1.0], BEST).unwrap();
         assert!(!plan.has_velocities() && plan.computed_pcps().is_empty());
         let mut v = vec![0.5; 6];
         let mut control = vec![9.0; 8];
@@ -563,7 +570,7 @@ mod tests {
     fn dual_numbers_differentiate_the_computed_parameters() {
         let s = setup(8, 3, 5, 0.0, 3.0);
         let plan =
-            SplineLemmaPlan::new(7, &s.unit, true, true, &[-4.0, 3.0], &[-2.0, 5.0]).unwrap();
+            SplineLemmaPlan::new(7, &s.unit, true, true, &[-4.0, 3.0], &[-2.0, 5.0], BEST).unwrap();
         let i = plan.component();
         let j = 1 - i;
         let run = |h: Dual64, g: Dual64| {

@@ -240,12 +240,13 @@ pub(super) struct WithClearance<'a, N> {
 }
 
 impl<'a, N: TranscribedNlp> WithClearance<'a, N> {
-    /// `inner` with `rows`, `None` where the method gives no planar
-    /// positions at its nodes.
+    /// `inner` with `rows` written in `form`, `None` where the method gives
+    /// no planar positions at its nodes.
     pub(super) fn new<M: Model>(
         inner: &'a mut N,
         problem: &Problem<M>,
         rows: Vec<ClearanceRow>,
+        form: ConstraintForm,
     ) -> Option<Self> {
         let support = inner.node_position_support()?;
         let tf_variable = inner.final_time_variable();
@@ -304,7 +305,7 @@ impl<'a, N: TranscribedNlp> WithClearance<'a, N> {
             inner,
             obstacles: problem.obstacles().clone(),
             moving: problem.moving_obstacles().to_vec(),
-            form: problem.obstacle_form(),
+            form,
             rows,
             inner_dims,
             t0: problem.t0(),
@@ -591,7 +592,8 @@ mod tests {
         let mut nlp = method.transcribe(&p, 25, &Guess::Route).unwrap();
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x, 1e-3);
-        let mut with = WithClearance::new(&mut nlp, &p, rows.clone()).unwrap();
+        let mut with =
+            WithClearance::new(&mut nlp, &p, rows.clone(), ConstraintForm::default()).unwrap();
         assert_eq!(with.dims().m_ineq, with.inner_dims.m_ineq + rows.len());
         check_derivatives(&mut with, &x, 1e-6, "baseline with rows");
         check_hessian(&mut with, &x, 7, "baseline with rows");
@@ -604,7 +606,7 @@ mod tests {
         let mut nlp = vmc.transcribe(&p, 25, &Guess::Route).unwrap();
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x, 1e-4);
-        let mut with = WithClearance::new(&mut nlp, &p, rows).unwrap();
+        let mut with = WithClearance::new(&mut nlp, &p, rows, ConstraintForm::default()).unwrap();
         check_derivatives(&mut with, &x, 1e-5, "vmc with rows");
 
         let bvmc = Bvmc::default();
@@ -612,7 +614,7 @@ mod tests {
         let mut nlp = bvmc.transcribe(&p, 25, &Guess::Route).unwrap();
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x, 1e-4);
-        let mut with = WithClearance::new(&mut nlp, &p, rows).unwrap();
+        let mut with = WithClearance::new(&mut nlp, &p, rows, ConstraintForm::default()).unwrap();
         check_derivatives(&mut with, &x, 1e-5, "bvmc with rows");
     }
 }

@@ -21,7 +21,7 @@ use num_dual::{Dual2SVec64, Dual64, DualSVec64, HyperDual64};
 
 use super::{Dimensions, TranscribeError};
 use crate::collocation::Lgl;
-use crate::geometry::moving_disc_constraints;
+use crate::geometry::{ConstraintForm, moving_disc_constraints};
 use crate::model::{Bound, MAX_CONTROLS, MAX_STATES, Model, Scalar};
 use crate::nlp::SqpResult;
 use crate::problem::{FinalTime, Problem};
@@ -467,6 +467,8 @@ pub(super) struct NodeContext {
     pub boundary: bool,
     /// A speed window at this end node.
     pub speed: Option<Bound>,
+    /// How the obstacle rows are written.
+    pub form: ConstraintForm,
 }
 
 /// The node functions at `q = (r, ṙ, r̈, t_f)`: writes the cost contribution,
@@ -538,11 +540,7 @@ pub(super) fn node_functions<M: Model, T: Scalar>(
     }
     let obs = p.obstacles();
     if !obs.is_empty() && !node.fixed {
-        obs.constraints_generic(
-            [r[0], r[1]],
-            p.obstacle_form(),
-            &mut ineq[mi..mi + obs.len()],
-        );
+        obs.constraints_generic([r[0], r[1]], node.form, &mut ineq[mi..mi + obs.len()]);
         mi += obs.len();
     }
     // Moving discs at the node time t_k = t_0 + (t_f − t_0) τ_k (t_f-dependent).
@@ -553,7 +551,7 @@ pub(super) fn node_functions<M: Model, T: Scalar>(
             [r[0], r[1]],
             t,
             obs.vehicle_radius(),
-            p.obstacle_form(),
+            node.form,
             &mut ineq[mi..mi + moving.len()],
         );
         mi += moving.len();
@@ -746,6 +744,7 @@ mod tests {
             fixed: false,
             boundary: false,
             speed: None,
+            form: ConstraintForm::default(),
         };
         let last = NodeContext {
             tau: 1.0,
@@ -829,6 +828,7 @@ mod tests {
             fixed: false,
             boundary: false,
             speed: None,
+            form: ConstraintForm::default(),
         };
         let q = [95.0, -60.0, 1.2, 0.5, 0.01, -0.02, 120.0];
         let (nq, cap) = (q.len(), 64);

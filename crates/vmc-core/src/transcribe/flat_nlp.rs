@@ -44,6 +44,7 @@ use super::rates::{LocalRates, RateRows};
 use super::vmc_lemmas::LemmaError;
 use super::{Dimensions, Guess, ReferencePoint, TranscribeError, TranscribedNlp, guess_at};
 use crate::collocation::Lgl;
+use crate::geometry::ConstraintForm;
 use crate::mc;
 use crate::model::{MAX_POSITIONS, Model, Scalar};
 use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult, Status};
@@ -133,6 +134,8 @@ pub struct Frame {
     pub velocity: [Option<Vec<f64>>; 2],
     /// Headings with free speed at the ends.
     pub heading: [Option<f64>; 2],
+    /// How the obstacle rows are written (default [`ConstraintForm::Squared`]).
+    pub obstacle_form: ConstraintForm,
 }
 
 impl Frame {
@@ -230,6 +233,7 @@ impl Frame {
                 problem.terminal().velocity.clone(),
             ],
             heading,
+            obstacle_form: ConstraintForm::default(),
         })
     }
 
@@ -855,6 +859,7 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
                 k if k == n => self.problem.terminal().speed,
                 _ => None,
             },
+            form: self.frame.obstacle_form,
         }
     }
 

@@ -92,7 +92,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::collocation::CollocationError;
-use crate::geometry::{PassSide, Shape};
+use crate::geometry::{ConstraintForm, PassSide, Shape};
 use crate::model::{Model, unwrap_angles};
 use crate::nlp::{
     EvalError, HessianMode, NlpProblem, SqpResult, SqpSettings, SqpSolver, Status, WarmStart,
@@ -208,7 +208,8 @@ pub trait Transcription<M: Model> {
     fn name(&self) -> &'static str;
 
     /// Builds the NLP of `problem` on `nodes` collocation points (see the module
-    /// docs for the convention) started from `guess`.
+    /// docs for the convention) started from `guess`, with the obstacle rows in
+    /// the default [`ConstraintForm`].
     ///
     /// # Errors
     ///
@@ -220,6 +221,22 @@ pub trait Transcription<M: Model> {
         problem: &Problem<M>,
         nodes: usize,
         guess: &Guess,
+    ) -> Result<Self::Nlp, TranscribeError> {
+        self.transcribe_with(problem, nodes, guess, ConstraintForm::default())
+    }
+
+    /// [`Transcription::transcribe`] with the obstacle rows written in `form`
+    /// ([`SolveOptions::obstacle_form`]).
+    ///
+    /// # Errors
+    ///
+    /// As [`Transcription::transcribe`].
+    fn transcribe_with(
+        &self,
+        problem: &Problem<M>,
+        nodes: usize,
+        guess: &Guess,
+        form: ConstraintForm,
     ) -> Result<Self::Nlp, TranscribeError>;
 }
 
@@ -341,6 +358,10 @@ pub struct SolveOptions {
     /// Default `None` (no refinement). [`solve`] applies it; the multistart
     /// functions do not (refine their best with [`refine_solution`]).
     pub refine: Option<Refine>,
+    /// How an obstacle's `g(r) ≤ 0` is written in the NLP (see
+    /// [`ConstraintForm`]), for the static obstacles and the moving discs.
+    /// Default [`ConstraintForm::Squared`].
+    pub obstacle_form: ConstraintForm,
 }
 
 /// The default of [`SolveOptions::clearance_rounds`]: robot Case 3's cuts
@@ -358,6 +379,7 @@ impl Default for SolveOptions {
             clearance_rounds: CLEARANCE_ROUNDS,
             multistart_tail: multistart::TAIL_FACTOR,
             refine: None,
+            obstacle_form: ConstraintForm::default(),
         }
     }
 }
@@ -432,7 +454,7 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
     tolerance.validate()?;
     let start = std::time::Instant::now();
     let guess = &resolve_guess(problem, guess)?;
-    let mut nlp = method.transcribe(problem, nodes, guess)?;
+    let mut nlp = method.transcribe_with(problem, nodes, guess, options.obstacle_form)?;
     let x0 = nlp.initial_point().to_vec();
     let mut result = solver.solve(&mut nlp, &x0);
     let mut sol = nlp.solution(&result, options.dense_samples)?;
@@ -454,7 +476,9 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
             break;
         }
         rows.extend(new);
-        let Some(mut with) = clearance::WithClearance::new(&mut nlp, problem, rows.clone()) else {
+        let form = options.obstacle_form;
+        let Some(mut with) = clearance::WithClearance::new(&mut nlp, problem, rows.clone(), form)
+        else {
             break;
         };
         // The previous multipliers, none yet for the new rows.

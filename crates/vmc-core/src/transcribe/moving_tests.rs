@@ -2,7 +2,7 @@
 //! central differences, a disc that sits still against the same static circle,
 //! a crossing disc solved by both methods, dimensions and validation.
 
-use crate::geometry::{MovingDisc, Obstacle, Obstacles};
+use crate::geometry::{ConstraintForm, MovingDisc, Obstacle, Obstacles};
 use crate::model::Unicycle;
 use crate::nlp::{Dims, NlpProblem, Pattern};
 use crate::problem::{FinalTime, Problem, ProblemBuilder, ProblemError};
@@ -149,11 +149,12 @@ fn rows_between_the_nodes_on_a_moving_disc_differentiate_through_the_final_time(
             .collect();
         let mut nlp = Baseline::new().transcribe(&p, nodes, &guess).unwrap();
         let x = wiggled(nlp.initial_point());
-        let mut with = WithClearance::new(&mut nlp, &p, rows.clone()).unwrap();
+        let mut with =
+            WithClearance::new(&mut nlp, &p, rows.clone(), ConstraintForm::default()).unwrap();
         check_against_differences(&mut with, &x, true);
         let mut nlp = vmc().transcribe(&p, nodes, &guess).unwrap();
         let x = wiggled(nlp.initial_point());
-        let mut with = WithClearance::new(&mut nlp, &p, rows).unwrap();
+        let mut with = WithClearance::new(&mut nlp, &p, rows, ConstraintForm::default()).unwrap();
         check_against_differences(&mut with, &x, false);
     }
 }

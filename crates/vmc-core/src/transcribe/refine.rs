@@ -388,7 +388,7 @@ pub fn solve_on_mesh<M: Model + Clone>(
     options.check_tolerance.validate()?;
     let t = Instant::now();
     let guess = &super::resolve_guess(problem, guess)?;
-    let mut nlp = BaselineNlp::on_mesh(problem, mesh, guess)?;
+    let mut nlp = BaselineNlp::on_mesh(problem, mesh, guess, options.obstacle_form)?;
     let x0 = nlp.initial_point().to_vec();
     let result = SqpSolver::new(options.sqp.clone()).solve(&mut nlp, &x0);
     let mut sol = nlp.solution(&result, options.dense_samples)?;

@@ -84,6 +84,7 @@ use super::{
     Vmc, certify, solve_multistart,
 };
 use crate::collocation::Lgl;
+use crate::geometry::ConstraintForm;
 use crate::model::Model;
 use crate::nlp::{HessianMode, LinprogStatus, NlpProblem, SqpSolver, Status, linprog};
 use crate::problem::Problem;
@@ -415,7 +416,7 @@ impl Sequential {
         let nodes = step.current.nodes();
         // Step 3: the gradients of P5 in all of X_s.
         let clock = Instant::now();
-        let mut xs = self.parameter_nlp(step.problem, nodes, &here)?;
+        let mut xs = self.parameter_nlp(step.problem, nodes, &here, step.options.obstacle_form)?;
         let z0 = xs.point(&here.pcps, here.tf);
         let lin = Linearization::at(&mut xs, &z0)?;
         step.record.derivative_time = clock.elapsed().as_secs_f64();
@@ -491,6 +492,7 @@ impl Sequential {
         problem: &Problem<M>,
         nodes: usize,
         s: &SubspacePoint,
+        form: ConstraintForm,
     ) -> Result<VmcNlp<M>, TranscribeError> {
         let vmc = Vmc {
             prey: Prey::Nodes {
@@ -504,7 +506,7 @@ impl Sequential {
         };
         // Modes beyond N − 1 repeat themselves at the nodes.
         let modes = self.prey_modes.min(nodes.saturating_sub(2));
-        VmcNlp::with_free_prey(&vmc, problem, nodes, &Guess::StraightLine, modes)
+        VmcNlp::with_free_prey(&vmc, problem, nodes, &Guess::StraightLine, modes, form)
     }
 
     /// P5's box half-widths `Δ_j` in the NLP variables (module docs, "Scaling").
@@ -590,7 +592,13 @@ impl Sequential {
                 _ => ReferencePoint::Fixed(s.reference.clone()),
             },
         };
-        let mut nlp = VmcNlp::new(&vmc, problem, nodes, &Guess::StraightLine)?;
+        let mut nlp = VmcNlp::new(
+            &vmc,
+            problem,
+            nodes,
+            &Guess::StraightLine,
+            options.obstacle_form,
+        )?;
         let x0 = nlp.point(&s.pcps, s.tf);
         nlp.set_initial_point(x0.clone());
         // A warm run converges in a few iterations or stalls: cap it, and let

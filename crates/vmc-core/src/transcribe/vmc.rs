@@ -88,6 +88,8 @@ use super::flat_nlp::{Evaluated, FlatNlp, Frame, Parameterization, invalid};
 use super::vmc_lemmas::{LemmaError, LemmaPlan};
 use super::{Guess, TranscribeError, Transcription};
 use crate::collocation::{Barycentric, Lgl};
+use crate::geometry::ConstraintForm;
+use crate::mc::ComponentPolicy;
 use crate::model::{Model, Scalar};
 use crate::nlp::HessianMode;
 use crate::problem::Problem;
@@ -176,13 +178,14 @@ impl<M: Model + Clone> Transcription<M> for Vmc {
     /// [`TranscribeError::TooFewNodes`]; [`TranscribeError::Lemma`] when no
     /// component satisfies Remark 3.3; [`TranscribeError::Guess`] for a guess
     /// that does not fit the problem.
-    fn transcribe(
+    fn transcribe_with(
         &self,
         problem: &Problem<M>,
         nodes: usize,
         guess: &Guess,
+        form: ConstraintForm,
     ) -> Result<VmcNlp<M>, TranscribeError> {
-        VmcNlp::new(self, problem, nodes, guess)
+        VmcNlp::new(self, problem, nodes, guess, form)
     }
 }
 
@@ -278,19 +281,20 @@ impl VmcMap {
         }
         let (d0, dn) = frame.end_offsets();
         let [vel0, veln] = &frame.velocity;
-        let plan = LemmaPlan::new(frame.grid.n, vel0.is_some(), veln.is_some(), &d0, &dn)?;
+        // Lemma 3.3 divides by the prey's offset in one component: the largest.
+        let policy = ComponentPolicy::LargestSeparation;
+        let plan = LemmaPlan::new(
+            frame.grid.n,
+            vel0.is_some(),
+            veln.is_some(),
+            &d0,
+            &dn,
+            policy,
+        )?;
         let free: Vec<usize> = (0..np).filter(|&k| !plan.is_computed(k)).collect();
-        let drift = |c: usize, k: usize| {
-            frame
-                .drift
-                .as_ref()
-                .map_or(0.0, |w| tau[k] * w[c] * frame.tf_guess)
-        };
-        let pcp_scale = frame.mean_distance(|k| {
-            (0..na)
-                .map(|c| prey_base[c * np + k] + drift(c, k))
-                .collect()
-        });
+        let guessed = with_drift(&prey_base, frame, frame.tf_guess);
+        let guessed_at = |k: usize| (0..na).map(|c| guessed[c * np + k]).collect();
+        let pcp_scale = frame.mean_distance(guessed_at);
         let mut mode_values = vec![0.0; np * prey_modes];
         for (k, &t) in tau.iter().enumerate() {
             let x = 2.0 * t - 1.0;
@@ -304,11 +308,7 @@ impl VmcMap {
             }
         }
         let normals = if across_rays {
-            ray_normals(frame, |k| {
-                (0..na)
-                    .map(|c| prey_base[c * np + k] + drift(c, k))
-                    .collect()
-            })
+            ray_normals(frame, guessed_at)
         } else {
             Vec::new()
         };
@@ -336,18 +336,6 @@ impl VmcMap {
         } else {
             self.na - 1
         }
-    }
-
-    /// The prey at the nodes with final time `tf` (component-major).
-    fn prey_at(&self, frame: &Frame, tf: f64) -> Vec<f64> {
-        let np = frame.np();
-        let mut prey = self.prey_base.clone();
-        if let Some(w) = &frame.drift {
-            for (i, p) in prey.iter_mut().enumerate() {
-                *p += frame.grid.tau[i % np] * w[i / np] * tf;
-            }
-        }
-        prey
     }
 }
 
@@ -444,11 +432,11 @@ impl Parameterization for VmcMap {
     }
 
     fn line_prey(&self, frame: &Frame, tf: f64) -> Vec<f64> {
-        self.prey_at(frame, tf)
+        with_drift(&self.prey_base, frame, tf)
     }
 
     fn fit_prey(&self, frame: &Frame, _positions: &[Vec<f64>], tf: f64) -> Vec<f64> {
-        self.prey_at(frame, tf)
+        with_drift(&self.prey_base, frame, tf)
     }
 
     /// The VMC data of Table 3.1 beyond the shared dimensions.
@@ -493,8 +481,9 @@ impl<M: Model + Clone> FlatNlp<M, VmcMap> {
         problem: &Problem<M>,
         nodes: usize,
         guess: &Guess,
+        form: ConstraintForm,
     ) -> Result<Self, TranscribeError> {
-        Self::build(vmc, problem, nodes, guess, 0)
+        Self::build(vmc, problem, nodes, guess, 0, form)
     }
 
     /// The NLP with `modes` smooth displacements of the prey per component as
@@ -513,8 +502,9 @@ impl<M: Model + Clone> FlatNlp<M, VmcMap> {
         nodes: usize,
         guess: &Guess,
         modes: usize,
+        form: ConstraintForm,
     ) -> Result<Self, TranscribeError> {
-        Self::build(vmc, problem, nodes, guess, modes)
+        Self::build(vmc, problem, nodes, guess, modes, form)
     }
 
     fn build(
@@ -523,8 +513,10 @@ impl<M: Model + Clone> FlatNlp<M, VmcMap> {
         nodes: usize,
         guess: &Guess,
         prey_modes: usize,
+        form: ConstraintForm,
     ) -> Result<Self, TranscribeError> {
-        let frame = Frame::new(problem, nodes, &vmc.reference, "polynomial VMC")?;
+        let mut frame = Frame::new(problem, nodes, &vmc.reference, "polynomial VMC")?;
+        frame.obstacle_form = form;
         // Sequential VMC's displacements (`prey_modes > 0`) move the prey in
         // every component; a free-polynomial prey's move it across the rays.
         let own = match vmc.prey {
@@ -602,6 +594,19 @@ impl<M: Model> FlatNlp<M, VmcMap> {
                 .collect(),
         })
     }
+}
+
+/// The prey at the nodes (component-major) with a moving target's drift
+/// `τ w t_f` at final time `tf` added to `prey`, the prey without it.
+fn with_drift(prey: &[f64], frame: &Frame, tf: f64) -> Vec<f64> {
+    let np = frame.np();
+    let mut prey = prey.to_vec();
+    if let Some(w) = &frame.drift {
+        for (i, p) in prey.iter_mut().enumerate() {
+            *p += frame.grid.tau[i % np] * w[i / np] * tf;
+        }
+    }
+    prey
 }
 
 /// `n_a − 1` orthonormal normals of the ray from the reference point's guess
@@ -801,7 +806,15 @@ mod tests {
         wiggle(&mut x, 0.05);
         check_derivatives(&mut nlp, &x, 1e-5, "2-D BC3 moving");
         // the same with the prey's free node values as variables (sequential VMC)
-        let mut nlp = VmcNlp::with_free_prey(&vmc, &p, 7, &Guess::StraightLine, 3).unwrap();
+        let mut nlp = VmcNlp::with_free_prey(
+            &vmc,
+            &p,
+            7,
+            &Guess::StraightLine,
+            3,
+            ConstraintForm::default(),
+        )
+        .unwrap();
         assert_eq!(nlp.layout().prey.len(), 2 * 3);
         let mut x = nlp.initial_point().to_vec();
         wiggle(&mut x, 0.05);
@@ -864,6 +877,7 @@ mod tests {
             7,
             &Guess::StraightLine,
             2,
+            ConstraintForm::default(),
         )
         .unwrap();
         let mut x = nlp.initial_point().to_vec();
@@ -1011,7 +1025,15 @@ mod tests {
             reference: ReferencePoint::Optimized(vec![130.0, -120.0]),
             ..Vmc::default()
         };
-        let nlp = VmcNlp::with_free_prey(&vmc, &p, 8, &Guess::StraightLine, 3).unwrap();
+        let nlp = VmcNlp::with_free_prey(
+            &vmc,
+            &p,
+            8,
+            &Guess::StraightLine,
+            3,
+            ConstraintForm::default(),
+        )
+        .unwrap();
         let v: Vec<f64> = (0..8).map(|k| 1.0 + 0.01 * (k as f64).sin()).collect();
         let mut z = nlp.point(&v, 118.0);
         let layout = nlp.layout();

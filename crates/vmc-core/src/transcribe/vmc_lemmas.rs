@@ -31,8 +31,9 @@
 //!
 //! The system matrix of Lemma 3.5 is `d_0,i d_N,i [D'_01 D'_N(N−1) − D'_0(N−1) D'_N1]`:
 //! invertible iff the prey is off the reference point in component `i` at both
-//! ends (Remark 3.3) and `N ≥ 3`. [`LemmaPlan::new`] picks the best-conditioned
-//! component (largest `min_e |d_e,i|`) and reports a degenerate one by name.
+//! ends (Remark 3.3) and `N ≥ 3`. [`LemmaPlan::new`] takes the component from a
+//! [`ComponentPolicy`] (VMC and BVMC use the best-conditioned one, largest
+//! `min_e |d_e,i|`) and reports a degenerate one by name.
 //!
 //! Everything here is generic over the scalar, so dual numbers differentiate the
 //! computed parameters with respect to the free PCPs, `t_f` and the reference point.
@@ -41,6 +42,7 @@
 use nalgebra::DMatrix;
 use thiserror::Error;
 
+use crate::mc::{ComponentPolicy, McError};
 use crate::model::Scalar;
 
 /// Why the boundary-condition lemmas cannot be applied.
@@ -55,8 +57,9 @@ pub enum LemmaError {
         /// Nodes needed.
         min: usize,
     },
-    /// In every component the prey coincides with the reference point at an end
-    /// with a prescribed velocity (Remark 3.3), so no component determines the PCPs.
+    /// In the chosen component the prey coincides with the reference point at
+    /// an end with a prescribed velocity (Remark 3.3); for the best-conditioned
+    /// choice it then does in every component, so none determines the PCPs.
     #[error(
         "reference_point: component {component} of the prey at the {end} node coincides with \
          the reference point (Remark 3.3); no component can determine the PCPs"
@@ -67,6 +70,9 @@ pub enum LemmaError {
         /// `initial` or `final`.
         end: &'static str,
     },
+    /// The component policy names no component of the position.
+    #[error("reference_point: {0}")]
+    Component(#[from] McError),
     /// The system of Lemma 3.5 (or Eq. 3.28) is singular for component `component`.
     #[error("component {component}: the boundary-condition system of Lemma 3.5 is singular")]
     Singular {
@@ -91,19 +97,23 @@ pub struct LemmaPlan {
 impl LemmaPlan {
     /// Plans the computation for polynomial degree `n` (`n + 1` nodes) and `na`
     /// position components, with a prescribed initial and/or final velocity.
-    /// `d0`, `dn` are `r_p − r_ref` at the initial and final node (used to choose
-    /// the component: the largest `min_e |d_e,i|` over the ends with a velocity).
+    /// `d0`, `dn` are `r_p − r_ref` at the initial and final node; `policy`
+    /// chooses the component from them at the ends with a velocity
+    /// ([`ComponentPolicy::LargestSeparation`]: the largest `min_e |d_e,i|`).
     ///
     /// # Errors
     ///
     /// [`LemmaError::TooFewNodes`]; [`LemmaError::Degenerate`] if the prey lies
-    /// on the reference point's coordinate in every component at such an end.
+    /// on the reference point's coordinate (to `1e-12` of the largest offset)
+    /// in the chosen component at such an end; [`LemmaError::Component`] for a
+    /// fixed component out of range.
     pub fn new(
         n: usize,
         initial_velocity: bool,
         final_velocity: bool,
         d0: &[f64],
         dn: &[f64],
+        policy: ComponentPolicy,
     ) -> Result<Self, LemmaError> {
         let na = d0.len();
         let mut ends = Vec::new();
@@ -121,31 +131,16 @@ impl LemmaPlan {
         if n + 1 < min || unknowns.iter().any(|&u| u == 0 || u >= n) {
             return Err(LemmaError::TooFewNodes { nodes: n + 1, min });
         }
-        let gap = |i: usize| -> (f64, &'static str) {
-            let mut g = (f64::INFINITY, "initial");
-            for &e in &ends {
-                let (v, name) = if e == 0 {
-                    (d0[i].abs(), "initial")
-                } else {
-                    (dn[i].abs(), "final")
-                };
-                if v < g.0 {
-                    g = (v, name);
-                }
-            }
-            g
-        };
-        // Ties go to the lowest index, so the choice is predictable.
-        let component = (0..na)
-            .reduce(|b, i| if gap(i).0 > gap(b).0 { i } else { b })
-            .unwrap_or(0);
-        if !ends.is_empty() {
-            let (g, end) = gap(component);
+        let at: Vec<&[f64]> = ends.iter().map(|&e| if e == 0 { d0 } else { dn }).collect();
+        let (component, worst) = policy.choose(na, &at)?;
+        if let Some(w) = worst {
+            let end = if ends[w] == 0 { "initial" } else { "final" };
             let scale = d0
                 .iter()
                 .chain(dn)
                 .fold(0.0f64, |m, x| m.max(x.abs()))
                 .max(f64::MIN_POSITIVE);
+            let g = at[w][component].abs();
             if g.partial_cmp(&(1e-12 * scale)) != Some(std::cmp::Ordering::Greater) {
                 return Err(LemmaError::Degenerate { component, end });
             }
@@ -301,6 +296,9 @@ mod tests {
     use crate::collocation::Lgl;
     use num_dual::Dual64;
 
+    /// The policy VMC and BVMC use.
+    const BEST: ComponentPolicy = ComponentPolicy::LargestSeparation;
+
     /// A seeded pseudo-random sequence in [-1, 1] (xorshift).
     struct Rng(u64);
     impl Rng {
@@ -354,7 +352,7 @@ mod tests {
         let r_ref: Vec<f64> = (0..na).map(|_| 5.0 + rng.next()).collect();
         let d0: Vec<f64> = (0..na).map(|c| prey[c * np] - r_ref[c]).collect();
         let dn: Vec<f64> = (0..na).map(|c| prey[c * np + n] - r_ref[c]).collect();
-        let plan = LemmaPlan::new(n, initial, fin, &d0, &dn).unwrap();
+        let plan = LemmaPlan::new(n, initial, fin, &d0, &dn, BEST).unwrap();
         let mut v: Vec<f64> = (0..np).map(|_| 1.0 + 0.1 * rng.next()).collect();
         let vel0: Vec<f64> = (0..na).map(|_| rng.next()).collect();
         let veln: Vec<f64> = (0..na).map(|_| rng.next()).collect();
@@ -424,7 +422,7 @@ mod tests {
 
     #[test]
     fn bc1_sets_unit_end_pcps() {
-        let plan = LemmaPlan::new(4, false, false, &[1.0, 0.0], &[1.0, 0.0]).unwrap();
+        let plan = LemmaPlan::new(4, false, false, &[1.0, 0.0], &[1.0, 0.0], BEST).unwrap();
         let d = Lgl::new(4).unwrap().differentiation_matrix().clone();
         let mut v = vec![0.5; 5];
         let mut prey = vec![0.0; 10];
@@ -435,17 +433,44 @@ mod tests {
     }
 
     #[test]
+    fn a_fixed_component_is_kept_and_checked() {
+        let (d0, dn) = ([1.0, 5.0], [2.0, 0.5]);
+        let fixed = |i| LemmaPlan::new(6, true, true, &d0, &dn, ComponentPolicy::Fixed(i));
+        assert_eq!(fixed(0).unwrap().component(), 0);
+        assert_eq!(
+            fixed(2).unwrap_err(),
+            LemmaError::Component(McError::ComponentOutOfRange { index: 2, na: 2 })
+        );
+        // component 1 is degenerate at the final end only when it is fixed
+        let dn = [2.0, 0.0];
+        assert_eq!(
+            LemmaPlan::new(6, true, true, &d0, &dn, ComponentPolicy::Fixed(1)).unwrap_err(),
+            LemmaError::Degenerate {
+                component: 1,
+                end: "final"
+            }
+        );
+        assert_eq!(
+            LemmaPlan::new(6, true, true, &d0, &dn, BEST)
+                .unwrap()
+                .component(),
+            0
+        );
+    }
+
+    #[test]
     fn automatic_component_avoids_a_degenerate_one() {
         // prey on the reference point's x at the start: x is degenerate
-        let plan = LemmaPlan::new(6, true, true, &[0.0, -3.0], &[8.0, 2.0]).unwrap();
+        let plan = LemmaPlan::new(6, true, true, &[0.0, -3.0], &[8.0, 2.0], BEST).unwrap();
         assert_eq!(plan.component(), 1);
         // min over both ends decides: y is small at the end
-        let plan = LemmaPlan::new(6, true, true, &[1.0, 5.0], &[2.0, 0.5]).unwrap();
+        let plan = LemmaPlan::new(6, true, true, &[1.0, 5.0], &[2.0, 0.5], BEST).unwrap();
         assert_eq!(plan.component(), 0);
         // BC2 looks only at the start
-        let plan = LemmaPlan::new(6, true, false, &[1.0, 5.0], &[2.0, 0.0]).unwrap();
+        let plan = LemmaPlan::new(6, true, false, &[1.0, 5.0], &[2.0, 0.0], BEST).unwrap();
         assert_eq!(plan.component(), 1);
-        let e = LemmaPlan::new(6, true, true, &[0.0, 0.0, 0.0], &[1.0, 1.0, 1.0]).unwrap_err();
+        let e =
+            LemmaPlan::new(6, true, true, &[0.0, 0.0, 0.0], &[1.0, 1.0, 1.0], BEST).unwrap_err();
         assert_eq!(
             e,
             LemmaError::Degenerate {
@@ -456,7 +481,7 @@ mod tests {
         assert!(e.to_string().contains("Remark 3.3"));
         // the chosen component works where the other would divide by zero
         let lgl = Lgl::new(6).unwrap();
-        let plan = LemmaPlan::new(6, true, false, &[0.0, -3.0], &[8.0, 2.0]).unwrap();
+        let plan = LemmaPlan::new(6, true, false, &[0.0, -3.0], &[8.0, 2.0], BEST).unwrap();
         let mut prey = vec![0.0; 14];
         for k in 0..7 {
             prey[k] = 0.0 + k as f64; // x through r_ref,x = 0 at the start
@@ -481,14 +506,14 @@ mod tests {
     #[test]
     fn too_few_nodes_is_an_error() {
         assert_eq!(
-            LemmaPlan::new(2, true, true, &[1.0], &[1.0]).unwrap_err(),
+            LemmaPlan::new(2, true, true, &[1.0], &[1.0], BEST).unwrap_err(),
             LemmaError::TooFewNodes { nodes: 3, min: 4 }
         );
         assert_eq!(
-            LemmaPlan::new(1, true, false, &[1.0], &[1.0]).unwrap_err(),
+            LemmaPlan::new(1, true, false, &[1.0], &[1.0], BEST).unwrap_err(),
             LemmaError::TooFewNodes { nodes: 2, min: 3 }
         );
-        assert!(LemmaPlan::new(3, true, true, &[1.0], &[1.0]).is_ok());
+        assert!(LemmaPlan::new(3, true, true, &[1.0], &[1.0], BEST).is_ok());
     }
 
     #[test]
@@ -497,7 +522,7 @@ mod tests {
         let n = 6;
         let lgl = Lgl::new(n).unwrap();
         let d = lgl.differentiation_matrix();
-        let plan = LemmaPlan::new(n, true, true, &[-4.0, 3.0], &[-2.0, 5.0]).unwrap();
+        let plan = LemmaPlan::new(n, true, true, &[-4.0, 3.0], &[-2.0, 5.0], BEST).unwrap();
         let base: Vec<f64> = (0..2 * (n + 1))
             .map(|i| {
                 if i <= n {

@@ -1,6 +1,7 @@
 //! Derivatives of the baseline NLP against central differences.
 
 use super::*;
+use crate::geometry::ConstraintForm;
 use crate::mesh::Mesh;
 use crate::scenarios::{RobotCase, breakwell, robot};
 use crate::transcribe::Guess;
@@ -106,7 +107,7 @@ fn perturbed(x0: &[f64]) -> Vec<f64> {
 #[test]
 fn robot_derivatives_match_finite_differences() {
     let p = robot(RobotCase::Three).unwrap();
-    let mut nlp = BaselineNlp::new(&p, 6, &Guess::StraightLine).unwrap();
+    let mut nlp = BaselineNlp::new(&p, 6, &Guess::StraightLine, ConstraintForm::default()).unwrap();
     let x = perturbed(nlp.initial_point());
     check(&mut nlp, &x);
 }
@@ -114,7 +115,7 @@ fn robot_derivatives_match_finite_differences() {
 #[test]
 fn breakwell_derivatives_match_finite_differences() {
     let p = breakwell(1.0 / 9.0).unwrap();
-    let mut nlp = BaselineNlp::new(&p, 7, &Guess::StraightLine).unwrap();
+    let mut nlp = BaselineNlp::new(&p, 7, &Guess::StraightLine, ConstraintForm::default()).unwrap();
     let x = perturbed(nlp.initial_point());
     check(&mut nlp, &x);
 }
@@ -124,13 +125,19 @@ fn dimensions_follow_table_3_1() {
     // Robot Case 3 at 25 nodes: (n + m) N + 1 parameters, n N + l equalities
     // (l = 2 + 1 + 2 boundary conditions), p N obstacle inequalities.
     let p = robot(RobotCase::Three).unwrap();
-    let nlp = BaselineNlp::new(&p, 25, &Guess::StraightLine).unwrap();
+    let nlp = BaselineNlp::new(&p, 25, &Guess::StraightLine, ConstraintForm::default()).unwrap();
     let d = nlp.dimensions();
     assert_eq!(
         (d.parameters, d.equalities, d.inequalities),
         (5 * 25 + 1, 3 * 25 + 5, 4 * 25)
     );
-    let e = BaselineNlp::new(&breakwell(0.1).unwrap(), 3, &Guess::StraightLine).unwrap_err();
+    let e = BaselineNlp::new(
+        &breakwell(0.1).unwrap(),
+        3,
+        &Guess::StraightLine,
+        ConstraintForm::default(),
+    )
+    .unwrap_err();
     assert!(matches!(
         e,
         TranscribeError::TooFewNodes {
@@ -151,8 +158,13 @@ fn one_interval_mesh_is_the_global_rule_to_the_bit() {
 }
 
 fn global_rule_to_the_bit<M: Model + Clone>(p: Problem<M>, nodes: usize) {
-    let mut nlp =
-        BaselineNlp::on_mesh(&p, &Mesh::single(nodes).unwrap(), &Guess::StraightLine).unwrap();
+    let mut nlp = BaselineNlp::on_mesh(
+        &p,
+        &Mesh::single(nodes).unwrap(),
+        &Guess::StraightLine,
+        ConstraintForm::default(),
+    )
+    .unwrap();
     let y = perturbed(nlp.initial_point());
     let x: Vec<f64> = y.iter().zip(&nlp.scale).map(|(y, s)| y * s).collect();
     let Dims { m_eq, m_ineq, .. } = nlp.dims();
@@ -204,7 +216,8 @@ fn global_rule_to_the_bit<M: Model + Clone>(p: Problem<M>, nodes: usize) {
 fn multi_interval_derivatives_match_finite_differences() {
     let mesh = Mesh::new(vec![0.0, 0.4, 0.7, 1.0], vec![3, 2, 3]).unwrap();
     let p = robot(RobotCase::Three).unwrap();
-    let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+    let mut nlp =
+        BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine, ConstraintForm::default()).unwrap();
     // 3 intervals: 11 nodes, 2 boundaries of 3 continuity rows, the two
     // repeated boundary nodes without obstacle rows
     let d = nlp.dimensions();
@@ -213,7 +226,8 @@ fn multi_interval_derivatives_match_finite_differences() {
     let x = perturbed(nlp.initial_point());
     check(&mut nlp, &x);
     let p = breakwell(1.0 / 9.0).unwrap();
-    let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+    let mut nlp =
+        BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine, ConstraintForm::default()).unwrap();
     let x = perturbed(nlp.initial_point());
     check(&mut nlp, &x);
 }
@@ -241,7 +255,9 @@ fn multi_interval_rate_rows_match_finite_differences() {
     let mesh = Mesh::new(vec![0.0, 0.35, 0.6, 1.0], vec![3, 4, 3]).unwrap();
     for tf in [FinalTime::Fixed(130.0), FinalTime::free(130.0)] {
         let p = rate_robot(tf);
-        let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+        let mut nlp =
+            BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine, ConstraintForm::default())
+                .unwrap();
         // 13 nodes with a row per bound end and control at each (both nodes
         // of a boundary), continuity of 3 states and 2 controls at 2
         // boundaries, 2 + 1 + 2 boundary conditions
@@ -271,7 +287,8 @@ fn rate_rows_use_their_own_interval() {
         .build()
         .unwrap();
     let mesh = Mesh::new(vec![0.0, 0.4, 1.0], vec![3, 4]).unwrap();
-    let mut nlp = BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine).unwrap();
+    let mut nlp =
+        BaselineNlp::on_mesh(&p, &mesh, &Guess::StraightLine, ConstraintForm::default()).unwrap();
     let times = mesh_times(&nlp.c, 0.0, 10.0);
     let mut y = nlp.initial_point().to_vec();
     for (k, t) in times.iter().enumerate() {

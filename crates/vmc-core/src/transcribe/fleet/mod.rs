@@ -127,7 +127,14 @@ pub fn solve_fleet<M: Model + Clone>(
             let nlps = fleet
                 .vehicles()
                 .iter()
-                .map(|v| BaselineNlp::new(&v.problem, nodes, &Guess::StraightLine))
+                .map(|v| {
+                    BaselineNlp::new(
+                        &v.problem,
+                        nodes,
+                        &Guess::StraightLine,
+                        options.obstacle_form,
+                    )
+                })
                 .collect::<Result<Vec<_>, _>>()?;
             solve_stacked(nlps, &problems, separations, name, options, false)
         }

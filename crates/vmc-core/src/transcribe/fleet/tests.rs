@@ -1,5 +1,6 @@
 use super::*;
 use crate::fleet::Vehicle;
+use crate::geometry::ConstraintForm;
 use crate::model::DoubleIntegrator;
 use crate::nlp::NlpProblem;
 use crate::problem::{Cost, FinalTime, Problem};
@@ -78,7 +79,15 @@ fn fleet_derivatives_agree_with_differences() {
                     let nlps = fleet
                         .vehicles()
                         .iter()
-                        .map(|v| BaselineNlp::new(&v.problem, 8, &Guess::StraightLine).unwrap())
+                        .map(|v| {
+                            BaselineNlp::new(
+                                &v.problem,
+                                8,
+                                &Guess::StraightLine,
+                                ConstraintForm::default(),
+                            )
+                            .unwrap()
+                        })
                         .collect();
                     check_at_some_point(Composite::new(nlps, fleet.separations(), 8, 2), &label);
                 }
