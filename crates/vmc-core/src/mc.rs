@@ -819,7 +819,10 @@ mod tests {
         let r_ref = [1.0, 5.0, -2.0];
         let r_p = [1.0, 4.0, 1.0];
         let best = ComponentPolicy::LargestSeparation;
-        assert_eq!(pcp(&r_ref, &[1.0, 4.5, 0.5], &r_p, best).unwrap(), (2, 0.5));
+        assert_eq!(
+            pcp(&r_ref, &[1.0, 4.5, -0.5], &r_p, best).unwrap(),
+            (2, 0.5)
+        );
         assert_eq!(
             pcp(&r_ref, &[1.0, 4.5, 0.0], &r_p, ComponentPolicy::Fixed(0)).unwrap_err(),
             McError::Degenerate {
