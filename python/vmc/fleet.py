@@ -30,7 +30,15 @@ from .problem import Baseline, Bvmc, Problem, Solution, Vmc, _dumps
 
 @dataclass(frozen=True)
 class Vehicle:
-    """One vehicle of a fleet: its problem and its fixed reference point (``n_a`` numbers)."""
+    """One vehicle of a fleet.
+
+    Parameters
+    ----------
+    problem : Problem
+        Its model, boundary conditions, bounds and obstacles.
+    reference : sequence of float
+        Its fixed reference point (``n_a`` numbers).
+    """
 
     problem: Problem
     reference: Sequence[float]

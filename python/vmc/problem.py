@@ -34,7 +34,13 @@ Vector = Sequence[float]
 
 @dataclass(frozen=True)
 class DoubleIntegrator:
-    """r'' = u in ``dim`` = 1, 2 or 3 dimensions; states (r, r'), controls r''."""
+    """The double integrator r'' = u; states (r, r'), controls r''.
+
+    Parameters
+    ----------
+    dim : {1, 2, 3}, optional
+        Position components (default 1).
+    """
 
     dim: int = 1
 
@@ -45,7 +51,16 @@ class DoubleIntegrator:
 
 @dataclass(frozen=True)
 class Unicycle:
-    """Two-wheel robot (Eq. 7.35): x' = v cos(theta), y' = v sin(theta), theta' = omega."""
+    """Two-wheel robot (Eq. 7.35): x' = v cos(theta), y' = v sin(theta), theta' = omega.
+
+    States ``(x, y, theta)``, controls ``(v, omega)``.
+
+    Parameters
+    ----------
+    gear : {'forward', 'reverse'}, optional
+        Heading along the velocity, ``v >= 0`` (default, the dissertation's
+        choice), or against it, ``v <= 0``.
+    """
 
     gear: str = "forward"
 
@@ -56,7 +71,15 @@ class Unicycle:
 
 @dataclass(frozen=True)
 class Shear:
-    """River current u_c = -speed * y / depth, v_c = 0 (Sec. 8.1)."""
+    """River current u_c = -speed * y / depth, v_c = 0 (Sec. 8.1).
+
+    Parameters
+    ----------
+    speed : float, optional
+        The current's speed at ``y = -depth`` (default 1).
+    depth : float, optional
+        The length over which it grows linearly (default 1).
+    """
 
     speed: float = 1.0
     depth: float = 1.0
@@ -68,7 +91,13 @@ class Shear:
 
 @dataclass(frozen=True)
 class Uniform:
-    """A uniform current."""
+    """A uniform current.
+
+    Parameters
+    ----------
+    velocity : tuple of 2 floats, optional
+        The current's velocity (default at rest).
+    """
 
     velocity: Tuple[float, float] = (0.0, 0.0)
 
@@ -79,7 +108,15 @@ class Uniform:
 
 @dataclass(frozen=True)
 class Boat:
-    """Boat at constant speed in a current (Eq. 7.33); the heading theta is the control."""
+    """Boat at constant speed in a current (Eq. 7.33); the heading theta is the control.
+
+    Parameters
+    ----------
+    speed : float, optional
+        The boat's speed through the water (default 1).
+    current : Shear or Uniform, optional
+        The current (default ``Shear()``).
+    """
 
     speed: float = 1.0
     current: Union[Shear, Uniform] = field(default_factory=Shear)
@@ -96,7 +133,17 @@ Model = Union[DoubleIntegrator, Unicycle, Boat]
 
 @dataclass(frozen=True)
 class Circle:
-    """A disc obstacle with a keep-out ``buffer``."""
+    """A disc obstacle.
+
+    Parameters
+    ----------
+    center : tuple of 2 floats
+        Its centre.
+    radius : float
+        Its radius (positive).
+    buffer : float, optional
+        Keep-out distance added to the radius (default 0).
+    """
 
     center: Tuple[float, float]
     radius: float
@@ -109,7 +156,15 @@ class Circle:
 
 @dataclass(frozen=True)
 class Polygon:
-    """A convex polygon obstacle (vertices in order, either orientation)."""
+    """A convex polygon obstacle.
+
+    Parameters
+    ----------
+    vertices : sequence of (x, y)
+        At least three vertices in order, either orientation.
+    buffer : float, optional
+        Keep-out distance around it (default 0).
+    """
 
     vertices: Sequence[Tuple[float, float]]
     buffer: float = 0.0
@@ -121,7 +176,17 @@ class Polygon:
 
 @dataclass(frozen=True)
 class Capsule:
-    """Points within ``radius`` of the segment from ``a`` to ``b``."""
+    """Points within ``radius`` of the segment from ``a`` to ``b`` (a wall with round ends).
+
+    Parameters
+    ----------
+    a, b : tuple of 2 floats
+        The segment's ends.
+    radius : float
+        Its half-thickness (positive).
+    buffer : float, optional
+        Keep-out distance around it (default 0).
+    """
 
     a: Tuple[float, float]
     b: Tuple[float, float]
@@ -366,7 +431,12 @@ def _dumps(obj: Any) -> str:
 
 @dataclass(frozen=True)
 class Baseline:
-    """Full-space LGL collocation of states and controls (Sec. 3.4, Table 3.1)."""
+    """Full-space LGL collocation of states and controls (Sec. 3.4, Table 3.1).
+
+    No settings: states and controls at every node and ``t_f`` are the
+    variables, the dynamics the collocation defects. The reference optimum
+    for the other methods.
+    """
 
     def spec(self) -> Dict[str, Any]:
         """The method as the core reads it (a JSON-compatible dict); bad fields raise InvalidInputError."""
@@ -377,16 +447,25 @@ class Baseline:
 class Vmc:
     """Polynomial Virtual Motion Camouflage (Ch. 3): PCPs at the nodes, a polynomial prey.
 
-    ``reference``: the reference point; ``None`` places it automatically far from
-    the path. ``optimize_reference``: optimize it too, starting from
-    ``reference``. ``prey_coefficients``: one list per position component of
-    coefficients in ascending powers of the normalized time (shifted so the prey
-    runs from start to goal); ``None`` is the straight line. ``prey_modes``: a
-    free prey instead, the straight line plus ``prey_modes`` smooth
-    displacements across the rays from the reference point whose coefficients
-    the optimizer shapes with the PCPs (needs a 2-D or 3-D position and at most
-    ``nodes - 2`` modes): the cure when the straight-line prey leaves the
-    subspace over-determined, as in a strong current (Snell's river).
+    Parameters
+    ----------
+    reference : sequence of float, optional
+        The reference point (``n_a`` numbers); ``None`` places it
+        automatically far from the path.
+    optimize_reference : bool, optional
+        Optimize the reference point too, starting from ``reference``
+        (default False).
+    prey_coefficients : sequence of sequences of float, optional
+        One list per position component of coefficients in ascending powers of
+        the normalized time (shifted so the prey runs from start to goal);
+        ``None`` is the straight line.
+    prey_modes : int, optional
+        A free prey instead: the straight line plus ``prey_modes`` smooth
+        displacements across the rays from the reference point, whose
+        coefficients the optimizer shapes with the PCPs (needs a 2-D or 3-D
+        position and at most ``nodes - 2`` modes). The cure when the
+        straight-line prey leaves the subspace over-determined, as in a strong
+        current (Snell's river).
     """
 
     reference: Optional[Sequence[float]] = None
@@ -421,14 +500,21 @@ class Vmc:
 class Bvmc:
     """B-spline augmented VMC (Ch. 5): the prey is a B-spline whose control points are optimized with the PCPs.
 
-    ``degree`` and ``control_points`` (the number of control points, n_cp + 1)
-    define the clamped uniform B-spline of the prey (the robot of Sec. 8.2
-    uses 3 and 4, Snell's river 4 and 5). ``reference``: the reference point;
-    ``None`` places it automatically far from the path. ``optimize_reference``:
-    optimize it too, starting from ``reference``. ``gauge``: ``'mean'``
-    (default), ``'basis'`` or ``'none'`` — linear rows on the PCPs that remove
-    the near-redundancy of PCPs and control points (see the Rust docs of
-    ``transcribe::Gauge``).
+    Parameters
+    ----------
+    degree : int, optional
+        The prey's clamped uniform B-spline degree (default 3; the robot of
+        Sec. 8.2 uses 3, Snell's river 4).
+    control_points : int, optional
+        Its number of control points, n_cp + 1 (default 4; Snell's river 5).
+    reference : sequence of float, optional
+        The reference point; ``None`` places it automatically far from the path.
+    optimize_reference : bool, optional
+        Optimize it too, starting from ``reference`` (default False).
+    gauge : {'mean', 'basis', 'none'}, optional
+        Linear rows on the PCPs that remove the near-redundancy of PCPs and
+        control points (default ``'mean'``; see the Rust docs of
+        ``transcribe::Gauge``).
     """
 
     degree: int = 3
@@ -461,11 +547,19 @@ class Bvmc:
 class CertifySettings:
     """Tolerances of the full-space optimality check (Lemma 3.7), see :func:`certify`.
 
-    ``active_tol``: an inequality or bound is active within this (linearized)
-    distance of its boundary, in the baseline's scaled variables.
-    ``stationarity_tol``: the largest relative NNLS stationarity residual of an
-    optimum. ``feasibility_tol``: the largest full-space constraint violation
-    (defects as rates). ``rcond``: the pseudo-inverse's singular-value cutoff.
+    Parameters
+    ----------
+    active_tol : float, optional
+        An inequality or bound is active within this (linearized) distance of
+        its boundary, in the baseline's scaled variables (default 1e-4).
+    stationarity_tol : float, optional
+        The largest relative NNLS stationarity residual of an optimum
+        (default 1e-3).
+    feasibility_tol : float, optional
+        The largest full-space constraint violation, defects as rates
+        (default 1e-3).
+    rcond : float, optional
+        The pseudo-inverse's singular-value cutoff (default 1e-10).
     """
 
     active_tol: float = 1e-4
@@ -481,18 +575,33 @@ class CertifySettings:
 
 @dataclass(frozen=True)
 class Sequential:
-    """Sequential VMC (Ch. 4, Algorithm 4.1): VMC, then the direction-finding LP
-    (P5), the feasibility line search (P6) and a warm-started VMC run in the
-    moved subspace, repeated; each run no worse than the one before.
+    """Sequential VMC (Ch. 4, Algorithm 4.1).
 
-    ``vmc``: the first run (prey, reference point). ``max_iterations``: runs
-    after the first. ``xi_min``: smallest step of P6. ``direction_tol``: stop
-    when P5's improvement is below it. ``step``: P5's box relative to the path's
-    extent and t_f. ``prey_modes``: smooth prey displacements per component.
-    ``warm_hessian``: ``'exact'``, ``'bfgs'`` or ``'hybrid'`` for the warm-started runs.
-    ``move_reference``: move the reference point too. ``certify``: the Lemma
-    3.7 check after each run (``None`` skips it). The iteration history is
+    VMC, then the direction-finding LP (P5), the feasibility line search (P6)
+    and a warm-started VMC run in the moved subspace, repeated; each run no
+    worse than the one before. The iteration history is
     :attr:`Solution.history`.
+
+    Parameters
+    ----------
+    vmc : Vmc, optional
+        The first run (prey, reference point).
+    max_iterations : int, optional
+        Runs after the first (default 20).
+    xi_min : float, optional
+        The smallest step of P6 (default 0.02).
+    direction_tol : float, optional
+        Stop when P5's improvement is below it (default 1e-6).
+    step : float, optional
+        P5's box relative to the path's extent and t_f (default 0.05).
+    prey_modes : int, optional
+        Smooth prey displacements per component (default 4).
+    warm_hessian : {'exact', 'bfgs', 'hybrid'}, optional
+        The Hessian of the warm-started runs (default ``'exact'``).
+    move_reference : bool, optional
+        Move the reference point too (default True).
+    certify : CertifySettings or None, optional
+        The Lemma 3.7 check after each run; ``None`` skips it.
     """
 
     vmc: Vmc = field(default_factory=Vmc)
@@ -729,15 +838,36 @@ class Solution:
 class SequentialHistory:
     """The runs of a sequential VMC solve as a table (Tables 8.5–8.7), one row per run.
 
-    Arrays (numpy, one entry per run, the first run at 0): ``iteration``,
-    ``cost``, ``tf``, ``xi`` (the step that led to the run), ``nlp_time`` (the
-    run), ``derivative_time``, ``lp_time``, ``line_search_time`` (the work after
-    it toward the next run), ``certify_time`` and ``residual`` (its Lemma 3.7
-    check, NaN when not checked), ``lp_z`` (P5's optimum after it, NaN if none),
-    ``box_scale`` and ``rejected`` (steps after it whose runs were worse).
-    ``status`` per run, ``stop`` (why the method stopped), ``total_time``;
-    ``rejected_steps`` lists the rejected steps (dicts with ``xi``, ``cost``,
-    ``status``, ``nlp_time``) per run.
+    Arrays are numpy, one entry per run, the first run at 0.
+
+    Attributes
+    ----------
+    iteration : numpy.ndarray
+        The run's number.
+    cost, tf : numpy.ndarray
+        The run's cost and final time.
+    xi : numpy.ndarray
+        The step that led to the run.
+    nlp_time : numpy.ndarray
+        The run's NLP solve (s).
+    derivative_time, lp_time, line_search_time : numpy.ndarray
+        The work after the run toward the next one (s).
+    certify_time, residual : numpy.ndarray
+        Its Lemma 3.7 check: time and residual (NaN when not checked).
+    lp_z : numpy.ndarray
+        P5's optimum after it (NaN if none).
+    box_scale : numpy.ndarray
+        P5's box after it.
+    rejected : numpy.ndarray
+        Steps after it whose runs were worse.
+    status : list of str
+        Each run's status.
+    rejected_steps : list of list of dict
+        Per run, the rejected steps (``xi``, ``cost``, ``status``, ``nlp_time``).
+    stop : str
+        Why the method stopped.
+    total_time : float
+        The whole solve (s).
     """
 
     iteration: np.ndarray
@@ -791,15 +921,35 @@ class SequentialHistory:
 class Certificate:
     """The outcome of :func:`certify` (Lemma 3.7).
 
-    ``verdict``: ``'optimal'``, ``'not_stationary'`` or ``'infeasible'``.
-    ``residual_ls`` / ``residual_nnls``: relative stationarity residuals of the
-    least-squares and the non-negative multipliers. ``min_multiplier_ls``: the
-    most negative least-squares multiplier of an active inequality or bound
-    (``None`` if none is active). ``active``: the active set (dicts with
-    ``kind``, ``node``, ``index``, ``distance``, ``multiplier_ls``,
-    ``multiplier_nnls``). ``defect_violation``, ``boundary_violation``,
-    ``inequality_violation``: full-space constraint violations. ``settings``:
-    the tolerances used.
+    Attributes
+    ----------
+    verdict : {'optimal', 'not_stationary', 'infeasible'}
+        What the check found.
+    residual_ls, residual_nnls : float
+        Relative stationarity residuals of the least-squares and the
+        non-negative multipliers.
+    min_multiplier_ls : float or None
+        The most negative least-squares multiplier of an active inequality or
+        bound (``None`` if none is active).
+    gradient_norm : float
+        The cost gradient's largest entry in the scaled variables (the
+        residuals are relative to it).
+    rank : int
+        The numerical rank of the active inequalities' and the equalities'
+        gradients (after the ``rcond`` cutoff).
+    equalities : int
+        The equality constraints used (defects and boundary conditions).
+    active : list of dict
+        The active set (``kind``, ``node``, ``index``, ``distance``,
+        ``multiplier_ls``, ``multiplier_nnls``).
+    defect_violation, boundary_violation, inequality_violation : float
+        Full-space constraint violations.
+    settings : CertifySettings
+        The tolerances used.
+    nodes : int
+        The node count checked.
+    method : str
+        The method of the checked solution.
     """
 
     verdict: str

@@ -35,8 +35,14 @@ def test_docstring_examples_run(obj):
     assert runner.failures == 0, f"{runner.failures} failing example(s) in {obj.__name__}"
 
 
-@pytest.mark.parametrize("obj", DOCUMENTED + [vmc.lvlh.simulate, vmc.lvlh.monte_carlo, vmc.lvlh.rendezvous,
-                                              vmc.lvlh.plot, vmc.optimize.OptimizeResult], ids=lambda o: o.__name__)
+CLASSES = [vmc.DoubleIntegrator, vmc.Unicycle, vmc.Boat, vmc.Shear, vmc.Uniform, vmc.Circle, vmc.Polygon,
+           vmc.Capsule, vmc.Vmc, vmc.Bvmc, vmc.Sequential, vmc.CertifySettings, vmc.SequentialHistory,
+           vmc.Certificate, vmc.Vehicle, vmc.optimize.OptimizeResult]
+
+
+@pytest.mark.parametrize("obj", DOCUMENTED + CLASSES + [vmc.lvlh.simulate, vmc.lvlh.monte_carlo,
+                                                        vmc.lvlh.rendezvous, vmc.lvlh.plot],
+                         ids=lambda o: o.__name__)
 def test_docstrings_have_numpy_sections(obj):
     doc = obj.__doc__ or ""
     sections = re.findall(r"^\s*(Parameters|Returns|Attributes)\n\s*-{3,}$", doc, flags=re.M)
