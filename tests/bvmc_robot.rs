@@ -204,9 +204,10 @@ fn polygonal_obstacles() {
 
 /// A previous BVMC solution as the guess restores its control points, PCPs
 /// and final time: the starting point has the solution's cost, and a solve
-/// from it takes at most a couple of iterations. (Without obstacle rows
-/// between the nodes: a warm start does not carry them, so a solve from a
-/// solution that had them adds them again.)
+/// from it takes at most a couple of iterations (on the nodal NLP, without
+/// obstacle rows between the nodes). At another node count the PCPs are the
+/// previous PCPs' LGL interpolant at the new nodes (exactly) and the prey
+/// keeps its control points.
 #[test]
 fn warm_start_from_a_solution() {
     let p = robot(RobotCase::Two).unwrap();
@@ -231,7 +232,7 @@ fn warm_start_from_a_solution() {
         again.stats.iterations
     );
     assert!((again.tf - s.tf).abs() < 1e-6 * s.tf);
-    // a different node count interpolates the PCPs: close, not equal
+    // a different node count interpolates the PCPs
     let mut nlp = bvmc().transcribe(&p, 21, &warm).unwrap();
     let x0 = nlp.initial_point().to_vec();
     let j0 = nlp.objective(&x0).unwrap();
@@ -239,6 +240,31 @@ fn warm_start_from_a_solution() {
         (j0 - s.cost).abs() < 1e-9 * s.cost,
         "t_f is restored exactly: {j0}"
     );
+    let mut start = nodal.clone();
+    start.sqp.max_iter = 0;
+    let at21 = vmc::transcribe::solve(&bvmc(), &p, 21, &warm, &start).unwrap();
+    let spline = |sol: &Solution| match &sol.extras {
+        MethodData::Bvmc {
+            pcps,
+            control_points,
+            ..
+        } => (pcps.clone(), control_points.clone()),
+        other => panic!("not BVMC: {other:?}"),
+    };
+    let interp = vmc::collocation::Lgl::new(14)
+        .unwrap()
+        .interpolator(s.times[0], s.tf)
+        .unwrap();
+    let ((old, old_cp), (new, new_cp)) = (spline(&s), spline(&at21));
+    let worst_pcp = at21
+        .times
+        .iter()
+        .zip(&new)
+        .map(|(&t, v)| (v - interp.eval(&old, t).unwrap()).abs())
+        .fold(0.0, f64::max);
+    eprintln!("21 nodes from 15: PCPs off the interpolant by {worst_pcp:.2e}");
+    assert!(worst_pcp < 1e-9, "{worst_pcp}");
+    assert_eq!(new_cp, old_cp, "the same prey spline");
 }
 
 /// Table 5.1 for Case 3 at 25 nodes, counted from the NLPs.
