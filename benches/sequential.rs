@@ -66,7 +66,11 @@ fn main() {
         .skip(1)
         .filter(|a| a.starts_with("case"))
         .collect();
-    let options = SolveOptions::default();
+    // the dissertation's NLP: the obstacles kept out at the nodes only
+    let options = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
     for case in RobotCase::ALL {
         let name = format!("case{}", case.number());
         if !filter.is_empty() && !filter.contains(&name) {

@@ -27,7 +27,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .skip_while(|a| a != "--iterations")
         .nth(1)
         .map_or(Ok(20), |s| s.parse())?;
-    let options = SolveOptions::default();
+    // the dissertation's NLP: the obstacles kept out at the nodes only
+    let options = SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    };
     println!("nodes = LGL points N + 1; times in ms (wall, single thread)\n");
     for case in RobotCase::ALL {
         let problem = robot(case)?;

@@ -13,6 +13,15 @@ use vmc::transcribe::{
     Baseline, ReferencePoint, Sequential, SolveOptions, Vmc, detour_guesses, solve_multistart,
 };
 
+/// The dissertation's NLP: the obstacles kept out at the nodes only (Tables
+/// 8.5–8.7 are of Algorithm 4.1 without rows between the nodes).
+fn nodal() -> SolveOptions {
+    SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    }
+}
+
 fn baseline(case: RobotCase, nodes: usize) -> Solution {
     let p = robot(case).unwrap();
     let ms = solve_multistart(
@@ -20,7 +29,7 @@ fn baseline(case: RobotCase, nodes: usize) -> Solution {
         &p,
         nodes,
         &detour_guesses(&p, 4),
-        &SolveOptions::default(),
+        &nodal(),
     )
     .unwrap();
     assert!(
@@ -44,9 +53,7 @@ fn check_case(case: RobotCase) {
     for col in case.sequential_table() {
         let nodes = col.nodes;
         let base = baseline(case, nodes);
-        let sol = method
-            .solve(&p, nodes, &guesses, &SolveOptions::default())
-            .unwrap();
+        let sol = method.solve(&p, nodes, &guesses, &nodal()).unwrap();
         let label = format!("case {} {nodes} nodes", case.number());
         let MethodData::Sequential { subspace, history } = &sol.extras else {
             panic!("{label}: {:?}", sol.extras);

@@ -56,7 +56,9 @@
 //!   may still cut: it is judged by the dense check like any solve, and a
 //!   run clear between the nodes is never replaced by a cheaper one that
 //!   cuts ([`crate::nlp::Status::ViolatedBetweenNodes`] is then the result
-//!   only when the first run already was).
+//!   only when the first run already was). With `clearance_rounds = 0`
+//!   (Tables 8.5–8.7) the runs are judged at the nodes only, as Algorithm
+//!   4.1 does.
 //! - *Warm starts.* Each run starts from the moved PCPs and `t_f`, next to its
 //!   optimum, where Newton steps on the exact Hessian finish it quickly
 //!   ([`Sequential::warm_hessian`]).
@@ -468,13 +470,16 @@ impl Sequential {
                     step.totals.add(run);
                 }
                 // Algorithm 4.1 judges runs at the nodes; the last run's
-                // status says what the dense check found between them, and a
-                // run clear between the nodes is not traded for a cheaper
-                // one that cuts.
+                // status says what the dense check found between them. With
+                // obstacle rows between the nodes a run clear between them
+                // is not traded for a cheaper one that cuts; without them
+                // (`clearance_rounds = 0`, the dissertation's NLP) the nodes
+                // alone decide.
+                let rows = step.options.clearance_rounds > 0;
                 let acceptable = |run: &Solution| {
                     run.converged_at_nodes()
                         && run.cost <= step.current.cost
-                        && (run.is_success() || !step.current.is_success())
+                        && (!rows || run.is_success() || !step.current.is_success())
                 };
                 match run {
                     Some(run) if acceptable(&run) => {
