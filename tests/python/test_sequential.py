@@ -85,9 +85,10 @@ def test_history_plot_and_command_line(robot_sequential, capsys):
     assert len(fig.axes[0].lines[0].get_xdata()) == len(robot_sequential.history)
     with pytest.raises(ValueError, match="sequential"):
         vmc.plot.history(vmc.solve(vmc.scenarios.breakwell(), vmc.Baseline(), nodes=8))
-    # 10 nodes cut into C1 between them: exit status 3
+    # on the nodal NLP (no rows between the nodes) 10 nodes cut into C1
+    # between them: exit status 3
     assert vmc.cli.main(["solve", "robot", "--case", "1", "--method", "sequential", "--nodes", "10",
-                         "--iterations", "3"]) == 3
+                         "--iterations", "3", "--clearance-rounds", "0"]) == 3
     out = capsys.readouterr().out
     assert "method      sequential" in out and "3 iterations" in out and "stop: iteration_limit" in out
     assert vmc.cli.main(["solve", "robot", "--method", "sequential", "--iterations", "-1"]) == 2
