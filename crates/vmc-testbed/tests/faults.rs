@@ -197,6 +197,39 @@ fn a_shared_gap_is_passed_by_the_planners_ladder() {
     );
 }
 
+/// Robot 2 starts at the end of a blind corridor whose only exit is Robot
+/// 1's goal: in the given order Robot 1 parks in the corridor and Robot 2
+/// can never get out (the corridor leaves a band of 25 cm for a robot's
+/// center, two robots need 35.2 cm side by side), so the planner must swap
+/// the priorities and let Robot 2 out first. Both arrive safely, clean and
+/// under the default faults.
+#[test]
+fn a_robot_parked_in_the_only_exit_lets_the_other_out_first() {
+    let mut text = String::from(
+        "name = \"Blind corridor\"\n\
+         [[robots]]\nname = \"Robot 1\"\nstart = [240.0, 105.0]\nheading = 3.14159\ngoal = [85.0, 105.0]\ncolor = [200, 30, 30]\n\
+         [[robots]]\nname = \"Robot 2\"\nstart = [25.0, 105.0]\ngoal = [240.0, 175.0]\ncolor = [30, 160, 60]\n",
+    );
+    for x in [15.0, 45.0, 75.0, 105.0] {
+        for y in [75.0, 135.0] {
+            text.push_str(&format!("[[obstacles]]\ncenter = [{x}, {y}]\n"));
+        }
+    }
+    let sc = Scenario::from_toml(&text).unwrap();
+    for s in [Fault::Clean.apply(&sc), sc.clone()] {
+        let report = run(&s, &quiet()).expect("the loop runs");
+        check(&s, &report, "blind corridor");
+        assert!(
+            report
+                .sections
+                .iter()
+                .any(|r| r.notes.iter().any(|n| n.contains("priorities swapped"))),
+            "{}",
+            report.table()
+        );
+    }
+}
+
 /// Touching discs are one blob to the camera, whose center is none of
 /// theirs: a pair on Robot 1's straight path and a trio on Robot 2's, known
 /// from the start, and a pair that appears on Robot 1's way after 3 s. Both
