@@ -21,6 +21,9 @@ Trajectories:
   item isolated); :mod:`vmc.distributed` — the same over a Dask cluster;
 - :mod:`vmc.scenarios` — the dissertation's problems; :mod:`vmc.plot` — figures.
 
+Options: :class:`SolveOptions`, :class:`SqpSettings` and :class:`CheckTolerance`
+(typed; a dict of the same names works too).
+
 Optimization:
 
 - :func:`minimize` — the SQP solver (QP subproblems on Clarabel) with
@@ -37,6 +40,8 @@ from ._vmc import (
 )
 from . import plot, scenarios
 from .optimize import OptimizeResult, Status, minimize
+from .options import CheckTolerance, SolveOptions, SqpSettings
+from .stats import SolveStats
 from .batch import solve_many
 from .fleet import FleetSolution, Vehicle, solve_fleet
 from .problem import (
@@ -96,4 +101,8 @@ __all__ = [
     "minimize",
     "OptimizeResult",
     "Status",
+    "SolveOptions",
+    "SqpSettings",
+    "CheckTolerance",
+    "SolveStats",
 ]

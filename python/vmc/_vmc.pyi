@@ -26,6 +26,7 @@ __all__ = [
     "breakwell_optimum",
     "solve",
     "certify",
+    "default_solve_options",
     "problem_from_dict",
     "solution_from_json",
     "scenario_random_field",
@@ -262,6 +263,9 @@ def solve(
     raise_on_failure: bool = False,
 ) -> Solution: ...
 def certify(problem: Problem, solution: Solution, *, settings: Optional[str] = None) -> str: ...
+def default_solve_options() -> str:
+    """The core's default ``SolveOptions`` as JSON (infinite limits as ``null``)."""
+    ...
 
 @final
 class FleetSolution:

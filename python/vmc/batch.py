@@ -19,6 +19,7 @@ import numpy as np
 from . import _vmc
 from ._errors import invalid, invalid_at
 from .problem import Method, Problem, Solution, _dumps
+from .options import SolveOptions, options_json
 
 #: What one item of :func:`solve_many` is: its solution, or the exception that stopped it.
 Result = Union[Solution, BaseException]
@@ -83,7 +84,7 @@ def solve_many(
     *,
     guess: Optional[Union[Dict[str, Any], Sequence[Optional[Dict[str, Any]]]]] = None,
     multistart: int = 0,
-    options: Optional[Dict[str, Any]] = None,
+    options: Union[SolveOptions, Dict[str, Any], None] = None,
     workers: Optional[int] = None,
     progress: bool = True,
     callback: Optional[Callable[[int, Solution], Any]] = None,
@@ -122,7 +123,7 @@ def solve_many(
         As for :func:`vmc.solve`, one value or one per problem.
     multistart : int, optional
         As for :func:`vmc.solve` (default 0).
-    options : dict, optional
+    options : SolveOptions or dict, optional
         The core's ``SolveOptions``, as for :func:`vmc.solve`.
     workers : int, optional
         Threads (``None``: one per core).
@@ -174,7 +175,7 @@ def solve_many(
     try:
         raw = _vmc.solve_many([p._inner for p in problems], [_dumps(m.spec()) for m in methods], node_list,
                               guesses=[None if g is None else _dumps(g) for g in guesses],
-                              options=None if options is None else _dumps(options), multistart=int(multistart),
+                              options=options_json(options), multistart=int(multistart),
                               workers=threads,
                               on_item=on_item if (bar is not None or callback is not None) else None)
     finally:

@@ -27,6 +27,7 @@ from ._errors import invalid, invalid_at
 from .batch import Result, _listed, _show_progress
 from .batch import solve_many as _local_solve_many
 from .problem import Method, Problem
+from .options import SolveOptions
 
 
 def _require_distributed() -> Any:
@@ -38,7 +39,7 @@ def _require_distributed() -> Any:
 
 
 def _solve_chunk(chunk: Tuple[List[Problem], List[Method], List[int], List[Optional[Dict[str, Any]]]],
-                 multistart: int, options: Optional[Dict[str, Any]]) -> List[Result]:
+                 multistart: int, options: Union[SolveOptions, Dict[str, Any], None]) -> List[Result]:
     """Runs on a worker: one chunk by the Rust batch on the worker's threads."""
     distributed = _require_distributed()
     try:
@@ -79,7 +80,7 @@ def solve_many(
     chunk_size: Optional[int] = None,
     guess: Optional[Union[Dict[str, Any], Sequence[Optional[Dict[str, Any]]]]] = None,
     multistart: int = 0,
-    options: Optional[Dict[str, Any]] = None,
+    options: Union[SolveOptions, Dict[str, Any], None] = None,
     progress: bool = True,
     errors: str = "return",
 ) -> List[Result]:

@@ -26,6 +26,7 @@ from . import _vmc
 from ._errors import invalid
 from .optimize import Status
 from .problem import Baseline, Bvmc, Problem, Solution, Vmc, _dumps
+from .options import SolveOptions, options_json
 
 
 @dataclass(frozen=True)
@@ -111,7 +112,7 @@ def solve_fleet(
     nodes: int = 16,
     *,
     separations: Sequence[Tuple[int, int, float]] = (),
-    options: Optional[Dict[str, Any]] = None,
+    options: Union[SolveOptions, Dict[str, Any], None] = None,
 ) -> FleetSolution:
     """Solve the fleet ``vehicles`` by ``method`` on ``nodes`` LGL points from their straight lines.
 
@@ -131,7 +132,7 @@ def solve_fleet(
         Collocation points N + 1 (default 16).
     separations : sequence of (int, int, float), optional
         ``(a, b, distance)``: vehicles ``a`` and ``b`` keep at least ``distance`` apart.
-    options : dict, optional
+    options : SolveOptions or dict, optional
         The core's ``SolveOptions`` as for :func:`vmc.solve`.
 
     Returns
@@ -153,6 +154,6 @@ def solve_fleet(
         _dumps(_fleet_method(method)),
         int(nodes),
         separations=seps,
-        options=None if options is None else _dumps(options),
+        options=options_json(options),
     )
     return FleetSolution(inner, [v.problem for v in vehicles])

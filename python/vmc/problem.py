@@ -26,6 +26,8 @@ import numpy as np
 from . import _vmc
 from ._errors import invalid, invalid_at
 from .optimize import Status
+from .options import SolveOptions, options_dict, options_json
+from .stats import SolveStats
 
 Vector = Sequence[float]
 
@@ -678,9 +680,10 @@ class Solution:
         Names of the columns of ``states``.
     control_names : list of str
         Names of the columns of ``controls``.
-    stats : dict
+    stats : SolveStats
         SQP statistics: ``iterations``, ``qp_solves``, ``wall_time`` (s),
-        ``sqp_status``, ...
+        ``sqp_status``, ... (attributes; also readable as a mapping,
+        ``stats["iterations"]``)
     check : dict
         The dense check: ``samples``, per obstacle its depth and side, the worst.
     dimensions : dict
@@ -716,7 +719,7 @@ class Solution:
     velocities = property(lambda self: self._inner.velocities)
     state_names = property(lambda self: self._inner.state_names)
     control_names = property(lambda self: self._inner.control_names)
-    stats = property(lambda self: self._json()["stats"])
+    stats = property(lambda self: SolveStats(self._json()["stats"]))
     check = property(lambda self: self._json()["check"])
     dimensions = property(lambda self: self._json()["dimensions"])
     multipliers = property(lambda self: self._json()["multipliers"])
@@ -1024,7 +1027,7 @@ def solve(
     *,
     guess: Optional[Union[str, Dict[str, Any]]] = None,
     multistart: int = 0,
-    options: Optional[Dict[str, Any]] = None,
+    options: Union[SolveOptions, Dict[str, Any], None] = None,
     raise_on_failure: bool = False,
     refine: Union[bool, Dict[str, Any], None] = None,
 ) -> Solution:
@@ -1058,9 +1061,11 @@ def solve(
         best converged one (status ``Interrupted``), and keeps the best
         result (:attr:`Solution.attempts` lists those solved). Default 0:
         one solve.
-    options : dict, optional
-        The core's ``SolveOptions``, e.g. ``{'sqp': {'max_iter': 100,
-        'hessian': 'Bfgs'}, 'dense_samples': 2000, 'check_tolerance':
+    options : SolveOptions or dict, optional
+        The core's ``SolveOptions`` (:class:`vmc.SolveOptions`, or a dict of
+        the same names), e.g. ``vmc.SolveOptions(sqp=vmc.SqpSettings(max_iter=100,
+        hessian='bfgs'))`` or ``{'sqp': {'max_iter': 100,
+        'hessian': 'bfgs'}, 'dense_samples': 2000, 'check_tolerance':
         {'obstacle': 0.01, 'bound': 0.05}, 'clearance_rounds': 3,
         'multistart_tail': 4.0}`` (``None`` for ``multistart_tail`` lets
         every attempt finish; ``clearance_rounds`` is how many times a
@@ -1129,14 +1134,14 @@ def solve(
             settings = dict(refine)
         else:
             raise invalid("refine", f"refine = {refine!r}: expected True, False, None or a dict of settings")
-        options = dict(options or {})
+        options = dict(options_dict(options) or {})
         options["refine"] = settings
     if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or nodes < 1:
         raise invalid("nodes", f"nodes = {nodes!r}: expected a positive integer", expected=(1, None))
     try:
         inner = _vmc.solve(problem._inner, _dumps(method.spec()), int(nodes),
                            guess=None if guess is None else _dumps(guess),
-                           options=None if options is None else _dumps(options), multistart=int(multistart),
+                           options=options_json(options), multistart=int(multistart),
                            raise_on_failure=bool(raise_on_failure))
     except _vmc.SolverError as exc:
         if isinstance(exc.solution, _vmc.Solution):

@@ -14,6 +14,8 @@ import pytest
 import vmc
 import vmc.lvlh
 import vmc.optimize
+import vmc.options
+import vmc.stats
 
 STUBS = Path(__file__).resolve().parents[2] / "python" / "vmc" / "_vmc.pyi"
 
@@ -35,9 +37,20 @@ def test_docstring_examples_run(obj):
     assert runner.failures == 0, f"{runner.failures} failing example(s) in {obj.__name__}"
 
 
+@pytest.mark.parametrize("module", [vmc.options, vmc.stats], ids=lambda m: m.__name__)
+def test_module_examples_run(module):
+    tests = _examples(module)
+    assert tests, f"{module.__name__} has no example"
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    for t in tests:
+        runner.run(t)
+    assert runner.failures == 0, f"{runner.failures} failing example(s) in {module.__name__}"
+
+
 CLASSES = [vmc.DoubleIntegrator, vmc.Unicycle, vmc.Boat, vmc.Shear, vmc.Uniform, vmc.Circle, vmc.Polygon,
            vmc.Capsule, vmc.Vmc, vmc.Bvmc, vmc.Sequential, vmc.CertifySettings, vmc.SequentialHistory,
-           vmc.Certificate, vmc.Vehicle, vmc.optimize.OptimizeResult]
+           vmc.Certificate, vmc.Vehicle, vmc.optimize.OptimizeResult, vmc.SolveOptions, vmc.SqpSettings,
+           vmc.CheckTolerance, vmc.SolveStats]
 
 
 @pytest.mark.parametrize("obj", DOCUMENTED + CLASSES + [vmc.lvlh.simulate, vmc.lvlh.monte_carlo,

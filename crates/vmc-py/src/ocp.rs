@@ -375,6 +375,14 @@ pub(crate) fn parse_options(json: Option<&str>) -> PyResult<SolveOptions> {
     }
 }
 
+/// The core's default `SolveOptions` as JSON (infinite limits as `null`), so
+/// that Python's typed options read their defaults from the core.
+#[pyfunction]
+pub fn default_solve_options() -> PyResult<String> {
+    serde_json::to_string(&SolveOptions::default())
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("default options: {e}")))
+}
+
 /// Transcribes and solves a problem; the GIL is released while solving. With
 /// `raise_on_failure`, a solution that is not a success raises `SolverError`
 /// carrying it.
@@ -674,6 +682,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add_function(wrap_pyfunction!(breakwell_optimum, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
+    m.add_function(wrap_pyfunction!(default_solve_options, m)?)?;
     m.add_function(wrap_pyfunction!(certify, m)?)?;
     m.add_function(wrap_pyfunction!(problem_from_dict, m)?)?;
     m.add_function(wrap_pyfunction!(solution_from_json, m)?)?;

@@ -5,19 +5,26 @@ use serde::{Deserialize, Serialize};
 use super::interrupt::Interrupt;
 
 /// How the QP Hessian `B ≈ ∇²L` is obtained.
+///
+/// Serialized in snake_case (`"bfgs"`); the PascalCase names of earlier
+/// releases (`"Bfgs"`) are still read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
 pub enum HessianMode {
     /// The problem's choice ([`super::NlpProblem::preferred_hessian`]) if it
     /// provides a Hessian, else [`HessianMode::Bfgs`].
     #[default]
+    #[serde(alias = "Auto")]
     Auto,
     /// Dense damped BFGS (Powell 1978), started from a scaled identity; always
     /// positive definite. Good for `n` up to a few hundred.
+    #[serde(alias = "Bfgs")]
     Bfgs,
     /// The problem's exact Lagrangian Hessian ([`super::NlpProblem::hessian_values`]),
     /// kept in its sparsity pattern and made positive definite by an
     /// augmented-Lagrangian term or the smallest tried diagonal shift
     /// `delta I` for which a Cholesky factorization succeeds.
+    #[serde(alias = "Exact")]
     Exact,
     /// [`HessianMode::Bfgs`] until the active set settles, then
     /// [`HessianMode::Exact`] for the fast local convergence of Newton steps;
@@ -28,6 +35,7 @@ pub enum HessianMode {
     /// convexifier's pattern is the whole triangle (Jacobian rows whose
     /// products fill a quarter of it, as the LGL baseline's do, up to 2 100
     /// variables).
+    #[serde(alias = "Hybrid")]
     Hybrid,
 }
 
@@ -312,5 +320,27 @@ pub(crate) mod inf_as_null {
 
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hessian_modes_are_snake_case_and_read_the_old_names() {
+        for (mode, name, old) in [
+            (HessianMode::Auto, "auto", "Auto"),
+            (HessianMode::Bfgs, "bfgs", "Bfgs"),
+            (HessianMode::Exact, "exact", "Exact"),
+            (HessianMode::Hybrid, "hybrid", "Hybrid"),
+        ] {
+            assert_eq!(serde_json::to_string(&mode).unwrap(), format!("\"{name}\""));
+            for spelling in [name, old] {
+                let back: HessianMode = serde_json::from_str(&format!("\"{spelling}\"")).unwrap();
+                assert_eq!(back, mode);
+            }
+        }
+        assert!(serde_json::from_str::<HessianMode>("\"BFGS\"").is_err());
     }
 }
