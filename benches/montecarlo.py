@@ -2,7 +2,7 @@
 
 Run from the repository root after `pip install .` (matplotlib for the figure):
 
-    python benches/montecarlo.py [--fields 1000] [--nodes 25] [--obstacles 5]
+    python benches/montecarlo.py [--fields 1000] [--nodes 25] [--obstacles 5] [--guess route]
                                  [--table target/montecarlo.csv] [--figure benches/montecarlo.png]
 
 Each field is `vmc.scenarios.random_field(seed)` for seeds 0, 1, ...: the
@@ -11,7 +11,10 @@ one of them blocking the straight line, a corridor kept clear so that every
 field is feasible. Every field is solved by the LGL baseline, polynomial VMC
 (the reference point [130, -120], the dissertation's for Case 1) and BVMC
 (degree 3, 4 control points, reference [130, -120]) at the same node count,
-all from the straight line (no multistart), by `vmc.solve_many` on every core.
+as a user calls them: with the defaults (the shortest route around the
+obstacles as the guess, obstacle rows where a path cuts between the nodes),
+no multistart, by `vmc.solve_many` on every core. `--guess straight_line`
+starts every solve from the straight line instead (the study's first run).
 
 Reported per method:
 
@@ -49,6 +52,8 @@ def main() -> None:
     parser.add_argument("--fields", type=int, default=1000)
     parser.add_argument("--nodes", type=int, default=25)
     parser.add_argument("--obstacles", type=int, default=5)
+    parser.add_argument("--guess", choices=("route", "straight_line"), default="route",
+                        help="the guess of every solve (default: the library's, the route)")
     parser.add_argument("--table", default="target/montecarlo.csv")
     parser.add_argument("--figure", default="benches/montecarlo.png")
     parser.add_argument("--from-table", action="store_true",
@@ -66,7 +71,7 @@ def main() -> None:
     results: Dict[str, list] = {}
     for name, method in METHODS.items():
         t = time.perf_counter()
-        results[name] = vmc.solve_many(problems, method, args.nodes)
+        results[name] = vmc.solve_many(problems, method, args.nodes, guess=args.guess, progress=False)
         print(f"{name}: {len(problems)} fields in {time.perf_counter() - t:.1f} s")
     for seed in range(args.fields):
         for name in METHODS:
@@ -94,7 +99,8 @@ def report(rows: List[Dict[str, object]], args: argparse.Namespace) -> None:
 
     base_ok = column("baseline", "success").astype(bool)
     base_cost = column("baseline", "cost")
-    print(f"\n{args.fields} random fields ({args.obstacles} circles), {args.nodes} nodes, straight-line guess\n")
+    guess = getattr(args, "guess", "route").replace("_", " ")
+    print(f"\n{args.fields} random fields ({args.obstacles} circles), {args.nodes} nodes, {guess} guess\n")
     print("| method | success | cost / baseline: median | p90 | within 1 % | "
           "time (ms): median | p90 | max | penetration (mm): median | p90 | worst | within 1 cm |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")

@@ -82,7 +82,7 @@ def solve_many(
     method: Union[Method, Sequence[Method]],
     nodes: Union[int, Sequence[int]] = 25,
     *,
-    guess: Optional[Union[Dict[str, Any], Sequence[Optional[Dict[str, Any]]]]] = None,
+    guess: Union[str, Dict[str, Any], Sequence[Union[str, Dict[str, Any], None]], None] = None,
     multistart: int = 0,
     options: Union[SolveOptions, Dict[str, Any], None] = None,
     workers: Optional[int] = None,
@@ -119,7 +119,7 @@ def solve_many(
         One for every problem, or one per problem.
     nodes : int or sequence of int, optional
         Collocation points N + 1, one value or one per problem (default 25).
-    guess : dict or sequence of dict, optional
+    guess : str, dict or a sequence of them, optional
         As for :func:`vmc.solve`, one value or one per problem.
     multistart : int, optional
         As for :func:`vmc.solve` (default 0).
@@ -149,7 +149,7 @@ def solve_many(
     methods = _listed("method", method, n, lambda m: hasattr(m, "spec"))
     node_list = [_positive_int(f"nodes[{i}]" if not isinstance(nodes, (int, np.integer)) else "nodes", k)
                  for i, k in enumerate(_listed("nodes", nodes, n, lambda k: isinstance(k, (int, np.integer))))]
-    guesses = _listed("guess", guess, n, lambda g: g is None or isinstance(g, dict))
+    guesses = _listed("guess", guess, n, lambda g: g is None or isinstance(g, (dict, str)))
     threads = 0 if workers is None else _positive_int("workers", workers)
     if isinstance(multistart, bool) or not isinstance(multistart, (int, np.integer)) or multistart < 0:
         raise invalid("multistart", f"multistart = {multistart!r}: expected a non-negative integer",

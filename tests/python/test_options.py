@@ -102,3 +102,12 @@ def test_stats_are_typed_and_still_a_mapping():
     assert st.get("clearance_rows") == st.clearance_rows == 0
     assert dict(st) == st.to_dict() and set(st) >= {"iterations", "wall_time", "kkt"}
     assert st == json.loads(sol._inner.to_json())["stats"]
+
+
+def test_a_batch_takes_the_guesses_solve_takes():
+    problems = [vmc.scenarios.robot(1), vmc.scenarios.robot(2)]
+    many = vmc.solve_many(problems, vmc.Bvmc(), nodes=15, guess="straight_line", workers=1, progress=False)
+    one = [vmc.solve(p, vmc.Bvmc(), nodes=15, guess="straight_line") for p in problems]
+    assert [s.cost for s in many] == [s.cost for s in one]
+    mixed = vmc.solve_many(problems, vmc.Bvmc(), nodes=15, guess=["route", None], workers=1, progress=False)
+    assert [s.cost for s in mixed] == [vmc.solve(p, vmc.Bvmc(), nodes=15).cost for p in problems]
