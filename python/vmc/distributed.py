@@ -38,7 +38,7 @@ def _require_distributed() -> Any:
     return distributed
 
 
-def _solve_chunk(chunk: Tuple[List[Problem], List[Method], List[int], List[Optional[Dict[str, Any]]]],
+def _solve_chunk(chunk: Tuple[List[Problem], List[Method], List[int], List[Union[str, Dict[str, Any], None]]],
                  multistart: int, options: Union[SolveOptions, Dict[str, Any], None]) -> List[Result]:
     """Runs on a worker: one chunk by the Rust batch on the worker's threads."""
     distributed = _require_distributed()
@@ -78,7 +78,7 @@ def solve_many(
     *,
     client: Any = None,
     chunk_size: Optional[int] = None,
-    guess: Optional[Union[Dict[str, Any], Sequence[Optional[Dict[str, Any]]]]] = None,
+    guess: Union[str, Dict[str, Any], Sequence[Union[str, Dict[str, Any], None]], None] = None,
     multistart: int = 0,
     options: Union[SolveOptions, Dict[str, Any], None] = None,
     progress: bool = True,
@@ -121,7 +121,7 @@ def solve_many(
         return []
     methods = _listed("method", method, n, lambda m: hasattr(m, "spec"))
     node_list = _listed("nodes", nodes, n, lambda k: isinstance(k, int))
-    guesses = _listed("guess", guess, n, lambda g: g is None or isinstance(g, dict))
+    guesses = _listed("guess", guess, n, lambda g: g is None or isinstance(g, (dict, str)))
 
     def pick(values: List[Any], i: int) -> Any:
         return values[0] if len(values) == 1 else values[i]

@@ -17,7 +17,12 @@ row per solve to a CSV or Parquet table, with figures::
     methods = ["baseline", "vmc", { method = "bvmc", reference = [130, -120] }]
     nodes = [15, 25]
     multistart = 0                   # see vmc.solve
+    guess = "route"                  # see vmc.solve: "route" (default), "straight_line" or a table
     workers = 0                      # threads on this machine (0: one per core)
+
+    [solve.options]                  # vmc.SolveOptions, e.g.
+    clearance_rounds = 3
+    sqp = { max_iter = 300, hessian = "bfgs" }
 
     [output]
     table = "sweep.csv"              # .csv or .parquet (pandas + pyarrow)
@@ -193,16 +198,25 @@ def run(config: Dict[str, Any], base: str = ".", scheduler: Optional[str] = None
     nodes = nodes if isinstance(nodes, list) else [nodes]
     multistart = solve.pop("multistart", 0)
     workers = solve.pop("workers", 0) or None
+    guess = solve.pop("guess", None)
+    if guess is not None and not isinstance(guess, (str, dict)):
+        raise invalid_at("solve.guess", f"{guess!r}: expected a name such as 'route' or a table")
+    options = solve.pop("options", None)
+    if options is not None and not isinstance(options, dict):
+        raise invalid_at("solve.options", f"{options!r}: expected a table of vmc.SolveOptions fields")
     if solve:
-        raise invalid_at(f"solve.{sorted(solve)[0]}", "unknown field, expected methods, nodes, multistart, workers")
+        raise invalid_at(f"solve.{sorted(solve)[0]}",
+                         "unknown field, expected methods, nodes, multistart, guess, options, workers")
     jobs = [(p, m, k) for p in range(len(problems)) for m in range(len(methods)) for k in nodes]
     args = ([problems[p] for p, _, _ in jobs], [methods[m] for _, m, _ in jobs], [k for _, _, k in jobs])
     if scheduler is None:
-        results = solve_many(*args, multistart=multistart, workers=workers, progress=progress)
+        results = solve_many(*args, guess=guess, multistart=multistart, options=options, workers=workers,
+                             progress=progress)
     else:
         from .distributed import solve_many as distributed_solve_many
 
-        results = distributed_solve_many(*args, multistart=multistart, client=scheduler, progress=progress)
+        results = distributed_solve_many(*args, guess=guess, multistart=multistart, options=options,
+                                         client=scheduler, progress=progress)
     rows = []
     for (p, m, k), item in zip(jobs, results):
         name = specs[m] if isinstance(specs[m], str) else specs[m]["method"]

@@ -115,12 +115,31 @@ def test_cli_sweep_writes_a_table(tmp_path, capsys):
     assert "8 solves" in capsys.readouterr().out
 
 
+def test_a_sweep_takes_the_guess_and_the_options_solve_takes(tmp_path):
+    text = SWEEP.replace("nodes = [10]", "nodes = [10]\nguess = \"straight_line\"\n"
+                         "[solve.options]\nclearance_rounds = 0\nsqp = { max_iter = 40 }")
+    path = tmp_path / "sweep.toml"
+    path.write_text(text)
+    vmc.cli.main(["sweep", str(path)])
+    with open(tmp_path / "out.csv") as f:
+        rows = list(csv.DictReader(f))
+    opts = vmc.SolveOptions(sqp=vmc.SqpSettings(max_iter=40), clearance_rounds=0)
+    for r in rows:
+        if r["method"] == "baseline":
+            problem = vmc.scenarios.random_field(int(r["seed"]), obstacles=int(r["obstacles"]), corridor=0.3)
+            sol = vmc.solve(problem, vmc.Baseline(), 10, guess="straight_line", options=opts)
+            assert r["status"] == sol.status.value and int(r["iterations"]) == sol.stats.iterations <= 40
+
+
 @pytest.mark.parametrize("text, field", [
     ("[scenario]\ngenerator = 'maze'\n", "scenario.generator"),
     ("[scenario]\ngenerator = 'random_field'\n", "scenario.seeds"),
     ("[scenario]\ngenerator = 'robot'\n[solve]\nmethods = ['simplex']\n", r"solve.methods\[0\]"),
     ("[scenario]\ngenerator = 'robot'\n[solve]\nnode = [3]\n", "solve.node"),
     ("[scenario]\ngenerator = 'robot'\ncolour = 1\n", "scenario"),
+    ("[scenario]\ngenerator = 'robot'\n[solve]\nguess = 3\n", "solve.guess"),
+    ("[scenario]\ngenerator = 'robot'\n[solve]\noptions = 3\n", "solve.options"),
+    ("[scenario]\ngenerator = 'robot'\n[solve.options]\nclearance_round = 3\n", "clearance_round"),
 ])
 def test_bad_sweep_files_name_the_field(tmp_path, capsys, text, field):
     path = tmp_path / "sweep.toml"
