@@ -4,6 +4,8 @@
 //! local minimum per side of each obstacle), next to polynomial VMC with the
 //! dissertation's reference points on the same guesses.
 
+mod common;
+
 use vmc::geometry::{Obstacle, Obstacles};
 use vmc::model::{Bound, Unicycle};
 use vmc::nlp::NlpProblem;
@@ -78,8 +80,15 @@ fn cases_1_to_3_no_worse_than_polynomial_vmc() {
                 ours.tf,
                 theirs.tf
             );
-            // not below the full-space optimum by more than the discretization
-            assert!(ours.tf >= 0.99 * baseline);
+            // not below the full-space optimum by more than its discretization
+            let (own, floor) =
+                common::full_space_floor(&p, nodes, &guesses(&p), &SolveOptions::default());
+            assert!(
+                ours.tf >= floor,
+                "case {} {nodes}: BVMC {} below our baseline {own} (floor {floor})",
+                case.number(),
+                ours.tf
+            );
             assert!(matches!(ours.extras, MethodData::Bvmc { .. }));
         }
     }

@@ -7,6 +7,8 @@
 //! and 3 land 5–8 % above the baseline) and must end at least as close to the
 //! baseline as the dissertation's third run, with t_f never increasing.
 
+mod common;
+
 use vmc::scenarios::{RobotCase, robot};
 use vmc::solution::{MethodData, SequentialStop, Solution};
 use vmc::transcribe::{
@@ -104,8 +106,9 @@ fn check_case(case: RobotCase) {
             "{label}: {diff:.3} % > {} %",
             col.difference[2]
         );
-        // and no better than the full space allows, up to discretization
-        assert!(sol.tf >= 0.99 * base.tf, "{label}: {}", sol.tf);
+        // and no better than the full space allows, up to its discretization
+        let (_, floor) = common::full_space_floor(&p, nodes, &guesses, &nodal());
+        assert!(sol.tf >= floor, "{label}: {} below {floor}", sol.tf);
         assert!(sol.check.max_node_penetration() < 1e-6, "{label}");
         // the final trajectory is a VMC trajectory of its subspace (Eq. 2.1)
         let MethodData::Vmc {

@@ -6,6 +6,8 @@
 //! land above Tables 8.3–8.4's VMC indices (the ignored
 //! `cases_2_and_3_reach_the_dissertations_vmc_indices` holds that target).
 
+mod common;
+
 use vmc::scenarios::{RobotCase, robot};
 use vmc::solution::{MethodData, Solution};
 use vmc::transcribe::{
@@ -20,14 +22,18 @@ fn vmc(case: RobotCase) -> Vmc {
     }
 }
 
+/// The dissertation's NLP: the obstacles kept out at the nodes only.
+fn at_the_nodes() -> SolveOptions {
+    SolveOptions {
+        clearance_rounds: 0,
+        ..SolveOptions::default()
+    }
+}
+
 fn best(case: RobotCase, nodes: usize) -> Solution {
     let p = robot(case).unwrap();
     let guesses = detour_guesses(&p, 4);
-    // the dissertation's NLP: the obstacles kept out at the nodes only
-    let o = SolveOptions {
-        clearance_rounds: 0,
-        ..SolveOptions::default()
-    };
+    let o = at_the_nodes();
     let ms = solve_multistart(&vmc(case), &p, nodes, &guesses, &o).unwrap();
     for a in &ms.attempts {
         eprintln!(
@@ -43,8 +49,9 @@ fn best(case: RobotCase, nodes: usize) -> Solution {
 }
 
 /// Table 8.2: at every node count VMC is solved, clear of the obstacle at the
-/// nodes, no better than the dissertation's baseline minus its 1 % allowance
-/// for discretization, and no worse than the dissertation's VMC index.
+/// nodes, no better than our own baseline on the same NLP minus its
+/// discretization error ([`common::full_space_floor`]), and no worse than
+/// the dissertation's VMC index.
 #[test]
 fn case_1_within_the_dissertations_gap() {
     let case = RobotCase::One;
@@ -67,9 +74,12 @@ fn case_1_within_the_dissertations_gap() {
             s.check.sides()
         );
         assert!(s.check.max_node_penetration() < 1e-6, "{nodes} nodes");
+        let p = robot(case).unwrap();
+        let (own, floor) =
+            common::full_space_floor(&p, nodes, &detour_guesses(&p, 4), &at_the_nodes());
         assert!(
-            s.tf >= 0.99 * baseline && s.tf <= reported,
-            "{nodes} nodes: tf {}",
+            s.tf >= floor && s.tf <= reported,
+            "{nodes} nodes: tf {} (our baseline {own}, floor {floor})",
             s.tf
         );
         assert!(matches!(s.extras, MethodData::Vmc { .. }));

@@ -155,8 +155,12 @@ def test_vmc_agrees_with_the_baseline_on_breakwell():
 def test_vmc_robot_case_1_with_the_dissertation_reference_point():
     sol = vmc.solve(vmc.scenarios.robot(1), vmc.Vmc(reference=(130.0, -120.0)), nodes=25, multistart=4)
     assert sol.success
-    # no better than our baseline's 120.29 minus discretization, within Table 8.2's VMC index 121.02
-    assert 0.99 * 120.3258 <= sol.tf <= 121.0189
+    # no better than our baseline on the same problem minus its discretization error (its change
+    # from 25 to 50 nodes), and within Table 8.2's VMC index 121.02
+    own = vmc.solve(vmc.scenarios.robot(1), vmc.Baseline(), nodes=25, multistart=4)
+    fine = vmc.solve(vmc.scenarios.robot(1), vmc.Baseline(), nodes=50, multistart=4)
+    assert own.success and fine.success
+    assert own.tf - abs(own.tf - fine.tf) <= sol.tf <= 121.0189
     np.testing.assert_allclose(sol.reference_point, [130.0, -120.0])
     # Eq. 2.1 holds at the nodes
     ref = sol.reference_point
