@@ -7,7 +7,9 @@
 //! dissertation's three runs. The first run is polynomial VMC with the
 //! dissertation's reference point over the same guesses.
 //!
-//! Run: `cargo run --release --example sequential_tables [-- --iterations 20]`
+//! Run: `cargo run --release --example sequential_tables [-- --iterations 20
+//! --max-box 1 --improvement-tol 1e-5]` (`--improvement-tol 0`: every run
+//! up to the iteration limit)
 //!
 //! The dissertation's difference % refer to one baseline per case
 //! ([`RobotCase::sequential_reference`]); ours refer to our baseline at the same
@@ -23,10 +25,12 @@ use vmc::transcribe::{
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let iterations: usize = std::env::args()
-        .skip_while(|a| a != "--iterations")
-        .nth(1)
-        .map_or(Ok(20), |s| s.parse())?;
+    let arg = |name: &str| std::env::args().skip_while(|a| a != name).nth(1);
+    let iterations: usize = arg("--iterations").map_or(Ok(20), |s| s.parse())?;
+    let defaults = Sequential::default();
+    let max_box: f64 = arg("--max-box").map_or(Ok(defaults.max_box), |s| s.parse())?;
+    let improvement_tol: f64 =
+        arg("--improvement-tol").map_or(Ok(defaults.improvement_tol), |s| s.parse())?;
     // the dissertation's NLP: the obstacles kept out at the nodes only
     let options = SolveOptions {
         clearance_rounds: 0,
@@ -44,6 +48,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ..Vmc::default()
             },
             max_iterations: iterations,
+            max_box,
+            improvement_tol,
             ..Sequential::default()
         };
         println!(

@@ -252,6 +252,20 @@ fn bad_settings_and_inputs_name_the_field() {
         ),
         (
             Sequential {
+                max_box: 0.5,
+                ..Sequential::default()
+            },
+            "sequential.max_box",
+        ),
+        (
+            Sequential {
+                improvement_tol: f64::INFINITY,
+                ..Sequential::default()
+            },
+            "sequential.improvement_tol",
+        ),
+        (
+            Sequential {
                 certify: Some(CertifySettings {
                     stationarity_tol: 0.0,
                     ..CertifySettings::default()

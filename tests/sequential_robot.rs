@@ -77,8 +77,22 @@ fn check_case(case: RobotCase) {
         );
         assert!(sol.converged_at_nodes(), "{label}: {:?}", sol.status);
         assert_eq!(sol.method, "sequential");
-        // three or more improving iterations, t_f never increasing
-        assert_eq!(history.stop, SequentialStop::IterationLimit, "{label}");
+        // three or more improving iterations, t_f never increasing, until the
+        // gains are small or the runs are spent
+        assert!(
+            matches!(
+                history.stop,
+                SequentialStop::IterationLimit | SequentialStop::SmallImprovement
+            ),
+            "{label}: {:?}",
+            history.stop
+        );
+        if history.stop == SequentialStop::SmallImprovement {
+            let [.., a, b] = &history.iterations[..] else {
+                panic!("{label}: a small improvement needs two runs");
+            };
+            assert!(a.tf - b.tf <= 1e-5 * b.tf, "{label}: {} -> {}", a.tf, b.tf);
+        }
         assert!(history.iterations.len() >= 4, "{label}");
         for (k, w) in history.iterations.windows(2).enumerate() {
             assert!(

@@ -596,6 +596,11 @@ class Sequential:
         Stop when P5's improvement is below it (default 1e-6).
     step : float, optional
         P5's box relative to the path's extent and t_f (default 0.05).
+    max_box : float, optional
+        The largest box, as a multiple of ``step``, to which it grows after
+        runs that took the whole step (default 1).
+    improvement_tol : float, optional
+        Stop when a run improves the cost by at most this, relative (default 1e-5).
     prey_modes : int, optional
         Smooth prey displacements per component (default 4).
     warm_hessian : {'exact', 'bfgs', 'hybrid'}, optional
@@ -611,6 +616,8 @@ class Sequential:
     xi_min: float = 0.02
     direction_tol: float = 1e-6
     step: float = 0.05
+    max_box: float = 1.0
+    improvement_tol: float = 1e-5
     prey_modes: int = 4
     warm_hessian: str = "exact"
     move_reference: bool = True
@@ -631,6 +638,7 @@ class Sequential:
         inner = {k: v for k, v in self.vmc.spec().items() if k != "method"}
         return {"method": "sequential", "vmc": inner, "max_iterations": int(self.max_iterations),
                 "xi_min": float(self.xi_min), "direction_tol": float(self.direction_tol), "step": float(self.step),
+                "max_box": float(self.max_box), "improvement_tol": float(self.improvement_tol),
                 "prey_modes": int(self.prey_modes), "warm_hessian": hessians[self.warm_hessian],
                 "move_reference": bool(self.move_reference),
                 "certify": None if self.certify is None else self.certify.spec()}

@@ -418,6 +418,9 @@ pub enum SequentialStop {
     FullSpaceOptimal,
     /// The improving feasible direction of P5 and P6 fell below the tolerance (Step 6).
     SmallDirection,
+    /// An accepted run improved the cost by less than
+    /// [`crate::transcribe::Sequential::improvement_tol`] of it.
+    SmallImprovement,
     /// The iteration limit was reached.
     #[default]
     IterationLimit,

@@ -44,7 +44,12 @@
 //!   bind inside the box enter the LP (the `ε`-active set).
 //! - *A trust region.* The box shrinks (×¼) when no step along a direction
 //!   helped and is rescaled after each accepted step by `4ξ` (it grows when P6
-//!   kept the whole step), between `10⁻³` and one times the full box.
+//!   kept the whole step), between `10⁻³` and [`Sequential::max_box`] times
+//!   the `step` box.
+//! - *Stopping.* Besides Algorithm 4.1's tests (a full-space optimum, a
+//!   direction below [`Sequential::direction_tol`]) the method stops when a
+//!   run gains less than [`Sequential::improvement_tol`] of the cost, rather
+//!   than creeping to the iteration limit.
 //! - *Monotonicity.* A run that ends worse than the previous one (or does not
 //!   converge) is rejected and `ξ` halved, down to `ξ_min` (Sec. 9.2 reports
 //!   such fluctuations); each rejection is recorded in
@@ -121,6 +126,15 @@ pub struct Sequential {
     /// Half-width of P5's box relative to the path's extent (PCPs, prey,
     /// reference point) and to `t_f`. Default `0.05`.
     pub step: f64,
+    /// The largest box, as a multiple of `step`: after a run that took P6's
+    /// whole step the box grows (×4, see the module docs) up to this.
+    /// Default `1` (the box at most `step`): on robot Cases 1–3 a box of up
+    /// to 8 `step` ends as many runs lower as higher (Case 1 unchanged: P6's
+    /// feasibility limit, not the box, sets the steps there).
+    pub max_box: f64,
+    /// Stop when an accepted run improves the cost by at most this, relative
+    /// to the cost ([`SequentialStop::SmallImprovement`]). Default `1e-5`.
+    pub improvement_tol: f64,
     /// Smooth prey displacements per position component in `X_s` (the prey's
     /// coefficients; see "The prey's parameters" in the module docs; at most
     /// `N − 1` are used). Default `4`.
@@ -148,6 +162,8 @@ impl Default for Sequential {
             xi_min: 0.02,
             direction_tol: 1e-6,
             step: 0.05,
+            max_box: 1.0,
+            improvement_tol: 1e-5,
             prey_modes: 4,
             warm_hessian: HessianMode::Exact,
             move_reference: true,
@@ -279,6 +295,24 @@ impl Sequential {
                 ));
             }
         }
+        if !(self.max_box.is_finite() && self.max_box >= 1.0) {
+            return Err(invalid(
+                "sequential.max_box",
+                format!(
+                    "must be a finite number of at least 1, got {}",
+                    self.max_box
+                ),
+            ));
+        }
+        if !(self.improvement_tol.is_finite() && self.improvement_tol >= 0.0) {
+            return Err(invalid(
+                "sequential.improvement_tol",
+                format!(
+                    "must be a non-negative finite number, got {}",
+                    self.improvement_tol
+                ),
+            ));
+        }
         if let Some(c) = &self.certify {
             c.validate()?;
         }
@@ -390,11 +424,15 @@ impl Sequential {
             };
             match self.advance(&mut step)? {
                 Outcome::Accepted { run, nlp_time, xi } => {
+                    let gain = current.cost - run.cost;
                     let next = SequentialIteration::run(record.iteration + 1, &run, nlp_time, xi);
                     history
                         .iterations
                         .push(std::mem::replace(&mut record, next));
                     current = *run;
+                    if gain <= self.improvement_tol * current.cost.abs() {
+                        break SequentialStop::SmallImprovement;
+                    }
                 }
                 Outcome::Stop(stop) => break stop,
             }
@@ -485,7 +523,7 @@ impl Sequential {
                     Some(run) if acceptable(&run) => {
                         // The next box grows when P6 took (nearly) the whole step
                         // and shrinks when it had to cut it short.
-                        *step.radius = (4.0 * xi * *step.radius).clamp(MIN_RADIUS, 1.0);
+                        *step.radius = (4.0 * xi * *step.radius).clamp(MIN_RADIUS, self.max_box);
                         return Ok(Outcome::Accepted {
                             run: Box::new(run),
                             nlp_time,
