@@ -222,6 +222,10 @@ impl Model for Aircraft {
         dx[5] = n * sm * (g * kn) / (v * cg);
     }
 
+    /// Written with two reciprocals and the identity `V cos γ = V_h`, so
+    /// that the exact Hessian's second-order dual pass (every operation on
+    /// a value, a gradient and a Hessian) divides as little as it can:
+    /// `a = (r̈_N ṙ_E − ṙ_N r̈_E)/(g V_h)`, `b = (r̈_U V² − ṙ_U ṙᵀr̈)/(g V V_h) + V_h/V`.
     fn flat_map<T: Scalar>(&self, r: &[T], rd: &[T], rdd: &[T], _t: T, x: &mut [T], u: &mut [T]) {
         let g = self.gravity;
         let kn = self.load_factor_effectiveness;
@@ -229,15 +233,12 @@ impl Model for Aircraft {
         let vh = vh2.sqrt();
         let v2 = vh2 + rd[2] * rd[2];
         let v = v2.sqrt();
+        let (inv_v, inv_vh) = (v.recip(), vh.recip());
         let rv = rd[0] * rdd[0] + rd[1] * rdd[1] + rd[2] * rdd[2];
-        let vdot = rv / v;
         let gamma = atan2(rd[2], vh);
         let chi = atan2(rd[1], rd[0]);
-        let gamma_dot = (rdd[2] * v2 - rd[2] * rv) / (v2 * vh);
-        let chi_dot = (rdd[1] * rd[0] - rd[1] * rdd[0]) / vh2;
-        let cos_gamma = vh / v;
-        let a = chi_dot * v * cos_gamma / g;
-        let b = gamma_dot * v / g + cos_gamma;
+        let a = (rdd[1] * rd[0] - rd[1] * rdd[0]) * inv_vh * (1.0 / g);
+        let b = (rdd[2] * v2 - rd[2] * rv) * (inv_v * inv_vh) * (1.0 / g) + vh * inv_v;
         let mu = if b.re() != 0.0 {
             (a / b).atan()
         } else {
@@ -245,11 +246,15 @@ impl Model for Aircraft {
         };
         let sign = if b.re() < 0.0 { -1.0 } else { 1.0 };
         let n = (a * a + b * b).sqrt() * (sign / kn);
+        // D = ½ρV²S C_D0 + 2k k_n² n² W²/(ρV²S), by 1/V²
+        let rho_s = self.air_density * self.wing_area;
+        let induced = 2.0 * self.induced_drag * kn * kn * self.weight * self.weight / rho_s;
+        let drag = v2 * (0.5 * rho_s * self.zero_lift_drag) + n * n * (inv_v * inv_v) * induced;
         x[..3].copy_from_slice(&r[..3]);
         x[3] = v;
         x[4] = gamma;
         x[5] = chi;
-        u[0] = (rd[2] / v + vdot / g) * self.weight + self.drag(v, n);
+        u[0] = (rd[2] + rv * (1.0 / g)) * inv_v * self.weight + drag;
         u[1] = n;
         u[2] = mu;
     }
@@ -446,6 +451,70 @@ mod tests {
             }
         }
         assert!(worst < 1e-6, "the path drifts by {worst} m");
+    }
+
+    /// Eqs. 6.4–6.12 as the text writes them (the flat map before its
+    /// rewrite with fewer divisions).
+    fn textbook_flat_map<T: Scalar>(m: &Aircraft, rd: &[T], rdd: &[T]) -> [T; 6] {
+        let g = m.gravity;
+        let kn = m.load_factor_effectiveness;
+        let vh2 = rd[0] * rd[0] + rd[1] * rd[1];
+        let vh = vh2.sqrt();
+        let v2 = vh2 + rd[2] * rd[2];
+        let v = v2.sqrt();
+        let rv = rd[0] * rdd[0] + rd[1] * rdd[1] + rd[2] * rdd[2];
+        let vdot = rv / v;
+        let gamma_dot = (rdd[2] * v2 - rd[2] * rv) / (v2 * vh);
+        let chi_dot = (rdd[1] * rd[0] - rd[1] * rdd[0]) / vh2;
+        let cos_gamma = vh / v;
+        let a = chi_dot * v * cos_gamma / g;
+        let b = gamma_dot * v / g + cos_gamma;
+        let mu = (a / b).atan();
+        let sign = if b.re() < 0.0 { -1.0 } else { 1.0 };
+        let n = (a * a + b * b).sqrt() * (sign / kn);
+        let thrust = (rd[2] / v + vdot / g) * m.weight + m.drag(v, n);
+        [v, atan2(rd[2], vh), atan2(rd[1], rd[0]), thrust, n, mu]
+    }
+
+    /// The flat map, its gradient and its Hessian in `(ṙ, r̈)` (second-order
+    /// dual numbers) agree with the text's form, climbing and diving,
+    /// turning both ways, pushing over.
+    #[test]
+    fn the_flat_map_and_its_second_derivatives_match_the_text() {
+        use num_dual::Dual2SVec64;
+        let m = plane();
+        let cases = [
+            ([150.0, 20.0, 5.0], [0.3, -2.0, 0.4]),
+            ([-40.0, 130.0, -12.0], [4.0, 1.0, -3.0]),
+            ([90.0, -60.0, 2.0], [-1.5, -6.0, -25.0]),
+            ([180.0, 0.5, 0.0], [0.0, 9.0, 0.0]),
+        ];
+        for (rd, rdd) in cases {
+            let q: Vec<Dual2SVec64<6>> = rd
+                .iter()
+                .chain(&rdd)
+                .enumerate()
+                .map(|(i, &x)| Dual2SVec64::<6>::from_re(x).derivative(i))
+                .collect();
+            let zero = Dual2SVec64::<6>::from_re(0.0);
+            let (mut x, mut u) = ([zero; 6], [zero; 3]);
+            m.flat_map(&[zero; 3], &q[..3], &q[3..], zero, &mut x, &mut u);
+            let ours = [x[3], x[4], x[5], u[0], u[1], u[2]];
+            let text = textbook_flat_map(&m, &q[..3], &q[3..]);
+            for (o, (a, b)) in ours.iter().zip(&text).enumerate() {
+                let scale = 1.0 + b.re.abs();
+                assert!(
+                    (a.re - b.re).abs() < 1e-12 * scale,
+                    "output {o}: {a:?} {b:?}"
+                );
+                let (ga, gb) = (a.v1.0.unwrap(), b.v1.0.unwrap());
+                let (ha, hb) = (a.v2.0.unwrap(), b.v2.0.unwrap());
+                let gs = 1.0 + gb.amax();
+                let hs = 1.0 + hb.amax();
+                assert!((ga - gb).amax() < 1e-11 * gs, "gradient of output {o}");
+                assert!((ha - hb).amax() < 1e-10 * hs, "Hessian of output {o}");
+            }
+        }
     }
 
     #[test]
