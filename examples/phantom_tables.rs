@@ -135,9 +135,20 @@ fn main() {
                 continue;
             }
             for c in &sol.candidates {
-                let what = match &c.rejected {
-                    Some(r) => format!("rejected: {r}"),
-                    None => format!(
+                let what = match (&c.rejected, &c.lost) {
+                    (Some(r), _) => format!("rejected: {r}"),
+                    (None, Some(l)) => format!(
+                        "lost: {l}; ECAVs (status, SQP iterations, ms) {:?}",
+                        c.ecavs
+                            .iter()
+                            .map(|s| (
+                                s.status,
+                                s.stats.iterations,
+                                (1e3 * s.stats.wall_time).round()
+                            ))
+                            .collect::<Vec<_>>()
+                    ),
+                    (None, None) => format!(
                         "J {:.6e}, ECAVs (status, SQP iterations, ms) {:?}",
                         c.cost,
                         c.ecavs

@@ -11,8 +11,8 @@ use vmc::phantom::PhantomTrack;
 use vmc::scenarios::phantom;
 use vmc::solution::Solution;
 use vmc::transcribe::{
-    CentralPhantom, Centralized, Decentralized, PhantomSolution, SolveOptions, TranscribeError,
-    solve_centralized, solve_decentralized,
+    CentralPhantom, Centralized, Decentralized, PHANTOM_CANDIDATES, PhantomSolution, SolveOptions,
+    TranscribeError, solve_centralized, solve_decentralized,
 };
 
 fn straight(ecavs: &[usize], nodes: usize) -> PhantomSolution {
@@ -94,7 +94,8 @@ fn the_best_candidate_keeps_the_lines_of_sight_and_the_envelope() {
 /// At a fine mesh the optimal ECAV 2 glides (its thrust at the lower bound
 /// at most nodes) and every ECAV's three end-position rows have rank one:
 /// the 4-ECAV solve is still `Solved`, on the lines of sight and in the
-/// envelope, with every candidate's ECAVs converged.
+/// envelope, with no candidate's ECAV failing (those of a candidate lost on
+/// its cost may be stopped).
 #[test]
 fn the_four_ecavs_solve_at_a_fine_mesh() {
     let track = phantom(&[1, 2, 3, 4]).unwrap();
@@ -103,13 +104,49 @@ fn the_four_ecavs_solve_at_a_fine_mesh() {
     assert_eq!(sol.status, Status::Solved, "{}", sol.message);
     for c in &sol.candidates {
         assert!(
-            c.rejected.is_some() || c.converged(),
+            c.ecavs
+                .iter()
+                .all(|e| e.converged_at_nodes() || e.stats.sqp_status == Status::Interrupted),
             "{:?}: {:?}",
             c.degrees,
             c.ecavs.iter().map(|e| e.status).collect::<Vec<_>>()
         );
     }
     on_the_lines_of_sight(&track, &sol);
+}
+
+/// Giving up lost candidates changes nothing of the answer: each candidate
+/// solved alone (no earlier candidate to lose against, every ECAV run
+/// unless a sibling fails) picks the same best candidate, `J` and status.
+#[test]
+fn lost_candidates_do_not_change_the_answer() {
+    let track = phantom(&[1, 2, 3, 4]).unwrap();
+    for nodes in [8, 14] {
+        let all = solve_decentralized(&track, nodes, &Decentralized::default()).unwrap();
+        let alone: Vec<PhantomSolution> = PHANTOM_CANDIDATES
+            .iter()
+            .map(|&d| {
+                let settings = Decentralized {
+                    candidates: vec![d],
+                    ..Decentralized::default()
+                };
+                solve_decentralized(&track, nodes, &settings).unwrap()
+            })
+            .collect();
+        let best = (0..alone.len())
+            .filter(|&i| alone[i].best.is_some())
+            .min_by(|&a, &b| alone[a].cost.total_cmp(&alone[b].cost));
+        assert_eq!(all.best, best, "{nodes} nodes: {}", all.message);
+        let b = best.expect("a converged candidate");
+        assert_eq!(all.status, alone[b].status);
+        assert_eq!(all.cost, alone[b].cost, "{nodes} nodes");
+        // a candidate lost on its cost would have cost more than the answer
+        for (c, one) in all.candidates.iter().zip(&alone) {
+            if c.lost.is_some() && one.best.is_some() {
+                assert!(one.cost > all.cost, "{:?}", c.degrees);
+            }
+        }
+    }
 }
 
 fn on_the_lines_of_sight(track: &PhantomTrack, sol: &PhantomSolution) {

@@ -18,7 +18,10 @@
 //!    rows on the lines of sight), solved in parallel.
 //!
 //! The best candidate (least `J` among those whose every ECAV converged)
-//! is the answer. The text says neither how the free coefficients are
+//! is the answer. `J` is a sum of the ECAVs' `∫ T² dt ≥ 0`, so a candidate
+//! is lost as soon as one of its ECAVs fails or the ECAVs solved so far
+//! cost more than the best complete candidate before it: its other ECAVs
+//! are then stopped or not started (the answer is the same, sooner). The text says neither how the free coefficients are
 //! chosen nor what `ν_b` is; these are the readings of `PHANTOM_LVLH.md`
 //! 1.9–1.10.
 //!
@@ -42,7 +45,7 @@ use super::fleet::{FleetMap, FleetSolution, PreyShape, solve_stacked};
 use super::{Guess, ReferencePoint, SolveOptions, TranscribeError, TranscribedNlp};
 use crate::bspline::BSplineBasis;
 use crate::model::{Aircraft, MAX_CONTROLS, MAX_STATES, Model, Scalar};
-use crate::nlp::{DenseProblem, EvalError, SqpSettings, SqpSolver, Status};
+use crate::nlp::{DenseProblem, EvalError, Interrupt, SqpSettings, SqpSolver, Status};
 use crate::phantom::PhantomTrack;
 use crate::solution::{MethodData, Solution};
 
@@ -86,18 +89,27 @@ pub struct PhantomCandidate {
     pub end_speeds: [f64; 2],
     /// `None` when the phantom passed the first loop; otherwise why not.
     pub rejected: Option<String>,
-    /// Each ECAV's solution (empty for a rejected candidate).
+    /// `None` when every ECAV was solved to its end; otherwise why the
+    /// candidate cannot be the answer (an ECAV failed, or the ECAVs solved
+    /// so far cost more than an earlier complete candidate), its other
+    /// ECAVs stopped ([`Status::Interrupted`]) or not started.
+    #[serde(default)]
+    pub lost: Option<String>,
+    /// Each ECAV's solution (empty for a rejected candidate; for a lost
+    /// one, those started, in the track's order).
     pub ecavs: Vec<Solution>,
-    /// `J = Σ_i ∫ T_i² dt` (infinite for a rejected candidate).
+    /// `J = Σ_i ∫ T_i² dt` (infinite for a rejected or lost candidate).
     pub cost: f64,
-    /// Each ECAV's solve time (s), in parallel.
+    /// Each ECAV's solve time (s), in parallel (as `ecavs`).
     pub ecav_times: Vec<f64>,
 }
 
 impl PhantomCandidate {
     /// The phantom passed and every ECAV converged at the nodes.
     pub fn converged(&self) -> bool {
-        self.rejected.is_none() && self.ecavs.iter().all(Solution::converged_at_nodes)
+        self.rejected.is_none()
+            && self.lost.is_none()
+            && self.ecavs.iter().all(Solution::converged_at_nodes)
     }
 }
 
@@ -156,8 +168,14 @@ pub fn solve_decentralized(
     }
     let start = std::time::Instant::now();
     let mut candidates = Vec::with_capacity(settings.candidates.len());
+    // the least J of the complete, converged candidates so far
+    let mut bound = f64::INFINITY;
     for &degrees in &settings.candidates {
-        candidates.push(candidate(track, nodes, degrees, &settings.options)?);
+        let c = candidate(track, nodes, degrees, &settings.options, bound)?;
+        if c.converged() {
+            bound = bound.min(c.cost);
+        }
+        candidates.push(c);
     }
     let best = (0..candidates.len())
         .filter(|&i| candidates[i].converged())
@@ -388,12 +406,15 @@ pub fn solve_centralized(
     })
 }
 
-/// The first loop for one candidate, then (if it passes) the second.
+/// The first loop for one candidate, then (if it passes) the second,
+/// given up once the candidate is lost (module docs) against the least
+/// complete `J` so far, `bound`.
 fn candidate(
     track: &PhantomTrack,
     nodes: usize,
     degrees: [usize; 3],
     options: &SolveOptions,
+    bound: f64,
 ) -> Result<PhantomCandidate, TranscribeError> {
     let shape = PhantomShape::new(track, degrees);
     let tau = Frame::new(
@@ -411,6 +432,7 @@ fn candidate(
         coefficients,
         end_speeds: fit.end_speeds,
         rejected: fit.rejected,
+        lost: None,
         ecavs: Vec::new(),
         cost: f64::INFINITY,
         ecav_times: Vec::new(),
@@ -419,12 +441,47 @@ fn candidate(
         return Ok(out);
     }
     let prey: Vec<[f64; 3]> = tau.iter().map(|&s| shape.position(&fit.free, s)).collect();
+    let lost = Interrupt::new();
+    // (J of the converged ECAVs so far, why the candidate is lost)
+    let race = std::sync::Mutex::new((0.0, None::<String>));
+    let mut ecav_options = options.clone();
+    ecav_options.sqp.interrupt = options.sqp.interrupt.or_poll({
+        let lost = lost.clone();
+        move || lost.is_raised()
+    });
     let solved = (0..track.ecavs().len())
         .into_par_iter()
-        .map(|i| solve_ecav(track, i, nodes, &prey, options))
-        .collect::<Result<Vec<_>, _>>()?;
+        .map(|i| {
+            if lost.is_raised() {
+                return Ok(None);
+            }
+            let sol = solve_ecav(track, i, nodes, &prey, &ecav_options)?;
+            let mut race = race.lock().unwrap_or_else(|e| e.into_inner());
+            let why = if sol.converged_at_nodes() {
+                race.0 += sol.cost;
+                (race.0 > bound).then(|| {
+                    format!(
+                        "its ECAVs solved so far have J = {:.6e}, above the best candidate's {bound:.6e}",
+                        race.0
+                    )
+                })
+            } else {
+                Some(format!("ECAV {} ended {:?}", i + 1, sol.stats.sqp_status))
+            };
+            if let Some(why) = why {
+                race.1.get_or_insert(why);
+                lost.cancel();
+            }
+            Ok(Some(sol))
+        })
+        .collect::<Result<Vec<_>, TranscribeError>>()?;
+    let solved: Vec<Solution> = solved.into_iter().flatten().collect();
     out.ecav_times = solved.iter().map(|s| s.stats.wall_time).collect();
-    out.cost = solved.iter().map(|s| s.cost).sum();
+    out.lost = race.into_inner().unwrap_or_else(|e| e.into_inner()).1;
+    out.cost = match out.lost {
+        None => solved.iter().map(|s| s.cost).sum(),
+        Some(_) => f64::INFINITY,
+    };
     out.ecavs = solved;
     Ok(out)
 }
