@@ -135,30 +135,25 @@ fn main() {
                 continue;
             }
             for c in &sol.candidates {
+                let ecavs = c
+                    .ecavs
+                    .iter()
+                    .map(|s| {
+                        (
+                            s.status,
+                            s.stats.iterations,
+                            (1e3 * s.stats.wall_time).round(),
+                        )
+                    })
+                    .collect::<Vec<_>>();
                 let what = match (&c.rejected, &c.lost) {
                     (Some(r), _) => format!("rejected: {r}"),
-                    (None, Some(l)) => format!(
-                        "lost: {l}; ECAVs (status, SQP iterations, ms) {:?}",
-                        c.ecavs
-                            .iter()
-                            .map(|s| (
-                                s.status,
-                                s.stats.iterations,
-                                (1e3 * s.stats.wall_time).round()
-                            ))
-                            .collect::<Vec<_>>()
-                    ),
+                    (None, Some(l)) => {
+                        format!("lost: {l}; ECAVs (status, SQP iterations, ms) {ecavs:?}")
+                    }
                     (None, None) => format!(
-                        "J {:.6e}, ECAVs (status, SQP iterations, ms) {:?}",
-                        c.cost,
-                        c.ecavs
-                            .iter()
-                            .map(|s| (
-                                s.status,
-                                s.stats.iterations,
-                                (1e3 * s.stats.wall_time).round()
-                            ))
-                            .collect::<Vec<_>>()
+                        "J {:.6e}, ECAVs (status, SQP iterations, ms) {ecavs:?}",
+                        c.cost
                     ),
                 };
                 println!(

@@ -25,6 +25,7 @@ from typing import Any, Dict, Mapping, Optional, Union
 
 from . import _vmc
 from ._errors import invalid_at
+from ._json import strict_dumps
 
 __all__ = ["CheckTolerance", "SolveOptions", "SqpSettings", "options_dict", "options_json"]
 
@@ -258,21 +259,4 @@ def options_json(options: Union[SolveOptions, Mapping[str, Any], None]) -> Optio
     data = options_dict(options)
     if data is None:
         return None
-
-    def fix(v: Any) -> Any:
-        if isinstance(v, Mapping):
-            kept = {}
-            for k, x in v.items():
-                if k in _UNBOUNDED and (x is None or (isinstance(x, float) and math.isinf(x) and x > 0)):
-                    kept[k] = None
-                elif x is not None:
-                    kept[k] = fix(x)
-            return kept
-        if isinstance(v, (list, tuple)):
-            return [fix(x) for x in v]
-        return v
-
-    try:
-        return json.dumps(fix(data), allow_nan=False)
-    except ValueError as exc:
-        raise invalid_at("options", f"every number must be finite ({exc})", expected="finite") from exc
+    return strict_dumps(data, "options", _UNBOUNDED)

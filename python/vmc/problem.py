@@ -25,6 +25,7 @@ import numpy as np
 
 from . import _vmc
 from ._errors import invalid, invalid_at
+from ._json import strict_dumps
 from .optimize import Status
 from .options import SolveOptions, options_dict, options_json
 from .stats import SolveStats
@@ -414,18 +415,7 @@ def _read_table(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]:
 
 def _dumps(obj: Any) -> str:
     """Strict JSON for the core (no NaN/Infinity literals; unset dict entries dropped)."""
-
-    def fix(v: Any) -> Any:
-        if isinstance(v, dict):
-            return {k: fix(x) for k, x in v.items() if x is not None}
-        if isinstance(v, (list, tuple)):
-            return [fix(x) for x in v]
-        return v
-
-    try:
-        return json.dumps(fix(obj), allow_nan=False)
-    except ValueError as exc:
-        raise invalid_at("problem", f"every number must be finite ({exc})", expected="finite") from exc
+    return strict_dumps(obj, "problem")
 
 
 # ---------------------------------------------------------------- methods

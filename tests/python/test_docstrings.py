@@ -27,7 +27,7 @@ def _examples(obj):
     return [t for t in finder.find(obj, obj.__name__, globs={}) if t.examples]
 
 
-@pytest.mark.parametrize("obj", DOCUMENTED, ids=lambda o: o.__name__)
+@pytest.mark.parametrize("obj", DOCUMENTED + [vmc.options, vmc.stats], ids=lambda o: o.__name__)
 def test_docstring_examples_run(obj):
     tests = _examples(obj)
     assert tests, f"{obj.__name__} has no example"
@@ -35,16 +35,6 @@ def test_docstring_examples_run(obj):
     for t in tests:
         runner.run(t)
     assert runner.failures == 0, f"{runner.failures} failing example(s) in {obj.__name__}"
-
-
-@pytest.mark.parametrize("module", [vmc.options, vmc.stats], ids=lambda m: m.__name__)
-def test_module_examples_run(module):
-    tests = _examples(module)
-    assert tests, f"{module.__name__} has no example"
-    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
-    for t in tests:
-        runner.run(t)
-    assert runner.failures == 0, f"{runner.failures} failing example(s) in {module.__name__}"
 
 
 CLASSES = [vmc.DoubleIntegrator, vmc.Unicycle, vmc.Boat, vmc.Shear, vmc.Uniform, vmc.Circle, vmc.Polygon,
