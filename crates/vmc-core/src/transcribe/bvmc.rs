@@ -33,14 +33,9 @@
 //!
 //! # Derivatives
 //!
-//! The NLP is the VMC family's [`FlatNlp`](super::flat_nlp) with the
-//! control points as the prey's parameters: first derivatives by dual numbers
-//! through the lemmas, the basis matrices and the product rule, and an exact
-//! Lagrangian Hessian (the curvature of the node functions, of the
-//! motion-camouflage rule and, only where the map from `z` to the PCPs and
-//! control points is not affine — an optimized reference point, which also
-//! scales the PCP variables; prescribed velocities with a moving target — of
-//! the lemmas). All scratch is allocated when the NLP is built.
+//! The NLP, its derivatives and its exact Lagrangian Hessian are the VMC
+//! family's [`FlatNlp`](super::flat_nlp) with the control points as the
+//! prey's parameters.
 //!
 //! # Gauge
 //!
@@ -63,14 +58,10 @@
 //! # An optimized reference point
 //!
 //! With [`ReferencePoint::Optimized`] the reference point is only weakly
-//! determined: the path depends on it through `(v − 1)(r_p − r_ref)` with
-//! `v ≈ 1`. Its distance `D` from the middle of the path only scales the
-//! PCPs' effect, so the PCP variables of an optimized reference point are
-//! displacements `(v − 1) D` in length units (a PCP variable times `D_0/D`,
-//! `D_0` at the starting value): without that the distance and the PCPs form
-//! a curved valley (`(v − 1) D` constant) along which the SQP crawls. Even so
-//! the optimum may lie far away or at infinity (the limit of parallel rays);
-//! the status says so and the iterate is returned.
+//! determined, and its PCP variables are scaled by its distance from the
+//! path ([`Frame::pcp_factor`] says why). Even so the optimum may lie far
+//! away or at infinity (the limit of parallel rays); the status says so and
+//! the iterate is returned.
 //!
 //! # Initial guesses
 //!
@@ -115,7 +106,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::bvmc_lemmas::SplineLemmaPlan;
-use super::flat_nlp::{Evaluated, FlatNlp, Frame, Parameterization, invalid};
+use super::flat_nlp::{Evaluated, FlatNlp, Frame, Parameterization, invalid, row_major};
 use super::vmc_lemmas::LemmaError;
 use super::{Guess, ReferencePoint, TranscribeError, Transcription};
 use crate::bspline::{BSplineBasis, BSplineError};
@@ -259,20 +250,7 @@ impl BvmcMap {
         let (na, np, nc) = (frame.na, frame.np(), unit.n_control());
         let grid = &frame.grid;
         let mats = unit.matrices(&grid.tau, 2).map_err(basis_error)?;
-        let row_major = |m: &DMatrix<f64>| -> Vec<f64> {
-            let mut out = vec![0.0; np * nc];
-            for k in 0..np {
-                for j in 0..nc {
-                    out[k * nc + j] = m[(k, j)];
-                }
-            }
-            out
-        };
-        let b = [
-            row_major(&mats[0]),
-            row_major(&mats[1]),
-            row_major(&mats[2]),
-        ];
+        let b = [0, 1, 2].map(|j| row_major(&mats[j]));
         let (d0, dn) = frame.end_offsets();
         let [vel0, veln] = &frame.velocity;
         let (v0, vn) = (vel0.is_some(), veln.is_some());
@@ -390,7 +368,7 @@ impl Parameterization for BvmcMap {
                 goal[c] += tf * w[c];
             }
         }
-        let [v0, vn] = frame.velocities::<T>();
+        let vel = frame.velocities::<T>();
         self.plan.apply(
             &frame.grid.d_tau,
             dt,
@@ -399,10 +377,7 @@ impl Parameterization for BvmcMap {
             r_ref,
             &start[..na],
             &goal[..na],
-            [
-                frame.velocity[0].as_ref().map(|_| &v0[..na]),
-                frame.velocity[1].as_ref().map(|_| &vn[..na]),
-            ],
+            vel.each_ref().map(|v| v.as_ref().map(|v| &v[..na])),
         )
     }
 

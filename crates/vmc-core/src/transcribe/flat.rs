@@ -17,7 +17,7 @@
 //! - [`solution`]: the states and controls from the flat map at the nodes and
 //!   the [`Solution`] with its dense check.
 
-use num_dual::{Dual2SVec64, Dual64, DualSVec64, HyperDual64};
+use num_dual::{Dual2SVec64, DualSVec64};
 
 use super::{Dimensions, TranscribeError};
 use crate::collocation::Lgl;
@@ -53,14 +53,42 @@ impl<T> Default for DualBuffers<T> {
     }
 }
 
+impl<T: Scalar> DualBuffers<T> {
+    /// The node functions at `q` with input `i` seeded as `seed(i, q_i)`;
+    /// returns the cost and the row counts (the rows are in `eq`, `ineq`).
+    fn run<M: Model>(
+        &mut self,
+        problem: &Problem<M>,
+        ctx: &NodeContext,
+        q: &[f64],
+        cap: usize,
+        seed: impl Fn(usize, f64) -> T,
+    ) -> (T, usize, usize) {
+        let zero = T::from(0.0);
+        self.eq.resize(cap.max(self.eq.len()), zero);
+        self.ineq.resize(cap.max(self.ineq.len()), zero);
+        self.q.clear();
+        self.q
+            .extend(q.iter().enumerate().map(|(i, &x)| seed(i, x)));
+        let mut cost = zero;
+        let (me, mi) = node_functions(
+            problem,
+            ctx,
+            &self.q,
+            &mut cost,
+            &mut self.eq,
+            &mut self.ineq,
+        );
+        (cost, me, mi)
+    }
+}
+
 /// Derivatives of one node's local functions ([`node_functions`]) in its
-/// `nq` local inputs by forward mode: one pass of a vector dual number when
-/// `nq` is 4, 7 or 10 (`3 n_a + 1`, one to three position components), so
-/// that each value, square root and arc tangent is computed once and not
-/// once per input; one pass per input otherwise.
+/// `nq = 3 n_a + 1` local inputs (4, 7 or 10) by one pass of a vector dual
+/// number, so that each value, square root and arc tangent is computed once
+/// and not once per input.
 #[derive(Debug, Clone, Default)]
 pub(super) struct LocalJacobian {
-    d1: DualBuffers<Dual64>,
     d4: DualBuffers<DualSVec64<4>>,
     d7: DualBuffers<DualSVec64<7>>,
     d10: DualBuffers<DualSVec64<10>>,
@@ -89,24 +117,25 @@ impl LocalJacobian {
         ineq_rows: &mut [f64],
     ) {
         let (nq, nz) = (q.len(), grad.len());
-        for buf in [&mut self.cost, &mut self.eq, &mut self.ineq] {
-            buf.resize(buf.len().max(cap * nq), 0.0);
-        }
-        let (mut cost, mut eq, mut ineq) = (
+        let mut bufs = [
             std::mem::take(&mut self.cost),
             std::mem::take(&mut self.eq),
             std::mem::take(&mut self.ineq),
-        );
-        let rows = self.eval(problem, ctx, q, cap, &mut cost, &mut eq, &mut ineq);
+        ];
+        for buf in &mut bufs {
+            buf.resize(buf.len().max(cap * nq), 0.0);
+        }
+        let [cost, eq, ineq] = &mut bufs;
+        let rows = self.eval(problem, ctx, q, cap, cost, eq, ineq);
         debug_assert_eq!(
             rows,
             (eq_rows.len() / nz.max(1), ineq_rows.len() / nz.max(1)),
             "rows of the local functions"
         );
-        chain_rows(&cost, qz, nq, nz, grad, true);
-        chain_rows(&eq, qz, nq, nz, eq_rows, false);
-        chain_rows(&ineq, qz, nq, nz, ineq_rows, false);
-        (self.cost, self.eq, self.ineq) = (cost, eq, ineq);
+        chain_rows(cost, qz, nq, nz, grad, true);
+        chain_rows(eq, qz, nq, nz, eq_rows, false);
+        chain_rows(ineq, qz, nq, nz, ineq_rows, false);
+        [self.cost, self.eq, self.ineq] = bufs;
     }
 
     /// At `q`: the cost's gradient into `cost` (`nq`), the equality and
@@ -127,7 +156,7 @@ impl LocalJacobian {
             4 => vector_pass(&mut self.d4, problem, ctx, q, cap, cost, eq, ineq),
             7 => vector_pass(&mut self.d7, problem, ctx, q, cap, cost, eq, ineq),
             10 => vector_pass(&mut self.d10, problem, ctx, q, cap, cost, eq, ineq),
-            _ => scalar_passes(&mut self.d1, problem, ctx, q, cap, cost, eq, ineq),
+            nq => unreachable!("{nq} local inputs: n_a is at most MAX_POSITIONS = 3"),
         }
     }
 }
@@ -143,13 +172,11 @@ pub(super) struct NodeWeights<'a> {
 }
 
 /// Second derivatives of one node's share of the Lagrangian in its local
-/// inputs by forward mode: one pass of a second-order vector dual number
-/// when `nq` is 4, 7 or 10 (as for [`LocalJacobian`]), one hyper-dual pass
-/// per pair of inputs otherwise (`nq (nq + 1) / 2` passes: 28 for the planar
-/// robot, each recomputing every value, square root and arc tangent).
+/// inputs by one pass of a second-order vector dual number (as for
+/// [`LocalJacobian`]; one hyper-dual pass per pair of inputs would recompute
+/// every value, square root and arc tangent 28 times for the planar robot).
 #[derive(Debug, Clone, Default)]
 pub(super) struct LocalHessian {
-    h1: DualBuffers<HyperDual64>,
     h4: DualBuffers<Dual2SVec64<4>>,
     h7: DualBuffers<Dual2SVec64<7>>,
     h10: DualBuffers<Dual2SVec64<10>>,
@@ -204,7 +231,7 @@ impl LocalHessian {
             4 => second_order_pass(&mut self.h4, problem, ctx, q, weights, cap, hess, grad),
             7 => second_order_pass(&mut self.h7, problem, ctx, q, weights, cap, hess, grad),
             10 => second_order_pass(&mut self.h10, problem, ctx, q, weights, cap, hess, grad),
-            _ => hyper_dual_passes(&mut self.h1, problem, ctx, q, weights, cap, hess, grad),
+            nq => unreachable!("{nq} local inputs: n_a is at most MAX_POSITIONS = 3"),
         }
     }
 }
@@ -234,49 +261,6 @@ pub(super) fn add_chained(
     }
 }
 
-/// [`LocalHessian::eval`] by one `HyperDual64` pass per pair of local inputs.
-#[allow(clippy::too_many_arguments)]
-fn hyper_dual_passes<M: Model>(
-    b: &mut DualBuffers<HyperDual64>,
-    problem: &Problem<M>,
-    ctx: &NodeContext,
-    q: &[f64],
-    weights: NodeWeights<'_>,
-    cap: usize,
-    hess: &mut [f64],
-    grad: &mut [f64],
-) {
-    let nq = q.len();
-    let zero = HyperDual64::from(0.0);
-    b.eq.resize(cap.max(b.eq.len()), zero);
-    b.ineq.resize(cap.max(b.ineq.len()), zero);
-    for a in 0..nq {
-        for c in 0..=a {
-            b.q.clear();
-            b.q.extend(q.iter().map(|&x| HyperDual64::from(x)));
-            b.q[a].eps1 = 1.0;
-            b.q[c].eps2 = 1.0;
-            let mut cost = zero;
-            let (me, mi) = node_functions(problem, ctx, &b.q, &mut cost, &mut b.eq, &mut b.ineq);
-            let mut hv = weights.objective * cost.eps1eps2;
-            let mut gv = weights.objective * cost.eps1;
-            for r in 0..me {
-                hv += weights.eq[r] * b.eq[r].eps1eps2;
-                gv += weights.eq[r] * b.eq[r].eps1;
-            }
-            for r in 0..mi {
-                hv += weights.ineq[r] * b.ineq[r].eps1eps2;
-                gv += weights.ineq[r] * b.ineq[r].eps1;
-            }
-            hess[a * nq + c] = hv;
-            hess[c * nq + a] = hv;
-            if a == c {
-                grad[a] = gv;
-            }
-        }
-    }
-}
-
 #[allow(clippy::too_many_arguments)]
 fn second_order_pass<M: Model, const N: usize>(
     b: &mut DualBuffers<Dual2SVec64<N>>,
@@ -288,17 +272,9 @@ fn second_order_pass<M: Model, const N: usize>(
     hess: &mut [f64],
     grad: &mut [f64],
 ) {
-    let zero = Dual2SVec64::<N>::from_re(0.0);
-    b.eq.resize(cap.max(b.eq.len()), zero);
-    b.ineq.resize(cap.max(b.ineq.len()), zero);
-    b.q.clear();
-    b.q.extend(
-        q.iter()
-            .enumerate()
-            .map(|(i, &x)| Dual2SVec64::<N>::from_re(x).derivative(i)),
-    );
-    let mut cost = zero;
-    let (me, mi) = node_functions(problem, ctx, &b.q, &mut cost, &mut b.eq, &mut b.ineq);
+    let (cost, me, mi) = b.run(problem, ctx, q, cap, |i, x| {
+        Dual2SVec64::<N>::from_re(x).derivative(i)
+    });
     hess[..N * N].fill(0.0);
     grad[..N].fill(0.0);
     let mut add = |w: f64, x: &Dual2SVec64<N>| {
@@ -326,39 +302,6 @@ fn second_order_pass<M: Model, const N: usize>(
     }
 }
 
-/// [`LocalJacobian::eval`] by one `Dual64` pass per local input.
-#[allow(clippy::too_many_arguments)]
-fn scalar_passes<M: Model>(
-    b: &mut DualBuffers<Dual64>,
-    problem: &Problem<M>,
-    ctx: &NodeContext,
-    q: &[f64],
-    cap: usize,
-    cost: &mut [f64],
-    eq: &mut [f64],
-    ineq: &mut [f64],
-) -> (usize, usize) {
-    let nq = q.len();
-    b.eq.resize(cap.max(b.eq.len()), Dual64::from(0.0));
-    b.ineq.resize(cap.max(b.ineq.len()), Dual64::from(0.0));
-    let mut rows = (0, 0);
-    for l in 0..nq {
-        b.q.clear();
-        b.q.extend(q.iter().map(|&x| Dual64::from(x)));
-        b.q[l].eps = 1.0;
-        let mut c = Dual64::from(0.0);
-        rows = node_functions(problem, ctx, &b.q, &mut c, &mut b.eq, &mut b.ineq);
-        cost[l] = c.eps;
-        for r in 0..rows.0 {
-            eq[r * nq + l] = b.eq[r].eps;
-        }
-        for r in 0..rows.1 {
-            ineq[r * nq + l] = b.ineq[r].eps;
-        }
-    }
-    rows
-}
-
 #[allow(clippy::too_many_arguments)]
 fn vector_pass<M: Model, const N: usize>(
     b: &mut DualBuffers<DualSVec64<N>>,
@@ -370,17 +313,9 @@ fn vector_pass<M: Model, const N: usize>(
     eq: &mut [f64],
     ineq: &mut [f64],
 ) -> (usize, usize) {
-    let zero = DualSVec64::<N>::from_re(0.0);
-    b.eq.resize(cap.max(b.eq.len()), zero);
-    b.ineq.resize(cap.max(b.ineq.len()), zero);
-    b.q.clear();
-    b.q.extend(
-        q.iter()
-            .enumerate()
-            .map(|(i, &x)| DualSVec64::<N>::from_re(x).derivative(i)),
-    );
-    let mut c = zero;
-    let (me, mi) = node_functions(problem, ctx, &b.q, &mut c, &mut b.eq, &mut b.ineq);
+    let (c, me, mi) = b.run(problem, ctx, q, cap, |i, x| {
+        DualSVec64::<N>::from_re(x).derivative(i)
+    });
     let gradient = |x: &DualSVec64<N>, out: &mut [f64]| match &x.eps.0 {
         Some(v) => out.copy_from_slice(v.as_slice()),
         None => out.fill(0.0),
@@ -729,6 +664,75 @@ pub(super) fn solution<M: Model>(
 mod tests {
     use super::*;
     use crate::scenarios::{RobotCase, robot};
+    use num_dual::{Dual64, HyperDual64};
+
+    /// The local Jacobian by one `Dual64` pass per local input: the vector
+    /// pass's independent reference.
+    #[allow(clippy::too_many_arguments)]
+    fn scalar_passes<M: Model>(
+        b: &mut DualBuffers<Dual64>,
+        problem: &Problem<M>,
+        ctx: &NodeContext,
+        q: &[f64],
+        cap: usize,
+        cost: &mut [f64],
+        eq: &mut [f64],
+        ineq: &mut [f64],
+    ) -> (usize, usize) {
+        let nq = q.len();
+        let mut rows = (0, 0);
+        for l in 0..nq {
+            let seed = |i, x| Dual64::new(x, if i == l { 1.0 } else { 0.0 });
+            let (c, me, mi) = b.run(problem, ctx, q, cap, seed);
+            rows = (me, mi);
+            cost[l] = c.eps;
+            for r in 0..me {
+                eq[r * nq + l] = b.eq[r].eps;
+            }
+            for r in 0..mi {
+                ineq[r * nq + l] = b.ineq[r].eps;
+            }
+        }
+        rows
+    }
+
+    /// The local Hessian by one `HyperDual64` pass per pair of local inputs:
+    /// the second-order pass's independent reference.
+    #[allow(clippy::too_many_arguments)]
+    fn hyper_dual_passes<M: Model>(
+        b: &mut DualBuffers<HyperDual64>,
+        problem: &Problem<M>,
+        ctx: &NodeContext,
+        q: &[f64],
+        weights: NodeWeights<'_>,
+        cap: usize,
+        hess: &mut [f64],
+        grad: &mut [f64],
+    ) {
+        let nq = q.len();
+        for a in 0..nq {
+            for c in 0..=a {
+                let unit = |b: bool| if b { 1.0 } else { 0.0 };
+                let seed = |i, x| HyperDual64::new(x, unit(i == a), unit(i == c), 0.0);
+                let (cost, me, mi) = b.run(problem, ctx, q, cap, seed);
+                let mut hv = weights.objective * cost.eps1eps2;
+                let mut gv = weights.objective * cost.eps1;
+                for r in 0..me {
+                    hv += weights.eq[r] * b.eq[r].eps1eps2;
+                    gv += weights.eq[r] * b.eq[r].eps1;
+                }
+                for r in 0..mi {
+                    hv += weights.ineq[r] * b.ineq[r].eps1eps2;
+                    gv += weights.ineq[r] * b.ineq[r].eps1;
+                }
+                hess[a * nq + c] = hv;
+                hess[c * nq + a] = hv;
+                if a == c {
+                    grad[a] = gv;
+                }
+            }
+        }
+    }
 
     /// The vector-dual pass, the per-input passes and central differences of
     /// the node functions agree, at an interior node and at a final node with
@@ -766,7 +770,14 @@ mod tests {
             let (mut cost1, mut eq1, mut ineq1) =
                 (vec![0.0; nq], vec![0.0; cap * nq], vec![0.0; cap * nq]);
             let rows1 = scalar_passes(
-                &mut lj.d1, &p, &ctx, &q, cap, &mut cost1, &mut eq1, &mut ineq1,
+                &mut DualBuffers::default(),
+                &p,
+                &ctx,
+                &q,
+                cap,
+                &mut cost1,
+                &mut eq1,
+                &mut ineq1,
             );
             assert_eq!(rows, rows1);
             let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
@@ -843,7 +854,14 @@ mod tests {
         lh.eval(&p, &ctx, &q, weights, cap, &mut hess, &mut grad);
         let (mut hess1, mut grad1) = (vec![0.0; nq * nq], vec![0.0; nq]);
         hyper_dual_passes(
-            &mut lh.h1, &p, &ctx, &q, weights, cap, &mut hess1, &mut grad1,
+            &mut DualBuffers::default(),
+            &p,
+            &ctx,
+            &q,
+            weights,
+            cap,
+            &mut hess1,
+            &mut grad1,
         );
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
         assert!(

@@ -92,6 +92,11 @@ pub(super) fn auto_reference(start: &[f64], goal: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// The entries of `m` row by row.
+pub(super) fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    m.transpose().as_slice().to_vec()
+}
+
 /// The LGL nodes on the normalized time `τ ∈ [0, 1]`.
 #[derive(Debug, Clone)]
 pub struct Grid {
@@ -171,14 +176,12 @@ impl Frame {
         let lgl = Lgl::new(n)?;
         let d = lgl.differentiation_matrix().clone();
         let d_tau = &d * 2.0;
-        let np = n + 1;
-        let row_major =
-            |m: &DMatrix<f64>| -> Vec<f64> { (0..np * np).map(|i| m[(i / np, i % np)]).collect() };
         let nodal = [
-            row_major(&DMatrix::identity(np, np)),
-            row_major(&d_tau),
-            row_major(&(&d_tau * &d_tau)),
+            DMatrix::identity(n + 1, n + 1),
+            d_tau.clone(),
+            &d_tau * &d_tau,
         ];
+        let nodal = nodal.map(|m| row_major(&m));
         let mut tau: Vec<f64> = lgl.nodes().iter().map(|x| 0.5 * (x + 1.0)).collect();
         // exact end points: the boundary conditions (and a clamped spline) hold there
         tau[0] = 0.0;
@@ -300,15 +303,15 @@ impl Frame {
         base * self.center_distance / d2.sqrt()
     }
 
-    /// The prescribed velocities as `T`, on the stack.
-    pub fn velocities<T: Scalar>(&self) -> [[T; MAX_POSITIONS]; 2] {
-        let mut out = [[T::from(0.0); MAX_POSITIONS]; 2];
-        for (o, given) in out.iter_mut().zip(&self.velocity) {
-            if let Some(a) = given {
-                o.iter_mut().zip(a).for_each(|(x, &y)| *x = T::from(y));
-            }
-        }
-        out
+    /// The prescribed velocities as `T`, on the stack (`n_a` entries used).
+    pub fn velocities<T: Scalar>(&self) -> [Option<[T; MAX_POSITIONS]>; 2] {
+        self.velocity.each_ref().map(|given| {
+            given.as_ref().map(|a| {
+                let mut out = [T::from(0.0); MAX_POSITIONS];
+                out.iter_mut().zip(a).for_each(|(x, &y)| *x = T::from(y));
+                out
+            })
+        })
     }
 }
 
@@ -441,9 +444,8 @@ pub struct FlatNlp<M: Model, P> {
 #[derive(Default)]
 pub(super) struct Work {
     // values at the last point
-    pub(super) v: Vec<f64>,
-    dv: Vec<f64>,
-    d2v: Vec<f64>,
+    /// The PCPs `v` and `D_τ v`, `D_τ² v` at the nodes.
+    pub(super) v: [Vec<f64>; 3],
     /// The prey's parameters, and `B^(j) P` at the nodes (component-major).
     pub(super) prey: Vec<f64>,
     pub(super) p: [Vec<f64>; 3],
@@ -455,15 +457,13 @@ pub(super) struct Work {
     vd: Vec<Dual64>,
     preyd: Vec<Dual64>,
     refd: Vec<Dual64>,
-    /// `∂v/∂z` (row-major `(N+1) × nz`), `∂P/∂z`, `∂r_ref/∂z`, `∂Δt/∂z`.
-    vz: Vec<f64>,
+    /// `∂(D_τ^j v)/∂z` (row-major `(N+1) × nz`), `∂P/∂z`, `∂r_ref/∂z`, `∂Δt/∂z`.
+    vz: [Vec<f64>; 3],
     cz: Vec<f64>,
     refz: Vec<f64>,
     dtz: Vec<f64>,
     /// `∂h/∂z = −h² ∂Δt/∂z` of the time scale `h = 1/Δt`.
     hz: Vec<f64>,
-    dvz: Vec<f64>,
-    d2vz: Vec<f64>,
     /// `∂(B^(j) P)/∂z`, component-major rows.
     pz: [Vec<f64>; 3],
     qz: Vec<f64>,
@@ -487,13 +487,13 @@ pub(super) struct Work {
     preyh: Vec<HyperDual64>,
     refh: Vec<HyperDual64>,
     // caches
-    val_x: Vec<f64>,
-    val_ok: bool,
+    /// The point of the caches below, and what they hold there: nothing (0),
+    /// the values (1), also the derivatives (2).
+    at: Vec<f64>,
+    level: u8,
     cost: f64,
     c_eq: Vec<f64>,
     c_ineq: Vec<f64>,
-    der_x: Vec<f64>,
-    der_ok: bool,
     grad: Vec<f64>,
     jac_eq: Vec<f64>,
     jac_ineq: Vec<f64>,
@@ -517,9 +517,7 @@ impl Work {
         let d = |len: usize| vec![Dual64::from(0.0); len];
         let hd = |len: usize| vec![HyperDual64::from(0.0); len];
         Self {
-            v: vec![0.0; np],
-            dv: vec![0.0; np],
-            d2v: vec![0.0; np],
+            v: std::array::from_fn(|_| vec![0.0; np]),
             prey: vec![0.0; na * m],
             p: std::array::from_fn(|_| vec![0.0; na * np]),
             r_ref: vec![0.0; na],
@@ -528,13 +526,11 @@ impl Work {
             vd: d(np),
             preyd: d(na * m),
             refd: d(na),
-            vz: vec![0.0; np * nz],
+            vz: std::array::from_fn(|_| vec![0.0; np * nz]),
             cz: vec![0.0; na * m * nz],
             refz: vec![0.0; na * nz],
             dtz: vec![0.0; nz],
             hz: vec![0.0; nz],
-            dvz: vec![0.0; np * nz],
-            d2vz: vec![0.0; np * nz],
             pz: std::array::from_fn(|_| vec![0.0; na * np * nz]),
             qz: vec![0.0; np * nq * nz],
             eq_f: vec![0.0; cap],
@@ -548,8 +544,7 @@ impl Work {
             vh: hd(np),
             preyh: hd(na * m),
             refh: hd(na),
-            val_x: vec![f64::NAN; nz],
-            der_x: vec![f64::NAN; nz],
+            at: vec![f64::NAN; nz],
             grad: vec![0.0; nz],
             ..Self::default()
         }
@@ -694,23 +689,6 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
         )
     }
 
-    /// The prey at the nodes (component-major) of the prey parameters `prey`.
-    fn prey_nodes(&self, prey: &[f64]) -> Vec<f64> {
-        let (np, na, m) = (self.frame.np(), self.frame.na, self.map.prey_len());
-        let mut out = vec![0.0; na * np];
-        for c in 0..na {
-            let rows = c * np..(c + 1) * np;
-            apply_map(
-                &self.map.prey_basis()[0],
-                m,
-                &prey[c * m..(c + 1) * m],
-                1,
-                &mut out[rows],
-            );
-        }
-        out
-    }
-
     /// The final time a guess starts from (its own when `t_f` is free).
     fn guess_tf(&self, guess: &Guess) -> Result<f64, TranscribeError> {
         let p = &self.problem;
@@ -766,11 +744,12 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
         let (states, _) = guess_at(&self.problem, guess, &times)?;
         let positions: Vec<Vec<f64>> = states.iter().map(|x| x[..na].to_vec()).collect();
         let prey = self.map.fit_prey(&self.frame, &positions, tf);
-        let nodes = self.prey_nodes(&prey);
+        let mut nodes: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; na * np]);
+        self.prey_values(&prey, &mut nodes);
         let r0 = &self.frame.ref_guess;
         let v: Vec<f64> = (0..np)
             .map(|k| {
-                let p: Vec<f64> = (0..na).map(|c| nodes[c * np + k]).collect();
+                let p: Vec<f64> = (0..na).map(|c| nodes[0][c * np + k]).collect();
                 mc::pcp_projection(r0, &positions[k], &p).unwrap_or(1.0)
             })
             .collect();
@@ -794,8 +773,8 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
                     b + 1e-2 * (1.0 + b.abs()) * ((i * 7 + trial * 13) as f64 * 0.61).sin()
                 })
                 .collect();
-            self.w.der_ok = false;
-            if self.ensure_derivatives(&x).is_err() {
+            self.w.level = 0;
+            if self.ensure(&x, true).is_err() {
                 continue;
             }
             for (u, &j) in used_eq.iter_mut().zip(&self.w.jac_eq) {
@@ -805,7 +784,7 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
                 *u |= j != 0.0 || j.is_nan();
             }
         }
-        self.w.der_ok = false;
+        self.w.level = 0;
         self.pat_eq = (0..used_eq.len()).filter(|&i| used_eq[i]).collect();
         self.pat_ineq = (0..used_ineq.len()).filter(|&i| used_ineq[i]).collect();
     }
@@ -867,23 +846,20 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
     fn prey_values(&self, prey: &[f64], out: &mut [Vec<f64>; 3]) {
         let (np, na, m) = (self.frame.np(), self.frame.na, self.map.prey_len());
         for c in 0..na {
+            let src = &prey[c * m..(c + 1) * m];
             for (o, bj) in out.iter_mut().zip(self.map.prey_basis()) {
-                apply_map(
-                    bj,
-                    m,
-                    &prey[c * m..(c + 1) * m],
-                    1,
-                    &mut o[c * np..(c + 1) * np],
-                );
+                apply_map(bj, m, src, 1, &mut o[c * np..(c + 1) * np]);
             }
         }
     }
 
     /// Values at `z`: PCPs, prey, their derivatives and the local inputs `q`.
+    /// The caches no longer hold at their point.
     pub(super) fn eval_nodes(&mut self, z: &[f64]) -> Result<(), LemmaError> {
         let (np, na, nq) = (self.frame.np(), self.frame.na, self.nq);
+        self.w.level = 0;
         let mut w = std::mem::take(&mut self.w);
-        let dt = match self.prep(z, &mut w.v, &mut w.prey, &mut w.r_ref) {
+        let dt = match self.prep(z, &mut w.v[0], &mut w.prey, &mut w.r_ref) {
             Ok(dt) => dt,
             Err(e) => {
                 self.w = w;
@@ -891,9 +867,9 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
             }
         };
         w.dt = dt;
-        let [_, d1, d2] = &self.frame.grid.nodal;
-        apply_map(d1, np, &w.v, 1, &mut w.dv);
-        apply_map(d2, np, &w.v, 1, &mut w.d2v);
+        let ([_, d1, d2], [v, dv, d2v]) = (&self.frame.grid.nodal, &mut w.v);
+        apply_map(d1, np, v, 1, dv);
+        apply_map(d2, np, v, 1, d2v);
         self.prey_values(&w.prey, &mut w.p);
         let h = 1.0 / dt;
         let tf = dt + self.frame.t0;
@@ -901,70 +877,13 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
             let q = &mut w.q[k * nq..(k + 1) * nq];
             for c in 0..na {
                 let i = c * np + k;
-                let [r, rd, rdd] = mc::component_scaled(
-                    w.r_ref[c],
-                    h,
-                    [w.v[k], w.dv[k], w.d2v[k]],
-                    [w.p[0][i], w.p[1][i], w.p[2][i]],
-                );
+                let v = w.v.each_ref().map(|x| x[k]);
+                let [r, rd, rdd] =
+                    mc::component_scaled(w.r_ref[c], h, v, w.p.each_ref().map(|x| x[i]));
                 (q[c], q[na + c], q[2 * na + c]) = (r, rd, rdd);
             }
             q[3 * na] = tf;
         }
-        self.w = w;
-        Ok(())
-    }
-
-    fn ensure_values(&mut self, z: &[f64]) -> Result<(), EvalError> {
-        if self.w.val_ok && self.w.val_x == z {
-            return Ok(());
-        }
-        self.w.val_x.copy_from_slice(z);
-        self.w.val_ok = true;
-        if self.eval_nodes(z).is_err() {
-            self.w.cost = f64::NAN;
-            self.w.c_eq.fill(f64::NAN);
-            self.w.c_ineq.fill(f64::NAN);
-            return Ok(());
-        }
-        let (np, nq) = (self.frame.np(), self.nq);
-        let mut w = std::mem::take(&mut self.w);
-        let mut total = 0.0;
-        for k in 0..np {
-            let mut cost = 0.0;
-            let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
-            let (me, mi) = flat::node_functions(
-                &self.problem,
-                &self.node(k),
-                &w.q[k * nq..(k + 1) * nq],
-                &mut cost,
-                &mut w.eq_f,
-                &mut w.ineq_f,
-            );
-            w.c_eq[e0..e0 + me].copy_from_slice(&w.eq_f[..me]);
-            w.c_ineq[i0..i0 + mi].copy_from_slice(&w.ineq_f[..mi]);
-            total += cost;
-        }
-        let g0 = self.eq_off[np];
-        for (j, row) in self.map.pcp_rows().iter().enumerate() {
-            w.c_eq[g0 + j] = row.iter().zip(&w.v).map(|(g, v)| g * (v - 1.0)).sum();
-        }
-        if self.rates.len() > 0 {
-            let r = self.rates.controls.len();
-            for k in 0..np {
-                super::rates::scaled_controls(
-                    &self.problem,
-                    self.frame.grid.tau[k],
-                    &w.q[k * nq..(k + 1) * nq],
-                    &self.rates.controls,
-                    &mut w.rs[k * r..(k + 1) * r],
-                );
-            }
-            let r0 = self.ineq_off[np];
-            self.rates
-                .values(&self.frame.grid.nodal[1], &w.rs, &mut w.c_ineq[r0..]);
-        }
-        w.cost = total;
         self.w = w;
         Ok(())
     }
@@ -985,7 +904,7 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
                 .expect("the lemmas succeeded at the same point in f64");
             w.zd[j].eps = 0.0;
             for k in 0..np {
-                w.vz[k * nz + j] = w.vd[k].eps;
+                w.vz[0][k * nz + j] = w.vd[k].eps;
             }
             for i in 0..na * m {
                 w.cz[i * nz + j] = w.preyd[i].eps;
@@ -995,9 +914,9 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
             }
             w.dtz[j] = dt.eps;
         }
-        let [_, d1, d2] = &self.frame.grid.nodal;
-        apply_map(d1, np, &w.vz, nz, &mut w.dvz);
-        apply_map(d2, np, &w.vz, nz, &mut w.d2vz);
+        let ([_, d1, d2], [vz, dvz, d2vz]) = (&self.frame.grid.nodal, &mut w.vz);
+        apply_map(d1, np, vz, nz, dvz);
+        apply_map(d2, np, vz, nz, d2vz);
         for c in 0..na {
             let src = &w.cz[c * m * nz..(c + 1) * m * nz];
             let rows = c * np * nz..(c + 1) * np * nz;
@@ -1021,113 +940,137 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
             *hz = -h * h * dtz;
         }
         for k in 0..np {
-            let v = [w.v[k], w.dv[k], w.d2v[k]];
+            let v = w.v.each_ref().map(|x| x[k]);
             let rows = k * nz..(k + 1) * nz;
-            // this node's rows of r, ṙ and r̈
             let node = &mut w.qz[k * nq * nz..(k + 1) * nq * nz];
-            let (r_rows, rest) = node.split_at_mut(na * nz);
-            let (v_rows, a_rows) = rest.split_at_mut(na * nz);
             for c in 0..na {
                 let i = c * np + k;
                 let cols = i * nz..(i + 1) * nz;
                 let tangents = mc::ComponentTangents {
                     r_ref: &w.refz[c * nz..(c + 1) * nz],
                     sigma: &w.hz,
-                    v: [
-                        &w.vz[rows.clone()],
-                        &w.dvz[rows.clone()],
-                        &w.d2vz[rows.clone()],
-                    ],
-                    p: [
-                        &w.pz[0][cols.clone()],
-                        &w.pz[1][cols.clone()],
-                        &w.pz[2][cols],
-                    ],
+                    v: w.vz.each_ref().map(|x| &x[rows.clone()]),
+                    p: w.pz.each_ref().map(|x| &x[cols.clone()]),
                 };
-                let out = c * nz..(c + 1) * nz;
-                mc::component_scaled_jacobian(
-                    w.r_ref[c],
-                    h,
-                    v,
-                    [w.p[0][i], w.p[1][i], w.p[2][i]],
-                    &tangents,
-                    [
-                        &mut r_rows[out.clone()],
-                        &mut v_rows[out.clone()],
-                        &mut a_rows[out],
-                    ],
-                );
+                // this node's rows of r, ṙ and r̈ in component c
+                let out = [c, na + c, 2 * na + c].map(|a| a * nz..(a + 1) * nz);
+                let out = node.get_disjoint_mut(out).expect("distinct rows");
+                let p = w.p.each_ref().map(|x| x[i]);
+                mc::component_scaled_jacobian(w.r_ref[c], h, v, p, &tangents, out);
             }
             let base = k * nq * nz + 3 * na * nz;
             w.qz[base..base + nz].copy_from_slice(&w.dtz);
         }
     }
 
-    fn ensure_derivatives(&mut self, z: &[f64]) -> Result<(), EvalError> {
-        if self.w.der_ok && self.w.der_x == z {
+    /// The values at `z` and, with `derivatives`, the gradient and the
+    /// Jacobians, in one walk over the nodes (NaN where the lemmas fail).
+    /// Cached: the SQP asks for the values and then the derivatives of a point.
+    fn ensure(&mut self, z: &[f64], derivatives: bool) -> Result<(), EvalError> {
+        let same = self.w.at == z;
+        if same && self.w.level > u8::from(derivatives) {
             return Ok(());
         }
-        self.w.der_x.copy_from_slice(z);
-        self.w.der_ok = true;
-        if self.eval_nodes(z).is_err() {
-            self.w.grad.fill(f64::NAN);
-            self.w.jac_eq.fill(f64::NAN);
-            self.w.jac_ineq.fill(f64::NAN);
+        let values = !same || self.w.level == 0;
+        if values && self.eval_nodes(z).is_err() {
+            let w = &mut self.w;
+            w.cost = f64::NAN;
+            for b in [
+                &mut w.c_eq,
+                &mut w.c_ineq,
+                &mut w.grad,
+                &mut w.jac_eq,
+                &mut w.jac_ineq,
+            ] {
+                b.fill(f64::NAN);
+            }
+            w.level = 2;
+            w.at.copy_from_slice(z);
             return Ok(());
         }
         let (np, nz, nq) = (self.frame.np(), self.nz, self.nq);
         let mut w = std::mem::take(&mut self.w);
-        self.node_jacobian(z, &mut w);
-        // Local derivatives (forward mode), chained through ∂q/∂z.
-        w.grad.fill(0.0);
-        w.jac_eq.fill(0.0);
-        w.jac_ineq.fill(0.0);
+        if derivatives {
+            self.node_jacobian(z, &mut w);
+            w.grad.fill(0.0);
+            w.jac_eq.fill(0.0);
+            w.jac_ineq.fill(0.0);
+        }
+        let (rated, r) = (self.rates.len() > 0, self.rates.controls.len());
+        let mut total = 0.0;
         for k in 0..np {
-            let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
-            let (me, mi) = (self.eq_off[k + 1] - e0, self.ineq_off[k + 1] - i0);
-            w.local_jac.chain_node(
-                &self.problem,
-                &self.node(k),
+            let (e0, e1) = (self.eq_off[k], self.eq_off[k + 1]);
+            let (i0, i1) = (self.ineq_off[k], self.ineq_off[k + 1]);
+            let (ctx, tau, q) = (
+                self.node(k),
+                self.frame.grid.tau[k],
                 &w.q[k * nq..(k + 1) * nq],
-                &w.qz[k * nq * nz..(k + 1) * nq * nz],
-                w.eq_f.len(),
-                &mut w.grad,
-                &mut w.jac_eq[e0 * nz..(e0 + me) * nz],
-                &mut w.jac_ineq[i0 * nz..(i0 + mi) * nz],
             );
-        }
-        let g0 = self.eq_off[np];
-        for (j, coef) in self.map.pcp_rows().iter().enumerate() {
-            let row = &mut w.jac_eq[(g0 + j) * nz..(g0 + j + 1) * nz];
-            flat::chain_rows(coef, &w.vz, np, nz, row, true);
-        }
-        if self.rates.len() > 0 {
-            let r = self.rates.controls.len();
-            for k in 0..np {
-                w.local_rates.jacobian(
+            let qz = &w.qz[k * nq * nz..(k + 1) * nq * nz];
+            if values {
+                let mut cost = 0.0;
+                flat::node_functions(
                     &self.problem,
-                    self.frame.grid.tau[k],
-                    &w.q[k * nq..(k + 1) * nq],
-                    &self.rates.controls,
-                    &mut w.rate_local,
+                    &ctx,
+                    q,
+                    &mut cost,
+                    &mut w.eq_f,
+                    &mut w.ineq_f,
                 );
-                flat::chain_rows(
-                    &w.rate_local,
-                    &w.qz[k * nq * nz..(k + 1) * nq * nz],
-                    nq,
-                    nz,
-                    &mut w.rsz[k * r * nz..(k + 1) * r * nz],
-                    false,
-                );
+                w.c_eq[e0..e1].copy_from_slice(&w.eq_f[..e1 - e0]);
+                w.c_ineq[i0..i1].copy_from_slice(&w.ineq_f[..i1 - i0]);
+                total += cost;
+                if rated {
+                    let out = &mut w.rs[k * r..(k + 1) * r];
+                    super::rates::scaled_controls(&self.problem, tau, q, &self.rates.controls, out);
+                }
             }
-            let r0 = self.ineq_off[np];
-            self.rates.jacobian(
-                &self.frame.grid.nodal[1],
-                &w.rsz,
-                nz,
-                &mut w.jac_ineq[r0 * nz..],
-            );
+            if derivatives {
+                w.local_jac.chain_node(
+                    &self.problem,
+                    &ctx,
+                    q,
+                    qz,
+                    w.eq_f.len(),
+                    &mut w.grad,
+                    &mut w.jac_eq[e0 * nz..e1 * nz],
+                    &mut w.jac_ineq[i0 * nz..i1 * nz],
+                );
+                if rated {
+                    let controls = &self.rates.controls;
+                    w.local_rates
+                        .jacobian(&self.problem, tau, q, controls, &mut w.rate_local);
+                    let out = &mut w.rsz[k * r * nz..(k + 1) * r * nz];
+                    flat::chain_rows(&w.rate_local, qz, nq, nz, out, false);
+                }
+            }
         }
+        let (g0, r0, d1) = (
+            self.eq_off[np],
+            self.ineq_off[np],
+            &self.frame.grid.nodal[1],
+        );
+        for (j, row) in self.map.pcp_rows().iter().enumerate() {
+            if values {
+                w.c_eq[g0 + j] = row.iter().zip(&w.v[0]).map(|(g, v)| g * (v - 1.0)).sum();
+            }
+            if derivatives {
+                let out = &mut w.jac_eq[(g0 + j) * nz..(g0 + j + 1) * nz];
+                flat::chain_rows(row, &w.vz[0], np, nz, out, true);
+            }
+        }
+        if rated && values {
+            self.rates.values(d1, &w.rs, &mut w.c_ineq[r0..]);
+        }
+        if rated && derivatives {
+            self.rates
+                .jacobian(d1, &w.rsz, nz, &mut w.jac_ineq[r0 * nz..]);
+        }
+        if values {
+            w.cost = total;
+        }
+        w.level = 1 + u8::from(derivatives);
+        w.at.copy_from_slice(z);
         self.w = w;
         Ok(())
     }
@@ -1147,18 +1090,19 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
                 continue;
             }
             let i = c * np + k;
-            let v = [w.v[k], w.dv[k], w.d2v[k]];
-            let p = [w.p[0][i], w.p[1][i], w.p[2][i]];
+            let (v, p) = (w.v.each_ref().map(|x| x[k]), w.p.each_ref().map(|x| x[i]));
             // rows of ∂w/∂z for w = (v, v', v'', p, p', p'', r_ref, h)
-            let rows: [&[f64]; mc::COMPONENT_INPUTS] = [
-                &w.vz[k * nz..(k + 1) * nz],
-                &w.dvz[k * nz..(k + 1) * nz],
-                &w.d2vz[k * nz..(k + 1) * nz],
-                &w.pz[0][i * nz..(i + 1) * nz],
-                &w.pz[1][i * nz..(i + 1) * nz],
-                &w.pz[2][i * nz..(i + 1) * nz],
+            let [v0, v1, v2] = w.vz.each_ref().map(|x| &x[k * nz..(k + 1) * nz]);
+            let [p0, p1, p2] = w.pz.each_ref().map(|x| &x[i * nz..(i + 1) * nz]);
+            let rows = [
+                v0,
+                v1,
+                v2,
+                p0,
+                p1,
+                p2,
                 &w.refz[c * nz..(c + 1) * nz],
-                &w.hz,
+                &w.hz[..],
             ];
             for ((a, row), idx) in rows.iter().enumerate().zip(&mut w.nonzero) {
                 w.wz[a * nz..(a + 1) * nz].copy_from_slice(row);
@@ -1243,7 +1187,7 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
             |k| self.node(k),
         );
         let at = Evaluated {
-            pcps: &self.w.v,
+            pcps: &self.w.v[0],
             prey: &self.w.prey,
             prey_nodes: &self.w.p[0],
             reference: &self.w.r_ref,
@@ -1342,12 +1286,12 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
     }
 
     fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
-        self.ensure_values(x)?;
+        self.ensure(x, false)?;
         Ok(self.w.cost)
     }
 
     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
-        self.ensure_derivatives(x)?;
+        self.ensure(x, true)?;
         g.copy_from_slice(&self.w.grad);
         Ok(())
     }
@@ -1358,7 +1302,7 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
         c_eq: &mut [f64],
         c_ineq: &mut [f64],
     ) -> Result<(), EvalError> {
-        self.ensure_values(x)?;
+        self.ensure(x, false)?;
         c_eq.copy_from_slice(&self.w.c_eq);
         c_ineq.copy_from_slice(&self.w.c_ineq);
         Ok(())
@@ -1381,7 +1325,7 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
         jac_eq: &mut [f64],
         jac_ineq: &mut [f64],
     ) -> Result<(), EvalError> {
-        self.ensure_derivatives(x)?;
+        self.ensure(x, true)?;
         for (o, &i) in jac_eq.iter_mut().zip(&self.pat_eq) {
             *o = self.w.jac_eq[i];
         }
@@ -1409,7 +1353,7 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
         lambda_ineq: &[f64],
         out: &mut [f64],
     ) -> Result<(), EvalError> {
-        self.ensure_derivatives(x)?;
+        self.ensure(x, true)?;
         let (np, nq, nz) = (self.frame.np(), self.nq, self.nz);
         let mut w = std::mem::take(&mut self.w);
         w.hess.fill(0.0);
@@ -1427,43 +1371,35 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
                 .input_weights(&self.frame.grid.nodal[1], &lambda_ineq[r0..], &mut w.rate_w);
         }
         for k in 0..np {
-            let (e0, i0) = (self.eq_off[k], self.ineq_off[k]);
+            let (q, qz) = (
+                &w.q[k * nq..(k + 1) * nq],
+                &w.qz[k * nq * nz..(k + 1) * nq * nz],
+            );
             // (∂q/∂z)ᵀ ∇²_q ℓ_k (∂q/∂z), and ∇_q ℓ_k
             let weights = flat::NodeWeights {
                 objective: obj_factor,
-                eq: &lambda_eq[e0..],
-                ineq: &lambda_ineq[i0..],
+                eq: &lambda_eq[self.eq_off[k]..],
+                ineq: &lambda_ineq[self.ineq_off[k]..],
             };
+            let (ctx, cap) = (self.node(k), w.eq_f.len());
             w.local_hess.chain_node(
                 &self.problem,
-                &self.node(k),
-                &w.q[k * nq..(k + 1) * nq],
-                &w.qz[k * nq * nz..(k + 1) * nq * nz],
+                &ctx,
+                q,
+                qz,
                 weights,
-                w.eq_f.len(),
+                cap,
                 &mut w.hess,
                 &mut w.gloc,
             );
             // the rate rows' share: Σ_j ω_kj s_j(q_k), linear in the s
             let weights = &w.rate_w[k * r..(k + 1) * r];
             if weights.iter().any(|&x| x != 0.0) {
-                w.local_rates.hessian(
-                    &self.problem,
-                    self.frame.grid.tau[k],
-                    &w.q[k * nq..(k + 1) * nq],
-                    &self.rates.controls,
-                    weights,
-                    &mut w.rate_hess,
-                    &mut w.rate_grad,
-                );
-                flat::add_chained(
-                    &w.rate_hess,
-                    &w.qz[k * nq * nz..(k + 1) * nq * nz],
-                    nq,
-                    nz,
-                    &mut w.rate_tq,
-                    &mut w.hess,
-                );
+                let (tau, controls) = (self.frame.grid.tau[k], &self.rates.controls);
+                let (hess, grad) = (&mut w.rate_hess, &mut w.rate_grad);
+                w.local_rates
+                    .hessian(&self.problem, tau, q, controls, weights, hess, grad);
+                flat::add_chained(&w.rate_hess, qz, nq, nz, &mut w.rate_tq, &mut w.hess);
                 for (g, x) in w.gloc.iter_mut().zip(&w.rate_grad) {
                     *g += x;
                 }
@@ -1488,13 +1424,8 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
             }
             self.lemma_curvature(x, &mut w);
         }
-        let mut idx = 0;
-        for i in 0..nz {
-            for j in 0..=i {
-                out[idx] = w.hess[i * nz + j];
-                idx += 1;
-            }
-        }
+        let lower = (0..nz).flat_map(|i| &w.hess[i * nz..=i * nz + i]);
+        out.iter_mut().zip(lower).for_each(|(o, &h)| *o = h);
         self.w = w;
         Ok(())
     }
@@ -1530,7 +1461,7 @@ impl<M: Model, P: Parameterization> TranscribedNlp for FlatNlp<M, P> {
     }
 
     fn node_positions(&mut self, z: &[f64], out: &mut [[f64; 2]]) -> Result<(), EvalError> {
-        self.ensure_values(z)?;
+        self.ensure(z, false)?;
         let nq = self.nq;
         let failed = self.w.cost.is_nan();
         for (k, p) in out.iter_mut().enumerate() {
@@ -1559,7 +1490,7 @@ impl<M: Model, P: Parameterization> TranscribedNlp for FlatNlp<M, P> {
         z: &[f64],
         out: &mut [Vec<[f64; 2]>],
     ) -> Result<(), EvalError> {
-        self.ensure_derivatives(z)?;
+        self.ensure(z, true)?;
         let (nq, nz) = (self.nq, self.nz);
         // NaN where the lemmas failed at `z` (the gradient says so)
         let failed = self.w.grad.iter().any(|g| g.is_nan());

@@ -22,15 +22,9 @@
 //!
 //! # Derivatives
 //!
-//! Every node value depends on the NLP variables `z` through a few global linear
-//! maps (rows of `D`, `D²`, the lemma maps) and then through local functions of
-//! `(r_a,k, ṙ_a,k, r̈_a,k, t_f)` (the flat map, cost integrand, bounds, obstacles).
-//! The Jacobian is assembled by the chain rule: the lemma outputs are differentiated
-//! with one [`Dual64`] per variable (they are `O(N)` sums), the linear maps are
-//! applied to their Jacobians, and the local functions are differentiated in one
-//! pass of a vector dual number over the `3 n_a + 1` local inputs
-//! (`flat::LocalJacobian`). All scratch is allocated when the NLP is built or
-//! on the first evaluation; later callbacks do not allocate.
+//! The NLP, its derivatives and its exact Lagrangian Hessian are the VMC
+//! family's [`FlatNlp`](super::flat_nlp) with the prey's nodal values as its
+//! parameters.
 //!
 //! # Over-determined subspaces
 //!
@@ -270,14 +264,13 @@ impl VmcMap {
             }
         }
         match &vmc.prey {
-            Prey::StraightLine => {}
+            Prey::StraightLine | Prey::FreePolynomial { .. } => {}
             Prey::Nodes { values } => {
                 prey_from_nodes(values, na, tau, start, goal, &mut prey_base)?;
             }
             Prey::Polynomial { coefficients } => {
                 polynomial_prey(coefficients, na, tau, start, goal, &mut prey_base)?;
             }
-            Prey::FreePolynomial { .. } => {}
         }
         let (d0, dn) = frame.end_offsets();
         let [vel0, veln] = &frame.velocity;
@@ -331,11 +324,7 @@ impl VmcMap {
     /// The sets of displacement coefficients: one per normal across the
     /// rays, else one per component.
     fn sets(&self) -> usize {
-        if self.normals.is_empty() {
-            self.na
-        } else {
-            self.na - 1
-        }
+        self.na - usize::from(!self.normals.is_empty())
     }
 }
 
@@ -407,7 +396,7 @@ impl Parameterization for VmcMap {
                 }
             }
         }
-        let [v0, vn] = frame.velocities::<T>();
+        let vel = frame.velocities::<T>();
         let s = dt.recip() * 2.0;
         self.plan.apply(
             &frame.grid.d,
@@ -415,10 +404,7 @@ impl Parameterization for VmcMap {
             v,
             prey,
             r_ref,
-            [
-                frame.velocity[0].as_ref().map(|_| &v0[..na]),
-                frame.velocity[1].as_ref().map(|_| &vn[..na]),
-            ],
+            vel.each_ref().map(|v| v.as_ref().map(|v| &v[..na])),
         )
     }
 
@@ -483,31 +469,20 @@ impl<M: Model + Clone> FlatNlp<M, VmcMap> {
         guess: &Guess,
         form: ConstraintForm,
     ) -> Result<Self, TranscribeError> {
-        Self::build(vmc, problem, nodes, guess, 0, form)
+        Self::with_free_prey(vmc, problem, nodes, guess, 0, form)
     }
 
-    /// The NLP with `modes` smooth displacements of the prey per component as
-    /// extra variables after the others: every parameter of the subspace
-    /// (`X_s` of Lemma 4.1) is then a variable, so its derivatives give P5's
-    /// gradients. Displacement `j` is `4τ(1 − τ) P_j(2τ − 1)` (`P_j` Legendre,
-    /// so at most one in size and zero at the ends, which Remark 3.1 fixes),
-    /// its coefficient in the problem's length unit.
+    /// The NLP with `prey_modes` smooth displacements of the prey per
+    /// component as extra variables after the others: every parameter of the
+    /// subspace (`X_s` of Lemma 4.1) is then a variable, so its derivatives
+    /// give P5's gradients. Displacement `j` is `4τ(1 − τ) P_j(2τ − 1)` (`P_j`
+    /// Legendre, so at most one in size and zero at the ends, which Remark 3.1
+    /// fixes), its coefficient in the problem's length unit.
     ///
     /// # Errors
     ///
     /// As [`VmcNlp::new`].
     pub(crate) fn with_free_prey(
-        vmc: &Vmc,
-        problem: &Problem<M>,
-        nodes: usize,
-        guess: &Guess,
-        modes: usize,
-        form: ConstraintForm,
-    ) -> Result<Self, TranscribeError> {
-        Self::build(vmc, problem, nodes, guess, modes, form)
-    }
-
-    fn build(
         vmc: &Vmc,
         problem: &Problem<M>,
         nodes: usize,
