@@ -43,7 +43,7 @@ use faer::linalg::triangular_solve::{
 };
 use faer::{Conj, MatMut, MatRef, Par, Spec};
 
-use super::active_set::{Jacobians, Row, sum4};
+use super::kernels::{Jacobians, Row, sum4};
 use super::qp::QpData;
 
 /// A constraint's normal in the span of the active ones (relative to its

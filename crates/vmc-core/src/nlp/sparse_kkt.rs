@@ -56,7 +56,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
-use super::sqp::inf_norm;
+use super::kernels::inf_norm;
 
 /// Problems with more variables than this and a sparse Hessian take this
 /// path in the exact-Hessian modes (see [`applies`]).

@@ -5,8 +5,13 @@
 use std::io::Write;
 use std::time::Instant;
 
-use super::active_set::{ActiveSetQp, QpOutcome, sparse_dot, sum4};
+use super::active_set::{ActiveSetQp, QpOutcome};
 use super::hessian::{Bfgs, Convexifier, dense_pattern};
+use super::kernels::{
+    RowRuns, all_finite, clip, inf_norm, jac_mul, jac_tmul_add, scale_rows, scale_vec, sum4,
+    violation_inf, violation_l1,
+};
+use super::observer::{IterationObserver, IterationRecord, Subproblem};
 use super::problem::{Dims, EvalError, NlpProblem, Pattern};
 use super::qp::{HessianRef, QpData, QpInputs, QpStatus, QpWorkspace};
 use super::result::{EvalCounts, KktResiduals, SqpResult, Status, Timings};
@@ -69,6 +74,7 @@ impl<'a> From<&'a SqpResult> for WarmStart<'a> {
 pub struct SqpSolver {
     settings: SqpSettings,
     sink: Option<Box<dyn Write + Send>>,
+    observer: Option<Box<dyn IterationObserver>>,
     ws: Option<Workspace>,
 }
 
@@ -220,87 +226,6 @@ impl Stats {
 
 fn abort_msg(e: EvalError) -> String {
     e.to_string()
-}
-
-fn all_finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
-pub(super) fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |a, &b| a.max(b.abs()))
-}
-
-/// ℓ1 violation `Σ|c_E| + Σ max(0, c_I)`.
-fn violation_l1(ce: &[f64], ci: &[f64]) -> f64 {
-    ce.iter().map(|v| v.abs()).sum::<f64>() + ci.iter().map(|v| v.max(0.0)).sum::<f64>()
-}
-
-/// Max violation.
-fn violation_inf(ce: &[f64], ci: &[f64]) -> f64 {
-    ce.iter()
-        .map(|v| v.abs())
-        .chain(ci.iter().map(|v| v.max(0.0)))
-        .fold(0.0, f64::max)
-}
-
-/// A triplet pattern as runs of consecutive entries in one row: `(row, range)`.
-/// Trajectory NLPs list their entries row by row, so a run is a whole row and
-/// the products below load each row's multiplier or result once (and skip a
-/// row whose multiplier is zero: most inequalities' are).
-struct RowRuns(Vec<(usize, std::ops::Range<usize>)>);
-
-impl RowRuns {
-    fn new(rows: &[usize]) -> Self {
-        let mut runs: Vec<(usize, std::ops::Range<usize>)> = Vec::new();
-        for (k, &r) in rows.iter().enumerate() {
-            match runs.last_mut() {
-                Some((last, range)) if *last == r => range.end = k + 1,
-                _ => runs.push((r, k..k + 1)),
-            }
-        }
-        Self(runs)
-    }
-}
-
-/// `out = J v` for a triplet matrix.
-fn jac_mul(runs: &RowRuns, cols: &[usize], vals: &[f64], v: &[f64], out: &mut [f64]) {
-    out.fill(0.0);
-    for (r, range) in &runs.0 {
-        out[*r] += sparse_dot(&cols[range.clone()], &vals[range.clone()], v);
-    }
-}
-
-/// `out += Jᵀ y` for a triplet matrix.
-fn jac_tmul_add(runs: &RowRuns, cols: &[usize], vals: &[f64], y: &[f64], out: &mut [f64]) {
-    for (r, range) in &runs.0 {
-        let yr = y[*r];
-        if yr != 0.0 {
-            for (&j, &x) in cols[range.clone()].iter().zip(&vals[range.clone()]) {
-                out[j] += x * yr;
-            }
-        }
-    }
-}
-
-fn scale_rows(runs: &RowRuns, vals: &mut [f64], s: &[f64]) {
-    for (r, range) in &runs.0 {
-        let sr = s[*r];
-        for x in &mut vals[range.clone()] {
-            *x *= sr;
-        }
-    }
-}
-
-fn scale_vec(v: &mut [f64], s: &[f64]) {
-    for (a, b) in v.iter_mut().zip(s) {
-        *a *= b;
-    }
-}
-
-fn clip(x: &mut [f64], lb: &[f64], ub: &[f64]) {
-    for i in 0..x.len() {
-        x[i] = x[i].max(lb[i]).min(ub[i]);
-    }
 }
 
 impl Workspace {
@@ -515,6 +440,440 @@ impl Workspace {
     }
 }
 
+/// The SQP's steps on the workspace (see [`SqpSolver::iteration`]).
+impl Workspace {
+    /// Unit scaling, zero multipliers and the QP solvers' settings before a
+    /// solve.
+    fn reset_for_solve(&mut self, st: &SqpSettings) {
+        self.sf = 1.0;
+        self.se.fill(1.0);
+        self.si.fill(1.0);
+        self.lam.fill(0.0);
+        self.mu.fill(0.0);
+        self.zl.fill(0.0);
+        self.zu.fill(0.0);
+        self.qp.reuse = st.qp_reuse;
+        self.qp.equilibrate = st.qp_equilibrate;
+        self.qp.max_iter = st.qp_max_iter;
+        self.eqp.reuse = st.qp_reuse;
+        self.eqp.equilibrate = st.qp_equilibrate;
+        self.eqp.max_iter = st.qp_max_iter;
+        self.act.clear();
+    }
+
+    /// The problem's bounds, or the message naming an invalid interval.
+    fn load_bounds(&mut self, problem: &mut dyn NlpProblem) -> Result<(), String> {
+        self.lb.fill(f64::NEG_INFINITY);
+        self.ub.fill(f64::INFINITY);
+        problem.bounds(&mut self.lb, &mut self.ub);
+        for j in 0..self.dims.n {
+            let (l, u) = (self.lb[j], self.ub[j]);
+            if l.is_nan() || u.is_nan() || l > u || l == f64::INFINITY || u == f64::NEG_INFINITY {
+                return Err(format!(
+                    "bounds: lb[{j}] = {l}, ub[{j}] = {u} is not a valid interval"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Scaling as in IPOPT (module docs) from the derivatives at `x0`:
+    /// the factors `sf`, `se`, `si`, and the gradient, constraints and
+    /// Jacobians scaled by them.
+    fn scale(&mut self, smax: f64, smin: f64) {
+        self.sf = (smax / inf_norm(&self.g).max(1e-300)).clamp(smin, 1.0);
+        self.se.fill(0.0);
+        for k in 0..self.je.len() {
+            let r = self.pat_eq.rows()[k];
+            self.se[r] = self.se[r].max(self.je[k].abs());
+        }
+        for v in self.se.iter_mut() {
+            *v = (smax / v.max(1e-300)).clamp(smin, 1.0);
+        }
+        self.si.fill(0.0);
+        for k in 0..self.ji.len() {
+            let r = self.pat_ineq.rows()[k];
+            self.si[r] = self.si[r].max(self.ji[k].abs());
+        }
+        for v in self.si.iter_mut() {
+            *v = (smax / v.max(1e-300)).clamp(smin, 1.0);
+        }
+        for v in self.g.iter_mut() {
+            *v *= self.sf;
+        }
+        scale_vec(&mut self.ce, &self.se);
+        scale_vec(&mut self.ci, &self.si);
+        scale_rows(&self.runs_eq, &mut self.je, &self.se);
+        scale_rows(&self.runs_ineq, &mut self.ji, &self.si);
+    }
+
+    /// The scaled multipliers of a warm start (zero without one, or if any
+    /// is not finite).
+    fn warm_multipliers(&mut self, warm: Option<(&[f64], &[f64])>) {
+        let Dims { m_eq, m_ineq, .. } = self.dims;
+        self.zl.fill(0.0);
+        self.zu.fill(0.0);
+        match warm {
+            Some((l, m)) => {
+                for i in 0..m_eq {
+                    self.lam[i] = l[i] * self.sf / self.se[i];
+                }
+                for i in 0..m_ineq {
+                    self.mu[i] = (m[i] * self.sf / self.si[i]).max(0.0);
+                }
+                if !all_finite(&self.lam) || !all_finite(&self.mu) {
+                    self.lam.fill(0.0);
+                    self.mu.fill(0.0);
+                }
+            }
+            None => {
+                self.lam.fill(0.0);
+                self.mu.fill(0.0);
+            }
+        }
+    }
+
+    /// Hybrid mode: this iteration's Hessian, and for BFGS its matrix in
+    /// the convexifier's dense pattern (the upper triangle by columns).
+    fn choose_hybrid_hessian(&mut self, exact: bool) {
+        let n = self.dims.n;
+        self.exact_now = exact;
+        if !exact {
+            let mut k = 0;
+            for j in 0..n {
+                self.bfgs_packed[k..=k + j].copy_from_slice(&self.bfgs.b[j * n..=j * n + j]);
+                k += j + 1;
+            }
+        }
+    }
+
+    /// The exact Lagrangian Hessian's values at `x` with the current
+    /// multipliers, and the constraints and bounds the augmented term covers.
+    fn exact_hessian_values(
+        &mut self,
+        problem: &mut dyn NlpProblem,
+        stats: &mut Stats,
+    ) -> Step<()> {
+        let Dims { n, m_eq, m_ineq } = self.dims;
+        // the callback takes multipliers of the unscaled constraints: lambda_i s_i
+        for i in 0..m_eq {
+            self.jd_e[i] = self.lam[i] * self.se[i];
+        }
+        for i in 0..m_ineq {
+            self.jd_i[i] = self.mu[i] * self.si[i];
+        }
+        let t = Instant::now();
+        let r = problem.hessian_values(&self.x, self.sf, &self.jd_e, &self.jd_i, &mut self.hvals);
+        stats.t_eval += t.elapsed().as_secs_f64();
+        stats.evals.hessian += 1;
+        r.map_err(|e| Stop::abort(abort_msg(e)))?;
+        // The augmented term covers the constraints the last QP found
+        // active. Interior-point multipliers of inactive constraints are
+        // small but never zero, hence the relative threshold. Active
+        // bounds belong to it as much as inequalities: with controls at
+        // their bounds (bang-bang arcs) the Hessian reduced to the null
+        // space of the other active gradients alone is indefinite, and no
+        // `rho` would convexify it.
+        let thr = active_threshold(self);
+        for i in 0..m_ineq {
+            self.active[i] = self.mu[i] > thr;
+        }
+        for j in 0..n {
+            self.bound_side[j] = if self.zl[j] > thr {
+                -1
+            } else if self.zu[j] > thr {
+                1
+            } else {
+                0
+            };
+        }
+        Ok(())
+    }
+
+    /// Working-set prediction (module docs): the inequalities that a step
+    /// of `working_set_factor` times the last one's length can reach, and
+    /// those with a multiplier.
+    fn predict_working_set(&mut self, st: &SqpSettings, d_prev: f64) {
+        let m_ineq = self.dims.m_ineq;
+        self.working.clear();
+        if st.working_set && m_ineq > 0 {
+            self.row_norm1.fill(0.0);
+            for (r, range) in &self.runs_ineq.0 {
+                self.row_norm1[*r] += self.ji[range.clone()].iter().map(|v| v.abs()).sum::<f64>();
+            }
+            let reach = st.working_set_factor * d_prev;
+            let thr = active_threshold(self);
+            for i in 0..m_ineq {
+                let keep = self.mu[i] > thr
+                    || !reach.is_finite()
+                    || self.ci[i] + reach * self.row_norm1[i] + 1e-6 >= 0.0;
+                if keep {
+                    self.working.push(i);
+                }
+            }
+        } else {
+            self.working.extend(0..m_ineq);
+        }
+    }
+
+    /// The QP's bounds: the variable bounds within the step bound.
+    fn bound_qp_step(&mut self, bound: f64) {
+        for j in 0..self.dims.n {
+            let r = bound * self.x[j].abs().max(1.0);
+            self.lbq[j] = self.lb[j].max(self.x[j] - r);
+            self.ubq[j] = self.ub[j].min(self.x[j] + r);
+        }
+    }
+
+    /// Adds to the working set every omitted inequality whose linearization
+    /// the QP step violates; tells whether there was one.
+    fn add_violated_omitted(&mut self) -> bool {
+        jac_mul(
+            &self.runs_ineq,
+            self.pat_ineq.cols(),
+            &self.ji,
+            &self.qp.d,
+            &mut self.jd_i,
+        );
+        let before = self.working.len();
+        let mut added = false;
+        let mut j = 0;
+        for i in 0..self.dims.m_ineq {
+            let in_ws = j < before && self.working[j] == i;
+            if in_ws {
+                j += 1;
+                continue;
+            }
+            if self.ci[i] + self.jd_i[i] > -1e-9 {
+                self.working.push(i);
+                added = true;
+            }
+        }
+        added
+    }
+
+    /// Drops from the augmented term the inequalities and bounds that the
+    /// QP step leaves inactive, or whose multiplier in the un-augmented QP
+    /// (see `unaugment_multipliers`) is negative; tells whether one was.
+    fn release_augmented(&mut self, qp_tol: f64, rho_aug: f64) -> bool {
+        jac_mul(
+            &self.runs_ineq,
+            self.pat_ineq.cols(),
+            &self.ji,
+            &self.qp.d,
+            &mut self.jd_i,
+        );
+        // an interior-point solution keeps active constraints within
+        // about its tolerance of the boundary
+        let slack = (100.0 * qp_tol).max(1e-8);
+        let mut changed = false;
+        for i in 0..self.dims.m_ineq {
+            let r = self.ci[i] + self.jd_i[i];
+            if self.active[i] && (r < -slack || self.qp.mu[i] + rho_aug * r < 0.0) {
+                self.active[i] = false;
+                changed = true;
+            }
+        }
+        for j in 0..self.dims.n {
+            let xd = self.x[j] + self.qp.d[j];
+            let off = match self.bound_side[j] {
+                -1 => {
+                    xd - self.lb[j] > slack
+                        || self.qp.z_lower[j] - rho_aug * (xd - self.lb[j]) < 0.0
+                }
+                1 => {
+                    self.ub[j] - xd > slack
+                        || self.qp.z_upper[j] + rho_aug * (xd - self.ub[j]) < 0.0
+                }
+                _ => false,
+            };
+            if off {
+                self.bound_side[j] = 0;
+                changed = true;
+            }
+        }
+        changed
+    }
+
+    /// The QP's step and multipliers as the iteration's, without the
+    /// augmented term's part and the step bound's multipliers.
+    fn take_qp_step(&mut self, rho_aug: f64, path: Subproblem) {
+        self.d.copy_from_slice(&self.qp.d);
+        self.lam.copy_from_slice(&self.qp.lambda);
+        self.mu.copy_from_slice(&self.qp.mu);
+        self.zl.copy_from_slice(&self.qp.z_lower);
+        self.zu.copy_from_slice(&self.qp.z_upper);
+        if rho_aug > 0.0 && path != Subproblem::Elastic {
+            unaugment_multipliers(self, rho_aug);
+        }
+        // the step bound's multipliers are not those of the problem's bounds
+        for j in 0..self.dims.n {
+            if self.lbq[j] > self.lb[j] {
+                self.zl[j] = 0.0;
+            }
+            if self.ubq[j] < self.ub[j] {
+                self.zu[j] = 0.0;
+            }
+        }
+    }
+
+    /// The merit function's model of the step `d` (leaves `J d` in `jd_e`,
+    /// `jd_i`).
+    fn step_model(&mut self, mode: HessianMode, shift: f64) -> StepModel {
+        let Dims { m_eq, m_ineq, .. } = self.dims;
+        self.jacobian_times_step(false);
+        let theta = violation_l1(&self.ce, &self.ci);
+        let mut theta_lin = 0.0;
+        for i in 0..m_eq {
+            theta_lin += (self.ce[i] + self.jd_e[i]).abs();
+        }
+        for i in 0..m_ineq {
+            theta_lin += (self.ci[i] + self.jd_i[i]).max(0.0);
+        }
+        let gd: f64 = self.g.iter().zip(&self.d).map(|(a, b)| a * b).sum();
+        let theta_floor = violation_noise(self);
+        let dbd = quad_form(self, mode, shift);
+        let ymax = inf_norm(&self.lam).max(inf_norm(&self.mu));
+        StepModel {
+            theta,
+            theta_lin,
+            gd,
+            dbd,
+            theta_floor,
+            ymax,
+        }
+    }
+
+    /// Infeasibility detection in elastic mode at an infeasible point:
+    /// `LocallyInfeasible` when the step vanishes, or when `nu` reached
+    /// `penalty_max` and the normalized elastic multipliers certify
+    /// stationarity of the ℓ1 violation.
+    fn test_infeasibility(
+        &mut self,
+        it: &State,
+        kkt: &KktResiduals,
+        model: &StepModel,
+        path: Subproblem,
+        dnorm: f64,
+    ) -> Step<()> {
+        let st = &it.st;
+        let xnorm = inf_norm(&self.x);
+        if path == Subproblem::Elastic && kkt.feasibility > st.tol_feasibility {
+            // certificate: stationarity of the l1 violation with the elastic
+            // multipliers normalized to ||y||_inf = 1 (those of violated
+            // constraints sit at the penalty, the largest value)
+            let mut r = std::mem::take(&mut self.gl_old);
+            r.fill(0.0);
+            jac_tmul_add(
+                &self.runs_eq,
+                self.pat_eq.cols(),
+                &self.je,
+                &self.lam,
+                &mut r,
+            );
+            jac_tmul_add(
+                &self.runs_ineq,
+                self.pat_ineq.cols(),
+                &self.ji,
+                &self.mu,
+                &mut r,
+            );
+            for j in 0..self.dims.n {
+                r[j] += self.zu[j] - self.zl[j];
+            }
+            let ysc = model
+                .ymax
+                .max(inf_norm(&self.zl))
+                .max(inf_norm(&self.zu))
+                .max(1e-300);
+            let infeas_cert = inf_norm(&r) / ysc;
+            self.gl_old = r;
+            let small_step = dnorm <= 1e-9 * (1.0 + xnorm);
+            if small_step || (it.nu >= st.penalty_max && infeas_cert <= st.tol) {
+                return Err(Stop {
+                    status: Status::LocallyInfeasible,
+                    message: format!(
+                        "stationary point of the constraint violation (max {:.3e})",
+                        kkt.feasibility
+                    ),
+                    infeasibility_stationarity: infeas_cert,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The trial point `x + alpha d` (or along the correction `d_soc`),
+    /// clipped into the bounds, with its scaled objective, ℓ1 violation
+    /// (infinite if a value is not finite) and whether all values are finite.
+    fn trial(
+        &mut self,
+        problem: &mut dyn NlpProblem,
+        stats: &mut Stats,
+        alpha: f64,
+        use_soc: bool,
+    ) -> Step<(f64, f64, bool)> {
+        let dir: &[f64] = if use_soc { &self.d_soc } else { &self.d };
+        for j in 0..self.dims.n {
+            self.xt[j] = self.x[j] + alpha * dir[j];
+        }
+        clip(&mut self.xt, &self.lb, &self.ub);
+        let fv = stats.f(problem, &self.xt).map_err(Stop::abort)? * self.sf;
+        stats
+            .c(problem, &self.xt, &mut self.cet, &mut self.cit)
+            .map_err(Stop::abort)?;
+        scale_vec(&mut self.cet, &self.se);
+        scale_vec(&mut self.cit, &self.si);
+        let finite = fv.is_finite() && all_finite(&self.cet) && all_finite(&self.cit);
+        let thetat = if finite {
+            violation_l1(&self.cet, &self.cit)
+        } else {
+            f64::INFINITY
+        };
+        Ok((fv, thetat, finite))
+    }
+
+    /// Moves to the accepted trial point: scales its derivatives, updates
+    /// BFGS and the Lagrangian's gradient, swaps the point's buffers in.
+    /// Returns the step's length `||x_new - x||_inf` (the step is left in
+    /// `svec`, the old point in `xt`).
+    fn accept_step(&mut self) -> f64 {
+        let n = self.dims.n;
+        for v in self.gt.iter_mut() {
+            *v *= self.sf;
+        }
+        scale_rows(&self.runs_eq, &mut self.jet, &self.se);
+        scale_rows(&self.runs_ineq, &mut self.jit, &self.si);
+        for j in 0..n {
+            self.svec[j] = self.xt[j] - self.x[j];
+        }
+        // the new point's gradient of the Lagrangian (with this
+        // iteration's multipliers) serves the BFGS update and the next
+        // KKT test; the old point's is the one this iteration's KKT test
+        // computed
+        let mut gn = std::mem::take(&mut self.gl_old);
+        self.grad_lagrangian(&self.gt, &self.jet, &self.jit, &mut gn);
+        if self.bfgs.n > 0 {
+            let mut y = std::mem::take(&mut self.gl_new);
+            for j in 0..n {
+                y[j] = gn[j] - self.gl_plain[j];
+            }
+            self.bfgs.update(&self.svec, &y);
+            self.gl_new = y;
+        }
+        std::mem::swap(&mut self.gl_plain, &mut gn);
+        self.gl_old = gn;
+        let step_norm = inf_norm(&self.svec);
+        std::mem::swap(&mut self.x, &mut self.xt);
+        std::mem::swap(&mut self.g, &mut self.gt);
+        std::mem::swap(&mut self.ce, &mut self.cet);
+        std::mem::swap(&mut self.ci, &mut self.cit);
+        std::mem::swap(&mut self.je, &mut self.jet);
+        std::mem::swap(&mut self.ji, &mut self.jit);
+        step_norm
+    }
+}
+
 /// A step `max_j |s_j| / max(1, |x_j|)` at or below this is at the rounding
 /// level of `x`.
 const STALL_STEP: f64 = 1e-13;
@@ -595,6 +954,7 @@ impl SqpSolver {
         Self {
             settings,
             sink: None,
+            observer: None,
             ws: None,
         }
     }
@@ -612,6 +972,17 @@ impl SqpSolver {
     /// Sends the iteration log (if [`SqpSettings::verbose`]) to `sink` instead of stderr.
     pub fn set_log_sink(&mut self, sink: Box<dyn Write + Send>) {
         self.sink = Some(sink);
+    }
+
+    /// Sends one [`IterationRecord`] per accepted step of the following
+    /// solves to `observer` (beside the iteration log, which is unchanged).
+    pub fn set_observer(&mut self, observer: Box<dyn IterationObserver>) {
+        self.observer = Some(observer);
+    }
+
+    /// Removes the observer and returns it.
+    pub fn take_observer(&mut self) -> Option<Box<dyn IterationObserver>> {
+        self.observer.take()
     }
 
     /// Forgets the BFGS matrix kept from the previous solve.
@@ -744,7 +1115,6 @@ impl SqpSolver {
         r
     }
 
-    #[allow(clippy::too_many_lines)]
     fn iterate(
         &mut self,
         problem: &mut dyn NlpProblem,
@@ -754,1044 +1124,1103 @@ impl SqpSolver {
         t0: Instant,
         reused_ws: bool,
     ) -> SqpResult {
-        // the settings with the workspace's resolved Hessian mode (never `Auto`)
-        let mut st = self.settings.clone();
-        // (in hybrid mode, each iteration's: BFGS or exact)
-        let hybrid = ws.mode == HessianMode::Hybrid;
-        st.hessian = if hybrid { HessianMode::Bfgs } else { ws.mode };
-        ws.exact_now = st.hessian == HessianMode::Exact;
-        // hybrid mode: BFGS iterations in a row with a full step and the
-        // previous one's active set (the last QP's is `settled_set`)
-        let mut settled = 0usize;
-        let mut settled_set: Vec<usize> = Vec::new();
-        let mut settle_required = HYBRID_SETTLED;
-        let Dims { n, m_eq, m_ineq } = ws.dims;
-        let mut stats = Stats::default();
-        ws.sf = 1.0;
-        ws.se.fill(1.0);
-        ws.si.fill(1.0);
-        ws.lam.fill(0.0);
-        ws.mu.fill(0.0);
-        ws.zl.fill(0.0);
-        ws.zu.fill(0.0);
-        ws.qp.reuse = st.qp_reuse;
-        ws.qp.equilibrate = st.qp_equilibrate;
-        ws.qp.max_iter = st.qp_max_iter;
-        ws.eqp.reuse = st.qp_reuse;
-        ws.eqp.equilibrate = st.qp_equilibrate;
-        ws.eqp.max_iter = st.qp_max_iter;
-        ws.act.clear();
-
-        // bounds
-        {
-            let (lb, ub) = (&mut ws.lb, &mut ws.ub);
-            lb.fill(f64::NEG_INFINITY);
-            ub.fill(f64::INFINITY);
-            problem.bounds(lb, ub);
-        }
-        for j in 0..n {
-            let (l, u) = (ws.lb[j], ws.ub[j]);
-            if l.is_nan() || u.is_nan() || l > u || l == f64::INFINITY || u == f64::NEG_INFINITY {
-                return finish_invalid(
-                    ws,
-                    x0,
-                    format!("bounds: lb[{j}] = {l}, ub[{j}] = {u} is not a valid interval"),
-                );
-            }
+        let mut it = State::new(&self.settings, ws, t0);
+        ws.reset_for_solve(&it.st);
+        if let Err(msg) = ws.load_bounds(problem) {
+            return finish_invalid(ws, x0, msg);
         }
         ws.qp.invalidate();
         ws.eqp.invalidate();
         ws.x.copy_from_slice(x0);
         clip(&mut ws.x, &ws.lb, &ws.ub);
-
-        let mut f = f64::NAN;
-        let mut iter = 0usize;
-        macro_rules! bail {
-            ($status:expr, $msg:expr) => {{
-                let msg: String = $msg;
-                ws.f_scaled = f;
-                ws.iterations_done = iter;
-                return self.finish(ws, &mut stats, t0, $status, msg, f64::NAN);
-            }};
-        }
-        macro_rules! tryeval {
-            ($e:expr) => {
-                if let Err(m) = $e {
-                    bail!(Status::UserAbort, m);
+        let mut stop = self.start(problem, ws, &mut it, warm, reused_ws);
+        if stop.is_ok() {
+            self.log(format_args!(
+                "iter    objective    inf_pr   inf_du    ||d||     alpha     merit       nu   qp  qp_it  ws   rho_aug    delta  n_act    bound"
+            ));
+            stop = loop {
+                if let Err(s) = self.iteration(problem, ws, &mut it) {
+                    break Err(s);
                 }
             };
         }
+        let stop = stop.expect_err("the iterations end with a status");
+        ws.f_scaled = it.f;
+        ws.iterations_done = it.iter;
+        self.finish(
+            ws,
+            &mut it.stats,
+            t0,
+            stop.status,
+            stop.message,
+            stop.infeasibility_stationarity,
+        )
+    }
 
-        // initial evaluation (unscaled) and scaling
-        f = match stats.f(problem, &ws.x) {
-            Ok(v) => v,
-            Err(m) => bail!(Status::UserAbort, m),
-        };
-        tryeval!(stats.c(problem, &ws.x, &mut ws.ce, &mut ws.ci));
-        tryeval!(stats.g(problem, &ws.x, &mut ws.g));
-        tryeval!(stats.j(problem, &ws.x, &mut ws.je, &mut ws.ji));
-        if !f.is_finite() || !all_finite(&ws.ce) || !all_finite(&ws.ci) {
-            bail!(
+    /// Scaling: the first evaluation at `x0` (unscaled), the scale factors
+    /// and the scaled functions, multipliers (from `warm`) and penalty.
+    fn start(
+        &mut self,
+        problem: &mut dyn NlpProblem,
+        ws: &mut Workspace,
+        it: &mut State,
+        warm: Option<(&[f64], &[f64])>,
+        reused_ws: bool,
+    ) -> Step<()> {
+        let stats = &mut it.stats;
+        it.f = stats.f(problem, &ws.x).map_err(Stop::abort)?;
+        stats
+            .c(problem, &ws.x, &mut ws.ce, &mut ws.ci)
+            .map_err(Stop::abort)?;
+        stats.g(problem, &ws.x, &mut ws.g).map_err(Stop::abort)?;
+        stats
+            .j(problem, &ws.x, &mut ws.je, &mut ws.ji)
+            .map_err(Stop::abort)?;
+        if !it.f.is_finite() || !all_finite(&ws.ce) || !all_finite(&ws.ci) {
+            return Err(Stop::new(
                 Status::NumericalError,
-                "non-finite function values at x0".into()
-            );
+                "non-finite function values at x0".into(),
+            ));
         }
         if !all_finite(&ws.g) || !all_finite(&ws.je) || !all_finite(&ws.ji) {
-            bail!(
+            return Err(Stop::new(
                 Status::NumericalError,
-                "non-finite derivatives at x0".into()
-            );
+                "non-finite derivatives at x0".into(),
+            ));
         }
-        let smax = st.scaling_max_gradient;
-        let smin = st.scaling_min_factor;
-        ws.sf = (smax / inf_norm(&ws.g).max(1e-300)).clamp(smin, 1.0);
-        ws.se.fill(0.0);
-        for k in 0..ws.je.len() {
-            let r = ws.pat_eq.rows()[k];
-            ws.se[r] = ws.se[r].max(ws.je[k].abs());
-        }
-        for v in ws.se.iter_mut() {
-            *v = (smax / v.max(1e-300)).clamp(smin, 1.0);
-        }
-        ws.si.fill(0.0);
-        for k in 0..ws.ji.len() {
-            let r = ws.pat_ineq.rows()[k];
-            ws.si[r] = ws.si[r].max(ws.ji[k].abs());
-        }
-        for v in ws.si.iter_mut() {
-            *v = (smax / v.max(1e-300)).clamp(smin, 1.0);
-        }
-        f *= ws.sf;
-        for v in ws.g.iter_mut() {
-            *v *= ws.sf;
-        }
-        scale_vec(&mut ws.ce, &ws.se);
-        scale_vec(&mut ws.ci, &ws.si);
-        scale_rows(&ws.runs_eq, &mut ws.je, &ws.se);
-        scale_rows(&ws.runs_ineq, &mut ws.ji, &ws.si);
-
-        // multipliers (scaled)
-        ws.zl.fill(0.0);
-        ws.zu.fill(0.0);
-        match warm {
-            Some((l, m)) => {
-                for i in 0..m_eq {
-                    ws.lam[i] = l[i] * ws.sf / ws.se[i];
-                }
-                for i in 0..m_ineq {
-                    ws.mu[i] = (m[i] * ws.sf / ws.si[i]).max(0.0);
-                }
-                if !all_finite(&ws.lam) || !all_finite(&ws.mu) {
-                    ws.lam.fill(0.0);
-                    ws.mu.fill(0.0);
-                }
-            }
-            None => {
-                ws.lam.fill(0.0);
-                ws.mu.fill(0.0);
-            }
-        }
-        if ws.bfgs.n > 0 && !(reused_ws && st.warm_start_hessian && warm.is_some()) {
+        ws.scale(it.st.scaling_max_gradient, it.st.scaling_min_factor);
+        it.f *= ws.sf;
+        ws.warm_multipliers(warm);
+        if ws.bfgs.n > 0 && !(reused_ws && it.st.warm_start_hessian && warm.is_some()) {
             ws.bfgs.reset(1.0);
         }
         if let Some(c) = ws.convex.as_mut() {
             c.last_shift = 0.0;
             c.last_rho = 0.0;
         }
-        let mut allow_rho = true;
-
-        let mut nu = st
+        it.nu = it
+            .st
             .penalty_init
             .max(1.1 * inf_norm(&ws.lam).max(inf_norm(&ws.mu)));
-        let mut d_prev = if warm.is_some() { 0.0 } else { f64::INFINITY };
-        let mut qp_tol = st.qp_tol_loose;
-        let mut acceptable_count = 0usize;
-        let mut bfgs_fresh_retry = false;
-        // consecutive steps at the rounding level of x, and whether BFGS was
-        // reset for them
-        let mut stalled = 0usize;
-        let mut stall_reset = false;
-        let mut last_alpha;
-        // step bound (module docs): `||d_j|| <= bound max(1, |x_j|)`
-        let mut bound = f64::INFINITY;
+        it.d_prev = if warm.is_some() { 0.0 } else { f64::INFINITY };
+        Ok(())
+    }
 
+    /// One SQP iteration: `Ok` after an accepted step or when the iteration
+    /// is to be done again (a redo), `Err` with the solve's status.
+    fn iteration(
+        &mut self,
+        problem: &mut dyn NlpProblem,
+        ws: &mut Workspace,
+        it: &mut State,
+    ) -> Step<()> {
+        it.check_limits()?;
+        let mut h = self.prepare_hessian(problem, ws, it)?;
+        ws.predict_working_set(&it.st, it.d_prev);
+        ws.bound_qp_step(it.bound);
+        let path = self.solve_subproblem(ws, it, &mut h)?;
+        ws.take_qp_step(h.rho_aug, path);
+        let dnorm = inf_norm(&ws.d);
+        let (kkt, err) = self.test_kkt(ws, it, path, dnorm)?;
+        // tighten the QP as the KKT error decreases
+        let new_tol = (0.01 * err).clamp(it.st.qp_tol_tight, it.st.qp_tol_loose);
+        let model = ws.step_model(it.st.hessian, h.shift);
+        if h.rho_aug > 0.0
+            && model.gd + it.nu.max(1.1 * model.ymax) * (model.theta_lin - model.theta) >= 0.0
+        {
+            // the augmented exact-Hessian step is no descent direction for the
+            // merit function: redo the iteration with the pure diagonal shift
+            it.allow_rho = false;
+            self.log(format_args!(
+                "{:4} redo: the augmented step is no descent direction; pure shift",
+                it.iter
+            ));
+            return Ok(());
+        }
+        it.nu = update_penalty(it.nu, &model, path == Subproblem::Elastic, &it.st);
+        ws.test_infeasibility(it, &kkt, &model, path, dnorm)?;
+
+        // ---- line search on phi = f + nu * theta
+        let phi = it.f + it.nu * model.theta;
+        let dphi = model.gd + it.nu * (model.theta_lin - model.theta);
+        if dphi >= 0.0 && it.qp_tol > it.st.qp_tol_tight && path != Subproblem::Elastic {
+            // An exact QP step is a descent direction of the merit function;
+            // an inexact one need not be (the interior-point iterate stays
+            // about its tolerance off the active bounds): solve it exactly.
+            it.qp_tol = (1e-2 * it.qp_tol).max(it.st.qp_tol_tight);
+            self.log(format_args!(
+                "{:4} redo: the QP step is no descent direction; QP tolerance {:.1e}",
+                it.iter, it.qp_tol
+            ));
+            return Ok(());
+        }
+        let dphi = if dphi < 0.0 {
+            dphi
+        } else {
+            -0.5 * model.dbd.max(1e-16)
+        };
+        let ls = line_search(problem, ws, it, &h, path, &model, phi, dphi)?;
+        if ls.newton_rejected {
+            // not yet where Newton steps converge: this iteration again
+            // with BFGS, and more evidence before the next attempt
+            it.settled = 0;
+            it.settle_required *= 2;
+            self.log(format_args!(
+                "{:4} redo: the exact-Hessian step is not a full step; BFGS",
+                it.iter
+            ));
+            return Ok(());
+        }
+        it.qp_tol = new_tol;
+        if !ls.accepted {
+            return line_search_failed(ws, it, &kkt, err, path, phi);
+        }
+        it.bfgs_fresh_retry = false;
+        it.allow_rho = true;
+        let last_alpha = if ls.use_soc { -1.0 } else { ls.alpha };
+        if it.st.step_bound && path != Subproblem::Elastic {
+            let dw =
+                ws.d.iter()
+                    .zip(&ws.x)
+                    .map(|(d, x)| d.abs() / x.abs().max(1.0))
+                    .fold(0.0, f64::max);
+            it.bound = next_step_bound(it.bound, dw, ls.alpha, ls.use_soc);
+        }
+        let step_norm = ws.accept_step();
+        it.f = ls.ft;
+        it.d_prev = step_norm;
+        it.iter += 1;
+        if ws.exact_now {
+            it.stats.exact_iterations += 1;
+        }
+        if it.hybrid {
+            it.update_settled(ws, last_alpha, path, h.shift);
+        }
+        let kkt_new = ws.kkt_from_plain(it.st.scaling_max_gradient);
+        self.report(ws, it, &kkt_new, &h, path, dnorm, last_alpha, ls.phit);
+        it.test_after_step(ws, &kkt_new, ls.phit)
+    }
+
+    /// The iteration's log line and observer record.
+    #[allow(clippy::too_many_arguments)]
+    fn report(
+        &mut self,
+        ws: &Workspace,
+        it: &State,
+        kkt_new: &KktResiduals,
+        h: &QpHessian,
+        path: Subproblem,
+        dnorm: f64,
+        last_alpha: f64,
+        phit: f64,
+    ) {
+        let (iter, nu, rho_aug, shift, bound) = (it.iter, it.nu, h.rho_aug, h.shift, it.bound);
+        let n_active = ws.active.iter().filter(|&&a| a).count();
         self.log(format_args!(
-            "iter    objective    inf_pr   inf_du    ||d||     alpha     merit       nu   qp  qp_it  ws   rho_aug    delta  n_act    bound"
+            "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e} {:>9} {:+.4e} {nu:.2e}  {:>3} {:>5} {:>3}  {rho_aug:.2e} {shift:.2e} {:>4} {bound:>8.2e}",
+            it.f / ws.sf,
+            kkt_new.feasibility,
+            kkt_new.stationarity,
+            if last_alpha < 0.0 { "soc".to_string() } else { format!("{last_alpha:.2e}") },
+            phit,
+            path.tag(),
+            ws.qp.iterations,
+            ws.qp.working_set_len(),
+            n_active,
         ));
+        if let Some(obs) = self.observer.as_mut() {
+            obs.iteration(&IterationRecord {
+                iteration: iter,
+                objective: it.f / ws.sf,
+                infeasibility: kkt_new.feasibility,
+                stationarity: kkt_new.stationarity,
+                step_norm: dnorm,
+                step_length: if last_alpha < 0.0 { 1.0 } else { last_alpha },
+                second_order_correction: last_alpha < 0.0,
+                merit: phit,
+                penalty: nu,
+                subproblem: path,
+                qp_iterations: ws.qp.iterations as usize,
+                working_set: ws.qp.working_set_len(),
+                rho_aug,
+                hessian_shift: shift,
+                n_active,
+                step_bound: bound,
+            });
+        }
+    }
 
-        loop {
-            // ---- time / iteration limits
-            let elapsed = t0.elapsed().as_secs_f64();
-            if elapsed >= st.max_time {
-                bail!(
-                    Status::MaxTime,
-                    format!("wall time {elapsed:.3e} s reached max_time")
-                );
-            }
-            if iter >= st.max_iter {
-                bail!(Status::MaxIterations, format!("{iter} iterations"));
-            }
-            if st.interrupt.is_raised() {
-                bail!(
-                    Status::Interrupted,
-                    format!("interrupted after {iter} iterations")
-                );
-            }
-
-            // ---- Hessian for this QP
-            let mut shift = 0.0;
-            let mut rho_aug = 0.0;
-            let mut sparse_step = false;
-            if hybrid {
-                ws.exact_now = settled >= settle_required;
-                st.hessian = if ws.exact_now {
-                    HessianMode::Exact
-                } else {
-                    HessianMode::Bfgs
-                };
-                if !ws.exact_now {
-                    // the upper triangle by columns: the convexifier's dense pattern
-                    let mut k = 0;
-                    for j in 0..n {
-                        ws.bfgs_packed[k..=k + j].copy_from_slice(&ws.bfgs.b[j * n..=j * n + j]);
-                        k += j + 1;
-                    }
-                }
-            }
-            if st.hessian == HessianMode::Exact {
-                // the callback takes multipliers of the unscaled constraints: lambda_i s_i
-                for i in 0..m_eq {
-                    ws.jd_e[i] = ws.lam[i] * ws.se[i];
-                }
-                for i in 0..m_ineq {
-                    ws.jd_i[i] = ws.mu[i] * ws.si[i];
-                }
+    /// Hessian preparation: in hybrid mode the choice of this iteration's
+    /// Hessian; for the exact Hessian its values, the sparse KKT system's
+    /// step from the last QP's active set and, where that does not answer,
+    /// the convexification.
+    fn prepare_hessian(
+        &mut self,
+        problem: &mut dyn NlpProblem,
+        ws: &mut Workspace,
+        it: &mut State,
+    ) -> Step<QpHessian> {
+        let mut h = QpHessian::default();
+        if it.hybrid {
+            ws.choose_hybrid_hessian(it.settled >= it.settle_required);
+            it.st.hessian = if ws.exact_now {
+                HessianMode::Exact
+            } else {
+                HessianMode::Bfgs
+            };
+        }
+        if it.st.hessian == HessianMode::Exact {
+            ws.exact_hessian_values(problem, &mut it.stats)?;
+            // the sparse KKT system from the last QP's active set first:
+            // with the right inertia its step is the Newton step, and
+            // nothing is convexified
+            if ws.sparse.is_some() && it.iter > 0 && active_set(ws) {
                 let t = Instant::now();
-                let r = problem.hessian_values(&ws.x, ws.sf, &ws.jd_e, &ws.jd_i, &mut ws.hvals);
-                stats.t_eval += t.elapsed().as_secs_f64();
-                stats.evals.hessian += 1;
-                tryeval!(r.map_err(abort_msg));
-                // The augmented term covers the constraints the last QP found
-                // active. Interior-point multipliers of inactive constraints are
-                // small but never zero, hence the relative threshold. Active
-                // bounds belong to it as much as inequalities: with controls at
-                // their bounds (bang-bang arcs) the Hessian reduced to the null
-                // space of the other active gradients alone is indefinite, and no
-                // `rho` would convexify it.
-                let thr = active_threshold(ws);
-                for i in 0..m_ineq {
-                    ws.active[i] = ws.mu[i] > thr;
-                }
-                for j in 0..n {
-                    ws.bound_side[j] = if ws.zl[j] > thr {
-                        -1
-                    } else if ws.zu[j] > thr {
-                        1
-                    } else {
-                        0
-                    };
-                }
-                // the sparse KKT system from the last QP's active set first:
-                // with the right inertia its step is the Newton step, and
-                // nothing is convexified
-                if ws.sparse.is_some() && iter > 0 && active_set(ws) {
-                    let t = Instant::now();
-                    sparse_step = solve_sparse(ws, false, false);
-                    let sp = ws.sparse.as_ref().expect("sparse QP");
-                    stats.eqp_solves += sp.iterations;
-                    stats.t_qp += t.elapsed().as_secs_f64();
-                    stats.qp_solves += 1;
-                    if sparse_step {
-                        shift = sp.delta_w;
-                    }
+                h.sparse_step = solve_sparse(ws, false, false);
+                let sp = ws.sparse.as_ref().expect("sparse QP");
+                it.stats.eqp_solves += sp.iterations;
+                it.stats.t_qp += t.elapsed().as_secs_f64();
+                it.stats.qp_solves += 1;
+                if h.sparse_step {
+                    h.shift = sp.delta_w;
                 }
             }
-            if st.hessian == HessianMode::Exact && !sparse_step {
+        }
+        if it.st.hessian == HessianMode::Exact && !h.sparse_step {
+            let conv = ws.convex.as_mut().expect("convexifier in exact mode");
+            let mut res = conv.convexify(
+                &ws.hvals,
+                &ws.je,
+                &ws.ji,
+                &ws.active,
+                &ws.bound_side,
+                it.allow_rho,
+            );
+            if res.is_none() {
+                // non-finite Hessian: fall back to a scaled identity
+                ws.hvals.fill(0.0);
+                res = conv.convexify(&ws.hvals, &ws.je, &ws.ji, &ws.active, &ws.bound_side, false);
+            }
+            let (r_aug, delta) = res.unwrap_or((0.0, 1.0));
+            h.rho_aug = r_aug;
+            h.shift = delta;
+            augmented_gradient(ws, h.rho_aug, false);
+        }
+        Ok(h)
+    }
+
+    /// The QP subproblem: the prediction from the last QP's active set,
+    /// else the QP with its fallbacks ([`Fallback`]) and, with an augmented
+    /// Hessian, the passes that drop the augmented constraints the step
+    /// leaves inactive. The step and multipliers are in `ws.qp`.
+    fn solve_subproblem(
+        &mut self,
+        ws: &mut Workspace,
+        it: &mut State,
+        h: &mut QpHessian,
+    ) -> Step<Subproblem> {
+        let (predicted, mut proved_infeasible) = predict_active_set(ws, it, h.sparse_step);
+        if predicted {
+            // the predicted active set's solution is the QP's
+            return Ok(Subproblem::ActiveSet);
+        }
+        let mut elastic: Option<f64> = None;
+        let mut aug_passes = 0;
+        loop {
+            solve_with_fallbacks(ws, it, h, &mut elastic, &mut proved_infeasible)?;
+            // the augmented term must vanish at the QP solution: drop inequalities
+            // that the step leaves inactive and solve again
+            if h.rho_aug > 0.0
+                && elastic.is_none()
+                && aug_passes < 3
+                && ws.release_augmented(it.qp_tol, h.rho_aug)
+            {
+                aug_passes += 1;
                 let conv = ws.convex.as_mut().expect("convexifier in exact mode");
-                let mut res = conv.convexify(
-                    &ws.hvals,
-                    &ws.je,
-                    &ws.ji,
-                    &ws.active,
-                    &ws.bound_side,
-                    allow_rho,
-                );
-                if res.is_none() {
-                    // non-finite Hessian: fall back to a scaled identity
-                    ws.hvals.fill(0.0);
-                    res = conv.convexify(
+                let (r_aug, delta) = conv
+                    .convexify(
                         &ws.hvals,
                         &ws.je,
                         &ws.ji,
                         &ws.active,
                         &ws.bound_side,
-                        false,
-                    );
-                }
-                let (r_aug, delta) = res.unwrap_or((0.0, 1.0));
-                rho_aug = r_aug;
-                shift = delta;
-                augmented_gradient(ws, rho_aug, false);
-            }
-
-            // ---- working set
-            ws.working.clear();
-            if st.working_set && m_ineq > 0 {
-                ws.row_norm1.fill(0.0);
-                for (r, range) in &ws.runs_ineq.0 {
-                    ws.row_norm1[*r] += ws.ji[range.clone()].iter().map(|v| v.abs()).sum::<f64>();
-                }
-                let reach = st.working_set_factor * d_prev;
-                let thr = active_threshold(ws);
-                for i in 0..m_ineq {
-                    let keep = ws.mu[i] > thr
-                        || !reach.is_finite()
-                        || ws.ci[i] + reach * ws.row_norm1[i] + 1e-6 >= 0.0;
-                    if keep {
-                        ws.working.push(i);
-                    }
-                }
-            } else {
-                ws.working.extend(0..m_ineq);
-            }
-
-            // ---- the QP's bounds: the variable bounds within the step bound
-            for j in 0..n {
-                let r = bound * ws.x[j].abs().max(1.0);
-                ws.lbq[j] = ws.lb[j].max(ws.x[j] - r);
-                ws.ubq[j] = ws.ub[j].min(ws.x[j] + r);
-            }
-
-            // ---- active-set prediction: the last QP's active set as equalities
-            let mut predicted = false;
-            // the dual method's proof that this QP is infeasible spares
-            // Clarabel's (once: a QP without the step bound is another)
-            let mut proved_infeasible = false;
-            // (the dense iterations also start from nothing: the first QP's
-            // active set is often a few constraints from the empty one)
-            let has_set = st.active_set_prediction && active_set(ws);
-            if sparse_step {
-                predicted = true;
-                stats.predicted += 1;
-            } else if st.active_set_prediction && (ws.asqp.is_dense() || iter > 0 && has_set) {
-                let remaining = st.max_time - t0.elapsed().as_secs_f64();
-                let t = Instant::now();
-                if ws.asqp.is_dense() {
-                    predicted = solve_active_set(ws, false);
-                    proved_infeasible = ws.asqp.outcome == QpOutcome::Infeasible;
-                    stats.eqp_solves += ws.asqp.solves;
-                    stats.dual_solves += ws.asqp.dual_solves;
-                } else {
-                    predicted = solve_predicted(ws, qp_tol, remaining);
-                    stats.eqp_solves += 1;
-                    stats.qp_iters += ws.eqp.iterations as usize;
-                }
-                stats.t_qp += t.elapsed().as_secs_f64();
-                stats.qp_solves += 1;
-                if predicted {
-                    stats.predicted += 1;
-                }
-            }
-
-            // ---- QP solve (with working-set repair, elastic fallback, Hessian reset)
-            let mut elastic: Option<f64> = None;
-            let mut qp_status;
-            let mut aug_passes = 0;
-            loop {
-                if predicted {
-                    // the predicted active set's solution is the QP's
-                    break;
-                }
-                let mut repairs = 0;
-                let mut resets = 0;
-                loop {
-                    let remaining = st.max_time - t0.elapsed().as_secs_f64();
-                    let wset: &[usize] = if elastic.is_some() {
-                        &ws.all_ineq
-                    } else {
-                        &ws.working
-                    };
-                    let inp = QpInputs {
-                        data: qp_data!(ws, &ws.ce, &ws.ci),
-                        working_set: wset,
-                        elastic,
-                        tol: qp_tol,
-                        time_limit: remaining,
-                    };
-                    if proved_infeasible && elastic.is_none() {
-                        proved_infeasible = false;
-                        qp_status = QpStatus::Infeasible;
-                    } else {
-                        let t = Instant::now();
-                        qp_status = ws.qp.solve(&inp);
-                        stats.t_qp += t.elapsed().as_secs_f64();
-                        stats.qp_solves += 1;
-                        stats.qp_iters += ws.qp.iterations as usize;
-                    }
-                    match qp_status {
-                        QpStatus::Solved => {
-                            if elastic.is_none() && qp_inconsistent(ws) {
-                                // an "optimal" QP whose step misses its own constraints, or
-                                // with exploding multipliers, is an infeasible QP in disguise
-                                if bound.is_finite() {
-                                    bound = f64::INFINITY;
-                                    ws.drop_step_bound();
-                                } else {
-                                    elastic = Some(nu);
-                                }
-                                continue;
-                            }
-                            if elastic.is_some() || ws.working.len() == m_ineq {
-                                break;
-                            }
-                            // safeguard: omitted constraints violated by the linearization
-                            jac_mul(
-                                &ws.runs_ineq,
-                                ws.pat_ineq.cols(),
-                                &ws.ji,
-                                &ws.qp.d,
-                                &mut ws.jd_i,
-                            );
-                            let before = ws.working.len();
-                            let mut added = false;
-                            let mut j = 0;
-                            for i in 0..m_ineq {
-                                let in_ws = j < before && ws.working[j] == i;
-                                if in_ws {
-                                    j += 1;
-                                    continue;
-                                }
-                                if ws.ci[i] + ws.jd_i[i] > -1e-9 {
-                                    ws.working.push(i);
-                                    added = true;
-                                }
-                            }
-                            if !added || repairs >= 5 {
-                                if added {
-                                    // give up predicting: all constraints
-                                    ws.working.clear();
-                                    ws.working.extend(0..m_ineq);
-                                    repairs += 1;
-                                    continue;
-                                }
-                                break;
-                            }
-                            ws.working.sort_unstable();
-                            repairs += 1;
-                        }
-                        QpStatus::Infeasible => {
-                            if elastic.is_some() {
-                                // elastic QP is always feasible: numerical trouble
-                                qp_status = QpStatus::Failed;
-                            } else if bound.is_finite() {
-                                // the step bound, not the linearization, is at fault
-                                bound = f64::INFINITY;
-                                ws.drop_step_bound();
-                                continue;
-                            } else {
-                                elastic = Some(nu);
-                                continue;
-                            }
-                        }
-                        QpStatus::Failed => {}
-                    }
-                    if qp_status == QpStatus::Failed {
-                        if resets == 0 && elastic.is_none() {
-                            elastic = Some(nu);
-                            resets += 1;
-                            continue;
-                        }
-                        if resets <= 1 && st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0 {
-                            ws.bfgs.reset(1.0);
-                            resets += 2;
-                            elastic = None;
-                            continue;
-                        }
-                        if resets <= 1 && st.hessian == HessianMode::Exact {
-                            let add = shift.max(1e-4) * 100.0;
-                            shift += add;
-                            if let Some(c) = ws.convex.as_mut() {
-                                c.add_diagonal(add);
-                            }
-                            resets += 2;
-                            elastic = None;
-                            continue;
-                        }
-                        bail!(
-                            Status::NumericalError,
-                            "the QP subproblem could not be solved".into()
-                        );
-                    }
-                    break;
-                }
-
-                // the augmented term must vanish at the QP solution: drop inequalities
-                // that the step leaves inactive and solve again
-                if rho_aug > 0.0 && elastic.is_none() && aug_passes < 3 {
-                    jac_mul(
-                        &ws.runs_ineq,
-                        ws.pat_ineq.cols(),
-                        &ws.ji,
-                        &ws.qp.d,
-                        &mut ws.jd_i,
-                    );
-                    // an interior-point solution keeps active constraints within
-                    // about its tolerance of the boundary
-                    // about its tolerance of the boundary; a member whose multiplier
-                    // in the un-augmented QP (see `unaugment_multipliers`) is
-                    // negative wants to leave the active set
-                    let slack = (100.0 * qp_tol).max(1e-8);
-                    let mut changed = false;
-                    for i in 0..m_ineq {
-                        let r = ws.ci[i] + ws.jd_i[i];
-                        if ws.active[i] && (r < -slack || ws.qp.mu[i] + rho_aug * r < 0.0) {
-                            ws.active[i] = false;
-                            changed = true;
-                        }
-                    }
-                    for j in 0..n {
-                        let xd = ws.x[j] + ws.qp.d[j];
-                        let off = match ws.bound_side[j] {
-                            -1 => {
-                                xd - ws.lb[j] > slack
-                                    || ws.qp.z_lower[j] - rho_aug * (xd - ws.lb[j]) < 0.0
-                            }
-                            1 => {
-                                ws.ub[j] - xd > slack
-                                    || ws.qp.z_upper[j] + rho_aug * (xd - ws.ub[j]) < 0.0
-                            }
-                            _ => false,
-                        };
-                        if off {
-                            ws.bound_side[j] = 0;
-                            changed = true;
-                        }
-                    }
-                    if changed {
-                        aug_passes += 1;
-                        let conv = ws.convex.as_mut().expect("convexifier in exact mode");
-                        let (r_aug, delta) = conv
-                            .convexify(
-                                &ws.hvals,
-                                &ws.je,
-                                &ws.ji,
-                                &ws.active,
-                                &ws.bound_side,
-                                allow_rho,
-                            )
-                            .unwrap_or((0.0, 1.0));
-                        rho_aug = r_aug;
-                        shift = delta;
-                        augmented_gradient(ws, rho_aug, false);
-                        continue;
-                    }
-                }
-                break;
-            }
-
-            // ---- multipliers from the QP
-            ws.d.copy_from_slice(&ws.qp.d);
-            ws.lam.copy_from_slice(&ws.qp.lambda);
-            ws.mu.copy_from_slice(&ws.qp.mu);
-            ws.zl.copy_from_slice(&ws.qp.z_lower);
-            ws.zu.copy_from_slice(&ws.qp.z_upper);
-            if rho_aug > 0.0 && elastic.is_none() {
-                unaugment_multipliers(ws, rho_aug);
-            }
-            // the step bound's multipliers are not those of the problem's bounds
-            for j in 0..n {
-                if ws.lbq[j] > ws.lb[j] {
-                    ws.zl[j] = 0.0;
-                }
-                if ws.ubq[j] < ws.ub[j] {
-                    ws.zu[j] = 0.0;
-                }
-            }
-            let dnorm = inf_norm(&ws.d);
-
-            // ---- convergence test at x with the QP multipliers
-            let kkt = ws.kkt(smax);
-            let err = kkt_max(&kkt);
-            let converged = kkt.stationarity <= st.tol
-                && kkt.feasibility <= st.tol_feasibility
-                && kkt.complementarity <= st.tol_complementarity;
-            if converged && elastic.is_none() {
-                self.log(format_args!(
-                    "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e}         -             -          -  {:>3} {:>5}",
-                    f / ws.sf,
-                    kkt.feasibility,
-                    kkt.stationarity,
-                    qp_tag(elastic, predicted),
-                    ws.qp.iterations,
-                ));
-                bail!(Status::Solved, String::new());
-            }
-            let acceptable = err <= st.acceptable_tol && elastic.is_none();
-            if acceptable {
-                acceptable_count += 1;
-                if acceptable_count >= st.acceptable_iter {
-                    bail!(
-                        Status::SolvedAcceptable,
-                        format!("acceptable tolerance met for {acceptable_count} iterations")
-                    );
-                }
-            } else {
-                acceptable_count = 0;
-            }
-            // tighten the QP as the KKT error decreases
-            let new_tol = (0.01 * err).clamp(st.qp_tol_tight, st.qp_tol_loose);
-            // ---- linearized violation and penalty update
-            ws.jacobian_times_step(false);
-            let theta = violation_l1(&ws.ce, &ws.ci);
-            let mut theta_lin = 0.0;
-            for i in 0..m_eq {
-                theta_lin += (ws.ce[i] + ws.jd_e[i]).abs();
-            }
-            for i in 0..m_ineq {
-                theta_lin += (ws.ci[i] + ws.jd_i[i]).max(0.0);
-            }
-            let gd: f64 = ws.g.iter().zip(&ws.d).map(|(a, b)| a * b).sum();
-            let theta_floor = violation_noise(ws);
-            let dbd = quad_form(ws, st.hessian, shift);
-            let ymax = inf_norm(&ws.lam).max(inf_norm(&ws.mu));
-            if rho_aug > 0.0 && gd + nu.max(1.1 * ymax) * (theta_lin - theta) >= 0.0 {
-                // the augmented exact-Hessian step is no descent direction for the
-                // merit function: redo the iteration with the pure diagonal shift
-                allow_rho = false;
-                self.log(format_args!(
-                    "{iter:4} redo: the augmented step is no descent direction; pure shift"
-                ));
+                        it.allow_rho,
+                    )
+                    .unwrap_or((0.0, 1.0));
+                h.rho_aug = r_aug;
+                h.shift = delta;
+                augmented_gradient(ws, h.rho_aug, false);
                 continue;
             }
-            if elastic.is_some() {
-                // the linearization is inconsistent: raise the penalty (steering the
-                // iterates towards feasibility) unless the step already removes most
-                // of the violation
-                if theta_lin > 0.1 * theta {
-                    nu = (10.0 * nu).min(st.penalty_max);
-                }
-            } else {
-                let mut need = 1.1 * ymax;
-                let dec = theta - theta_lin;
-                if dec > 1e-12 * (1.0 + theta) {
-                    need = need.max((gd + 0.5 * dbd) / (0.9 * dec));
-                }
-                if need > nu {
-                    nu = need.max(1.5 * nu);
-                } else {
-                    // Powell's rule: down halfway toward what is required (module docs)
-                    nu = need.max(0.5 * (nu + need)).max(st.penalty_init);
-                }
-            }
+            break;
+        }
+        Ok(if elastic.is_some() {
+            Subproblem::Elastic
+        } else {
+            Subproblem::Full
+        })
+    }
 
-            // ---- infeasibility detection
-            let xnorm = inf_norm(&ws.x);
-            if elastic.is_some() && kkt.feasibility > st.tol_feasibility {
-                // certificate: stationarity of the l1 violation with the elastic
-                // multipliers normalized to ||y||_inf = 1 (those of violated
-                // constraints sit at the penalty, the largest value)
-                let mut r = std::mem::take(&mut ws.gl_old);
-                r.fill(0.0);
-                jac_tmul_add(&ws.runs_eq, ws.pat_eq.cols(), &ws.je, &ws.lam, &mut r);
-                jac_tmul_add(&ws.runs_ineq, ws.pat_ineq.cols(), &ws.ji, &ws.mu, &mut r);
-                for j in 0..n {
-                    r[j] += ws.zu[j] - ws.zl[j];
-                }
-                let ysc = ymax.max(inf_norm(&ws.zl)).max(inf_norm(&ws.zu)).max(1e-300);
-                let infeas_cert = inf_norm(&r) / ysc;
-                ws.gl_old = r;
-                let small_step = dnorm <= 1e-9 * (1.0 + xnorm);
-                if small_step || (nu >= st.penalty_max && infeas_cert <= st.tol) {
-                    ws.f_scaled = f;
-                    ws.iterations_done = iter;
-                    return self.finish(
-                        ws,
-                        &mut stats,
-                        t0,
-                        Status::LocallyInfeasible,
-                        format!(
-                            "stationary point of the constraint violation (max {:.3e})",
-                            kkt.feasibility
-                        ),
-                        infeas_cert,
-                    );
-                }
-            }
-
-            // ---- line search on phi = f + nu * theta
-            let phi = f + nu * theta;
-            let dphi = gd + nu * (theta_lin - theta);
-            if dphi >= 0.0 && qp_tol > st.qp_tol_tight && elastic.is_none() {
-                // An exact QP step is a descent direction of the merit function;
-                // an inexact one need not be (the interior-point iterate stays
-                // about its tolerance off the active bounds): solve it exactly.
-                qp_tol = (1e-2 * qp_tol).max(st.qp_tol_tight);
-                self.log(format_args!(
-                    "{iter:4} redo: the QP step is no descent direction; QP tolerance {qp_tol:.1e}"
-                ));
-                continue;
-            }
-            let dphi = if dphi < 0.0 {
-                dphi
-            } else {
-                -0.5 * dbd.max(1e-16)
-            };
-            let mut alpha = 1.0;
-            let mut accepted = false;
-            let mut ft = f;
-            let mut phit = phi;
-            let mut tried_soc = false;
-            let mut use_soc = false;
-            let mut newton_rejected = false;
-            // corrections tried, and the violation at the last one's base point
-            let mut socs = 0usize;
-            let mut theta_soc = f64::INFINITY;
-            while alpha >= st.min_step {
-                if hybrid && ws.exact_now && alpha < 1.0 {
-                    // the Newton step (and its correction) rejected in full
-                    newton_rejected = true;
-                    break;
-                }
-                let dir: &[f64] = if use_soc { &ws.d_soc } else { &ws.d };
-                for j in 0..n {
-                    ws.xt[j] = ws.x[j] + alpha * dir[j];
-                }
-                clip(&mut ws.xt, &ws.lb, &ws.ub);
-                let fv = match stats.f(problem, &ws.xt) {
-                    Ok(v) => v * ws.sf,
-                    Err(m) => bail!(Status::UserAbort, m),
-                };
-                tryeval!(stats.c(problem, &ws.xt, &mut ws.cet, &mut ws.cit));
-                scale_vec(&mut ws.cet, &ws.se);
-                scale_vec(&mut ws.cit, &ws.si);
-                let finite = fv.is_finite() && all_finite(&ws.cet) && all_finite(&ws.cit);
-                let thetat = if finite {
-                    violation_l1(&ws.cet, &ws.cit)
-                } else {
-                    f64::INFINITY
-                };
-                phit = fv + nu * thetat;
-                // A predicted decrease at the rounding level of phi cannot be
-                // verified: accept such tiny steps (as IPOPT does) unless the
-                // violation grows.
-                let tiny = alpha == 1.0
-                    && !use_soc
-                    && -dphi <= 1e3 * f64::EPSILON * phi.abs().max(1.0)
-                    && thetat <= theta.max(st.tol_feasibility);
-                // The Armijo comparison allows for the rounding error of phi
-                // (IPOPT's `Compare_le`): near the solution the predicted
-                // decrease of a full step is a few ulps of phi.
-                let rounding = 10.0 * f64::EPSILON * phi.abs();
-                // Both points feasible to the rounding error of the constraint
-                // values: the violation term is noise (amplified by nu), so the
-                // objective alone decides.
-                let noise_only = theta <= theta_floor && thetat <= theta_floor && gd < 0.0;
-                let armijo_ok = if noise_only {
-                    fv <= f + st.armijo * alpha * gd + 10.0 * f64::EPSILON * f.abs()
-                } else {
-                    phit <= phi + st.armijo * alpha * dphi + rounding
-                };
-                if finite && (tiny || armijo_ok) {
-                    // derivatives at the trial point; non-finite ones count as a failed trial
-                    tryeval!(stats.g(problem, &ws.xt, &mut ws.gt));
-                    tryeval!(stats.j(problem, &ws.xt, &mut ws.jet, &mut ws.jit));
-                    if all_finite(&ws.gt) && all_finite(&ws.jet) && all_finite(&ws.jit) {
-                        ft = fv;
-                        accepted = true;
-                        break;
-                    }
-                }
-                // a Newton step's rejected correction that cut the violation
-                // by 1 % is corrected again from its own trial point (IPOPT's
-                // `max_soc` and `kappa_soc`)
-                let again = use_soc
-                    && ws.exact_now
-                    && socs < MAX_SOC
-                    && finite
-                    && thetat <= SOC_DECREASE * theta_soc;
-                if use_soc && !again {
-                    // second-order correction rejected: backtrack along d
-                    use_soc = false;
-                    alpha = st.backtrack;
-                    continue;
-                }
-                if again
-                    || alpha == 1.0
-                        && finite
-                        && !tried_soc
-                        && st.second_order_correction
-                        && elastic.is_none()
-                        && (m_eq + m_ineq) > 0
-                {
-                    tried_soc = true;
-                    socs += 1;
-                    theta_soc = thetat;
-                    // c_soc = c(x + d) - J d  (Nocedal & Wright, eq. 18.44),
-                    // with d the last trial's direction
-                    if again {
-                        jac_mul(
-                            &ws.runs_eq,
-                            ws.pat_eq.cols(),
-                            &ws.je,
-                            &ws.d_soc,
-                            &mut ws.jds_e,
-                        );
-                        jac_mul(
-                            &ws.runs_ineq,
-                            ws.pat_ineq.cols(),
-                            &ws.ji,
-                            &ws.d_soc,
-                            &mut ws.jds_i,
-                        );
-                    } else {
-                        ws.jds_e.copy_from_slice(&ws.jd_e);
-                        ws.jds_i.copy_from_slice(&ws.jd_i);
-                    }
-                    for i in 0..m_eq {
-                        ws.soc_e[i] = ws.cet[i] - ws.jds_e[i];
-                    }
-                    for i in 0..m_ineq {
-                        ws.soc_i[i] = ws.cit[i] - ws.jds_i[i];
-                    }
-                    let remaining = st.max_time - t0.elapsed().as_secs_f64();
-                    if rho_aug > 0.0 {
-                        augmented_gradient(ws, rho_aug, true);
-                    }
-                    let t = Instant::now();
-                    // the step's active set is the correction's, or close to it
-                    let tried = st.active_set_prediction && ws.asqp.is_dense();
-                    let answered = if sparse_step {
-                        active_set(ws);
-                        let ok = solve_sparse(ws, true, true);
-                        stats.eqp_solves += ws.sparse.as_ref().map_or(0, |s| s.iterations);
-                        ok
-                    } else {
-                        tried && {
-                            active_set(ws);
-                            solve_active_set(ws, true)
-                        }
-                    };
-                    if tried && ws.sparse.is_none() {
-                        stats.eqp_solves += ws.asqp.solves;
-                        stats.dual_solves += ws.asqp.dual_solves;
-                    }
-                    let s = if answered {
-                        stats.predicted += 1;
-                        QpStatus::Solved
-                    } else if sparse_step {
-                        // no convexified Hessian for the other QP solvers
-                        QpStatus::Failed
-                    } else if tried && ws.asqp.outcome == QpOutcome::Infeasible {
-                        QpStatus::Infeasible
-                    } else {
-                        let inp = QpInputs {
-                            data: qp_data!(ws, &ws.soc_e, &ws.soc_i),
-                            working_set: &ws.working,
-                            elastic: None,
-                            tol: qp_tol,
-                            time_limit: remaining,
-                        };
-                        let s = ws.qp.solve(&inp);
-                        stats.qp_iters += ws.qp.iterations as usize;
-                        s
-                    };
-                    stats.t_qp += t.elapsed().as_secs_f64();
-                    stats.qp_solves += 1;
-                    if s == QpStatus::Solved {
-                        ws.d_soc.copy_from_slice(&ws.qp.d);
-                        use_soc = true;
-                        continue;
-                    }
-                    if again {
-                        use_soc = false;
-                        alpha = st.backtrack;
-                        continue;
-                    }
-                }
-                alpha *= st.backtrack;
-            }
-            if newton_rejected {
-                // not yet where Newton steps converge: this iteration again
-                // with BFGS, and more evidence before the next attempt
-                settled = 0;
-                settle_required *= 2;
-                self.log(format_args!(
-                    "{iter:4} redo: the exact-Hessian step is not a full step; BFGS"
-                ));
-                continue;
-            }
-            qp_tol = new_tol;
-
-            if !accepted {
-                if st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0 && !bfgs_fresh_retry {
-                    ws.bfgs.reset(1.0);
-                    bfgs_fresh_retry = true;
-                    continue;
-                }
-                if err <= st.acceptable_tol && kkt.feasibility <= st.acceptable_tol {
-                    bail!(
-                        Status::SolvedAcceptable,
-                        "line search stalled at an acceptable point".into()
-                    );
-                }
-                if elastic.is_some() && kkt.feasibility > st.tol_feasibility {
-                    bail!(
-                        Status::LocallyInfeasible,
-                        "no progress on the constraint violation".into()
-                    );
-                }
-                bail!(
-                    Status::LineSearchFailed,
-                    format!("no acceptable step (merit {phi:.6e})")
-                );
-            }
-            bfgs_fresh_retry = false;
-            allow_rho = true;
-            last_alpha = if use_soc { -1.0 } else { alpha };
-            if st.step_bound && elastic.is_none() {
-                let dw =
-                    ws.d.iter()
-                        .zip(&ws.x)
-                        .map(|(d, x)| d.abs() / x.abs().max(1.0))
-                        .fold(0.0, f64::max);
-                if !use_soc && alpha < 1.0 {
-                    // the model was trusted too far: bound the next step by the
-                    // accepted one (not for steps at the level of rounding,
-                    // where the line search's cuts are noise)
-                    let accepted = alpha * dw;
-                    bound = if accepted >= 1e-6 {
-                        accepted
-                    } else {
-                        f64::INFINITY
-                    };
-                } else if bound.is_finite() {
-                    // doubled while the steps reach a tenth of it, dropped after
-                    bound = if dw >= 0.1 * bound {
-                        2.0 * bound
-                    } else {
-                        f64::INFINITY
-                    };
-                }
-            }
-
-            // ---- accept: scale the new derivatives
-            for v in ws.gt.iter_mut() {
-                *v *= ws.sf;
-            }
-            scale_rows(&ws.runs_eq, &mut ws.jet, &ws.se);
-            scale_rows(&ws.runs_ineq, &mut ws.jit, &ws.si);
-            for j in 0..n {
-                ws.svec[j] = ws.xt[j] - ws.x[j];
-            }
-            // the new point's gradient of the Lagrangian (with this
-            // iteration's multipliers) serves the BFGS update and the next
-            // KKT test; the old point's is the one this iteration's KKT test
-            // computed
-            let mut gn = std::mem::take(&mut ws.gl_old);
-            ws.grad_lagrangian(&ws.gt, &ws.jet, &ws.jit, &mut gn);
-            if ws.bfgs.n > 0 {
-                let mut y = std::mem::take(&mut ws.gl_new);
-                for j in 0..n {
-                    y[j] = gn[j] - ws.gl_plain[j];
-                }
-                ws.bfgs.update(&ws.svec, &y);
-                ws.gl_new = y;
-            }
-            std::mem::swap(&mut ws.gl_plain, &mut gn);
-            ws.gl_old = gn;
-            let step_norm = inf_norm(&ws.svec);
-            std::mem::swap(&mut ws.x, &mut ws.xt);
-            std::mem::swap(&mut ws.g, &mut ws.gt);
-            std::mem::swap(&mut ws.ce, &mut ws.cet);
-            std::mem::swap(&mut ws.ci, &mut ws.cit);
-            std::mem::swap(&mut ws.je, &mut ws.jet);
-            std::mem::swap(&mut ws.ji, &mut ws.jit);
-            f = ft;
-            d_prev = step_norm;
-            iter += 1;
-            if ws.exact_now {
-                stats.exact_iterations += 1;
-            }
-            if hybrid {
-                if ws.exact_now {
-                    // an exact Hessian that needs a shift is not near a strict minimizer
-                    if shift > 0.0 {
-                        settled = 0;
-                    }
-                } else {
-                    active_set(ws);
-                    let full = last_alpha < 0.0 || last_alpha == 1.0;
-                    let moved = sorted_symmetric_difference(&ws.act, &settled_set);
-                    settled = if full && predicted && moved <= ws.act.len() / SETTLED_PER_CHANGE {
-                        settled + 1
-                    } else {
-                        0
-                    };
-                    settled_set.clone_from(&ws.act);
-                }
-            }
-
-            let kkt_new = ws.kkt_from_plain(smax);
+    /// Termination test at `x` with the QP multipliers: `Solved`, or
+    /// `SolvedAcceptable` after `acceptable_iter` acceptable iterations.
+    /// Returns the residuals and their maximum.
+    fn test_kkt(
+        &mut self,
+        ws: &mut Workspace,
+        it: &mut State,
+        path: Subproblem,
+        dnorm: f64,
+    ) -> Step<(KktResiduals, f64)> {
+        let kkt = ws.kkt(it.st.scaling_max_gradient);
+        let err = kkt_max(&kkt);
+        let elastic = path == Subproblem::Elastic;
+        if kkt_converged(&kkt, &it.st) && !elastic {
             self.log(format_args!(
-                "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e} {:>9} {:+.4e} {nu:.2e}  {:>3} {:>5} {:>3}  {rho_aug:.2e} {shift:.2e} {:>4} {bound:>8.2e}",
-                f / ws.sf,
-                kkt_new.feasibility,
-                kkt_new.stationarity,
-                if last_alpha < 0.0 { "soc".to_string() } else { format!("{last_alpha:.2e}") },
-                phit,
-                qp_tag(elastic, predicted),
+                "{:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e}         -             -          -  {:>3} {:>5}",
+                it.iter,
+                it.f / ws.sf,
+                kkt.feasibility,
+                kkt.stationarity,
+                path.tag(),
                 ws.qp.iterations,
-                ws.qp.working_set_len(),
-                ws.active.iter().filter(|&&a| a).count(),
             ));
-            if kkt_new.stationarity <= st.tol
-                && kkt_new.feasibility <= st.tol_feasibility
-                && kkt_new.complementarity <= st.tol_complementarity
-            {
-                bail!(Status::Solved, String::new());
+            return Err(Stop::new(Status::Solved, String::new()));
+        }
+        let acceptable = err <= it.st.acceptable_tol && !elastic;
+        if acceptable {
+            it.acceptable_count += 1;
+            if it.acceptable_count >= it.st.acceptable_iter {
+                return Err(Stop::new(
+                    Status::SolvedAcceptable,
+                    format!(
+                        "acceptable tolerance met for {} iterations",
+                        it.acceptable_count
+                    ),
+                ));
             }
-            if f < -1e20 && kkt_new.feasibility <= st.tol_feasibility || inf_norm(&ws.x) > 1e20 {
-                bail!(
-                    Status::Diverging,
-                    format!("objective {:.3e}, |x| {:.3e}", f / ws.sf, inf_norm(&ws.x))
-                );
-            }
-            // Steps at the rounding level of `x` leave the iterate where it is
-            // and the next QP where it was: without this test the SQP would
-            // repeat the same iteration until `max_iter`.
-            let rel_step = ws
-                .svec
-                .iter()
-                .zip(&ws.xt)
-                .map(|(s, x)| s.abs() / x.abs().max(1.0))
-                .fold(0.0, f64::max);
-            stalled = if rel_step <= STALL_STEP {
-                stalled + 1
-            } else {
-                0
-            };
-            if stalled >= STALL_ITERATIONS {
-                if st.hessian == HessianMode::Bfgs && !stall_reset {
-                    ws.bfgs.reset(1.0);
-                    stall_reset = true;
-                    stalled = 0;
-                } else if kkt_max(&kkt_new) <= st.acceptable_tol {
-                    bail!(
-                        Status::SolvedAcceptable,
-                        "steps at the rounding level of x at an acceptable point".into()
-                    );
-                } else {
-                    bail!(
-                        Status::LineSearchFailed,
-                        format!(
-                            "no progress: {stalled} steps at the rounding level of x (merit {phit:.6e})"
-                        )
-                    );
-                }
-            }
+        } else {
+            it.acceptable_count = 0;
+        }
+        Ok((kkt, err))
+    }
+}
+
+/// Why the iterations stopped: the status, its message and (for
+/// `LocallyInfeasible` from the elastic test) the certificate.
+struct Stop {
+    status: Status,
+    message: String,
+    infeasibility_stationarity: f64,
+}
+
+impl Stop {
+    fn new(status: Status, message: String) -> Self {
+        Self {
+            status,
+            message,
+            infeasibility_stationarity: f64::NAN,
         }
     }
 
+    /// A callback's abort.
+    fn abort(message: String) -> Self {
+        Self::new(Status::UserAbort, message)
+    }
+}
+
+/// A step of the SQP: its value, or the end of the solve.
+type Step<T> = Result<T, Stop>;
+
+/// What the iterations carry from one to the next, beside the workspace.
+struct State {
+    /// The settings with the workspace's resolved Hessian mode (never
+    /// `Auto`; in hybrid mode, each iteration's: BFGS or exact).
+    st: SqpSettings,
+    hybrid: bool,
+    stats: Stats,
+    t0: Instant,
+    /// Scaled objective at `x`.
+    f: f64,
+    iter: usize,
+    /// Merit penalty.
+    nu: f64,
+    /// Length of the last step (working-set prediction).
+    d_prev: f64,
+    qp_tol: f64,
+    acceptable_count: usize,
+    bfgs_fresh_retry: bool,
+    /// Consecutive steps at the rounding level of x, and whether BFGS was
+    /// reset for them.
+    stalled: usize,
+    stall_reset: bool,
+    /// Step bound (module docs): `||d_j|| <= bound max(1, |x_j|)`.
+    bound: f64,
+    /// Whether the convexification may use the augmented-Lagrangian term.
+    allow_rho: bool,
+    /// Hybrid mode: BFGS iterations in a row with a full step and the
+    /// previous one's active set (the last QP's is `settled_set`), and how
+    /// many the exact Hessian waits for.
+    settled: usize,
+    settled_set: Vec<usize>,
+    settle_required: usize,
+}
+
+impl State {
+    fn new(settings: &SqpSettings, ws: &mut Workspace, t0: Instant) -> Self {
+        let mut st = settings.clone();
+        let hybrid = ws.mode == HessianMode::Hybrid;
+        st.hessian = if hybrid { HessianMode::Bfgs } else { ws.mode };
+        ws.exact_now = st.hessian == HessianMode::Exact;
+        let qp_tol = st.qp_tol_loose;
+        Self {
+            st,
+            hybrid,
+            stats: Stats::default(),
+            t0,
+            f: f64::NAN,
+            iter: 0,
+            nu: 0.0,
+            d_prev: f64::INFINITY,
+            qp_tol,
+            acceptable_count: 0,
+            bfgs_fresh_retry: false,
+            stalled: 0,
+            stall_reset: false,
+            bound: f64::INFINITY,
+            allow_rho: true,
+            settled: 0,
+            settled_set: Vec::new(),
+            settle_required: HYBRID_SETTLED,
+        }
+    }
+
+    /// Time, iteration and interrupt limits.
+    fn check_limits(&self) -> Step<()> {
+        let elapsed = self.t0.elapsed().as_secs_f64();
+        if elapsed >= self.st.max_time {
+            return Err(Stop::new(
+                Status::MaxTime,
+                format!("wall time {elapsed:.3e} s reached max_time"),
+            ));
+        }
+        if self.iter >= self.st.max_iter {
+            return Err(Stop::new(
+                Status::MaxIterations,
+                format!("{} iterations", self.iter),
+            ));
+        }
+        if self.st.interrupt.is_raised() {
+            return Err(Stop::new(
+                Status::Interrupted,
+                format!("interrupted after {} iterations", self.iter),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The seconds left of `max_time`.
+    fn remaining(&self) -> f64 {
+        self.st.max_time - self.t0.elapsed().as_secs_f64()
+    }
+
+    /// Hybrid mode after an accepted step: counts the BFGS iterations with
+    /// a full step and a settled active set; an exact Hessian that needed a
+    /// shift starts the count again.
+    fn update_settled(
+        &mut self,
+        ws: &mut Workspace,
+        last_alpha: f64,
+        path: Subproblem,
+        shift: f64,
+    ) {
+        if ws.exact_now {
+            // an exact Hessian that needs a shift is not near a strict minimizer
+            if shift > 0.0 {
+                self.settled = 0;
+            }
+        } else {
+            active_set(ws);
+            let full = last_alpha < 0.0 || last_alpha == 1.0;
+            let predicted = path == Subproblem::ActiveSet;
+            let moved = sorted_symmetric_difference(&ws.act, &self.settled_set);
+            self.settled = if full && predicted && moved <= ws.act.len() / SETTLED_PER_CHANGE {
+                self.settled + 1
+            } else {
+                0
+            };
+            self.settled_set.clone_from(&ws.act);
+        }
+    }
+
+    /// Termination tests after an accepted step: `Solved` at the new point,
+    /// `Diverging`, and steps at the rounding level of `x`.
+    fn test_after_step(
+        &mut self,
+        ws: &mut Workspace,
+        kkt_new: &KktResiduals,
+        phit: f64,
+    ) -> Step<()> {
+        let st = &self.st;
+        if kkt_converged(kkt_new, st) {
+            return Err(Stop::new(Status::Solved, String::new()));
+        }
+        if self.f < -1e20 && kkt_new.feasibility <= st.tol_feasibility || inf_norm(&ws.x) > 1e20 {
+            return Err(Stop::new(
+                Status::Diverging,
+                format!(
+                    "objective {:.3e}, |x| {:.3e}",
+                    self.f / ws.sf,
+                    inf_norm(&ws.x)
+                ),
+            ));
+        }
+        // Steps at the rounding level of `x` leave the iterate where it is
+        // and the next QP where it was: without this test the SQP would
+        // repeat the same iteration until `max_iter`.
+        let rel_step = ws
+            .svec
+            .iter()
+            .zip(&ws.xt)
+            .map(|(s, x)| s.abs() / x.abs().max(1.0))
+            .fold(0.0, f64::max);
+        self.stalled = if rel_step <= STALL_STEP {
+            self.stalled + 1
+        } else {
+            0
+        };
+        if self.stalled >= STALL_ITERATIONS {
+            if st.hessian == HessianMode::Bfgs && !self.stall_reset {
+                ws.bfgs.reset(1.0);
+                self.stall_reset = true;
+                self.stalled = 0;
+            } else if kkt_max(kkt_new) <= st.acceptable_tol {
+                return Err(Stop::new(
+                    Status::SolvedAcceptable,
+                    "steps at the rounding level of x at an acceptable point".into(),
+                ));
+            } else {
+                return Err(Stop::new(
+                    Status::LineSearchFailed,
+                    format!(
+                        "no progress: {} steps at the rounding level of x (merit {phit:.6e})",
+                        self.stalled
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// This iteration's QP Hessian beside the matrix the workspace holds: its
+/// diagonal shift, augmented-Lagrangian weight, and whether the sparse KKT
+/// system's step (from the last QP's active set) is the QP's.
+#[derive(Clone, Copy, Default)]
+struct QpHessian {
+    shift: f64,
+    rho_aug: f64,
+    sparse_step: bool,
+}
+
+/// What follows a QP solve (see [`solve_with_fallbacks`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Fallback {
+    /// The step is the QP's.
+    Accept,
+    /// Solve again without the step bound: it, not the linearization, made
+    /// the QP infeasible.
+    DropStepBound,
+    /// Solve the ℓ1-elastic QP.
+    Elastic,
+    /// Solve again with all inequalities (the working set keeps missing
+    /// violated ones).
+    AllInequalities,
+    /// Solve again with a fresh BFGS matrix.
+    ResetBfgs,
+    /// Solve again with a larger diagonal shift of the exact Hessian.
+    ShiftHessian,
+    /// Nothing is left: `NumericalError`.
+    Fail,
+}
+
+/// Working-set repairs after which all inequalities are used.
+const MAX_REPAIRS: usize = 5;
+
+/// The QP of the working set (or, in elastic mode, of all inequalities) and
+/// its fallbacks, until one is accepted.
+fn solve_with_fallbacks(
+    ws: &mut Workspace,
+    it: &mut State,
+    h: &mut QpHessian,
+    elastic: &mut Option<f64>,
+    proved_infeasible: &mut bool,
+) -> Step<()> {
+    let m_ineq = ws.dims.m_ineq;
+    let mut repairs = 0;
+    let mut resets = 0;
+    loop {
+        let remaining = it.remaining();
+        let wset: &[usize] = if elastic.is_some() {
+            &ws.all_ineq
+        } else {
+            &ws.working
+        };
+        let inp = QpInputs {
+            data: qp_data!(ws, &ws.ce, &ws.ci),
+            working_set: wset,
+            elastic: *elastic,
+            tol: it.qp_tol,
+            time_limit: remaining,
+        };
+        let qp_status = if *proved_infeasible && elastic.is_none() {
+            *proved_infeasible = false;
+            QpStatus::Infeasible
+        } else {
+            let t = Instant::now();
+            let s = ws.qp.solve(&inp);
+            it.stats.t_qp += t.elapsed().as_secs_f64();
+            it.stats.qp_solves += 1;
+            it.stats.qp_iters += ws.qp.iterations as usize;
+            s
+        };
+        let bfgs = it.st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0;
+        let exact = it.st.hessian == HessianMode::Exact;
+        let action = match qp_status {
+            // an "optimal" QP whose step misses its own constraints, or with
+            // exploding multipliers, is an infeasible QP in disguise
+            QpStatus::Solved if elastic.is_none() && qp_inconsistent(ws) => {
+                if it.bound.is_finite() {
+                    Fallback::DropStepBound
+                } else {
+                    Fallback::Elastic
+                }
+            }
+            QpStatus::Solved if elastic.is_some() || ws.working.len() == m_ineq => Fallback::Accept,
+            // safeguard: omitted constraints violated by the linearization
+            QpStatus::Solved if ws.add_violated_omitted() => {
+                if repairs >= MAX_REPAIRS {
+                    Fallback::AllInequalities
+                } else {
+                    ws.working.sort_unstable();
+                    repairs += 1;
+                    Fallback::Accept
+                }
+            }
+            QpStatus::Solved => Fallback::Accept,
+            QpStatus::Infeasible if elastic.is_none() => {
+                // the step bound, not the linearization, may be at fault
+                if it.bound.is_finite() {
+                    Fallback::DropStepBound
+                } else {
+                    Fallback::Elastic
+                }
+            }
+            // an infeasible elastic QP (it is always feasible) is numerical trouble
+            QpStatus::Infeasible | QpStatus::Failed => {
+                if resets == 0 && elastic.is_none() {
+                    resets += 1;
+                    Fallback::Elastic
+                } else if resets <= 1 && bfgs {
+                    resets += 2;
+                    Fallback::ResetBfgs
+                } else if resets <= 1 && exact {
+                    resets += 2;
+                    Fallback::ShiftHessian
+                } else {
+                    Fallback::Fail
+                }
+            }
+        };
+        match action {
+            Fallback::Accept => return Ok(()),
+            Fallback::DropStepBound => {
+                it.bound = f64::INFINITY;
+                ws.drop_step_bound();
+            }
+            Fallback::Elastic => *elastic = Some(it.nu),
+            Fallback::AllInequalities => {
+                // give up predicting: all constraints
+                ws.working.clear();
+                ws.working.extend(0..m_ineq);
+                repairs += 1;
+            }
+            Fallback::ResetBfgs => {
+                ws.bfgs.reset(1.0);
+                *elastic = None;
+            }
+            Fallback::ShiftHessian => {
+                let add = h.shift.max(1e-4) * 100.0;
+                h.shift += add;
+                if let Some(c) = ws.convex.as_mut() {
+                    c.add_diagonal(add);
+                }
+                *elastic = None;
+            }
+            Fallback::Fail => {
+                return Err(Stop::new(
+                    Status::NumericalError,
+                    "the QP subproblem could not be solved".into(),
+                ));
+            }
+        }
+    }
+}
+
+/// Active-set prediction: the QP from the last QP's active set (or, dense,
+/// from nothing at the first iteration). Returns whether it answered, and
+/// whether the dual method proved the QP infeasible (which spares
+/// Clarabel's proof once: a QP without the step bound is another).
+fn predict_active_set(ws: &mut Workspace, it: &mut State, sparse_step: bool) -> (bool, bool) {
+    let st = &it.st;
+    let stats = &mut it.stats;
+    let mut predicted = false;
+    let mut proved_infeasible = false;
+    // (the dense iterations also start from nothing: the first QP's
+    // active set is often a few constraints from the empty one)
+    let has_set = st.active_set_prediction && active_set(ws);
+    if sparse_step {
+        predicted = true;
+        stats.predicted += 1;
+    } else if st.active_set_prediction && (ws.asqp.is_dense() || it.iter > 0 && has_set) {
+        let remaining = st.max_time - it.t0.elapsed().as_secs_f64();
+        let t = Instant::now();
+        if ws.asqp.is_dense() {
+            predicted = solve_active_set(ws, false);
+            proved_infeasible = ws.asqp.outcome == QpOutcome::Infeasible;
+            stats.eqp_solves += ws.asqp.solves;
+            stats.dual_solves += ws.asqp.dual_solves;
+        } else {
+            predicted = solve_predicted(ws, it.qp_tol, remaining);
+            stats.eqp_solves += 1;
+            stats.qp_iters += ws.eqp.iterations as usize;
+        }
+        stats.t_qp += t.elapsed().as_secs_f64();
+        stats.qp_solves += 1;
+        if predicted {
+            stats.predicted += 1;
+        }
+    }
+    (predicted, proved_infeasible)
+}
+
+/// The merit function's model of the QP step `d`: the ℓ1 violation at `x`
+/// and linearized at `x + d`, `∇fᵀd`, `dᵀBd`, the violation's rounding
+/// level and the largest constraint multiplier.
+#[derive(Debug, Clone, Copy)]
+struct StepModel {
+    theta: f64,
+    theta_lin: f64,
+    gd: f64,
+    dbd: f64,
+    theta_floor: f64,
+    ymax: f64,
+}
+
+/// Penalty update (module docs): in elastic mode `nu` grows tenfold (to
+/// `penalty_max`) while the step leaves more than 10 % of the violation;
+/// otherwise it is raised to `max(required, 1.5 nu)` when below what the
+/// step requires, and else comes down halfway (never below `penalty_init`).
+fn update_penalty(nu: f64, m: &StepModel, elastic: bool, st: &SqpSettings) -> f64 {
+    if elastic {
+        // the linearization is inconsistent: raise the penalty (steering the
+        // iterates towards feasibility) unless the step already removes most
+        // of the violation
+        if m.theta_lin > 0.1 * m.theta {
+            return (10.0 * nu).min(st.penalty_max);
+        }
+        return nu;
+    }
+    let mut need = 1.1 * m.ymax;
+    let dec = m.theta - m.theta_lin;
+    if dec > 1e-12 * (1.0 + m.theta) {
+        need = need.max((m.gd + 0.5 * m.dbd) / (0.9 * dec));
+    }
+    if need > nu {
+        need.max(1.5 * nu)
+    } else {
+        // Powell's rule: down halfway toward what is required (module docs)
+        need.max(0.5 * (nu + need)).max(st.penalty_init)
+    }
+}
+
+/// The step bound after an accepted step of length `alpha` along a
+/// direction of relative length `dw` (`max_j |d_j| / max(1, |x_j|)`; `soc`:
+/// the second-order correction's step was taken).
+fn next_step_bound(bound: f64, dw: f64, alpha: f64, soc: bool) -> f64 {
+    if !soc && alpha < 1.0 {
+        // the model was trusted too far: bound the next step by the
+        // accepted one (not for steps at the level of rounding, where the
+        // line search's cuts are noise)
+        let accepted = alpha * dw;
+        if accepted >= 1e-6 {
+            accepted
+        } else {
+            f64::INFINITY
+        }
+    } else if bound.is_finite() {
+        // doubled while the steps reach a tenth of it, dropped after
+        if dw >= 0.1 * bound {
+            2.0 * bound
+        } else {
+            f64::INFINITY
+        }
+    } else {
+        bound
+    }
+}
+
+/// The scaled KKT conditions hold to `tol`, `tol_feasibility` and
+/// `tol_complementarity`.
+fn kkt_converged(k: &KktResiduals, st: &SqpSettings) -> bool {
+    k.stationarity <= st.tol
+        && k.feasibility <= st.tol_feasibility
+        && k.complementarity <= st.tol_complementarity
+}
+
+/// The end of an iteration whose line search accepted no step: one retry
+/// with a fresh BFGS matrix, then the status.
+fn line_search_failed(
+    ws: &mut Workspace,
+    it: &mut State,
+    kkt: &KktResiduals,
+    err: f64,
+    path: Subproblem,
+    phi: f64,
+) -> Step<()> {
+    let st = &it.st;
+    if st.hessian == HessianMode::Bfgs && ws.bfgs.updates > 0 && !it.bfgs_fresh_retry {
+        ws.bfgs.reset(1.0);
+        it.bfgs_fresh_retry = true;
+        return Ok(());
+    }
+    if err <= st.acceptable_tol && kkt.feasibility <= st.acceptable_tol {
+        return Err(Stop::new(
+            Status::SolvedAcceptable,
+            "line search stalled at an acceptable point".into(),
+        ));
+    }
+    if path == Subproblem::Elastic && kkt.feasibility > st.tol_feasibility {
+        return Err(Stop::new(
+            Status::LocallyInfeasible,
+            "no progress on the constraint violation".into(),
+        ));
+    }
+    Err(Stop::new(
+        Status::LineSearchFailed,
+        format!("no acceptable step (merit {phi:.6e})"),
+    ))
+}
+
+/// The line search's outcome.
+struct LineSearch {
+    accepted: bool,
+    alpha: f64,
+    /// The accepted trial point is the second-order correction's.
+    use_soc: bool,
+    /// Scaled objective and merit at the last trial point.
+    ft: f64,
+    phit: f64,
+    /// Hybrid mode: the Newton step (and its correction) was rejected.
+    newton_rejected: bool,
+}
+
+/// Armijo backtracking on `phi = f + nu theta` along `ws.d` from `x`
+/// (merit `phi`, directional derivative `dphi < 0`), with second-order
+/// corrections (module docs). On acceptance the trial point, its scaled
+/// constraints and its unscaled derivatives are in `ws.xt`, `ws.cet`,
+/// `ws.cit`, `ws.gt`, `ws.jet`, `ws.jit`.
+#[allow(clippy::too_many_arguments)]
+fn line_search(
+    problem: &mut dyn NlpProblem,
+    ws: &mut Workspace,
+    it: &mut State,
+    h: &QpHessian,
+    path: Subproblem,
+    m: &StepModel,
+    phi: f64,
+    dphi: f64,
+) -> Step<LineSearch> {
+    let Dims { m_eq, m_ineq, .. } = ws.dims;
+    let (f, nu, theta) = (it.f, it.nu, m.theta);
+    let mut ls = LineSearch {
+        accepted: false,
+        alpha: 1.0,
+        use_soc: false,
+        ft: f,
+        phit: phi,
+        newton_rejected: false,
+    };
+    let mut tried_soc = false;
+    // corrections tried, and the violation at the last one's base point
+    let mut socs = 0usize;
+    let mut theta_soc = f64::INFINITY;
+    while ls.alpha >= it.st.min_step {
+        if it.hybrid && ws.exact_now && ls.alpha < 1.0 {
+            // the Newton step (and its correction) rejected in full
+            ls.newton_rejected = true;
+            break;
+        }
+        let (fv, thetat, finite) = ws.trial(problem, &mut it.stats, ls.alpha, ls.use_soc)?;
+        let st = &it.st;
+        ls.phit = fv + nu * thetat;
+        // A predicted decrease at the rounding level of phi cannot be
+        // verified: accept such tiny steps (as IPOPT does) unless the
+        // violation grows.
+        let tiny = ls.alpha == 1.0
+            && !ls.use_soc
+            && -dphi <= 1e3 * f64::EPSILON * phi.abs().max(1.0)
+            && thetat <= theta.max(st.tol_feasibility);
+        // The Armijo comparison allows for the rounding error of phi
+        // (IPOPT's `Compare_le`): near the solution the predicted
+        // decrease of a full step is a few ulps of phi.
+        let rounding = 10.0 * f64::EPSILON * phi.abs();
+        // Both points feasible to the rounding error of the constraint
+        // values: the violation term is noise (amplified by nu), so the
+        // objective alone decides.
+        let noise_only = theta <= m.theta_floor && thetat <= m.theta_floor && m.gd < 0.0;
+        let armijo_ok = if noise_only {
+            fv <= f + st.armijo * ls.alpha * m.gd + 10.0 * f64::EPSILON * f.abs()
+        } else {
+            ls.phit <= phi + st.armijo * ls.alpha * dphi + rounding
+        };
+        if finite && (tiny || armijo_ok) {
+            // derivatives at the trial point; non-finite ones count as a failed trial
+            let stats = &mut it.stats;
+            stats.g(problem, &ws.xt, &mut ws.gt).map_err(Stop::abort)?;
+            stats
+                .j(problem, &ws.xt, &mut ws.jet, &mut ws.jit)
+                .map_err(Stop::abort)?;
+            if all_finite(&ws.gt) && all_finite(&ws.jet) && all_finite(&ws.jit) {
+                ls.ft = fv;
+                ls.accepted = true;
+                break;
+            }
+        }
+        // a Newton step's rejected correction that cut the violation
+        // by 1 % is corrected again from its own trial point (IPOPT's
+        // `max_soc` and `kappa_soc`)
+        let again = ls.use_soc
+            && ws.exact_now
+            && socs < MAX_SOC
+            && finite
+            && thetat <= SOC_DECREASE * theta_soc;
+        if ls.use_soc && !again {
+            // second-order correction rejected: backtrack along d
+            ls.use_soc = false;
+            ls.alpha = st.backtrack;
+            continue;
+        }
+        if again
+            || ls.alpha == 1.0
+                && finite
+                && !tried_soc
+                && st.second_order_correction
+                && path != Subproblem::Elastic
+                && (m_eq + m_ineq) > 0
+        {
+            tried_soc = true;
+            socs += 1;
+            theta_soc = thetat;
+            if second_order_correction(ws, it, h, again) == QpStatus::Solved {
+                ws.d_soc.copy_from_slice(&ws.qp.d);
+                ls.use_soc = true;
+                continue;
+            }
+            if again {
+                ls.use_soc = false;
+                ls.alpha = it.st.backtrack;
+                continue;
+            }
+        }
+        ls.alpha *= it.st.backtrack;
+    }
+    Ok(ls)
+}
+
+/// The second-order correction's QP (N&W eq. 18.44): the QP with the
+/// constants `c(x + d) - J d` of the last trial (`again`: the last
+/// correction's direction, else the QP step), first from the step's active
+/// set, which is the correction's or close to it.
+fn second_order_correction(
+    ws: &mut Workspace,
+    it: &mut State,
+    h: &QpHessian,
+    again: bool,
+) -> QpStatus {
+    let Dims { m_eq, m_ineq, .. } = ws.dims;
+    let stats = &mut it.stats;
+    if again {
+        jac_mul(
+            &ws.runs_eq,
+            ws.pat_eq.cols(),
+            &ws.je,
+            &ws.d_soc,
+            &mut ws.jds_e,
+        );
+        jac_mul(
+            &ws.runs_ineq,
+            ws.pat_ineq.cols(),
+            &ws.ji,
+            &ws.d_soc,
+            &mut ws.jds_i,
+        );
+    } else {
+        ws.jds_e.copy_from_slice(&ws.jd_e);
+        ws.jds_i.copy_from_slice(&ws.jd_i);
+    }
+    for i in 0..m_eq {
+        ws.soc_e[i] = ws.cet[i] - ws.jds_e[i];
+    }
+    for i in 0..m_ineq {
+        ws.soc_i[i] = ws.cit[i] - ws.jds_i[i];
+    }
+    let remaining = it.st.max_time - it.t0.elapsed().as_secs_f64();
+    if h.rho_aug > 0.0 {
+        augmented_gradient(ws, h.rho_aug, true);
+    }
+    let t = Instant::now();
+    let tried = it.st.active_set_prediction && ws.asqp.is_dense();
+    let answered = if h.sparse_step {
+        active_set(ws);
+        let ok = solve_sparse(ws, true, true);
+        stats.eqp_solves += ws.sparse.as_ref().map_or(0, |s| s.iterations);
+        ok
+    } else {
+        tried && {
+            active_set(ws);
+            solve_active_set(ws, true)
+        }
+    };
+    if tried && ws.sparse.is_none() {
+        stats.eqp_solves += ws.asqp.solves;
+        stats.dual_solves += ws.asqp.dual_solves;
+    }
+    let s = if answered {
+        stats.predicted += 1;
+        QpStatus::Solved
+    } else if h.sparse_step {
+        // no convexified Hessian for the other QP solvers
+        QpStatus::Failed
+    } else if tried && ws.asqp.outcome == QpOutcome::Infeasible {
+        QpStatus::Infeasible
+    } else {
+        let inp = QpInputs {
+            data: qp_data!(ws, &ws.soc_e, &ws.soc_i),
+            working_set: &ws.working,
+            elastic: None,
+            tol: it.qp_tol,
+            time_limit: remaining,
+        };
+        let s = ws.qp.solve(&inp);
+        stats.qp_iters += ws.qp.iterations as usize;
+        s
+    };
+    stats.t_qp += t.elapsed().as_secs_f64();
+    stats.qp_solves += 1;
+    s
+}
+
+impl SqpSolver {
     fn finish(
         &mut self,
         ws: &mut Workspace,
@@ -1855,14 +2284,6 @@ fn finish_invalid(ws: &Workspace, x0: &[f64], msg: String) -> SqpResult {
         f: f64::NAN,
         infeasibility_stationarity: f64::NAN,
         ..SqpResult::default()
-    }
-}
-
-fn qp_tag(elastic: Option<f64>, predicted: bool) -> &'static str {
-    match (elastic.is_some(), predicted) {
-        (true, _) => "el",
-        (false, true) => "as",
-        (false, false) => "ok",
     }
 }
 
@@ -2173,4 +2594,124 @@ fn qp_inconsistent(ws: &mut Workspace) -> bool {
     let bad_eq = (0..ws.ce.len()).any(|i| (ws.ce[i] + ws.jd_e[i]).abs() > tol);
     let bad_in = ws.working.iter().any(|&i| ws.ci[i] + ws.jd_i[i] > tol);
     bad_eq || bad_in
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(theta: f64, theta_lin: f64, gd: f64, dbd: f64, ymax: f64) -> StepModel {
+        StepModel {
+            theta,
+            theta_lin,
+            gd,
+            dbd,
+            theta_floor: 0.0,
+            ymax,
+        }
+    }
+
+    fn st(penalty_init: f64, penalty_max: f64) -> SqpSettings {
+        SqpSettings {
+            penalty_init,
+            penalty_max,
+            ..SqpSettings::default()
+        }
+    }
+
+    #[test]
+    fn penalty_rises_to_the_multipliers_or_by_half() {
+        let s = st(1e-3, 1e9);
+        // required 1.1 * 2 = 2.2 (the model asks for (-0.5 + 0.5) / 0.9 = 0)
+        assert_eq!(
+            update_penalty(1.0, &model(1.0, 0.0, -0.5, 1.0, 2.0), false, &s),
+            2.2
+        );
+        // required 2.2 but at least 1.5 * nu = 3
+        assert_eq!(
+            update_penalty(2.0, &model(1.0, 0.0, -0.5, 1.0, 2.0), false, &s),
+            3.0
+        );
+        // the model's requirement (1 + 0.5 * 0.8) / (0.9 * 0.5) = 28 / 9
+        let nu = update_penalty(1.0, &model(1.0, 0.5, 1.0, 0.8, 0.0), false, &s);
+        assert!((nu - 28.0 / 9.0).abs() <= 4e-15, "{nu}");
+    }
+
+    #[test]
+    fn penalty_comes_down_halfway_not_below_its_initial_value() {
+        // required max(1.1 * 1, 0.9 / 0.9) = 1.1: halfway from 10 is 5.55
+        let m = model(1.0, 0.0, 0.9, 0.0, 1.0);
+        let nu = update_penalty(10.0, &m, false, &st(1e-3, 1e9));
+        assert!((nu - 5.55).abs() <= 1e-15, "{nu}");
+        assert_eq!(update_penalty(10.0, &m, false, &st(7.0, 1e9)), 7.0);
+        // no decrease of the violation predicted: the multipliers alone
+        let nu = update_penalty(1.0, &model(0.0, 0.0, 5.0, 0.0, 1.0), false, &st(1e-3, 1e9));
+        assert!((nu - 1.5).abs() <= 1e-15, "{nu}");
+    }
+
+    #[test]
+    fn elastic_penalty_grows_tenfold_while_the_step_leaves_violation() {
+        let s = st(1e-3, 50.0);
+        // the step leaves half of the violation
+        assert_eq!(
+            update_penalty(1.0, &model(1.0, 0.5, 0.0, 0.0, 0.0), true, &s),
+            10.0
+        );
+        assert_eq!(
+            update_penalty(10.0, &model(1.0, 0.5, 0.0, 0.0, 0.0), true, &s),
+            50.0
+        );
+        // it removes 95 % of it: unchanged
+        assert_eq!(
+            update_penalty(1.0, &model(1.0, 0.05, 0.0, 0.0, 9.0), true, &s),
+            1.0
+        );
+    }
+
+    #[test]
+    fn step_bound_follows_the_accepted_step() {
+        let inf = f64::INFINITY;
+        // a shortened step bounds the next one by its length
+        assert_eq!(next_step_bound(inf, 2.0, 0.25, false), 0.5);
+        assert_eq!(next_step_bound(3.0, 2.0, 0.25, false), 0.5);
+        // ... unless that is at the rounding level
+        assert_eq!(next_step_bound(inf, 1e-6, 0.5, false), inf);
+        // a full step that reaches a tenth of the bound doubles it
+        assert_eq!(next_step_bound(0.5, 0.05, 1.0, false), 1.0);
+        // one that does not drops it
+        assert_eq!(next_step_bound(0.5, 0.04, 1.0, false), inf);
+        // a second-order correction's step counts as a full one
+        assert_eq!(next_step_bound(0.5, 0.2, 0.5, true), 1.0);
+        assert_eq!(next_step_bound(inf, 0.2, 0.5, true), inf);
+        assert_eq!(next_step_bound(inf, 0.2, 1.0, false), inf);
+    }
+
+    #[test]
+    fn termination_needs_all_three_residuals() {
+        let s = SqpSettings {
+            tol: 1e-6,
+            tol_feasibility: 1e-7,
+            tol_complementarity: 1e-8,
+            ..SqpSettings::default()
+        };
+        let k = |stationarity, feasibility, complementarity| KktResiduals {
+            stationarity,
+            feasibility,
+            complementarity,
+            feasibility_unscaled: 1.0,
+        };
+        assert!(kkt_converged(&k(1e-6, 1e-7, 1e-8), &s));
+        assert!(!kkt_converged(&k(2e-6, 0.0, 0.0), &s));
+        assert!(!kkt_converged(&k(0.0, 2e-7, 0.0), &s));
+        assert!(!kkt_converged(&k(0.0, 0.0, 2e-8), &s));
+        assert!(!kkt_converged(&k(f64::NAN, 0.0, 0.0), &s));
+        assert_eq!(kkt_max(&k(1.0, 3.0, 2.0)), 3.0);
+    }
+
+    #[test]
+    fn subproblem_tags_are_the_logs() {
+        assert_eq!(Subproblem::ActiveSet.tag(), "as");
+        assert_eq!(Subproblem::Full.tag(), "ok");
+        assert_eq!(Subproblem::Elastic.tag(), "el");
+    }
 }

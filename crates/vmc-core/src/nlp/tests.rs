@@ -2,6 +2,7 @@
 
 use super::hock_schittkowski::{self, HsProblem};
 use super::*;
+use std::sync::{Arc, Mutex};
 
 fn settings(mode: HessianMode) -> SqpSettings {
     SqpSettings::builder().hessian(mode).build().unwrap()
@@ -98,6 +99,101 @@ fn iteration_log_has_one_line_per_iteration_and_is_off_by_default() {
         solver.solve(p.as_mut(), &info.x0);
         assert!(quiet.0.lock().unwrap().is_empty());
     }
+}
+
+/// Collects the observer's records.
+fn recording_solver(settings: SqpSettings) -> (SqpSolver, Arc<Mutex<Vec<IterationRecord>>>) {
+    let records = Arc::new(Mutex::new(Vec::new()));
+    let sink = Arc::clone(&records);
+    let mut solver = SqpSolver::new(settings);
+    solver.set_observer(Box::new(move |r: &IterationRecord| {
+        sink.lock().unwrap().push(*r);
+    }));
+    (solver, records)
+}
+
+#[test]
+fn observer_receives_one_record_per_iteration() {
+    for mode in [HessianMode::Bfgs, HessianMode::Exact, HessianMode::Hybrid] {
+        for mut p in hock_schittkowski::all() {
+            let info = p.hs_info();
+            let (mut solver, records) = recording_solver(settings(mode));
+            let r = solver.solve(p.as_mut(), &info.x0);
+            let recs = records.lock().unwrap();
+            let name = format!("{} {mode:?}", info.name);
+            assert_eq!(recs.len(), r.iterations, "{name}");
+            for (k, rec) in recs.iter().enumerate() {
+                assert_eq!(rec.iteration, k + 1, "{name}");
+                assert!(rec.penalty > 0.0 && rec.step_norm >= 0.0, "{name}: {rec:?}");
+                assert!(
+                    rec.step_length > 0.0 && rec.step_length <= 1.0,
+                    "{name}: {rec:?}"
+                );
+            }
+            // the last step's point is the result's: same objective and violation
+            if let Some(last) = recs.last() {
+                assert_eq!(last.objective, r.f, "{name}");
+                assert_eq!(last.infeasibility, r.kkt.feasibility, "{name}");
+            }
+            let predicted = recs
+                .iter()
+                .filter(|rec| rec.subproblem == Subproblem::ActiveSet)
+                .count();
+            assert!(predicted <= r.qp_predicted, "{name}");
+        }
+    }
+}
+
+#[test]
+fn observer_records_match_the_iteration_log() {
+    let mut p = hock_schittkowski::all().remove(8); // HS071
+    let info = p.hs_info();
+    let log = SharedLog::default();
+    let (mut solver, records) = recording_solver(SqpSettings {
+        verbose: true,
+        ..settings(HessianMode::Exact)
+    });
+    solver.set_log_sink(Box::new(log.clone()));
+    let r = solver.solve(p.as_mut(), &info.x0);
+    assert_eq!(r.status, Status::Solved);
+    let text = String::from_utf8(log.0.lock().unwrap().clone()).unwrap();
+    // the lines of accepted steps: all 15 columns
+    let steps: Vec<Vec<&str>> = text
+        .lines()
+        .map(|l| l.split_whitespace().collect::<Vec<_>>())
+        .filter(|w| w.len() == 15 && w[0].parse::<usize>().is_ok())
+        .collect();
+    let recs = records.lock().unwrap();
+    assert!(!recs.is_empty());
+    assert_eq!(steps.len(), recs.len(), "{text}");
+    for (w, rec) in steps.iter().zip(recs.iter()) {
+        assert_eq!(w[0], rec.iteration.to_string());
+        assert_eq!(w[1], format!("{:+.6e}", rec.objective));
+        assert_eq!(w[2], format!("{:.2e}", rec.infeasibility));
+        assert_eq!(w[3], format!("{:.2e}", rec.stationarity));
+        assert_eq!(w[4], format!("{:.2e}", rec.step_norm));
+        let alpha = if rec.second_order_correction {
+            "soc".to_string()
+        } else {
+            format!("{:.2e}", rec.step_length)
+        };
+        assert_eq!(w[5], alpha);
+        assert_eq!(w[6], format!("{:+.4e}", rec.merit));
+        assert_eq!(w[7], format!("{:.2e}", rec.penalty));
+        assert_eq!(w[8], rec.subproblem.tag());
+        assert_eq!(w[9], rec.qp_iterations.to_string());
+        assert_eq!(w[10], rec.working_set.to_string());
+        assert_eq!(w[11], format!("{:.2e}", rec.rho_aug));
+        assert_eq!(w[12], format!("{:.2e}", rec.hessian_shift));
+        assert_eq!(w[13], rec.n_active.to_string());
+        assert_eq!(w[14], format!("{:.2e}", rec.step_bound));
+    }
+    // an observer taken away receives nothing more
+    assert!(solver.take_observer().is_some());
+    let before = recs.len();
+    drop(recs);
+    solver.solve(p.as_mut(), &info.x0);
+    assert_eq!(records.lock().unwrap().len(), before);
 }
 
 /// Unscaled KKT residual `||∇f + J_Eᵀλ + J_Iᵀμ - z_L + z_U||_inf` from the problem itself.
