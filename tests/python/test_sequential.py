@@ -12,7 +12,8 @@ import vmc.plot
 
 @pytest.fixture(scope="module")
 def robot_sequential():
-    method = vmc.Sequential(vmc=vmc.Vmc(reference=(130.0, -120.0)), max_iterations=5)
+    # every run up to the limit (no stop on small gains), so that the history has six rows
+    method = vmc.Sequential(vmc=vmc.Vmc(reference=(130.0, -120.0)), max_iterations=5, improvement_tol=0.0)
     return vmc.solve(vmc.scenarios.robot(1), method, nodes=10, multistart=4)
 
 
