@@ -29,6 +29,11 @@ for nodes, ipopt in ((6, 7.29e7), (8, 8.14e6), (10, 8.64e5)):
 sol = vmc.phantom.solve(ecavs=(1, 2, 3, 4), approach="decentralized", nodes=10)
 print(sol)
 for c in sol.candidates:
-    state = "rejected: " + c["rejected"] if c["rejected"] else f"J = {c['cost']:.4e}"
+    if c["rejected"]:
+        state = "rejected: " + c["rejected"]
+    elif c.get("lost"):
+        state = "lost: " + c["lost"]  # an ECAV failed, or it could not beat a better candidate
+    else:
+        state = f"J = {c['cost']:.4e}"
     print(f"  phantom degrees {c['degrees']}: end speeds {c['end_speeds'][0]:.1f}/{c['end_speeds'][1]:.1f} m/s, {state}")
 fig = sol.plot()

@@ -69,7 +69,8 @@ class PhantomSolution:
     phantom : dict
         ``times`` and ``positions`` of the phantom at the nodes.
     candidates : list of dict
-        The decentralized candidates: ``degrees``, ``cost``, ``end_speeds``,
+        The decentralized candidates: ``degrees``, ``cost`` (``None`` for a
+        candidate given up), ``lost`` (why it was given up), ``end_speeds``,
         ``rejected`` (``None`` or why the phantom failed the first loop).
     best_degrees : tuple of int or None
         The winning decentralized candidate.
@@ -87,6 +88,7 @@ class PhantomSolution:
                 "cost": c["cost"],
                 "end_speeds": tuple(c["end_speeds"]),
                 "rejected": c["rejected"],
+                "lost": c.get("lost"),
             }
             for c in dec["candidates"]
         ]
