@@ -38,6 +38,9 @@ _InvalidInput = _vmc.InvalidInputError
 class Status(str, enum.Enum):
     """How a solve ended; compares equal to its name (``Status.SOLVED == "Solved"``)."""
 
+    #: No solve has run (a result nothing filled in, a stored solution that does not
+    #: record its SQP's status); never returned by a solve.
+    UNSOLVED = "Unsolved"
     SOLVED = "Solved"
     SOLVED_ACCEPTABLE = "SolvedAcceptable"
     MAX_ITERATIONS = "MaxIterations"

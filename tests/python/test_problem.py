@@ -176,6 +176,20 @@ def test_status_names_match_the_core():
     assert {s.value for s in vmc.Status} == set(vmc._vmc.STATUS_NAMES)
 
 
+def test_a_stored_solution_without_its_sqp_status_is_unsolved_not_converged():
+    """``Unsolved`` is the core's default status: a solution file that does not record
+    the SQP's status reads back as such, not as a success nor as ``InvalidProblem``."""
+    assert "Unsolved" in vmc._vmc.STATUS_NAMES and vmc.Status.UNSOLVED == "Unsolved"
+    problem = vmc.scenarios.breakwell(1 / 9)
+    sol = vmc.solve(problem, vmc.Baseline(), nodes=10)
+    assert sol.success and sol.stats.sqp_status == vmc.Status.SOLVED
+    data = json.loads(sol.to_json())
+    del data["stats"]["sqp_status"]
+    stored = vmc.Solution(vmc._vmc.solution_from_json(json.dumps(data)), problem)
+    assert stored.stats.sqp_status == vmc.Status.UNSOLVED
+    assert not stored.converged_at_nodes
+
+
 def test_a_path_through_an_obstacle_between_nodes_is_not_a_success():
     """Polynomial VMC on robot Case 2 from the straight line converges at the nodes
     on a path through C2 between them: ``ViolatedBetweenNodes``, not a success."""

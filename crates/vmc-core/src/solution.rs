@@ -116,7 +116,9 @@ pub struct SolveStats {
     pub exact_hessian_iterations: usize,
     /// How the SQP itself ended, at the nodes. [`Solution::status`] is the same
     /// except where the dense check demoted a converged solve to
-    /// [`Status::ViolatedBetweenNodes`].
+    /// [`Status::ViolatedBetweenNodes`]. [`Status::Unsolved`] in a stored
+    /// solution that does not record it, which
+    /// [`Solution::converged_at_nodes`] then does not count as converged.
     #[serde(default)]
     pub sqp_status: Status,
     /// Obstacle rows added between the nodes where the path cut

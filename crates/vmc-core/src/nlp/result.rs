@@ -4,9 +4,17 @@ use super::settings::HessianMode;
 use serde::{Deserialize, Serialize};
 
 /// How a solve ended. Every status comes with the best iterate in [`SqpResult`].
+///
+/// The default is [`Status::Unsolved`]: a result that no solve has filled in
+/// neither succeeded nor failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[non_exhaustive]
 pub enum Status {
+    /// No solve has run: the status of a default-constructed result (and of
+    /// a stored solution that does not record its SQP's status). Never
+    /// returned by a solve.
+    #[default]
+    Unsolved,
     /// Scaled KKT conditions met to `tol`, `tol_feasibility`, `tol_complementarity`.
     Solved,
     /// KKT conditions met to `acceptable_tol` only, and progress stalled.
@@ -26,7 +34,6 @@ pub enum Status {
     /// `|x|` exceeded `1e20`: the problem is probably unbounded.
     Diverging,
     /// The problem is malformed (see [`SqpResult::message`]); no iteration ran.
-    #[default]
     InvalidProblem,
     /// A callback returned [`super::EvalError::Abort`].
     UserAbort,
@@ -55,7 +62,8 @@ impl Status {
     }
 
     /// Every status, in declaration order (for bindings that mirror the enum).
-    pub const ALL: [Status; 12] = [
+    pub const ALL: [Status; 13] = [
+        Status::Unsolved,
         Status::Solved,
         Status::SolvedAcceptable,
         Status::MaxIterations,

@@ -465,6 +465,31 @@ fn settings_are_validated_and_serializable() {
 }
 
 #[test]
+fn a_result_no_solve_filled_in_is_unsolved() {
+    let r = SqpResult::default();
+    assert_eq!(r.status, Status::Unsolved);
+    assert!(!r.status.is_success() && !r.status.converged_at_nodes());
+    let stats = crate::solution::SolveStats::default();
+    assert_eq!(stats.sqp_status, Status::Unsolved);
+    // its name is the one the bindings see, and the list of every status has it once
+    assert_eq!(
+        serde_json::to_string(&Status::Unsolved).unwrap(),
+        r#""Unsolved""#
+    );
+    let unsolved = Status::ALL.iter().filter(|&&s| s == Status::Unsolved);
+    assert_eq!(unsolved.count(), 1);
+    let distinct: std::collections::HashSet<_> = Status::ALL.iter().collect();
+    assert_eq!(distinct.len(), Status::ALL.len());
+    // a solve never returns it: a malformed problem is still `InvalidProblem`
+    let mut p = hock_schittkowski::Hs::<hock_schittkowski::Hs028, 3>::new();
+    let r = SqpSolver::new(SqpSettings::default()).solve(&mut p, &[-4.0, 1.0]);
+    assert_eq!(r.status, Status::InvalidProblem, "{}", r.message);
+    assert!(r.message.contains("x0"), "{}", r.message);
+    let r = SqpSolver::new(SqpSettings::default()).solve(&mut p, &[-4.0, 1.0, 1.0]);
+    assert_eq!(r.status, Status::Solved, "{}", r.message);
+}
+
+#[test]
 fn warm_start_from_a_solution_converges_at_once() {
     for mode in [HessianMode::Bfgs, HessianMode::Exact] {
         for mut p in hock_schittkowski::all() {
