@@ -27,8 +27,13 @@
 //!      `c_i(x) + F ||d_prev||_inf ||∇c_i||_1 + 1e-6 < 0` and its multiplier is zero,
 //!      i.e. when no step of `F = 3` times the previous step length can reach it.
 //!      Safeguard: after the solve, every omitted constraint whose linearization
-//!      the step violates is added and the QP is solved again (after five
-//!      repairs all inequalities are used).
+//!      the step violates joins the working set. The QP is not solved again
+//!      for it: the step stands, and the merit function's model (step 4),
+//!      which counts every inequality, charges it the violation. The QPs
+//!      that follow in the same iteration (the passes that drop the
+//!      augmented term's inactive constraints, the second-order corrections)
+//!      include the added constraints; the next iteration predicts its
+//!      working set afresh.
 //!    - *Elastic mode*: if Clarabel reports the QP infeasible, it is solved again
 //!      as the ℓ1-elastic QP (Fletcher's Sℓ1QP) with slacks `p, n >= 0` on the
 //!      equalities and `t >= 0` on all inequalities, penalized by the current

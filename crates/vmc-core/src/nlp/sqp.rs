@@ -625,9 +625,8 @@ impl Workspace {
         }
     }
 
-    /// Adds to the working set every omitted inequality whose linearization
-    /// the QP step violates; tells whether there was one.
-    fn add_violated_omitted(&mut self) -> bool {
+    /// The linearized inequality changes `J_I d` of the QP's step into `jd_i`.
+    fn qp_step_inequalities(&mut self) {
         jac_mul(
             &self.runs_ineq,
             self.pat_ineq.cols(),
@@ -635,6 +634,13 @@ impl Workspace {
             &self.qp.d,
             &mut self.jd_i,
         );
+    }
+
+    /// Adds to the working set every omitted inequality whose linearization
+    /// the QP step violates, for the QPs that follow in the same iteration
+    /// (module docs); tells whether there was one.
+    fn add_violated_omitted(&mut self) -> bool {
+        self.qp_step_inequalities();
         let before = self.working.len();
         let mut added = false;
         let mut j = 0;
@@ -656,13 +662,7 @@ impl Workspace {
     /// QP step leaves inactive, or whose multiplier in the un-augmented QP
     /// (see `unaugment_multipliers`) is negative; tells whether one was.
     fn release_augmented(&mut self, qp_tol: f64, rho_aug: f64) -> bool {
-        jac_mul(
-            &self.runs_ineq,
-            self.pat_ineq.cols(),
-            &self.ji,
-            &self.qp.d,
-            &mut self.jd_i,
-        );
+        self.qp_step_inequalities();
         // an interior-point solution keeps active constraints within
         // about its tolerance of the boundary
         let slack = (100.0 * qp_tol).max(1e-8);
@@ -1732,9 +1732,6 @@ enum Fallback {
     DropStepBound,
     /// Solve the ℓ1-elastic QP.
     Elastic,
-    /// Solve again with all inequalities (the working set keeps missing
-    /// violated ones).
-    AllInequalities,
     /// Solve again with a fresh BFGS matrix.
     ResetBfgs,
     /// Solve again with a larger diagonal shift of the exact Hessian.
@@ -1742,9 +1739,6 @@ enum Fallback {
     /// Nothing is left: `NumericalError`.
     Fail,
 }
-
-/// Working-set repairs after which all inequalities are used.
-const MAX_REPAIRS: usize = 5;
 
 /// The QP of the working set (or, in elastic mode, of all inequalities) and
 /// its fallbacks, until one is accepted.
@@ -1756,7 +1750,6 @@ fn solve_with_fallbacks(
     proved_infeasible: &mut bool,
 ) -> Step<()> {
     let m_ineq = ws.dims.m_ineq;
-    let mut repairs = 0;
     let mut resets = 0;
     loop {
         let remaining = it.remaining();
@@ -1796,17 +1789,16 @@ fn solve_with_fallbacks(
                 }
             }
             QpStatus::Solved if elastic.is_some() || ws.working.len() == m_ineq => Fallback::Accept,
-            // safeguard: omitted constraints violated by the linearization
-            QpStatus::Solved if ws.add_violated_omitted() => {
-                if repairs >= MAX_REPAIRS {
-                    Fallback::AllInequalities
-                } else {
+            QpStatus::Solved => {
+                // safeguard: omitted constraints violated by the linearization
+                // join the working set of this iteration's later QPs (the
+                // augmented term's passes, the second-order corrections); the
+                // step stands, and the merit function's model counts them
+                if ws.add_violated_omitted() {
                     ws.working.sort_unstable();
-                    repairs += 1;
-                    Fallback::Accept
                 }
+                Fallback::Accept
             }
-            QpStatus::Solved => Fallback::Accept,
             QpStatus::Infeasible if elastic.is_none() => {
                 // the step bound, not the linearization, may be at fault
                 if it.bound.is_finite() {
@@ -1838,12 +1830,6 @@ fn solve_with_fallbacks(
                 ws.drop_step_bound();
             }
             Fallback::Elastic => *elastic = Some(it.nu),
-            Fallback::AllInequalities => {
-                // give up predicting: all constraints
-                ws.working.clear();
-                ws.working.extend(0..m_ineq);
-                repairs += 1;
-            }
             Fallback::ResetBfgs => {
                 ws.bfgs.reset(1.0);
                 *elastic = None;
@@ -2706,6 +2692,76 @@ mod tests {
         assert!(!kkt_converged(&k(0.0, 0.0, 2e-8), &s));
         assert!(!kkt_converged(&k(f64::NAN, 0.0, 0.0), &s));
         assert_eq!(kkt_max(&k(1.0, 3.0, 2.0)), 3.0);
+    }
+
+    /// A workspace of two variables and three inequalities with the dense
+    /// Jacobian `ji` (row-major) at `ci`, the QP step `d` and the working set
+    /// `working`.
+    fn inequality_workspace(
+        ji: [f64; 6],
+        ci: [f64; 3],
+        d: [f64; 2],
+        working: &[usize],
+    ) -> Workspace {
+        let dims = Dims {
+            n: 2,
+            m_eq: 0,
+            m_ineq: 3,
+        };
+        let mut ws = Workspace::new(
+            dims,
+            Pattern::empty(),
+            Pattern::dense(3, 2),
+            None,
+            HessianMode::Bfgs,
+            false,
+        );
+        ws.ji.copy_from_slice(&ji);
+        ws.ci.copy_from_slice(&ci);
+        ws.qp.d.copy_from_slice(&d);
+        ws.working.extend_from_slice(working);
+        ws
+    }
+
+    #[test]
+    fn the_safeguard_adds_the_omitted_inequalities_the_step_violates() {
+        // J d = (2, 1, 0.5), c + J d = (1, 0.5, -2.5)
+        let mut ws = inequality_workspace(
+            [1.0, 0.0, 0.5, 0.0, 0.0, -0.5],
+            [-1.0, -0.5, -3.0],
+            [2.0, -1.0],
+            &[1],
+        );
+        ws.qp_step_inequalities();
+        assert_eq!(ws.jd_i, [2.0, 1.0, 0.5]);
+        // row 0 is omitted and violated: it joins; row 1 was there; row 2 holds
+        assert!(ws.add_violated_omitted());
+        assert_eq!(ws.working, [1, 0]);
+        ws.working.sort_unstable();
+        assert!(!ws.add_violated_omitted());
+        assert_eq!(ws.working, [0, 1]);
+    }
+
+    #[test]
+    fn the_augmented_term_releases_what_the_step_leaves_inactive() {
+        // J d = (-1, 0, 1), c + J d = (0, -0.5, -2)
+        let mut ws = inequality_workspace(
+            [1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            [1.0, -0.5, -3.0],
+            [-1.0, 1.0],
+            &[0, 1, 2],
+        );
+        ws.active.copy_from_slice(&[true, true, false]);
+        ws.qp.mu.copy_from_slice(&[1.0, 0.0, 0.0]);
+        // row 1 is left inactive by the step; row 0 stays on its boundary
+        assert!(ws.release_augmented(1e-8, 0.0));
+        assert_eq!(ws.jd_i, [-1.0, 0.0, 1.0]);
+        assert_eq!(ws.active, [true, false, false]);
+        assert!(!ws.release_augmented(1e-8, 0.0));
+        // on its boundary with a negative un-augmented multiplier it leaves too
+        ws.qp.mu[0] = -0.5;
+        assert!(ws.release_augmented(1e-8, 1.0));
+        assert_eq!(ws.active, [false, false, false]);
     }
 
     #[test]
