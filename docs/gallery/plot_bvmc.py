@@ -12,8 +12,6 @@ and checks it against the full-space problem (Lemma 3.7,
 :func:`vmc.certify`), next to a problem where VMC is full-space optimal.
 """
 
-import json
-
 import matplotlib.pyplot as plt
 
 import vmc
@@ -23,7 +21,7 @@ reference = vmc.scenarios.ROBOT_BVMC_REFERENCE
 base = vmc.solve(problem, vmc.Baseline(), nodes=25)
 fixed = vmc.solve(problem, vmc.Bvmc(degree=3, control_points=4, reference=reference), nodes=25)
 free = vmc.solve(problem, vmc.Bvmc(degree=3, control_points=4, reference=reference, optimize_reference=True),
-                 nodes=25, guess={"solution": json.loads(fixed.to_json())}, options={"sqp": {"max_iter": 1000}})
+                 nodes=25, guess=vmc.WarmStart(fixed), options={"sqp": {"max_iter": 1000}})
 
 # Table 8.4, 25 nodes: baseline 121.8265 s, BVMC fixed 124.5689 s, optimized 123.213 s.
 print("              ours      status                dissertation (Table 8.4, 25 nodes)")

@@ -22,7 +22,10 @@ Trajectories:
 - :mod:`vmc.scenarios` — the dissertation's problems; :mod:`vmc.plot` — figures.
 
 Options: :class:`SolveOptions`, :class:`SqpSettings` and :class:`CheckTolerance`
-(typed; a dict of the same names works too).
+(typed; a dict of the same names works too). Guesses (:mod:`vmc.guesses`):
+:class:`Route`, :class:`StraightLine`, :class:`Waypoints`, :class:`Polyline`,
+:class:`Trajectory` and :class:`WarmStart` (typed; the names and dicts they
+stand for work too).
 
 Optimization:
 
@@ -41,6 +44,7 @@ from ._vmc import (
 from . import plot, scenarios
 from .optimize import OptimizeResult, Status, minimize
 from .options import CheckTolerance, SolveOptions, SqpSettings
+from .guesses import Guess, Polyline, Route, StraightLine, Trajectory, WarmStart, Waypoints
 from .stats import SolveStats
 from .batch import solve_many
 from .fleet import FleetSolution, Vehicle, solve_fleet
@@ -104,5 +108,12 @@ __all__ = [
     "SolveOptions",
     "SqpSettings",
     "CheckTolerance",
+    "Guess",
+    "Route",
+    "StraightLine",
+    "Waypoints",
+    "Polyline",
+    "Trajectory",
+    "WarmStart",
     "SolveStats",
 ]

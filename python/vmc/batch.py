@@ -18,6 +18,7 @@ import numpy as np
 
 from . import _vmc
 from ._errors import invalid, invalid_at
+from .guesses import GuessLike, guess_json, guess_spec, is_guess
 from .problem import Method, Problem, Solution, _dumps
 from .options import SolveOptions, options_json
 
@@ -39,6 +40,19 @@ def _listed(name: str, value: Any, n: int, single: Callable[[Any], bool]) -> Lis
     if len(values) != n:
         raise invalid_at(name, f"{len(values)} entries for {n} problems (give one, or one per problem)",
                          expected=f"1 or {n}", got=len(values))
+    return values
+
+
+def _guesses(guess: Any, n: int) -> List[Any]:
+    """One guess for every item, or one per item; a value that is no guess names ``guess`` or ``guess[i]``."""
+    if is_guess(guess):
+        return [guess]
+    if not isinstance(guess, Sequence):
+        guess_spec(guess, "guess")  # not a guess: raises
+    values = _listed("guess", guess, n, is_guess)
+    for i, g in enumerate(values):
+        if not is_guess(g):
+            guess_spec(g, f"guess[{i}]")
     return values
 
 
@@ -82,7 +96,7 @@ def solve_many(
     method: Union[Method, Sequence[Method]],
     nodes: Union[int, Sequence[int]] = 25,
     *,
-    guess: Union[str, Dict[str, Any], Sequence[Union[str, Dict[str, Any], None]], None] = None,
+    guess: Union[GuessLike, Sequence[Optional[GuessLike]], None] = None,
     multistart: int = 0,
     options: Union[SolveOptions, Dict[str, Any], None] = None,
     workers: Optional[int] = None,
@@ -119,8 +133,9 @@ def solve_many(
         One for every problem, or one per problem.
     nodes : int or sequence of int, optional
         Collocation points N + 1, one value or one per problem (default 25).
-    guess : str, dict or a sequence of them, optional
-        As for :func:`vmc.solve`, one value or one per problem.
+    guess : Guess, str, dict or a sequence of them, optional
+        As for :func:`vmc.solve` (a :mod:`vmc.guesses` object, a name or a
+        dict), one value or one per problem.
     multistart : int, optional
         As for :func:`vmc.solve` (default 0).
     options : SolveOptions or dict, optional
@@ -149,7 +164,7 @@ def solve_many(
     methods = _listed("method", method, n, lambda m: hasattr(m, "spec"))
     node_list = [_positive_int(f"nodes[{i}]" if not isinstance(nodes, (int, np.integer)) else "nodes", k)
                  for i, k in enumerate(_listed("nodes", nodes, n, lambda k: isinstance(k, (int, np.integer))))]
-    guesses = _listed("guess", guess, n, lambda g: g is None or isinstance(g, (dict, str)))
+    guesses = _guesses(guess, n)
     threads = 0 if workers is None else _positive_int("workers", workers)
     if isinstance(multistart, bool) or not isinstance(multistart, (int, np.integer)) or multistart < 0:
         raise invalid("multistart", f"multistart = {multistart!r}: expected a non-negative integer",
@@ -174,7 +189,8 @@ def solve_many(
 
     try:
         raw = _vmc.solve_many([p._inner for p in problems], [_dumps(m.spec()) for m in methods], node_list,
-                              guesses=[None if g is None else _dumps(g) for g in guesses],
+                              guesses=[guess_json(g, "guess" if len(guesses) == 1 else f"guess[{i}]")
+                                       for i, g in enumerate(guesses)],
                               options=options_json(options), multistart=int(multistart),
                               workers=threads,
                               on_item=on_item if (bar is not None or callback is not None) else None)

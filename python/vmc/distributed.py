@@ -24,8 +24,9 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 from . import _vmc
 from ._errors import invalid, invalid_at
-from .batch import Result, _listed, _show_progress
+from .batch import Result, _guesses, _listed, _show_progress
 from .batch import solve_many as _local_solve_many
+from .guesses import GuessLike
 from .problem import Method, Problem
 from .options import SolveOptions
 
@@ -78,7 +79,7 @@ def solve_many(
     *,
     client: Any = None,
     chunk_size: Optional[int] = None,
-    guess: Union[str, Dict[str, Any], Sequence[Union[str, Dict[str, Any], None]], None] = None,
+    guess: Union[GuessLike, Sequence[Optional[GuessLike]], None] = None,
     multistart: int = 0,
     options: Union[SolveOptions, Dict[str, Any], None] = None,
     progress: bool = True,
@@ -121,7 +122,7 @@ def solve_many(
         return []
     methods = _listed("method", method, n, lambda m: hasattr(m, "spec"))
     node_list = _listed("nodes", nodes, n, lambda k: isinstance(k, int))
-    guesses = _listed("guess", guess, n, lambda g: g is None or isinstance(g, (dict, str)))
+    guesses = _guesses(guess, n)
 
     def pick(values: List[Any], i: int) -> Any:
         return values[0] if len(values) == 1 else values[i]

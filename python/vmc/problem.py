@@ -26,6 +26,7 @@ import numpy as np
 from . import _vmc
 from ._errors import invalid, invalid_at
 from ._json import strict_dumps
+from .guesses import GuessLike, guess_json
 from .optimize import Status
 from .options import SolveOptions, options_dict, options_json
 from .stats import SolveStats
@@ -823,7 +824,8 @@ class Solution:
         return self._inner.sample([float(x) for x in np.atleast_1d(np.asarray(t, dtype=float))])
 
     def to_json(self) -> str:
-        """The whole solution as JSON (read back by ``{'solution': json.loads(...)}`` guesses)."""
+        """The whole solution as JSON (read back by ``{'solution': json.loads(...)}`` guesses, as
+        :class:`vmc.WarmStart` does)."""
         return self._inner.to_json()
 
     def __getstate__(self) -> Dict[str, Any]:
@@ -1023,7 +1025,7 @@ def solve(
     method: Method = Baseline(),
     nodes: int = 25,
     *,
-    guess: Optional[Union[str, Dict[str, Any]]] = None,
+    guess: Optional[GuessLike] = None,
     multistart: int = 0,
     options: Union[SolveOptions, Dict[str, Any], None] = None,
     raise_on_failure: bool = False,
@@ -1039,17 +1041,21 @@ def solve(
         The transcription (default the LGL baseline).
     nodes : int, optional
         Collocation points N + 1 (default 25).
-    guess : str or dict, optional
-        Where the SQP starts. Without one the solve starts from the shortest
-        route around the obstacles, traversed at the top speed the bounds
-        allow (``"route"``; the straight line where nothing blocks it).
-        Others: ``"straight_line"``; ``{'waypoints': [[x, y], ...]}`` (your
-        own route: corners rounded, timed from the speed bound, as the
-        default route is; ``'path'`` is the same); ``{'polyline': [[x, y],
-        ...]}`` (the plain polyline over the problem's ``t_f`` guess);
-        ``{'trajectory': ...}``; or a previous solution, ``{'solution':
-        json.loads(sol.to_json())}``, which also brings its obstacle rows
-        between the nodes (same method and node count).
+    guess : Guess, str or dict, optional
+        Where the SQP starts (:mod:`vmc.guesses`). Without one the solve
+        starts from the shortest route around the obstacles, traversed at
+        the top speed the bounds allow (:class:`vmc.Route`, ``"route"``; the
+        straight line where nothing blocks it). Others:
+        :class:`vmc.StraightLine` (``"straight_line"``);
+        ``vmc.Waypoints([[x, y], ...])`` (``{'waypoints': [[x, y], ...]}``:
+        your own route, corners rounded, timed from the speed bound, as the
+        default route is; ``'path'`` is the same); ``vmc.Polyline([[x, y],
+        ...])`` (``{'polyline': ...}``: the plain polyline over the
+        problem's ``t_f`` guess); ``vmc.Trajectory(times, states,
+        controls)`` (``{'trajectory': ...}``); or a previous solution,
+        ``vmc.WarmStart(sol)`` (``{'solution': json.loads(sol.to_json())}``),
+        which also brings its obstacle rows between the nodes (same method
+        and node count).
     multistart : int, optional
         ``k`` solves from the ``k`` shortest routes in distinct homotopy
         classes (which side of each obstacle) in parallel, after ``guess``
@@ -1138,7 +1144,7 @@ def solve(
         raise invalid("nodes", f"nodes = {nodes!r}: expected a positive integer", expected=(1, None))
     try:
         inner = _vmc.solve(problem._inner, _dumps(method.spec()), int(nodes),
-                           guess=None if guess is None else _dumps(guess),
+                           guess=guess_json(guess),
                            options=options_json(options), multistart=int(multistart),
                            raise_on_failure=bool(raise_on_failure))
     except _vmc.SolverError as exc:

@@ -52,6 +52,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 from . import _vmc, scenarios
 from ._errors import invalid_at
 from .batch import solve_many
+from .guesses import is_guess
 from .problem import Baseline, Bvmc, Method, Problem, Sequential, Solution, Vmc, _read_table
 
 GENERATORS = ("random_field", "robot", "breakwell", "file")
@@ -172,7 +173,8 @@ def run(config: Dict[str, Any], base: str = ".", scheduler: Optional[str] = None
     Parameters
     ----------
     config : dict
-        The parsed file: ``scenario``, ``solve`` and ``output`` tables.
+        The parsed file: ``scenario``, ``solve`` and ``output`` tables (built
+        in Python, ``solve["guess"]`` may also be a :mod:`vmc.guesses` object).
     base : str, optional
         The directory relative paths are relative to (default ``'.'``).
     scheduler : str, optional
@@ -199,8 +201,8 @@ def run(config: Dict[str, Any], base: str = ".", scheduler: Optional[str] = None
     multistart = solve.pop("multistart", 0)
     workers = solve.pop("workers", 0) or None
     guess = solve.pop("guess", None)
-    if guess is not None and not isinstance(guess, (str, dict)):
-        raise invalid_at("solve.guess", f"{guess!r}: expected a name such as 'route' or a table")
+    if not is_guess(guess):
+        raise invalid_at("solve.guess", f"{guess!r}: expected a name such as 'route', a table or a vmc guess")
     options = solve.pop("options", None)
     if options is not None and not isinstance(options, dict):
         raise invalid_at("solve.options", f"{options!r}: expected a table of vmc.SolveOptions fields")

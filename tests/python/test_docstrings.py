@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 import vmc
+import vmc.guesses
 import vmc.lvlh
 import vmc.optimize
 import vmc.options
@@ -27,7 +28,7 @@ def _examples(obj):
     return [t for t in finder.find(obj, obj.__name__, globs={}) if t.examples]
 
 
-@pytest.mark.parametrize("obj", DOCUMENTED + [vmc.options, vmc.stats], ids=lambda o: o.__name__)
+@pytest.mark.parametrize("obj", DOCUMENTED + [vmc.options, vmc.stats, vmc.guesses], ids=lambda o: o.__name__)
 def test_docstring_examples_run(obj):
     tests = _examples(obj)
     assert tests, f"{obj.__name__} has no example"
@@ -40,7 +41,7 @@ def test_docstring_examples_run(obj):
 CLASSES = [vmc.DoubleIntegrator, vmc.Unicycle, vmc.Boat, vmc.Shear, vmc.Uniform, vmc.Circle, vmc.Polygon,
            vmc.Capsule, vmc.Vmc, vmc.Bvmc, vmc.Sequential, vmc.CertifySettings, vmc.SequentialHistory,
            vmc.Certificate, vmc.Vehicle, vmc.optimize.OptimizeResult, vmc.SolveOptions, vmc.SqpSettings,
-           vmc.CheckTolerance, vmc.SolveStats]
+           vmc.CheckTolerance, vmc.SolveStats, vmc.Waypoints, vmc.Polyline, vmc.Trajectory, vmc.WarmStart]
 
 
 @pytest.mark.parametrize("obj", DOCUMENTED + CLASSES + [vmc.lvlh.simulate, vmc.lvlh.monte_carlo,
