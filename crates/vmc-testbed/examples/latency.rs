@@ -1,13 +1,17 @@
-//! Planning latency of the loop: every robot's planning CPU time per section over
-//! the three embedded cases (in-process simulation), with the median and the
-//! worst per robot and section and over all.
+//! Planning latency of the loop: every robot's planning CPU time and work (SQP
+//! iterations, solves) per section over the three embedded cases (in-process
+//! simulation), with the median and the worst per robot and section and over
+//! all.
 //!
 //! ```text
-//! cargo run --release -p vmc-testbed --example latency [-- --nodes 12 --repeat 3 --hessian exact|bfgs]
+//! cargo run --release -p vmc-testbed --example latency [-- --nodes 12 --repeat 3 --hessian exact|bfgs --budget 400]
+//! cargo run --release -p vmc-testbed --example latency -- --scenario crates/vmc-testbed/scenarios/corridor.toml
 //! ```
 //!
-//! Each case is run `--repeat` times (seeds unchanged, so the same sections
-//! come back) and each section's planning time is the median of its runs.
+//! Each case (or each `--scenario` file instead of the cases) is run
+//! `--repeat` times (seeds unchanged, so the same sections come back) and
+//! each section's planning time is the median of its runs; the work is the
+//! same in every run.
 
 use vmc_testbed::scenario::Scenario;
 use vmc_testbed::testbed::{RunOptions, run};
@@ -27,29 +31,40 @@ fn median(v: &mut [f64]) -> f64 {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let arg = |name: &str| {
+    let text = |name: &str| {
         args.iter()
             .position(|a| a == name)
             .and_then(|i| args.get(i + 1))
-            .map(|s| s.parse::<f64>().expect("a number"))
+            .cloned()
     };
+    let arg = |name: &str| text(name).map(|s| s.parse::<f64>().expect("a number"));
     let repeat = arg("--repeat").unwrap_or(3.0) as usize;
-    let hessian = args
-        .iter()
-        .position(|a| a == "--hessian")
-        .and_then(|i| args.get(i + 1))
-        .cloned();
+    let hessian = text("--hessian");
+    let scenarios: Vec<(String, Scenario)> = match text("--scenario") {
+        Some(path) => {
+            let toml = std::fs::read_to_string(&path).expect("a readable scenario file");
+            vec![(path, Scenario::from_toml(&toml).expect("a valid scenario"))]
+        }
+        None => (1..=3)
+            .map(|case| {
+                let sc = Scenario::case(case).expect("embedded case");
+                (case.to_string(), sc)
+            })
+            .collect(),
+    };
     let mut all = Vec::new();
     // (robot, section) -> times over the cases
     let mut cells: std::collections::BTreeMap<(usize, usize), Vec<f64>> = Default::default();
     println!(
-        "| case | robot | section | started by | tries | planned t_f (s) | planning CPU (ms) | wall (ms) |"
+        "| case | robot | section | started by | tries | solves | SQP iterations | planned t_f (s) | planning CPU (ms) | wall (ms) |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
-    for case in 1..=3 {
-        let mut sc = Scenario::case(case).expect("embedded case");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for (case, mut sc) in scenarios {
         if let Some(n) = arg("--nodes") {
             sc.planner.nodes = n as usize;
+        }
+        if let Some(b) = arg("--budget") {
+            sc.planner.budget = b as usize;
         }
         match hessian.as_deref() {
             Some("exact") => sc.planner.hessian = Some(vmc_core::nlp::HessianMode::Exact),
@@ -84,11 +99,13 @@ fn main() {
                 .collect();
             let t = median(&mut times);
             println!(
-                "| {case} | {} | S{} | {} | {} | {} | {t:.1} | {wall:.1} |",
+                "| {case} | {} | S{} | {} | {} | {} | {} | {} | {t:.1} | {wall:.1} |",
                 s.name,
                 s.section,
                 s.started_by,
                 s.tries,
+                s.solves,
+                s.attempts.iter().map(|a| a.iterations).sum::<usize>(),
                 s.planned_time.map_or("-".into(), |v| format!("{v:.2}")),
             );
             all.push(t);

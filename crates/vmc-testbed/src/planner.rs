@@ -30,7 +30,14 @@
 //! method finds nothing, the LGL baseline gets the first two guesses. That is
 //! the first rung of a ladder ([`Rung`]): then the same with a free start
 //! heading, the method at a slower speed bound, and waiting in place for the
-//! higher-priority robots to pass. A plan is never accepted from a solve that
+//! higher-priority robots to pass. Each rung may spend
+//! [`PlannerSettings::budget`] SQP iterations, counted as work and not as
+//! time so that the plan a robot gets does not depend on the machine; a
+//! rung that has spent them ends and the next kind of remedy is tried. When
+//! the higher-priority robots, at rest where their plans end, close every
+//! way to the goal, no wait helps: the planner leaves the ladder to the
+//! loop's swap of priorities before its first rung
+//! ([`PlanRequest::may_defer`]). A plan is never accepted from a solve that
 //! did not converge, and every rejected try says why (which constraint, when
 //! and where); a robot without a plan stays stopped.
 //!
@@ -65,24 +72,24 @@ pub struct PlannerSettings {
     /// Turn-rate bound `ω_max` (rad/s). Default 1.5 (Sec. 8.4).
     pub omega_max: f64,
     /// The transcription that plans. Default [`PlannerMethod::Bvmc`], the
-    /// dissertation's planner (Sec. 8.4): on Cases 1–3 it converges on 22 of
-    /// its 25 tries, and Robot 1's first plans are shorter than polynomial
-    /// VMC's (11.27, 12.17 and 11.11 s against 11.94, 14.17 and 12.64 s),
-    /// at a median planning time of 17 ms against 10 ms.
+    /// dissertation's planner (Sec. 8.4): on Cases 1–3 its first plans of
+    /// Robot 1 are shorter than polynomial VMC's (figures in
+    /// `benches/RESULTS.md`, "Testbed planning latency").
     pub method: PlannerMethod,
     /// BVMC's gauge rows ([`Gauge`]). Default [`Gauge::Basis`]: the
     /// reference point is far to the side, where every radial move of a
     /// control point is nearly reproduced by the PCPs; with [`Gauge::Mean`]
-    /// the SQP crawls along those directions (up to 138 iterations per try).
+    /// the SQP crawls along those directions, in many more iterations per
+    /// try.
     pub gauge: Gauge,
     /// The SQP's Hessian for every solve of a plan. Default (omitted): each
-    /// method's own, [`HessianMode::Bfgs`] for each (BVMC with the exact
-    /// Hessian plans the same paths, in one try each, with a median of
-    /// 12.2 ms and a worst plan of 57 ms over Cases 1–3, against 12.4 and
-    /// 30 ms with BFGS: `cargo run --release -p vmc-testbed --example latency
-    /// -- --hessian exact`; with the exact Hessian, polynomial VMC stops at
-    /// the iteration limit on a third of the tries of Cases 2–3, and the
-    /// baseline's is not robust on the robot table either).
+    /// method's own, [`HessianMode::Bfgs`] for each: BVMC with the exact
+    /// Hessian plans the same paths on Cases 1–3, with a worse worst plan
+    /// (`cargo run --release -p vmc-testbed --example latency -- --hessian
+    /// exact`; figures in `benches/RESULTS.md`); with the exact Hessian,
+    /// polynomial VMC stops at the iteration limit on a third of the tries
+    /// of Cases 2–3, and the baseline's is not robust on the robot table
+    /// either.
     pub hessian: Option<HessianMode>,
     /// Keep-out radius around each obstacle's center, the dissertation's
     /// `a_buf` (cm), for discs up to [`PlannerSettings::obstacle_radius`].
@@ -102,10 +109,10 @@ pub struct PlannerSettings {
     /// Planning margin added to `d_r` (cm). Default 10: half of it between
     /// nodes, and both robots' tracking errors.
     pub separation_margin: f64,
-    /// Collocation points of a plan. Default 10: the median planning time
-    /// over Cases 1–3 is about 12 ms against about 24 ms at 12 points, for
-    /// plans up to 10 % longer (the refinement keeps either clear of the
-    /// keep-outs between nodes).
+    /// Collocation points of a plan. Default 10: on Cases 1–3 it plans in
+    /// about half the time of 12 points (`--nodes 12` of the latency
+    /// example), for plans up to a tenth longer (the refinement keeps either
+    /// clear of the keep-outs between nodes).
     pub nodes: usize,
     /// Most tries (initial guesses) of the method per plan; the baseline's
     /// come on top. Default 6.
@@ -141,6 +148,20 @@ pub struct PlannerSettings {
     /// the higher-priority robots to pass, when no plan starts at once.
     /// Default `[2, 4, 8]`.
     pub waits: Vec<f64>,
+    /// The work a rung of the ladder may spend, in SQP iterations over all
+    /// its solves (guesses, refinements and the baseline's; the last solve
+    /// gets at most what is left). A rung that has spent it ends, and the
+    /// planner goes on to the next rung (and the loop to its next remedy, the
+    /// priority swap) instead of trying the rung's further guesses: a plan
+    /// that is hard to find from one kind of start is mostly found by
+    /// another, and a plan's work stays bounded. Counted in iterations, not
+    /// seconds, so that which plan a robot gets does not depend on the
+    /// machine. Default 1500, about seven solves that stop at the iteration
+    /// limit: more than any rung that gives a plan spends on Cases 1–3 and
+    /// in the fault tests, so that none of their plans changes, and less
+    /// than half of what the first rungs spend when another robot parks in
+    /// the only way out.
+    pub budget: usize,
 }
 
 impl Default for PlannerSettings {
@@ -170,6 +191,7 @@ impl Default for PlannerSettings {
             disc_samples_per_node: 4,
             slow_speed: 0.7,
             waits: vec![2.0, 4.0, 8.0],
+            budget: 1500,
         }
     }
 }
@@ -218,6 +240,9 @@ impl PlannerSettings {
         }
         if self.max_iter == 0 {
             return reject("planner.max_iter", "must be at least 1");
+        }
+        if self.budget == 0 {
+            return reject("planner.budget", "must be at least 1 SQP iteration");
         }
         if self.disc_samples_per_node == 0 {
             return reject("planner.disc_samples_per_node", "must be at least 1");
@@ -270,6 +295,13 @@ pub struct PlanRequest {
     /// everyone stands still before a section, not when it joins one that
     /// runs: the others' plans do not wait for its turn).
     pub may_turn: bool,
+    /// Whether the planner may leave the ladder, before its first rung, when
+    /// the higher-priority robots, at rest where their plans end, close every
+    /// way to the goal ([`PlanOutcome::deferred`]): waiting cannot help
+    /// then, going before them can, so the loop swaps the priorities at once
+    /// (and plans the robot again with the whole ladder if that does not
+    /// help). False where no swap follows.
+    pub may_defer: bool,
 }
 
 /// One solve of a plan.
@@ -357,8 +389,12 @@ pub struct PlanOutcome {
     /// Why there is no plan (bad request or no try accepted).
     pub failure: Option<String>,
     /// Adjustments made to keep the problem feasible (e.g. a keep-out shrunk
-    /// because the robot already stood in it).
+    /// because the robot already stood in it), and each rung that the
+    /// budget ended ([`PlannerSettings::budget`]).
     pub notes: Vec<String>,
+    /// Whether the ladder was left for a priority swap
+    /// ([`PlanRequest::may_defer`]).
+    pub deferred: bool,
 }
 
 /// The transcription to use for one problem.
@@ -512,6 +548,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             wall_time: 0.0,
             failure: None,
             notes: Vec::new(),
+            deferred: false,
         };
         match Geometry::new(req, &self.settings, &mut out.notes) {
             Ok(geometry) if !geometry.reachable(req.arena) => {
@@ -549,6 +586,18 @@ impl<P: Transcription<Unicycle>> Planner<P> {
 
     fn climb(&self, req: &PlanRequest, geometry: &Geometry, out: &mut PlanOutcome) {
         let s = &self.settings;
+        // A grid search, no solve: when the others at rest close the way, a
+        // plan must race them to it, and no rung gets round them once they
+        // are there (another start heading, a slower robot, waits); going
+        // first can.
+        if req.may_defer && geometry.closed_by_resting(s) {
+            let why = "the higher-priority robots at rest close every way to the goal: \
+                       the ladder is left for a swap of priorities";
+            out.notes.push(why.to_owned());
+            out.failure = Some(why.to_owned());
+            out.deferred = true;
+            return;
+        }
         let mut failures: Vec<String> = Vec::new();
         for rung in self.ladder(req) {
             // A robot standing still can turn on the spot: the later rungs
@@ -671,7 +720,16 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         });
         let method = (self.method)(&problem);
         let before = out.tries.len();
+        // What is left of the rung's budget.
+        let left = |out: &PlanOutcome| {
+            let spent: usize = out.tries[before..].iter().map(|t| t.iterations).sum();
+            s.budget.saturating_sub(spent)
+        };
         for (label, guess) in guesses.iter().take(max_guesses) {
+            let room = left(out);
+            if room == 0 {
+                break;
+            }
             if let Some(plan) = self.attempt(
                 &method,
                 &self.options,
@@ -680,6 +738,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 rung,
                 label,
                 guess,
+                room,
                 out,
             ) {
                 out.plan = Some(plan);
@@ -688,6 +747,10 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         }
         if s.fallback && first {
             for (label, guess) in guesses.iter().take(2) {
+                let room = left(out);
+                if room == 0 {
+                    break;
+                }
                 if let Some(plan) = self.attempt(
                     &Baseline::new(),
                     &self.fallback_options,
@@ -696,6 +759,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                     rung,
                     label,
                     guess,
+                    room,
                     out,
                 ) {
                     out.plan = Some(plan);
@@ -703,6 +767,7 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 }
             }
         }
+        let spent = left(out) == 0;
         let mine = &out.tries[before..];
         let tries = mine.iter().filter(|t| t.round == 0).count();
         let last = mine
@@ -710,13 +775,22 @@ impl<P: Transcription<Unicycle>> Planner<P> {
             .rev()
             .find_map(|t| t.rejected.clone())
             .unwrap_or_default();
-        out.failure = Some(format!("no plan after {tries} tries, the last: {last}"));
+        let mut failure = format!("no plan after {tries} tries, the last: {last}");
+        if spent {
+            let ended = format!(
+                "the budget of {} SQP iterations ended the rung after {tries} tries",
+                s.budget
+            );
+            out.notes.push(format!("{rung}: {ended}"));
+            failure = format!("{ended}, the last: {last}");
+        }
+        out.failure = Some(failure);
     }
 
     /// One try: a solve from `guess`, then up to `refinements` solves warm
     /// started from the last one, each with the keep-outs that were cut between
     /// nodes enlarged by the depth of the cut (the constraints hold at the nodes
-    /// only).
+    /// only); in all at most `budget` SQP iterations.
     #[allow(clippy::too_many_arguments)]
     fn attempt<T: Transcription<Unicycle>>(
         &self,
@@ -727,8 +801,12 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         rung: Rung,
         label: &str,
         guess: &Guess,
+        budget: usize,
         out: &mut PlanOutcome,
     ) -> Option<Solution> {
+        let limit = options.sqp.max_iter;
+        let mut options = options.clone();
+        let mut left = budget;
         let mut grow = Growth {
             statics: vec![0.0; geo.statics.len()],
             moving: vec![0.0; geo.moving.len()],
@@ -738,6 +816,10 @@ impl<P: Transcription<Unicycle>> Planner<P> {
         let mut guess = guess.clone();
         let mut last_cuts: Vec<f64> = Vec::new();
         for round in 0..=self.settings.refinements {
+            if left == 0 {
+                return None;
+            }
+            options.sqp.max_iter = limit.min(left);
             let problem = match geo.problem(&grow) {
                 Ok(p) => p,
                 Err(e) => {
@@ -746,8 +828,11 @@ impl<P: Transcription<Unicycle>> Planner<P> {
                 }
             };
             let t = Instant::now();
-            let result = solve(method, &problem, nodes, &guess, options);
+            let result = solve(method, &problem, nodes, &guess, &options);
             let time = t.elapsed().as_secs_f64();
+            if let Ok(sol) = &result {
+                left = left.saturating_sub(sol.stats.iterations);
+            }
             let (verdict, sol) = match result {
                 Ok(sol) => (self.judge(geo, &problem, &sol, &mut grow), Some(sol)),
                 // A guess that does not fit (e.g. a degenerate warm start).
@@ -1080,6 +1165,34 @@ impl Geometry {
         grid.shortest(self.start, self.goal, &discs).is_some()
     }
 
+    /// Whether the higher-priority robots, once at rest where their plans end,
+    /// close every way to the goal: then no wait gets this robot through,
+    /// only going before them. Each disc is as large as a plan must keep
+    /// clear of it, its planning margin but the half a plan may dip into
+    /// between nodes.
+    fn closed_by_resting(&self, s: &PlannerSettings) -> bool {
+        if self.moving.is_empty() {
+            return false;
+        }
+        let statics = self.statics.iter().map(|d| KeepOut {
+            center: d.center,
+            radius: d.target - 0.5 * d.slack,
+        });
+        let resting = self.moving.iter().map(|(d, _, _)| {
+            let center = d.center(f64::INFINITY);
+            let cap = (distance(self.start, center) - 0.5)
+                .min(distance(self.goal, center) - 0.5)
+                .max(0.0);
+            KeepOut {
+                center,
+                radius: (s.separation + 0.5 * s.separation_margin).min(cap),
+            }
+        });
+        let discs: Vec<KeepOut> = statics.chain(resting).collect();
+        let grid = crate::guess::GridPlanner::new(self.arena, 2.5);
+        grid.shortest(self.start, self.goal, &discs).is_none()
+    }
+
     /// The problem with each disc enlarged by `grow` (capped so that the start
     /// and the goal stay outside).
     fn problem(&self, grow: &Growth) -> Result<Problem<Unicycle>, String> {
@@ -1349,6 +1462,7 @@ mod tests {
             warm: None,
             arena: Arena::default(),
             may_turn: true,
+            may_defer: false,
         }
     }
 
@@ -1404,29 +1518,42 @@ mod tests {
         assert!(p2.tf > alone.plan.unwrap().tf);
     }
 
-    /// A wall across the arena with one gap a robot's width wide, and two
-    /// robots that must pass it in opposite directions at about the same
-    /// time: the second finds a plan (slower, or after a wait) that keeps
-    /// `d_r` and half its margin from the first one's plan at every time.
-    #[test]
-    fn the_ladder_gets_the_second_robot_through_a_shared_gap() {
-        let s = PlannerSettings::default();
-        let planner = Planner::bvmc(s.clone());
-        let wall: Vec<KeepOut> = [15.0, 45.0, 75.0, 135.0, 165.0, 195.0]
-            .iter()
-            .map(|&y| s.keep_out([140.0, y], s.obstacle_radius))
-            .collect();
-        let request = |start: [f64; 2], heading: f64, goal: [f64; 2], moving| PlanRequest {
+    /// A request among the keep-outs of `centers`, which may defer.
+    fn among(
+        s: &PlannerSettings,
+        centers: &[[f64; 2]],
+        start: [f64; 2],
+        heading: f64,
+        goal: [f64; 2],
+        moving: Vec<MovingDisc>,
+    ) -> PlanRequest {
+        PlanRequest {
             start: Pose::new(start[0], start[1], heading),
             goal,
-            obstacles: wall.clone(),
+            obstacles: centers
+                .iter()
+                .map(|&c| s.keep_out(c, s.obstacle_radius))
+                .collect(),
             moving,
             parked: vec![],
             warm: None,
             arena: Arena::default(),
             may_turn: true,
-        };
-        let first = planner.plan(&request([40.0, 105.0], 0.0, [240.0, 105.0], vec![]));
+            may_defer: true,
+        }
+    }
+
+    /// A wall across the arena at x = 140 with one gap a robot's width wide
+    /// at y = 105, and two robots that must pass it in opposite directions
+    /// at about the same time: the first one's plan and the second one's
+    /// request.
+    fn shared_gap(planner: &Planner<Bvmc>) -> (Vec<[f64; 2]>, Solution, PlanRequest) {
+        let s = planner.settings();
+        let wall: Vec<[f64; 2]> = [15.0, 45.0, 75.0, 135.0, 165.0, 195.0]
+            .iter()
+            .map(|&y| [140.0, y])
+            .collect();
+        let first = planner.plan(&among(s, &wall, [40.0, 105.0], 0.0, [240.0, 105.0], vec![]));
         let p1 = first.plan.expect("through the gap");
         let disc = plan_disc(
             &p1,
@@ -1434,12 +1561,28 @@ mod tests {
             s.disc_samples_per_node,
         )
         .unwrap();
-        let second = planner.plan(&request(
+        let second = among(
+            s,
+            &wall,
             [235.0, 110.0],
             std::f64::consts::PI,
             [40.0, 140.0],
             vec![disc],
-        ));
+        );
+        (wall, p1, second)
+    }
+
+    /// The shared gap: the second robot finds a plan (slower, or after a
+    /// wait) that keeps `d_r` and half its margin from the first one's plan
+    /// at every time. The first one at rest leaves the gap open, so the
+    /// planner does not leave the ladder for a swap.
+    #[test]
+    fn the_ladder_gets_the_second_robot_through_a_shared_gap() {
+        let s = PlannerSettings::default();
+        let planner = Planner::bvmc(s.clone());
+        let (wall, p1, request) = shared_gap(&planner);
+        let second = planner.plan(&request);
+        assert!(!second.deferred);
         let p2 = second
             .plan
             .unwrap_or_else(|| panic!("{:?}\n{:#?}", second.failure, second.tries));
@@ -1453,13 +1596,120 @@ mod tests {
         let min = s.separation + 0.5 * s.separation_margin;
         assert!(gap >= min - 1e-6, "{gap} < {min} ({:?})", second.rung);
         // the keep-outs hold too, between the nodes
-        for k in &wall {
+        for &k in &wall {
             let closest = (0..=2000)
                 .map(|i| p2.tf * f64::from(i) / 2000.0)
-                .map(|t| distance(c2.eval(t).0, k.center))
+                .map(|t| distance(c2.eval(t).0, k))
                 .fold(f64::INFINITY, f64::min);
             assert!(closest >= s.buffer + 0.5 * s.margin - 1e-6, "{closest}");
         }
+    }
+
+    /// The budget ends the rungs that find nothing, not the one that gives
+    /// the plan: in the shared gap the second robot gets the plan it gets
+    /// without a budget (the same rung, guess and t_f), no solve starts in a
+    /// rung that has spent the budget, the notes name the rungs it ended,
+    /// and the plan costs fewer SQP iterations.
+    #[test]
+    fn the_budget_ends_the_rungs_that_find_nothing() {
+        let s = PlannerSettings::default();
+        let planner = Planner::bvmc(s.clone());
+        let (_, _, request) = shared_gap(&planner);
+        let budgeted = planner.plan(&request);
+        let unbounded = Planner::bvmc(PlannerSettings {
+            budget: usize::MAX,
+            ..s.clone()
+        })
+        .plan(&request);
+        let accepted = |o: &PlanOutcome| {
+            let t = o.tries.iter().find(|t| t.accepted).expect("a plan");
+            (t.rung, t.guess.clone(), t.tf)
+        };
+        assert_eq!(accepted(&budgeted), accepted(&unbounded));
+        let work = |o: &PlanOutcome, rung: Option<Rung>| -> usize {
+            o.tries
+                .iter()
+                .filter(|t| rung.is_none_or(|r| t.rung == r))
+                .map(|t| t.iterations)
+                .sum()
+        };
+        assert!(work(&budgeted, None) < work(&unbounded, None));
+        let mut ended = 0;
+        for rung in planner.ladder(&request) {
+            // No solve starts once the rung has spent the budget.
+            let solves: Vec<usize> = budgeted
+                .tries
+                .iter()
+                .filter(|t| t.rung == rung)
+                .map(|t| t.iterations)
+                .collect();
+            if let Some((_, started)) = solves.split_last() {
+                let before: usize = started.iter().sum();
+                assert!(
+                    before < s.budget,
+                    "{rung}: a solve after {before} iterations"
+                );
+            }
+            if work(&unbounded, Some(rung)) > s.budget {
+                ended += 1;
+                let note = format!("{rung}: the budget of {} SQP iterations", s.budget);
+                assert!(
+                    budgeted.notes.iter().any(|n| n.starts_with(&note)),
+                    "{:?}",
+                    budgeted.notes
+                );
+            }
+        }
+        assert!(ended > 0, "no rung spent the budget");
+    }
+
+    /// A blind corridor whose only exit is where the higher-priority robot's
+    /// plan ends: at rest there it closes every way out (alone, the robot
+    /// gets out), so the planner leaves the ladder for a swap of priorities
+    /// without a solve when it may, and climbs it when it may not.
+    #[test]
+    fn a_robot_walled_in_by_the_others_rest_leaves_the_ladder_for_a_swap() {
+        let s = PlannerSettings::default();
+        let planner = Planner::bvmc(s.clone());
+        let corridor: Vec<[f64; 2]> = [15.0, 45.0, 75.0, 105.0]
+            .iter()
+            .flat_map(|&x| [[x, 75.0], [x, 135.0]])
+            .collect();
+        let first = planner.plan(&among(
+            &s,
+            &corridor,
+            [240.0, 105.0],
+            std::f64::consts::PI,
+            [85.0, 105.0],
+            vec![],
+        ));
+        assert!(!first.deferred);
+        let p1 = first.plan.expect("into the corridor");
+        let disc = plan_disc(
+            &p1,
+            s.separation + s.separation_margin,
+            s.disc_samples_per_node,
+        )
+        .unwrap();
+        let out = |moving| among(&s, &corridor, [25.0, 105.0], 0.0, [240.0, 175.0], moving);
+        assert!(
+            planner.plan(&out(vec![])).plan.is_some(),
+            "alone it gets out"
+        );
+        let blocked = planner.plan(&out(vec![disc.clone()]));
+        assert!(
+            blocked.plan.is_none() && blocked.deferred,
+            "{:?}",
+            blocked.failure
+        );
+        assert!(blocked.tries.is_empty());
+        assert!(blocked.failure.unwrap().contains("swap of priorities"));
+        let climbed = planner.plan(&PlanRequest {
+            may_defer: false,
+            ..out(vec![disc])
+        });
+        assert!(!climbed.deferred);
+        assert!(climbed.tries.iter().any(|t| t.rung != Rung::Now));
     }
 
     #[test]

@@ -364,7 +364,7 @@ impl Report {
             );
         }
         let _ = writeln!(t);
-        for r in &self.robots {
+        for (i, r) in self.robots.iter().enumerate() {
             let by: Vec<String> = r
                 .replans_by
                 .iter()
@@ -399,6 +399,12 @@ impl Report {
                     "  ... and {} more rejected attempts (report.json)",
                     r.rejections.len() - SHOWN
                 );
+            }
+            // What the planner adjusted, and the rungs its budget ended.
+            for s in self.sections_of(i) {
+                for note in &s.notes {
+                    let _ = writeln!(t, "  S{} note: {note}", s.section);
+                }
             }
         }
         if self.pauses > 0 {

@@ -436,6 +436,10 @@ mod tests {
                 "planner.waits[1]",
             ),
             (
+                base.replace("[planner]", "[planner]\nbudget = 0"),
+                "planner.budget",
+            ),
+            (
                 format!("{base}\n[loop]\nretry_period = 0.0\n"),
                 "loop.retry_period",
             ),

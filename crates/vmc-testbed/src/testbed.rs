@@ -1363,13 +1363,16 @@ fn plan_all<P: Transcription<Unicycle>>(
         arrived: &robots.iter().map(|r| r.arrived).collect::<Vec<_>>(),
     };
     let mut order: Vec<usize> = (0..n).collect();
-    let mut outcomes = round.pass(&order);
+    // The first pass may leave a robot's ladder for the swap below (when the
+    // robots before it close its way at rest); the swapped pass has no swap
+    // to leave it for.
+    let mut outcomes = round.pass(&order, n > 1);
     let mut swapped = None;
     let stuck = round.stuck(&outcomes);
     if !stuck.is_empty() && n > 1 {
         let mut other_order = stuck.clone();
         other_order.extend(order.iter().filter(|i| !stuck.contains(i)));
-        let mut other = round.pass(&other_order);
+        let mut other = round.pass(&other_order, false);
         if round.stuck(&other).len() < stuck.len() {
             for (o, spent) in other.iter_mut().zip(outcomes) {
                 absorb(o, spent);
@@ -1380,6 +1383,18 @@ fn plan_all<P: Transcription<Unicycle>>(
         } else {
             for (o, spent) in outcomes.iter_mut().zip(other) {
                 absorb(o, spent);
+            }
+            // The swap did not help: a robot whose ladder was left for it
+            // climbs the rest, around every other robot's plan.
+            for i in 0..n {
+                if outcomes[i]
+                    .as_ref()
+                    .is_some_and(|o| o.deferred && o.plan.is_none())
+                {
+                    let others: Vec<usize> = (0..n).filter(|&j| j != i).collect();
+                    let out = round.one(i, &others, &outcomes, &[], false);
+                    merge(&mut outcomes[i], out);
+                }
             }
         }
     }
@@ -1400,14 +1415,14 @@ fn plan_all<P: Transcription<Unicycle>>(
                     })
                 });
             if conflict {
-                let out = round.one(j, &order[..rank(j)], &outcomes, &stuck);
+                let out = round.one(j, &order[..rank(j)], &outcomes, &stuck, false);
                 merge(&mut outcomes[j], out);
                 changed = true;
             }
         }
         if changed {
             for &f in &stuck {
-                let out = round.one(f, &order[..rank(f)], &outcomes, &[]);
+                let out = round.one(f, &order[..rank(f)], &outcomes, &[], false);
                 merge(&mut outcomes[f], out);
             }
         }
@@ -1458,14 +1473,15 @@ struct Round<'a, P> {
 }
 
 impl<P: Transcription<Unicycle>> Round<'_, P> {
-    /// Plans the robots in `order`, each against the plans before it.
-    fn pass(&self, order: &[usize]) -> Vec<Option<PlanOutcome>> {
+    /// Plans the robots in `order`, each against the plans before it (`defer`:
+    /// see [`PlanRequest::may_defer`]).
+    fn pass(&self, order: &[usize], defer: bool) -> Vec<Option<PlanOutcome>> {
         let mut out: Vec<Option<PlanOutcome>> = vec![None; self.poses.len()];
         for (rank, &i) in order.iter().enumerate() {
             if self.arrived[i] || self.poses[i].is_none() {
                 continue;
             }
-            out[i] = Some(self.one(i, &order[..rank], &out, &[]));
+            out[i] = Some(self.one(i, &order[..rank], &out, &[], defer));
         }
         out
     }
@@ -1479,13 +1495,14 @@ impl<P: Transcription<Unicycle>> Round<'_, P> {
 
     /// Plans robot `i` around the plans of the robots `higher` (from their
     /// start delays), the robots that have arrived or have no plan, and those
-    /// in `extra_parked`.
+    /// in `extra_parked` (`defer`: see [`PlanRequest::may_defer`]).
     fn one(
         &self,
         i: usize,
         higher: &[usize],
         out: &[Option<PlanOutcome>],
         extra_parked: &[usize],
+        defer: bool,
     ) -> PlanOutcome {
         let ps = self.planner.settings();
         let apart = ps.separation + ps.separation_margin;
@@ -1526,6 +1543,7 @@ impl<P: Transcription<Unicycle>> Round<'_, P> {
             warm: self.warm[i].clone(),
             arena: self.sc.arena,
             may_turn: true,
+            may_defer: defer,
         };
         self.planner.plan(&req)
     }
@@ -1636,6 +1654,7 @@ fn join<P: Transcription<Unicycle>>(
         warm: None,
         arena: sc.arena,
         may_turn: false,
+        may_defer: false,
     };
     let out = planner.plan(&req);
     let r = &mut robots[i];
@@ -1846,12 +1865,14 @@ fn merge(slot: &mut Option<PlanOutcome>, more: PlanOutcome) {
             o.rung = more.rung;
             o.delay = more.delay;
             o.failure = more.failure;
+            o.deferred = more.deferred;
         }
         None => *slot = Some(more),
     }
 }
 
-/// Adds the tries and time of a discarded outcome to `slot`, keeping its plan.
+/// Adds the tries, time and notes of a discarded outcome to `slot`, keeping
+/// its plan.
 fn absorb(slot: &mut Option<PlanOutcome>, spent: Option<PlanOutcome>) {
     let (Some(o), Some(spent)) = (slot.as_mut(), spent) else {
         return;
@@ -1859,6 +1880,9 @@ fn absorb(slot: &mut Option<PlanOutcome>, spent: Option<PlanOutcome>) {
     let mut tries = spent.tries;
     tries.append(&mut o.tries);
     o.tries = tries;
+    let mut notes = spent.notes;
+    notes.append(&mut o.notes);
+    o.notes = notes;
     o.cpu_time += spent.cpu_time;
     o.wall_time += spent.wall_time;
 }

@@ -12,6 +12,7 @@ use rand::{RngExt, SeedableRng};
 use vmc_testbed::faults::Fault;
 use vmc_testbed::geom::distance;
 use vmc_testbed::guess::{GridPlanner, KeepOut};
+use vmc_testbed::planner::Rung;
 use vmc_testbed::report::{Outcome, Report};
 use vmc_testbed::scenario::{CROSSING, ObstacleSpec, RobotSpec, Scenario};
 use vmc_testbed::testbed::{RunOptions, run};
@@ -198,24 +199,14 @@ fn a_shared_gap_is_passed_by_the_planners_ladder() {
 }
 
 /// Robot 2 starts at the end of a blind corridor whose only exit is Robot
-/// 1's goal: in the given order Robot 1 parks in the corridor and Robot 2
-/// can never get out (the corridor leaves a band of 25 cm for a robot's
-/// center, two robots need 35.2 cm side by side), so the planner must swap
-/// the priorities and let Robot 2 out first. Both arrive safely, clean and
-/// under the default faults.
+/// 1's goal (`scenarios/corridor.toml`): in the given order Robot 1 parks in
+/// the corridor and Robot 2 can never get out (the corridor leaves a band of
+/// 25 cm for a robot's center, two robots need 35.2 cm side by side), so the
+/// planner must swap the priorities and let Robot 2 out first. Both arrive
+/// safely, clean and under the default faults.
 #[test]
 fn a_robot_parked_in_the_only_exit_lets_the_other_out_first() {
-    let mut text = String::from(
-        "name = \"Blind corridor\"\n\
-         [[robots]]\nname = \"Robot 1\"\nstart = [240.0, 105.0]\nheading = 3.14159\ngoal = [85.0, 105.0]\ncolor = [200, 30, 30]\n\
-         [[robots]]\nname = \"Robot 2\"\nstart = [25.0, 105.0]\ngoal = [240.0, 175.0]\ncolor = [30, 160, 60]\n",
-    );
-    for x in [15.0, 45.0, 75.0, 105.0] {
-        for y in [75.0, 135.0] {
-            text.push_str(&format!("[[obstacles]]\ncenter = [{x}, {y}]\n"));
-        }
-    }
-    let sc = Scenario::from_toml(&text).unwrap();
+    let sc = Scenario::from_toml(include_str!("../scenarios/corridor.toml")).unwrap();
     for s in [Fault::Clean.apply(&sc), sc.clone()] {
         let report = run(&s, &quiet()).expect("the loop runs");
         check(&s, &report, "blind corridor");
@@ -224,6 +215,20 @@ fn a_robot_parked_in_the_only_exit_lets_the_other_out_first() {
                 .sections
                 .iter()
                 .any(|r| r.notes.iter().any(|n| n.contains("priorities swapped"))),
+            "{}",
+            report.table()
+        );
+        // Robot 1 at rest closes the corridor: Robot 2 leaves its ladder for
+        // the swap before a solve, without trying the other start heading,
+        // the slower speed or the waits.
+        let first = report.sections_of(1).next().expect("a first plan");
+        assert!(
+            first.notes.iter().any(|n| n.contains("swap of priorities")),
+            "{:?}",
+            first.notes
+        );
+        assert!(
+            first.attempts.iter().all(|a| a.rung == Rung::Now),
             "{}",
             report.table()
         );
