@@ -229,6 +229,10 @@ fn main() {
                 nodes_per_span: 8,
             },
         ),
+        (
+            "full-space baseline, 24 nodes",
+            RendezvousMethod::Baseline { nodes: 24 },
+        ),
     ] {
         let plan = problem
             .solve_free_reference(method, &reference_bounds, &qp)

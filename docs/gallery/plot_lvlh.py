@@ -48,7 +48,10 @@ print(f"MC rendezvous J = {plan.cost:.4e} km^2/s^3, Gramian minimum {plan.gramia
 # chooses it together with the PCP. The shadower starts at the reference
 # (:math:`\nu(0) = 0`), so the choice is also where it starts: the energy
 # falls by almost two orders of magnitude, and the Gramian bound between the
-# new end states still lies below it.
+# new end states still lies below it. The full-space baseline takes the same
+# box (``method="baseline"``: the reference joins its states and controls as
+# variables) and lands within 1e-5 km of VMC's point at the same cost, so
+# VMC's polynomial PCP gives nothing away here.
 
 free = vmc.lvlh.rendezvous(method="vmc", nodes=16, reference_bounds=[(-2.0, 3.5), (-3.5, 2.5), (-2.0, 2.5)])
 print(f"reference {plan.r_ref} -> {free.r_ref.round(4)} km: J = {free.cost:.4e} km^2/s^3, "

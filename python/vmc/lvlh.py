@@ -319,7 +319,7 @@ def rendezvous(
     mean_motion: Optional[float] = None,
     reference_bounds: Optional[Sequence[Tuple[float, float]]] = None,
 ) -> Rendezvous:
-    """The energy-optimal MC rendezvous toward a free shadowee behind a fixed reference.
+    """The energy-optimal MC rendezvous toward a free shadowee from a fixed or optimized reference.
 
     Minimizes ``int |a|^2 dt`` subject to the Clohessy–Wiltshire dynamics and
     the motion-camouflage constraint; the defaults are the project's scenario.
@@ -344,8 +344,8 @@ def rendezvous(
     mean_motion : float, optional
         The orbit's mean motion (rad/s; default the core's).
     reference_bounds : sequence of 3 (lower, upper) pairs, optional
-        VMC and BVMC only: optimize the reference point within this box (km),
-        started from ``r_ref``. The shadower starts at the reference
+        Optimize the reference point within this box (km), started from
+        ``r_ref``, by any ``method``. The shadower starts at the reference
         (``nu(0) = 0``), so this also chooses where it starts; the plan's
         ``r_ref`` is the optimized point.
 

@@ -116,5 +116,25 @@ def test_reference_bounds_are_checked():
         vmc.lvlh.rendezvous(reference_bounds=[(0.0, 5.0), (0.0, 5.0), (3.0, 2.0)])
     assert e.value.field == "reference_bounds[2]"
     with pytest.raises(vmc.InvalidInputError) as e:
-        vmc.lvlh.rendezvous(method="baseline", nodes=24, reference_bounds=[(0.0, 5.0)] * 3)
-    assert e.value.field == "method"
+        vmc.lvlh.rendezvous(method="baseline", nodes=2, reference_bounds=[(0.0, 5.0)] * 3)
+    assert e.value.field == "nodes"
+
+
+def test_the_baseline_optimizes_the_reference_point_too():
+    """The full-space baseline in the same box: its optimum is no worse than
+    VMC's and BVMC's (the full space holds their subspaces) and above the
+    Gramian bound of its own end states; its path starts at its reference
+    and keeps the line of sight from it."""
+    box = [(-2.0, 3.5), (-3.5, 2.5), (-2.0, 2.5)]
+    base = vmc.lvlh.rendezvous(method="baseline", nodes=24, reference_bounds=box)
+    assert base.status == "Solved" and base.method.startswith("Baseline")
+    assert base.gramian_cost < base.cost
+    for method in ("vmc", "bvmc"):
+        free = vmc.lvlh.rendezvous(method=method, reference_bounds=box)
+        assert base.cost <= free.cost * (1.0 + 1e-6)
+    # the rows hold to 1e-9 of the solve's length unit, |r_p(0) - r_ref| = 4.08 km
+    unit = np.linalg.norm(np.array([0.5, -1.0, 0.3]) - np.array([3.0, 2.0, 1.5]))
+    a = base.states[:, :3] - base.r_ref
+    b = base.shadowee - base.r_ref
+    assert np.all(np.linalg.norm(np.cross(a, b), axis=1) < 1e-9 * unit * np.linalg.norm(b, axis=1))
+    np.testing.assert_allclose(base.states[0, :3], base.r_ref, rtol=0.0, atol=1e-9 * unit)

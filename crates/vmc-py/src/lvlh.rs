@@ -70,7 +70,7 @@ pub fn lvlh_monte_carlo(
 /// motion `mean_motion`, by `method` (`vmc`, `bvmc` or `baseline`) on
 /// `nodes` points (BVMC: `n_control` control points of degree `degree`,
 /// `nodes` per knot span). With `reference_bounds` (three `(lower, upper)`
-/// pairs, km) VMC and BVMC optimize the reference point within them,
+/// pairs, km) every method optimizes the reference point within them,
 /// started from `r_ref`. Returns JSON with the plan at its nodes, its cost
 /// and the Gramian minimum between its end states.
 #[pyfunction]

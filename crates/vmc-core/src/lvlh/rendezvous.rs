@@ -1,7 +1,8 @@
 //! Energy-optimal motion-camouflage rendezvous in the LVLH frame: minimize
 //! `J = ∫ ‖a‖² dt` over the shadower's thrust subject to the CW dynamics
 //! (Eq. 7.1) and the MC constraint toward a free (moving) shadowee, with a
-//! fixed reference point.
+//! fixed reference point or, in [`McRendezvous::solve_free_reference`], the
+//! reference point a variable within a box (for all three transcriptions).
 //!
 //! On the MC path `r_a = r_ref + ν (r_p(t) − r_ref)` (Eq. 2.1) the thrust is
 //! algebraic in the PCP through the compact form of
@@ -497,6 +498,53 @@ impl McRendezvous {
         settings: &SqpSettings,
     ) -> Result<RendezvousPlan, LvlhError> {
         let (n, l) = (self.cw.mean_motion, self.length());
+        let (mesh, mut nlp) = self.baseline_nlp(nodes, 0)?;
+        let (x_start, x_end) = (
+            natural(&self.start_state(), n, l),
+            natural(&self.end_state(), n, l),
+        );
+        for (k, s) in [(0, &x_start), (nodes - 1, &x_end)] {
+            for (i, &si) in s.iter().enumerate() {
+                nlp.push(node_var(k, i), 1.0);
+                nlp.close_row(si);
+            }
+        }
+        // line of sight at the interior nodes: two directions normal to q_k
+        let r_ref = self.r_ref.map(|x| x / l);
+        for (k, m) in mesh.motions.iter().enumerate().take(nodes - 1).skip(1) {
+            let q = sub(&m.r, &self.r_ref);
+            for e in normals(&q) {
+                for (i, &ei) in e.iter().enumerate() {
+                    nlp.push(node_var(k, i), ei);
+                }
+                nlp.close_row(dot(&e, &r_ref));
+            }
+        }
+        let x0: Vec<f64> = (0..nlp.n)
+            .map(|j| {
+                let (k, i) = (j / 9, j % 9);
+                if i < 6 {
+                    let tau = (mesh.times[k] - self.t0) / (self.t_f - self.t0);
+                    (1.0 - tau) * x_start[i] + tau * x_end[i]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let sqp = SqpSolver::new(settings.clone()).solve(&mut nlp, &x0);
+        self.baseline_plan(mesh, sqp, l)
+    }
+
+    /// The baseline's LGL mesh and its NLP in natural units with `extra`
+    /// variables after the `9 nodes` node variables: the cost and the
+    /// collocated dynamics `D x − f(x, u) = 0`; the caller adds the end and
+    /// line-of-sight rows.
+    fn baseline_nlp(
+        &self,
+        nodes: usize,
+        extra: usize,
+    ) -> Result<(BaselineMesh, BaselineNlp), LvlhError> {
+        let n = self.cw.mean_motion;
         let lgl = Lgl::new(nodes - 1)?;
         let times = lgl.times(self.t0, self.t_f)?;
         let d = lgl.differentiation_matrix_on(self.t0, self.t_f)? / n;
@@ -506,104 +554,80 @@ impl McRendezvous {
             .map(|w| 0.5 * (self.t_f - self.t0) * w)
             .collect();
         let motions = self.lines(&times)?;
-        let scale = |s: &[f64; 6]| -> [f64; 6] {
-            std::array::from_fn(|i| if i < 3 { s[i] / l } else { s[i] / (n * l) })
-        };
-        let (x_start, x_end) = (scale(&self.start_state()), scale(&self.end_state()));
-        let r_ref = self.r_ref.map(|x| x / l);
-        let nv = 9 * nodes;
-        let var = |k: usize, i: usize| 9 * k + i;
-        let (mut rows, mut cols, mut vals, mut rhs) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut row = 0;
-        let mut push = |r: usize, c: usize, v: f64| {
-            rows.push(r);
-            cols.push(c);
-            vals.push(v);
+        let nv = 9 * nodes + extra;
+        let mut hdiag = vec![0.0; nv];
+        for (k, w) in weights.iter().enumerate() {
+            for i in 6..9 {
+                hdiag[node_var(k, i)] = 2.0 * w * n;
+            }
+        }
+        let mut nlp = BaselineNlp {
+            n: nv,
+            rows: Vec::new(),
+            cols: Vec::new(),
+            vals: Vec::new(),
+            rhs: Vec::new(),
+            bilinear: Vec::new(),
+            hdiag,
+            lb: vec![f64::NEG_INFINITY; nv],
+            ub: vec![f64::INFINITY; nv],
         };
         // collocation D x − f(x, u) = 0 (natural units, n = 1)
         for k in 0..nodes {
             for i in 0..6 {
                 for j in 0..nodes {
-                    push(row, var(j, i), d[(k, j)]);
+                    nlp.push(node_var(j, i), d[(k, j)]);
                 }
                 match i {
-                    0..=2 => push(row, var(k, 3 + i), -1.0),
+                    0..=2 => nlp.push(node_var(k, 3 + i), -1.0),
                     3 => {
-                        push(row, var(k, 0), -3.0);
-                        push(row, var(k, 4), -2.0);
-                        push(row, var(k, 6), -1.0);
+                        nlp.push(node_var(k, 0), -3.0);
+                        nlp.push(node_var(k, 4), -2.0);
+                        nlp.push(node_var(k, 6), -1.0);
                     }
                     4 => {
-                        push(row, var(k, 3), 2.0);
-                        push(row, var(k, 7), -1.0);
+                        nlp.push(node_var(k, 3), 2.0);
+                        nlp.push(node_var(k, 7), -1.0);
                     }
                     _ => {
-                        push(row, var(k, 2), 1.0);
-                        push(row, var(k, 8), -1.0);
+                        nlp.push(node_var(k, 2), 1.0);
+                        nlp.push(node_var(k, 8), -1.0);
                     }
                 }
-                rhs.push(0.0);
-                row += 1;
+                nlp.close_row(0.0);
             }
         }
-        for (k, s) in [(0, &x_start), (nodes - 1, &x_end)] {
-            for (i, &si) in s.iter().enumerate() {
-                push(row, var(k, i), 1.0);
-                rhs.push(si);
-                row += 1;
-            }
-        }
-        // line of sight at the interior nodes: two directions normal to q_k
-        for (k, m) in motions.iter().enumerate().take(nodes - 1).skip(1) {
-            let q = sub(&m.r, &self.r_ref);
-            for e in normals(&q) {
-                for (i, &ei) in e.iter().enumerate() {
-                    push(row, var(k, i), ei);
-                }
-                rhs.push(dot(&e, &r_ref));
-                row += 1;
-            }
-        }
-        let m_eq = row;
-        let mut hdiag = vec![0.0; nv];
-        for (k, w) in weights.iter().enumerate() {
-            for i in 6..9 {
-                hdiag[var(k, i)] = 2.0 * w * n;
-            }
-        }
-        let mut nlp = LinearNlp {
-            n: nv,
-            m_eq,
-            rows,
-            cols,
-            vals,
-            rhs,
-            hdiag,
-        };
-        let x0: Vec<f64> = (0..nv)
-            .map(|j| {
-                let (k, i) = (j / 9, j % 9);
-                if i < 6 {
-                    let tau = (times[k] - self.t0) / (self.t_f - self.t0);
-                    (1.0 - tau) * x_start[i] + tau * x_end[i]
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let mut solver = SqpSolver::new(settings.clone());
-        let sqp = solver.solve(&mut nlp, &x0);
+        Ok((
+            BaselineMesh {
+                lgl,
+                times,
+                weights,
+                motions,
+            },
+            nlp,
+        ))
+    }
+
+    /// The baseline's plan from the node variables of `sqp.x` (natural units
+    /// of length `l`), with this problem's reference.
+    fn baseline_plan(
+        &self,
+        mesh: BaselineMesh,
+        sqp: SqpResult,
+        l: f64,
+    ) -> Result<RendezvousPlan, LvlhError> {
+        let n = self.cw.mean_motion;
+        let nodes = mesh.times.len();
         let mut states = Vec::with_capacity(nodes);
         let mut thrust = Vec::with_capacity(nodes);
         let mut nu = Vec::with_capacity(nodes);
         let mut cost = 0.0;
         for k in 0..nodes {
-            let z = &sqp.x[var(k, 0)..var(k, 9)];
+            let z = &sqp.x[node_var(k, 0)..node_var(k, 9)];
             let s: [f64; 6] = std::array::from_fn(|i| if i < 3 { z[i] * l } else { z[i] * n * l });
             let a: [f64; 3] = std::array::from_fn(|i| z[6 + i] * n * n * l);
-            cost += weights[k] * dot(&a, &a);
-            let q = sub(&motions[k].r, &self.r_ref);
+            cost += mesh.weights[k] * dot(&a, &a);
+            let q = sub(&mesh.motions[k].r, &self.r_ref);
             nu.push(dot(&sub(&s[..3], &self.r_ref), &q) / dot(&q, &q));
             states.push(s);
             thrust.push(a);
@@ -612,10 +636,10 @@ impl McRendezvous {
             method: RendezvousMethod::Baseline { nodes },
             r_ref: self.r_ref,
             curve: Curve::States {
-                interp: lgl.interpolator(self.t0, self.t_f)?,
+                interp: mesh.lgl.interpolator(self.t0, self.t_f)?,
             },
-            times,
-            weights,
+            times: mesh.times,
+            weights: mesh.weights,
             states,
             thrust,
             nu,
@@ -1007,21 +1031,71 @@ impl NlpProblem for QuadraticNlp {
     }
 }
 
-/// `min Σ h_j x_j² / 2` s.t. sparse linear equalities (the baseline QP).
-struct LinearNlp {
+/// The baseline's node variables: `(r, ṙ, a)` of node `k` at `9 k .. 9 k + 9`.
+const fn node_var(k: usize, i: usize) -> usize {
+    9 * k + i
+}
+
+/// A state in natural units (length `l`, time `1/n`).
+fn natural(s: &[f64; 6], n: f64, l: f64) -> [f64; 6] {
+    std::array::from_fn(|i| if i < 3 { s[i] / l } else { s[i] / (n * l) })
+}
+
+/// The baseline's LGL mesh: nodes, quadrature weights, the shadowee there.
+struct BaselineMesh {
+    lgl: Lgl,
+    times: Vec<f64>,
+    weights: Vec<f64>,
+    motions: Vec<Motion<f64, 3>>,
+}
+
+/// `min Σ h_j x_j² / 2` s.t. sparse equalities, each linear plus a sum of
+/// products `x_a x_b`, and `lb ≤ x ≤ ub` (the baseline's NLP: a QP for a
+/// fixed reference, which has no products).
+struct BaselineNlp {
     n: usize,
-    m_eq: usize,
+    /// The linear part as triplets.
     rows: Vec<usize>,
     cols: Vec<usize>,
     vals: Vec<f64>,
     rhs: Vec<f64>,
+    /// The products `(row, a, b)`: `+ x_a x_b` in row `row`, `a ≠ b`.
+    bilinear: Vec<[usize; 3]>,
     /// The Hessian's diagonal (the cost is `Σ hdiag_j x_j² / 2`).
     hdiag: Vec<f64>,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
 }
 
-impl NlpProblem for LinearNlp {
+impl BaselineNlp {
+    /// Adds `v x_c` to the row being written.
+    fn push(&mut self, c: usize, v: f64) {
+        self.rows.push(self.rhs.len());
+        self.cols.push(c);
+        self.vals.push(v);
+    }
+
+    /// Adds `x_a x_b` to the row being written.
+    #[track_caller]
+    fn push_bilinear(&mut self, a: usize, b: usize) {
+        assert_ne!(a, b, "a product of two different variables");
+        self.bilinear.push([self.rhs.len(), a, b]);
+    }
+
+    /// Ends the row being written with the right-hand side `rhs`.
+    fn close_row(&mut self, rhs: f64) {
+        self.rhs.push(rhs);
+    }
+}
+
+impl NlpProblem for BaselineNlp {
     fn dims(&self) -> Dims {
-        Dims::new(self.n, self.m_eq, 0)
+        Dims::new(self.n, self.rhs.len(), 0)
+    }
+
+    fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+        lb.copy_from_slice(&self.lb);
+        ub.copy_from_slice(&self.ub);
     }
 
     fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
@@ -1046,29 +1120,46 @@ impl NlpProblem for LinearNlp {
         for k in 0..self.vals.len() {
             c_eq[self.rows[k]] += self.vals[k] * x[self.cols[k]];
         }
+        for &[r, a, b] in &self.bilinear {
+            c_eq[r] += x[a] * x[b];
+        }
         Ok(())
     }
 
+    /// The linear triplets, then `(row, a)` and `(row, b)` of each product.
     fn jacobian_pattern(&self) -> (Pattern, Pattern) {
-        (
-            Pattern::new(self.rows.clone(), self.cols.clone()),
-            Pattern::empty(),
-        )
+        let (mut rows, mut cols) = (self.rows.clone(), self.cols.clone());
+        for &[r, a, b] in &self.bilinear {
+            rows.extend([r, r]);
+            cols.extend([a, b]);
+        }
+        (Pattern::new(rows, cols), Pattern::empty())
     }
 
     fn jacobian_values(
         &mut self,
-        _: &[f64],
+        x: &[f64],
         jac: &mut [f64],
         _: &mut [f64],
     ) -> Result<(), EvalError> {
-        jac.copy_from_slice(&self.vals);
+        let (linear, products) = jac.split_at_mut(self.vals.len());
+        linear.copy_from_slice(&self.vals);
+        for (out, &[_, a, b]) in products.chunks_exact_mut(2).zip(&self.bilinear) {
+            out[0] = x[b];
+            out[1] = x[a];
+        }
         Ok(())
     }
 
+    /// The diagonal, then one entry per product (`∂²(x_a x_b)/∂x_a∂x_b = 1`).
     fn hessian_pattern(&self) -> Option<Pattern> {
-        let idx: Vec<usize> = (0..self.n).collect();
-        Some(Pattern::new(idx.clone(), idx))
+        let (mut rows, mut cols): (Vec<usize>, Vec<usize>) =
+            ((0..self.n).collect(), (0..self.n).collect());
+        for &[_, a, b] in &self.bilinear {
+            rows.push(a.max(b));
+            cols.push(a.min(b));
+        }
+        Some(Pattern::new(rows, cols))
     }
 
     fn preferred_hessian(&self) -> crate::nlp::HessianMode {
@@ -1079,12 +1170,16 @@ impl NlpProblem for LinearNlp {
         &mut self,
         _: &[f64],
         obj_factor: f64,
-        _: &[f64],
+        lambda_eq: &[f64],
         _: &[f64],
         out: &mut [f64],
     ) -> Result<(), EvalError> {
-        for (o, h) in out.iter_mut().zip(&self.hdiag) {
+        let (diagonal, products) = out.split_at_mut(self.n);
+        for (o, h) in diagonal.iter_mut().zip(&self.hdiag) {
             *o = obj_factor * h;
+        }
+        for (o, &[r, ..]) in products.iter_mut().zip(&self.bilinear) {
+            *o = lambda_eq[r];
         }
         Ok(())
     }

@@ -1,5 +1,6 @@
 //! The MC rendezvous with the reference point as a variable: VMC's or
-//! BVMC's PCP coefficients `c` and the reference `r` (within a box) together.
+//! BVMC's PCP coefficients `c`, or the baseline's node states and controls,
+//! and the reference `r` (within a box) together.
 //!
 //! The shadower starts at the reference (`ν(t0) = 0`), so choosing `r`
 //! chooses where it starts, and with it the line of sight it must hold. The
@@ -10,10 +11,28 @@
 //! vectors. The cost `Σ w_k ‖a_k‖²` is then a quartic whose exact Hessian is
 //! `2 JᵀWJ` plus the bilinear cross block `2 Gᵐᵀ W a` between `c` and `r_m`.
 //! The end rows on `ν`, `ν̇` stay linear in `c`.
+//!
+//! The baseline keeps its quadratic cost and collocated dynamics; its end
+//! rows `r_0 = r`, `ṙ_0 = ν̇_0 (r_p(t0) − r)` and
+//! `ṙ_N = ṙ_p(t_f) + ν̇_f (r_p(t_f) − r)` are linear in `r`. Its
+//! line-of-sight rows cannot keep the fixed reference's form
+//! `e_{k,m}(r)ᵀ (r_k − r) = 0`: no pair of normals `e_{k,m}(q)` is smooth
+//! over every direction `q` (the hairy-ball theorem), and a frame frozen at
+//! the starting `q` degenerates once the line of sight has turned by 90°,
+//! which it does on the way to the interior optimum. Each interior node
+//! carries its PCP value `ν_k` instead, with the three rows
+//! `r_k − r − ν_k (r_p(t_k) − r) = 0`: bilinear in `(ν_k, r)`, with the
+//! identity in `r_k`, so their Jacobian has full row rank everywhere, and
+//! equivalent to the two normal rows wherever the line of sight is not zero.
+//! The Lagrangian's Hessian is the cost's diagonal plus the multiplier of
+//! each row in its `(ν_k, r_m)` entry.
 
 use nalgebra::{DMatrix, DVector};
 
-use super::{McRendezvous, RendezvousMethod, RendezvousPlan, at_least};
+use super::{
+    BaselineMesh, BaselineNlp, McRendezvous, RendezvousMethod, RendezvousPlan, at_least, natural,
+    node_var,
+};
 use crate::mc::Motion;
 use crate::model::{Bound, ClohessyWiltshire};
 use crate::nlp::{Dims, EvalError, NlpProblem, Pattern, SqpSettings, SqpSolver};
@@ -22,20 +41,20 @@ use super::super::LvlhError;
 use super::super::motion_camouflage::compact_form;
 
 impl McRendezvous {
-    /// Solves VMC or BVMC with the reference point optimized within
-    /// `reference_bounds`
-    /// (km, per axis), started from this problem's reference. The plan's
-    /// [`problem`](RendezvousPlan::problem) and `r_ref` are the optimized
-    /// ones; its cost is at most the fixed-reference plan's at any reference
-    /// in the box (a local minimum over the box, from this start).
+    /// Solves VMC, BVMC or the baseline with the reference point optimized
+    /// within `reference_bounds` (km, per axis), started from this problem's
+    /// reference. The plan's [`problem`](RendezvousPlan::problem) and `r_ref`
+    /// are the optimized ones; its cost is at most the fixed-reference plan's
+    /// at any reference in the box (a local minimum over the box, from this
+    /// start).
     ///
     /// # Errors
     ///
-    /// As [`McRendezvous::solve`], [`LvlhError::OutOfRange`] for the baseline
-    /// (its line-of-sight rows are written for a fixed reference),
-    /// [`LvlhError::BadBound`] for a bound that does not hold this problem's
-    /// reference, and [`LvlhError::ReferenceOnShadowee`] when the optimum
-    /// lands on the shadowee's start.
+    /// As [`McRendezvous::solve`], [`LvlhError::BadBound`] for a bound that
+    /// does not hold this problem's reference,
+    /// [`LvlhError::ReferenceOnShadowee`] when the optimum lands on the
+    /// shadowee's start and, for the baseline,
+    /// [`LvlhError::SingularGeometry`] when the shadowee passes through it.
     pub fn solve_free_reference(
         &self,
         method: RendezvousMethod,
@@ -53,8 +72,13 @@ impl McRendezvous {
                 });
             }
         }
-        if let RendezvousMethod::Vmc { nodes } = method {
-            at_least("nodes", nodes, 5)?;
+        match method {
+            RendezvousMethod::Vmc { nodes } => at_least("nodes", nodes, 5)?,
+            RendezvousMethod::Baseline { nodes } => {
+                at_least("nodes", nodes, 3)?;
+                return self.solve_free_baseline(nodes, reference_bounds, settings);
+            }
+            RendezvousMethod::Bvmc { .. } => {}
         }
         let basis = self.pcp_basis(method)?;
         let mut nlp = FreeReferenceNlp::new(
@@ -69,7 +93,14 @@ impl McRendezvous {
         let sqp = SqpSolver::new(settings.clone()).solve(&mut nlp, &x0);
         let nc = basis.b[0].ncols();
         let r_ref: [f64; 3] = std::array::from_fn(|m| sqp.x[nc + m] * nlp.length);
-        let solved = McRendezvous::new(
+        let solved = self.with_reference(r_ref)?;
+        let c = sqp.x[..nc].to_vec();
+        Ok(solved.pcp_plan(method, basis.times, basis.weights, basis.curve.with(c), sqp))
+    }
+
+    /// This problem with the reference `r_ref`.
+    fn with_reference(&self, r_ref: [f64; 3]) -> Result<Self, LvlhError> {
+        Self::new(
             self.cw,
             self.shadowee0,
             self.t0,
@@ -77,9 +108,117 @@ impl McRendezvous {
             r_ref,
             self.nu_dot[0],
             self.nu_dot[1],
-        )?;
-        let c = sqp.x[..nc].to_vec();
-        Ok(solved.pcp_plan(method, basis.times, basis.weights, basis.curve.with(c), sqp))
+        )
+    }
+
+    /// The baseline with the reference as a variable (see the
+    /// [module docs](self)), started from the fixed-reference baseline's
+    /// optimum at this problem's reference: a feasible point, from which the
+    /// SQP only has to trade cost along the constraints (from the straight
+    /// MC guess `ν = τ` it stalls, locally infeasible, on the test problem).
+    fn solve_free_baseline(
+        &self,
+        nodes: usize,
+        bounds: &[Bound; 3],
+        settings: &SqpSettings,
+    ) -> Result<RendezvousPlan, LvlhError> {
+        let (mut mesh, mut nlp, layout) = self.free_baseline_nlp(nodes, bounds)?;
+        let l = self.length();
+        let fixed = self.solve_baseline(nodes, settings)?;
+        let mut x0 = vec![0.0; nlp.n];
+        x0[..node_var(nodes, 0)].copy_from_slice(&fixed.sqp.x);
+        for (k, &nu) in fixed.nu.iter().enumerate() {
+            if let Some(j) = layout.nu(k) {
+                x0[j] = nu;
+            }
+        }
+        for m in 0..3 {
+            x0[layout.r(m)] = self.r_ref[m] / l;
+        }
+        let sqp = SqpSolver::new(settings.clone()).solve(&mut nlp, &x0);
+        let solved = self.with_reference(std::array::from_fn(|m| sqp.x[layout.r(m)] * l))?;
+        mesh.motions = solved.lines(&mesh.times)?;
+        solved.baseline_plan(mesh, sqp, l)
+    }
+
+    /// The free-reference baseline's NLP (natural units of this problem's
+    /// reference) and where its variables are.
+    fn free_baseline_nlp(
+        &self,
+        nodes: usize,
+        bounds: &[Bound; 3],
+    ) -> Result<(BaselineMesh, BaselineNlp, FreeBaselineLayout), LvlhError> {
+        let (n, l) = (self.cw.mean_motion, self.length());
+        let (mesh, mut nlp) = self.baseline_nlp(nodes, nodes - 2 + 3)?;
+        let layout = FreeBaselineLayout { nodes };
+        // the shadowee's state at the nodes
+        let p: Vec<[f64; 6]> = mesh
+            .motions
+            .iter()
+            .map(|m| {
+                let s = [m.r[0], m.r[1], m.r[2], m.r_dot[0], m.r_dot[1], m.r_dot[2]];
+                natural(&s, n, l)
+            })
+            .collect();
+        let (rate0, rate_f, last) = (self.nu_dot[0] / n, self.nu_dot[1] / n, nodes - 1);
+        // the start on the reference, r_0 = r, ṙ_0 = ν̇_0 (r_p(t0) − r)
+        for m in 0..3 {
+            nlp.push(node_var(0, m), 1.0);
+            nlp.push(layout.r(m), -1.0);
+            nlp.close_row(0.0);
+        }
+        for m in 0..3 {
+            nlp.push(node_var(0, 3 + m), 1.0);
+            nlp.push(layout.r(m), rate0);
+            nlp.close_row(rate0 * p[0][m]);
+        }
+        // the end on the shadowee, ṙ_N = ṙ_p(t_f) + ν̇_f (r_p(t_f) − r)
+        for m in 0..3 {
+            nlp.push(node_var(last, m), 1.0);
+            nlp.close_row(p[last][m]);
+        }
+        for m in 0..3 {
+            nlp.push(node_var(last, 3 + m), 1.0);
+            nlp.push(layout.r(m), rate_f);
+            nlp.close_row(p[last][3 + m] + rate_f * p[last][m]);
+        }
+        // on the line of sight, r_k − r − ν_k (r_p(t_k) − r) = 0
+        for (k, pk) in p.iter().enumerate().take(last).skip(1) {
+            let nu = layout.nu(k).expect("an interior node");
+            for m in 0..3 {
+                nlp.push(node_var(k, m), 1.0);
+                nlp.push(layout.r(m), -1.0);
+                nlp.push(nu, -pk[m]);
+                nlp.push_bilinear(nu, layout.r(m));
+                nlp.close_row(0.0);
+            }
+        }
+        for (m, b) in bounds.iter().enumerate() {
+            nlp.lb[layout.r(m)] = b.lower / l;
+            nlp.ub[layout.r(m)] = b.upper / l;
+        }
+        Ok((mesh, nlp, layout))
+    }
+}
+
+/// The free-reference baseline's variables: the node variables, then `ν_k`
+/// of the interior nodes, then `r`.
+#[derive(Debug, Clone, Copy)]
+struct FreeBaselineLayout {
+    nodes: usize,
+}
+
+impl FreeBaselineLayout {
+    /// `ν_k`'s index, for an interior node `k`.
+    fn nu(&self, k: usize) -> Option<usize> {
+        (1..self.nodes - 1)
+            .contains(&k)
+            .then(|| node_var(self.nodes, 0) + k - 1)
+    }
+
+    /// `r_m`'s index.
+    fn r(&self, m: usize) -> usize {
+        node_var(self.nodes, 0) + self.nodes - 2 + m
     }
 }
 
@@ -300,7 +439,9 @@ impl NlpProblem for FreeReferenceNlp {
 
 #[cfg(test)]
 mod tests {
+    use super::super::{norm, sub};
     use super::*;
+    use crate::mc::Pcp;
     use crate::nlp::Status;
 
     fn problem() -> McRendezvous {
@@ -343,6 +484,8 @@ mod tests {
     };
 
     const VMC: RendezvousMethod = RendezvousMethod::Vmc { nodes: 16 };
+
+    const BASELINE: RendezvousMethod = RendezvousMethod::Baseline { nodes: 24 };
 
     /// The fixed-reference optimum's cost at `r_ref`.
     fn fixed_cost(r_ref: [f64; 3], method: RendezvousMethod) -> f64 {
@@ -401,8 +544,9 @@ mod tests {
     /// Inside the wide box: two starts reach the same reference; the cost
     /// beats the fixed reference's; it is the fixed-reference optimum at the
     /// optimized reference, stationary there in each axis (the envelope
-    /// theorem, by differences of fixed-reference solves); the full-space
-    /// baseline at that reference is no worse, and the Gramian bound below.
+    /// theorem, by differences of fixed-reference solves). The baseline's
+    /// comparisons are in
+    /// `the_free_baseline_is_no_worse_than_vmc_and_bvmc_and_stationary`.
     #[test]
     fn an_interior_optimum_is_stationary_for_the_fixed_reference_cost() {
         let settings = SqpSettings::default();
@@ -411,18 +555,11 @@ mod tests {
             let free = problem()
                 .solve_free_reference(method, &wide(), &settings)
                 .unwrap();
-            let other = McRendezvous::new(
-                problem().cw,
-                problem().shadowee0,
-                0.0,
-                1500.0,
-                [-0.5, -2.0, -0.5],
-                2e-4,
-                0.0,
-            )
-            .unwrap()
-            .solve_free_reference(method, &wide(), &settings)
-            .unwrap();
+            let other = problem()
+                .with_reference([-0.5, -2.0, -0.5])
+                .unwrap()
+                .solve_free_reference(method, &wide(), &settings)
+                .unwrap();
             eprintln!(
                 "{method:?}: r_ref {:?} / {:?}, J {:.6e} (fixed {:.6e}), {} / {} iterations",
                 free.r_ref,
@@ -446,46 +583,260 @@ mod tests {
                 assert!(free.r_ref[m] > b.lower + 0.1 && free.r_ref[m] < b.upper - 0.1);
             }
             assert!(free.cost < 0.5 * fixed.cost, "{method:?}");
-            assert!(
-                (fixed_cost(free.r_ref, method) - free.cost).abs() <= 1e-6 * free.cost,
-                "{method:?}"
-            );
-            let h = 1e-3;
-            for m in 0..3 {
-                let shifted = |dr: f64| {
-                    let mut r = free.r_ref;
-                    r[m] += dr;
-                    fixed_cost(r, method)
-                };
-                let slope = (shifted(h) - shifted(-h)) / (2.0 * h) / free.cost;
-                assert!(
-                    slope.abs() < 1e-4,
-                    "{method:?} r[{m}]: relative slope {slope:.2e}"
-                );
-            }
-            let at = free.problem();
-            let base = at
-                .solve(RendezvousMethod::Baseline { nodes: 24 }, &settings)
-                .unwrap();
-            let gram = at.gramian_minimum().unwrap();
-            assert!(base.cost <= free.cost * (1.0 + 1e-6), "{method:?}");
-            assert!(gram.cost < base.cost, "{method:?}");
+            assert_stationary(&free);
         }
     }
 
-    /// Away from the shadowee the cost falls toward it: the optimum is the
-    /// box's nearest corner, and the cost rises inward from it.
+    /// The fixed-reference optimum at `free`'s reference has `free`'s cost,
+    /// and its relative slope there is below 1e-4 in each axis (central
+    /// differences of fixed-reference solves, 1 m each side).
+    #[track_caller]
+    fn assert_stationary(free: &RendezvousPlan) {
+        let method = free.method;
+        assert!(
+            (fixed_cost(free.r_ref, method) - free.cost).abs() <= 1e-6 * free.cost,
+            "{method:?}"
+        );
+        let h = 1e-3;
+        for m in 0..3 {
+            let shifted = |dr: f64| {
+                let mut r = free.r_ref;
+                r[m] += dr;
+                fixed_cost(r, method)
+            };
+            let slope = (shifted(h) - shifted(-h)) / (2.0 * h) / free.cost;
+            assert!(
+                slope.abs() < 1e-4,
+                "{method:?} r[{m}]: relative slope {slope:.2e}"
+            );
+        }
+    }
+
+    /// The free baseline's rows vanish on an MC path from any reference
+    /// meeting the end conditions (the start, end and line-of-sight rows,
+    /// not the collocation rows, which the path's thrust is not fed into)
+    /// and not off it; their Jacobian, the gradient and the Lagrangian's
+    /// Hessian match central differences at a point off every row.
+    #[test]
+    fn the_free_baseline_rows_and_their_derivatives() {
+        let p = problem();
+        let nodes = 6;
+        let (mesh, mut nlp, layout) = p.free_baseline_nlp(nodes, &wide()).unwrap();
+        let Dims { n: nv, m_eq, .. } = nlp.dims();
+        let (n, l, t_f) = (p.cw.mean_motion, p.length(), p.t_f);
+        // the cubic PCP with ν(0) = 0, ν̇(0) = ν̇_0, ν(t_f) = 1, ν̇(t_f) = ν̇_f = 0
+        let slope0 = p.nu_dot[0] * t_f;
+        let pcp = |t: f64| {
+            let s = t / t_f;
+            Pcp {
+                v: slope0 * (s * s * s - 2.0 * s * s + s) + 3.0 * s * s - 2.0 * s * s * s,
+                v_dot: (slope0 * (3.0 * s * s - 4.0 * s + 1.0) + 6.0 * s - 6.0 * s * s) / t_f,
+                v_ddot: 0.0,
+            }
+        };
+        let r = [0.2, -1.5, 0.8];
+        let other = p.with_reference(r).unwrap();
+        let mut x = vec![0.0; nv];
+        for (k, &t) in mesh.times.iter().enumerate() {
+            x[node_var(k, 0)..node_var(k, 6)].copy_from_slice(&natural(
+                &other.mc_state(t, &pcp(t)),
+                n,
+                l,
+            ));
+            if let Some(j) = layout.nu(k) {
+                x[j] = pcp(t).v;
+            }
+        }
+        for m in 0..3 {
+            x[layout.r(m)] = r[m] / l;
+        }
+        let rows = |nlp: &mut BaselineNlp, x: &[f64]| {
+            let mut c = vec![0.0; m_eq];
+            nlp.constraints(x, &mut c, &mut []).unwrap();
+            c
+        };
+        let c = rows(&mut nlp, &x);
+        assert_eq!(m_eq, 6 * nodes + 12 + 3 * (nodes - 2));
+        for (i, ci) in c.iter().enumerate().skip(6 * nodes) {
+            assert!(ci.abs() < 1e-14, "row {i}: {ci:e}");
+        }
+        // the same path read against a shifted reference misses the start
+        // and the line of sight
+        let mut off = x.clone();
+        off[layout.r(1)] += 1e-3;
+        let c = rows(&mut nlp, &off);
+        assert!(c[6 * nodes + 1].abs() > 0.5e-3);
+        assert!(c[6 * nodes + 12..].iter().any(|ci| ci.abs() > 1e-5));
+
+        let y: Vec<f64> = (0..nv)
+            .map(|j| x[j] + 0.1 * (1.3 * j as f64).sin())
+            .collect();
+        let lambda: Vec<f64> = (0..m_eq).map(|i| (0.7 * i as f64).cos()).collect();
+        let sigma = 0.8;
+        let (jp, _) = nlp.jacobian_pattern();
+        let mut jv = vec![0.0; jp.len()];
+        nlp.jacobian_values(&y, &mut jv, &mut []).unwrap();
+        let mut jac = DMatrix::<f64>::zeros(m_eq, nv);
+        for (k, v) in jv.iter().enumerate() {
+            jac[(jp.rows()[k], jp.cols()[k])] += v;
+        }
+        let hp = nlp.hessian_pattern().unwrap();
+        let mut hv = vec![0.0; hp.len()];
+        nlp.hessian_values(&y, sigma, &lambda, &[], &mut hv)
+            .unwrap();
+        let mut hess = DMatrix::<f64>::zeros(nv, nv);
+        for (k, v) in hv.iter().enumerate() {
+            let (a, b) = (hp.rows()[k], hp.cols()[k]);
+            assert!(a >= b, "the lower triangle");
+            hess[(a, b)] += v;
+            if a != b {
+                hess[(b, a)] += v;
+            }
+        }
+        // ∇L = σ ∇f + Jᵀ λ from the callbacks
+        let grad_lagrangian = |nlp: &mut BaselineNlp, x: &[f64]| {
+            let mut g = vec![0.0; nv];
+            nlp.gradient(x, &mut g).unwrap();
+            let mut jv = vec![0.0; jp.len()];
+            nlp.jacobian_values(x, &mut jv, &mut []).unwrap();
+            let mut out: Vec<f64> = g.iter().map(|gj| sigma * gj).collect();
+            for (k, v) in jv.iter().enumerate() {
+                out[jp.cols()[k]] += lambda[jp.rows()[k]] * v;
+            }
+            out
+        };
+        let eps = 1e-6;
+        let mut g = vec![0.0; nv];
+        nlp.gradient(&y, &mut g).unwrap();
+        for j in 0..nv {
+            let (mut yp, mut ym) = (y.clone(), y.clone());
+            yp[j] += eps;
+            ym[j] -= eps;
+            let fd = (nlp.objective(&yp).unwrap() - nlp.objective(&ym).unwrap()) / (2.0 * eps);
+            assert!(
+                (fd - g[j]).abs() <= 1e-8 * (1.0 + g[j].abs()),
+                "grad {j}: {fd} vs {}",
+                g[j]
+            );
+            let (cp, cm) = (rows(&mut nlp, &yp), rows(&mut nlp, &ym));
+            for i in 0..m_eq {
+                let fd = (cp[i] - cm[i]) / (2.0 * eps);
+                assert!(
+                    (fd - jac[(i, j)]).abs() <= 1e-8 * (1.0 + fd.abs()),
+                    "jac ({i}, {j}): {fd} vs {}",
+                    jac[(i, j)]
+                );
+            }
+            let (gp, gm) = (
+                grad_lagrangian(&mut nlp, &yp),
+                grad_lagrangian(&mut nlp, &ym),
+            );
+            for i in 0..nv {
+                let fd = (gp[i] - gm[i]) / (2.0 * eps);
+                assert!(
+                    (fd - hess[(i, j)]).abs() <= 1e-7 * (1.0 + fd.abs()),
+                    "hess ({i}, {j}): {fd} vs {}",
+                    hess[(i, j)]
+                );
+            }
+        }
+    }
+
+    /// The free-reference baseline in the wide box: from two starts the same
+    /// interior reference, its path starting there and on the line of sight
+    /// from it. The full space holds VMC's and BVMC's subspaces, so its
+    /// optimum is no worse than theirs, nor than the fixed-reference
+    /// baseline at their optimized references, which is no worse than they
+    /// are there; the Gramian minimum between its own end states lies below
+    /// it; and it is stationary for the fixed-reference baseline's cost.
+    #[test]
+    fn the_free_baseline_is_no_worse_than_vmc_and_bvmc_and_stationary() {
+        let settings = SqpSettings::default();
+        let base = problem()
+            .solve_free_reference(BASELINE, &wide(), &settings)
+            .unwrap();
+        let other = problem()
+            .with_reference([-0.5, -2.0, -0.5])
+            .unwrap()
+            .solve_free_reference(BASELINE, &wide(), &settings)
+            .unwrap();
+        eprintln!(
+            "baseline: r_ref {:?} / {:?}, J {:.6e}, {:?} / {:?}, {} / {} iterations",
+            base.r_ref,
+            other.r_ref,
+            base.cost,
+            base.sqp.status,
+            other.sqp.status,
+            base.sqp.iterations,
+            other.sqp.iterations
+        );
+        for plan in [&base, &other] {
+            assert_eq!(plan.sqp.status, Status::Solved, "{}", plan.sqp.message);
+        }
+        let l = base.problem().length();
+        for m in 0..3 {
+            assert!((base.r_ref[m] - other.r_ref[m]).abs() < 1e-6);
+            let b = wide()[m];
+            assert!(base.r_ref[m] > b.lower + 0.1 && base.r_ref[m] < b.upper - 0.1);
+            assert!((base.states[0][m] - base.r_ref[m]).abs() < 1e-9 * l);
+        }
+        for (s, &t) in base.states.iter().zip(&base.times) {
+            let q = sub(&base.problem().shadowee(t).r, &base.r_ref);
+            let d = sub(&s[..3], &base.r_ref);
+            let cross = [
+                d[1] * q[2] - d[2] * q[1],
+                d[2] * q[0] - d[0] * q[2],
+                d[0] * q[1] - d[1] * q[0],
+            ];
+            assert!(norm(&cross) < 1e-9 * l * norm(&q), "off the line at {t} s");
+        }
+        for method in [VMC, BVMC] {
+            let free = problem()
+                .solve_free_reference(method, &wide(), &settings)
+                .unwrap();
+            assert_eq!(free.sqp.status, Status::Solved, "{method:?}");
+            let fixed = fixed_cost(free.r_ref, BASELINE);
+            eprintln!(
+                "{method:?}: J {:.6e}, the baseline there {fixed:.6e}",
+                free.cost
+            );
+            assert!(fixed <= free.cost * (1.0 + 1e-6), "{method:?}");
+            assert!(base.cost <= fixed * (1.0 + 1e-6), "{method:?}");
+        }
+        let gram = base.problem().gramian_minimum().unwrap();
+        assert!(gram.cost < base.cost, "{} vs {}", gram.cost, base.cost);
+        assert_stationary(&base);
+    }
+
+    /// Away from the shadowee the cost falls toward it: the optimum of VMC
+    /// and of the baseline is the box's nearest corner, and the cost rises
+    /// inward from it.
     #[test]
     fn a_box_away_from_the_shadowee_gives_its_nearest_corner() {
-        let free = problem()
-            .solve_free_reference(VMC, &narrow(), &SqpSettings::default())
-            .unwrap();
-        assert_eq!(free.sqp.status, Status::Solved, "{}", free.sqp.message);
-        for (m, corner) in [1.0, 0.0, 0.5].into_iter().enumerate() {
-            assert!((free.r_ref[m] - corner).abs() < 1e-8, "{:?}", free.r_ref);
-            let mut r = free.r_ref;
-            r[m] += 1e-2;
-            assert!(fixed_cost(r, VMC) > free.cost);
+        for method in [VMC, BASELINE] {
+            let free = problem()
+                .solve_free_reference(method, &narrow(), &SqpSettings::default())
+                .unwrap();
+            eprintln!(
+                "{method:?}: r_ref {:?}, {:?} in {} iterations",
+                free.r_ref, free.sqp.status, free.sqp.iterations
+            );
+            assert_eq!(
+                free.sqp.status,
+                Status::Solved,
+                "{method:?}: {}",
+                free.sqp.message
+            );
+            for (m, corner) in [1.0, 0.0, 0.5].into_iter().enumerate() {
+                assert!(
+                    (free.r_ref[m] - corner).abs() < 1e-8,
+                    "{method:?}: {:?}",
+                    free.r_ref
+                );
+                let mut r = free.r_ref;
+                r[m] += 1e-2;
+                assert!(fixed_cost(r, method) > free.cost, "{method:?}");
+            }
         }
     }
 
@@ -500,16 +851,17 @@ mod tests {
             matches!(&err, LvlhError::BadBound { field, .. } if field == "reference_bounds[2]"),
             "{err}"
         );
-        let err = p
-            .solve_free_reference(
-                RendezvousMethod::Baseline { nodes: 16 },
-                &narrow(),
-                &settings,
-            )
-            .unwrap_err();
-        assert!(
-            matches!(&err, LvlhError::OutOfRange { field, .. } if field == "method"),
-            "{err}"
-        );
+        for method in [
+            RendezvousMethod::Baseline { nodes: 2 },
+            RendezvousMethod::Vmc { nodes: 4 },
+        ] {
+            let err = p
+                .solve_free_reference(method, &narrow(), &settings)
+                .unwrap_err();
+            assert!(
+                matches!(&err, LvlhError::OutOfRange { field, .. } if field == "nodes"),
+                "{method:?}: {err}"
+            );
+        }
     }
 }
