@@ -167,15 +167,15 @@ impl McRendezvous {
             nlp.push(layout.r(m), -1.0);
             nlp.close_row(0.0);
         }
-        for m in 0..3 {
+        for (m, &p0) in p[0][..3].iter().enumerate() {
             nlp.push(node_var(0, 3 + m), 1.0);
             nlp.push(layout.r(m), rate0);
-            nlp.close_row(rate0 * p[0][m]);
+            nlp.close_row(rate0 * p0);
         }
         // the end on the shadowee, ṙ_N = ṙ_p(t_f) + ν̇_f (r_p(t_f) − r)
-        for m in 0..3 {
+        for (m, &pf) in p[last][..3].iter().enumerate() {
             nlp.push(node_var(last, m), 1.0);
-            nlp.close_row(p[last][m]);
+            nlp.close_row(pf);
         }
         for m in 0..3 {
             nlp.push(node_var(last, 3 + m), 1.0);
@@ -185,10 +185,10 @@ impl McRendezvous {
         // on the line of sight, r_k − r − ν_k (r_p(t_k) − r) = 0
         for (k, pk) in p.iter().enumerate().take(last).skip(1) {
             let nu = layout.nu(k).expect("an interior node");
-            for m in 0..3 {
+            for (m, &pkm) in pk[..3].iter().enumerate() {
                 nlp.push(node_var(k, m), 1.0);
                 nlp.push(layout.r(m), -1.0);
-                nlp.push(nu, -pk[m]);
+                nlp.push(nu, -pkm);
                 nlp.push_bilinear(nu, layout.r(m));
                 nlp.close_row(0.0);
             }
