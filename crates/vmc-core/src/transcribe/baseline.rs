@@ -52,7 +52,9 @@
 use num_dual::{Dual64, HyperDual64};
 
 use super::rates::RateRows;
-use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at};
+use super::{
+    Dimensions, Guess, TranscribeError, TranscribedNlp, Transcription, guess_at, guess_final_time,
+};
 use crate::collocation::Lgl;
 use crate::geometry::{ConstraintForm, moving_disc_constraints};
 use crate::mesh::Mesh;
@@ -513,17 +515,7 @@ impl<M: Model + Clone> BaselineNlp<M> {
         }
 
         // Starting point.
-        let guess_tf = match guess {
-            Guess::Solution(s) if free_tf => s.tf,
-            Guess::Trajectory(t) if free_tf => *t.times.last().unwrap_or(&tf_guess),
-            _ => tf_guess,
-        };
-        let (lo, hi) = problem.final_time().bounds();
-        let guess_tf = if free_tf {
-            guess_tf.clamp(lo.max(t0 + f64::EPSILON * t0.abs().max(1.0)), hi)
-        } else {
-            tf_guess
-        };
+        let guess_tf = guess_final_time(problem, guess, f64::EPSILON * t0.abs().max(1.0));
         // Each interval's times from its rule, as the one-interval rule gives them.
         let mut times = Vec::with_capacity(nodes);
         let at = |i: usize| match i {

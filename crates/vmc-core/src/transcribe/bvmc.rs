@@ -106,10 +106,11 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::bvmc_lemmas::SplineLemmaPlan;
-use super::flat_nlp::{Evaluated, FlatNlp, Frame, Parameterization, invalid, row_major};
+use super::flat_nlp::{Evaluated, FlatNlp, Parameterization};
+use super::frame::{Frame, node_major, prey_spline};
 use super::vmc_lemmas::LemmaError;
 use super::{Guess, ReferencePoint, TranscribeError, Transcription};
-use crate::bspline::{BSplineBasis, BSplineError};
+use crate::bspline::BSplineBasis;
 use crate::collocation::Barycentric;
 use crate::geometry::ConstraintForm;
 use crate::mc::ComponentPolicy;
@@ -229,28 +230,12 @@ pub struct BvmcMap {
     gauge: Vec<Vec<f64>>,
 }
 
-fn basis_error(e: BSplineError) -> TranscribeError {
-    match e {
-        BSplineError::DegreeTooHigh { .. } => invalid("degree", e.to_string()),
-        BSplineError::TooFewControlPoints { .. } => invalid("control_points", e.to_string()),
-        other => invalid("degree", other.to_string()),
-    }
-}
-
 impl BvmcMap {
     fn new(bvmc: &Bvmc, frame: &Frame) -> Result<Self, TranscribeError> {
-        if bvmc.degree == 0 {
-            return Err(invalid(
-                "degree",
-                "must be at least 1: the flat map needs the prey's velocity",
-            ));
-        }
-        let unit = BSplineBasis::uniform(bvmc.degree, bvmc.control_points, 0.0, 1.0)
-            .map_err(basis_error)?;
+        let unit = prey_spline(bvmc.degree, bvmc.control_points)?;
         let (na, np, nc) = (frame.na, frame.np(), unit.n_control());
         let grid = &frame.grid;
-        let mats = unit.matrices(&grid.tau, 2).map_err(basis_error)?;
-        let b = [0, 1, 2].map(|j| row_major(&mats[j]));
+        let b = frame.spline_maps(&unit)?;
         let (d0, dn) = frame.end_offsets();
         let [vel0, veln] = &frame.velocity;
         let (v0, vn) = (vel0.is_some(), veln.is_some());
@@ -260,15 +245,10 @@ impl BvmcMap {
         let free_cp: Vec<usize> = (0..na * nc)
             .filter(|&i| !plan.is_computed_control(i / nc, i % nc))
             .collect();
-        let goal_guess = frame.goal_at(frame.tf_guess);
-        let start = &frame.start;
         // PCPs in position units: a unit step of a PCP variable moves its node by
         // about one length unit (the mean distance of the prey from r_ref).
-        let pcp_scale = frame.mean_distance(|k| {
-            (0..na)
-                .map(|c| start[c] + grid.tau[k] * (goal_guess[c] - start[c]))
-                .collect()
-        });
+        let line = frame.line(&frame.goal_at(frame.tf_guess));
+        let pcp_scale = frame.mean_distance(|k| line[k].clone());
         // Rows in position units (`pcp_scale` per unit of v), like the PCP variables.
         let weights = &grid.weights;
         let gauge_row = |j: usize| -> Vec<f64> {
@@ -509,13 +489,10 @@ impl Parameterization for BvmcMap {
 
     /// The BVMC data of Table 5.1 beyond the shared dimensions.
     fn method_data(&self, frame: &Frame, at: &Evaluated<'_>) -> MethodData {
-        let (np, na, nc) = (frame.np(), self.na, self.nc);
-        let t0 = frame.t0;
+        let (na, t0) = (self.na, frame.t0);
         MethodData::Bvmc {
             pcps: at.pcps.to_vec(),
-            prey: (0..np)
-                .map(|k| (0..na).map(|c| at.prey_nodes[c * np + k]).collect())
-                .collect(),
+            prey: node_major(at.prey_nodes, na),
             reference: at.reference.to_vec(),
             degree: self.degree,
             knots: self
@@ -524,9 +501,7 @@ impl Parameterization for BvmcMap {
                 .iter()
                 .map(|s| t0 + s * (at.tf - t0))
                 .collect(),
-            control_points: (0..nc)
-                .map(|j| (0..na).map(|c| at.prey[c * nc + j]).collect())
-                .collect(),
+            control_points: node_major(at.prey, na),
             free_pcps: self.free_v.len(),
             computed_pcps: 2 + self.plan.computed_pcps().len(),
             free_control_values: self.free_cp.len(),

@@ -36,284 +36,18 @@
 //! affine, of the lemma outputs (hyper-dual numbers). All scratch is
 //! allocated when the NLP is built; the callbacks do not allocate.
 
-use nalgebra::DMatrix;
 use num_dual::{Dual64, HyperDual64};
 
 use super::flat::{self, FlatParts, NodeContext, Tf};
+use super::frame::Frame;
 use super::rates::{LocalRates, RateRows};
 use super::vmc_lemmas::LemmaError;
-use super::{Dimensions, Guess, ReferencePoint, TranscribeError, TranscribedNlp, guess_at};
-use crate::collocation::Lgl;
-use crate::geometry::ConstraintForm;
+use super::{Dimensions, Guess, TranscribeError, TranscribedNlp, guess_at, guess_final_time};
 use crate::mc;
-use crate::model::{MAX_POSITIONS, Model, Scalar};
+use crate::model::{Model, Scalar};
 use crate::nlp::{Dims, EvalError, HessianMode, NlpProblem, Pattern, SqpResult, Status};
 use crate::problem::{FinalTime, Problem};
 use crate::solution::{MethodData, Solution};
-
-/// A setting the transcription cannot use, by field.
-pub(super) fn invalid(field: impl Into<String>, reason: impl Into<String>) -> TranscribeError {
-    TranscribeError::Unsupported {
-        field: field.into(),
-        reason: reason.into(),
-    }
-}
-
-/// `field` must be a finite point with `na` coordinates.
-pub(super) fn check_point(field: &str, r: &[f64], na: usize) -> Result<(), TranscribeError> {
-    if r.len() != na {
-        return Err(invalid(
-            field,
-            format!("needs {na} entries (got {})", r.len()),
-        ));
-    }
-    if let Some(i) = r.iter().position(|x| !x.is_finite()) {
-        return Err(invalid(format!("{field}[{i}]"), "must be finite"));
-    }
-    Ok(())
-}
-
-/// [`ReferencePoint::Auto`]: from the midpoint of `start` and `goal`, ten path
-/// lengths (at least 10) along `(1, −1, 1)/√n_a`.
-pub(super) fn auto_reference(start: &[f64], goal: &[f64]) -> Vec<f64> {
-    let na = start.len();
-    let len = start
-        .iter()
-        .zip(goal)
-        .map(|(a, b)| (b - a) * (b - a))
-        .sum::<f64>()
-        .sqrt();
-    let dist = 10.0 * len.max(1.0);
-    (0..na)
-        .map(|c| {
-            let sign = if c % 2 == 0 { 1.0 } else { -1.0 };
-            0.5 * (start[c] + goal[c]) + sign * dist / (na as f64).sqrt()
-        })
-        .collect()
-}
-
-/// The entries of `m` row by row.
-pub(super) fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
-    m.transpose().as_slice().to_vec()
-}
-
-/// The LGL nodes on the normalized time `τ ∈ [0, 1]`.
-#[derive(Debug, Clone)]
-pub struct Grid {
-    /// `N`: the nodes are `0..=N`.
-    pub n: usize,
-    /// `τ_k`, exactly 0 and 1 at the ends.
-    pub tau: Vec<f64>,
-    /// LGL quadrature weights on `[−1, 1]`.
-    pub weights: Vec<f64>,
-    /// The differentiation matrix on `[−1, 1]` (the lemmas of Ch. 3 pair it
-    /// with `s = 2/(t_f − t_0)`).
-    pub d: DMatrix<f64>,
-    /// `d/dτ = 2 D` (the lemmas of Ch. 5 pair it with `Δt`).
-    pub d_tau: DMatrix<f64>,
-    /// `I`, `D_τ` and `D_τ²` row-major: the nodal values of a function and
-    /// of its first two `τ`-derivatives as linear maps of its nodal values.
-    pub nodal: [Vec<f64>; 3],
-}
-
-/// What every parameterization needs of the problem, settled before it is
-/// built: the grid, the boundary conditions and the reference point's guess.
-#[derive(Debug, Clone)]
-pub struct Frame {
-    pub grid: Grid,
-    pub na: usize,
-    pub t0: f64,
-    pub tf_guess: f64,
-    pub start: Vec<f64>,
-    /// The goal at `t = 0` of a moving target (plus `drift t_f`).
-    pub goal: Vec<f64>,
-    pub drift: Option<Vec<f64>>,
-    /// The reference point, or an optimized one's starting value.
-    pub ref_guess: Vec<f64>,
-    pub optimized_reference: bool,
-    /// The middle of the start and the guessed goal, and the reference
-    /// point's starting distance from it ([`Frame::pcp_factor`]).
-    center: Vec<f64>,
-    center_distance: f64,
-    /// Prescribed initial and final velocities.
-    pub velocity: [Option<Vec<f64>>; 2],
-    /// Headings with free speed at the ends.
-    pub heading: [Option<f64>; 2],
-    /// How the obstacle rows are written (default [`ConstraintForm::Squared`]).
-    pub obstacle_form: ConstraintForm,
-}
-
-impl Frame {
-    /// Checks what every VMC method needs (start and goal positions, enough
-    /// nodes, a valid reference point, planar positions for a heading) and
-    /// builds the grid. `method` names the method in the errors.
-    pub(super) fn new<M: Model>(
-        problem: &Problem<M>,
-        nodes: usize,
-        reference: &ReferencePoint,
-        method: &str,
-    ) -> Result<Self, TranscribeError> {
-        let na = problem.dims().n_a;
-        let start = problem.initial().position.clone().ok_or_else(|| {
-            invalid(
-                "initial.position",
-                format!("{method} needs a start position"),
-            )
-        })?;
-        let goal =
-            problem.terminal().position.clone().ok_or_else(|| {
-                invalid("final.position", format!("{method} needs a goal position"))
-            })?;
-        let min = problem.min_nodes().max(2);
-        if nodes < min {
-            return Err(TranscribeError::TooFewNodes {
-                nodes,
-                min,
-                reason: " for the boundary conditions",
-            });
-        }
-        let n = nodes - 1;
-        let lgl = Lgl::new(n)?;
-        let d = lgl.differentiation_matrix().clone();
-        let d_tau = &d * 2.0;
-        let nodal = [
-            DMatrix::identity(n + 1, n + 1),
-            d_tau.clone(),
-            &d_tau * &d_tau,
-        ];
-        let nodal = nodal.map(|m| row_major(&m));
-        let mut tau: Vec<f64> = lgl.nodes().iter().map(|x| 0.5 * (x + 1.0)).collect();
-        // exact end points: the boundary conditions (and a clamped spline) hold there
-        tau[0] = 0.0;
-        tau[n] = 1.0;
-        let grid = Grid {
-            n,
-            tau,
-            weights: lgl.weights().to_vec(),
-            d,
-            d_tau,
-            nodal,
-        };
-        let drift = problem.terminal().drift.clone();
-        let tf_guess = problem.final_time().guess();
-        let goal_guess: Vec<f64> = match &drift {
-            Some(w) => goal.iter().zip(w).map(|(p, w)| p + w * tf_guess).collect(),
-            None => goal.clone(),
-        };
-        let ref_guess = match reference {
-            ReferencePoint::Auto => auto_reference(&start, &goal_guess),
-            ReferencePoint::Fixed(r) | ReferencePoint::Optimized(r) => {
-                check_point("reference", r, na)?;
-                r.clone()
-            }
-        };
-        let heading = [problem.initial().heading, problem.terminal().heading];
-        if heading.iter().any(Option::is_some) && na != 2 {
-            return Err(invalid("initial.heading", "a heading needs n_a = 2"));
-        }
-        let center: Vec<f64> = (0..na).map(|c| 0.5 * (start[c] + goal_guess[c])).collect();
-        let center_distance = ref_guess
-            .iter()
-            .zip(&center)
-            .map(|(r, c)| (r - c) * (r - c))
-            .sum::<f64>()
-            .sqrt()
-            .max(f64::MIN_POSITIVE);
-        Ok(Self {
-            grid,
-            na,
-            t0: problem.t0(),
-            tf_guess,
-            start,
-            goal,
-            drift,
-            ref_guess,
-            optimized_reference: matches!(reference, ReferencePoint::Optimized(_)),
-            center,
-            center_distance,
-            velocity: [
-                problem.initial().velocity.clone(),
-                problem.terminal().velocity.clone(),
-            ],
-            heading,
-            obstacle_form: ConstraintForm::default(),
-        })
-    }
-
-    /// The number of nodes `N + 1`.
-    pub fn np(&self) -> usize {
-        self.grid.n + 1
-    }
-
-    /// The goal at final time `tf` (a moving target drifts).
-    pub fn goal_at(&self, tf: f64) -> Vec<f64> {
-        match &self.drift {
-            Some(w) => self.goal.iter().zip(w).map(|(p, w)| p + w * tf).collect(),
-            None => self.goal.clone(),
-        }
-    }
-
-    /// The start and the guessed goal relative to the reference point's
-    /// guess: what the lemma plans choose their component from.
-    pub fn end_offsets(&self) -> (Vec<f64>, Vec<f64>) {
-        let goal = self.goal_at(self.tf_guess);
-        let r = &self.ref_guess;
-        (
-            (0..self.na).map(|c| self.start[c] - r[c]).collect(),
-            (0..self.na).map(|c| goal[c] - r[c]).collect(),
-        )
-    }
-
-    /// The mean distance of the prey `prey(k)` from the reference point's
-    /// guess over the nodes (1 if zero): a PCP variable scaled by it moves its
-    /// node by about one length unit.
-    pub fn mean_distance(&self, prey: impl Fn(usize) -> Vec<f64>) -> f64 {
-        let np = self.np();
-        let mean = (0..np)
-            .map(|k| {
-                prey(k)
-                    .iter()
-                    .zip(&self.ref_guess)
-                    .map(|(p, r)| (p - r) * (p - r))
-                    .sum::<f64>()
-                    .sqrt()
-            })
-            .sum::<f64>()
-            / np as f64;
-        if mean > 0.0 { mean } else { 1.0 }
-    }
-
-    /// `∂v/∂z` of a PCP variable: `1/pcp_scale` for a fixed reference point;
-    /// for an optimized one scaled by `D_0/D(r_ref)`, `D` the reference
-    /// point's distance from the middle of the path, so that a PCP variable is
-    /// a displacement in length units whatever the reference point's
-    /// distance. The path depends on the reference point through
-    /// `(v − 1)(r_p − r_ref)` with `v ≈ 1`, so its distance only scales the
-    /// PCPs' effect: without this scaling the distance and the PCPs form a
-    /// curved valley (`(v − 1) D` constant) along which the SQP crawls.
-    pub fn pcp_factor<T: Scalar>(&self, pcp_scale: f64, r_ref: &[T]) -> T {
-        let base = T::from(1.0 / pcp_scale);
-        if !self.optimized_reference {
-            return base;
-        }
-        let d2 = r_ref
-            .iter()
-            .zip(&self.center)
-            .fold(T::from(0.0), |acc, (&r, &c)| acc + (r - c) * (r - c));
-        base * self.center_distance / d2.sqrt()
-    }
-
-    /// The prescribed velocities as `T`, on the stack (`n_a` entries used).
-    pub fn velocities<T: Scalar>(&self) -> [Option<[T; MAX_POSITIONS]>; 2] {
-        self.velocity.each_ref().map(|given| {
-            given.as_ref().map(|a| {
-                let mut out = [T::from(0.0); MAX_POSITIONS];
-                out.iter_mut().zip(a).for_each(|(x, &y)| *x = T::from(y));
-                out
-            })
-        })
-    }
-}
 
 /// The values of the last evaluation a method reports in its [`MethodData`].
 pub struct Evaluated<'a> {
@@ -510,10 +244,12 @@ pub(super) struct Work {
 }
 
 impl Work {
-    /// Scratch for `np` nodes, `na` components, `m` prey parameters per
-    /// component, `nz` variables, `cap` rows per node.
-    fn new(np: usize, na: usize, m: usize, nz: usize, cap: usize) -> Self {
-        let nq = 3 * na + 1;
+    /// Scratch for the sizes of `nlp`, whose rows are counted, with `cap`
+    /// rows per node.
+    fn new<M: Model, P: Parameterization>(nlp: &FlatNlp<M, P>, cap: usize) -> Self {
+        let (np, na, nz, nq) = (nlp.frame.np(), nlp.frame.na, nlp.nz, nlp.nq);
+        let (m, m_eq, m_ineq) = (nlp.map.prey_len(), nlp.m_eq, nlp.m_ineq);
+        let (rates, inputs) = (&nlp.rates, nlp.rates.inputs());
         let d = |len: usize| vec![Dual64::from(0.0); len];
         let hd = |len: usize| vec![HyperDual64::from(0.0); len];
         Self {
@@ -545,7 +281,18 @@ impl Work {
             preyh: hd(na * m),
             refh: hd(na),
             at: vec![f64::NAN; nz],
+            c_eq: vec![0.0; m_eq],
+            c_ineq: vec![0.0; m_ineq],
             grad: vec![0.0; nz],
+            jac_eq: vec![0.0; m_eq * nz],
+            jac_ineq: vec![0.0; m_ineq * nz],
+            rs: vec![0.0; inputs],
+            rsz: vec![0.0; inputs * nz],
+            rate_local: vec![0.0; rates.controls.len() * nq],
+            rate_w: vec![0.0; inputs],
+            rate_hess: vec![0.0; nq * nq],
+            rate_grad: vec![0.0; nq],
+            rate_tq: vec![0.0; nq * nz],
             ..Self::default()
         }
     }
@@ -587,7 +334,6 @@ impl<M: Model + Clone, P: Parameterization> FlatNlp<M, P> {
         let nq = 3 * na + 1;
         let obs = problem.obstacles().len() + problem.moving_obstacles().len();
         let cap = obs + 2 * (dims.n_x + dims.n_u) + dims.n_flat_eq + 8;
-        let w = Work::new(np, na, map.prey_len(), nz, cap);
         let mut nlp = Self {
             problem: problem.clone(),
             frame,
@@ -604,7 +350,7 @@ impl<M: Model + Clone, P: Parameterization> FlatNlp<M, P> {
             pat_eq: Vec::new(),
             pat_ineq: Vec::new(),
             x0: Vec::new(),
-            w,
+            w: Work::default(),
         };
         // Count the rows of every node, then size the buffers.
         let q0 = vec![0.5; nq];
@@ -618,19 +364,7 @@ impl<M: Model + Clone, P: Parameterization> FlatNlp<M, P> {
         }
         nlp.m_eq = nlp.eq_off[np] + nlp.map.pcp_rows().len();
         nlp.m_ineq = nlp.ineq_off[np] + nlp.rates.len();
-        let w = &mut nlp.w;
-        let r = nlp.rates.controls.len();
-        w.rs = vec![0.0; nlp.rates.inputs()];
-        w.rsz = vec![0.0; nlp.rates.inputs() * nz];
-        w.rate_local = vec![0.0; r * nq];
-        w.rate_w = vec![0.0; nlp.rates.inputs()];
-        w.rate_hess = vec![0.0; nq * nq];
-        w.rate_grad = vec![0.0; nq];
-        w.rate_tq = vec![0.0; nq * nz];
-        w.c_eq = vec![0.0; nlp.m_eq];
-        w.c_ineq = vec![0.0; nlp.m_ineq];
-        w.jac_eq = vec![0.0; nlp.m_eq * nz];
-        w.jac_ineq = vec![0.0; nlp.m_ineq * nz];
+        nlp.w = Work::new(&nlp, cap);
         let straight = nlp.straight_line(nlp.frame.tf_guess);
         nlp.probe_pattern(&straight);
         nlp.x0 = nlp.point_from_guess(guess)?;
@@ -692,19 +426,8 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
     /// The final time a guess starts from (its own when `t_f` is free).
     fn guess_tf(&self, guess: &Guess) -> Result<f64, TranscribeError> {
         let p = &self.problem;
-        let (t0, tf_guess) = (p.t0(), p.final_time().guess());
-        let tf = match (guess, self.tf) {
-            (Guess::Solution(s), Tf::Free { .. }) => s.tf,
-            (Guess::Trajectory(t), Tf::Free { .. }) => *t.times.last().unwrap_or(&tf_guess),
-            _ => tf_guess,
-        };
-        let tf = match self.tf {
-            Tf::Free { .. } => {
-                let (lo, hi) = p.final_time().bounds();
-                tf.clamp(lo.max(t0 + 1e-6 * (tf_guess - t0).abs()), hi)
-            }
-            Tf::Fixed(tf) => tf,
-        };
+        let margin = 1e-6 * (p.final_time().guess() - p.t0()).abs();
+        let tf = guess_final_time(p, guess, margin);
         if tf.is_finite() {
             Ok(tf)
         } else {

@@ -59,6 +59,7 @@ mod clearance;
 mod flat;
 mod flat_nlp;
 mod fleet;
+mod frame;
 mod guess;
 mod multistart;
 mod phantom;
@@ -902,6 +903,23 @@ pub fn detour_guesses<M: Model>(problem: &Problem<M>, max_guesses: usize) -> Vec
 
 /// Per-node rows of values (states or controls).
 pub type Rows = Vec<Vec<f64>>;
+
+/// The final time `guess` starts from: with a free `t_f`, a solution's `t_f`
+/// or a trajectory's last time, clamped into the bounds and at least `margin`
+/// after `t_0`; otherwise the problem's guess.
+pub(crate) fn guess_final_time<M: Model>(problem: &Problem<M>, guess: &Guess, margin: f64) -> f64 {
+    let (t0, tf_guess) = (problem.t0(), problem.final_time().guess());
+    if !problem.final_time().is_free() {
+        return tf_guess;
+    }
+    let tf = match guess {
+        Guess::Solution(s) => s.tf,
+        Guess::Trajectory(t) => *t.times.last().unwrap_or(&tf_guess),
+        _ => tf_guess,
+    };
+    let (lo, hi) = problem.final_time().bounds();
+    tf.clamp(lo.max(t0 + margin), hi)
+}
 
 /// States and controls of `guess` at `times` (ascending, on `[t0, tf]` with `tf`
 /// the final-time guess), clamped into the bounds; for transcriptions.

@@ -40,8 +40,9 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::flat_nlp::{FlatNlp, Frame};
+use super::flat_nlp::FlatNlp;
 use super::fleet::{FleetMap, FleetSolution, PreyShape, solve_stacked};
+use super::frame::Frame;
 use super::{Guess, ReferencePoint, SolveOptions, TranscribeError, TranscribedNlp};
 use crate::bspline::BSplineBasis;
 use crate::model::{Aircraft, MAX_CONTROLS, MAX_STATES, Model, Scalar};

@@ -77,10 +77,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::flat::Tf;
-use super::flat_nlp::{Evaluated, FlatNlp, Frame, Parameterization, invalid};
+use super::flat_nlp::{Evaluated, FlatNlp, Parameterization};
+use super::frame::{Frame, check_point, invalid, node_major};
 use super::vmc_lemmas::{LemmaError, LemmaPlan};
-use super::{Guess, TranscribeError, Transcription};
+use super::{Guess, TranscribeError, TranscribedNlp, Transcription};
 use crate::collocation::{Barycentric, Lgl};
 use crate::geometry::ConstraintForm;
 use crate::mc::ComponentPolicy;
@@ -236,7 +236,7 @@ pub struct VmcMap {
     /// component (sequential VMC's displacements).
     normals: Vec<f64>,
     na: usize,
-    /// The grid's nodal maps ([`super::flat_nlp::Grid::nodal`]).
+    /// The grid's nodal maps ([`super::frame::Grid::nodal`]).
     nodal: [Vec<f64>; 3],
     /// The PCPs and prey values are affine in the variables: a fixed
     /// reference point, and no prescribed velocity or a fixed goal (with
@@ -254,22 +254,17 @@ impl VmcMap {
     ) -> Result<Self, TranscribeError> {
         let (na, np) = (frame.na, frame.np());
         let tau = &frame.grid.tau;
-        let (start, goal) = (&frame.start, &frame.goal);
         // The prey through the start and the (guessed) goal, Remark 3.1. A moving
         // target adds τ w t_f at evaluation time.
-        let mut prey_base = vec![0.0; na * np];
-        for c in 0..na {
-            for k in 0..np {
-                prey_base[c * np + k] = start[c] + tau[k] * (goal[c] - start[c]);
-            }
-        }
+        let line = frame.line(&frame.goal);
+        let mut prey_base: Vec<f64> = (0..na)
+            .flat_map(|c| line.iter().map(move |p| p[c]))
+            .collect();
         match &vmc.prey {
             Prey::StraightLine | Prey::FreePolynomial { .. } => {}
-            Prey::Nodes { values } => {
-                prey_from_nodes(values, na, tau, start, goal, &mut prey_base)?;
-            }
+            Prey::Nodes { values } => prey_from_nodes(values, frame, &mut prey_base)?,
             Prey::Polynomial { coefficients } => {
-                polynomial_prey(coefficients, na, tau, start, goal, &mut prey_base)?;
+                polynomial_prey(coefficients, frame, &mut prey_base)?;
             }
         }
         let (d0, dn) = frame.end_offsets();
@@ -285,9 +280,8 @@ impl VmcMap {
             policy,
         )?;
         let free: Vec<usize> = (0..np).filter(|&k| !plan.is_computed(k)).collect();
-        let guessed = with_drift(&prey_base, frame, frame.tf_guess);
-        let guessed_at = |k: usize| (0..na).map(|c| guessed[c * np + k]).collect();
-        let pcp_scale = frame.mean_distance(guessed_at);
+        let guessed = node_major(&with_drift(&prey_base, frame, frame.tf_guess), na);
+        let pcp_scale = frame.mean_distance(|k| guessed[k].clone());
         let mut mode_values = vec![0.0; np * prey_modes];
         for (k, &t) in tau.iter().enumerate() {
             let x = 2.0 * t - 1.0;
@@ -301,7 +295,7 @@ impl VmcMap {
             }
         }
         let normals = if across_rays {
-            ray_normals(frame, guessed_at)
+            ray_normals(frame, &guessed)
         } else {
             Vec::new()
         };
@@ -325,6 +319,38 @@ impl VmcMap {
     /// rays, else one per component.
     fn sets(&self) -> usize {
         self.na - usize::from(!self.normals.is_empty())
+    }
+
+    /// Adds the smooth prey displacements to the prey at the nodes: set `l`
+    /// at node `k` is `s = Σ_j c_lj b_j(τ_k)`, across the ray along its
+    /// `l`-th normal, or without normals in component `l`.
+    fn displace<T: Scalar>(&self, frame: &Frame, z: &[T], prey: &mut [T]) {
+        let (m, sets) = (self.prey_modes, self.sets());
+        if m == 0 {
+            return;
+        }
+        let (na, np, n) = (frame.na, frame.np(), frame.grid.n);
+        let off = z.len() - sets * m;
+        for l in 0..sets {
+            let coef = &z[off + l * m..off + (l + 1) * m];
+            for k in 1..n {
+                let b = &self.mode_values[k * m..(k + 1) * m];
+                if self.normals.is_empty() {
+                    for (&bj, &cj) in b.iter().zip(coef) {
+                        prey[l * np + k] += cj * bj;
+                    }
+                    continue;
+                }
+                let s = b
+                    .iter()
+                    .zip(coef)
+                    .fold(T::from(0.0), |acc, (&bj, &cj)| acc + cj * bj);
+                let normal = &self.normals[(k * sets + l) * na..(k * sets + l + 1) * na];
+                for (c, &nc) in normal.iter().enumerate() {
+                    prey[c * np + k] += s * nc;
+                }
+            }
+        }
     }
 }
 
@@ -358,44 +384,13 @@ impl Parameterization for VmcMap {
         v: &mut [T],
         prey: &mut [T],
     ) -> Result<(), LemmaError> {
-        let (na, np, n) = (frame.na, frame.np(), frame.grid.n);
+        let na = frame.na;
         let tf = dt + frame.t0;
-        for (i, p) in prey.iter_mut().enumerate() {
-            *p = T::from(self.prey_base[i]);
-            if let Some(w) = &frame.drift {
-                *p += tf * (frame.grid.tau[i % np] * w[i / np]);
-            }
+        for (p, &base) in prey.iter_mut().zip(&self.prey_base) {
+            *p = T::from(base);
         }
-        let m = self.prey_modes;
-        if m > 0 && !self.normals.is_empty() {
-            let sets = na - 1;
-            let off = z.len() - sets * m;
-            for l in 0..sets {
-                let coef = &z[off + l * m..off + (l + 1) * m];
-                for k in 1..n {
-                    let b = &self.mode_values[k * m..(k + 1) * m];
-                    let s = b
-                        .iter()
-                        .zip(coef)
-                        .fold(T::from(0.0), |acc, (&bj, &cj)| acc + cj * bj);
-                    let normal = &self.normals[(k * sets + l) * na..(k * sets + l + 1) * na];
-                    for (c, &nc) in normal.iter().enumerate() {
-                        prey[c * np + k] += s * nc;
-                    }
-                }
-            }
-        } else if m > 0 {
-            let off = z.len() - na * m;
-            for c in 0..na {
-                let coef = &z[off + c * m..off + (c + 1) * m];
-                for k in 1..n {
-                    let b = &self.mode_values[k * m..(k + 1) * m];
-                    for (&bj, &cj) in b.iter().zip(coef) {
-                        prey[c * np + k] += cj * bj;
-                    }
-                }
-            }
-        }
+        add_drift(frame, tf, prey);
+        self.displace(frame, z, prey);
         let vel = frame.velocities::<T>();
         let s = dt.recip() * 2.0;
         self.plan.apply(
@@ -427,12 +422,9 @@ impl Parameterization for VmcMap {
 
     /// The VMC data of Table 3.1 beyond the shared dimensions.
     fn method_data(&self, frame: &Frame, at: &Evaluated<'_>) -> MethodData {
-        let np = frame.np();
         MethodData::Vmc {
             pcps: at.pcps.to_vec(),
-            prey: (0..np)
-                .map(|k| (0..frame.na).map(|c| at.prey_nodes[c * np + k]).collect())
-                .collect(),
+            prey: node_major(at.prey_nodes, frame.na),
             reference: at.reference.to_vec(),
             free_pcps: self.free.len(),
             computed_pcps: 2 + self.plan.computed_pcps().len(),
@@ -531,10 +523,7 @@ impl<M: Model> FlatNlp<M, VmcMap> {
         let trail = self.map.variables().1;
         SubspaceLayout {
             pcps: 0..self.map.free.len(),
-            tf: match self.tf {
-                Tf::Free { index, .. } => Some(index),
-                Tf::Fixed(_) => None,
-            },
+            tf: self.final_time_variable().map(|(index, _)| index),
             reference: self.reference.as_ref().err().map(|&i| i..i + self.frame.na),
             prey: self.nz - trail..self.nz,
             pcp_nodes: self.map.free.clone(),
@@ -554,19 +543,12 @@ impl<M: Model> FlatNlp<M, VmcMap> {
         let mut r_ref = vec![0.0; na];
         let dt = self.prep(z, &mut v, &mut prey, &mut r_ref)?;
         let tf = dt + self.frame.t0;
-        let drift = |c: usize, k: usize| {
-            self.frame
-                .drift
-                .as_ref()
-                .map_or(0.0, |w| self.frame.grid.tau[k] * w[c] * tf)
-        };
+        add_drift(&self.frame, -tf, &mut prey);
         Ok(SubspacePoint {
             pcps: v,
             tf,
             reference: r_ref,
-            prey: (0..np)
-                .map(|k| (0..na).map(|c| prey[c * np + k] - drift(c, k)).collect())
-                .collect(),
+            prey: node_major(&prey, na),
         })
     }
 }
@@ -574,24 +556,29 @@ impl<M: Model> FlatNlp<M, VmcMap> {
 /// The prey at the nodes (component-major) with a moving target's drift
 /// `τ w t_f` at final time `tf` added to `prey`, the prey without it.
 fn with_drift(prey: &[f64], frame: &Frame, tf: f64) -> Vec<f64> {
-    let np = frame.np();
     let mut prey = prey.to_vec();
-    if let Some(w) = &frame.drift {
-        for (i, p) in prey.iter_mut().enumerate() {
-            *p += frame.grid.tau[i % np] * w[i / np] * tf;
-        }
-    }
+    add_drift(frame, tf, &mut prey);
     prey
 }
 
+/// Adds a moving target's drift `τ w t_f` at final time `tf` to the prey at
+/// the nodes (component-major): the prey's end follows the target (BC1).
+fn add_drift<T: Scalar>(frame: &Frame, tf: T, prey: &mut [T]) {
+    let np = frame.np();
+    if let Some(w) = &frame.drift {
+        for (i, p) in prey.iter_mut().enumerate() {
+            *p += tf * (frame.grid.tau[i % np] * w[i / np]);
+        }
+    }
+}
+
 /// `n_a − 1` orthonormal normals of the ray from the reference point's guess
-/// through `prey(k)` at every node (`(k (n_a − 1) + l) n_a + c`): Gram–Schmidt
+/// through `prey[k]` at every node (`(k (n_a − 1) + l) n_a + c`): Gram–Schmidt
 /// on the unit vectors, the ray's least aligned first.
-fn ray_normals(frame: &Frame, prey: impl Fn(usize) -> Vec<f64>) -> Vec<f64> {
+fn ray_normals(frame: &Frame, prey: &[Vec<f64>]) -> Vec<f64> {
     let na = frame.na;
     let mut out = Vec::with_capacity(frame.np() * na.saturating_sub(1) * na);
-    for k in 0..frame.np() {
-        let p = prey(k);
+    for p in prey {
         let mut d: Vec<f64> = p.iter().zip(&frame.ref_guess).map(|(p, r)| p - r).collect();
         let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
         if len > 0.0 {
@@ -624,16 +611,14 @@ fn ray_normals(frame: &Frame, prey: impl Fn(usize) -> Vec<f64>) -> Vec<f64> {
     out
 }
 
-/// The prey of [`Prey::Polynomial`] at the normalized node times `tau`
-/// (component-major `out[c np + k]`), shifted to run from `start` to `goal`.
+/// The prey of [`Prey::Polynomial`] at the normalized node times
+/// (component-major `out[c np + k]`), shifted to run from the start to the goal.
 fn polynomial_prey(
     coefficients: &[Vec<f64>],
-    na: usize,
-    tau: &[f64],
-    start: &[f64],
-    goal: &[f64],
+    frame: &Frame,
     out: &mut [f64],
 ) -> Result<(), TranscribeError> {
+    let (na, tau, start, goal) = (frame.na, &frame.grid.tau, &frame.start, &frame.goal);
     if coefficients.len() != na {
         return Err(invalid(
             "prey.coefficients",
@@ -660,16 +645,14 @@ fn polynomial_prey(
     Ok(())
 }
 
-/// The prey of [`Prey::Nodes`] at the normalized node times `tau`
-/// (component-major `out[c np + k]`), shifted to run from `start` to `goal`.
+/// The prey of [`Prey::Nodes`] at the normalized node times (component-major
+/// `out[c np + k]`), shifted to run from the start to the goal.
 fn prey_from_nodes(
     values: &[Vec<f64>],
-    na: usize,
-    tau: &[f64],
-    start: &[f64],
-    goal: &[f64],
+    frame: &Frame,
     out: &mut [f64],
 ) -> Result<(), TranscribeError> {
+    let (na, tau, start, goal) = (frame.na, &frame.grid.tau, &frame.start, &frame.goal);
     let m = values.len();
     if m < 2 {
         return Err(invalid(
@@ -678,15 +661,7 @@ fn prey_from_nodes(
         ));
     }
     for (k, row) in values.iter().enumerate() {
-        if row.len() != na {
-            return Err(invalid(
-                format!("prey.values[{k}]"),
-                format!("needs {na} components (got {})", row.len()),
-            ));
-        }
-        if let Some(c) = row.iter().position(|x| !x.is_finite()) {
-            return Err(invalid(format!("prey.values[{k}][{c}]"), "must be finite"));
-        }
+        check_point(&format!("prey.values[{k}]"), row, na)?;
     }
     let np = tau.len();
     let own: Vec<f64> = Lgl::new(m - 1)?

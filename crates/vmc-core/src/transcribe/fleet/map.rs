@@ -11,7 +11,8 @@ use crate::bspline::BSplineBasis;
 use crate::nlp::HessianMode;
 use crate::solution::{MethodData, Solution};
 use crate::transcribe::TranscribeError;
-use crate::transcribe::flat_nlp::{Evaluated, Frame, Parameterization, invalid};
+use crate::transcribe::flat_nlp::{Evaluated, Parameterization};
+use crate::transcribe::frame::{Frame, node_major};
 use crate::transcribe::vmc_lemmas::LemmaError;
 
 use crate::model::Scalar;
@@ -55,15 +56,7 @@ impl FleetMap {
         let np = frame.np();
         let (m, basis) = match &shape {
             PreyShape::Nodal => (np, frame.grid.nodal.clone()),
-            PreyShape::Spline(unit) => {
-                let nc = unit.n_control();
-                let mats = unit
-                    .matrices(&frame.grid.tau, 2)
-                    .map_err(|e| invalid("degree", e.to_string()))?;
-                let row_major =
-                    |m: &DMatrix<f64>| (0..np * nc).map(|i| m[(i / nc, i % nc)]).collect();
-                (nc, std::array::from_fn(|j| row_major(&mats[j])))
-            }
+            PreyShape::Spline(unit) => (unit.n_control(), frame.spline_maps(unit)?),
         };
         Ok(Self {
             shape,
@@ -200,18 +193,7 @@ impl Parameterization for FleetMap {
     }
 
     fn line_prey(&self, frame: &Frame, tf: f64) -> Vec<f64> {
-        let goal = frame.goal_at(tf);
-        let points: Vec<Vec<f64>> = frame
-            .grid
-            .tau
-            .iter()
-            .map(|&s| {
-                (0..self.na)
-                    .map(|c| frame.start[c] + s * (goal[c] - frame.start[c]))
-                    .collect()
-            })
-            .collect();
-        self.fit(&points)
+        self.fit(&frame.line(&frame.goal_at(tf)))
     }
 
     fn fit_prey(&self, _frame: &Frame, positions: &[Vec<f64>], _tf: f64) -> Vec<f64> {
@@ -220,9 +202,7 @@ impl Parameterization for FleetMap {
 
     fn method_data(&self, frame: &Frame, at: &Evaluated<'_>) -> MethodData {
         let (np, na) = (frame.np(), self.na);
-        let prey = (0..np)
-            .map(|k| (0..na).map(|c| at.prey_nodes[c * np + k]).collect())
-            .collect();
+        let prey = node_major(at.prey_nodes, na);
         match &self.shape {
             PreyShape::Nodal => MethodData::Vmc {
                 pcps: at.pcps.to_vec(),
@@ -243,9 +223,7 @@ impl Parameterization for FleetMap {
                     .iter()
                     .map(|s| frame.t0 + s * (at.tf - frame.t0))
                     .collect(),
-                control_points: (0..self.m)
-                    .map(|j| (0..na).map(|c| at.prey[c * self.m + j]).collect())
-                    .collect(),
+                control_points: node_major(at.prey, na),
                 free_pcps: np,
                 computed_pcps: 0,
                 free_control_values: na * self.m,

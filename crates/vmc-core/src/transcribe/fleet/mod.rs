@@ -24,9 +24,9 @@ use composite::{Composite, FleetBlock};
 
 use super::baseline::BaselineNlp;
 use super::flat::Tf;
-use super::flat_nlp::{FlatNlp, Frame, Parameterization, invalid};
+use super::flat_nlp::{FlatNlp, Parameterization};
+use super::frame::{Frame, prey_spline};
 use super::{Guess, ReferencePoint, SolveOptions, TranscribeError};
-use crate::bspline::BSplineBasis;
 use crate::fleet::{Fleet, Separation};
 use crate::mc;
 use crate::model::{Model, Scalar};
@@ -165,21 +165,7 @@ fn vmc_blocks<M: Model + Clone>(
     let (np, na) = (frames[0].np(), frames[0].na);
     let tf = fleet.final_time().guess();
     // each vehicle's straight line, and the prey nearest to the lines of sight
-    let lines: Vec<Vec<Vec<f64>>> = frames
-        .iter()
-        .map(|f| {
-            let goal = f.goal_at(tf);
-            f.grid
-                .tau
-                .iter()
-                .map(|&s| {
-                    (0..na)
-                        .map(|c| f.start[c] + s * (goal[c] - f.start[c]))
-                        .collect()
-                })
-                .collect()
-        })
-        .collect();
+    let lines: Vec<Vec<Vec<f64>>> = frames.iter().map(|f| f.line(&f.goal_at(tf))).collect();
     let refs: Vec<&[f64]> = vehicles.iter().map(|v| v.reference.as_slice()).collect();
     let prey_points: Vec<Vec<f64>> = (0..np)
         .map(|k| {
@@ -191,18 +177,7 @@ fn vmc_blocks<M: Model + Clone>(
         FleetMethod::Bvmc {
             degree,
             control_points,
-        } => {
-            if degree == 0 {
-                return Err(invalid(
-                    "degree",
-                    "must be at least 1: the flat map needs the prey's velocity",
-                ));
-            }
-            PreyShape::Spline(
-                BSplineBasis::uniform(degree, control_points, 0.0, 1.0)
-                    .map_err(|e| invalid("control_points", e.to_string()))?,
-            )
-        }
+        } => PreyShape::Spline(prey_spline(degree, control_points)?),
         _ => PreyShape::Nodal,
     };
     let mut blocks = Vec::with_capacity(vehicles.len());
