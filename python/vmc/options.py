@@ -154,6 +154,10 @@ class SolveOptions:
     clearance_rounds : int, optional
         How many times a path that cuts an obstacle between the nodes is
         solved again with obstacle rows at the cuts (default 3; 0 for none).
+    predict_clearance : bool, optional
+        With ``clearance_rounds > 0``, start the first solve with obstacle
+        rows where the starting path wraps an obstacle, where the optimum's
+        interpolant tends to cut between the nodes (default ``True``).
     multistart_tail : float, optional
         A multistart attempt taking this many times the iterations or time of
         the best one so far is stopped (default 4; ``math.inf`` lets every
@@ -166,6 +170,7 @@ class SolveOptions:
     dense_samples: Optional[int] = None
     check_tolerance: Optional[CheckTolerance] = None
     clearance_rounds: Optional[int] = None
+    predict_clearance: Optional[bool] = None
     multistart_tail: Optional[float] = None
     obstacle_form: Optional[str] = None
 

@@ -21,6 +21,9 @@
 //! remedy where only obstacles are violated (mesh refinement,
 //! [`super::refine_solution`], also cures the dynamics between the nodes).
 //!
+//! Before the first solve, [`predicted`] puts rows where the starting path
+//! (a route's, by default) wraps an obstacle, since the optimum lies against
+//! it there ([`super::SolveOptions::predict_clearance`]). After each solve,
 //! [`super::solve_with`] adds a row at every local maximum of each
 //! obstacle's and moving disc's penetration that the dense samples find, solves again from the
 //! last iterate and its multipliers, and repeats up to
@@ -129,6 +132,57 @@ pub(super) fn carried<M: Model>(
         .filter(|c| c.s > 0.0 && c.s < 1.0)
         .map(|c| ClearanceRow::at(prev, c.keep, c.s))
         .collect()
+}
+
+/// How near an obstacle's keep-out, as a share of its depth, a starting path
+/// must come in a node interval for [`predicted`] to put a row in it. A
+/// route runs 2 % of the depth outside ([`crate::route::RouteOptions`]);
+/// the optimum lies against the obstacles the route wraps.
+const HUG: f64 = 0.1;
+
+/// Rows before the first solve: at the middle (in normalized time) of every
+/// node interval over which `start`, the path of the initial point, runs
+/// within [`HUG`] of a static obstacle's keep-out depth (at both nodes and
+/// between them). The optimum of a path that wraps an obstacle lies against it over
+/// those intervals, and its interpolant cuts in between the nodes there
+/// (robot Case 3 at 25 nodes: by 1–4 % of the depth for every method), so
+/// without the rows every such solve is solved twice. Each row is a
+/// constraint of the problem, so a predicted row never cuts off a valid
+/// path; none on a multi-interval mesh or a problem that is not planar.
+///
+/// # Errors
+///
+/// As [`cuts`].
+pub(super) fn predicted<M: Model>(
+    problem: &Problem<M>,
+    start: &Solution,
+) -> Result<Vec<ClearanceRow>, TranscribeError> {
+    let obstacles = problem.obstacles();
+    let planar = start.positions.first().is_some_and(|p| p.len() == 2);
+    let span = start.tf - start.t0;
+    if obstacles.is_empty() || !planar || !start.intervals.is_empty() || !(span > 0.0) {
+        return Ok(Vec::new());
+    }
+    let interp = start.interpolator()?;
+    let xs: Vec<f64> = start.positions.iter().map(|p| p[0]).collect();
+    let ys: Vec<f64> = start.positions.iter().map(|p| p[1]).collect();
+    let node = |k: usize| [xs[k], ys[k]];
+    let rho = obstacles.vehicle_radius();
+    let mut rows = Vec::new();
+    for k in 0..start.nodes().saturating_sub(1) {
+        let s = 0.5 * (start.times[k] + start.times[k + 1] - 2.0 * start.t0) / span;
+        let mut middle = [f64::NAN; 2];
+        interp.eval_columns(&[&xs, &ys], start.t0 + s * span, &mut middle)?;
+        for (j, o) in obstacles.as_slice().iter().enumerate() {
+            let hugs = [node(k), middle, node(k + 1)]
+                .iter()
+                .all(|&p| obstacles.clearance(j, p) < HUG * o.depth(rho));
+            if hugs {
+                rows.push(ClearanceRow::at(start, Keep::Obstacle(j), s)?);
+            }
+        }
+    }
+    Ok(rows)
 }
 
 /// Penetrations below this share of the tolerated depth get no row: they
@@ -677,6 +731,101 @@ mod tests {
     fn a_warm_start_carries_the_rows_and_needs_no_round() {
         warm_start_carries_rows(&Baseline::default());
         warm_start_carries_rows(&Bvmc::default());
+    }
+
+    /// The middles of the node intervals of the LGL nodes on `[0, 1]`.
+    fn interval_middles(nodes: usize) -> Vec<f64> {
+        let s = crate::collocation::Lgl::new(nodes - 1)
+            .unwrap()
+            .times(0.0, 1.0)
+            .unwrap();
+        s.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect()
+    }
+
+    #[test]
+    fn rows_are_predicted_where_the_route_wraps_an_obstacle() {
+        let p = robot(RobotCase::Three).unwrap();
+        let method = Baseline::default();
+        let mut nlp = method.transcribe(&p, 25, &Guess::Route).unwrap();
+        let x0 = nlp.initial_point().to_vec();
+        let start = super::super::start_path(&mut nlp, &x0, &SolveOptions::default()).unwrap();
+        let rows = predicted(&p, &start).unwrap();
+        // the route wraps C2 and C3 (obstacles 0, 1) over whole intervals
+        // and passes C4 (2) briefly, and C5 (3) far off
+        let mut wrapped: Vec<Keep> = rows.iter().map(|r| r.keep).collect();
+        wrapped.dedup();
+        assert_eq!(wrapped, [Keep::Obstacle(0), Keep::Obstacle(1)]);
+        let middles = interval_middles(25);
+        let obstacles = p.obstacles();
+        let rho = obstacles.vehicle_radius();
+        for r in &rows {
+            let k = middles
+                .iter()
+                .position(|m| (m - r.s).abs() < 1e-12)
+                .expect("at the middle of a node interval");
+            let Keep::Obstacle(j) = r.keep else {
+                panic!("static obstacles only")
+            };
+            let depth = obstacles.as_slice()[j].depth(rho);
+            for q in [&start.positions[k], &start.positions[k + 1]] {
+                let c = obstacles.clearance(j, [q[0], q[1]]);
+                assert!((0.0..HUG * depth).contains(&c), "{j} at node {k}: {c}");
+            }
+        }
+        // no obstacles (a planar boat), no rows
+        let free = crate::scenarios::zermelo().unwrap();
+        assert!(free.obstacles().is_empty());
+        let mut nlp = method.transcribe(&free, 25, &Guess::Route).unwrap();
+        let x0 = nlp.initial_point().to_vec();
+        let start = super::super::start_path(&mut nlp, &x0, &SolveOptions::default()).unwrap();
+        assert!(predicted(&free, &start).unwrap().is_empty());
+    }
+
+    /// Robot Case 3 at 25 nodes with `method` by default: valid, and with
+    /// `one_solve` one solve (every row it holds was predicted). Without the
+    /// prediction it needs rows found after a solve, and the two valid paths
+    /// cost the same to 0.1 %.
+    fn predicted_rows_leave_one_solve<T: Transcription<crate::model::Unicycle>>(
+        method: &T,
+        one_solve: bool,
+    ) {
+        let name = method.name();
+        let p = robot(RobotCase::Three).unwrap();
+        let sol = solve(method, &p, 25, &Guess::Route, &SolveOptions::default()).unwrap();
+        assert!(sol.is_success(), "{name}: {:?} {}", sol.status, sol.message);
+        let middles = interval_middles(25);
+        assert!(!sol.stats.clearance.is_empty(), "{name}");
+        for c in sol.stats.clearance.iter().filter(|_| one_solve) {
+            assert!(
+                middles.iter().any(|m| (m - c.s).abs() < 1e-12),
+                "{name}: a row found after the solve at {}",
+                c.s
+            );
+        }
+        let late = SolveOptions {
+            predict_clearance: false,
+            ..SolveOptions::default()
+        };
+        let off = solve(method, &p, 25, &Guess::Route, &late).unwrap();
+        assert!(off.is_success(), "{name}: {:?}", off.status);
+        assert!(
+            off.stats
+                .clearance
+                .iter()
+                .any(|c| middles.iter().all(|m| (m - c.s).abs() > 1e-9)),
+            "{name}: {:?}",
+            off.stats.clearance
+        );
+        let gap = (sol.cost - off.cost).abs() / off.cost;
+        assert!(gap < 1e-3, "{name}: {} vs {}", sol.cost, off.cost);
+    }
+
+    #[test]
+    fn predicted_rows_make_robot_case_3_one_solve() {
+        predicted_rows_leave_one_solve(&Baseline::default(), true);
+        // polynomial VMC cuts again beside three of its predicted rows: one round
+        predicted_rows_leave_one_solve(&Vmc::default(), false);
+        predicted_rows_leave_one_solve(&Bvmc::default(), true);
     }
 
     #[test]

@@ -348,6 +348,14 @@ pub struct SolveOptions {
     /// parameterization. `0` leaves such a solve
     /// [`Status::ViolatedBetweenNodes`]. Default [`CLEARANCE_ROUNDS`].
     pub clearance_rounds: usize,
+    /// With `clearance_rounds > 0` and no rows carried by a warm start, the
+    /// first solve starts with rows where the starting path wraps an
+    /// obstacle (at the middle of each node interval it runs along the
+    /// obstacle, see `clearance::predicted`): where the optimum lies against an
+    /// obstacle its interpolant tends to cut in between the nodes, and a
+    /// row found there only after the solve costs a second solve. Default
+    /// `true`.
+    pub predict_clearance: bool,
     /// How many times the SQP iterations or the wall time of the best valid
     /// attempt so far a multistart attempt may take before it is stopped
     /// ([`Status::Interrupted`]; [`solve_candidates`]). At least
@@ -380,6 +388,7 @@ impl Default for SolveOptions {
             dense_samples: crate::geometry::MIN_DENSE_SAMPLES,
             check_tolerance: CheckTolerance::default(),
             clearance_rounds: CLEARANCE_ROUNDS,
+            predict_clearance: true,
             multistart_tail: multistart::TAIL_FACTOR,
             refine: None,
             obstacle_form: ConstraintForm::default(),
@@ -460,7 +469,7 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
     let start = std::time::Instant::now();
     let guess = &resolve_guess(problem, guess)?;
     let mut nlp = method.transcribe_with(problem, nodes, guess, options.obstacle_form)?;
-    let rows = match guess {
+    let mut rows = match guess {
         Guess::Solution(prev) => {
             let parameters = nlp.dimensions().parameters;
             clearance::carried(problem, prev, method.name(), nodes, parameters)?
@@ -468,13 +477,37 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
         _ => Vec::new(),
     };
     let x0 = nlp.initial_point().to_vec();
+    if rows.is_empty() && options.clearance_rounds > 0 && options.predict_clearance {
+        rows = clearance::predicted(problem, &start_path(&mut nlp, &x0, options)?)?;
+    }
     let (mut sol, _) = solve_clear(solver, &mut nlp, problem, &x0, rows, options)?;
     sol.stats.wall_time = start.elapsed().as_secs_f64();
     Ok(sol)
 }
 
-/// Solves `nlp` from `x0` with the obstacle rows `rows` (none, or those a
-/// warm start carries), judges the solution by the dense check and solves
+/// The path of `nlp`'s point `x0` (its nodes and interpolant; the
+/// multipliers zero).
+fn start_path<N: TranscribedNlp>(
+    nlp: &mut N,
+    x0: &[f64],
+    options: &SolveOptions,
+) -> Result<Solution, TranscribeError> {
+    let dims = nlp.dims();
+    let at = SqpResult {
+        x: x0.to_vec(),
+        lambda_eq: vec![0.0; dims.m_eq],
+        mu_ineq: vec![0.0; dims.m_ineq],
+        z_lower: vec![0.0; dims.n],
+        z_upper: vec![0.0; dims.n],
+        c_eq: vec![0.0; dims.m_eq],
+        c_ineq: vec![0.0; dims.m_ineq],
+        ..SqpResult::default()
+    };
+    nlp.solution(&at, options.dense_samples)
+}
+
+/// Solves `nlp` from `x0` with the obstacle rows `rows` (none, those a
+/// warm start carries or those [`clearance::predicted`] from `x0`), judges the solution by the dense check and solves
 /// again with rows at its cuts up to `options.clearance_rounds` times (see
 /// [`solve_with`]). Returns the solution, its statistics covering every
 /// solve, and the last iterate of the solve it comes from (the rows add no
