@@ -233,11 +233,16 @@ def minimize(
         ``{'type': 'eq' | 'ineq', 'fun': f, 'jac': J, 'args': ()}``; ``'ineq'``
         means ``f(x) >= 0``.
     options : dict, optional
-        ``maxiter``, ``max_time`` (seconds), ``tol``, ``tol_feasibility``,
+        ``maxiter`` (default 1000), ``max_time`` (seconds), ``tol``, ``tol_feasibility``,
         ``tol_complementarity``, ``acceptable_tol``, ``acceptable_iter``,
         ``disp`` (print the iteration log), ``hessian`` (``'auto'``, the
         default, or ``'bfgs'``: callbacks give no Hessian, so both mean damped
-        BFGS), ``second_order_correction``, ``working_set``, ``qp_reuse``.
+        BFGS), ``second_order_correction``, ``working_set``, ``qp_reuse``,
+        ``step_bound``, ``penalty_init``, ``penalty_max``,
+        ``scaling_max_gradient`` and ``scaling_target_gradient`` (a constraint
+        whose gradient at ``x0`` has an entry above the first, default 100,
+        is scaled so that its largest entry is the second, default 1, the
+        objective so that it is the first; never scaled up) and ``scaling_min_factor``. See :class:`vmc.SqpSettings`.
     multistart : int, optional
         ``k >= 1`` also solves from ``k - 1`` random points
         (``numpy.random.default_rng(seed)``): uniform in ``[lb_j, ub_j]`` where

@@ -56,8 +56,12 @@ class SqpSettings:
         Consecutive acceptable iterations that end the solve (default 15).
     hessian : {'auto', 'bfgs', 'exact', 'hybrid'}, optional
         How the QP Hessian is obtained (default ``'auto'``: the method's choice).
-    scaling_max_gradient, scaling_min_factor : float, optional
-        Gradient scaling at the start (defaults 100 and 1e-8).
+    scaling_max_gradient, scaling_target_gradient, scaling_min_factor : float, optional
+        Gradient scaling at the start: a function whose gradient has an entry
+        above ``scaling_max_gradient`` (default 100) is scaled so that its
+        largest entry is that, for a constraint ``scaling_target_gradient``
+        (default 100; 1 in :func:`vmc.minimize`), by no less than
+        ``scaling_min_factor`` (default 1e-8).
     armijo, backtrack, min_step : float, optional
         The merit line search (defaults 1e-4, 0.5, 1e-10).
     second_order_correction : bool, optional
@@ -95,6 +99,7 @@ class SqpSettings:
     acceptable_iter: Optional[int] = None
     hessian: Optional[str] = None
     scaling_max_gradient: Optional[float] = None
+    scaling_target_gradient: Optional[float] = None
     scaling_min_factor: Optional[float] = None
     armijo: Optional[float] = None
     backtrack: Optional[float] = None

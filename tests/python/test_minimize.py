@@ -113,6 +113,8 @@ def test_unbounded_objective_terminates():
         (dict(constraints=[dict(type="le", fun=lambda x: x[0])]), "type"),
         (dict(options={"maxiterations": 3}), "unknown option"),
         (dict(options={"tol": -1.0}), "tol"),
+        (dict(options={"scaling_target_gradient": 200.0}), "scaling_target_gradient"),
+        (dict(options={"scaling_max_gradient": 0.0}), "scaling_max_gradient"),
     ],
 )
 def test_bad_input_is_a_value_error(kwargs, match):

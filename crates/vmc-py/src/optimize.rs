@@ -170,11 +170,27 @@ fn call_scalar(f: &Py<PyAny>, x: &[f64], raised: &Raised) -> Result<f64, EvalErr
     Python::attach(|py| read_scalar(py, f, x).or_else(|e| raised.store(py, e).map(|()| f64::NAN)))
 }
 
+/// `minimize`'s default [`SqpSettings::scaling_target_gradient`]: a row or
+/// objective whose gradient at `x0` exceeds the threshold is brought to the
+/// size of a unit gradient, not just under the threshold (the general NLPs
+/// of the Hock–Schittkowski set: HS106 and HS116 need it).
+const MINIMIZE_SCALING_TARGET: f64 = 1.0;
+
+/// `minimize`'s default iteration limit, SNOPT's for major iterations
+/// (the trajectory solves keep the core's 200): a general NLP may need
+/// more than 200 SQP iterations (HS116 takes 242).
+const MINIMIZE_MAX_ITER: usize = 1000;
+
 fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
-    let mut s = SqpSettings::default();
+    let mut s = SqpSettings {
+        max_iter: MINIMIZE_MAX_ITER,
+        ..SqpSettings::default()
+    };
     let Some(options) = options else {
+        s.scaling_target_gradient = MINIMIZE_SCALING_TARGET;
         return Ok(s);
     };
+    let mut target = None;
     for (key, value) in options.iter() {
         let key: String = key.extract()?;
         match key.as_str() {
@@ -189,6 +205,12 @@ fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
             "second_order_correction" => s.second_order_correction = value.extract()?,
             "working_set" => s.working_set = value.extract()?,
             "qp_reuse" => s.qp_reuse = value.extract()?,
+            "step_bound" => s.step_bound = value.extract()?,
+            "penalty_init" => s.penalty_init = value.extract()?,
+            "penalty_max" => s.penalty_max = value.extract()?,
+            "scaling_max_gradient" => s.scaling_max_gradient = value.extract()?,
+            "scaling_target_gradient" => target = Some(value.extract()?),
+            "scaling_min_factor" => s.scaling_min_factor = value.extract()?,
             "hessian" => {
                 let mode: String = value.extract()?;
                 s.hessian = match mode.to_ascii_lowercase().as_str() {
@@ -211,7 +233,9 @@ fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
                 return Err(Rejected::message(format!(
                     "unknown option {other:?}; known: maxiter, max_time, tol, tol_feasibility, \
                      tol_complementarity, acceptable_tol, acceptable_iter, disp, hessian, \
-                     second_order_correction, working_set, qp_reuse"
+                     second_order_correction, working_set, qp_reuse, step_bound, \
+                     penalty_init, penalty_max, scaling_max_gradient, \
+                     scaling_target_gradient, scaling_min_factor"
                 ))
                 .field(other)
                 .reason("unknown option")
@@ -219,6 +243,8 @@ fn settings_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<SqpSettings> {
             }
         }
     }
+    s.scaling_target_gradient =
+        target.unwrap_or_else(|| MINIMIZE_SCALING_TARGET.min(s.scaling_max_gradient));
     s.validate()
         .map_err(|e| PyErr::from(settings(&e).prefixed("options")))?;
     Ok(s)

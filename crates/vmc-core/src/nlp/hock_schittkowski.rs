@@ -20,6 +20,10 @@
 //! | HS044 | 4 | 0 | 6 | (0, 0, 0, 0) | -15 | (0, 3, 0, 4) |
 //! | HS071 | 4 | 1 | 1 | (1, 5, 5, 1) | 17.0140173 | (1, 4.7429994, 3.8211503, 1.3794082) |
 //! | HS076 | 4 | 0 | 3 | (0.5, 0.5, 0.5, 0.5) | -4.6818182 | (3/11, 23/11, 0, 6/11) |
+//!
+//! Outside [`all`] (the validation set of every Hessian mode), for the cases
+//! the SQP must handle besides: the degenerate HS013 and the badly scaled
+//! HS106 and HS116 (their data on the definitions).
 
 use nalgebra::SVector;
 use num_dual::{Dual2SVec64, DualNum, DualSVec64, gradient, hessian};
@@ -68,7 +72,7 @@ impl<P: HsDefinition<N>, const N: usize> Hs<P, N> {
     }
 }
 
-const MAXM: usize = 8;
+const MAXM: usize = 16;
 
 fn to_arr<const N: usize>(x: &[f64]) -> [f64; N] {
     let mut a = [0.0; N];
@@ -354,6 +358,89 @@ hs!(
         ci[2] = -(x[1] + x[2] * 4.0) + 1.5;
         x[0] * x[0] + x[1] * x[1] * 0.5 + x[2] * x[2] + x[3] * x[3] * 0.5 - x[0] * x[2]
             + x[2] * x[3] - x[0] - x[1] * 3.0 + x[2] - x[3]
+    }
+);
+
+hs!(
+    /// HS013: `min (x1 - 2)^2 + x2^2  s.t.  (1 - x1)^3 - x2 >= 0,  x >= 0`. At the
+    /// optimum `(1, 0)` the constraint's gradient `(0, -1)` and the bound's
+    /// `(0, 1)` are dependent and no KKT multipliers exist (the constraint
+    /// qualification fails): only the Fritz John conditions hold.
+    Hs013, 2, (0, 1),
+    HsInfo { name: "HS013", x0: vec![-2.0, -2.0], f_star: 1.0, x_star: vec![1.0, 0.0] },
+    ([0.0; 2], [f64::INFINITY; 2]),
+    |x, ce, ci| {
+        ci[0] = x[1] - (-x[0] + 1.0).powi(3);
+        (x[0] - 2.0).powi(2) + x[1] * x[1]
+    }
+);
+
+hs!(
+    /// HS106 (heat exchanger design): `min x1 + x2 + x3` subject to three linear
+    /// and three bilinear inequalities, `100 <= x1 <= 1e4`, `1000 <= x2, x3 <= 1e4`,
+    /// `10 <= x4..x8 <= 1000`: variables from 10 to 10⁴ and multipliers to 10³.
+    Hs106, 8, (0, 6),
+    HsInfo {
+        name: "HS106",
+        x0: vec![5000.0, 5000.0, 5000.0, 200.0, 350.0, 150.0, 225.0, 425.0],
+        f_star: 7049.248_020_5,
+        x_star: vec![
+            579.306_685, 1359.970_68, 5109.970_66, 182.017_700, 295.601_174, 217.982_300, 286.416_526,
+            395.601_174,
+        ],
+    },
+    ([100.0, 1000.0, 1000.0, 10.0, 10.0, 10.0, 10.0, 10.0], [1e4, 1e4, 1e4, 1e3, 1e3, 1e3, 1e3, 1e3]),
+    |x, ce, ci| {
+        ci[0] = (x[3] + x[5]) * 0.0025 - 1.0;
+        ci[1] = (x[4] + x[6] - x[3]) * 0.0025 - 1.0;
+        ci[2] = (x[7] - x[4]) * 0.01 - 1.0;
+        ci[3] = -(x[0] * x[5] - x[3] * 833.332_52 - x[0] * 100.0 + 83_333.333);
+        ci[4] = -(x[1] * x[6] - x[4] * 1250.0 - x[1] * x[3] + x[3] * 1250.0);
+        ci[5] = -(x[2] * x[7] - 1_250_000.0 - x[2] * x[4] + x[4] * 2500.0);
+        x[0] + x[1] + x[2]
+    }
+);
+
+hs!(
+    /// HS116 (a three-stage membrane separation): `min x11 + x12 + x13` subject to
+    /// 15 inequalities (bilinear and quadratic) and bounds from `1e-4` to `1000`.
+    Hs116, 13, (0, 15),
+    HsInfo {
+        name: "HS116",
+        x0: vec![0.5, 0.8, 0.9, 0.1, 0.14, 0.5, 489.0, 80.0, 650.0, 450.0, 150.0, 150.0, 150.0],
+        f_star: 97.588_409,
+        x_star: vec![
+            0.803_770_3, 0.899_986_0, 0.970_972_4, 0.099_999_52, 0.190_815_4, 0.460_571_7, 574.0803,
+            74.080_43, 500.0162, 0.1, 20.234_13, 77.347_55, 0.006_730_683,
+        ],
+    },
+    (
+        [0.1, 0.1, 0.1, 1e-4, 0.1, 0.1, 0.1, 0.1, 500.0, 0.1, 1.0, 1e-4, 1e-4],
+        [1.0, 1.0, 1.0, 0.1, 0.9, 0.9, 1000.0, 1000.0, 1000.0, 500.0, 150.0, 150.0, 150.0],
+    ),
+    |x, ce, ci| {
+        let (a, b, c, d, e, f) = (0.002, 1.262_626, 1.231_059, 0.034_75, 0.975, 0.009_75);
+        let g = [
+            x[2] - x[1],
+            x[1] - x[0],
+            -(x[6] * a) + x[7] * a + 1.0,
+            x[10] + x[11] + x[12] - 50.0,
+            x[12] - x[9] * b + x[2] * x[9] * c,
+            x[4] - x[1] * d - x[1] * x[4] * e + x[1] * x[1] * f,
+            x[5] - x[2] * d - x[2] * x[5] * e + x[2] * x[2] * f,
+            x[3] - x[0] * d - x[0] * x[3] * e + x[0] * x[0] * f,
+            x[11] - x[8] * b + x[1] * x[8] * c,
+            x[10] - x[7] * b + x[0] * x[7] * c,
+            x[4] * x[6] - x[0] * x[7] - x[3] * x[6] + x[3] * x[7],
+            -((x[1] * x[8] + x[4] * x[7] - x[0] * x[7] - x[5] * x[8]) * a) - x[4] - x[5] + 1.0,
+            x[1] * x[8] - x[2] * x[9] - x[5] * x[8] - x[1] * 500.0 + x[5] * 500.0 + x[1] * x[9],
+            x[1] - (x[1] * x[9] - x[2] * x[9]) * a - 0.9,
+            -(x[10] + x[11] + x[12]) + 250.0,
+        ];
+        for (k, gk) in g.into_iter().enumerate() {
+            ci[k] = -gk;
+        }
+        x[10] + x[11] + x[12]
     }
 );
 

@@ -17,9 +17,16 @@
 //!
 //! A line-search SQP method (Nocedal & Wright 2006, ch. 18, Algorithm 18.3):
 //!
-//! 1. **Scaling** at `x0` as in IPOPT: the objective and each constraint are
-//!    multiplied by `min(1, 100 / ||∇(.)(x0)||_inf)`; all tolerances refer to the
-//!    scaled problem.
+//! 1. **Scaling** at `x0` as in IPOPT: the objective and each constraint
+//!    whose gradient has an entry above `scaling_max_gradient` (100) are
+//!    multiplied by `100 / ||∇(.)(x0)||_inf` (a constraint by
+//!    `scaling_target_gradient / ||∇c_i(x0)||_inf`), never by more than one; all tolerances refer to the scaled problem, the
+//!    results (`x`, multipliers, constraint values, the log's `inf_pr`) to
+//!    the problem as stated. The target is 100 (IPOPT's rule) by default and
+//!    1 in `vmc.minimize`: there a badly scaled row (HS106's bilinear rows,
+//!    gradients of 5e3 beside the objective's 1) comes to the objective's
+//!    size, where at 100 its multiplier and the one penalty that covers all
+//!    rows stall the solve.
 //! 2. **QP subproblem** `min ½ dᵀBd + ∇fᵀd` subject to the linearized equalities
 //!    (Clarabel zero cone), the linearized inequalities of the *working set* and
 //!    the bounds (nonnegative cone); see [`qp`](self) internals.

@@ -40,7 +40,8 @@ pub struct IterationRecord {
     pub iteration: usize,
     /// Unscaled objective at the new point (`objective`).
     pub objective: f64,
-    /// Maximum scaled constraint violation at the new point (`inf_pr`).
+    /// Maximum constraint violation of the problem as stated (unscaled) at
+    /// the new point (`inf_pr`).
     pub infeasibility: f64,
     /// Scaled stationarity at the new point with this step's multipliers (`inf_du`).
     pub stationarity: f64,

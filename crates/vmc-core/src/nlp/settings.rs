@@ -55,9 +55,10 @@ pub enum SettingsError {
 
 /// Settings of [`super::SqpSolver`].
 ///
-/// Tolerances refer to the *scaled* problem (objective and each constraint
-/// multiplied by a factor so that its largest gradient entry at `x0` is at most
-/// [`SqpSettings::scaling_max_gradient`]); stationarity is additionally divided
+/// Tolerances refer to the *scaled* problem (the objective and each
+/// constraint whose largest gradient entry at `x0` exceeds
+/// [`SqpSettings::scaling_max_gradient`] multiplied by the factor that makes
+/// it that threshold, for a constraint [`SqpSettings::scaling_target_gradient`]); stationarity is additionally divided
 /// by IPOPT's multiplier-size factor `s_d = max(1, ||y||_1 / (100 (m + n)))`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -84,9 +85,22 @@ pub struct SqpSettings {
     pub acceptable_iter: usize,
     /// Hessian approximation. Default [`HessianMode::Auto`].
     pub hessian: HessianMode,
-    /// Largest allowed entry of a scaled gradient at `x0` (IPOPT's
+    /// A function (the objective, a constraint) whose gradient at `x0` has
+    /// an entry larger than this is scaled (IPOPT's
     /// `nlp_scaling_max_gradient`). Default `100.0`.
     pub scaling_max_gradient: f64,
+    /// The largest gradient entry at `x0` of a constraint that
+    /// [`SqpSettings::scaling_max_gradient`] scales: its factor is this over
+    /// its largest entry (the objective is brought to the threshold itself,
+    /// whatever this is). The default, equal to the threshold, is IPOPT's
+    /// rule, under which the trajectory NLPs were tuned; `vmc.minimize` (the
+    /// general NLPs of Python users) uses `1.0`, which brings the rows that
+    /// need scaling at all to the objective's size rather than just under
+    /// the threshold: HS106 and HS116 (variables of 10 to 10⁴, multipliers
+    /// to 10³) end at `max_iter` 13 % and 9 % above the optimum with IPOPT's
+    /// rule and reach it with `1.0`. Default `100.0`; at most
+    /// `scaling_max_gradient`.
+    pub scaling_target_gradient: f64,
     /// Smallest scaling factor applied. Default `1e-8`.
     pub scaling_min_factor: f64,
     /// Armijo constant of the merit line search. Default `1e-4`.
@@ -153,6 +167,7 @@ impl Default for SqpSettings {
             acceptable_iter: 15,
             hessian: HessianMode::Auto,
             scaling_max_gradient: 100.0,
+            scaling_target_gradient: 100.0,
             scaling_min_factor: 1e-8,
             armijo: 1e-4,
             backtrack: 0.5,
@@ -219,6 +234,16 @@ impl SqpSettings {
         finite_positive("tol_complementarity", self.tol_complementarity)?;
         finite_positive("acceptable_tol", self.acceptable_tol)?;
         finite_positive("scaling_max_gradient", self.scaling_max_gradient)?;
+        finite_positive("scaling_target_gradient", self.scaling_target_gradient)?;
+        if self.scaling_target_gradient > self.scaling_max_gradient {
+            return Err(SettingsError::Invalid {
+                field: "scaling_target_gradient",
+                reason: format!(
+                    "must be <= scaling_max_gradient ({}), got {}",
+                    self.scaling_max_gradient, self.scaling_target_gradient
+                ),
+            });
+        }
         finite_positive("scaling_min_factor", self.scaling_min_factor)?;
         open_unit("armijo", self.armijo)?;
         open_unit("backtrack", self.backtrack)?;
@@ -276,6 +301,7 @@ impl SqpSettingsBuilder {
         acceptable_iter: usize,
         hessian: HessianMode,
         scaling_max_gradient: f64,
+        scaling_target_gradient: f64,
         armijo: f64,
         backtrack: f64,
         min_step: f64,

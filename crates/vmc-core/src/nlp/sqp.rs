@@ -480,23 +480,29 @@ impl Workspace {
     /// Scaling as in IPOPT (module docs) from the derivatives at `x0`:
     /// the factors `sf`, `se`, `si`, and the gradient, constraints and
     /// Jacobians scaled by them.
-    fn scale(&mut self, smax: f64, smin: f64) {
-        self.sf = (smax / inf_norm(&self.g).max(1e-300)).clamp(smin, 1.0);
+    fn scale(&mut self, st: &SqpSettings) {
         self.se.fill(0.0);
         for k in 0..self.je.len() {
             let r = self.pat_eq.rows()[k];
             self.se[r] = self.se[r].max(self.je[k].abs());
-        }
-        for v in self.se.iter_mut() {
-            *v = (smax / v.max(1e-300)).clamp(smin, 1.0);
         }
         self.si.fill(0.0);
         for k in 0..self.ji.len() {
             let r = self.pat_ineq.rows()[k];
             self.si[r] = self.si[r].max(self.ji[k].abs());
         }
+        let gf = inf_norm(&self.g);
+        let (threshold, target) = (st.scaling_max_gradient, st.scaling_target_gradient);
+        let factor = |norm: f64| scale_factor(norm, threshold, target, st.scaling_min_factor);
+        // the objective by IPOPT's rule: a smaller target would make its
+        // stationarity test meaningless where its gradient at x0 is large
+        // (a log barrier started at its bound: 1e6)
+        self.sf = scale_factor(gf, threshold, threshold, st.scaling_min_factor);
+        for v in self.se.iter_mut() {
+            *v = factor(*v);
+        }
         for v in self.si.iter_mut() {
-            *v = (smax / v.max(1e-300)).clamp(smin, 1.0);
+            *v = factor(*v);
         }
         for v in self.g.iter_mut() {
             *v *= self.sf;
@@ -1188,7 +1194,7 @@ impl SqpSolver {
                 "non-finite derivatives at x0".into(),
             ));
         }
-        ws.scale(it.st.scaling_max_gradient, it.st.scaling_min_factor);
+        ws.scale(&it.st);
         it.f *= ws.sf;
         ws.warm_multipliers(warm);
         if ws.bfgs.n > 0 && !(reused_ws && it.st.warm_start_hessian && warm.is_some()) {
@@ -1319,7 +1325,7 @@ impl SqpSolver {
         self.log(format_args!(
             "{iter:4} {:+.6e} {:.2e} {:.2e} {dnorm:.2e} {:>9} {:+.4e} {nu:.2e}  {:>3} {:>5} {:>3}  {rho_aug:.2e} {shift:.2e} {:>4} {bound:>8.2e}",
             it.f / ws.sf,
-            kkt_new.feasibility,
+            kkt_new.feasibility_unscaled,
             kkt_new.stationarity,
             if last_alpha < 0.0 { "soc".to_string() } else { format!("{last_alpha:.2e}") },
             phit,
@@ -1332,7 +1338,7 @@ impl SqpSolver {
             obs.iteration(&IterationRecord {
                 iteration: iter,
                 objective: it.f / ws.sf,
-                infeasibility: kkt_new.feasibility,
+                infeasibility: kkt_new.feasibility_unscaled,
                 stationarity: kkt_new.stationarity,
                 step_norm: dnorm,
                 step_length: if last_alpha < 0.0 { 1.0 } else { last_alpha },
@@ -1926,6 +1932,17 @@ fn update_penalty(nu: f64, m: &StepModel, elastic: bool, st: &SqpSettings) -> f6
     } else {
         // Powell's rule: down halfway toward what is required (module docs)
         need.max(0.5 * (nu + need)).max(st.penalty_init)
+    }
+}
+
+/// The factor of a function whose gradient at `x0` has the max-norm `norm`:
+/// one up to `threshold` ([`SqpSettings::scaling_max_gradient`]), above it
+/// the factor that brings the norm to `target`, never below `min_factor`.
+fn scale_factor(norm: f64, threshold: f64, target: f64, min_factor: f64) -> f64 {
+    if norm > threshold {
+        (target / norm).clamp(min_factor, 1.0)
+    } else {
+        1.0
     }
 }
 

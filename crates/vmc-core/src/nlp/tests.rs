@@ -133,7 +133,7 @@ fn observer_receives_one_record_per_iteration() {
             // the last step's point is the result's: same objective and violation
             if let Some(last) = recs.last() {
                 assert_eq!(last.objective, r.f, "{name}");
-                assert_eq!(last.infeasibility, r.kkt.feasibility, "{name}");
+                assert_eq!(last.infeasibility, r.kkt.feasibility_unscaled, "{name}");
             }
             let predicted = recs
                 .iter()
@@ -1052,4 +1052,181 @@ fn symmetric_difference_of_sorted_sets() {
     assert_eq!(diff(&[1, 2, 3], &[1, 2, 3]), 0);
     assert_eq!(diff(&[1, 2, 3], &[]), 3);
     assert_eq!(diff(&[1, 4, 7, 9], &[2, 4, 9, 10, 11]), 5);
+}
+
+/// The largest violation of the constraints and bounds of `p` at `x`
+/// (unscaled, evaluated afresh).
+fn unscaled_violation(p: &mut dyn HsProblem, x: &[f64]) -> f64 {
+    let dims = p.dims();
+    let (mut ce, mut ci) = (vec![0.0; dims.m_eq], vec![0.0; dims.m_ineq]);
+    p.constraints(x, &mut ce, &mut ci).unwrap();
+    let (mut lb, mut ub) = (vec![0.0; dims.n], vec![0.0; dims.n]);
+    p.bounds(&mut lb, &mut ub);
+    let mut worst = ce.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    worst = ci.iter().fold(worst, |w, &v| w.max(v));
+    for j in 0..dims.n {
+        worst = worst.max(lb[j] - x[j]).max(x[j] - ub[j]);
+    }
+    worst
+}
+
+#[test]
+fn badly_scaled_problems_reach_their_published_optima() {
+    // HS106 and HS116: variables from 1e-4 to 1e4, multipliers to 1e3
+    let problems: Vec<Box<dyn HsProblem>> = vec![
+        Box::new(hock_schittkowski::Hs::<hock_schittkowski::Hs106, 8>::new()),
+        Box::new(hock_schittkowski::Hs::<hock_schittkowski::Hs116, 13>::new()),
+    ];
+    for (mut p, modes) in problems.into_iter().zip([
+        &[HessianMode::Bfgs, HessianMode::Exact][..],
+        // with the exact Hessian HS116 ends `LocallyInfeasible` (open)
+        &[HessianMode::Bfgs][..],
+    ]) {
+        let info = p.hs_info();
+        for &mode in modes {
+            // `vmc.minimize`'s settings: rows brought to unit gradients, and
+            // the iterations of a general NLP
+            let st = SqpSettings {
+                scaling_target_gradient: 1.0,
+                max_iter: 1000,
+                ..settings(mode)
+            };
+            let r = SqpSolver::new(st).solve(p.as_mut(), &info.x0);
+            let name = format!("{} {mode:?}", info.name);
+            eprintln!(
+                "{name}: {:?} f = {} after {} iterations",
+                r.status, r.f, r.iterations
+            );
+            assert!(
+                r.status.is_success(),
+                "{name}: {:?} {}",
+                r.status,
+                r.message
+            );
+            // the Python harness's criterion: HS116's published 97.588409
+            // lies 9e-6 above the 97.587510 that IPOPT and SLSQP reach too
+            let rel = (r.f - info.f_star).abs() / info.f_star.abs();
+            assert!(rel <= 1e-5, "{name}: f = {} (f* = {})", r.f, info.f_star);
+            assert!(unscaled_violation(p.as_mut(), &r.x) <= 1e-6, "{name}");
+            for (j, (x, xs)) in r.x.iter().zip(&info.x_star).enumerate() {
+                assert!(
+                    (x - xs).abs() <= 1e-3 * xs.abs().max(1.0),
+                    "{name}: x[{j}] = {x}, x* = {xs}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn results_of_a_scaled_solve_are_unscaled() {
+    // HS106's bilinear rows have gradients of 5e3 at x0 and are scaled by
+    // 2e-4: the reported constraints, multipliers and violation are the
+    // problem's own, and with them the Lagrangian is stationary unscaled
+    let mut p = hock_schittkowski::Hs::<hock_schittkowski::Hs106, 8>::new();
+    let info = p.info();
+    let (log, records) = (SharedLog::default(), Arc::new(Mutex::new(Vec::new())));
+    let mut solver = SqpSolver::new(SqpSettings {
+        verbose: true,
+        scaling_target_gradient: 1.0,
+        ..settings(HessianMode::Exact)
+    });
+    solver.set_log_sink(Box::new(log.clone()));
+    let sink = records.clone();
+    solver.set_observer(Box::new(move |rec: &IterationRecord| {
+        sink.lock().unwrap().push(*rec);
+    }));
+    let r = solver.solve(&mut p, &info.x0);
+    assert_eq!(r.status, Status::Solved, "{}", r.message);
+    let (mut ce, mut ci) = (vec![], vec![0.0; 6]);
+    p.constraints(&r.x, &mut ce, &mut ci).unwrap();
+    for i in 0..6 {
+        assert!(
+            (ci[i] - r.c_ineq[i]).abs() <= 1e-9 * ci[i].abs().max(1.0),
+            "c[{i}]"
+        );
+    }
+    let mut g = vec![0.0; 8];
+    p.gradient(&r.x, &mut g).unwrap();
+    let pat = p.jacobian_pattern().1;
+    let mut jac = vec![0.0; pat.rows().len()];
+    p.jacobian_values(&r.x, &mut [], &mut jac).unwrap();
+    for (k, (&row, &col)) in pat.rows().iter().zip(pat.cols()).enumerate() {
+        g[col] += jac[k] * r.mu_ineq[row];
+    }
+    for j in 0..8 {
+        g[j] += r.z_upper[j] - r.z_lower[j];
+    }
+    // the multipliers reach 1.7e3 (x2's row), the objective's gradient is 1
+    assert!(inf_norm_of(&r.mu_ineq) > 100.0, "{:?}", r.mu_ineq);
+    assert!(inf_norm_of(&g) <= 1e-6 * inf_norm_of(&r.mu_ineq), "{g:?}");
+    // the log's and the observer's violation are the unscaled one
+    let last = *records.lock().unwrap().last().unwrap();
+    assert_eq!(last.infeasibility, r.kkt.feasibility_unscaled);
+    assert!(r.kkt.feasibility_unscaled <= 1e-6);
+    let text = String::from_utf8(log.0.lock().unwrap().clone()).unwrap();
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| l.split_whitespace().next() == Some(&last.iteration.to_string()))
+        .unwrap();
+    assert_eq!(
+        line.split_whitespace().nth(2).unwrap(),
+        format!("{:.2e}", r.kkt.feasibility_unscaled)
+    );
+}
+
+fn inf_norm_of(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+#[test]
+fn rows_scaled_only_below_the_threshold_leave_hs106_far_from_its_optimum() {
+    // IPOPT's rule (the default: rows that exceed 100 brought to 100)
+    // leaves HS106's bilinear rows 100 times the objective's size, and the
+    // solve stalls
+    let mut p = hock_schittkowski::Hs::<hock_schittkowski::Hs106, 8>::new();
+    let info = p.info();
+    let ipopt_rule = settings(HessianMode::Bfgs);
+    assert_eq!(ipopt_rule.scaling_target_gradient, 100.0);
+    let r = SqpSolver::new(ipopt_rule).solve(&mut p, &info.x0);
+    assert!(!r.status.is_success(), "{:?} f = {}", r.status, r.f);
+    assert!(r.f > info.f_star * 1.01, "f = {}", r.f);
+    // the target is validated against the threshold
+    let e = SqpSettings::builder()
+        .scaling_target_gradient(200.0)
+        .build()
+        .unwrap_err();
+    assert!(e.to_string().contains("`scaling_target_gradient`"), "{e}");
+    for bad in [0.0, f64::NAN, f64::INFINITY] {
+        let e = SqpSettings::builder()
+            .scaling_target_gradient(bad)
+            .build()
+            .unwrap_err();
+        assert!(e.to_string().contains("scaling_target_gradient"), "{e}");
+    }
+}
+
+#[test]
+fn the_degenerate_hs013_ends_feasible_near_its_optimum() {
+    // at HS013's optimum (1, 0) no KKT multipliers exist: the constraint's
+    // multiplier grows like 1/(1 - x1)^2 on the way, so the strict
+    // stationarity test cannot be met; the exact Hessian's Newton steps reach
+    // the acceptable level at the optimum, BFGS stops short of it
+    let mut p = hock_schittkowski::Hs::<hock_schittkowski::Hs013, 2>::new();
+    let info = p.info();
+    for (mode, tol) in [(HessianMode::Bfgs, 2e-3), (HessianMode::Exact, 1e-6)] {
+        let r = SqpSolver::new(settings(mode)).solve(&mut p, &info.x0);
+        let name = format!("HS013 {mode:?}");
+        eprintln!(
+            "{name}: {:?} f = {} after {} iterations",
+            r.status, r.f, r.iterations
+        );
+        assert_ne!(r.status, Status::Solved, "{name}");
+        if mode == HessianMode::Exact {
+            assert_eq!(r.status, Status::SolvedAcceptable, "{name}");
+        }
+        assert!(unscaled_violation(&mut p, &r.x) <= 1e-6, "{name}");
+        assert!((r.f - info.f_star).abs() <= tol, "{name}: f = {}", r.f);
+    }
 }
