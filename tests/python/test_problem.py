@@ -211,13 +211,19 @@ def test_the_default_guess_is_the_best_route_around_the_obstacles():
     """Without a guess every method starts from the shortest route around the
     obstacles: on robot Case 2 the baseline, which from the straight line through
     the obstacle centres stops ``LocallyInfeasible`` at once, reaches the best
-    known minimum (t_f 121.26 s at 25 nodes, the tables' and the multistart's)."""
+    known minimum (t_f 121.26 s at 25 nodes, the tables' and the multistart's).
+    The obstacle rows predicted along the route's arcs only add constraints
+    between the nodes: the default is at or just above that nodal minimum,
+    which the solve without them reaches."""
     problem = vmc.scenarios.robot(case=2)
     stuck = vmc.solve(problem, vmc.Baseline(), nodes=25, guess="straight_line")
     assert not stuck.success
+    nodal = vmc.solve(problem, vmc.Baseline(), nodes=25, options={"predict_clearance": False})
+    assert nodal.status == vmc.Status.SOLVED
+    assert nodal.tf == pytest.approx(121.2607, rel=1e-5)
     sol = vmc.solve(problem, vmc.Baseline(), nodes=25)
     assert sol.status == vmc.Status.SOLVED
-    assert sol.tf == pytest.approx(121.2607, rel=1e-5)
+    assert nodal.tf - 1e-9 <= sol.tf <= nodal.tf * (1 + 5e-4)
     assert sol.max_penetration < 0.01 * 2.0
     # and the 16 best routes find nothing better
     best = vmc.solve(problem, vmc.Baseline(), nodes=25, multistart=16)
