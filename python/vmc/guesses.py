@@ -3,7 +3,7 @@
 :func:`vmc.solve`, :func:`vmc.solve_many`, :func:`vmc.distributed.solve_many`
 and the ``solve`` table of a sweep given as a dict take these objects, or the
 name or dict they stand for (:meth:`Guess.spec`): ``"route"``,
-``"straight_line"``, ``{"waypoints": [...]}``, ``{"polyline": [...]}``,
+``{"route_rank": k}``, ``"straight_line"``, ``{"waypoints": [...]}``, ``{"polyline": [...]}``,
 ``{"trajectory": {...}}`` or ``{"solution": ...}``. Each is a frozen
 dataclass, checked when it is made (a bad value raises
 :class:`vmc.InvalidInputError` naming the field, e.g. ``guess.points[2]``);
@@ -93,11 +93,28 @@ class Route(Guess):
     that speed); the straight line where nothing blocks it, or where the
     problem is not planar with a fixed start and goal. The same as
     ``guess=None`` and ``"route"``.
+
+    Parameters
+    ----------
+    rank : int, optional
+        Which route: the routes pass the obstacles on different sides (one
+        per homotopy class), shortest first; 0 (the default) is the
+        shortest. ``Route(rank=k)`` is ``{"route_rank": k}``; a rank past the
+        problem's routes is an error of the solve naming ``guess.route_rank``.
     """
 
+    rank: int = 0
+
+    def __post_init__(self) -> None:
+        r = self.rank
+        if isinstance(r, (bool, np.bool_)) or not isinstance(r, (int, np.integer)) or r < 0:
+            raise invalid_at("guess.rank", f"{r!r}: expected a non-negative integer", expected=(0, None),
+                             got=repr(r))
+        object.__setattr__(self, "rank", int(r))
+
     def spec(self) -> Spec:
-        """``"route"``."""
-        return "route"
+        """``"route"``, or ``{"route_rank": rank}`` for a rank above 0."""
+        return "route" if self.rank == 0 else {"route_rank": self.rank}
 
 
 @dataclass(frozen=True)

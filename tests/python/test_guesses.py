@@ -40,6 +40,22 @@ def test_route_and_straight_line_are_the_names(robot):
     assert (vmc.Route().spec(), vmc.StraightLine().spec()) == ("route", "straight_line")
 
 
+def test_a_route_rank_starts_from_that_route(breakwell):
+    problem = vmc.scenarios.robot(case=3)
+    assert vmc.Route(rank=0).spec() == "route" and vmc.Route(rank=2).spec() == {"route_rank": 2}
+    _same_solve(vmc.solve(problem, vmc.Bvmc(), nodes=15, guess=vmc.Route(rank=0)),
+                vmc.solve(problem, vmc.Bvmc(), nodes=15))
+    second = vmc.solve(problem, vmc.Bvmc(), nodes=15, guess=vmc.Route(rank=1))
+    _same_solve(second, vmc.solve(problem, vmc.Bvmc(), nodes=15, guess={"route_rank": 1}))
+    # another route, another start: not the default's path
+    first = vmc.solve(problem, vmc.Bvmc(), nodes=15)
+    assert not np.allclose(second.positions, first.positions, atol=1e-3)
+    # Breakwell's double integrator is not planar: one route, the straight line
+    _rejected(lambda: vmc.solve(breakwell, vmc.Baseline(), nodes=8, guess=vmc.Route(rank=1)), "guess.route_rank")
+    for bad in (-1, 1.5, True, "1"):
+        _rejected(lambda: vmc.Route(rank=bad), "guess.rank")
+
+
 def test_waypoints_give_the_solve_of_their_dict(robot, robot_solution):
     # a waypoint on the converged path: the solve from it converges too
     points = robot_solution.positions[[5, 9]]
@@ -127,7 +143,7 @@ def test_a_sweep_given_as_a_dict_takes_a_typed_guess():
 
 
 def test_typed_guesses_pickle(breakwell_solution):
-    guesses = [vmc.Route(), vmc.StraightLine(), vmc.Waypoints([(1.0, 2.0), (3.0, 4.0)]), vmc.Polyline([(0.1,)]),
+    guesses = [vmc.Route(), vmc.Route(rank=3), vmc.StraightLine(), vmc.Waypoints([(1.0, 2.0), (3.0, 4.0)]), vmc.Polyline([(0.1,)]),
                vmc.Trajectory([0.0, 0.5, 1.0], np.zeros((3, 2)), np.ones((3, 1)))]
     for g in guesses:
         back = pickle.loads(pickle.dumps(g))

@@ -97,13 +97,14 @@ fn minimum_time<M: Model>(problem: &Problem<M>) -> bool {
         && matches!(c.mayer[0], Mayer::FinalTime)
 }
 
-/// Replaces [`Guess::Route`] and [`Guess::Waypoints`] by the sampled trajectory
-/// they stand for; every other guess is returned as it is.
+/// Replaces [`Guess::Route`], [`Guess::RouteRank`] and [`Guess::Waypoints`]
+/// by the sampled trajectory they stand for; every other guess is returned
+/// as it is.
 ///
 /// # Errors
 ///
 /// [`TranscribeError::Guess`] for waypoints of the wrong dimension or not
-/// finite.
+/// finite, or a route rank past the problem's routes.
 pub fn resolve_guess<M: Model>(
     problem: &Problem<M>,
     guess: &Guess,
@@ -113,6 +114,21 @@ pub fn resolve_guess<M: Model>(
             .into_iter()
             .next()
             .unwrap_or(Guess::StraightLine)),
+        Guess::RouteRank(k) => {
+            let mut found = route_guesses(problem, k.saturating_add(1));
+            if *k < found.len() {
+                Ok(found.swap_remove(*k))
+            } else {
+                Err(TranscribeError::Guess {
+                    field: "route_rank".into(),
+                    reason: format!(
+                        "{k} is past the problem's routes around its obstacles \
+                         (ranks 0 to {})",
+                        found.len().saturating_sub(1)
+                    ),
+                })
+            }
+        }
         Guess::Waypoints(w) => {
             let n_a = problem.dims().n_a;
             for (i, p) in w.iter().enumerate() {
@@ -441,6 +457,41 @@ mod tests {
             resolve_guess(&p, &Guess::Polyline(w.clone())).unwrap(),
             Guess::Polyline(w)
         );
+    }
+
+    #[test]
+    fn a_route_rank_picks_that_route_and_a_rank_past_them_is_named() {
+        let p = robot(RobotCase::Three).unwrap();
+        let four = route_guesses(&p, 4);
+        assert_eq!(four.len(), 4);
+        assert_eq!(
+            resolve_guess(&p, &Guess::RouteRank(0)).unwrap(),
+            resolve_guess(&p, &Guess::Route).unwrap()
+        );
+        for (k, g) in four.iter().enumerate() {
+            assert_eq!(&resolve_guess(&p, &Guess::RouteRank(k)).unwrap(), g, "{k}");
+        }
+        // the shortest route's minimum is the best of the four (the
+        // multistart's), the second's no cheaper
+        let o = SolveOptions::default();
+        let first = solve(&Bvmc::default(), &p, 25, &Guess::RouteRank(0), &o).unwrap();
+        let second = solve(&Bvmc::default(), &p, 25, &Guess::RouteRank(1), &o).unwrap();
+        assert!(first.is_success() && second.is_success());
+        assert!(second.tf >= first.tf - 1e-6 * first.tf, "{} vs {}", second.tf, first.tf);
+        // nothing in the way: one route, the straight line
+        let free = crate::scenarios::breakwell(1.0 / 9.0).unwrap();
+        assert_eq!(
+            resolve_guess(&free, &Guess::RouteRank(0)).unwrap(),
+            Guess::StraightLine
+        );
+        let past = resolve_guess(&free, &Guess::RouteRank(1));
+        assert!(
+            matches!(&past, Err(TranscribeError::Guess { field, reason })
+                if field == "route_rank" && reason.contains("ranks 0 to 0")),
+            "{past:?}"
+        );
+        let g: Guess = serde_json::from_str(r#"{"route_rank": 2}"#).unwrap();
+        assert_eq!(g, Guess::RouteRank(2));
     }
 
     #[test]

@@ -179,6 +179,12 @@ pub enum Guess {
     /// it directly samples the route over the problem's `t_f` guess.
     #[default]
     Route,
+    /// The route of rank `k` ([`crate::route`]: the routes in distinct
+    /// homotopy classes, which side of each obstacle, shortest first),
+    /// turned into a trajectory as [`Guess::Route`] is; rank 0 is
+    /// [`Guess::Route`]. A rank past the problem's routes is a
+    /// [`TranscribeError::Guess`] naming `route_rank`.
+    RouteRank(usize),
     /// A straight line from the start to the goal at constant speed over the
     /// final-time guess; states and controls from the flat map.
     StraightLine,
@@ -968,11 +974,16 @@ pub fn guess_at<M: Model>(
     let dims = problem.dims();
     let (t0, tf) = (problem.t0(), *times.last().unwrap_or(&problem.t0()));
     let bad = |field: String, reason: String| TranscribeError::Guess { field, reason };
-    if matches!(guess, Guess::Route | Guess::Waypoints(_)) {
+    if matches!(
+        guess,
+        Guess::Route | Guess::RouteRank(_) | Guess::Waypoints(_)
+    ) {
         return guess_at(problem, &resolve_guess(problem, guess)?, times);
     }
     let (mut states, mut controls) = match guess {
-        Guess::Route | Guess::Waypoints(_) => unreachable!("resolved above"),
+        Guess::Route | Guess::RouteRank(_) | Guess::Waypoints(_) => {
+            unreachable!("resolved above")
+        }
         Guess::StraightLine | Guess::Polyline(_) => {
             let n_a = dims.n_a;
             let start = problem
