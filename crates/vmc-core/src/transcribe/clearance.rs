@@ -160,7 +160,12 @@ pub(super) fn predicted<M: Model>(
     let obstacles = problem.obstacles();
     let planar = start.positions.first().is_some_and(|p| p.len() == 2);
     let span = start.tf - start.t0;
-    if obstacles.is_empty() || !planar || !start.intervals.is_empty() || !(span > 0.0) {
+    if obstacles.is_empty()
+        || !planar
+        || !start.intervals.is_empty()
+        || span.is_nan()
+        || span <= 0.0
+    {
         return Ok(Vec::new());
     }
     let interp = start.interpolator()?;
