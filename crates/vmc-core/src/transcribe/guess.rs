@@ -477,7 +477,12 @@ mod tests {
         let first = solve(&Bvmc::default(), &p, 25, &Guess::RouteRank(0), &o).unwrap();
         let second = solve(&Bvmc::default(), &p, 25, &Guess::RouteRank(1), &o).unwrap();
         assert!(first.is_success() && second.is_success());
-        assert!(second.tf >= first.tf - 1e-6 * first.tf, "{} vs {}", second.tf, first.tf);
+        assert!(
+            second.tf >= first.tf - 1e-6 * first.tf,
+            "{} vs {}",
+            second.tf,
+            first.tf
+        );
         // nothing in the way: one route, the straight line
         let free = crate::scenarios::breakwell(1.0 / 9.0).unwrap();
         assert_eq!(
