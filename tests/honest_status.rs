@@ -118,7 +118,9 @@ fn a_negative_tolerance_is_a_named_error() {
 }
 
 /// Robot Case 3's minimum at 25 nodes cuts into the obstacles between the
-/// nodes for every method (1–4 % of an obstacle's depth). With the defaults
+/// nodes for every method (1–4 % of an obstacle's depth). With the rounds
+/// (the defaults without the rows predicted from the route, which
+/// `clearance::tests` checks, and with them)
 /// the solve adds obstacle rows at the cuts and solves again: clear on the
 /// dense check, at a cost no lower than the cut path's (the rows only
 /// constrain it) and, for the baseline, within 5e-4 of the 100-node optimum
@@ -128,7 +130,10 @@ fn a_negative_tolerance_is_a_named_error() {
 #[test]
 fn obstacle_rows_between_the_nodes_clear_robot_case_3() {
     let p = robot(RobotCase::Three).unwrap();
-    let defaults = SolveOptions::default();
+    let rounds = SolveOptions {
+        predict_clearance: false,
+        ..SolveOptions::default()
+    };
     let without = SolveOptions {
         clearance_rounds: 0,
         ..SolveOptions::default()
@@ -173,11 +178,22 @@ fn obstacle_rows_between_the_nodes_clear_robot_case_3() {
             s.stats.iterations > cut.stats.iterations,
             "{name}: both solves counted"
         );
+        // the default, rows predicted before the first solve: as clear,
+        // within the same 1 % of the cut path
+        let d = solve(method, p, 25, &Guess::Route, &SolveOptions::default()).unwrap();
+        assert_eq!(d.status, Status::Solved, "{name}: {}", d.message);
+        assert!(d.check.max_node_penetration() < 1e-6, "{name}");
+        assert!(
+            d.cost >= cut.cost - 1e-6 * cut.cost && d.cost <= cut.cost * 1.01,
+            "{name}: {} vs {}",
+            d.cost,
+            cut.cost
+        );
         s.cost
     }
-    let base = check(&Baseline::default(), &p, &defaults, &without);
-    check(&Vmc::default(), &p, &defaults, &without);
-    check(&Bvmc::default(), &p, &defaults, &without);
+    let base = check(&Baseline::default(), &p, &rounds, &without);
+    check(&Vmc::default(), &p, &rounds, &without);
+    check(&Bvmc::default(), &p, &rounds, &without);
     let fine = solve(&Baseline::default(), &p, 100, &Guess::Route, &without).unwrap();
     assert!(fine.converged_at_nodes(), "{}", fine.message);
     assert!(
