@@ -56,7 +56,7 @@ except ImportError as exc:  # pragma: no cover - bench-only dependency
 
 AGREE = 1e-4  # relative agreement required of the two baselines in the same homotopy class
 TIE = 1e-6  # multistart attempts this close (relative) in cost found the same minimum
-ROBOT_VMC_REFERENCE = {1: (130.0, -120.0), 2: (150.0, -160.0), 3: (100.0, -100.0)}  # SCENARIOS.md
+ROBOT_VMC_REFERENCE = vmc.scenarios.ROBOT_VMC_REFERENCE  # Sec. 8.2
 
 
 def bound(v, default):

@@ -23,11 +23,10 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use vmc::lvlh::{
-    CrossTrackFree, Ekf, EkfCase, FreeFlyingMc, McRendezvous, MeasurementModel, NoiseModel,
-    RendezvousMethod, RowWeights, Scenario, SearchBounds, SimulationConfig, ekf::Covariance,
-    ekf::State,
+    CrossTrackFree, Ekf, EkfCase, FreeFlyingMc, MeasurementModel, NoiseModel, RendezvousMethod,
+    RowWeights, Scenario, SearchBounds, SimulationConfig, ekf::Covariance, ekf::State,
 };
-use vmc::model::{Bound, ClohessyWiltshire};
+use vmc::model::Bound;
 use vmc::nlp::SqpSettings;
 
 const REPEATS: usize = 200;
@@ -47,7 +46,7 @@ fn timed<F: FnMut()>(mut f: F, inner: usize) -> (f64, f64) {
 }
 
 fn main() {
-    let cw = ClohessyWiltshire::from_orbit(398_600.441_8, 6778.0).expect("test orbit");
+    let cw = vmc::scenarios::rendezvous_orbit();
     let n = cw.mean_motion;
     let nu_dot0 = 2e-4;
     let t_f = (2.0 * n).atan2(2.0 * nu_dot0) / n;
@@ -171,16 +170,7 @@ fn main() {
         );
     }
 
-    let problem = McRendezvous::new(
-        cw,
-        [0.5, -1.0, 0.3, 5e-4, -1.1e-3, 2e-4],
-        0.0,
-        1500.0,
-        [3.0, 2.0, 1.5],
-        2e-4,
-        0.0,
-    )
-    .expect("rendezvous");
+    let problem = vmc::scenarios::rendezvous();
     let qp = SqpSettings::default();
     for (label, method) in [
         ("VMC, 16 nodes", RendezvousMethod::Vmc { nodes: 16 }),

@@ -42,7 +42,7 @@ import vmc
 
 METHODS = {
     "baseline": vmc.Baseline(),
-    "vmc": vmc.Vmc(reference=(130.0, -120.0)),
+    "vmc": vmc.Vmc(reference=vmc.scenarios.ROBOT_VMC_REFERENCE[1]),
     "bvmc": vmc.Bvmc(reference=vmc.scenarios.ROBOT_BVMC_REFERENCE),
 }
 

@@ -27,16 +27,14 @@ use vmc::model::Model;
 use vmc::nlp::HessianMode;
 use vmc::problem::Problem;
 use vmc::scenarios::{
-    RobotCase, SNELL_BVMC_CONTROL_POINTS, SNELL_BVMC_DEGREE, SNELL_LOOP_WAYPOINTS, SNELL_REFERENCE,
+    ROBOT_BVMC_CONTROL_POINTS, ROBOT_BVMC_DEGREE, ROBOT_BVMC_REFERENCE, RobotCase,
+    SNELL_BVMC_CONTROL_POINTS, SNELL_BVMC_DEGREE, SNELL_LOOP_WAYPOINTS, SNELL_REFERENCE,
     SnellTarget, breakwell, robot, snell,
 };
 use vmc::transcribe::{
     Baseline, Bvmc, Guess, ReferencePoint, SolveOptions, Transcription, Vmc, detour_guesses, solve,
     solve_multistart,
 };
-
-/// The robot's BVMC (Sec. 8.2): cubic, 4 control points, reference `[130, −120]`.
-const ROBOT_BVMC_REFERENCE: [f64; 2] = [130.0, -120.0];
 
 const NODES: [usize; 4] = [10, 15, 20, 25];
 
@@ -152,8 +150,8 @@ fn robot_rows(c: &mut Criterion) {
             ..Vmc::default()
         };
         let bvmc = Bvmc {
-            degree: 3,
-            control_points: 4,
+            degree: ROBOT_BVMC_DEGREE,
+            control_points: ROBOT_BVMC_CONTROL_POINTS,
             reference: ReferencePoint::Fixed(ROBOT_BVMC_REFERENCE.to_vec()),
             ..Bvmc::default()
         };

@@ -16,7 +16,9 @@
 use std::time::Instant;
 
 use vmc::nlp::{HessianMode, SqpResult, SqpSettings, SqpSolver};
-use vmc::scenarios::{RobotCase, breakwell, robot};
+use vmc::scenarios::{
+    ROBOT_BVMC_CONTROL_POINTS, ROBOT_BVMC_DEGREE, ROBOT_BVMC_REFERENCE, RobotCase, breakwell, robot,
+};
 use vmc::transcribe::{
     Baseline, Bvmc, Gauge, Guess, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc,
     detour_guesses,
@@ -133,9 +135,9 @@ fn main() {
         let guess = detour_guesses(&p, 4).remove(0);
         for gauge in [Gauge::Mean, Gauge::Basis] {
             let bvmc = Bvmc {
-                degree: 3,
-                control_points: 4,
-                reference: ReferencePoint::Fixed(vec![130.0, -120.0]),
+                degree: ROBOT_BVMC_DEGREE,
+                control_points: ROBOT_BVMC_CONTROL_POINTS,
+                reference: ReferencePoint::Fixed(ROBOT_BVMC_REFERENCE.to_vec()),
                 gauge,
             };
             for &mode in &modes {
@@ -156,9 +158,9 @@ fn main() {
         let p = robot(RobotCase::Three).expect("robot case 3");
         let guess = detour_guesses(&p, 4).remove(0);
         let bvmc = Bvmc {
-            degree: 3,
-            control_points: 4,
-            reference: ReferencePoint::Fixed(vec![130.0, -120.0]),
+            degree: ROBOT_BVMC_DEGREE,
+            control_points: ROBOT_BVMC_CONTROL_POINTS,
+            reference: ReferencePoint::Fixed(ROBOT_BVMC_REFERENCE.to_vec()),
             gauge: Gauge::Mean,
         };
         let options = SolveOptions::default();

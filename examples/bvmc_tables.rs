@@ -17,8 +17,9 @@ use vmc::model::Model;
 use vmc::nlp::HessianMode;
 use vmc::problem::Problem;
 use vmc::scenarios::{
-    RobotCase, SNELL_BASELINE_INDICES, SNELL_BVMC_CONTROL_POINTS, SNELL_BVMC_DEGREE,
-    SNELL_BVMC_INDICES, SNELL_LOOP_WAYPOINTS, SNELL_REFERENCE, SnellTarget, robot, snell,
+    ROBOT_BVMC_CONTROL_POINTS, ROBOT_BVMC_DEGREE, ROBOT_BVMC_REFERENCE, RobotCase,
+    SNELL_BASELINE_INDICES, SNELL_BVMC_CONTROL_POINTS, SNELL_BVMC_DEGREE, SNELL_BVMC_INDICES,
+    SNELL_LOOP_WAYPOINTS, SNELL_REFERENCE, SnellTarget, robot, snell,
 };
 use vmc::solution::Solution;
 use vmc::transcribe::{
@@ -160,9 +161,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // the robot
     let fixed = Bvmc {
-        degree: 3,
-        control_points: 4,
-        reference: ReferencePoint::Fixed(vec![130.0, -120.0]),
+        degree: ROBOT_BVMC_DEGREE,
+        control_points: ROBOT_BVMC_CONTROL_POINTS,
+        reference: ReferencePoint::Fixed(ROBOT_BVMC_REFERENCE.to_vec()),
         gauge,
     };
     for case in RobotCase::ALL {

@@ -16,7 +16,9 @@
 use std::time::Instant;
 
 use vmc::nlp::HessianMode;
-use vmc::scenarios::{RobotCase, robot};
+use vmc::scenarios::{
+    ROBOT_BVMC_CONTROL_POINTS, ROBOT_BVMC_DEGREE, ROBOT_BVMC_REFERENCE, RobotCase, robot,
+};
 use vmc::solution::Solution;
 use vmc::transcribe::{
     Baseline, Bvmc, Gauge, Guess, ReferencePoint, SolveOptions, detour_guesses, solve,
@@ -105,9 +107,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let route = ms.attempts[ms.best_index].guess.clone();
     println!("route: {route:?}");
     let bvmc = Bvmc {
-        degree: 3,
-        control_points: 4,
-        reference: ReferencePoint::Fixed(vec![130.0, -120.0]),
+        degree: ROBOT_BVMC_DEGREE,
+        control_points: ROBOT_BVMC_CONTROL_POINTS,
+        reference: ReferencePoint::Fixed(ROBOT_BVMC_REFERENCE.to_vec()),
         gauge,
     };
     println!(

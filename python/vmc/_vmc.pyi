@@ -23,6 +23,13 @@ __all__ = [
     "SNELL_REFERENCE",
     "STATUS_NAMES",
     "SNELL_BVMC",
+    "ROBOT_BVMC_REFERENCE",
+    "ROBOT_BVMC",
+    "ROBOT_VMC_REFERENCE",
+    "RENDEZVOUS_SHADOWEE",
+    "RENDEZVOUS_REFERENCE",
+    "RENDEZVOUS_TF",
+    "RENDEZVOUS_NU_DOT",
     "breakwell_optimum",
     "solve",
     "certify",
@@ -251,6 +258,13 @@ SNELL_LOOP_WAYPOINTS: List[List[float]]
 SNELL_REFERENCE: List[float]
 STATUS_NAMES: List[str]
 SNELL_BVMC: Tuple[int, int]
+ROBOT_BVMC_REFERENCE: List[float]
+ROBOT_BVMC: Tuple[int, int]
+ROBOT_VMC_REFERENCE: List[Tuple[int, List[float]]]
+RENDEZVOUS_SHADOWEE: List[float]
+RENDEZVOUS_REFERENCE: List[float]
+RENDEZVOUS_TF: float
+RENDEZVOUS_NU_DOT: List[float]
 def breakwell_optimum(l: float) -> float: ...
 def solve(
     problem: Problem,

@@ -37,7 +37,7 @@ def _method(args: argparse.Namespace):
                     control_points=args.control_points if args.control_points is not None else control_points,
                     reference=reference, optimize_reference=args.optimize_reference)
     if reference is None and args.scenario == "robot":
-        reference = {1: (130.0, -120.0), 2: (150.0, -160.0), 3: (100.0, -100.0)}[args.case]  # Sec. 8.2
+        reference = scenarios.ROBOT_VMC_REFERENCE[args.case]
     if reference is None and args.scenario == "snell":
         reference = scenarios.SNELL_REFERENCE
     vmc = Vmc(reference=reference, optimize_reference=args.optimize_reference)

@@ -31,6 +31,7 @@ from typing import Any, Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _vmc
+from .scenarios import RENDEZVOUS_NU_DOT, RENDEZVOUS_REFERENCE, RENDEZVOUS_SHADOWEE, RENDEZVOUS_TF
 
 __all__ = [
     "CHI2_3_BOUNDS",
@@ -306,16 +307,16 @@ class Rendezvous:
 
 
 def rendezvous(
-    shadowee0: Sequence[float] = (0.5, -1.0, 0.3, 5e-4, -1.1e-3, 2e-4),
-    r_ref: Sequence[float] = (3.0, 2.0, 1.5),
-    t_f: float = 1500.0,
+    shadowee0: Sequence[float] = RENDEZVOUS_SHADOWEE,
+    r_ref: Sequence[float] = RENDEZVOUS_REFERENCE,
+    t_f: float = RENDEZVOUS_TF,
     *,
     method: str = "vmc",
     nodes: int = 16,
     n_control: int = 10,
     degree: int = 4,
-    nu_dot0: float = 2e-4,
-    nu_dot_f: float = 0.0,
+    nu_dot0: float = RENDEZVOUS_NU_DOT[0],
+    nu_dot_f: float = RENDEZVOUS_NU_DOT[1],
     mean_motion: Optional[float] = None,
     reference_bounds: Optional[Sequence[Tuple[float, float]]] = None,
 ) -> Rendezvous:

@@ -13,9 +13,19 @@ from .problem import Problem
 SNELL_REFERENCE = tuple(_vmc.SNELL_REFERENCE)
 #: Snell's river: BVMC's prey in Sec. 8.1, (degree, number of control points).
 SNELL_BVMC = tuple(_vmc.SNELL_BVMC)
-#: Robot: BVMC's reference point in Sec. 8.2 (all cases) and its prey, degree 3 with 4 control points.
-ROBOT_BVMC_REFERENCE = (130.0, -120.0)
-ROBOT_BVMC = (3, 4)
+#: Robot: BVMC's reference point in Sec. 8.2 (all cases).
+ROBOT_BVMC_REFERENCE = tuple(_vmc.ROBOT_BVMC_REFERENCE)
+#: Robot: BVMC's prey in Sec. 8.2, (degree, number of control points).
+ROBOT_BVMC = tuple(_vmc.ROBOT_BVMC)
+#: Robot: polynomial VMC's fixed reference point of each case in Sec. 8.2, by case number.
+ROBOT_VMC_REFERENCE = {case: tuple(point) for case, point in _vmc.ROBOT_VMC_REFERENCE}
+#: The LVLH rendezvous (Ch. 7, the project's numbers): the shadowee's [x, y, z, vx, vy, vz]
+#: at t = 0 (km, km/s), the fixed reference point (km), the final time (s) and the PCP's
+#: rates at t = 0 and t_f (1/s).
+RENDEZVOUS_SHADOWEE = tuple(_vmc.RENDEZVOUS_SHADOWEE)
+RENDEZVOUS_REFERENCE = tuple(_vmc.RENDEZVOUS_REFERENCE)
+RENDEZVOUS_TF = float(_vmc.RENDEZVOUS_TF)
+RENDEZVOUS_NU_DOT = tuple(_vmc.RENDEZVOUS_NU_DOT)
 
 
 def breakwell(l: float = 1.0 / 9.0) -> Problem:

@@ -680,6 +680,32 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
             scenarios::SNELL_BVMC_CONTROL_POINTS,
         ),
     )?;
+    m.add(
+        "ROBOT_BVMC_REFERENCE",
+        scenarios::ROBOT_BVMC_REFERENCE.to_vec(),
+    )?;
+    m.add(
+        "ROBOT_BVMC",
+        (
+            scenarios::ROBOT_BVMC_DEGREE,
+            scenarios::ROBOT_BVMC_CONTROL_POINTS,
+        ),
+    )?;
+    let vmc_references: Vec<(usize, Vec<f64>)> = RobotCase::ALL
+        .iter()
+        .map(|c| (c.number(), c.vmc_reference_point().to_vec()))
+        .collect();
+    m.add("ROBOT_VMC_REFERENCE", vmc_references)?;
+    m.add(
+        "RENDEZVOUS_SHADOWEE",
+        scenarios::RENDEZVOUS_SHADOWEE.to_vec(),
+    )?;
+    m.add(
+        "RENDEZVOUS_REFERENCE",
+        scenarios::RENDEZVOUS_REFERENCE.to_vec(),
+    )?;
+    m.add("RENDEZVOUS_TF", scenarios::RENDEZVOUS_TF)?;
+    m.add("RENDEZVOUS_NU_DOT", scenarios::RENDEZVOUS_NU_DOT.to_vec())?;
     m.add_function(wrap_pyfunction!(breakwell_optimum, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(default_solve_options, m)?)?;

@@ -38,9 +38,9 @@
 //! them; what stays degenerate is the dual method's. The factorizations are kept with the values they were
 //! computed from and reused when a QP brings the same ones (the second-order
 //! correction's QP has its step's Hessian, Jacobians and, mostly, active
-//! set: robot Case 3's baseline with BFGS, 28 → 22 ms). Dense suits the trajectory NLPs (tens to a few hundred
+//! set). Dense suits the trajectory NLPs (tens to a few hundred
 //! variables): one equality-constrained QP of polynomial VMC on robot Case 3
-//! costs a few microseconds here, against a Clarabel setup plus one sparse
+//! is a few small dense factorizations here, against a Clarabel setup plus one sparse
 //! factorization of the whole QP's KKT matrix, and an interior-point solve
 //! needs one factorization per iteration (5–25 per QP).
 //!
@@ -266,8 +266,8 @@ impl ActiveSetQp {
             // The violated constraints that joined at once made the working
             // set nearly dependent: from the prediction again, one at a time
             // (most violated first), before the dual method's restart from
-            // nothing. Robot Case 3's BVMC with BFGS: the QP after a change
-            // of four constraints, 140 → 50 µs.
+            // nothing, which costs more (`benches/RESULTS.md`, "Figures
+            // behind design choices").
             ended = self.iterate(inp, start, primal_tol, 1);
         }
         if ended == Iterated::Solved {

@@ -64,8 +64,9 @@
 //! nearly fill anyway, which needs no sorted list of the products, and
 //! whose factorization is dense: on robot Case 3's baseline (126 variables,
 //! exact Hessian) the time outside evaluations and QPs, mostly this
-//! convexification, is 1.5 ms with it against 3.6 ms with the sparse
-//! factorization, which spent a third of its time permuting the matrix.
+//! convexification, is less than half of what the sparse factorization
+//! took, which spent a third of its time permuting the matrix
+//! (`benches/RESULTS.md`, "Figures behind design choices").
 //!
 //! ## References
 //! - M. J. D. Powell, "A fast algorithm for nonlinearly constrained optimization

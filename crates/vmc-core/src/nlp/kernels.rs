@@ -12,9 +12,9 @@ use super::qp::QpData;
 /// against Clarabel's sparse ones, unless the QP's Hessian is dense anyway
 /// (BFGS, or the convexifier's whole triangle): then they are the cheaper
 /// up to [`DENSE_LIMIT`](super::hessian::DENSE_LIMIT) variables. Clarabel factors a dense `P` with its
-/// sparse LDLᵀ: on robot Case 3's baseline at 100 nodes (506 variables,
-/// BFGS) 29 ms per interior-point iteration, 2 970 of them in 87 s, where
-/// the range-space QPs below take 15 ms per QP.
+/// sparse LDLᵀ, and one of its interior-point iterations then costs more
+/// than a whole range-space QP below (`benches/RESULTS.md`, "Figures behind
+/// design choices").
 pub(crate) const DENSE_MAX: usize = 400;
 
 /// One Jacobian's nonzeros in row order: row `r`'s columns are
@@ -35,9 +35,9 @@ struct RowMajor {
 }
 
 /// A Jacobian with at least this fraction of nonzeros is also kept dense for
-/// its products with every row: faer's vectorized matrix–vector product is
-/// three times faster than the row-by-row sparse dots on BVMC's 168 x 28
-/// inequality Jacobian (55 % filled), 0.65 against 2.1 µs.
+/// its products with every row: there faer's vectorized matrix–vector
+/// product beats the row-by-row sparse dots (BVMC's inequality Jacobian is
+/// about half filled; `benches/RESULTS.md`, "Figures behind design choices").
 const DENSE_PRODUCT_FILL: f64 = 0.25;
 
 impl RowMajor {

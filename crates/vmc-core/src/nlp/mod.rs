@@ -75,9 +75,9 @@
 //!      trajectory NLPs no QP but the elastic ones reaches Clarabel
 //!      (`benches/RESULTS.md`). A dense Hessian (BFGS, or the exact one
 //!      convexified in the whole triangle) keeps the dense methods up to
-//!      2 100 variables: Clarabel's sparse LDLᵀ of a dense `P` cost 29 ms per
-//!      interior-point iteration on robot Case 3's baseline at 100 nodes (87 s
-//!      in all), where a dense range-space QP takes about 15 ms. Beyond
+//!      2 100 variables: Clarabel's sparse LDLᵀ of a dense `P` costs more per
+//!      interior-point iteration than a dense range-space QP costs whole
+//!      (`benches/RESULTS.md`, "Figures behind design choices"). Beyond
 //!      that, or beyond 400 variables with a sparse Hessian, the prediction
 //!      is the single equality-constrained QP of the active set on Clarabel
 //!      (all rows in its zero cone).

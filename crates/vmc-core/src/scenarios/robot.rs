@@ -33,6 +33,12 @@ pub const ROBOT_THETA0: f64 = std::f64::consts::FRAC_PI_4;
 pub const ROBOT_V_MAX: f64 = 0.1;
 /// Turn-rate bound, 135°/s (rad/s).
 pub const ROBOT_OMEGA_MAX: f64 = 135.0 * std::f64::consts::PI / 180.0;
+/// BVMC's reference point in Sec. 8.2, the same for every case (m).
+pub const ROBOT_BVMC_REFERENCE: [f64; 2] = [130.0, -120.0];
+/// BVMC's prey in Sec. 8.2: a B-spline of this degree ...
+pub const ROBOT_BVMC_DEGREE: usize = 3;
+/// ... with this many control points.
+pub const ROBOT_BVMC_CONTROL_POINTS: usize = 4;
 
 /// Center and radius of obstacle `C1`..`C5` (`index` 1 to 5).
 ///

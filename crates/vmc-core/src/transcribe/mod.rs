@@ -665,9 +665,9 @@ pub struct MultiStart {
 /// status, the one that took less work wins (whose guess is the one to solve
 /// from again): SQP iterations plus the interior-point iterations of the QPs
 /// Clarabel solved, each of which costs more than an SQP iteration with the
-/// dense active-set QPs (robot Case 2's BVMC at 25 nodes: four elastic QPs in
-/// 63 Clarabel iterations, 10 ms, against 2.3 ms for an 18-iteration solve
-/// without them). The others rank by their constraint violation.
+/// dense active-set QPs (a few elastic QPs can cost more than a whole solve
+/// without them; `benches/RESULTS.md`, "Figures behind design choices"). The
+/// others rank by their constraint violation.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Standing {
     feasible: bool,

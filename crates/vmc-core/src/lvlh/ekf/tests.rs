@@ -5,12 +5,7 @@
 
 use super::*;
 use crate::lvlh::CrossTrackFree;
-
-fn cw() -> ClohessyWiltshire {
-    ClohessyWiltshire::from_orbit(398_600.441_8, 6778.0).unwrap()
-}
-
-const SHADOWEE: [f64; 6] = [0.5, -1.0, 0.3, 5e-4, -1.1e-3, 2e-4];
+use crate::scenarios::{RENDEZVOUS_SHADOWEE as SHADOWEE, rendezvous_orbit as cw};
 
 fn general_state() -> State {
     State::from_column_slice(&[0.8, -0.4, 1.2, 1e-3, -5e-4, 8e-4, 2.0, 1.0, 3.0, 0.4])

@@ -444,19 +444,7 @@ mod tests {
     use crate::mc::Pcp;
     use crate::nlp::Status;
 
-    fn problem() -> McRendezvous {
-        let cw = ClohessyWiltshire::from_orbit(398_600.441_8, 6778.0).unwrap();
-        McRendezvous::new(
-            cw,
-            [0.5, -1.0, 0.3, 5e-4, -1.1e-3, 2e-4],
-            0.0,
-            1500.0,
-            [3.0, 2.0, 1.5],
-            2e-4,
-            0.0,
-        )
-        .unwrap()
-    }
+    use crate::scenarios::rendezvous as problem;
 
     /// A box around the shadowee's start (0.5, −1, 0.3) km that holds the
     /// problem's reference: the optimum is inside it.

@@ -6,17 +6,10 @@
 use super::*;
 use crate::nlp::Status;
 
-fn cw() -> ClohessyWiltshire {
-    ClohessyWiltshire::from_orbit(398_600.441_8, 6778.0).unwrap()
-}
-
-const SHADOWEE: [f64; 6] = [0.5, -1.0, 0.3, 5e-4, -1.1e-3, 2e-4];
-const R_REF: [f64; 3] = [3.0, 2.0, 1.5];
-const T_F: f64 = 1500.0;
-
-fn problem() -> McRendezvous {
-    McRendezvous::new(cw(), SHADOWEE, 0.0, T_F, R_REF, 2e-4, 0.0).unwrap()
-}
+use crate::scenarios::{
+    RENDEZVOUS_REFERENCE as R_REF, RENDEZVOUS_SHADOWEE as SHADOWEE, RENDEZVOUS_TF as T_F,
+    rendezvous as problem, rendezvous_orbit as cw,
+};
 
 fn solve(method: RendezvousMethod) -> RendezvousPlan {
     let plan = problem().solve(method, &SqpSettings::default()).unwrap();
