@@ -30,10 +30,11 @@
 //! [`super::SolveOptions::clearance_rounds`] times while the solution is
 //! [`crate::nlp::Status::ViolatedBetweenNodes`].
 //!
-//! The rows' curvature is `μ Jᵀ ∇²g J` with `J = Σ_k ℓ_k ∂p_k/∂z`: exact
-//! where the positions are linear in the variables (the baseline), without
-//! the positions' own second derivatives for VMC and BVMC (whose default
-//! Hessian is damped BFGS on planar problems).
+//! The rows' curvature is `μ (Jᵀ ∇²g J + Σ_k ℓ_k ∇gᵀ ∇²p_k)` with
+//! `J = Σ_k ℓ_k ∂p_k/∂z`; the second term, the positions' own curvature,
+//! vanishes for the baseline (its positions are variables) and is the
+//! inner NLP's to add for VMC and BVMC
+//! ([`TranscribedNlp::hessian_with_positions`]).
 
 use std::collections::HashMap;
 
@@ -336,6 +337,9 @@ pub(super) struct WithClearance<'a, N> {
     // scratch
     positions: Vec<[f64; 2]>,
     position_jacobian: Vec<Vec<[f64; 2]>>,
+    /// `Σ_rows μ ℓ_k ∇g` on each node's position (the Hessian's share of
+    /// the positions' own curvature).
+    position_weights: Vec<[f64; 2]>,
     /// `∂(x, y, t)/∂z` of the current row on its variables.
     row_jacobian: Vec<[f64; 3]>,
 }
@@ -401,6 +405,7 @@ impl<'a, N: TranscribedNlp> WithClearance<'a, N> {
         Some(Self {
             inner_pattern: inner.jacobian_pattern(),
             positions: vec![[0.0; 2]; support.len()],
+            position_weights: vec![[0.0; 2]; support.len()],
             position_jacobian,
             row_jacobian: vec![[0.0; 3]; max_vars],
             inner,
@@ -600,14 +605,8 @@ impl<N: TranscribedNlp> NlpProblem for WithClearance<'_, N> {
             return Err(EvalError::Unsupported("hessian_values"));
         };
         let (n_inner, m) = (h.len(), self.inner_dims.m_ineq);
-        self.inner.hessian_values(
-            x,
-            obj_factor,
-            lambda_eq,
-            &lambda_ineq[..m],
-            &mut out[..n_inner],
-        )?;
         out[n_inner..].fill(0.0);
+        self.position_weights.fill([0.0; 2]);
         let tf = self.refresh_derivatives(x)?;
         for r in 0..self.rows.len() {
             let mu = lambda_ineq[m + r];
@@ -615,13 +614,19 @@ impl<N: TranscribedNlp> NlpProblem for WithClearance<'_, N> {
                 continue;
             }
             let q = self.row_point(r, tf);
-            let (_, _, hq) = keep_curvature(
+            let (_, gq, hq) = keep_curvature(
                 &self.obstacles,
                 &self.moving,
                 self.form,
                 self.rows[r].keep,
                 q,
             );
+            // μ ∇g through the interpolation weights: the positions' own
+            // curvature, which the inner NLP adds
+            for (&k, &w) in self.rows[r].nodes.iter().zip(&self.rows[r].weights) {
+                self.position_weights[k][0] += mu * w * gq[0];
+                self.position_weights[k][1] += mu * w * gq[1];
+            }
             self.fill_row_jacobian(r);
             let n = self.row_vars[r].len();
             let mut e = 0;
@@ -636,7 +641,14 @@ impl<N: TranscribedNlp> NlpProblem for WithClearance<'_, N> {
                 }
             }
         }
-        Ok(())
+        self.inner.hessian_with_positions(
+            x,
+            obj_factor,
+            lambda_eq,
+            &lambda_ineq[..m],
+            &self.position_weights,
+            &mut out[..n_inner],
+        )
     }
 }
 
@@ -848,7 +860,7 @@ mod tests {
     }
 
     #[test]
-    fn vmc_and_bvmc_rows_have_exact_first_derivatives() {
+    fn vmc_and_bvmc_rows_have_exact_derivatives() {
         let vmc = Vmc::default();
         let (p, rows) = case_3_cuts(&vmc);
         let mut nlp = vmc.transcribe(&p, 25, &Guess::Route).unwrap();
@@ -856,6 +868,7 @@ mod tests {
         wiggle(&mut x, 1e-4);
         let mut with = WithClearance::new(&mut nlp, &p, rows, ConstraintForm::default()).unwrap();
         check_derivatives(&mut with, &x, 1e-5, "vmc with rows");
+        check_hessian(&mut with, &x, 7, "vmc with rows");
 
         let bvmc = Bvmc::default();
         let (p, rows) = case_3_cuts(&bvmc);
@@ -864,5 +877,6 @@ mod tests {
         wiggle(&mut x, 1e-4);
         let mut with = WithClearance::new(&mut nlp, &p, rows, ConstraintForm::default()).unwrap();
         check_derivatives(&mut with, &x, 1e-5, "bvmc with rows");
+        check_hessian(&mut with, &x, 7, "bvmc with rows");
     }
 }

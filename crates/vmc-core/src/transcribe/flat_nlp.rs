@@ -1076,6 +1076,24 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
         lambda_ineq: &[f64],
         out: &mut [f64],
     ) -> Result<(), EvalError> {
+        self.lagrangian_hessian(x, obj_factor, lambda_eq, lambda_ineq, None, out)
+    }
+}
+
+impl<M: Model, P: Parameterization> FlatNlp<M, P> {
+    /// The exact Lagrangian Hessian, with `Σ_k w_kᵀ ∇²r_a,k` for the
+    /// position weights `w_k` where they are given (rows between the nodes,
+    /// [`TranscribedNlp::hessian_with_positions`]): they join each node's
+    /// `∇_q ℓ_k` before the rule's curvature, which then carries them.
+    fn lagrangian_hessian(
+        &mut self,
+        x: &[f64],
+        obj_factor: f64,
+        lambda_eq: &[f64],
+        lambda_ineq: &[f64],
+        position_weights: Option<&[[f64; 2]]>,
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
         self.ensure(x, true)?;
         let (np, nq, nz) = (self.frame.np(), self.nq, self.nz);
         let mut w = std::mem::take(&mut self.w);
@@ -1115,6 +1133,10 @@ impl<M: Model, P: Parameterization> NlpProblem for FlatNlp<M, P> {
                 &mut w.hess,
                 &mut w.gloc,
             );
+            if let Some(weights) = position_weights {
+                w.gloc[0] += weights[k][0];
+                w.gloc[1] += weights[k][1];
+            }
             // the rate rows' share: Σ_j ω_kj s_j(q_k), linear in the s
             let weights = &w.rate_w[k * r..(k + 1) * r];
             if weights.iter().any(|&x| x != 0.0) {
@@ -1199,6 +1221,19 @@ impl<M: Model, P: Parameterization> TranscribedNlp for FlatNlp<M, P> {
 
     fn final_time(&mut self, z: &[f64]) -> Result<f64, EvalError> {
         Ok(self.tf_of(z))
+    }
+
+    fn hessian_with_positions(
+        &mut self,
+        x: &[f64],
+        obj_factor: f64,
+        lambda_eq: &[f64],
+        lambda_ineq: &[f64],
+        position_weights: &[[f64; 2]],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let weights = Some(position_weights);
+        self.lagrangian_hessian(x, obj_factor, lambda_eq, lambda_ineq, weights, out)
     }
 
     fn final_time_variable(&self) -> Option<(usize, f64)> {

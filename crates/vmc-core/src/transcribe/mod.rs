@@ -302,6 +302,29 @@ pub trait TranscribedNlp: NlpProblem {
         Err(EvalError::Unsupported("node_position_jacobian"))
     }
 
+    /// [`NlpProblem::hessian_values`] plus the curvature of the node
+    /// positions weighted by `position_weights`, `Σ_k w_kᵀ ∇²p_k(x)` (one
+    /// weight per node): the share of rows on the positions between the
+    /// nodes that their positions' own second derivatives carry. The
+    /// default is the Hessian alone, exact where the positions are linear in
+    /// the variables (the baseline's are variables).
+    ///
+    /// # Errors
+    ///
+    /// As [`NlpProblem::hessian_values`].
+    fn hessian_with_positions(
+        &mut self,
+        x: &[f64],
+        obj_factor: f64,
+        lambda_eq: &[f64],
+        lambda_ineq: &[f64],
+        position_weights: &[[f64; 2]],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let _ = position_weights;
+        self.hessian_values(x, obj_factor, lambda_eq, lambda_ineq, out)
+    }
+
     /// The final time at `x` (rows on moving discs, whose positions move
     /// with it).
     ///
