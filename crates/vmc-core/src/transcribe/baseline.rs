@@ -749,11 +749,12 @@ impl<M: Model> BaselineNlp<M> {
         }
     }
 
-    /// Assembles the [`Solution`] at `x` with the SQP's `result`.
+    /// Assembles the [`Solution`] at `x` with the SQP's `result`, with the
+    /// dense check on `samples` samples where they are given.
     fn build_solution(
         &mut self,
         result: &SqpResult,
-        samples: usize,
+        samples: Option<usize>,
     ) -> Result<Solution, TranscribeError> {
         let x: Vec<f64> = result
             .x
@@ -825,7 +826,10 @@ impl<M: Model> BaselineNlp<M> {
             },
             refinement: Vec::new(),
         };
-        if x.iter().all(|v| v.is_finite()) && tf > t0 {
+        if let Some(samples) = samples
+            && x.iter().all(|v| v.is_finite())
+            && tf > t0
+        {
             sol.run_check(&self.problem, samples)?;
         }
         Ok(sol)
@@ -1318,7 +1322,11 @@ impl<M: Model> TranscribedNlp for BaselineNlp<M> {
         result: &SqpResult,
         samples: usize,
     ) -> Result<Solution, TranscribeError> {
-        self.build_solution(result, samples)
+        self.build_solution(result, Some(samples))
+    }
+
+    fn unchecked_solution(&mut self, result: &SqpResult) -> Result<Solution, TranscribeError> {
+        self.build_solution(result, None)
     }
 
     /// Node `k`'s position is its first two (scaled) variables.

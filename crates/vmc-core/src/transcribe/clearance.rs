@@ -380,10 +380,18 @@ impl<'a, N: TranscribedNlp> WithClearance<'a, N> {
             row_vars.push(vars);
         }
         let inner_hessian = inner.hessian_pattern();
-        let (mut hess_slots, mut hr, mut hc) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut hess_slots, mut hr, mut hc): (Vec<Vec<usize>>, _, _) =
+            (Vec::new(), Vec::new(), Vec::new());
         if let Some(h) = &inner_hessian {
             let mut index: HashMap<(usize, usize), usize> = HashMap::new();
-            for vars in &row_vars {
+            for (r, vars) in row_vars.iter().enumerate() {
+                // rows on the same variables (every row of a single
+                // interval) share their slots
+                if let Some(same) = row_vars[..r].iter().position(|v| v == vars) {
+                    let slots = hess_slots[same].clone();
+                    hess_slots.push(slots);
+                    continue;
+                }
                 let mut slots = Vec::with_capacity(vars.len() * (vars.len() + 1) / 2);
                 for (a, &va) in vars.iter().enumerate() {
                     for &vb in &vars[..=a] {
@@ -765,7 +773,7 @@ mod tests {
         let method = Baseline::default();
         let mut nlp = method.transcribe(&p, 25, &Guess::Route).unwrap();
         let x0 = nlp.initial_point().to_vec();
-        let start = super::super::start_path(&mut nlp, &x0, &SolveOptions::default()).unwrap();
+        let start = super::super::start_path(&mut nlp, &x0).unwrap();
         let rows = predicted(&p, &start).unwrap();
         // the route wraps C2 and C3 (obstacles 0, 1) over whole intervals
         // and passes C4 (2) briefly, and C5 (3) far off
@@ -794,7 +802,7 @@ mod tests {
         assert!(free.obstacles().is_empty());
         let mut nlp = method.transcribe(&free, 25, &Guess::Route).unwrap();
         let x0 = nlp.initial_point().to_vec();
-        let start = super::super::start_path(&mut nlp, &x0, &SolveOptions::default()).unwrap();
+        let start = super::super::start_path(&mut nlp, &x0).unwrap();
         assert!(predicted(&free, &start).unwrap().is_empty());
     }
 

@@ -589,7 +589,8 @@ pub(super) struct FlatParts {
 }
 
 /// The [`Solution`] of a VMC-family method from its nodal `(r, ṙ, r̈)`: states
-/// and controls by the model's flat map, the dense check on `samples` samples.
+/// and controls by the model's flat map, the dense check on `samples` samples
+/// where they are given.
 ///
 /// # Errors
 ///
@@ -599,7 +600,7 @@ pub(super) fn solution<M: Model>(
     problem: &Problem<M>,
     result: &SqpResult,
     parts: FlatParts,
-    samples: usize,
+    samples: Option<usize>,
 ) -> Result<Solution, TranscribeError> {
     let dims = problem.dims();
     let na = dims.n_a;
@@ -654,7 +655,10 @@ pub(super) fn solution<M: Model>(
         intervals: Vec::new(),
         refinement: Vec::new(),
     };
-    if parts.finite && tf > t0 {
+    if let Some(samples) = samples
+        && parts.finite
+        && tf > t0
+    {
         sol.run_check(problem, samples)?;
     }
     Ok(sol)

@@ -891,11 +891,11 @@ impl<M: Model, P: Parameterization> FlatNlp<M, P> {
     }
 
     /// The [`Solution`] at the SQP's point `result.x`, with the dense check on
-    /// `samples` samples.
+    /// `samples` samples where they are given.
     fn build_solution(
         &mut self,
         result: &SqpResult,
-        samples: usize,
+        samples: Option<usize>,
     ) -> Result<Solution, TranscribeError> {
         let x = &result.x;
         let cost = self.objective(x).unwrap_or(result.f);
@@ -1196,7 +1196,11 @@ impl<M: Model, P: Parameterization> TranscribedNlp for FlatNlp<M, P> {
         result: &SqpResult,
         samples: usize,
     ) -> Result<Solution, TranscribeError> {
-        self.build_solution(result, samples)
+        self.build_solution(result, Some(samples))
+    }
+
+    fn unchecked_solution(&mut self, result: &SqpResult) -> Result<Solution, TranscribeError> {
+        self.build_solution(result, None)
     }
 
     /// Every variable may move a node's position (the prey's control points

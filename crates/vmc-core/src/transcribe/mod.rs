@@ -268,6 +268,14 @@ pub trait TranscribedNlp: NlpProblem {
     fn solution(&mut self, result: &SqpResult, samples: usize)
     -> Result<Solution, TranscribeError>;
 
+    /// [`TranscribedNlp::solution`] without the dense check (its `check`
+    /// left empty): the path of a point, to look at rather than to judge.
+    ///
+    /// # Errors
+    ///
+    /// [`TranscribeError::Solution`] for non-finite values.
+    fn unchecked_solution(&mut self, result: &SqpResult) -> Result<Solution, TranscribeError>;
+
     /// The variables the planar position at each node depends on, for
     /// obstacle rows between the nodes ([`SolveOptions::clearance_rounds`]); `None` (the
     /// default) where the method has no planar positions to give.
@@ -508,7 +516,7 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
     };
     let x0 = nlp.initial_point().to_vec();
     if rows.is_empty() && options.clearance_rounds > 0 && options.predict_clearance {
-        rows = clearance::predicted(problem, &start_path(&mut nlp, &x0, options)?)?;
+        rows = clearance::predicted(problem, &start_path(&mut nlp, &x0)?)?;
     }
     let (mut sol, _) = solve_clear(solver, &mut nlp, problem, &x0, rows, options)?;
     sol.stats.wall_time = start.elapsed().as_secs_f64();
@@ -517,11 +525,7 @@ pub fn solve_with<M: Model, T: Transcription<M>>(
 
 /// The path of `nlp`'s point `x0` (its nodes and interpolant; the
 /// multipliers zero).
-fn start_path<N: TranscribedNlp>(
-    nlp: &mut N,
-    x0: &[f64],
-    options: &SolveOptions,
-) -> Result<Solution, TranscribeError> {
+fn start_path<N: TranscribedNlp>(nlp: &mut N, x0: &[f64]) -> Result<Solution, TranscribeError> {
     let dims = nlp.dims();
     let at = SqpResult {
         x: x0.to_vec(),
@@ -533,7 +537,7 @@ fn start_path<N: TranscribedNlp>(
         c_ineq: vec![0.0; dims.m_ineq],
         ..SqpResult::default()
     };
-    nlp.solution(&at, options.dense_samples)
+    nlp.unchecked_solution(&at)
 }
 
 /// Solves `nlp` from `x0` with the obstacle rows `rows` (none, those a
