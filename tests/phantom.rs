@@ -27,14 +27,16 @@ fn straight(ecavs: &[usize], nodes: usize) -> PhantomSolution {
 /// the Sec. 8.3 envelope and rates through `D`, from an independent CasADi +
 /// IPOPT transcription, as printed: ECAV, LGL points, `J` (N² s), its
 /// significant figures.
-const IPOPT: [(usize, usize, f64, i32); 7] = [
+const IPOPT: [(usize, usize, f64, i32); 9] = [
     (1, 6, 7.29e7, 3),
     (1, 8, 8.14e6, 3),
     (1, 10, 8.64e5, 3),
+    (1, 14, 9.84e3, 3),
     (2, 6, 2.04e6, 3),
     (2, 8, 7.01e4, 3),
     (2, 10, 2.1e3, 2),
     (3, 8, 2.4145e10, 5),
+    (3, 14, 2.4145e10, 5),
 ];
 
 #[test]
@@ -147,6 +149,65 @@ fn lost_candidates_do_not_change_the_answer() {
             }
         }
     }
+}
+
+/// At 14 nodes the gliding ECAVs of the curved candidates (thrust at its
+/// lower bound over long arcs, `J` down to 1e-8 N² s) converge, each
+/// candidate's four ECAVs solved together cost the sum of its single-ECAV
+/// optima (`PHANTOM_LVLH.md` P13: given the phantom the ECAVs separate),
+/// and the answer is the least of those sums.
+#[test]
+fn the_curved_candidates_converge_and_separate_at_14_nodes() {
+    let nodes = 14;
+    let ecavs = [1, 2, 3, 4];
+    let all = phantom(&ecavs).unwrap();
+    let alone: Vec<PhantomTrack> = ecavs.iter().map(|&i| phantom(&[i]).unwrap()).collect();
+    let mut sums = Vec::new();
+    for &d in &PHANTOM_CANDIDATES {
+        let settings = Decentralized {
+            candidates: vec![d],
+            ..Decentralized::default()
+        };
+        let four = solve_decentralized(&all, nodes, &settings).unwrap();
+        let c = &four.candidates[0];
+        assert!(c.rejected.is_none(), "{d:?}: {:?}", c.rejected);
+        assert!(c.lost.is_none(), "{d:?}: {:?}", c.lost);
+        for (i, e) in c.ecavs.iter().enumerate() {
+            assert_eq!(
+                e.status,
+                Status::Solved,
+                "{d:?}, ECAV {}: {}",
+                i + 1,
+                e.message
+            );
+        }
+        let mut sum = 0.0;
+        for (i, track) in alone.iter().enumerate() {
+            let one = solve_decentralized(track, nodes, &settings).unwrap();
+            let o = &one.candidates[0];
+            // the same phantom (the first loop's fit does not bind on the
+            // other radars here), so the same NLP as in the fleet
+            assert_eq!(o.coefficients, c.coefficients, "{d:?}, ECAV {}", i + 1);
+            assert_eq!(one.status, Status::Solved, "{d:?}, ECAV {}", i + 1);
+            sum += one.cost;
+        }
+        assert!(
+            (c.cost - sum).abs() <= 1e-9 * sum,
+            "{d:?}: {} against the single-ECAV sum {sum}",
+            c.cost
+        );
+        sums.push(sum);
+    }
+    let sol = solve_decentralized(&all, nodes, &Decentralized::default()).unwrap();
+    assert_eq!(sol.status, Status::Solved, "{}", sol.message);
+    let least = (0..sums.len())
+        .min_by(|&a, &b| sums[a].total_cmp(&sums[b]))
+        .unwrap();
+    assert_eq!(sol.best, Some(least), "{}", sol.message);
+    assert!((sol.cost - sums[least]).abs() <= 1e-9 * sums[least]);
+    // a curved phantom wins: ECAV 3's climb under the flight-path bound
+    // is cheaper behind it than behind the straight one
+    assert_ne!(PHANTOM_CANDIDATES[least], [1, 1, 1]);
 }
 
 fn on_the_lines_of_sight(track: &PhantomTrack, sol: &PhantomSolution) {

@@ -58,7 +58,7 @@ use faer::{Accum, MatMut, MatRef, Par, Spec};
 use super::dual_active_set::{DualActiveSet, DualOutcome};
 use super::hessian::DENSE_LIMIT;
 pub(crate) use super::kernels::DENSE_MAX;
-use super::kernels::{Jacobians, Row, inf_norm};
+use super::kernels::{Jacobians, Row, inf_norm, row_tol};
 use super::qp::{HessianRef, QpData};
 
 /// Working-set changes tried before the QP goes to Clarabel.
@@ -69,9 +69,9 @@ const MAX_ITER: usize = 8;
 const RANK_TOL: f64 = 1e-12;
 
 /// Linearized constraints outside the working set hold to this (relative to
-/// `1 + ||c||_inf`). The solution is exact, so there is no interior-point
-/// tolerance to allow for, and a looser test lets through steps whose
-/// linearized violation spoils the merit function's descent.
+/// each row's own value, [`row_tol`]). The solution is exact, so there is no
+/// interior-point tolerance to allow for, and a looser test lets through
+/// steps whose linearized violation spoils the merit function's descent.
 const PRIMAL_TOL: f64 = 1e-9;
 
 /// A working set's KKT solution whose residual is below this (relative to
@@ -299,8 +299,8 @@ impl ActiveSetQp {
     }
 
     /// `L` and `u = L⁻¹g` (shared by every working set), and the tolerance
-    /// of the linearized constraints; `None` if the QP is not for the dense
-    /// factorizations.
+    /// of the linearized constraints (that of a row at `c = 0`, [`row_tol`]);
+    /// `None` if the QP is not for the dense factorizations.
     fn prepare(&mut self, inp: &QpData<'_>) -> Option<f64> {
         if !self.dense || !self.factor_hessian(&inp.hessian) {
             return None;
@@ -312,7 +312,7 @@ impl ActiveSetQp {
             MatMut::from_column_major_slice_mut(&mut self.u, n, 1),
             Par::Seq,
         );
-        Some(PRIMAL_TOL * (1.0 + inf_norm(inp.c_ineq).max(inf_norm(inp.c_eq))))
+        Some(PRIMAL_TOL)
     }
 
     /// The primal–dual active-set iterations from the working set `start`
@@ -363,7 +363,7 @@ impl ActiveSetQp {
             self.jac.ineq_times(inp, &self.d, &mut self.jd);
             for i in 0..self.m_ineq {
                 let s = inp.c_ineq[i] + self.jd[i];
-                if s > primal_tol && self.set.binary_search(&i).is_err() {
+                if s > row_tol(primal_tol, inp.c_ineq[i]) && self.set.binary_search(&i).is_err() {
                     let norm2: f64 = self
                         .jac
                         .row(inp, Row::Ineq(i))
@@ -377,10 +377,13 @@ impl ActiveSetQp {
             for j in 0..n {
                 let xd = inp.x[j] + self.d[j];
                 let lo = self.m_ineq + 2 * j;
-                if xd < inp.lb[j] - primal_tol && self.set.binary_search(&lo).is_err() {
+                let (tl, tu) = (
+                    row_tol(primal_tol, inp.x[j] - inp.lb[j]),
+                    row_tol(primal_tol, inp.x[j] - inp.ub[j]),
+                );
+                if xd < inp.lb[j] - tl && self.set.binary_search(&lo).is_err() {
                     self.cand.push((inp.lb[j] - xd, lo));
-                } else if xd > inp.ub[j] + primal_tol && self.set.binary_search(&(lo + 1)).is_err()
-                {
+                } else if xd > inp.ub[j] + tu && self.set.binary_search(&(lo + 1)).is_err() {
                     self.cand.push((xd - inp.ub[j], lo + 1));
                 }
             }
@@ -523,7 +526,8 @@ impl ActiveSetQp {
         self.n_eq_dropped == 0
             || (0..self.m_eq).all(|i| {
                 !self.eq_dropped[i]
-                    || (inp.c_eq[i] + self.row_dot(inp, Row::Eq(i), &self.d)).abs() <= tol
+                    || (inp.c_eq[i] + self.row_dot(inp, Row::Eq(i), &self.d)).abs()
+                        <= row_tol(tol, inp.c_eq[i])
             })
     }
 

@@ -43,7 +43,7 @@ use faer::linalg::triangular_solve::{
 };
 use faer::{Conj, MatMut, MatRef, Par, Spec};
 
-use super::kernels::{Jacobians, Row, sum4};
+use super::kernels::{Jacobians, Row, row_tol, sum4};
 use super::qp::QpData;
 
 /// A constraint's normal in the span of the active ones (relative to its
@@ -165,7 +165,8 @@ impl DualActiveSet {
     }
 
     /// Solves the QP of `inp` whose Hessian has the Cholesky factor `l`
-    /// (lower triangle, column-major). Constraints hold to `primal_tol`.
+    /// (lower triangle, column-major). Constraints hold to `primal_tol`
+    /// relative to their values at the point ([`row_tol`]).
     pub(crate) fn solve(
         &mut self,
         l: &[f64],
@@ -197,7 +198,7 @@ impl DualActiveSet {
             match self.add(jac, inp, k, sign, max_steps) {
                 Added::Yes => {}
                 // a consequence of the equalities before it
-                Added::Dependent if res.abs() <= primal_tol => {}
+                Added::Dependent if res.abs() <= row_tol(primal_tol, inp.c_eq[k]) => {}
                 Added::Dependent | Added::Limit => return DualOutcome::Failed,
             }
         }
@@ -216,12 +217,13 @@ impl DualActiveSet {
                     Row::Upper(j) if inp.ub[j].is_finite() => self.d[j] - (inp.ub[j] - inp.x[j]),
                     _ => continue,
                 };
-                let (sign, violation, dist) = match row {
-                    Row::Ineq(i) => (-1.0, res, res / self.norm[i]),
-                    Row::Lower(_) => (1.0, -res, -res),
-                    _ => (-1.0, res, res),
+                let (sign, violation, dist, c) = match row {
+                    Row::Ineq(i) => (-1.0, res, res / self.norm[i], inp.c_ineq[i]),
+                    Row::Lower(j) => (1.0, -res, -res, inp.x[j] - inp.lb[j]),
+                    Row::Upper(j) => (-1.0, res, res, inp.x[j] - inp.ub[j]),
+                    Row::Eq(_) => continue,
                 };
-                if violation > primal_tol && worst.is_none_or(|w| dist > w.0) {
+                if violation > row_tol(primal_tol, c) && worst.is_none_or(|w| dist > w.0) {
                     worst = Some((dist, k, sign));
                 }
             }

@@ -232,6 +232,18 @@ pub(crate) enum Row {
     Upper(usize),
 }
 
+/// The tolerance to which the QPs hold a linearized row `c + a d ≤ 0` (or
+/// `= 0`), `tol (1 + |c|)`: relative to that row's own value `c` at the
+/// point (a bound's `c` is `x − b`), the size of the rounding in `c + a d`
+/// where the row is reached. Not relative to the largest `|c|` of all rows:
+/// one row far from its bound (`c = −1e4` after scaling) would let through a
+/// step that leaves a row near its bound violated by `1e-5`, and the merit
+/// function's directional derivative then has no descent left once that
+/// violation is the point's.
+pub(crate) fn row_tol(tol: f64, c: f64) -> f64 {
+    tol * (1.0 + c.abs())
+}
+
 /// `max_i |v_i|` (0 for an empty `v`).
 pub(crate) fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |a, &b| a.max(b.abs()))
