@@ -20,7 +20,7 @@ use std::time::Instant;
 use vmc::scenarios::{RobotCase, robot};
 use vmc::solution::MethodData;
 use vmc::transcribe::{
-    Baseline, Guess, ReferencePoint, Sequential, SolveOptions, Vmc, detour_guesses,
+    Baseline, Guess, Prey, ReferencePoint, Sequential, SolveOptions, Vmc, detour_guesses,
     solve_multistart,
 };
 
@@ -43,9 +43,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         guesses.extend(detour_guesses(&problem, 4));
         guesses.dedup();
         let method = Sequential {
+            // Algorithm 4.1 from the dissertation's first run: the straight-line
+            // prey, whatever the guess.
             vmc: Vmc {
+                prey: Prey::StraightLine,
                 reference: ReferencePoint::Fixed(case.vmc_reference_point().to_vec()),
-                ..Vmc::default()
             },
             max_iterations: iterations,
             max_box,

@@ -5,7 +5,9 @@
 //! difference % to the dissertation's baseline (the tables' "Difference %"
 //! column), the number of guesses the multistart tried and its total time, and
 //! the SQP iterations, status and time of one solve from the winning guess
-//! (medians of repeated runs, single thread).
+//! (medians of repeated runs, single thread). The baseline's multi-start
+//! tries the straight line and the geometric detours; polynomial VMC's, whose
+//! prey follows the guess, also the four shortest routes.
 //!
 //! Run: `cargo run --release --example tables [-- --repeat 10] [--hessian exact|bfgs|hybrid]`
 //! (`--hessian` overrides the default `HessianMode::Auto` for every solve).
@@ -17,8 +19,8 @@ use vmc::nlp::HessianMode;
 use vmc::problem::Problem;
 use vmc::scenarios::{RobotCase, robot};
 use vmc::transcribe::{
-    Baseline, Guess, ReferencePoint, SolveOptions, Transcription, Vmc, detour_guesses, solve,
-    solve_multistart,
+    Baseline, Guess, ReferencePoint, SolveOptions, Transcription, Vmc, detour_guesses,
+    route_guesses, solve, solve_multistart,
 };
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -26,25 +28,36 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// The dissertation's straight line, then the geometric detours; with
+/// `routes`, the four shortest routes between them (polynomial VMC's prey
+/// follows the guess, so its multi-start tries the routes' subspaces too).
+fn guesses(problem: &Problem<Unicycle>, routes: bool) -> Vec<Guess> {
+    let mut guesses = vec![Guess::StraightLine];
+    if routes {
+        guesses.extend(route_guesses(problem, 4));
+    }
+    guesses.extend(detour_guesses(problem, 4));
+    guesses.dedup();
+    guesses
+}
+
 #[allow(clippy::too_many_arguments)]
 fn row<T: Transcription<Unicycle>>(
     name: &str,
     method: &T,
     problem: &Problem<Unicycle>,
+    guesses: &[Guess],
     nodes: usize,
     published: f64,
     published_baseline: f64,
     repeat: usize,
     options: &SolveOptions,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let mut guesses = vec![Guess::StraightLine];
-    guesses.extend(detour_guesses(problem, 4));
-    guesses.dedup();
     let mut total = Vec::with_capacity(repeat);
     let mut ms = None;
     for _ in 0..repeat {
         let start = Instant::now();
-        ms = Some(solve_multistart(method, problem, nodes, &guesses, options)?);
+        ms = Some(solve_multistart(method, problem, nodes, guesses, options)?);
         total.push(start.elapsed().as_secs_f64());
     }
     let ms = ms.expect("repeat >= 1");
@@ -120,6 +133,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "baseline",
                 &Baseline::default(),
                 &problem,
+                &guesses(&problem, false),
                 nodes,
                 base,
                 base,
@@ -131,6 +145,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "VMC",
                 &vmc,
                 &problem,
+                &guesses(&problem, true),
                 nodes,
                 published_vmc,
                 base,

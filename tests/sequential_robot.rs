@@ -12,7 +12,7 @@ mod common;
 use vmc::scenarios::{RobotCase, robot};
 use vmc::solution::{MethodData, SequentialStop, Solution};
 use vmc::transcribe::{
-    Baseline, ReferencePoint, Sequential, SolveOptions, Vmc, detour_guesses, solve_multistart,
+    Baseline, Prey, ReferencePoint, Sequential, SolveOptions, Vmc, detour_guesses, solve_multistart,
 };
 
 /// The dissertation's NLP: the obstacles kept out at the nodes only (Tables
@@ -46,9 +46,11 @@ fn check_case(case: RobotCase) {
     let p = robot(case).unwrap();
     let guesses = detour_guesses(&p, 4);
     let method = Sequential {
+        // Algorithm 4.1 from the dissertation's first run: the straight-line
+        // prey, whatever the guess.
         vmc: Vmc {
+            prey: Prey::StraightLine,
             reference: ReferencePoint::Fixed(case.vmc_reference_point().to_vec()),
-            ..Vmc::default()
         },
         ..Sequential::default()
     };

@@ -1,18 +1,20 @@
 //! Minimum-time robot (Sec. 8.2) by polynomial VMC with the dissertation's
-//! reference points, the straight-line prey and the library's multi-start over
-//! geometric detour guesses.
+//! reference points and the library's multi-start over its routes and
+//! geometric detours, the prey on each guess ([`Prey::Guess`], the default).
 //!
-//! Only Case 1 is asserted against the dissertation: Cases 2 and 3 converge but
-//! land above Tables 8.3–8.4's VMC indices (the ignored
-//! `cases_2_and_3_reach_the_dissertations_vmc_indices` holds that target).
+//! The dissertation's straight-line prey cannot reach Tables 8.3–8.4's VMC
+//! indices: it fixes the path's pace along the line, and with the far
+//! reference points the PCPs move the path across the line only, so the
+//! detours around C2 and C4 (on the line) cost more than the indices allow
+//! (benches/RESULTS.md, "Polynomial VMC on robot Cases 2 and 3").
 
 mod common;
 
 use vmc::scenarios::{RobotCase, robot};
 use vmc::solution::{MethodData, Solution};
 use vmc::transcribe::{
-    Guess, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc, detour_guesses,
-    solve_multistart,
+    Guess, Prey, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc, detour_guesses,
+    route_guesses, solve_multistart,
 };
 
 fn vmc(case: RobotCase) -> Vmc {
@@ -20,6 +22,14 @@ fn vmc(case: RobotCase) -> Vmc {
         reference: ReferencePoint::Fixed(case.vmc_reference_point().to_vec()),
         ..Vmc::default()
     }
+}
+
+/// The four shortest routes, then four geometric detours.
+fn guesses(case: RobotCase) -> Vec<Guess> {
+    let p = robot(case).unwrap();
+    let mut g = route_guesses(&p, 4);
+    g.extend(detour_guesses(&p, 4));
+    g
 }
 
 /// The dissertation's NLP: the obstacles kept out at the nodes only.
@@ -30,11 +40,9 @@ fn at_the_nodes() -> SolveOptions {
     }
 }
 
-fn best(case: RobotCase, nodes: usize) -> Solution {
+fn best(method: &Vmc, case: RobotCase, nodes: usize, options: &SolveOptions) -> Solution {
     let p = robot(case).unwrap();
-    let guesses = detour_guesses(&p, 4);
-    let o = at_the_nodes();
-    let ms = solve_multistart(&vmc(case), &p, nodes, &guesses, &o).unwrap();
+    let ms = solve_multistart(method, &p, nodes, &guesses(case), options).unwrap();
     for a in &ms.attempts {
         eprintln!(
             "  case {} {nodes}: {:?} tf {:.4} it {} sides {:?}",
@@ -58,7 +66,7 @@ fn case_1_within_the_dissertations_gap() {
     for ((nodes, baseline), (_, reported)) in
         case.baseline_indices().into_iter().zip(case.vmc_indices())
     {
-        let s = best(case, nodes);
+        let s = best(&vmc(case), case, nodes, &at_the_nodes());
         assert!(
             s.converged_at_nodes(),
             "{nodes} nodes: {:?} {}",
@@ -86,21 +94,30 @@ fn case_1_within_the_dissertations_gap() {
     }
 }
 
-/// The known gap: Tables 8.3–8.4's VMC indices for Cases 2 and 3, with the
-/// dissertation's reference points and detours. Our best minima land above
-/// them; this test holds the target until they do not.
+/// Tables 8.3–8.4's VMC indices for Cases 2 and 3, with the dissertation's
+/// reference points, reached with the prey on the guess by paths clear of
+/// the obstacles everywhere (the dissertation's NLP kept them out at the
+/// nodes only), and no better than our baseline on the same NLP minus its
+/// discretization error.
 #[test]
-#[ignore = "open gap: Cases 2 and 3 land above Tables 8.3-8.4's VMC indices"]
 fn cases_2_and_3_reach_the_dissertations_vmc_indices() {
+    let everywhere = SolveOptions::default();
     for case in [RobotCase::Two, RobotCase::Three] {
+        let p = robot(case).unwrap();
         for (nodes, reported) in case.vmc_indices() {
-            let s = best(case, nodes);
+            let s = best(&vmc(case), case, nodes, &everywhere);
             eprintln!(
                 "case {} {nodes} nodes: tf {:.4} (dissertation VMC {reported})",
                 case.number(),
                 s.tf
             );
-            assert!(s.converged_at_nodes(), "{:?}", s.status);
+            assert!(s.is_success(), "{:?} {}", s.status, s.message);
+            let (own, floor) = common::full_space_floor(&p, nodes, &guesses(case), &everywhere);
+            assert!(
+                s.tf >= floor,
+                "{nodes} nodes: tf {} (our baseline {own}, floor {floor})",
+                s.tf
+            );
             assert!(
                 s.tf <= reported * (1.0 + 1e-4),
                 "case {} {nodes} nodes: tf {} above {reported}",
@@ -111,11 +128,36 @@ fn cases_2_and_3_reach_the_dissertations_vmc_indices() {
     }
 }
 
+/// The cause of the gap: with the dissertation's straight-line prey the same
+/// multi-start lands above Tables 8.3–8.4's 25-node VMC indices (the PCPs
+/// cannot change the path's pace along the line), and its subspace is one
+/// the default prey's multi-start can leave.
+#[test]
+fn a_straight_line_prey_stays_above_the_dissertations_indices() {
+    for case in [RobotCase::Two, RobotCase::Three] {
+        let line = Vmc {
+            prey: Prey::StraightLine,
+            ..vmc(case)
+        };
+        let (nodes, reported) = case.vmc_indices()[3];
+        let on_line = best(&line, case, nodes, &at_the_nodes());
+        let on_guess = best(&vmc(case), case, nodes, &at_the_nodes());
+        assert!(on_line.converged_at_nodes(), "{:?}", on_line.status);
+        assert!(
+            on_line.tf > reported && on_guess.tf < reported,
+            "case {}: straight-line prey {}, prey on the guess {}, dissertation {reported}",
+            case.number(),
+            on_line.tf,
+            on_guess.tf
+        );
+    }
+}
+
 /// A previous solution as the guess reproduces its PCPs and final time.
 #[test]
 fn warm_start_from_a_solution() {
     let p = robot(RobotCase::One).unwrap();
-    let s = best(RobotCase::One, 10);
+    let s = best(&vmc(RobotCase::One), RobotCase::One, 10, &at_the_nodes());
     assert!(s.converged_at_nodes(), "{:?}", s.status);
     let mut nlp = vmc(RobotCase::One)
         .transcribe(&p, 10, &Guess::Solution(Box::new(s.clone())))

@@ -8,7 +8,7 @@ use crate::nlp::{Dims, NlpProblem, Pattern};
 use crate::problem::{FinalTime, Problem, ProblemBuilder, ProblemError};
 use crate::scenarios::{RobotCase, robot_obstacle};
 use crate::transcribe::{
-    Baseline, Guess, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc, solve,
+    Baseline, Guess, Prey, ReferencePoint, SolveOptions, TranscribedNlp, Transcription, Vmc, solve,
 };
 
 fn dense(p: &Pattern, vals: &[f64], nrows: usize, ncols: usize) -> Vec<f64> {
@@ -112,10 +112,12 @@ fn c1_moving() -> MovingDisc {
     MovingDisc::stationary(c, r).unwrap()
 }
 
+/// The straight-line prey: its subspace has to bend around the discs, so
+/// their rows are active (a prey on a detour guess can pass them clear).
 fn vmc() -> Vmc {
     Vmc {
+        prey: Prey::StraightLine,
         reference: ReferencePoint::Fixed(RobotCase::One.vmc_reference_point().to_vec()),
-        ..Vmc::default()
     }
 }
 

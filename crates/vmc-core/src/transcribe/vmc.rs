@@ -9,7 +9,8 @@
 //! ```
 //!
 //! with `d_k = r_p,k − r_ref`, `D' = 2/(t_f − t_0) D`, a polynomial prey `r_p`
-//! sampled at the nodes (the straight line from the start to the goal by default),
+//! sampled at the nodes (by default the initial guess's path, which for
+//! [`Guess::StraightLine`] is the straight line from the start to the goal),
 //! and the path control parameters (PCPs) `v_k`. States and controls come from the
 //! model's flat map, so the dynamics hold by construction. The NLP (P4) has as
 //! variables the free PCPs (`S_v`, Definition 1), `t_f` if free and the reference
@@ -46,11 +47,12 @@
 //! # Initial guesses
 //!
 //! The shared [`Guess`] becomes initial PCPs: [`Guess::StraightLine`] is `v = 1`,
-//! the aggressor on the prey (the dissertation's guess; with the default prey it
-//! is the straight line). Every other guess is sampled at the node times and each
-//! node's position `r_k` is projected onto the ray from the reference point through
-//! the prey, `v_k = (r_k − r_ref)·d_k / |d_k|²`: the closest path the VMC subspace
-//! holds. A [`Guess::Solution`] or [`Guess::Trajectory`] also gives the final-time
+//! the aggressor on the prey (the dissertation's guess: the straight line).
+//! Every other guess is sampled at the node times; with the default
+//! [`Prey::Guess`] the prey runs through those samples and `v = 1` again,
+//! with any other prey each node's position `r_k` is projected onto the ray
+//! from the reference point through the prey, `v_k = (r_k − r_ref)·d_k / |d_k|²`:
+//! the closest path the VMC subspace holds. A [`Guess::Solution`] or [`Guess::Trajectory`] also gives the final-time
 //! guess when `t_f` is free. The computed PCPs are then overwritten by the lemmas.
 //!
 //! # Example
@@ -80,7 +82,7 @@ use serde::{Deserialize, Serialize};
 use super::flat_nlp::{Evaluated, FlatNlp, Parameterization};
 use super::frame::{Frame, check_point, invalid, node_major};
 use super::vmc_lemmas::{LemmaError, LemmaPlan};
-use super::{Guess, TranscribeError, TranscribedNlp, Transcription};
+use super::{Guess, TranscribeError, TranscribedNlp, Transcription, guess_at, guess_final_time};
 use crate::collocation::{Barycentric, Lgl};
 use crate::geometry::ConstraintForm;
 use crate::mc::ComponentPolicy;
@@ -93,8 +95,8 @@ use crate::solution::MethodData;
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "prey", rename_all = "snake_case")]
 pub enum Prey {
-    /// The straight line from the start to the goal, uniform in `τ` (the dissertation's choice).
-    #[default]
+    /// The straight line from the start to the goal, uniform in `τ` (the
+    /// dissertation's choice), whatever the guess.
     StraightLine,
     /// User coefficients in ascending powers of `τ`, one list per position component.
     /// The polynomial is shifted by an affine function of `τ` so that it starts at
@@ -125,6 +127,19 @@ pub enum Prey {
         /// Displacements per component.
         modes: usize,
     },
+    /// The initial guess's path: the guess sampled at the node times over its
+    /// final time (the polynomial through those points), shifted like
+    /// [`Prey::Nodes`] to run from the start to the goal, so that `v = 1`
+    /// starts the aggressor on the guess ([`Guess::StraightLine`]: the
+    /// straight line). A straight-line prey fixes the aggressor's progress
+    /// along the line to the prey's uniform pace, and with a far reference
+    /// point the PCPs move it across the line only: a detour around an
+    /// obstacle on the line then has to be steep where the pace leaves
+    /// little of the speed bound for it. A prey on a detour (the
+    /// dissertation's Sec. 9.2 proposal for BVMC's control points) carries
+    /// its own pace, and the PCPs shape the path around it. The default.
+    #[default]
+    Guess,
 }
 
 /// The reference point `r_ref`.
@@ -148,7 +163,7 @@ pub enum ReferencePoint {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Vmc {
-    /// The prey. Default: the straight line.
+    /// The prey. Default: [`Prey::Guess`], the initial guess's path.
     pub prey: Prey,
     /// The reference point. Default: [`ReferencePoint::Auto`].
     pub reference: ReferencePoint,
@@ -246,11 +261,14 @@ pub struct VmcMap {
 }
 
 impl VmcMap {
+    /// `guessed` holds the guess's positions at the nodes for a
+    /// [`Prey::Guess`] (`None`: the straight line).
     fn new(
         vmc: &Vmc,
         frame: &Frame,
         prey_modes: usize,
         across_rays: bool,
+        guessed: Option<&[Vec<f64>]>,
     ) -> Result<Self, TranscribeError> {
         let (na, np) = (frame.na, frame.np());
         let tau = &frame.grid.tau;
@@ -262,6 +280,11 @@ impl VmcMap {
             .collect();
         match &vmc.prey {
             Prey::StraightLine | Prey::FreePolynomial { .. } => {}
+            Prey::Guess => {
+                if let Some(values) = guessed {
+                    prey_from_nodes(values, frame, &mut prey_base)?;
+                }
+            }
             Prey::Nodes { values } => prey_from_nodes(values, frame, &mut prey_base)?,
             Prey::Polynomial { coefficients } => {
                 polynomial_prey(coefficients, frame, &mut prey_base)?;
@@ -506,7 +529,19 @@ impl<M: Model + Clone> FlatNlp<M, VmcMap> {
                 ),
             ));
         }
-        let map = VmcMap::new(vmc, &frame, prey_modes.max(own), own > 0)?;
+        let guessed = match (&vmc.prey, guess) {
+            (Prey::Guess, g) if !matches!(g, Guess::StraightLine) => {
+                Some(positions_at_nodes(problem, &frame, g)?)
+            }
+            _ => None,
+        };
+        let map = VmcMap::new(
+            vmc,
+            &frame,
+            prey_modes.max(own),
+            own > 0,
+            guessed.as_deref(),
+        )?;
         Self::assemble(problem, frame, map, guess)
     }
 }
@@ -551,6 +586,24 @@ impl<M: Model> FlatNlp<M, VmcMap> {
             prey: node_major(&prey, na),
         })
     }
+}
+
+/// The positions of `guess` at the node times over its own final time.
+fn positions_at_nodes<M: Model>(
+    problem: &Problem<M>,
+    frame: &Frame,
+    guess: &Guess,
+) -> Result<Vec<Vec<f64>>, TranscribeError> {
+    let margin = 1e-6 * (problem.final_time().guess() - frame.t0).abs();
+    let tf = guess_final_time(problem, guess, margin);
+    let times: Vec<f64> = frame
+        .grid
+        .tau
+        .iter()
+        .map(|t| frame.t0 + (tf - frame.t0) * t)
+        .collect();
+    let (states, _) = guess_at(problem, guess, &times)?;
+    Ok(states.iter().map(|x| x[..frame.na].to_vec()).collect())
 }
 
 /// The prey at the nodes (component-major) with a moving target's drift
@@ -961,6 +1014,62 @@ mod tests {
         };
         match bad.transcribe(&p, 9, &Guess::StraightLine) {
             Err(TranscribeError::Unsupported { field, .. }) => assert_eq!(field, "prey.values[1]"),
+            other => panic!("{:?}", other.err()),
+        }
+    }
+
+    /// The default prey runs through the guess at the node times (here a
+    /// polyline at constant speed, its points computed independently), so
+    /// every starting PCP is 1; from the straight-line guess it is the
+    /// straight-line prey, and a guess that does not fit is named.
+    #[test]
+    fn the_default_prey_follows_the_guess() {
+        let p = robot_problem();
+        let reference = ReferencePoint::Fixed(vec![130.0, -120.0]);
+        let on_guess = Vmc {
+            reference: reference.clone(),
+            ..Vmc::default()
+        };
+        assert_eq!(on_guess.prey, Prey::Guess);
+        let corner = [2.5, 7.5];
+        let guess = Guess::Polyline(vec![corner.to_vec()]);
+        let nlp = on_guess.transcribe(&p, 9, &guess).unwrap();
+        let s = nlp.decode(nlp.initial_point()).unwrap();
+        let legs = [
+            (corner[0] - 1.0).hypot(corner[1] - 1.0),
+            (9.0 - corner[0]).hypot(9.0 - corner[1]),
+        ];
+        let tau = &nlp.frame.grid.tau;
+        for (k, (&t, prey)) in tau.iter().zip(&s.prey).enumerate() {
+            let along = t * (legs[0] + legs[1]);
+            let (from, to, f) = if along <= legs[0] {
+                ([1.0, 1.0], corner, along / legs[0])
+            } else {
+                (corner, [9.0, 9.0], (along - legs[0]) / legs[1])
+            };
+            for c in 0..2 {
+                let expect = from[c] + f * (to[c] - from[c]);
+                assert!((prey[c] - expect).abs() < 1e-9, "node {k}: {prey:?}");
+            }
+            assert!((s.pcps[k] - 1.0).abs() < 1e-12, "node {k}: {}", s.pcps[k]);
+        }
+        let line = Vmc {
+            prey: Prey::StraightLine,
+            reference,
+        };
+        let a = on_guess.transcribe(&p, 9, &Guess::StraightLine).unwrap();
+        let b = line.transcribe(&p, 9, &Guess::StraightLine).unwrap();
+        let c = line.transcribe(&p, 9, &guess).unwrap();
+        let (a, b, c) = (
+            a.decode(a.initial_point()).unwrap(),
+            b.decode(b.initial_point()).unwrap(),
+            c.decode(c.initial_point()).unwrap(),
+        );
+        assert_eq!(a.prey, b.prey);
+        assert_eq!(b.prey, c.prey);
+        assert!(c.pcps[1..8].iter().all(|v| (v - 1.0).abs() > 1e-3));
+        match on_guess.transcribe(&p, 9, &Guess::Polyline(vec![vec![2.5]])) {
+            Err(TranscribeError::Guess { field, .. }) => assert_eq!(field, "waypoints[0]"),
             other => panic!("{:?}", other.err()),
         }
     }
