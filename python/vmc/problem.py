@@ -451,7 +451,7 @@ class Vmc:
     prey_coefficients : sequence of sequences of float, optional
         One list per position component of coefficients in ascending powers of
         the normalized time (shifted so the prey runs from start to goal);
-        ``None`` is the straight line.
+        ``None`` is the prey of ``straight_line_prey``.
     prey_modes : int, optional
         A free prey instead: the straight line plus ``prey_modes`` smooth
         displacements across the rays from the reference point, whose
@@ -459,12 +459,22 @@ class Vmc:
         position and at most ``nodes - 2`` modes). The cure when the
         straight-line prey leaves the subspace over-determined, as in a strong
         current (Snell's river).
+    straight_line_prey : bool, optional
+        The dissertation's prey, the straight line from the start to the goal
+        at a uniform pace, whatever the guess. Default False: the prey
+        follows the guess's path (the route by default), so the PCPs shape
+        the path around it; from the straight-line guess both are the
+        straight line. A straight-line prey fixes the progress along the
+        line, and with a far reference point the PCPs can then only move the
+        path across it (``benches/RESULTS.md`` compares the two on the
+        robot cases).
     """
 
     reference: Optional[Sequence[float]] = None
     optimize_reference: bool = False
     prey_coefficients: Optional[Sequence[Sequence[float]]] = None
     prey_modes: Optional[int] = None
+    straight_line_prey: bool = False
 
     def spec(self) -> Dict[str, Any]:
         """The method as the core reads it (a JSON-compatible dict); bad fields raise InvalidInputError."""
@@ -475,7 +485,7 @@ class Vmc:
         else:
             key = "optimized" if self.optimize_reference else "fixed"
             reference = {key: [float(v) for v in self.reference]}
-        prey: Dict[str, Any] = {"prey": "straight_line"}
+        prey: Dict[str, Any] = {"prey": "straight_line" if self.straight_line_prey else "guess"}
         if self.prey_coefficients is not None and self.prey_modes is not None:
             raise invalid("prey_modes", "Vmc: give prey_coefficients or prey_modes, not both")
         if self.prey_coefficients is not None:
