@@ -327,7 +327,7 @@ def test_raise_on_failure_attaches_the_best_iterate(breakwell):
 
 
 def test_raise_on_failure_counts_a_violation_between_nodes_as_a_failure():
-    problem, method = vmc.scenarios.robot(case=2), vmc.Vmc(reference=(150.0, -160.0))
+    problem, method = vmc.scenarios.robot(case=2), vmc.Vmc(reference=(150.0, -160.0), straight_line_prey=True)
     with pytest.raises(vmc.SolverError) as info:
         vmc.solve(problem, method, nodes=25, raise_on_failure=True, options={"clearance_rounds": 0})
     assert info.value.status == vmc.Status.VIOLATED_BETWEEN_NODES

@@ -277,3 +277,17 @@ def test_a_users_waypoints_are_a_route_and_a_warm_start_keeps_the_obstacle_rows(
     assert warm.status == vmc.Status.SOLVED
     assert warm.stats["clearance"] == route.stats["clearance"]
     assert warm.tf == pytest.approx(route.tf, rel=1e-6)
+
+
+def test_vmcs_prey_follows_the_route_by_default():
+    # robot Case 2 at 25 nodes: the straight-line prey fixes the pace along the line and the
+    # detours cost about 10 % more than our baseline; the prey on the route gets within 1 %
+    problem = vmc.scenarios.robot(2)
+    base = vmc.solve(problem, vmc.Baseline(), nodes=25)
+    on_route = vmc.solve(problem, vmc.Vmc(), nodes=25)
+    straight = vmc.solve(problem, vmc.Vmc(straight_line_prey=True), nodes=25)
+    assert base.success and on_route.success and straight.success
+    assert vmc.Vmc().spec()["prey"] == {"prey": "guess"}
+    # (VMC's nodal problem is not the baseline's: they differ by the discretization, ~1e-4 here)
+    assert 0.999 * base.tf <= on_route.tf <= 1.01 * base.tf
+    assert straight.tf > 1.05 * base.tf
